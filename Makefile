@@ -1,0 +1,36 @@
+# gmss_ros developer entry points.  `make test` and `make demo` work from a fresh clone:
+# the first call creates .venv (Python 3.11) from the pinned requirement files.
+SHELL := /bin/bash
+PYTHON ?= python3.11
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+export ROS_LOG_DIR := $(CURDIR)/log/ros
+export PYTHONDONTWRITEBYTECODE := 1
+
+.PHONY: venv test demo bench clean
+
+$(STAMP): requirements.txt requirements-test.txt setup.py
+	@command -v $(PYTHON) >/dev/null || { echo "make: $(PYTHON) not found (Python 3.11 is required)"; exit 1; }
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade "pip>=24" 
+	$(PY) -m pip install --quiet -r requirements-test.txt
+	$(PY) -m pip install --quiet --no-deps --no-build-isolation -e .
+	@touch $(STAMP)
+
+venv: $(STAMP)
+
+test: $(STAMP)
+	@mkdir -p $(ROS_LOG_DIR)
+	$(PY) -m pytest -q test
+
+demo: $(STAMP)
+	@mkdir -p $(ROS_LOG_DIR)
+	$(VENV)/bin/gmss demo
+
+bench: $(STAMP)
+	$(PY) bench/run_all.py
+
+clean:
+	rm -rf build install log .pytest_cache

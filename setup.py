@@ -1,0 +1,39 @@
+"""ament_python package definition for gmss_ros.
+
+``colcon build`` installs the console scripts under ``lib/gmss_ros`` (see
+``setup.cfg``) so that ``ros2 run gmss_ros <exe>`` finds them; ``pip install .``
+puts the same scripts on the virtual environment's PATH.
+"""
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = "gmss_ros"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=find_packages(exclude=["test", "test.*", "bench", "tools"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", glob("config/*.yaml") + glob("config/*.npz")),
+        ("share/" + package_name + "/bags", glob("bags/*.mcap")),
+    ],
+    package_data={package_name: ["data/*"]},
+    install_requires=["setuptools", "numpy", "scipy", "pyyaml"],
+    extras_require={"test": ["pytest", "pyyeti"]},
+    zip_safe=False,
+    maintainer="gmss_ros developers",
+    maintainer_email="gmss-ros@example.invalid",
+    description="Generalized modal shock spectra (GMSS) spacecraft loads monitoring for ROS 2 Jazzy.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "player = gmss_ros.nodes.player:main",
+            "coupling = gmss_ros.nodes.coupling:main",
+            "bounds = gmss_ros.nodes.bounds:main",
+            "gmss = gmss_ros.cli:main",
+        ],
+    },
+)

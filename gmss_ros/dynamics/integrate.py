@@ -1,0 +1,302 @@
+"""Exact integration of M ẍ + C ẋ + K x = B u(t) for piecewise-linear u (first-order hold).
+
+Method
+------
+1. Undamped modes ``K Φ = M Φ Λ`` (Φᵀ M Φ = I) split the coordinates into rigid
+   modes η_r (λ = 0) and elastic modes η_e.  The rigid *positions* never feed back
+   into the dynamics (their stiffness is zero), so the first-order state is
+   ``y = [η_e; η̇]`` (dimension E + n) with
+
+       ẏ = A_y y + B_y u,   A_y = [[0, S_e], [-P_e Λ_e, -Φᵀ C Φ]],   B_y = [0; Φᵀ B].
+
+   Non-classical damping (coupling, c_ii) is kept in full in ``Φᵀ C Φ``.
+2. ``A_y = V diag(μ) V⁻¹`` (complex modes).  Each ξ_j = (V⁻¹ y)_j obeys
+   ξ̇ = μ ξ + g_j·u, whose exact solution over a step with u linear in time is
+
+       ξ_{k+1} = e^{μh} ξ_k + h [(φ1 - φ2) g·u_k + φ2 g·u_{k+1}],   z = μh,
+
+   with φ1(z) = (e^z - 1)/z, φ2(z) = (e^z - 1 - z)/z², φ3(z) = (e^z - 1 - z - z²/2)/z³
+   evaluated without cancellation (series for small |z|).  Zero eigenvalues
+   (undamped rigid velocities) are exact as the limit of the same formula.
+3. The rigid positions are the exact integrals of their velocities,
+   ``∫ξ dt = h φ1 ξ_k + h² [(φ2 - φ3) g·u_k + φ3 g·u_{k+1}]``, summed cumulatively.
+4. The scalar recursions of all modes run together as a blocked linear scan (a
+   Python loop of ~2√N vectorised steps), which is exact up to round-off; only the
+   modes with Im μ >= 0 are kept (the conjugate partners are implied by a real
+   input), so outputs are real parts weighted by 2 for complex pairs.
+
+If ``V`` is too ill-conditioned to be trusted (a defective ``A_y``, e.g. critically
+damped repeated roots), a dense fallback steps the full state ``[η; η̇]`` with the exact
+discrete matrices from one matrix exponential (van Loan); it is slower but equally exact.
+
+There is no time-step error for piecewise-linear forces: the only approximation is
+floating-point round-off.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.linalg as sla
+
+from . import _checks as ck
+
+#: Condition number of the complex mode matrix above which the dense fallback is used.
+COND_LIMIT = 1e8
+
+
+def phi_functions(z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """φ1, φ2, φ3 of complex arguments ``z`` without cancellation.
+
+    φ_k(z) = Σ_{j≥0} z^j / (j + k)!; for |z| < 0.5 the series (20 terms) is used,
+    otherwise the closed forms.
+    """
+    z = np.asarray(z, dtype=complex)
+    small = np.abs(z) < 0.5
+    zs = np.where(small, z, 0.0)
+    p1 = np.zeros_like(z)
+    p2 = np.zeros_like(z)
+    p3 = np.zeros_like(z)
+    term = np.ones_like(z)  # z^j
+    for j in range(20):
+        p1 += term / math.factorial(j + 1)
+        p2 += term / math.factorial(j + 2)
+        p3 += term / math.factorial(j + 3)
+        term = term * zs
+    zl = np.where(small, 1.0, z)
+    ez = np.exp(zl)
+    q1 = (ez - 1.0) / zl
+    q2 = (ez - 1.0 - zl) / zl**2
+    q3 = (ez - 1.0 - zl - 0.5 * zl**2) / zl**3
+    return np.where(small, p1, q1), np.where(small, p2, q2), np.where(small, p3, q3)
+
+
+def linear_scan(a: np.ndarray, g: np.ndarray, x0: np.ndarray, block: int | None = None) -> np.ndarray:
+    """Solve x_{k+1} = a ∘ x_k + g_k for all k at once.
+
+    Parameters
+    ----------
+    a : (m,) complex
+        Per-mode multipliers.
+    g : (N - 1, m) complex
+        Increments.
+    x0 : (m,) complex
+        Initial state.
+
+    Returns
+    -------
+    x : (N, m) complex
+        ``x[0] = x0``.
+    """
+    n_inc, m = g.shape
+    out = np.empty((n_inc + 1, m), dtype=complex)
+    out[0] = x0
+    if n_inc == 0:
+        return out
+    B = block or max(8, int(math.sqrt(n_inc)))
+    nb = -(-n_inc // B)
+    pad = nb * B - n_inc
+    G = np.concatenate([g, np.zeros((pad, m), dtype=complex)]) if pad else g
+    G = G.reshape(nb, B, m)
+    loc = np.empty_like(G)
+    loc[:, 0] = G[:, 0]
+    for j in range(1, B):
+        np.multiply(loc[:, j - 1], a, out=loc[:, j])
+        loc[:, j] += G[:, j]
+    powers = a[None, :] ** np.arange(1, B + 1)[:, None]  # a^(j+1), (B, m)
+    starts = np.empty((nb, m), dtype=complex)
+    s = np.asarray(x0, dtype=complex)
+    aB = powers[-1]
+    for b in range(nb):
+        starts[b] = s
+        s = aB * s + loc[b, -1]
+    full = powers[None, :, :] * starts[:, None, :] + loc
+    out[1:] = full.reshape(nb * B, m)[:n_inc]
+    return out
+
+
+class ModalSolution:
+    """Exact discrete-time model of M ẍ + C ẋ + K x = B u with u linear between samples.
+
+    Parameters
+    ----------
+    mass, damping, stiffness : (n, n) ndarray
+        Symmetric; mass positive definite, stiffness positive semi-definite.
+    input_matrix : (n, L) ndarray
+        Maps the input u (L,) to generalized forces.
+    dt : float
+        Sample interval, s.
+    n_rigid : int, optional
+        Expected number of zero-stiffness (rigid-body) modes; default: detected.
+
+    Notes
+    -----
+    The solution is represented by ``state`` rows S_k (real, (N, 2m) for the diagonal
+    form: real and imaginary parts of the kept complex modes) and the rigid positions
+    ``rigid`` (N, R).  Physical coordinates follow as linear maps, see
+    :meth:`output_maps`.
+    """
+
+    def __init__(self, mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, input_matrix: np.ndarray,
+                 dt: float, *, n_rigid: int | None = None) -> None:
+        self.dt = ck.positive_scalar(dt, "dt")
+        M = mass
+        n = M.shape[0]
+        self.n = n
+        self.n_input = input_matrix.shape[1]
+        try:
+            lam, Phi = sla.eigh(stiffness, M)
+        except np.linalg.LinAlgError:
+            raise ValueError("mass: the coupled mass matrix is not positive definite; cannot integrate") from None
+        lam_max = max(float(np.max(np.abs(lam))), 1e-300)
+        tol = 1e-9 * lam_max
+        detected = int(np.sum(lam < tol))
+        if n_rigid is None:
+            n_rigid = detected
+        if detected != n_rigid:
+            raise ValueError(
+                f"stiffness: expected {n_rigid} rigid-body (zero-frequency) modes, found {detected} eigenvalues "
+                f"below {tol:.3g} (lowest: {lam[: max(detected, n_rigid) + 1]})"
+            )
+        if np.any(lam[n_rigid:] <= 0):
+            raise ValueError("stiffness: coupled stiffness has negative eigenvalues")
+        self.n_rigid = R = n_rigid
+        lam = lam.copy()
+        lam[:R] = 0.0
+        self.Phi = Phi
+        self.lam = lam
+        E = n - R
+        Cm = Phi.T @ damping @ Phi
+        Bm = Phi.T @ input_matrix
+        self.Bm = Bm
+        # first-order state y = [eta_e; eta_dot]
+        Ay = np.zeros((E + n, E + n))
+        Ay[:E, E + R:] = np.eye(E)
+        Ay[E + R:, :E] = -np.diag(lam[R:])
+        Ay[E:, E:] = -Cm
+        By = np.zeros((E + n, self.n_input))
+        By[E:] = Bm
+        self._Ay, self._By, self._Cm = Ay, By, Cm
+        mu, V = sla.eig(Ay)
+        self.dense = True
+        cond = np.inf
+        if np.all(np.isfinite(mu)):
+            with np.errstate(all="ignore"):
+                cond = np.linalg.cond(V)
+        if cond < COND_LIMIT:
+            self._setup_diagonal(mu, V, E, R)
+        else:
+            self._setup_dense(damping, stiffness, input_matrix, M)
+        self.condition = cond
+
+    # ------------------------------------------------------------------ setup
+    def _setup_diagonal(self, mu: np.ndarray, V: np.ndarray, E: int, R: int) -> None:
+        self.dense = False
+        n, h = self.n, self.dt
+        Vinv = np.linalg.inv(V)
+        tol = 1e-12 * max(1.0, float(np.max(np.abs(mu))))
+        pos = mu.imag > tol
+        real = np.abs(mu.imag) <= tol
+        if 2 * int(pos.sum()) + int(real.sum()) != mu.size:
+            raise ValueError("internal: complex modes are not in conjugate pairs")
+        keep = pos | real
+        weight = np.where(pos[keep], 2.0, 1.0)
+        mu_k = np.where(real[keep], mu[keep].real, mu[keep])
+        V_k = V[:, keep]
+        Vi_k = Vinv[keep, :]
+        # for real eigenvalues make eigenvector/row real (they are, up to a phase)
+        G = Vi_k @ self._By  # (m, L)
+        z = mu_k * h
+        p1, p2, p3 = phi_functions(z)
+        self.a = np.exp(z)
+        self.P0 = (G * (h * (p1 - p2))[:, None]).T  # (L, m): g_k = u_k @ P0 + u_{k+1} @ P1
+        self.P1 = (G * (h * p2)[:, None]).T
+        self.mu = mu_k
+        self.Vi = Vi_k
+        # maps from kept modes to eta_e, eta_dot, eta_ddot (complex, weighted)
+        Wv = V_k * weight[None, :]
+        T_eta = np.zeros((n, Wv.shape[1]), dtype=complex)
+        T_eta[R:] = Wv[:E]
+        T_vel = Wv[E:]
+        T_acc = self._Ay[E:] @ Wv
+        self._maps = (T_eta, T_vel, T_acc)
+        # rigid positions: d eta_r = W_r [h p1 xi_k + h^2 ((p2-p3) G u_k + p3 G u_{k+1})]
+        self.W_r = Wv[E:E + R]  # (R, m)
+        self.r_xi = h * p1
+        self.H0 = (G * (h * h * (p2 - p3))[:, None]).T
+        self.H1 = (G * (h * h * p3)[:, None]).T
+        self.n_state = Wv.shape[1]
+
+    def _setup_dense(self, damping, stiffness, input_matrix, M) -> None:
+        """Exact discrete matrices of the full state [eta; eta_dot] by one expm (van Loan)."""
+        n, h, L = self.n, self.dt, self.n_input
+        A = np.zeros((2 * n, 2 * n))
+        A[:n, n:] = np.eye(n)
+        A[n:, :n] = -np.diag(self.lam)
+        A[n:, n:] = -self._Cm
+        Bz = np.zeros((2 * n, L))
+        Bz[n:] = self.Bm
+        # d/dt [z; u; du] with u = u_k + du * s: augmented (2n + 2L) matrix
+        aug = np.zeros((2 * n + 2 * L, 2 * n + 2 * L))
+        aug[: 2 * n, : 2 * n] = A * h
+        aug[: 2 * n, 2 * n: 2 * n + L] = Bz * h
+        aug[2 * n: 2 * n + L, 2 * n + L:] = np.eye(L)
+        E = sla.expm(aug)
+        F = E[: 2 * n, : 2 * n]
+        G1 = E[: 2 * n, 2 * n: 2 * n + L]  # response to constant u_k
+        G2 = E[: 2 * n, 2 * n + L:]  # response to ramp (u_{k+1} - u_k) * s/h
+        self.F = F
+        self.D0 = G1 - G2
+        self.D1 = G2
+        Z = np.zeros((n, 2 * n))
+        T_eta = np.hstack([np.eye(n), np.zeros((n, n))])
+        T_vel = np.hstack([np.zeros((n, n)), np.eye(n)])
+        T_acc = A[n:]
+        self._maps = (T_eta.astype(complex), T_vel.astype(complex), T_acc.astype(complex))
+        del Z
+        self.n_state = 2 * n
+
+    # -------------------------------------------------------------- interface
+    def initial_state(self, x0: np.ndarray | None, v0: np.ndarray | None, M: np.ndarray) -> tuple:
+        """Internal state for initial coupled displacement ``x0`` and velocity ``v0``."""
+        n, R = self.n, self.n_rigid
+        eta = np.zeros(n) if x0 is None else self.Phi.T @ (M @ x0)
+        etad = np.zeros(n) if v0 is None else self.Phi.T @ (M @ v0)
+        if self.dense:
+            return np.concatenate([eta, etad]).astype(complex), np.zeros(0)
+        y0 = np.concatenate([eta[R:], etad])
+        return self.Vi @ y0, eta[:R].copy()
+
+    def advance(self, xi_prev: np.ndarray, r_prev: np.ndarray, u_prev: np.ndarray, u: np.ndarray):
+        """States at the samples ``u`` (m, L) following a sample with state ``xi_prev``.
+
+        Returns ``(xi (m, n_state), rigid (m, R))``.
+        """
+        U = np.vstack([u_prev[None, :], u])
+        if self.dense:
+            out = np.empty((u.shape[0], self.n_state))
+            z = xi_prev.real.copy()
+            f0 = U[:-1] @ self.D0.T + U[1:] @ self.D1.T
+            for k in range(u.shape[0]):
+                z = self.F @ z + f0[k]
+                out[k] = z
+            return out.astype(complex), np.zeros((u.shape[0], 0))
+        g = _cmatmul(U[:-1], self.P0) + _cmatmul(U[1:], self.P1)
+        xi = linear_scan(self.a, g, xi_prev)
+        R = self.n_rigid
+        if R:
+            h_int = xi[:-1] * self.r_xi[None, :] + _cmatmul(U[:-1], self.H0) + _cmatmul(U[1:], self.H1)
+            d_r = (h_int @ self.W_r.T).real
+            rigid = r_prev[None, :] + np.cumsum(d_r, axis=0)
+        else:
+            rigid = np.zeros((u.shape[0], 0))
+        return xi[1:], rigid
+
+    def output_maps(self):
+        """Complex maps (T_eta, T_vel, T_acc) from kept modes to η, η̇, η̈ (before Re, without input/rigid terms)."""
+        return self._maps
+
+
+def _cmatmul(u: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Real (N, L) times complex (L, m) with real BLAS calls."""
+    return (u @ P.real) + 1j * (u @ P.imag)

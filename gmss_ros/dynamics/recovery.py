@@ -1,0 +1,236 @@
+"""Streaming integration and data recovery of the coupled response (Eqs. 10, 11, 28, 30, 33).
+
+Recovery equations, for spacecraft k with LV interface rows Φ_iℓ:
+
+* interface modal motion ``q_i = Φ_iℓ Q_ℓ`` (Eq. 10);
+* physical motion at an output DOF a ``u_a = φ_ai q_i + φ_as q_s``; its second
+  derivative is the absolute acceleration of Eq. 30;
+* interface force on the spacecraft (Eq. 11, ``m_ii`` already including the
+  residual mass): ``F_I = m_ii q̈_i + c_ii q̇_i + k_ii q_i + m_is q̈_s``;
+* relative displacement ``d_a/b = u_a - u_b`` (Eq. 28);
+* member loads ``F = C_ba u_a`` (Eq. 33, modal-displacement method).
+
+Every quantity is a linear map of the coupled coordinates and their derivatives,
+evaluated lazily from the integrator's modal states, so asking for 3 output DOFs costs
+3 columns, not the full state.
+"""
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+
+from . import _checks as ck
+
+
+class TransientResult:
+    """Coupled response at the samples ``time`` (one block or a whole record).
+
+    Attributes
+    ----------
+    time : (n_steps,) ndarray
+        Sample times, s.
+    modal_force : (n_steps, L) ndarray
+        The input F_ℓ, N.
+    """
+
+    def __init__(self, system, solver, xi: np.ndarray, rigid: np.ndarray, u: np.ndarray, time: np.ndarray) -> None:
+        self.system = system
+        self._solver = solver
+        self._xi = xi
+        self._rigid = rigid
+        self.modal_force = u
+        self.time = time
+
+    def __len__(self) -> int:
+        return self.time.shape[0]
+
+    # ---------------------------------------------------------- generic map
+    def linear(self, terms: Sequence[tuple[np.ndarray, int]]) -> np.ndarray:
+        """Σ_d Q_d x^(d): a sum of linear maps ``Q_d`` (p, n) of coupled coordinate derivatives.
+
+        Parameters
+        ----------
+        terms : sequence of (Q, deriv)
+            ``Q`` (p, n) acting on the coupled coordinates, ``deriv`` in {0, 1, 2}.
+
+        Returns
+        -------
+        (n_steps, p) ndarray
+        """
+        sol = self._solver
+        T_eta, T_vel, T_acc = sol.output_maps()
+        maps = (T_eta, T_vel, T_acc)
+        p = terms[0][0].shape[0]
+        T = np.zeros((p, T_eta.shape[1]), dtype=complex)
+        out = np.zeros((len(self), p))
+        for Q, d in terms:
+            QP = Q @ sol.Phi  # on eta coordinates
+            T += QP @ maps[d]
+            if d == 0 and self._rigid.shape[1]:
+                out += self._rigid @ QP[:, : sol.n_rigid].T
+            if d == 2:
+                out += self.modal_force @ (QP @ sol.Bm).T
+        out += self._xi.real @ T.real.T - self._xi.imag @ T.imag.T
+        return out
+
+    def coupled(self, deriv: int = 0) -> np.ndarray:
+        """Coupled coordinates x = [Q_ℓ; q_s ...] or their derivatives, (n_steps, n)."""
+        return self.linear([(np.eye(self.system.n_dof), _deriv(deriv))])
+
+    def lv_modal(self, deriv: int = 0) -> np.ndarray:
+        """LV modal coordinates Q_ℓ (or derivatives), (n_steps, L)."""
+        L = self.system.lv.n_modes
+        return self.linear([(np.eye(self.system.n_dof)[:L], _deriv(deriv))])
+
+    # -------------------------------------------------------- spacecraft maps
+    def _sc(self, k: int):
+        scs = self.system.spacecraft
+        if not isinstance(k, (int, np.integer)) or not 0 <= k < len(scs):
+            raise ValueError(f"k: spacecraft index must be 0..{len(scs) - 1}, got {k!r}")
+        return scs[k], self.system.sc_slices[k], self.system.lv.phi_interface[self.system.interface_rows[k]]
+
+    def _map_qi(self, k: int, left: np.ndarray | None = None) -> np.ndarray:
+        """Map coupled x -> left @ q_i (Eq. 10)."""
+        sc, _, phi = self._sc(k)
+        Q = np.zeros((phi.shape[0], self.system.n_dof))
+        Q[:, : self.system.lv.n_modes] = phi
+        return Q if left is None else left @ Q
+
+    def _map_qs(self, k: int, left: np.ndarray | None = None) -> np.ndarray:
+        sc, sl, _ = self._sc(k)
+        Q = np.zeros((sc.n_modes, self.system.n_dof))
+        Q[:, sl] = np.eye(sc.n_modes)
+        return Q if left is None else left @ Q
+
+    def _map_physical(self, k: int, rows: np.ndarray | None = None) -> np.ndarray:
+        sc, _, _ = self._sc(k)
+        phi_ai = sc.phi_ai if rows is None else sc.phi_ai[rows]
+        phi_as = sc.phi_as if rows is None else sc.phi_as[rows]
+        return self._map_qi(k, phi_ai) + self._map_qs(k, phi_as)
+
+    def q_i(self, k: int = 0, deriv: int = 0) -> np.ndarray:
+        """Interface modal coordinates q_i = Φ_iℓ Q_ℓ of spacecraft k (Eq. 10), (n_steps, Ī)."""
+        return self.linear([(self._map_qi(k), _deriv(deriv))])
+
+    def sc_modal(self, k: int = 0, deriv: int = 0) -> np.ndarray:
+        """Fixed-interface modal coordinates q_s of spacecraft k, (n_steps, S)."""
+        return self.linear([(self._map_qs(k), _deriv(deriv))])
+
+    def sc_displacement(self, k: int = 0, deriv: int = 0, dofs: Any = None) -> np.ndarray:
+        """Physical motion u_a = φ_ai q_i + φ_as q_s at the output DOFs (m; deriv 1: m/s; 2: m/s²)."""
+        rows = None if dofs is None else ck.index_array(dofs, "dofs", self._sc(k)[0].n_out)
+        return self.linear([(self._map_physical(k, rows), _deriv(deriv))])
+
+    def sc_acceleration(self, k: int = 0, dofs: Any = None) -> np.ndarray:
+        """Absolute acceleration at the output DOFs of spacecraft k (Eq. 30), m/s², (n_steps, n_out)."""
+        return self.sc_displacement(k, 2, dofs)
+
+    def interface_force(self, k: int = 0) -> np.ndarray:
+        """Force from the LV on spacecraft k at its interface DOFs (Eq. 11), N, (n_steps, Ī)."""
+        sc, _, _ = self._sc(k)
+        return self.linear([
+            (self._map_qi(k, sc.k_ii), 0),
+            (self._map_qi(k, sc.c_ii), 1),
+            (self._map_qi(k, sc.m_ii) + self._map_qs(k, sc.m_is), 2),
+        ])
+
+    def relative_displacement(self, k: int, a: Any, b: Any) -> np.ndarray:
+        """d_a/b = u_a - u_b between output DOFs (Eq. 28), m.
+
+        ``a`` and ``b`` are DOF indices (scalars or equal-length sequences); the
+        result is (n_steps,) for scalars, else (n_steps, n_pairs).
+        """
+        sc = self._sc(k)[0]
+        scalar = np.ndim(a) == 0 and np.ndim(b) == 0
+        ia = ck.index_array(np.atleast_1d(a), "a", sc.n_out) if np.ndim(a) == 0 else np.asarray(a, dtype=np.intp)
+        ib = ck.index_array(np.atleast_1d(b), "b", sc.n_out) if np.ndim(b) == 0 else np.asarray(b, dtype=np.intp)
+        if ia.shape != ib.shape:
+            raise ValueError(f"a, b: need the same number of DOFs, got {ia.size} and {ib.size}")
+        for name, idx in (("a", ia), ("b", ib)):
+            if np.any((idx < 0) | (idx >= sc.n_out)):
+                raise ValueError(f"{name}: DOF index out of range 0..{sc.n_out - 1}")
+        Q = self._map_physical(k, ia) - self._map_physical(k, ib)
+        out = self.linear([(Q, 0)])
+        return out[:, 0] if scalar else out
+
+    def member_loads(self, k: int = 0, C_ba: Any = None) -> np.ndarray:
+        """Member loads F = C_ba u_a (Eq. 33), N, (n_steps, n_members).
+
+        ``C_ba`` (n_members, n_out) defaults to the spacecraft's ``member_coefficients``.
+        """
+        sc = self._sc(k)[0]
+        if C_ba is None:
+            if sc.member_coefficients is None:
+                raise ValueError(f"C_ba: spacecraft {sc.name!r} has no member_coefficients; pass C_ba")
+            C = sc.member_coefficients
+        else:
+            C = ck.as_float_array(C_ba, "C_ba", ndim=2)
+            if C.shape[1] != sc.n_out:
+                raise ValueError(f"C_ba: expected {sc.n_out} columns (output DOFs), got {C.shape[1]}")
+        return self.linear([(C @ self._map_physical(k), 0)])
+
+
+def _deriv(d: int) -> int:
+    if d not in (0, 1, 2):
+        raise ValueError(f"deriv: must be 0, 1 or 2, got {d!r}")
+    return d
+
+
+class StreamingIntegrator:
+    """Feeds force blocks of any size through the exact recursion, keeping state.
+
+    Created by :meth:`CoupledSystem.integrator`.  The first sample ever fed is the
+    initial instant t0 (initial conditions x0, v0); every later sample is one ``dt``
+    further.  :meth:`reset` starts again from the initial conditions.
+    """
+
+    def __init__(self, system, solver, x0, v0, t0: float) -> None:
+        self.system = system
+        self.solver = solver
+        self.dt = solver.dt
+        self._x0, self._v0, self._t0 = x0, v0, float(t0)
+        self.reset()
+
+    def reset(self, t0: float | None = None) -> None:
+        """Forget the state: the next sample is the initial instant again."""
+        if t0 is not None:
+            self._t0 = float(t0)
+        self._xi0, self._r0 = self.solver.initial_state(self._x0, self._v0, self.system.mass)
+        self._xi = None
+        self._r = None
+        self._u = None
+        self.n_samples = 0
+
+    def step(self, modal_force: Any) -> TransientResult:
+        """Integrate one block of LV modal forces (m, L); return the result at those m samples."""
+        L = self.system.lv.n_modes
+        u = np.asarray(modal_force, dtype=float)
+        if u.ndim == 1 and u.shape[0] == L:
+            u = u[None, :]
+        if u.ndim != 2 or u.shape[1] != L:
+            raise ValueError(f"modal_force: expected shape (n_steps, {L}) (one column per LV mode), got {u.shape}")
+        if not np.all(np.isfinite(u)):
+            bad = np.argwhere(~np.isfinite(u))[0]
+            raise ValueError(f"modal_force: contains NaN or Inf (first at sample {bad[0]}, mode {bad[1]})")
+        m = u.shape[0]
+        if m == 0:
+            return TransientResult(self.system, self.solver, np.zeros((0, self.solver.n_state), complex),
+                                   np.zeros((0, self._r0.size)), u, np.zeros(0))
+        first = self._u is None
+        if first:
+            xi_first = self._xi0[None, :]
+            r_first = self._r0[None, :]
+            if m > 1:
+                xi_rest, r_rest = self.solver.advance(self._xi0, self._r0, u[0], u[1:])
+                xi = np.vstack([xi_first, xi_rest])
+                r = np.vstack([r_first, r_rest])
+            else:
+                xi, r = xi_first, r_first
+        else:
+            xi, r = self.solver.advance(self._xi, self._r, self._u, u)
+        self._xi, self._r, self._u = xi[-1].copy(), r[-1].copy(), u[-1].copy()
+        k0 = self.n_samples
+        self.n_samples += m
+        time = self._t0 + self.dt * np.arange(k0, k0 + m)
+        return TransientResult(self.system, self.solver, xi, r, u, time)

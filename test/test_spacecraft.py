@@ -281,9 +281,11 @@ def test_bad_stiffness_matrices(lv, sc_model):
     K2[:n, :n] = K
     with pytest.raises(ValueError, match="stiffness"):
         Spacecraft.from_physical(M2, K2, itf)
-    # ... or a mechanism: interface reduced to a single node's translations (the truss can pivot about it)
+    # ... or a mechanism: interface reduced to a single node's translations (the truss can pivot about it);
+    # the other two former interface nodes carry mass so that only the stiffness is deficient
+    heavy = fm.sc_truss(lv, interface_mass=450.0)
     with pytest.raises(ValueError, match="stiffness"):
-        Spacecraft.from_physical(M, K, itf[3:6])
+        Spacecraft.from_physical(heavy.M, heavy.K, heavy.info["interface"][3:6])
 
 
 def test_bad_interface_indices(sc_model):

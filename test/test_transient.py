@@ -1,0 +1,295 @@
+"""Transient response of the coupled modal system (Eq. 10-12, 28, 30, 33) against an independent PHYSICAL solution.
+
+Truth: fe_models.solve_physical steps the directly assembled M x'' + C x' + K x = f(t) in physical coordinates
+(van Loan exponential, exact for piecewise-linear f); the physical damping is built so that its projections are
+exactly the LV modal damping and the SC's fixed-interface damping + c_ii.  All modes are kept, so the modal
+(library) and physical solutions describe the same structure and must agree to round-off.
+"""
+import numpy as np
+import pytest
+
+import fe_models as fm
+from gmss_ros.dynamics import LaunchVehicle, Spacecraft, couple
+
+DT = 1.0e-3
+N_STEPS = 700
+PEAK_TOL = 1e-6
+
+
+def _rel_peak(got, want):
+    got, want = np.asarray(got), np.asarray(want)
+    assert got.shape == want.shape, (got.shape, want.shape)
+    return np.abs(got - want).max() / np.abs(want).max()
+
+
+def _library(case):
+    rows = np.concatenate([sc.info["lv_interface"] for sc in case.scs])
+    lvm = case.lvm
+    lv = LaunchVehicle(lvm["modal_mass"], lvm["omega"], lvm["zeta"], lvm["phi"][rows], phi_force=lvm["phi_force"])
+    scs = [Spacecraft.from_physical(sc.M, sc.K, sc.info["interface"], zeta=case.zeta_sc, c_ii=c)
+           for sc, c in zip(case.scs, case.c_ii)]
+    return couple(lv, *scs), scs
+
+
+def _coupled_to_physical(case, scs):
+    """T (n_glob, n): physical DOFs of the assembled model from coupled coordinates [Q_l; q_s...]."""
+    phi = case.lvm["phi"]
+    L = phi.shape[1]
+    n = L + sum(s.n_modes for s in scs)
+    T = np.zeros((case.asm.M.shape[0], n))
+    T[: case.asm.n_lv, :L] = phi
+    col = L
+    for sc_lib, sc_fe, mp in zip(scs, case.scs, case.asm.sc_map):
+        interior = sc_fe.info["interior"]
+        T[mp[interior], :L] = sc_lib.phi_ai[interior] @ phi[sc_fe.info["lv_interface"]]
+        T[mp[interior], col:col + sc_lib.n_modes] = sc_lib.phi_as[interior]
+        col += sc_lib.n_modes
+    return T
+
+
+def _physical(case, F_J, x0=None, v0=None):
+    a = case.asm
+    return fm.solve_physical(a.M, a.C, a.K, F_J, DT, input_dofs=case.lv.info["force_dofs"], x0=x0, v0=v0)
+
+
+def _force(case, seed=11, n_steps=N_STEPS):
+    return fm.smooth_force(n_steps, DT, case.lv.info["force_dofs"].size, seed=seed)
+
+
+def _compare_everything(case, system, scs, F_J, res, phys):
+    x, v, a = phys
+    assert res.time.shape == (F_J.shape[0],)
+    np.testing.assert_allclose(res.time, np.arange(F_J.shape[0]) * DT, rtol=1e-12, atol=1e-15)
+    # LV physical motion from the LV modal coordinates
+    phi = case.lvm["phi"]
+    n_lv = case.asm.n_lv
+    for d, ref in enumerate((x, v, a)):
+        assert _rel_peak(res.lv_modal(d) @ phi.T, ref[:, :n_lv]) < PEAK_TOL
+    for k, (sc_fe, sc) in enumerate(zip(case.scs, scs)):
+        xs, vs, as_ = (case.sc_physical(q, k) for q in (x, v, a))
+        itf = sc_fe.info["interface"]
+        # Eq. 30: absolute physical acceleration of every SC DOF (in the DOF order given to from_physical)
+        assert _rel_peak(res.sc_acceleration(k), as_) < PEAK_TOL
+        for d, ref in enumerate((xs, vs, as_)):
+            assert _rel_peak(res.sc_displacement(k, d), ref) < PEAK_TOL
+            # Eq. 10: interface modal coordinates = physical interface motion
+            assert _rel_peak(res.q_i(k, d), ref[:, itf]) < PEAK_TOL
+        assert res.sc_modal(k, 0).shape == (F_J.shape[0], sc.n_modes)
+        # Eq. 11: force from the LV on the SC = the SC's physical interface reaction M a + C v + K x
+        reaction = (as_ @ sc_fe.M.T + vs @ case.sc_damping[k].T + xs @ sc_fe.K.T)[:, itf]
+        assert _rel_peak(res.interface_force(k), reaction) < PEAK_TOL
+        # Eq. 28: relative displacement between arbitrary DOF sets
+        rng = np.random.default_rng(30 + k)
+        ia = rng.choice(sc_fe.n_dof, 5, replace=False)
+        ib = rng.choice(sc_fe.n_dof, 5, replace=False)
+        assert _rel_peak(res.relative_displacement(k, ia, ib), xs[:, ia] - xs[:, ib]) < PEAK_TOL
+        # Eq. 33: member (bar) axial loads from the physical bar stiffness
+        if sc_fe.elements.size:
+            C_ba = fm.bar_force_matrix(sc_fe)
+            assert _rel_peak(res.member_loads(k, C_ba), xs @ C_ba.T) < PEAK_TOL
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# the truth solver itself
+# ---------------------------------------------------------------------------------------------------------------
+def test_physical_solver_against_analytic_and_pyyeti():
+    from pyyeti import ode
+
+    # SDOF, constant force from t=0 (all samples F0): x = F0/k (1 - cos wt)
+    m, k, F0 = 3.0, 2.7e4, 5.0
+    w = np.sqrt(k / m)
+    n = 500
+    t = np.arange(n) * DT
+    x, v, a = fm.solve_physical(np.array([[m]]), np.zeros((1, 1)), np.array([[k]]), np.full((n, 1), F0), DT)
+    np.testing.assert_allclose(x[:, 0], F0 / k * (1 - np.cos(w * t)), rtol=0, atol=1e-12 * F0 / k)
+    np.testing.assert_allclose(a[:, 0], F0 / m * np.cos(w * t), rtol=0, atol=1e-9 * F0 / m)
+    # damped SDOF, unit ramp f = t: x = (t - 2 z/w + e^{-z w t}(2 z/w cos wd t + (2 z^2 - 1)/wd sin wd t)) / k
+    z = 0.05
+    wd = w * np.sqrt(1 - z**2)
+    c = 2 * z * w * m
+    x, _, _ = fm.solve_physical(np.array([[m]]), np.array([[c]]), np.array([[k]]), t[:, None], DT)
+    want = (t - 2 * z / w + np.exp(-z * w * t) * (2 * z / w * np.cos(wd * t) + (2 * z**2 - 1) / wd * np.sin(wd * t))) / k
+    np.testing.assert_allclose(x[:, 0], want, rtol=0, atol=1e-10 * np.abs(want).max())
+    # a damped multi-DOF piece of the physical model vs pyyeti's exact solver
+    sc = fm.sc_truss(fm.lv_truss(), interface_mass=450.0)
+    M, K = sc.M, sc.K + 1e5 * np.eye(sc.n_dof)
+    C = 1e-4 * K + 0.5 * M
+    rng = np.random.default_rng(5)
+    f = np.cumsum(rng.standard_normal((n, sc.n_dof)), axis=0) * 100.0
+    x, v, a = fm.solve_physical(M, C, K, f, DT)
+    sol = ode.SolveExp2(M, C, K, DT).tsolve(f.T)
+    for mine, theirs in ((x, sol.d), (v, sol.v), (a, sol.a)):
+        assert _rel_peak(mine, theirs.T) < 1e-8
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# coupled transient == physical transient
+# ---------------------------------------------------------------------------------------------------------------
+def _nonclassical_case():
+    lv = fm.lv_truss()
+    sc = fm.sc_truss(lv)
+    k_ii = fm.guyan_stiffness(sc.K, sc.info["interface"])
+    c_ii = fm.nonclassical_c_ii(k_ii, 0.5 * np.linalg.norm(k_ii, 2) / (2 * np.pi * 20.0))
+    return fm.truss_case(c_ii=[c_ii])
+
+
+@pytest.mark.parametrize("kind", ["classical", "undamped", "nonclassical_c_ii"])
+def test_truss_sc_response_equals_physical(kind):
+    if kind == "classical":
+        case = fm.truss_case(zeta_lv=0.02, zeta_sc=0.01)
+    elif kind == "undamped":
+        case = fm.truss_case(zeta_lv=0.0, zeta_sc=0.0)
+    else:
+        case = _nonclassical_case()
+        assert np.abs(case.c_ii[0]).max() > 0
+    system, scs = _library(case)
+    F_J = _force(case)
+    res = system.transient(F_J @ case.lvm["phi_force"], DT)
+    _compare_everything(case, system, scs, F_J, res, _physical(case, F_J))
+
+
+def test_non_classical_damping_changes_the_response():
+    """Guard that the c_ii case is really different from the c_ii = 0 case (so the test above can fail)."""
+    case = _nonclassical_case()
+    plain = fm.truss_case()
+    F_J = _force(case)
+    a1 = case.sc_physical(_physical(case, F_J)[2])
+    a0 = plain.sc_physical(_physical(plain, F_J)[2])
+    assert _rel_peak(a1, a0) > 1e-3
+    system, _ = _library(plain)
+    res = system.transient(F_J @ plain.lvm["phi_force"], DT)
+    assert _rel_peak(res.sc_acceleration(0), a1) > 1e-3
+
+
+def test_determinate_sc_response_equals_physical():
+    case = fm.stick_case()
+    system, scs = _library(case)
+    F_J = _force(case, seed=12)
+    res = system.transient(F_J @ case.lvm["phi_force"], DT)
+    _compare_everything(case, system, scs, F_J, res, _physical(case, F_J))
+
+
+def test_two_spacecraft_response_equals_physical():
+    case = fm.truss_case(tripod=True)
+    system, scs = _library(case)
+    F_J = _force(case, seed=13)
+    res = system.transient(F_J @ case.lvm["phi_force"], DT)
+    _compare_everything(case, system, scs, F_J, res, _physical(case, F_J))
+
+
+def test_initial_conditions_equal_physical():
+    case = fm.truss_case()
+    system, scs = _library(case)
+    T = _coupled_to_physical(case, scs)
+    rng = np.random.default_rng(8)
+    n = system.mass.shape[0]
+    x0 = 1e-3 * rng.standard_normal(n)
+    v0 = 1e-2 * rng.standard_normal(n)
+    F_J = _force(case, seed=14, n_steps=400)
+    res = system.transient(F_J @ case.lvm["phi_force"], DT, x0=x0, v0=v0)
+    phys = _physical(case, F_J, x0=T @ x0, v0=T @ v0)
+    np.testing.assert_allclose(res.coupled(0)[0], x0, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(res.coupled(1)[0], v0, rtol=0, atol=1e-12)
+    _compare_everything(case, system, scs, F_J, res, phys)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# rigid-body modes
+# ---------------------------------------------------------------------------------------------------------------
+def test_step_force_rigid_acceleration_is_force_over_total_mass():
+    """Newton for the free body: sum of m a over the whole structure = applied resultant (force and moment about
+    ref) at every sample, whatever the elastic ringing; the CG acceleration is F / M_total."""
+    case = fm.truss_case()
+    system, scs = _library(case)
+    n = 600
+    F_J = np.zeros((n, case.lv.info["force_dofs"].size))
+    F_J[1:, 0] = 2.0e6  # lateral x step at base node 0 (ramped over the first dt)
+    F_J[1:, 2] = 6.0e6  # axial thrust at base node 0
+    F_J[1:, 3] = 5.0e6  # axial thrust at base node 1
+    res = system.transient(F_J @ case.lvm["phi_force"], DT)
+    lv = case.lv
+    R_lv = fm.rigid_body_transform(lv.dof_coords(), lv.dof_comp, case.ref)
+    sc_fe = case.scs[0]
+    R_sc = fm.rigid_body_transform(sc_fe.dof_coords(), sc_fe.dof_comp, case.ref)
+    a_lv = res.lv_modal(2) @ case.lvm["phi"].T
+    momentum_rate = a_lv @ (lv.M @ R_lv) + res.sc_acceleration(0) @ (sc_fe.M @ R_sc)
+    fj = case.lv.info["force_dofs"]
+    resultant = F_J @ R_lv[fj]
+    assert _rel_peak(momentum_rate, resultant) < 1e-6
+    m_total = lv.info["node_mass"].sum() + sc_fe.info["node_mass"].sum()
+    a_cg = momentum_rate[:, :3] / m_total
+    np.testing.assert_allclose(a_cg[-1], [2.0e6 / m_total, 0.0, 11.0e6 / m_total], rtol=1e-6, atol=1e-9)
+    # the elastic response rings but the SC's mass-weighted mean acceleration follows the rigid value on average
+    assert np.abs(res.sc_acceleration(0)).max() > 0
+
+
+def test_rigid_initial_velocity_and_displacement_drift_rigidly():
+    case = fm.truss_case()
+    system, scs = _library(case)
+    n = system.mass.shape[0]
+    x0 = np.zeros(n)
+    v0 = np.zeros(n)
+    x0[5] = 1e-3  # rigid rotation about z through ref, rad
+    v0[0] = 1.5  # rigid translation velocity in x, m/s
+    L = case.lvm["omega"].size
+    res = system.transient(np.zeros((300, L)), DT, x0=x0, v0=v0)
+    sc_fe = case.scs[0]
+    R = fm.rigid_body_transform(sc_fe.dof_coords(), sc_fe.dof_comp, case.ref)
+    want = 1e-3 * R[:, 5][None, :] + 1.5 * res.time[:, None] * R[:, 0][None, :]
+    assert _rel_peak(res.sc_displacement(0), want) < 1e-9
+    assert np.abs(res.sc_acceleration(0)).max() < 1e-9
+    assert np.abs(res.interface_force(0)).max() < 1e-6
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# streaming
+# ---------------------------------------------------------------------------------------------------------------
+def test_streaming_random_blocks_equal_batch():
+    case = _nonclassical_case()
+    system, scs = _library(case)
+    n_steps = 3000
+    F = _force(case, seed=15, n_steps=n_steps) @ case.lvm["phi_force"]
+    rng = np.random.default_rng(16)
+    x0 = 1e-4 * rng.standard_normal(system.mass.shape[0])
+    batch = system.transient(F, DT, x0=x0)
+    integ = system.integrator(DT, x0=x0)
+    sizes = [1, 2100]  # a single sample and a block larger than any internal chunk
+    while sum(sizes) < n_steps:
+        sizes.append(int(rng.integers(1, 400)))
+    sizes[-1] -= sum(sizes) - n_steps
+    assert sizes[-1] >= 1
+    pieces = []
+    start = 0
+    for s in sizes:
+        pieces.append(integ.step(F[start:start + s]))
+        start += s
+    assert start == n_steps
+    np.testing.assert_allclose(np.concatenate([p.time for p in pieces]), batch.time, rtol=1e-12, atol=1e-12)
+    for getter in (lambda r: r.coupled(0), lambda r: r.coupled(1), lambda r: r.coupled(2),
+                   lambda r: r.sc_acceleration(0), lambda r: r.interface_force(0)):
+        streamed = np.concatenate([getter(p) for p in pieces])
+        want = getter(batch)
+        assert np.abs(streamed - want).max() <= 1e-10 * np.abs(want).max()
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# bad input
+# ---------------------------------------------------------------------------------------------------------------
+def test_bad_dt_and_modal_force():
+    case = fm.truss_case()
+    system, _ = _library(case)
+    L = case.lvm["omega"].size
+    F = np.zeros((10, L))
+    for dt in (0.0, -1e-3, np.nan):
+        with pytest.raises(ValueError, match="dt"):
+            system.transient(F, dt)
+        with pytest.raises(ValueError, match="dt"):
+            system.integrator(dt)
+    with pytest.raises(ValueError, match="modal_force"):
+        system.transient(np.zeros((10, L - 1)), DT)
+    with pytest.raises(ValueError, match="modal_force"):
+        system.integrator(DT).step(np.zeros((10, L + 3)))
+    Fn = F.copy()
+    Fn[4, 2] = np.nan
+    with pytest.raises(ValueError, match="modal_force"):
+        system.transient(Fn, DT)

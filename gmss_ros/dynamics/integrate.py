@@ -40,6 +40,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from . import _checks as ck
+from ._kernels import linear_scan, scan_store  # noqa: F401 (linear_scan re-exported)
 
 #: Condition number of the complex mode matrix above which the dense fallback is used.
 COND_LIMIT = 1e8
@@ -69,50 +70,6 @@ def phi_functions(z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     q2 = (ez - 1.0 - zl) / zl**2
     q3 = (ez - 1.0 - zl - 0.5 * zl**2) / zl**3
     return np.where(small, p1, q1), np.where(small, p2, q2), np.where(small, p3, q3)
-
-
-def linear_scan(a: np.ndarray, g: np.ndarray, x0: np.ndarray, block: int | None = None) -> np.ndarray:
-    """Solve x_{k+1} = a ∘ x_k + g_k for all k at once.
-
-    Parameters
-    ----------
-    a : (m,) complex
-        Per-mode multipliers.
-    g : (N - 1, m) complex
-        Increments.
-    x0 : (m,) complex
-        Initial state.
-
-    Returns
-    -------
-    x : (N, m) complex
-        ``x[0] = x0``.
-    """
-    n_inc, m = g.shape
-    out = np.empty((n_inc + 1, m), dtype=complex)
-    out[0] = x0
-    if n_inc == 0:
-        return out
-    B = block or max(8, int(math.sqrt(n_inc)))
-    nb = -(-n_inc // B)
-    pad = nb * B - n_inc
-    G = np.concatenate([g, np.zeros((pad, m), dtype=complex)]) if pad else g
-    G = G.reshape(nb, B, m)
-    loc = np.empty_like(G)
-    loc[:, 0] = G[:, 0]
-    for j in range(1, B):
-        np.multiply(loc[:, j - 1], a, out=loc[:, j])
-        loc[:, j] += G[:, j]
-    powers = a[None, :] ** np.arange(1, B + 1)[:, None]  # a^(j+1), (B, m)
-    starts = np.empty((nb, m), dtype=complex)
-    s = np.asarray(x0, dtype=complex)
-    aB = powers[-1]
-    for b in range(nb):
-        starts[b] = s
-        s = aB * s + loc[b, -1]
-    full = powers[None, :, :] * starts[:, None, :] + loc
-    out[1:] = full.reshape(nb * B, m)[:n_inc]
-    return out
 
 
 class ModalSolution:
@@ -204,28 +161,30 @@ class ModalSolution:
         mu_k = np.where(real[keep], mu[keep].real, mu[keep])
         V_k = V[:, keep]
         Vi_k = Vinv[keep, :]
-        # for real eigenvalues make eigenvector/row real (they are, up to a phase)
-        G = Vi_k @ self._By  # (m, L)
+        G = Vi_k @ self._By  # (m, L): xi' = mu xi + G u
+        m = G.shape[0]
         z = mu_k * h
         p1, p2, p3 = phi_functions(z)
         self.a = np.exp(z)
-        self.P0 = (G * (h * (p1 - p2))[:, None]).T  # (L, m): g_k = u_k @ P0 + u_{k+1} @ P1
-        self.P1 = (G * (h * p2)[:, None]).T
+        # g_k = c0 * (G u_k) + c1 * (G u_{k+1}): one projection w = G u per sample
+        self.c0 = h * (p1 - p2)
+        self.c1 = h * p2
+        self.Gt = np.ascontiguousarray(np.hstack([G.real.T, G.imag.T]))  # (L, 2m)
         self.mu = mu_k
         self.Vi = Vi_k
-        # maps from kept modes to eta_e, eta_dot, eta_ddot (complex, weighted)
+        # maps from kept modes to eta, eta_dot, eta_ddot (complex, weighted by 2 for pairs)
         Wv = V_k * weight[None, :]
-        T_eta = np.zeros((n, Wv.shape[1]), dtype=complex)
+        T_eta = np.zeros((n, m), dtype=complex)
         T_eta[R:] = Wv[:E]
         T_vel = Wv[E:]
         T_acc = self._Ay[E:] @ Wv
         self._maps = (T_eta, T_vel, T_acc)
-        # rigid positions: d eta_r = W_r [h p1 xi_k + h^2 ((p2-p3) G u_k + p3 G u_{k+1})]
+        # rigid positions: d eta_r = Re W_r [h p1 xi_k + h^2 ((p2 - p3) w_k + p3 w_{k+1})]
         self.W_r = Wv[E:E + R]  # (R, m)
         self.r_xi = h * p1
-        self.H0 = (G * (h * h * (p2 - p3))[:, None]).T
-        self.H1 = (G * (h * h * p3)[:, None]).T
-        self.n_state = Wv.shape[1]
+        self.r0c = h * h * (p2 - p3)
+        self.r1c = h * h * p3
+        self.n_state = m
 
     def _setup_dense(self, damping, stiffness, input_matrix, M) -> None:
         """Exact discrete matrices of the full state [eta; eta_dot] by one expm (van Loan)."""
@@ -248,12 +207,10 @@ class ModalSolution:
         self.F = F
         self.D0 = G1 - G2
         self.D1 = G2
-        Z = np.zeros((n, 2 * n))
         T_eta = np.hstack([np.eye(n), np.zeros((n, n))])
         T_vel = np.hstack([np.zeros((n, n)), np.eye(n)])
         T_acc = A[n:]
         self._maps = (T_eta.astype(complex), T_vel.astype(complex), T_acc.astype(complex))
-        del Z
         self.n_state = 2 * n
 
     # -------------------------------------------------------------- interface
@@ -268,35 +225,64 @@ class ModalSolution:
         return self.Vi @ y0, eta[:R].copy()
 
     def advance(self, xi_prev: np.ndarray, r_prev: np.ndarray, u_prev: np.ndarray, u: np.ndarray):
-        """States at the samples ``u`` (m, L) following a sample with state ``xi_prev``.
+        """States at the samples ``u`` (c, L) following a sample with state ``xi_prev``.
 
-        Returns ``(xi (m, n_state), rigid (m, R))``.
+        Returns ``(X, r_end)``: ``X`` (c, 2 n_state) holds the real and imaginary
+        parts of the modal states side by side; ``r_end`` (R,) the rigid-body
+        positions at the last sample (per-sample rigid positions are rebuilt on
+        demand by :meth:`rigid_positions`).
         """
         U = np.vstack([u_prev[None, :], u])
+        m = self.n_state
+        c = u.shape[0]
+        X = np.empty((c, 2 * m))
         if self.dense:
-            out = np.empty((u.shape[0], self.n_state))
             z = xi_prev.real.copy()
             f0 = U[:-1] @ self.D0.T + U[1:] @ self.D1.T
-            for k in range(u.shape[0]):
+            X[:, m:] = 0.0
+            for k in range(c):
                 z = self.F @ z + f0[k]
-                out[k] = z
-            return out.astype(complex), np.zeros((u.shape[0], 0))
-        g = _cmatmul(U[:-1], self.P0) + _cmatmul(U[1:], self.P1)
-        xi = linear_scan(self.a, g, xi_prev)
-        R = self.n_rigid
-        if R:
-            h_int = xi[:-1] * self.r_xi[None, :] + _cmatmul(U[:-1], self.H0) + _cmatmul(U[1:], self.H1)
-            d_r = (h_int @ self.W_r.T).real
-            rigid = r_prev[None, :] + np.cumsum(d_r, axis=0)
+                X[k, :m] = z
+            return X, r_prev
+        Wr = U @ self.Gt
+        sum_xi = scan_store(self.a, self.c0, self.c1, Wr, xi_prev, X)
+        if self.n_rigid:
+            m_ = self.n_state
+            sw0 = Wr[:-1].sum(axis=0)
+            sw1 = Wr[1:].sum(axis=0)
+            total = self.r_xi * sum_xi + self.r0c * (sw0[:m_] + 1j * sw0[m_:]) + self.r1c * (sw1[:m_] + 1j * sw1[m_:])
+            r_end = r_prev + (self.W_r @ total).real
         else:
-            rigid = np.zeros((u.shape[0], 0))
-        return xi[1:], rigid
+            r_end = r_prev
+        return X, r_end
+
+    def rigid_positions(self, X: np.ndarray, xi_prev: np.ndarray, r_prev: np.ndarray, u_prev: np.ndarray,
+                        u: np.ndarray) -> np.ndarray:
+        """Rigid-body positions (c, R) at the samples of a chunk produced by :meth:`advance`."""
+        c = u.shape[0]
+        R = self.n_rigid
+        if self.dense or R == 0:
+            return np.zeros((c, 0))
+        m = self.n_state
+        U = np.vstack([u_prev[None, :], u])
+        Wr = U @ self.Gt
+        w = Wr[:, :m] + 1j * Wr[:, m:]
+        xi = np.empty((c, m), dtype=complex)
+        xi[0] = xi_prev
+        xi[1:] = X[:-1, :m] + 1j * X[:-1, m:]
+        hint = xi * self.r_xi
+        hint += self.r0c * w[:-1]
+        hint += self.r1c * w[1:]
+        d_r = hint.real @ self.W_r.real.T - hint.imag @ self.W_r.imag.T
+        out = np.cumsum(d_r, axis=0)
+        out += r_prev[None, :]
+        return out
+
+    def state_of(self, X_row: np.ndarray) -> np.ndarray:
+        """Complex modal state from one row of ``X``."""
+        m = self.n_state
+        return X_row[:m] + 1j * X_row[m:]
 
     def output_maps(self):
         """Complex maps (T_eta, T_vel, T_acc) from kept modes to η, η̇, η̈ (before Re, without input/rigid terms)."""
         return self._maps
-
-
-def _cmatmul(u: np.ndarray, P: np.ndarray) -> np.ndarray:
-    """Real (N, L) times complex (L, m) with real BLAS calls."""
-    return (u @ P.real) + 1j * (u @ P.imag)

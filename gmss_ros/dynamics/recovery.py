@@ -34,11 +34,11 @@ class TransientResult:
         The input F_ℓ, N.
     """
 
-    def __init__(self, system, solver, xi: np.ndarray, rigid: np.ndarray, u: np.ndarray, time: np.ndarray) -> None:
+    def __init__(self, system, solver, chunks: list, u: np.ndarray, time: np.ndarray) -> None:
         self.system = system
         self._solver = solver
-        self._xi = xi
-        self._rigid = rigid
+        # chunks: (X (c, 2m) real | imaginary modal states, xi_prev, r_prev, u_prev) per chunk
+        self._chunks = chunks
         self.modal_force = u
         self.time = time
 
@@ -59,19 +59,32 @@ class TransientResult:
         (n_steps, p) ndarray
         """
         sol = self._solver
-        T_eta, T_vel, T_acc = sol.output_maps()
-        maps = (T_eta, T_vel, T_acc)
+        maps = sol.output_maps()
         p = terms[0][0].shape[0]
-        T = np.zeros((p, T_eta.shape[1]), dtype=complex)
-        out = np.zeros((len(self), p))
+        m = maps[0].shape[1]
+        T = np.zeros((p, m), dtype=complex)
+        T_rigid = np.zeros((p, sol.n_rigid))
+        T_input = np.zeros((p, self.system.lv.n_modes))
         for Q, d in terms:
             QP = Q @ sol.Phi  # on eta coordinates
             T += QP @ maps[d]
-            if d == 0 and self._rigid.shape[1]:
-                out += self._rigid @ QP[:, : sol.n_rigid].T
+            if d == 0:
+                T_rigid += QP[:, : sol.n_rigid]
             if d == 2:
-                out += self.modal_force @ (QP @ sol.Bm).T
-        out += self._xi.real @ T.real.T - self._xi.imag @ T.imag.T
+                T_input += QP @ sol.Bm
+        Tstack = np.vstack([T.real.T, -T.imag.T])  # Re(xi T^T) = [xr | xi] @ [Tr^T; -Ti^T]
+        out = np.empty((len(self), p))
+        k = 0
+        need_rigid = (not sol.dense) and sol.n_rigid and np.any(T_rigid)
+        for X, xi_prev, r_prev, u_prev in self._chunks:
+            c = X.shape[0]
+            np.matmul(X, Tstack, out=out[k:k + c])
+            if need_rigid:
+                r = sol.rigid_positions(X, xi_prev, r_prev, u_prev, self.modal_force[k:k + c])
+                out[k:k + c] += r @ T_rigid.T
+            k += c
+        if np.any(T_input):
+            out += self.modal_force @ T_input.T
         return out
 
     def coupled(self, deriv: int = 0) -> np.ndarray:
@@ -177,6 +190,10 @@ def _deriv(d: int) -> int:
     return d
 
 
+#: Samples integrated per internal chunk (keeps the working set in cache).
+CHUNK = 2048
+
+
 class StreamingIntegrator:
     """Feeds force blocks of any size through the exact recursion, keeping state.
 
@@ -214,23 +231,27 @@ class StreamingIntegrator:
             bad = np.argwhere(~np.isfinite(u))[0]
             raise ValueError(f"modal_force: contains NaN or Inf (first at sample {bad[0]}, mode {bad[1]})")
         m = u.shape[0]
+        sol = self.solver
         if m == 0:
-            return TransientResult(self.system, self.solver, np.zeros((0, self.solver.n_state), complex),
-                                   np.zeros((0, self._r0.size)), u, np.zeros(0))
-        first = self._u is None
-        if first:
-            xi_first = self._xi0[None, :]
-            r_first = self._r0[None, :]
-            if m > 1:
-                xi_rest, r_rest = self.solver.advance(self._xi0, self._r0, u[0], u[1:])
-                xi = np.vstack([xi_first, xi_rest])
-                r = np.vstack([r_first, r_rest])
-            else:
-                xi, r = xi_first, r_first
-        else:
-            xi, r = self.solver.advance(self._xi, self._r, self._u, u)
-        self._xi, self._r, self._u = xi[-1].copy(), r[-1].copy(), u[-1].copy()
+            return TransientResult(self.system, sol, [], u, np.zeros(0))
+        chunks = []
+        start = 0
+        if self._u is None:
+            # the very first sample is the initial instant: its state is the initial condition
+            X0 = np.concatenate([self._xi0.real, self._xi0.imag])[None, :]
+            if sol.dense:
+                X0[:, X0.shape[1] // 2:] = 0.0
+            chunks.append((X0, self._xi0, self._r0, u[0]))
+            self._xi, self._r, self._u = self._xi0, self._r0, u[0]
+            start = 1
+        for s0 in range(start, m, CHUNK):
+            chunk = u[s0:s0 + CHUNK]
+            X, r_end = sol.advance(self._xi, self._r, self._u, chunk)
+            chunks.append((X, self._xi, self._r, self._u))
+            self._xi = sol.state_of(X[-1])
+            self._r = r_end
+            self._u = chunk[-1].copy()
         k0 = self.n_samples
         self.n_samples += m
         time = self._t0 + self.dt * np.arange(k0, k0 + m)
-        return TransientResult(self.system, self.solver, xi, r, u, time)
+        return TransientResult(self.system, sol, chunks, u, time)

@@ -1,0 +1,116 @@
+"""Hot loops of the exact integrator, compiled with numba when it is available.
+
+``scan_store`` runs the per-mode recursion ξ_{k+1} = a ξ_k + c0 w_k + c1 w_{k+1}
+(w = G u, see :mod:`gmss_ros.dynamics.integrate`) and stores the real and imaginary
+parts of ξ side by side.  The numba kernel and the numpy fallback compute the same
+numbers up to round-off (a test runs both); set ``GMSS_NO_NUMBA=1`` to force the
+fallback.  numba is an optional accelerator, not a requirement.
+"""
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+try:  # pragma: no cover - exercised when numba is present
+    if os.environ.get("GMSS_NO_NUMBA"):
+        raise ImportError("disabled by GMSS_NO_NUMBA")
+    import numba
+
+    HAVE_NUMBA = True
+except ImportError:  # pragma: no cover
+    numba = None
+    HAVE_NUMBA = False
+
+
+def linear_scan(a: np.ndarray, g: np.ndarray, x0: np.ndarray, block: int | None = None) -> np.ndarray:
+    """Solve x_{k+1} = a ∘ x_k + g_k for all k at once (blocked, vectorised over modes).
+
+    Parameters
+    ----------
+    a : (m,) complex
+        Per-mode multipliers.
+    g : (N - 1, m) complex
+        Increments.
+    x0 : (m,) complex
+        Initial state.
+
+    Returns
+    -------
+    x : (N, m) complex, ``x[0] = x0``.
+    """
+    n_inc, m = g.shape
+    out = np.empty((n_inc + 1, m), dtype=complex)
+    out[0] = x0
+    if n_inc == 0:
+        return out
+    B = block or max(8, int(math.sqrt(n_inc)))
+    nb = -(-n_inc // B)
+    pad = nb * B - n_inc
+    G = np.concatenate([g, np.zeros((pad, m), dtype=complex)]) if pad else g
+    G = G.reshape(nb, B, m)
+    loc = np.empty_like(G)
+    loc[:, 0] = G[:, 0]
+    for j in range(1, B):
+        np.multiply(loc[:, j - 1], a, out=loc[:, j])
+        loc[:, j] += G[:, j]
+    powers = a[None, :] ** np.arange(1, B + 1)[:, None]  # a^(j+1), (B, m)
+    starts = np.empty((nb, m), dtype=complex)
+    s = np.asarray(x0, dtype=complex)
+    aB = powers[-1]
+    for b in range(nb):
+        starts[b] = s
+        s = aB * s + loc[b, -1]
+    full = powers[None, :, :] * starts[:, None, :] + loc
+    out[1:] = full.reshape(nb * B, m)[:n_inc]
+    return out
+
+
+def _scan_store_numpy(a, c0, c1, Wr, xi0, X):
+    m = a.shape[0]
+    w = Wr[:, :m] + 1j * Wr[:, m:]
+    g = c0 * w[:-1]
+    g += c1 * w[1:]
+    xi = linear_scan(a, g, xi0)
+    X[:, :m] = xi[1:].real
+    X[:, m:] = xi[1:].imag
+    return xi[:-1].sum(axis=0)
+
+
+if HAVE_NUMBA:  # pragma: no cover - compiled
+
+    @numba.njit(cache=True)
+    def _scan_store_numba(a, c0, c1, Wr, xi0, X):
+        c = X.shape[0]
+        m = a.shape[0]
+        total = np.zeros(m, dtype=np.complex128)
+        for j in range(m):
+            x = xi0[j]
+            aj = a[j]
+            c0j = c0[j]
+            c1j = c1[j]
+            s = 0j
+            w0 = Wr[0, j] + 1j * Wr[0, m + j]
+            for k in range(c):
+                s += x
+                w1 = Wr[k + 1, j] + 1j * Wr[k + 1, m + j]
+                x = aj * x + c0j * w0 + c1j * w1
+                X[k, j] = x.real
+                X[k, m + j] = x.imag
+                w0 = w1
+            total[j] = s
+        return total
+
+
+def scan_store(a: np.ndarray, c0: np.ndarray, c1: np.ndarray, Wr: np.ndarray, xi0: np.ndarray,
+               X: np.ndarray, *, use_numba: bool | None = None) -> np.ndarray:
+    """Fill ``X`` (c, 2m) with [Re ξ_1..c | Im ξ_1..c]; return Σ_{k=0}^{c-1} ξ_k.
+
+    ``Wr`` (c + 1, 2m) holds [Re w | Im w] for the previous sample and the c new ones.
+    """
+    if use_numba is None:
+        use_numba = HAVE_NUMBA
+    if use_numba and HAVE_NUMBA:
+        return _scan_store_numba(a, c0, c1, Wr, xi0.astype(np.complex128), X)
+    return _scan_store_numpy(a, c0, c1, Wr, xi0, X)

@@ -125,8 +125,11 @@ def check_spacecraft(sc, *, ref: Sequence[float] = (0.0, 0.0, 0.0), rtol: float 
     Mff = np.block([[sc.m_ii, sc.m_is], [sc.m_is.T, np.eye(S)]])
     Kff = np.block([[sc.k_ii, np.zeros((n_i, S))], [np.zeros((S, n_i)), np.diag(sc.omega_s**2)]])
     wm = np.linalg.eigvalsh(Mff)
-    if wm[0] <= 1e-10 * wm[-1]:
-        rep.errors.append(f"free-free mass [m_ii m_is; m_si I] is not positive definite (min eigenvalue {wm[0]:.3g})")
+    mass_pd = wm[0] > 1e-10 * wm[-1]
+    if wm[0] < -1e-8 * wm[-1]:
+        rep.errors.append(f"free-free mass [m_ii m_is; m_si I] is indefinite (min eigenvalue {wm[0]:.3g})")
+    elif not mass_pd:
+        out.append("  free-free mass is singular: massless interface DOFs (Eq. 5 holds: m_ii = sum of m_ii^s)")
     # k_ii rank
     wk = np.linalg.eigvalsh(sc.k_ii) if n_i else np.zeros(0)
     kscale = float(np.max(np.abs(wk))) if wk.size else 0.0
@@ -137,17 +140,20 @@ def check_spacecraft(sc, *, ref: Sequence[float] = (0.0, 0.0, 0.0), rtol: float 
     out.append(f"  k_ii rank = {rank} ({kind} interface; expected {expect} for Ī = {n_i})")
     if rank != expect:
         rep.warnings.append(f"k_ii rank {rank} differs from Ī - 6 = {expect}: interface is not a rigid-body-complete set")
-    # free-free check
-    if wm[0] > 0:
+    # free-free check: rigid modes = null space of blockdiag(k_ii, omega_s^2)
+    n0 = n_i - rank + int(np.sum(sc.omega_s <= 0))
+    rep.n_rigid_free_free = n0
+    if mass_pd:
         lam = sla.eigh(Kff, Mff, eigvals_only=True)
-        lam_max = max(float(np.max(np.abs(lam))), 1e-300)
-        n0 = int(np.sum(np.abs(lam) < 1e-9 * lam_max))
-        rep.n_rigid_free_free = n0
-        rep.free_free_hz = np.sqrt(np.clip(lam, 0, None)) / (2 * np.pi)
-        out.append(f"  free-free zero-frequency modes: {n0} (expect 6); first elastic free-free "
-                   f"{rep.free_free_hz[n0]:.4g} Hz" if n0 < lam.size else f"  free-free zero-frequency modes: {n0}")
-        if n0 != 6 and n_i >= 6:
-            rep.errors.append(f"free-free model has {n0} rigid-body modes, expected 6")
+    else:
+        lam = sla.eig(Kff, Mff, right=False)
+        lam = np.sort(lam[np.isfinite(lam)].real)
+    rep.free_free_hz = np.sqrt(np.clip(lam, 0, None)) / (2 * np.pi)
+    el = rep.free_free_hz[n0:]
+    out.append(f"  free-free rigid-body modes: {n0} (expect 6)"
+               + (f"; first elastic free-free mode {el[0]:.4g} Hz" if el.size else ""))
+    if n0 != 6 and n_i >= 6:
+        rep.errors.append(f"free-free model has {n0} rigid-body modes, expected 6")
     # rigid-body properties
     if sc.interface_coords is not None:
         phi_iA = sc.interface_rigid_modes(ref)

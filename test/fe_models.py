@@ -594,9 +594,10 @@ def solve_physical(M, C, K, force, dt, *, input_dofs=None, x0=None, v0=None):
     return x, v, a
 
 
-def smooth_force(n_steps, dt, n_ch, seed=11, scale=1.0e6):
+def smooth_force(n_steps, dt, n_ch, seed=11, scale=1.0e6, start_at_zero=True):
     """Seeded transient force samples (n_steps, n_ch): a half-sine pulse plus decaying random-phase sines
-    (1-60 Hz) per channel, like a liftoff/engine transient."""
+    (1-60 Hz) per channel, like a liftoff/engine transient.  ``start_at_zero=False`` keeps the (non-zero) value
+    of the sines at t = 0 (force already acting at the initial instant)."""
     rng = np.random.default_rng(seed)
     t = np.arange(n_steps) * dt
     out = np.zeros((n_steps, n_ch))
@@ -607,7 +608,8 @@ def smooth_force(n_steps, dt, n_ch, seed=11, scale=1.0e6):
         ph = rng.uniform(0, 2 * np.pi, 4)
         amp = rng.uniform(0.2, 1.0, 4)
         out[:, c] = rng.uniform(0.5, 1.0) * pulse + (amp * np.sin(2 * np.pi * np.outer(t, f) + ph)).sum(1) * np.exp(-t)
-    out[0] = 0.0
+    if start_at_zero:
+        out[0] = 0.0
     return scale * out
 
 

@@ -161,6 +161,18 @@ def test_non_classical_damping_changes_the_response():
     assert _rel_peak(res.sc_acceleration(0), a1) > 1e-3
 
 
+def test_force_already_acting_at_the_first_sample():
+    """F(t0) != 0: the state at t0 is still the initial state (x0 = v0 = 0); the response is exact from there."""
+    case = fm.truss_case()
+    system, scs = _library(case)
+    F_J = fm.smooth_force(400, DT, case.lv.info["force_dofs"].size, seed=17, start_at_zero=False)
+    assert np.abs(F_J[0]).min() > 0
+    res = system.transient(F_J @ case.lvm["phi_force"], DT)
+    np.testing.assert_allclose(res.coupled(0)[0], 0.0, atol=1e-15)
+    np.testing.assert_allclose(res.coupled(1)[0], 0.0, atol=1e-15)
+    _compare_everything(case, system, scs, F_J, res, _physical(case, F_J))
+
+
 def test_determinate_sc_response_equals_physical():
     case = fm.stick_case()
     system, scs = _library(case)

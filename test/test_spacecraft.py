@@ -200,16 +200,32 @@ def test_determinate_interface_k_ii_zero_and_m_ii_rigid_mass_about_interface_nod
     cg = (model.coords * model.info["node_mass"][:, None]).sum(0) / total
     np.testing.assert_allclose(dxyz, cg - node0, rtol=0, atol=1e-9)
     np.testing.assert_allclose(np.diag(mcg)[:3], total, rtol=1e-10)
+    rep = sc.check()
+    assert rep.k_ii_rank == 0 and rep.n_rigid_free_free == 6 and rep.ok, str(rep)
 
 
 def test_check_report_runs_and_reports_physical_total_mass(sc_model):
-    sc = _sc(sc_model)
-    rep = sc.check()
+    itf = sc_model.info["interface"]
+    ref = np.array([0.5, 0.2, 35.0])
+    sc = Spacecraft.from_physical(sc_model.M, sc_model.K, itf, interface_coords=sc_model.dof_coords()[itf],
+                                  interface_components=sc_model.dof_comp[itf])
+    rep = sc.check(ref=ref)
     text = str(rep)
     assert isinstance(text, str) and len(text) > 50
-    total = sc_model.info["node_mass"].sum()  # 30 000 kg
-    assert float(rep.total_mass) == pytest.approx(total, rel=1e-9)
     assert "mass" in text.lower() and "rank" in text.lower()
+    masses = sc_model.info["node_mass"]
+    total = masses.sum()  # 30 000 kg
+    assert float(rep.total_mass) == pytest.approx(total, rel=1e-9)
+    cg = (sc_model.coords * masses[:, None]).sum(0) / total
+    np.testing.assert_allclose(rep.cg, cg - ref, rtol=0, atol=1e-9)
+    r = sc_model.coords - cg
+    I_cg = sum(m * (x @ x * np.eye(3) - np.outer(x, x)) for m, x in zip(masses, r))
+    np.testing.assert_allclose(rep.inertia_cg, I_cg, rtol=0, atol=1e-9 * np.abs(I_cg).max())
+    assert rep.k_ii_rank == 3 and rep.n_rigid_free_free == 6
+    # all modes kept, massless interface: the effective masses carry 100 % of each translation
+    np.testing.assert_allclose(np.asarray(rep.effective_mass_fraction).sum(0)[:3], 1.0, rtol=1e-9)
+    # without interface geometry the report still runs
+    assert len(str(_sc(sc_model).check())) > 0
 
 
 # ---------------------------------------------------------------------------------------------------------------

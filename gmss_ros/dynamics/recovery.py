@@ -80,7 +80,10 @@ class TransientResult:
             c = X.shape[0]
             np.matmul(X, Tstack, out=out[k:k + c])
             if need_rigid:
-                r = sol.rigid_positions(X, xi_prev, r_prev, u_prev, self.modal_force[k:k + c])
+                if xi_prev is None:
+                    r = r_prev[None, :]
+                else:
+                    r = sol.rigid_positions(X, xi_prev, r_prev, u_prev, self.modal_force[k:k + c])
                 out[k:k + c] += r @ T_rigid.T
             k += c
         if np.any(T_input):
@@ -241,7 +244,7 @@ class StreamingIntegrator:
             X0 = np.concatenate([self._xi0.real, self._xi0.imag])[None, :]
             if sol.dense:
                 X0[:, X0.shape[1] // 2:] = 0.0
-            chunks.append((X0, self._xi0, self._r0, u[0]))
+            chunks.append((X0, None, self._r0, None))  # no step: rigid positions are r0
             self._xi, self._r, self._u = self._xi0, self._r0, u[0]
             start = 1
         for s0 in range(start, m, CHUNK):

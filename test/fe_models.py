@@ -20,10 +20,15 @@ Contents
 - :func:`rigid_body_transform` rigid-body modes about a point (translation + rotation x r).
 - :func:`assemble` the directly coupled physical model (interface DOFs shared, M/C/K added).
 - :func:`free_free_modes`, :func:`lv_modal_model` (Eq. 8-9 style LV modal model with a full 6x6
-  ``M_RR``), :func:`fixed_interface_basis` (constraint + fixed-interface modes used ONLY to build
-  equivalent physical damping), :func:`modal_to_physical`, :func:`equivalent_sc_damping`.
+  ``M_RR``), :func:`fixed_interface_basis` (constraint + fixed-interface modes of the physical SC, used to
+  build equivalent physical damping and as an external Craig-Bampton reduction), :func:`modal_to_physical`,
+  :func:`equivalent_sc_damping` (C_sc = T^-T blockdiag(c_ii, 2 zeta omega_s) T^-1, T = [phi_ai, phi_as]),
+  :func:`guyan_stiffness` (Schur complement), :func:`nonclassical_c_ii`, :func:`rigid_mass_analytic`
+  (6x6 rigid mass from nodal masses, first principles).
 - :func:`solve_physical` exact transient of ``M x'' + C x' + K x = f(t)`` for piecewise-linear ``f``
-  (van Loan augmented-matrix exponential, stepping in physical coordinates).
+  (van Loan augmented-matrix exponential, stepping in physical coordinates); :func:`smooth_force`.
+- Scenarios :func:`truss_case` / :func:`stick_case` -> :class:`Case` (models, LV modal model, assembled
+  physical M/C/K with equivalent damping, helpers to slice SC DOFs and the total rigid mass).
 """
 from __future__ import annotations
 

@@ -5,13 +5,52 @@ Substructures (:class:`Spacecraft`, :class:`LaunchVehicle`), coupling and remova
 (Eqs. 10, 11, 28, 30, 33).  Equation numbers refer to the GMSS paper in
 ``shared/reference/gmss-indeterminate-interface.txt``.
 """
+from .basedrive import sdof_peaks
+from .bounds import G0, GMSSBounds, gmss_bounds, relative_displacement_bound
 from .coupling import CoupledSystem, couple
+from .gmss_pair import (
+    PairParameters,
+    coupled_roots,
+    exact_peak,
+    gmss_bound,
+    gmss_bound_eq23,
+    pair_parameters,
+    pair_parameters_from,
+    response_bounds,
+    response_eq16,
+    response_exact,
+)
 from .launch_vehicle import LaunchVehicle
+from .lv_alone import LVAloneResponse, initial_velocity, lv_alone_response
+from .modelcheck import ModelCheck, check_spacecraft
 from .recovery import StreamingIntegrator, TransientResult
 from .rigid import COMPONENTS, mass_properties, rigid_body_modes
 from .spacecraft import Spacecraft
+from .table1 import Table1, table1
 
 __all__ = [
+    "G0",
+    "GMSSBounds",
+    "LVAloneResponse",
+    "ModelCheck",
+    "PairParameters",
+    "Table1",
+    "check_spacecraft",
+    "coupled_roots",
+    "exact_peak",
+    "gmss_bound",
+    "gmss_bound_eq23",
+    "gmss_bounds",
+    "initial_velocity",
+    "lv_alone_response",
+    "pair_parameters",
+    "pair_parameters_from",
+    "relative_displacement_bound",
+    "response_bounds",
+    "response_eq16",
+    "response_exact",
+    "sdof_peaks",
+    "table1",
     "COMPONENTS",
     "CoupledSystem",
     "LaunchVehicle",

@@ -1,0 +1,123 @@
+"""Launch-vehicle-alone analysis and the idealised modal impulse (v_0ℓ).
+
+The GMSS bounds need only "a minimum of information about the modal response of a
+previously obtained transient analysis of the unloaded launch vehicle": its modal
+displacements and accelerations Q_0ℓ(t), Q̈_0ℓ(t) under the same modal forces.
+:func:`lv_alone_response` runs it with the exact integrator, either unloaded (as in
+the paper's example) or loaded by the spacecraft condensed to its interface
+(``payload="interface_mass"``: the spacecraft with no normal modes, i.e. its full
+interface mass m_ii and interface stiffness k_ii, the "rigid payload" of Eq. 25).
+
+Idealised impulse (the paper defers to its Ref. 7; defined here)
+----------------------------------------------------------------
+For an elastic LV mode ℓ the idealised forcing is an initial velocity v_0ℓ chosen so
+that the zero-impedance single-mode response reproduces the peak modal displacement
+of the LV-alone analysis:
+
+    v_0ℓ = max_t |Q_0ℓ(t)| / max_t |h_ℓ(t)|,
+
+with h_ℓ the unit-initial-velocity response of the mode,
+``h_ℓ = e^{-ζω t} sin(ω_d t)/ω_d``, whose peak is
+``max h = exp(-ζ/√(1-ζ²) · atan(√(1-ζ²)/ζ)) / ω`` (≈ 1/ω for light damping), so that
+v_0ℓ ≈ ω_ℓ max|Q_0ℓ|.  v_0ℓ is in Q units (Q̇_ℓ(0)); the pair coordinate
+X_ℓ = M_sℓ Q_ℓ starts with Ẋ_ℓ(0) = M_sℓ v_0ℓ.
+
+Rigid LV modes have no oscillatory impulse response (a rigid mode given an initial
+velocity only drifts): they are carried by their actual accelerations Q̈_0R(t),
+which contain the quasi-static thrust acceleration (see :mod:`gmss_ros.dynamics.bounds`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .coupling import couple
+from .launch_vehicle import LaunchVehicle
+from .spacecraft import Spacecraft
+
+
+@dataclass
+class LVAloneResponse:
+    """Modal response of the launch vehicle alone.
+
+    Attributes
+    ----------
+    time : (N,) ndarray
+        s.
+    dt : float
+        s.
+    Q : (N, L) ndarray
+        Modal displacements Q_0ℓ(t).
+    Qdd : (N, L) ndarray
+        Modal accelerations Q̈_0ℓ(t).
+    payload : str
+        ``"unloaded"`` or ``"interface_mass"``.
+    """
+
+    time: np.ndarray
+    dt: float
+    Q: np.ndarray
+    Qdd: np.ndarray
+    payload: str
+
+    @property
+    def Q_max(self) -> np.ndarray:
+        """max_t |Q_0ℓ| per mode."""
+        return np.abs(self.Q).max(axis=0)
+
+    @property
+    def Qdd_max(self) -> np.ndarray:
+        """max_t |Q̈_0ℓ| per mode."""
+        return np.abs(self.Qdd).max(axis=0)
+
+
+def lv_alone_response(lv: LaunchVehicle, modal_force: np.ndarray, dt: float, *,
+                      payload: str = "unloaded", spacecraft: Spacecraft | None = None) -> LVAloneResponse:
+    """Transient of the launch vehicle alone under its modal forces (exact, first-order hold).
+
+    Parameters
+    ----------
+    lv : LaunchVehicle
+    modal_force : (N, L) array_like
+        F_ℓ(t_k), N.
+    dt : float
+        Sample interval, s.
+    payload : {"unloaded", "interface_mass"}
+        Unloaded interface (the paper's example) or the spacecraft condensed to its
+        interface (needs ``spacecraft``).
+    """
+    if payload == "unloaded":
+        system = couple(lv)
+    elif payload == "interface_mass":
+        if spacecraft is None:
+            raise ValueError("spacecraft: required for payload='interface_mass'")
+        system = couple(lv, spacecraft.truncated(0))
+    else:
+        raise ValueError(f"payload: must be 'unloaded' or 'interface_mass', got {payload!r}")
+    res = system.transient(modal_force, dt)
+    L = lv.n_modes
+    Q = res.coupled(0)[:, :L]
+    Qdd = res.coupled(2)[:, :L]
+    return LVAloneResponse(time=res.time, dt=float(dt), Q=Q, Qdd=Qdd, payload=payload)
+
+
+def unit_velocity_peak(omega: np.ndarray, zeta: np.ndarray) -> np.ndarray:
+    """Peak of h(t) = e^{-ζωt} sin(ω_d t)/ω_d (unit initial velocity), per mode; inf for ω = 0."""
+    w = np.asarray(omega, dtype=float)
+    z = np.asarray(zeta, dtype=float)
+    out = np.full(w.shape, np.inf)
+    el = w > 0
+    q = np.sqrt(1.0 - z[el] ** 2)
+    t_peak = np.arctan2(q, z[el]) / (w[el] * q)
+    out[el] = np.exp(-z[el] * w[el] * t_peak) * np.sin(w[el] * q * t_peak) / (w[el] * q)
+    return out
+
+
+def initial_velocity(lv: LaunchVehicle, response: LVAloneResponse) -> np.ndarray:
+    """v_0ℓ = max|Q_0ℓ| / max|h_ℓ| for elastic modes (Q units, m/s-like); 0 for rigid modes."""
+    peak_h = unit_velocity_peak(lv.omega, lv.zeta)
+    v0 = np.zeros(lv.n_modes)
+    el = ~lv.rigid
+    v0[el] = response.Q_max[el] / peak_h[el]
+    return v0

@@ -595,7 +595,8 @@ def free_free_modes(model: PhysicalModel, n_elastic: int = LV_N_ELASTIC,
     The rigid modes are the exact rigid-body transformation about
     ``reference_point`` (``M_RR = Φ_Ra M_aa Φ_aR``, Eq. 9); the elastic modes are the
     generalized eigenvectors of (K, M), made exactly M-orthogonal to the rigid ones,
-    unit-mass normalised and sign-normalised (:func:`normalise_signs`, translations).
+    unit-mass normalised and sign-normalised (:func:`normalise_signs`, translations);
+    their frequencies are the Rayleigh quotients ``φᵀKφ`` of the final shapes.
     """
     M, K = model.mass, model.stiffness
     n = M.shape[0]
@@ -607,7 +608,9 @@ def free_free_modes(model: PhysicalModel, n_elastic: int = LV_N_ELASTIC,
     el = el - phi_r @ np.linalg.solve(m_rr, phi_r.T @ M @ el)
     el = el / np.sqrt(np.einsum("ij,ij->j", el, M @ el))
     el = normalise_signs(el, rows=np.flatnonzero(model.components < 3))
-    omega = np.concatenate([np.zeros(LV_N_RIGID), np.sqrt(w2[LV_N_RIGID:])])
+    # Rayleigh quotients of the final shapes (unit mass): consistent with phi and more
+    # accurate at low frequency than the eigenvalues of the stiff full model
+    omega = np.concatenate([np.zeros(LV_N_RIGID), np.sqrt(np.einsum("ij,ij->j", el, K @ el))])
     phi = np.hstack([phi_r, el])
     mm = np.zeros((LV_N_RIGID + n_elastic,) * 2)
     mm[:LV_N_RIGID, :LV_N_RIGID] = m_rr

@@ -92,7 +92,7 @@ def parse_dof_label(label: str) -> tuple[int, int]:
 
 
 def read_model_yaml(path: str | Path, kind: str | None = None) -> tuple[Path, dict]:
-    """Read a model YAML file; check ``kind``, ``format_version`` and ``units``.
+    """Read a model YAML file; check ``kind``, ``format_version`` and ``units`` (required, SI).
 
     Returns
     -------
@@ -120,15 +120,14 @@ def read_model_yaml(path: str | Path, kind: str | None = None) -> tuple[Path, di
         version = _field(p, data, "format_version")
         if version != _FORMAT_VERSION:
             raise _err(p, "format_version", f"unsupported version {version!r} (this reader knows {_FORMAT_VERSION})")
-        units = data.get("units")
-        if units is not None:
-            if not isinstance(units, dict):
-                raise _err(p, "units", f"expected a mapping of quantity -> unit, got {type(units).__name__}")
-            for q, u in units.items():
-                if q not in SI_UNITS:
-                    raise _err(p, f"units.{q}", f"unknown quantity (known: {', '.join(SI_UNITS)})")
-                if u != SI_UNITS[q]:
-                    raise _err(p, f"units.{q}", f"unknown or non-SI unit {u!r} (expected {SI_UNITS[q]!r})")
+        units = _field(p, data, "units")
+        if not isinstance(units, dict) or not units:
+            raise _err(p, "units", f"expected a mapping of quantity -> unit, got {units!r}")
+        for q, u in units.items():
+            if q not in SI_UNITS:
+                raise _err(p, f"units.{q}", f"unknown quantity (known: {', '.join(SI_UNITS)})")
+            if u != SI_UNITS[q]:
+                raise _err(p, f"units.{q}", f"unknown or non-SI unit {u!r} (expected {SI_UNITS[q]!r})")
     return p, data
 
 

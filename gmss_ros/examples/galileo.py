@@ -950,12 +950,13 @@ def write_example_bag(path, *, example: dict | None = None):
     n_modes = ex["lv_modes"].phi.shape[1]
     mode_labels = [f"R{k + 1}" for k in range(LV_N_RIGID)] + [f"N{k + 1}" for k in range(n_modes - LV_N_RIGID)]
     metadata = {
+        "source": "gmss_ros Galileo example (tools/make_galileo.py), deterministic",
+        "description": "liftoff-like forcing at the LV base (node 200), LV modal forces of galileo_lv",
         "event": "galileo_liftoff",
+        "model_set": "config/galileo.yaml",
         "spacecraft": "config/galileo_sc.yaml",
         "launch_vehicle": "config/galileo_lv.yaml",
         "event_file": "config/galileo_event.yaml",
-        "generator": "tools/make_galileo.py",
-        "sample_rate_hz": str(SAMPLE_RATE),
     }
     return write_force_bag(path, ex["times"], modal_force(ex), modal_channels=mode_labels,
                            physical_force=ex["force"], physical_channels=[ex["lv"].labels[k] for k in ex["lv"].forcing],

@@ -532,7 +532,7 @@ def ros_parameters(path: str | Path, node: str | None = None) -> tuple[Path, dic
     if section is None and len(data) == 1 and node is None:
         section = next(iter(data.values()))
     if section is None:
-        raise ValueError(f"{p}: missing field '{keys[0]}' (node section)")
+        raise ValueError(f"{p}: missing field '{keys[0]}' (node section holding ros__parameters)")
     if not isinstance(section, dict) or not isinstance(section.get("ros__parameters"), dict):
         raise ValueError(f"{p}: missing field '{keys[0]}.ros__parameters'")
     return p, section["ros__parameters"]

@@ -1,0 +1,677 @@
+"""Launch-vehicle force bags: rosbag2-compatible MCAP bags of interface forces.
+
+A *force bag* is what ``rosbag2`` writes with the MCAP storage plugin: a
+directory holding ``metadata.yaml`` and one ``<name>.mcap`` file (written here with
+``rosbags.rosbag2.Writer``, format version 9, no compression).  It can be read by
+``ros2 bag``/rosbag2, rosbags, ``mcap``/``mcap_ros2`` and Foxglove.
+
+Topics
+------
+``/lv/modal_force`` (``std_msgs/msg/Float64MultiArray``, required)
+    LV modal forces ``F_l = Phi_lJ F_J`` (N, modal), one message per block of
+    samples in the layout of :mod:`gmss_ros.io.blocks`.
+``/lv/force`` (``std_msgs/msg/Float64MultiArray``, optional)
+    Physical forces ``F_J`` (N) at the forcing DOFs, same samples and block
+    boundaries as ``/lv/modal_force``.
+``/lv/event_info`` (``std_msgs/msg/String``, one message)
+    JSON event metadata (see below), written first, at the log time of the first
+    block; its offered QoS in the bag is reliable + transient_local (latched) so a
+    rosbag2 replay latches it too.
+
+Log times
+---------
+The log (and publish) time of a block is the time of its first sample in ns,
+``log_time_ns = log_time_offset_ns + round(t_first * 1e9)``.  ``log_time_offset_ns``
+is 0 when the record starts at ``t >= 0`` (the contract of ``DEVELOPERS.md``) and
+otherwise the smallest whole number of seconds that makes every log time
+non-negative (MCAP log times are unsigned); it is stored in the event metadata.
+The sample times themselves (column 0 of each block) are never shifted.
+
+Event metadata
+--------------
+A JSON object stored both as the ``/lv/event_info`` message and in
+``metadata.yaml`` ``custom_data["gmss_ros.event_info"]`` (a bare ``.mcap`` only
+has the message).  Keys: ``format`` (``"gmss_ros.event_info/1"``),
+``n_samples``, ``t_start_s``, ``t_end_s``, ``sample_rate_hz`` (``null`` if the
+time step is not uniform), ``block_size``, ``log_time_offset_ns``, ``topics``
+(``{topic: {"channels": [...], "units": "N", "quantity": ...}}``) and every key of
+the user ``metadata`` (e.g. ``source``, ``description``).
+
+Bags are written atomically: into a hidden temporary directory next to the
+target, renamed into place only when complete, removed on any failure.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gmss_ros.io.blocks import BLOCK_MSGTYPE, deserialize_block, rosbags_typestore, serialize_block, validate_channels
+
+__all__ = [
+    "MODAL_FORCE_TOPIC",
+    "FORCE_TOPIC",
+    "EVENT_INFO_TOPIC",
+    "EVENT_INFO_MSGTYPE",
+    "EVENT_INFO_FORMAT",
+    "CUSTOM_DATA_KEY",
+    "DEFAULT_BLOCK_SIZE",
+    "UNIFORM_DT_RTOL",
+    "BagError",
+    "BagBlock",
+    "ForceBag",
+    "write_force_bag",
+    "read_force_bag",
+    "default_channels",
+]
+
+MODAL_FORCE_TOPIC = "/lv/modal_force"
+FORCE_TOPIC = "/lv/force"
+EVENT_INFO_TOPIC = "/lv/event_info"
+EVENT_INFO_MSGTYPE = "std_msgs/msg/String"
+EVENT_INFO_FORMAT = "gmss_ros.event_info/1"
+CUSTOM_DATA_KEY = "gmss_ros.event_info"
+#: Samples per block when not given (0.1 s at 1 kHz).
+DEFAULT_BLOCK_SIZE = 100
+#: Relative tolerance on time-step variation for a record to count as uniformly sampled.
+UNIFORM_DT_RTOL = 1e-3
+
+_RESERVED_KEYS = frozenset(
+    {"format", "n_samples", "t_start_s", "t_end_s", "sample_rate_hz", "block_size", "log_time_offset_ns", "topics"}
+)
+_NS_PER_S = 1_000_000_000
+# rosbag2's spelling of an infinite QoS duration.
+_INFINITE = (9223372036, 854775807)
+
+
+class BagError(ValueError):
+    """A force bag is missing, unreadable or inconsistent (message names the path and problem)."""
+
+
+@dataclass(frozen=True)
+class BagBlock:
+    """One block of samples as played back.
+
+    Attributes
+    ----------
+    index : int
+        Block number within the selection (0-based).
+    start : int
+        Index of the block's first sample in :attr:`ForceBag.times`.
+    times : numpy.ndarray, shape (n,)
+        Sample times in s.
+    modal_force : numpy.ndarray, shape (n, L)
+        Modal forces (N).
+    physical_force : numpy.ndarray or None, shape (n, n_J)
+        Physical forces (N), when the bag has ``/lv/force``.
+    log_time_ns : int
+        Bag log time of the first sample (ns).
+    """
+
+    index: int
+    start: int
+    times: np.ndarray
+    modal_force: np.ndarray
+    physical_force: np.ndarray | None
+    log_time_ns: int
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples in the block."""
+        return int(self.times.shape[0])
+
+
+@dataclass
+class ForceBag:
+    """Contents of a force bag, fully loaded and validated by :func:`read_force_bag`.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+        The bag directory or ``.mcap`` file that was read.
+    times : numpy.ndarray, shape (n,)
+        Sample times in s, strictly increasing.
+    modal_force : numpy.ndarray, shape (n, L)
+        LV modal forces (N).
+    channels : list of str
+        The ``L`` modal-force channel names.
+    physical_force : numpy.ndarray or None, shape (n, n_J)
+        Physical forces (N) or ``None`` if the bag has no ``/lv/force``.
+    physical_channels : list of str or None
+        The ``n_J`` physical-force channel names.
+    metadata : dict
+        Event metadata (see module docstring); always has ``n_samples``,
+        ``sample_rate_hz``, ``log_time_offset_ns`` and ``topics``.
+    block_starts : numpy.ndarray of int
+        Index of the first sample of each stored block (block boundaries as recorded).
+    """
+
+    path: Path
+    times: np.ndarray
+    modal_force: np.ndarray
+    channels: list[str]
+    physical_force: np.ndarray | None
+    physical_channels: list[str] | None
+    metadata: dict[str, Any]
+    block_starts: np.ndarray = field(repr=False)
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples."""
+        return int(self.times.shape[0])
+
+    @property
+    def sample_rate(self) -> float | None:
+        """Sample rate in Hz, or ``None`` if the record is not uniformly sampled."""
+        return self.metadata.get("sample_rate_hz")
+
+    @property
+    def log_time_offset_ns(self) -> int:
+        """Offset added to ``round(t * 1e9)`` to get a bag log time (ns)."""
+        return int(self.metadata.get("log_time_offset_ns", 0))
+
+    def log_time_ns(self, t: float) -> int:
+        """Bag log time (ns) of sample time ``t`` (s)."""
+        return self.log_time_offset_ns + int(round(float(t) * _NS_PER_S))
+
+    def select(self, start_offset: float = 0.0, duration: float = 0.0) -> tuple[int, int]:
+        """Sample index range ``[i0, i1)`` of a playback window.
+
+        Parameters
+        ----------
+        start_offset : float
+            Seconds after the first sample where the window starts (>= 0).
+        duration : float
+            Window length in s; 0 means up to the end of the bag.
+
+        Returns
+        -------
+        (int, int)
+
+        Raises
+        ------
+        ValueError
+            Negative arguments or a window containing no sample.
+        """
+        if not (math.isfinite(start_offset) and start_offset >= 0.0):
+            raise ValueError(f"start_offset must be a finite number >= 0 s, got {start_offset}")
+        if not (math.isfinite(duration) and duration >= 0.0):
+            raise ValueError(f"duration must be a finite number >= 0 s (0 = all), got {duration}")
+        t0 = float(self.times[0])
+        span = float(self.times[-1] - t0)
+        eps = 1e-9 * max(1.0, abs(t0), abs(float(self.times[-1])))
+        i0 = int(np.searchsorted(self.times, t0 + start_offset - eps, side="left"))
+        if duration > 0.0:
+            i1 = int(np.searchsorted(self.times, t0 + start_offset + duration - eps, side="left"))
+        else:
+            i1 = self.n_samples
+        if i1 <= i0:
+            raise ValueError(
+                f"bag {self.path}: playback window start_offset={start_offset} s, duration={duration} s "
+                f"contains no sample (bag spans {span:.6g} s from t={t0:.6g} s)"
+            )
+        return i0, i1
+
+    def blocks(
+        self, *, start_offset: float = 0.0, duration: float = 0.0, block_size: int | None = None
+    ) -> Iterator[BagBlock]:
+        """Yield the blocks of a playback window in time order.
+
+        Parameters
+        ----------
+        start_offset, duration : float
+            Window, see :meth:`select`.
+        block_size : int, optional
+            Re-block to this many samples per block; by default the block
+            boundaries recorded in the bag are kept (the first block of a window
+            that starts mid-block is shortened).
+
+        Yields
+        ------
+        BagBlock
+        """
+        i0, i1 = self.select(start_offset, duration)
+        if block_size is None:
+            cuts = [int(b) for b in self.block_starts if i0 < b < i1]
+            starts = [i0, *cuts]
+        else:
+            if int(block_size) < 1:
+                raise ValueError(f"block_size must be >= 1, got {block_size}")
+            starts = list(range(i0, i1, int(block_size)))
+        ends = [*starts[1:], i1]
+        for k, (a, b) in enumerate(zip(starts, ends)):
+            yield BagBlock(
+                index=k,
+                start=a,
+                times=self.times[a:b],
+                modal_force=self.modal_force[a:b],
+                physical_force=None if self.physical_force is None else self.physical_force[a:b],
+                log_time_ns=self.log_time_ns(self.times[a]),
+            )
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def default_channels(prefix: str, n: int) -> list[str]:
+    """Return ``[f"{prefix}1", ..., f"{prefix}{n}"]``."""
+    return [f"{prefix}{k + 1}" for k in range(n)]
+
+
+def _uniform_rate(times: np.ndarray, rtol: float = UNIFORM_DT_RTOL) -> float | None:
+    """Sample rate (Hz) if the time step is uniform within ``rtol``, else ``None``."""
+    if times.shape[0] < 2:
+        return None
+    dt = np.diff(times)
+    mean = float(times[-1] - times[0]) / (times.shape[0] - 1)
+    if mean <= 0.0 or float(np.max(np.abs(dt - mean))) > rtol * mean:
+        return None
+    return 1.0 / mean
+
+
+def _log_time_offset_ns(t0: float) -> int:
+    return 0 if t0 >= 0.0 else int(math.ceil(-t0)) * _NS_PER_S
+
+
+def _check_matrix(name: str, arr: Any, n: int) -> np.ndarray:
+    a = np.asarray(arr, dtype=np.float64)
+    if a.ndim != 2:
+        raise ValueError(f"{name} must be 2-D (n_samples, n_channels), got shape {a.shape}")
+    if a.shape[0] != n:
+        raise ValueError(f"{name} has {a.shape[0]} rows but times has {n} samples")
+    if a.shape[1] < 1:
+        raise ValueError(f"{name} has no channels (shape {a.shape})")
+    bad = ~np.isfinite(a)
+    if bad.any():
+        i, j = (int(x) for x in np.argwhere(bad)[0])
+        raise ValueError(f"{name}[{i}, {j}] is {a[i, j]} (values must be finite); {int(bad.sum())} non-finite in all")
+    return a
+
+
+def _check_times(times: Any) -> np.ndarray:
+    t = np.asarray(times, dtype=np.float64)
+    if t.ndim != 1:
+        raise ValueError(f"times must be 1-D (n,), got shape {t.shape}")
+    if t.shape[0] == 0:
+        raise ValueError("times is empty (a force bag needs at least one sample)")
+    if not np.all(np.isfinite(t)):
+        i = int(np.argmax(~np.isfinite(t)))
+        raise ValueError(f"times[{i}] is {t[i]} (must be finite)")
+    d = np.diff(t)
+    if d.size and not np.all(d > 0):
+        i = int(np.argmax(~(d > 0))) + 1
+        raise ValueError(f"times must be strictly increasing: times[{i}]={float(t[i])!r} <= times[{i - 1}]={float(t[i - 1])!r}")
+    return t
+
+
+def _qos(durability: str, history: str, depth: int):
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    inf = QosTime(sec=_INFINITE[0], nsec=_INFINITE[1])
+    return Qos(
+        history=QosHistory[history],
+        depth=depth,
+        reliability=QosReliability.RELIABLE,
+        durability=QosDurability[durability],
+        deadline=inf,
+        lifespan=inf,
+        liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=inf,
+        avoid_ros_namespace_conventions=False,
+    )
+
+
+# --------------------------------------------------------------------------- writing
+
+
+def write_force_bag(
+    path: str | os.PathLike,
+    times: Any,
+    modal_force: Any,
+    *,
+    modal_channels: Sequence[str] | None = None,
+    physical_force: Any = None,
+    physical_channels: Sequence[str] | None = None,
+    block_size: int = DEFAULT_BLOCK_SIZE,
+    metadata: Mapping[str, Any] | None = None,
+    overwrite: bool = False,
+    version: int = 9,
+) -> Path:
+    """Write a force bag (rosbag2 directory with ``metadata.yaml`` + ``.mcap``).
+
+    Parameters
+    ----------
+    path : path-like
+        Bag directory to create (must not exist unless ``overwrite``; parents
+        are created).
+    times : array_like, shape (n,)
+        Sample times in s, finite and strictly increasing.
+    modal_force : array_like, shape (n, L)
+        LV modal forces ``F_l`` (N), finite.
+    modal_channels : sequence of str, optional
+        ``L`` names; default ``mode_1 .. mode_L``.
+    physical_force : array_like, shape (n, n_J), optional
+        Physical forces ``F_J`` (N), written to ``/lv/force``.
+    physical_channels : sequence of str, optional
+        ``n_J`` names; default ``F_1 .. F_nJ``.
+    block_size : int
+        Samples per message (>= 1); the last block may be shorter.
+    metadata : mapping, optional
+        JSON-serializable extra event metadata (e.g. ``source``); must not use a
+        reserved key (see module docstring).
+    overwrite : bool
+        Replace an existing bag directory.
+    version : {8, 9}
+        rosbag2 metadata version.
+
+    Returns
+    -------
+    pathlib.Path
+        The bag directory.
+
+    Raises
+    ------
+    ValueError, TypeError
+        Invalid arrays, channel names, block size or metadata (nothing is written).
+    FileExistsError
+        ``path`` exists and ``overwrite`` is false.
+    """
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    path = Path(path)
+    if path.suffix == ".mcap":
+        raise ValueError(f"path {path} must name a bag directory (rosbag2 layout), not a .mcap file")
+    t = _check_times(times)
+    n = t.shape[0]
+    q = _check_matrix("modal_force", modal_force, n)
+    mchan = validate_channels(
+        default_channels("mode_", q.shape[1]) if modal_channels is None else modal_channels,
+        q.shape[1],
+        name="modal_channels",
+    )
+    f = None
+    pchan = None
+    if physical_force is not None:
+        f = _check_matrix("physical_force", physical_force, n)
+        pchan = validate_channels(
+            default_channels("F_", f.shape[1]) if physical_channels is None else physical_channels,
+            f.shape[1],
+            name="physical_channels",
+        )
+    elif physical_channels is not None:
+        raise ValueError("physical_channels given without physical_force")
+    if isinstance(block_size, bool) or not isinstance(block_size, (int, np.integer)) or block_size < 1:
+        raise ValueError(f"block_size must be an integer >= 1, got {block_size!r}")
+    if version not in (8, 9):
+        raise ValueError(f"version must be 8 or 9, got {version!r}")
+    user = dict(metadata or {})
+    clash = sorted(_RESERVED_KEYS.intersection(user))
+    if clash:
+        raise ValueError(f"metadata uses reserved key(s) {clash}")
+    offset = _log_time_offset_ns(float(t[0]))
+    topics: dict[str, Any] = {
+        MODAL_FORCE_TOPIC: {"channels": mchan, "units": "N", "quantity": "LV modal force F_l = Phi_lJ F_J"}
+    }
+    if f is not None:
+        topics[FORCE_TOPIC] = {"channels": pchan, "units": "N", "quantity": "physical force F_J"}
+    info = {
+        **user,
+        "format": EVENT_INFO_FORMAT,
+        "n_samples": int(n),
+        "t_start_s": float(t[0]),
+        "t_end_s": float(t[-1]),
+        "sample_rate_hz": _uniform_rate(t),
+        "block_size": int(block_size),
+        "log_time_offset_ns": offset,
+        "topics": topics,
+    }
+    try:
+        info_json = json.dumps(info, allow_nan=False, sort_keys=True)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"metadata is not JSON-serializable: {exc}") from None
+
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"{path} exists already (pass overwrite=True to replace it)")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent))
+    try:
+        staged = tmp / path.name
+        ts = rosbags_typestore()
+        block_qos = [_qos("VOLATILE", "KEEP_ALL", 0)]
+        with Writer(staged, version=version, storage_plugin=StoragePlugin.MCAP) as writer:
+            writer.set_custom_data(CUSTOM_DATA_KEY, info_json)
+            c_info = writer.add_connection(
+                EVENT_INFO_TOPIC,
+                EVENT_INFO_MSGTYPE,
+                typestore=ts,
+                offered_qos_profiles=[_qos("TRANSIENT_LOCAL", "KEEP_LAST", 1)],
+            )
+            c_modal = writer.add_connection(
+                MODAL_FORCE_TOPIC, BLOCK_MSGTYPE, typestore=ts, offered_qos_profiles=block_qos
+            )
+            c_force = None
+            if f is not None:
+                c_force = writer.add_connection(FORCE_TOPIC, BLOCK_MSGTYPE, typestore=ts, offered_qos_profiles=block_qos)
+            string_t = ts.types[EVENT_INFO_MSGTYPE]
+            first_ns = offset + int(round(float(t[0]) * _NS_PER_S))
+            writer.write(c_info, first_ns, ts.serialize_cdr(string_t(data=info_json), EVENT_INFO_MSGTYPE))
+            for a in range(0, n, int(block_size)):
+                b = min(a + int(block_size), n)
+                stamp = offset + int(round(float(t[a]) * _NS_PER_S))
+                writer.write(c_modal, stamp, serialize_block(t[a:b], q[a:b], mchan, typestore=ts))
+                if c_force is not None:
+                    writer.write(c_force, stamp, serialize_block(t[a:b], f[a:b], pchan, typestore=ts))
+        if path.exists():  # overwrite: swap the old bag out, the new one in
+            old = tmp / ".replaced"
+            os.rename(path, old)
+        os.rename(staged, path)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return path
+
+
+# --------------------------------------------------------------------------- reading
+
+
+def _open_reader(path: Path):
+    """Open a rosbags Reader on ``path`` (directory or ``.mcap``) with errors naming the path."""
+    from rosbags.rosbag2 import Reader
+
+    if not path.exists():
+        raise FileNotFoundError(f"force bag {path} does not exist")
+    target = path
+    if path.is_dir():
+        if not (path / "metadata.yaml").is_file():
+            mcaps = sorted(path.glob("*.mcap"))
+            if len(mcaps) != 1:
+                raise BagError(
+                    f"{path} is not a rosbag2 bag: no metadata.yaml"
+                    + (f" and {len(mcaps)} .mcap files" if mcaps else " and no .mcap file")
+                )
+            target = mcaps[0]
+    elif path.suffix != ".mcap":
+        raise BagError(f"{path} is not a bag: expected a rosbag2 directory or a .mcap file")
+    try:
+        reader = Reader(target)
+        reader.open()
+    except FileNotFoundError as exc:
+        raise BagError(f"{path}: incomplete bag: {exc}") from None
+    except Exception as exc:  # ReaderError and assorted low-level errors on damaged files
+        raise BagError(f"{path}: corrupt or truncated bag/MCAP file: {exc}") from None
+    return reader
+
+
+def _stack_topic(path: Path, topic: str, records: list[tuple[int, bytes]], ts) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray, list[int]]:
+    """Decode and concatenate the blocks of one topic, validating them."""
+    times: list[np.ndarray] = []
+    values: list[np.ndarray] = []
+    starts: list[int] = []
+    stamps: list[int] = []
+    channels: list[str] | None = None
+    count = 0
+    for i, (stamp, raw) in enumerate(records):
+        try:
+            bt, bv, bc = deserialize_block(raw, typestore=ts)
+        except ValueError as exc:
+            raise BagError(f"{path}: {topic} message {i} (log time {stamp} ns): {exc}") from None
+        if channels is None:
+            channels = bc
+        elif bc != channels:
+            raise BagError(
+                f"{path}: {topic} message {i} has {len(bc)} channels {bc}, but message 0 has "
+                f"{len(channels)} channels {channels}"
+            )
+        if bt.shape[0] == 0:
+            continue
+        starts.append(count)
+        stamps.append(stamp)
+        count += bt.shape[0]
+        times.append(bt)
+        values.append(bv)
+    if count == 0 or channels is None:
+        raise BagError(f"{path}: {topic} has no samples")
+    t = np.concatenate(times)
+    v = np.concatenate(values, axis=0)
+    d = np.diff(t)
+    if d.size and not np.all(d > 0):
+        k = int(np.argmax(~(d > 0))) + 1
+        blk = int(np.searchsorted(np.asarray(starts), k, side="right")) - 1
+        raise BagError(
+            f"{path}: {topic} sample times are not strictly increasing: sample {k} (message {blk}) has "
+            f"t={float(t[k])!r} s <= previous t={float(t[k - 1])!r} s"
+        )
+    if not np.all(np.isfinite(v)):
+        i, j = (int(x) for x in np.argwhere(~np.isfinite(v))[0])
+        raise BagError(f"{path}: {topic} sample {i} channel {channels[j]!r} is {v[i, j]} (must be finite)")
+    return t, v, channels, np.asarray(starts, dtype=np.int64), stamps
+
+
+def read_force_bag(path: str | os.PathLike) -> ForceBag:
+    """Read and validate a force bag.
+
+    Parameters
+    ----------
+    path : path-like
+        A rosbag2 bag directory (``metadata.yaml`` + ``.mcap``) or a bare
+        ``.mcap`` file.
+
+    Returns
+    -------
+    ForceBag
+        All samples in memory (so that a damaged bag is rejected before anything
+        is played), plus :meth:`ForceBag.blocks` for playback.
+
+    Raises
+    ------
+    FileNotFoundError
+        ``path`` does not exist.
+    BagError
+        (a ``ValueError``) not a bag, corrupt/truncated MCAP, no
+        ``/lv/modal_force`` topic or no samples in it, wrong message type,
+        malformed block layout, channel names/counts changing between blocks,
+        non-monotonic or non-finite samples, ``/lv/force`` on different samples
+        than ``/lv/modal_force``, or unparsable ``/lv/event_info``.
+    """
+    path = Path(path)
+    ts = rosbags_typestore()
+    reader = _open_reader(path)
+    try:
+        conns = {c.topic: c for c in reader.connections}
+        topics = sorted(conns)
+        modal = conns.get(MODAL_FORCE_TOPIC)
+        if modal is None:
+            raise BagError(f"{path}: no {MODAL_FORCE_TOPIC} topic in the bag (topics: {topics})")
+        wanted = [modal]
+        for topic, msgtype in ((MODAL_FORCE_TOPIC, BLOCK_MSGTYPE), (FORCE_TOPIC, BLOCK_MSGTYPE), (EVENT_INFO_TOPIC, EVENT_INFO_MSGTYPE)):
+            c = conns.get(topic)
+            if c is None:
+                continue
+            if c.msgtype != msgtype:
+                raise BagError(f"{path}: topic {topic} has type {c.msgtype}, expected {msgtype}")
+            if c is not modal:
+                wanted.append(c)
+        records: dict[str, list[tuple[int, bytes]]] = {c.topic: [] for c in wanted}
+        try:
+            for conn, stamp, raw in reader.messages(connections=wanted):
+                records[conn.topic].append((stamp, bytes(raw)))
+        except Exception as exc:
+            raise BagError(f"{path}: corrupt or truncated bag/MCAP file while reading messages: {exc}") from None
+        custom = getattr(reader.storage.metadata, "custom", None) or {}
+    finally:
+        try:
+            reader.close()
+        except Exception:  # noqa: BLE001 - closing a damaged file must not mask the real error
+            pass
+
+    if not records[MODAL_FORCE_TOPIC]:
+        raise BagError(f"{path}: topic {MODAL_FORCE_TOPIC} has no messages")
+    t, q, mchan, starts, stamps = _stack_topic(path, MODAL_FORCE_TOPIC, records[MODAL_FORCE_TOPIC], ts)
+    f = None
+    pchan = None
+    if records.get(FORCE_TOPIC):
+        tf, f, pchan, _, _ = _stack_topic(path, FORCE_TOPIC, records[FORCE_TOPIC], ts)
+        if tf.shape != t.shape or not np.array_equal(tf, t):
+            raise BagError(
+                f"{path}: {FORCE_TOPIC} has {tf.shape[0]} samples on a different time base than "
+                f"{MODAL_FORCE_TOPIC} ({t.shape[0]} samples); both must carry the same samples"
+            )
+
+    stored: dict[str, Any] | None = None
+    source = None
+    if records.get(EVENT_INFO_TOPIC):
+        source = f"{EVENT_INFO_TOPIC} message"
+        raw = records[EVENT_INFO_TOPIC][0][1]
+        try:
+            text = ts.deserialize_cdr(raw, EVENT_INFO_MSGTYPE).data
+        except Exception as exc:
+            raise BagError(f"{path}: cannot deserialize {EVENT_INFO_TOPIC}: {exc}") from None
+    elif CUSTOM_DATA_KEY in custom:
+        source = f"metadata.yaml custom_data[{CUSTOM_DATA_KEY!r}]"
+        text = custom[CUSTOM_DATA_KEY]
+    if source is not None:
+        try:
+            stored = json.loads(text)
+        except (TypeError, ValueError) as exc:
+            raise BagError(f"{path}: {source} is not valid JSON: {exc}") from None
+        if not isinstance(stored, dict):
+            raise BagError(f"{path}: {source} must be a JSON object, got {type(stored).__name__}")
+
+    derived_topics: dict[str, Any] = {MODAL_FORCE_TOPIC: {"channels": mchan, "units": "N"}}
+    if f is not None:
+        derived_topics[FORCE_TOPIC] = {"channels": pchan, "units": "N"}
+    meta: dict[str, Any] = {
+        "format": None,
+        "n_samples": int(t.shape[0]),
+        "t_start_s": float(t[0]),
+        "t_end_s": float(t[-1]),
+        "sample_rate_hz": _uniform_rate(t),
+        "block_size": int(np.max(np.diff(np.append(starts, t.shape[0])))),
+        "log_time_offset_ns": int(stamps[0] - int(round(float(t[0]) * _NS_PER_S))),
+        "topics": derived_topics,
+    }
+    if stored is not None:
+        for topic, chans in ((MODAL_FORCE_TOPIC, mchan), (FORCE_TOPIC, pchan)):
+            claimed = (stored.get("topics") or {}).get(topic, {}).get("channels") if isinstance(stored.get("topics"), dict) else None
+            if claimed is not None and chans is not None and list(claimed) != chans:
+                raise BagError(f"{path}: {source} lists channels {claimed} for {topic} but its blocks carry {chans}")
+        meta.update(stored)
+        # what the data say wins over what the header claims for the counts
+        meta["n_samples"] = int(t.shape[0])
+    return ForceBag(
+        path=path,
+        times=t,
+        modal_force=q,
+        channels=mchan,
+        physical_force=f,
+        physical_channels=pchan,
+        metadata=meta,
+        block_starts=starts,
+    )

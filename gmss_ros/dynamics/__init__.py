@@ -5,8 +5,8 @@ Substructures (:class:`Spacecraft`, :class:`LaunchVehicle`), coupling and remova
 (Eqs. 10, 11, 28, 30, 33).  Equation numbers refer to the GMSS paper in
 ``shared/reference/gmss-indeterminate-interface.txt``.
 """
-from .basedrive import sdof_peaks
-from .bounds import G0, GMSSBounds, gmss_bounds, relative_displacement_bound
+from .basedrive import SDOFPeakTracker, sdof_peaks
+from .bounds import G0, GMSSBounds, LVAloneStatistics, bounds_from_statistics, gmss_bounds, relative_displacement_bound
 from .coupling import CoupledSystem, couple
 from .gmss_pair import (
     PairParameters,
@@ -23,6 +23,7 @@ from .gmss_pair import (
 from .launch_vehicle import LaunchVehicle
 from .lv_alone import LVAloneResponse, initial_velocity, lv_alone_response
 from .modelcheck import ModelCheck, check_spacecraft
+from .monitor import GMSSMonitor
 from .recovery import StreamingIntegrator, TransientResult
 from .rigid import COMPONENTS, mass_properties, rigid_body_modes
 from .spacecraft import Spacecraft
@@ -30,6 +31,10 @@ from .table1 import Table1, table1
 
 __all__ = [
     "G0",
+    "GMSSMonitor",
+    "LVAloneStatistics",
+    "SDOFPeakTracker",
+    "bounds_from_statistics",
     "GMSSBounds",
     "LVAloneResponse",
     "ModelCheck",

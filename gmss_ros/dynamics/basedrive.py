@@ -27,6 +27,96 @@ from .integrate import phi_functions
 CHUNK = 2048
 
 
+class SDOFPeakTracker:
+    """Streaming running maxima of base-driven oscillators (see :func:`sdof_peaks`).
+
+    Parameters
+    ----------
+    dt : float
+        Sample interval, s.
+    omega, zeta : (C,) array_like
+        Circular frequency (rad/s, > 0) and damping ratio (0 <= ζ < 1) per oscillator.
+    columns : (C,) int array, optional
+        Input column driving each oscillator (default: column c drives oscillator c).
+    n_inputs : int, optional
+        Number of input columns expected (default ``max(columns) + 1``).
+
+    Notes
+    -----
+    Feeding a record in blocks of any size gives the same maxima as one block.
+    """
+
+    def __init__(self, dt: float, omega, zeta, *, columns=None, n_inputs: int | None = None) -> None:
+        self.dt = h = ck.positive_scalar(dt, "dt")
+        w = ck.vector(omega, "omega")
+        z = ck.vector(zeta, "zeta", w.size)
+        if np.any(w <= 0):
+            raise ValueError("omega: oscillator frequencies must be > 0")
+        if np.any((z < 0) | (z >= 1)):
+            raise ValueError("zeta: damping ratios must be in [0, 1)")
+        cols = np.arange(w.size) if columns is None else np.asarray(columns, dtype=np.intp)
+        if cols.shape != w.shape:
+            raise ValueError(f"columns: expected {w.size} entries, got shape {cols.shape}")
+        self.n_inputs = int(cols.max() + 1 if cols.size else 0) if n_inputs is None else int(n_inputs)
+        if cols.size and (cols.min() < 0 or cols.max() >= self.n_inputs):
+            raise ValueError(f"columns: index out of range for {self.n_inputs} input columns")
+        self.columns = cols
+        self.omega, self.zeta = w, z
+        wd = w * np.sqrt(1.0 - z**2)
+        self._lam = lam = -z * w + 1j * wd
+        p1, p2, _ = phi_functions(lam * h)
+        self._a = np.exp(lam * h)
+        gain = -1.0 / (2j * wd)  # xi' = lam xi + gain * u, z = 2 Re xi
+        self._c0 = gain * h * (p1 - p2)
+        self._c1 = gain * h * p2
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to rest, maxima cleared."""
+        m = self.omega.size
+        self._xi = np.zeros(m, dtype=complex)
+        self._prev = None
+        self.disp = np.zeros(m)
+        self.acc = np.zeros(m)
+        self.abs_acc = np.zeros(m)
+        self.n_samples = 0
+
+    def update(self, accel) -> None:
+        """Feed base accelerations (n, n_inputs) sampled every dt."""
+        u = ck.as_float_array(accel, "accel", ndim=2)
+        if u.shape[1] != self.n_inputs:
+            raise ValueError(f"accel: expected {self.n_inputs} columns, got {u.shape[1]}")
+        if u.shape[0] == 0:
+            return
+        cols = self.columns
+        m = self.omega.size
+        start = 0
+        if self._prev is None:
+            # at t = 0 the oscillator is at rest: relative acceleration -u(0)
+            self._prev = u[0, cols].copy()
+            self.acc = np.maximum(self.acc, np.abs(self._prev))
+            start = 1
+        w, z, lam = self.omega, self.zeta, self._lam
+        for s0 in range(start, u.shape[0], CHUNK):
+            blk = u[s0:s0 + CHUNK][:, cols]
+            c = blk.shape[0]
+            Wr = np.zeros((c + 1, 2 * m))
+            Wr[0, :m] = self._prev
+            Wr[1:, :m] = blk
+            X = np.empty((c, 2 * m))
+            scan_store(self._a, self._c0, self._c1, Wr, self._xi, X)
+            xr, xim = X[:, :m], X[:, m:]
+            zd = 2.0 * xr
+            zdot = 2.0 * (lam.real * xr - lam.imag * xim)  # gain is imaginary: no input term
+            zdd = -blk - 2.0 * z * w * zdot - w**2 * zd
+            self.disp = np.maximum(self.disp, np.abs(zd).max(axis=0))
+            self.acc = np.maximum(self.acc, np.abs(zdd).max(axis=0))
+            self.abs_acc = np.maximum(self.abs_acc, np.abs(zdd + blk).max(axis=0))
+            self._xi = xr[-1] + 1j * xim[-1]
+            self._prev = blk[-1].copy()
+        self.n_samples += u.shape[0]
+
+
 def sdof_peaks(accel: np.ndarray, dt: float, omega: np.ndarray, zeta: np.ndarray, *,
                columns: np.ndarray | None = None) -> dict:
     """Peak relative displacement and relative acceleration of base-driven oscillators.
@@ -52,56 +142,6 @@ def sdof_peaks(accel: np.ndarray, dt: float, omega: np.ndarray, zeta: np.ndarray
         starting from rest.
     """
     u = ck.as_float_array(accel, "accel", ndim=2)
-    h = ck.positive_scalar(dt, "dt")
-    w = ck.vector(omega, "omega")
-    z = ck.vector(zeta, "zeta", w.size)
-    if np.any(w <= 0):
-        raise ValueError("omega: oscillator frequencies must be > 0")
-    if np.any((z < 0) | (z >= 1)):
-        raise ValueError("zeta: damping ratios must be in [0, 1)")
-    cols = np.arange(w.size) if columns is None else np.asarray(columns, dtype=np.intp)
-    if cols.shape != w.shape:
-        raise ValueError(f"columns: expected {w.size} entries, got shape {cols.shape}")
-    if cols.size and (cols.min() < 0 or cols.max() >= u.shape[1]):
-        raise ValueError(f"columns: index out of range for {u.shape[1]} input columns")
-    wd = w * np.sqrt(1.0 - z**2)
-    lam = -z * w + 1j * wd
-    p1, p2, _ = phi_functions(lam * h)
-    a = np.exp(lam * h)
-    gain = -1.0 / (2j * wd)  # xi' = lam xi + gain * u
-    c0 = gain * h * (p1 - p2)
-    c1 = gain * h * p2
-    ones = np.ones_like(a)
-    m = w.size
-    xi = np.zeros(m, dtype=complex)
-    dmax = np.zeros(m)
-    amax = np.zeros(m)
-    aamax = np.zeros(m)
-    n = u.shape[0]
-    if n == 0:
-        return {"disp": dmax, "acc": amax, "abs_acc": aamax}
-    prev = u[0, cols]
-    # at t = 0 the oscillator is at rest: relative acceleration -u(0)
-    amax = np.abs(prev).astype(float)
-    for s0 in range(1, n, CHUNK):
-        blk = u[s0:s0 + CHUNK][:, cols]
-        c = blk.shape[0]
-        Wr = np.empty((c + 1, 2 * m))
-        Wr[0, :m] = prev
-        Wr[1:, :m] = blk
-        Wr[:, m:] = 0.0
-        X = np.empty((c, 2 * m))
-        # complex recursion with complex gains: fold gain into c0/c1 (input real)
-        scan_store(a, c0, c1, Wr, xi, X)
-        xr, xim = X[:, :m], X[:, m:]
-        zd = 2.0 * xr  # z = 2 Re xi
-        # z' = 2 Re(lam xi + gain u); z'' = -u - 2 zeta w z' - w^2 z
-        zdot = 2.0 * (lam.real * xr - lam.imag * xim) + 2.0 * (gain.real * blk)
-        zdd = -blk - 2.0 * z * w * zdot - w**2 * zd
-        dmax = np.maximum(dmax, np.abs(zd).max(axis=0))
-        amax = np.maximum(amax, np.abs(zdd).max(axis=0))
-        aamax = np.maximum(aamax, np.abs(zdd + blk).max(axis=0))
-        xi = xr[-1] + 1j * xim[-1]
-        prev = blk[-1]
-    del ones
-    return {"disp": dmax, "acc": amax, "abs_acc": aamax}
+    tr = SDOFPeakTracker(dt, omega, zeta, columns=columns, n_inputs=u.shape[1])
+    tr.update(u)
+    return {"disp": tr.disp, "acc": tr.acc, "abs_acc": tr.abs_acc}

@@ -61,7 +61,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import gmss_pair as gp
-from .basedrive import sdof_peaks
+from .basedrive import SDOFPeakTracker
 from .launch_vehicle import LaunchVehicle
 from .lv_alone import LVAloneResponse, initial_velocity
 from .spacecraft import Spacecraft
@@ -140,9 +140,117 @@ class GMSSBounds:
 
 def _interface_part(history: np.ndarray, maps: np.ndarray) -> np.ndarray:
     """max_t |history(t) @ maps.T| per row of maps, history (N, L), maps (p, L)."""
-    if maps.shape[0] == 0:
-        return np.zeros(0)
+    if maps.shape[0] == 0 or history.shape[0] == 0:
+        return np.zeros(maps.shape[0])
     return np.abs(history @ maps.T).max(axis=0)
+
+
+def _check_options(tunings, method, weights, interface) -> np.ndarray:
+    if method not in METHODS:
+        raise ValueError(f"method: must be one of {METHODS}, got {method!r}")
+    if weights not in ("calibrated", "uniform"):
+        raise ValueError(f"weights: must be 'calibrated' or 'uniform', got {weights!r}")
+    if interface not in ("lv_alone", "eq27"):
+        raise ValueError(f"interface: must be 'lv_alone' or 'eq27', got {interface!r}")
+    tun = np.atleast_1d(np.asarray(tunings, dtype=float))
+    if tun.ndim != 1 or tun.size == 0 or not np.all(np.isfinite(tun)):
+        raise ValueError("tunings: expected a non-empty list of finite relative frequency shifts")
+    if np.any(1.0 + tun <= 0):
+        bad = tun[1.0 + tun <= 0][0]
+        raise ValueError(f"tunings: shift {bad:g} makes spacecraft frequencies non-positive (need > -1)")
+    return tun
+
+
+class LVAloneStatistics:
+    """Running statistics of the LV-alone response that the GMSS bounds need.
+
+    Feed the LV-alone modal displacements and accelerations in blocks of any size
+    (:meth:`update`); the maxima (max|Q_0ℓ|, max|Q̈_0ℓ|), the exact base-drive peaks
+    of every SC mode per LV mode and for all LV modes (per tuning), and the maxima of
+    the interface-mode parts are kept, so that :func:`bounds_from_statistics` costs
+    no pass over the history.  One block or many give the same result.
+
+    Parameters
+    ----------
+    sc, lv : Spacecraft, LaunchVehicle
+    dt : float
+        Sample interval, s.
+    tunings : sequence of float
+        Relative SC frequency shifts.
+    interface_rows : index array, optional
+        Rows of ``lv.phi_interface`` of this spacecraft (default all).
+    """
+
+    def __init__(self, sc: Spacecraft, lv: LaunchVehicle, dt: float, tunings: Sequence[float] = (0.0, 0.05, -0.05),
+                 *, interface_rows: Any = None) -> None:
+        self.tunings = _check_options(tunings, "eq22", "calibrated", "lv_alone")
+        phi_il = lv.phi_interface if interface_rows is None else lv.phi_interface[np.asarray(interface_rows)]
+        if phi_il.shape[0] != sc.n_interface:
+            raise ValueError(f"phi_interface: {phi_il.shape[0]} interface rows for a spacecraft with "
+                             f"{sc.n_interface} interface DOFs")
+        self.sc, self.lv, self.dt, self.phi_il = sc, lv, float(dt), phi_il
+        S, L = sc.n_modes, lv.n_modes
+        self.a_sl = sc.m_is.T @ phi_il  # (S, L) participation of LV mode l in SC mode s
+        self._single, self._full = [], []
+        for tau in self.tunings:
+            ws = sc.omega_s * (1.0 + tau)
+            if S:
+                self._single.append(SDOFPeakTracker(dt, np.repeat(ws, L), np.repeat(sc.zeta_s, L),
+                                                    columns=np.tile(np.arange(L), S), n_inputs=L))
+                self._full.append(SDOFPeakTracker(dt, ws, sc.zeta_s, n_inputs=S))
+        phi_ai, phi_as = sc.phi_ai, sc.phi_as
+        maps_acc = {"q_i": phi_il, "eq31": phi_ai @ phi_il, "eq32": (phi_ai - phi_as @ sc.m_is.T) @ phi_il}
+        maps_disp = {}
+        if sc.member_coefficients is not None:
+            C = sc.member_coefficients
+            maps_disp["member"] = C @ phi_ai @ phi_il
+            for t, tau in enumerate(self.tunings):
+                inv_w2 = 1.0 / (sc.omega_s * (1.0 + tau)) ** 2
+                maps_acc[f"member_acc_{t}"] = (C @ phi_as * inv_w2[None, :]) @ sc.m_is.T @ phi_il
+        self._maps_acc, self._maps_disp = maps_acc, maps_disp
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget everything fed so far."""
+        L = self.lv.n_modes
+        self.Q_max = np.zeros(L)
+        self.Qdd_max = np.zeros(L)
+        for tr in self._single + self._full:
+            tr.reset()
+        self.acc_parts = {k: np.zeros(m.shape[0]) for k, m in self._maps_acc.items()}
+        self.disp_parts = {k: np.zeros(m.shape[0]) for k, m in self._maps_disp.items()}
+        self.n_samples = 0
+
+    def update(self, Q: np.ndarray, Qdd: np.ndarray) -> None:
+        """Feed LV-alone modal displacements and accelerations, each (n, L)."""
+        L = self.lv.n_modes
+        Q = np.asarray(Q, dtype=float)
+        Qdd = np.asarray(Qdd, dtype=float)
+        if Q.ndim != 2 or Q.shape[1] != L or Qdd.shape != Q.shape:
+            raise ValueError(f"Q, Qdd: expected two arrays of shape (n, {L}), got {Q.shape} and {Qdd.shape}")
+        if Q.shape[0] == 0:
+            return
+        self.Q_max = np.maximum(self.Q_max, np.abs(Q).max(axis=0))
+        self.Qdd_max = np.maximum(self.Qdd_max, np.abs(Qdd).max(axis=0))
+        base_full = Qdd @ self.a_sl.T
+        for single, full in zip(self._single, self._full):
+            single.update(Qdd)
+            full.update(base_full)
+        for k, m in self._maps_acc.items():
+            self.acc_parts[k] = np.maximum(self.acc_parts[k], _interface_part(Qdd, m))
+        for k, m in self._maps_disp.items():
+            self.disp_parts[k] = np.maximum(self.disp_parts[k], _interface_part(Q, m))
+        self.n_samples += Q.shape[0]
+
+    def base_drive(self, t: int) -> tuple:
+        """(P_sℓ disp, P_sℓ acc, P_s disp, P_s acc) for tuning index t."""
+        S, L = self.sc.n_modes, self.lv.n_modes
+        if not S:
+            z = np.zeros((0, L))
+            return z, z, np.zeros(0), np.zeros(0)
+        single, full = self._single[t], self._full[t]
+        amp = np.abs(self.a_sl)
+        return (amp * single.disp.reshape(S, L), amp * single.acc.reshape(S, L), full.disp.copy(), full.acc.copy())
 
 
 def gmss_bounds(sc: Spacecraft, lv: LaunchVehicle, lv_alone: LVAloneResponse, *,
@@ -168,34 +276,26 @@ def gmss_bounds(sc: Spacecraft, lv: LaunchVehicle, lv_alone: LVAloneResponse, *,
     interface_rows : index array, optional
         Rows of ``lv.phi_interface`` of this spacecraft (default: all rows).
     """
-    if method not in METHODS:
-        raise ValueError(f"method: must be one of {METHODS}, got {method!r}")
-    if weights not in ("calibrated", "uniform"):
-        raise ValueError(f"weights: must be 'calibrated' or 'uniform', got {weights!r}")
-    if interface not in ("lv_alone", "eq27"):
-        raise ValueError(f"interface: must be 'lv_alone' or 'eq27', got {interface!r}")
-    tun = np.atleast_1d(np.asarray(tunings, dtype=float))
-    if tun.ndim != 1 or tun.size == 0 or not np.all(np.isfinite(tun)):
-        raise ValueError("tunings: expected a non-empty list of finite relative frequency shifts")
-    if np.any(1.0 + tun <= 0):
-        bad = tun[1.0 + tun <= 0][0]
-        raise ValueError(f"tunings: shift {bad:g} makes spacecraft frequencies non-positive (need > -1)")
+    _check_options(tunings, method, weights, interface)
     L = lv.n_modes
     if lv_alone.Qdd.shape[1] != L:
         raise ValueError(f"lv_alone: has {lv_alone.Qdd.shape[1]} modes, the launch vehicle {L}")
-    phi_il = lv.phi_interface if interface_rows is None else lv.phi_interface[np.asarray(interface_rows)]
-    if phi_il.shape[0] != sc.n_interface:
-        raise ValueError(f"phi_interface: {phi_il.shape[0]} interface rows for a spacecraft with "
-                         f"{sc.n_interface} interface DOFs")
+    stats = LVAloneStatistics(sc, lv, lv_alone.dt, tunings, interface_rows=interface_rows)
+    stats.update(lv_alone.Q, lv_alone.Qdd)
+    return bounds_from_statistics(stats, method=method, weights=weights, interface=interface)
+
+
+def bounds_from_statistics(stats: LVAloneStatistics, *, method: str = "eq22", weights: str = "calibrated",
+                           interface: str = "lv_alone") -> GMSSBounds:
+    """GMSS bounds from running LV-alone statistics (see :func:`gmss_bounds`)."""
+    sc, lv, phi_il = stats.sc, stats.lv, stats.phi_il
+    tun = _check_options(stats.tunings, method, weights, interface)
+    L = lv.n_modes
     S = sc.n_modes
     T = tun.size
     el = ~lv.rigid
     rg = lv.rigid
-    dt = lv_alone.dt
-    Qdd0 = lv_alone.Qdd
-    v0 = initial_velocity(lv, lv_alone)
-    a_sl = sc.m_is.T @ phi_il  # (S, L) participation of LV mode l in SC mode s
-    base_full = Qdd0 @ a_sl.T  # (N, S): Σ_l a_sl Qdd_0l(t)
+    v0 = initial_velocity(lv, stats.Q_max)
 
     W = np.zeros((T, S, L))
     Qsl = np.zeros((T, S, L))
@@ -208,15 +308,7 @@ def gmss_bounds(sc: Spacecraft, lv: LaunchVehicle, lv_alone: LVAloneResponse, *,
         ws = sc.omega_s * (1.0 + tau)
         if S == 0:
             continue
-        # exact base-drive peaks: single LV mode (S*L channels) and all LV modes
-        chan_w = np.repeat(ws, L)
-        chan_z = np.repeat(sc.zeta_s, L)
-        cols = np.tile(np.arange(L), S)
-        single = sdof_peaks(Qdd0, dt, chan_w, chan_z, columns=cols)
-        P_d = np.abs(a_sl) * single["disp"].reshape(S, L)
-        P_a = np.abs(a_sl) * single["acc"].reshape(S, L)
-        full = sdof_peaks(base_full, dt, ws, sc.zeta_s)
-        Ps_d, Ps_a = full["disp"], full["acc"]
+        P_d, P_a, Ps_d, Ps_a = stats.base_drive(t)
         # pair bounds on elastic LV modes, with and without impedance
         Qe = np.zeros((S, int(el.sum())))
         Qdde = np.zeros_like(Qe)
@@ -239,6 +331,7 @@ def gmss_bounds(sc: Spacecraft, lv: LaunchVehicle, lv_alone: LVAloneResponse, *,
                 b0 = fn(pp0, v0X)
                 Qe, Qdde = b.Q_sl, b.Qdd_sl
                 Q0e, Qdd0e = qf * b0.X_s, qf * b0.Xdd_s
+
         # combination (Eq. 24) with Eq. 25 weights
         def combine(pair_e, pair0_e, P_single, P_total):
             terms = np.zeros((S, L))
@@ -267,12 +360,12 @@ def gmss_bounds(sc: Spacecraft, lv: LaunchVehicle, lv_alone: LVAloneResponse, *,
     # interface-mode parts (tuning independent)
     phi_ai, phi_as = sc.phi_ai, sc.phi_as
     if interface == "lv_alone":
-        Qdd_i = _interface_part(Qdd0, phi_il)
-        A_i31 = _interface_part(Qdd0, phi_ai @ phi_il)
-        A_i32 = _interface_part(Qdd0, (phi_ai - phi_as @ sc.m_is.T) @ phi_il)
+        Qdd_i = stats.acc_parts["q_i"]
+        A_i31 = stats.acc_parts["eq31"]
+        A_i32 = stats.acc_parts["eq32"]
     else:
-        Qdd_l = np.where(rg, lv_alone.Qdd_max, v0 * np.sqrt(lv.omega**2 + np.diag(phi_il.T @ sc.k_ii @ phi_il)
-                                                             / np.diag(lv.modal_mass)))
+        k_ll = np.diag(phi_il.T @ sc.k_ii @ phi_il) / np.diag(lv.modal_mass)
+        Qdd_l = np.where(rg, stats.Qdd_max, v0 * np.sqrt(lv.omega**2 + k_ll))
         Qdd_i = _rss(np.abs(phi_il) * Qdd_l[None, :], axis=1)
         A_i31 = _rss(np.abs(phi_ai) * Qdd_i[None, :], axis=1)
         A_i32 = _rss(np.abs(phi_ai - phi_as @ sc.m_is.T) * Qdd_i[None, :], axis=1)
@@ -282,13 +375,12 @@ def gmss_bounds(sc: Spacecraft, lv: LaunchVehicle, lv_alone: LVAloneResponse, *,
     F33 = F34 = None
     if sc.member_coefficients is not None:
         C = sc.member_coefficients
-        Q0 = lv_alone.Q
-        part_disp = _interface_part(Q0, C @ phi_ai @ phi_il)
+        part_disp = stats.disp_parts["member"]
         F33 = _rss(np.abs(C @ phi_as)[None, :, :] * Qs[:, None, :], axis=2) + part_disp[None, :]
         F34 = np.zeros_like(F33)
         for t in range(T):
             inv_w2 = 1.0 / ws_t[t] ** 2
-            part_acc = _interface_part(Qdd0, (C @ phi_as * inv_w2[None, :]) @ sc.m_is.T @ phi_il)
+            part_acc = stats.acc_parts[f"member_acc_{t}"]
             F34[t] = _rss(np.abs(C @ phi_as * inv_w2[None, :]) * Qdds[t][None, :], axis=1) + part_acc + part_disp
     return GMSSBounds(
         tunings=tun, labels=sc.labels, method=method, weights=weights, interface=interface, v_0l=v0,

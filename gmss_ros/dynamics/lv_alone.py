@@ -114,10 +114,16 @@ def unit_velocity_peak(omega: np.ndarray, zeta: np.ndarray) -> np.ndarray:
     return out
 
 
-def initial_velocity(lv: LaunchVehicle, response: LVAloneResponse) -> np.ndarray:
-    """v_0ℓ = max|Q_0ℓ| / max|h_ℓ| for elastic modes (Q units, m/s-like); 0 for rigid modes."""
+def initial_velocity(lv: LaunchVehicle, response: "LVAloneResponse | np.ndarray") -> np.ndarray:
+    """v_0ℓ = max|Q_0ℓ| / max|h_ℓ| for elastic modes (Q units); 0 for rigid modes.
+
+    ``response`` is the LV-alone response or directly the (L,) maxima max_t |Q_0ℓ|.
+    """
+    q_max = response.Q_max if isinstance(response, LVAloneResponse) else np.asarray(response, dtype=float)
+    if q_max.shape != (lv.n_modes,):
+        raise ValueError(f"response: expected {lv.n_modes} modal maxima, got shape {q_max.shape}")
     peak_h = unit_velocity_peak(lv.omega, lv.zeta)
     v0 = np.zeros(lv.n_modes)
     el = ~lv.rigid
-    v0[el] = response.Q_max[el] / peak_h[el]
+    v0[el] = q_max[el] / peak_h[el]
     return v0

@@ -16,7 +16,6 @@ import numpy as np
 from .bounds import G0, GMSSBounds, gmss_bounds
 from .coupling import couple
 from .launch_vehicle import LaunchVehicle
-from .lv_alone import LVAloneResponse, lv_alone_response
 from .spacecraft import Spacecraft
 
 _LABEL = re.compile(r"^n(?P<node>\d+)_d(?P<dof>\d+)$")
@@ -120,7 +119,7 @@ def select_dofs(sc: Spacecraft, dofs: Any = None) -> np.ndarray:
 def table1(sc: Spacecraft, lv: LaunchVehicle, modal_force: Any, dt: float, *, dofs: Any = None,
            tunings: Sequence[float] = (0.0, 0.05, -0.05), method: str = "eq22", weights: str = "calibrated",
            interface: str = "lv_alone", payload: str = "unloaded", bound_rule: str = "eq31",
-           lv_alone: LVAloneResponse | None = None, transient_peak: np.ndarray | None = None) -> Table1:
+           transient_peak: np.ndarray | None = None) -> Table1:
     """Coupled transient peaks vs GMSS bounds at chosen SC DOFs (the paper's Table 1).
 
     Parameters
@@ -136,19 +135,23 @@ def table1(sc: Spacecraft, lv: LaunchVehicle, modal_force: Any, dt: float, *, do
         LV-alone analysis (see :func:`gmss_ros.dynamics.lv_alone.lv_alone_response`).
     bound_rule : {"eq31", "eq32", "max", "min"}
         Which acceleration bound is the design ("shock spectra") column.
-    lv_alone, transient_peak : optional
-        Precomputed LV-alone response / coupled transient peaks (m/s² per output DOF),
-        e.g. from a streaming run.
+    transient_peak : (n_out,) array_like, optional
+        Precomputed coupled transient peaks (m/s² per output DOF).
+
+    Notes
+    -----
+    Runs the same :class:`gmss_ros.dynamics.monitor.GMSSMonitor` as the bounds node,
+    fed the whole record at once.
     """
+    from .monitor import GMSSMonitor
+
     F = np.asarray(modal_force, dtype=float)
-    idx = select_dofs(sc, dofs)
+    mon = GMSSMonitor(sc, lv, dt, tunings=tunings, method=method, weights=weights, interface=interface,
+                      payload=payload, dofs=dofs, bound_rule=bound_rule)
+    mon.update_force(F)
     if transient_peak is None:
         res = couple(lv, sc).transient(F, dt)
-        transient_peak = np.abs(res.sc_acceleration(0)).max(axis=0)
-    if lv_alone is None:
-        lv_alone = lv_alone_response(lv, F, dt, payload=payload, spacecraft=sc)
-    b = gmss_bounds(sc, lv, lv_alone, tunings=tunings, method=method, weights=weights, interface=interface)
-    rows = build_table(sc.labels, idx, transient_peak, b, bound_rule)
-    return Table1(rows=rows, bounds=b, transient_peak=np.asarray(transient_peak), bound_rule=bound_rule,
-                  meta={"tunings": list(map(float, np.atleast_1d(tunings))), "method": method, "weights": weights,
-                        "interface": interface, "payload": payload, "dt": float(dt), "n_steps": int(F.shape[0])})
+        mon.update_response(res.sc_acceleration(0))
+    else:
+        mon.update_response(np.asarray(transient_peak, dtype=float)[None, :])
+    return mon.table()

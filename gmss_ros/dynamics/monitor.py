@@ -1,0 +1,99 @@
+"""Streaming GMSS monitor: what the bounds node runs, block by block.
+
+:class:`GMSSMonitor` takes LV modal-force blocks (for the LV-alone analysis, v_0ℓ and
+the W_sℓ weights) and coupled spacecraft-acceleration blocks (for the running
+transient maxima), and gives at any time the current bounds and the Table-1
+summary.  Fed the whole record, it gives exactly :func:`gmss_ros.dynamics.table1`.
+"""
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+import numpy as np
+
+from .bounds import GMSSBounds, LVAloneStatistics, bounds_from_statistics
+from .coupling import couple
+from .launch_vehicle import LaunchVehicle
+from .spacecraft import Spacecraft
+from .table1 import Table1, build_table, select_dofs
+
+
+class GMSSMonitor:
+    """Running GMSS bounds and transient maxima of one spacecraft.
+
+    Parameters
+    ----------
+    sc, lv : Spacecraft, LaunchVehicle
+    dt : float
+        Sample interval of the modal forces, s.
+    tunings, method, weights, interface
+        See :func:`gmss_ros.dynamics.bounds.gmss_bounds`.
+    payload : {"unloaded", "interface_mass"}
+        LV-alone configuration (see :mod:`gmss_ros.dynamics.lv_alone`).
+    dofs : sequence of str or int, optional
+        Output DOFs of the summary (default every node/DOF 1-3).
+    bound_rule : str
+        Design column of the summary (see :func:`gmss_ros.dynamics.table1.build_table`).
+    """
+
+    def __init__(self, sc: Spacecraft, lv: LaunchVehicle, dt: float, *,
+                 tunings: Sequence[float] = (0.0, 0.05, -0.05), method: str = "eq22",
+                 weights: str = "calibrated", interface: str = "lv_alone", payload: str = "unloaded",
+                 dofs: Any = None, bound_rule: str = "eq31") -> None:
+        self.sc, self.lv, self.dt = sc, lv, float(dt)
+        self.options = {"method": method, "weights": weights, "interface": interface}
+        self.payload = payload
+        self.bound_rule = bound_rule
+        self.dofs = select_dofs(sc, dofs)
+        self.stats = LVAloneStatistics(sc, lv, dt, tunings)
+        bounds_from_statistics(self.stats, **self.options)  # validates the options now
+        if payload == "unloaded":
+            self._lv_system = couple(lv)
+        elif payload == "interface_mass":
+            self._lv_system = couple(lv, sc.truncated(0))
+        else:
+            raise ValueError(f"payload: must be 'unloaded' or 'interface_mass', got {payload!r}")
+        self._integ = self._lv_system.integrator(dt)
+        self.reset()
+
+    def reset(self) -> None:
+        """Start over (a new event, or the stream looped)."""
+        self._integ.reset()
+        self.stats.reset()
+        self.transient_peak = np.zeros(self.sc.n_out)
+        self.n_response_samples = 0
+
+    @property
+    def n_force_samples(self) -> int:
+        """Modal-force samples fed to the LV-alone analysis."""
+        return self.stats.n_samples
+
+    def update_force(self, modal_force: Any) -> None:
+        """Feed a block of LV modal forces (m, L), N."""
+        res = self._integ.step(modal_force)
+        L = self.lv.n_modes
+        eye = np.eye(self._lv_system.n_dof)[:L]
+        Q = res.linear([(eye, 0)])
+        Qdd = res.linear([(eye, 2)])
+        self.stats.update(Q, Qdd)
+
+    def update_response(self, sc_acceleration: Any) -> None:
+        """Feed a block of coupled SC accelerations (m, n_out), m/s², in ``sc.labels`` order."""
+        a = np.asarray(sc_acceleration, dtype=float)
+        if a.ndim != 2 or a.shape[1] != self.sc.n_out:
+            raise ValueError(f"sc_acceleration: expected shape (m, {self.sc.n_out}), got {a.shape}")
+        if a.shape[0]:
+            self.transient_peak = np.maximum(self.transient_peak, np.abs(a).max(axis=0))
+        self.n_response_samples += a.shape[0]
+
+    def bounds(self) -> GMSSBounds:
+        """Current GMSS bounds from everything fed so far."""
+        return bounds_from_statistics(self.stats, **self.options)
+
+    def table(self) -> Table1:
+        """Current Table-1 summary (transient maxima so far beside the bounds)."""
+        b = self.bounds()
+        rows = build_table(self.sc.labels, self.dofs, self.transient_peak, b, self.bound_rule)
+        return Table1(rows=rows, bounds=b, transient_peak=self.transient_peak.copy(), bound_rule=self.bound_rule,
+                      meta={"tunings": list(map(float, self.stats.tunings)), **self.options, "payload": self.payload,
+                            "dt": self.dt, "n_steps": self.n_force_samples})

@@ -82,7 +82,7 @@ CUSTOM_DATA_KEY = "gmss_ros.event_info"
 #: Samples per block when not given (0.1 s at 1 kHz).
 DEFAULT_BLOCK_SIZE = 100
 #: Relative tolerance on time-step variation for a record to count as uniformly sampled.
-UNIFORM_DT_RTOL = 1e-3
+UNIFORM_DT_RTOL = 1e-2
 
 _RESERVED_KEYS = frozenset(
     {"format", "n_samples", "t_start_s", "t_end_s", "sample_rate_hz", "block_size", "log_time_offset_ns", "topics"}
@@ -267,14 +267,14 @@ def default_channels(prefix: str, n: int) -> list[str]:
 
 
 def _uniform_rate(times: np.ndarray, rtol: float = UNIFORM_DT_RTOL) -> float | None:
-    """Sample rate (Hz) if the time step is uniform within ``rtol``, else ``None``."""
+    """``(n-1)/(t_end-t_start)`` (Hz) if every step is within ``rtol`` of the median step, else ``None``."""
     if times.shape[0] < 2:
         return None
     dt = np.diff(times)
-    mean = float(times[-1] - times[0]) / (times.shape[0] - 1)
-    if mean <= 0.0 or float(np.max(np.abs(dt - mean))) > rtol * mean:
+    ref = float(np.median(dt))
+    if ref <= 0.0 or float(np.max(np.abs(dt - ref))) > rtol * ref:
         return None
-    return 1.0 / mean
+    return (times.shape[0] - 1) / float(times[-1] - times[0])
 
 
 def _log_time_offset_ns(t0: float) -> int:

@@ -1,0 +1,456 @@
+"""Build a force bag from CSV or ``.npy`` force histories (``gmss make-bag``).
+
+Two inputs are accepted:
+
+- physical forces ``F_J`` at the LV forcing DOFs (``forces=``) together with the
+  LV mode shapes at those DOFs ``Phi_Jl`` (``phi_force=``, shape ``(n_J, L)``);
+  the modal forces are ``F_l = Phi_lJ F_J`` (i.e. ``modal = forces @ phi_force``)
+  and both are written (``/lv/modal_force`` and ``/lv/force``);
+- modal forces ``F_l`` directly (``modal=``), written to ``/lv/modal_force`` only.
+
+File formats
+------------
+CSV (``.csv``/``.txt``): comma separated, one sample per line; blank lines and
+lines starting with ``#`` are ignored; an optional first row of column names
+(header) is recognised by containing a non-numeric field.  ``.npy``: a 2-D
+(or 1-D = one column) numeric array, no pickles.
+
+Time base: if ``sample_rate`` is not given, column 0 is the time in s (it must be
+strictly increasing and uniformly spaced within 1 %, which tolerates timestamps printed with limited precision); otherwise every column is
+a channel and ``t = t0 + k / sample_rate``.  Channel names come from the header
+(default ``F_1..`` / ``mode_1..``); for ``forces`` the modal names come from a
+``phi_force`` CSV header (default ``mode_1..``).
+
+Units: s, N (modal forces in N, modal).  Every validation error is a
+``ValueError`` naming the file, line and column (1-based) and the problem;
+nothing is written unless all inputs are valid (see
+:func:`gmss_ros.io.bag.write_force_bag`, which is atomic).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import math
+import os
+import sys
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from gmss_ros.io.bag import DEFAULT_BLOCK_SIZE, UNIFORM_DT_RTOL, default_channels, write_force_bag
+
+__all__ = ["Table", "load_table", "load_phi_force", "make_bag", "add_make_bag_arguments", "run_make_bag", "main"]
+
+
+
+def _looks_like_time(name: str) -> bool:
+    """True for header names such as ``t``, ``time``, ``Time [s]``, ``time_s``."""
+    low = name.strip().lower()
+    return low == "t" or low.startswith("time") or low.startswith("t [") or low.startswith("t(")
+
+
+@dataclass
+class Table:
+    """A numeric table read from CSV or ``.npy``.
+
+    Attributes
+    ----------
+    path : pathlib.Path
+        Source file.
+    names : list of str or None
+        Header names (CSV with a header row), else ``None``.
+    data : numpy.ndarray, shape (n, n_columns)
+        Values.
+    lines : numpy.ndarray of int, shape (n,)
+        1-based CSV line number of each row (``.npy``: 1-based row number).
+    row_word : str
+        ``"line"`` for CSV, ``"row"`` for ``.npy`` (used in error messages).
+    """
+
+    path: Path
+    names: list[str] | None
+    data: np.ndarray
+    lines: np.ndarray
+    row_word: str
+
+    def where(self, row: int, col: int | None = None) -> str:
+        """Human-readable location ``"<file>: line L, column C ('name')"`` (1-based)."""
+        s = f"{self.path}: {self.row_word} {int(self.lines[row])}"
+        if col is not None:
+            s += f", column {col + 1}"
+            if self.names is not None:
+                s += f" ({self.names[col]!r})"
+        return s
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def _read_csv(path: Path) -> Table:
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: not a UTF-8 text CSV file ({exc.reason} at byte {exc.start})") from None
+    names: list[str] | None = None
+    rows: list[list[float]] = []
+    lines: list[int] = []
+    width: int | None = None
+    width_line = 0
+    for lineno, fields in enumerate(csv.reader(io.StringIO(text)), start=1):
+        if not fields or all(not f.strip() for f in fields):
+            continue
+        if fields[0].lstrip().startswith("#"):
+            continue
+        fields = [f.strip() for f in fields]
+        if width is None:
+            width, width_line = len(fields), lineno
+            if not all(_is_number(f) for f in fields):
+                for j, name in enumerate(fields):
+                    if not name:
+                        raise ValueError(f"{path}: line {lineno}, column {j + 1}: empty column name in header")
+                if len(set(fields)) != len(fields):
+                    raise ValueError(f"{path}: line {lineno}: duplicate column names in header {fields}")
+                names = fields
+                continue
+        if len(fields) != width:
+            raise ValueError(
+                f"{path}: line {lineno}: ragged row with {len(fields)} fields, expected {width} "
+                f"(as on line {width_line})"
+            )
+        row: list[float] = []
+        for j, f in enumerate(fields):
+            label = f" ({names[j]!r})" if names else ""
+            if not f:
+                raise ValueError(f"{path}: line {lineno}, column {j + 1}{label}: empty field")
+            try:
+                x = float(f)
+            except ValueError:
+                raise ValueError(f"{path}: line {lineno}, column {j + 1}{label}: cannot parse {f!r} as a number") from None
+            if not math.isfinite(x):
+                raise ValueError(f"{path}: line {lineno}, column {j + 1}{label}: value {f!r} is not finite")
+            row.append(x)
+        rows.append(row)
+        lines.append(lineno)
+    if not rows:
+        raise ValueError(f"{path}: no data rows" + (" (only a header)" if names else " (file is empty)"))
+    return Table(path, names, np.asarray(rows, dtype=np.float64), np.asarray(lines, dtype=np.int64), "line")
+
+
+def _read_npy(path: Path) -> Table:
+    try:
+        arr = np.load(path, allow_pickle=False)
+    except Exception as exc:  # noqa: BLE001 - numpy raises several types for bad files
+        raise ValueError(f"{path}: not a valid .npy array file ({exc})") from None
+    if not isinstance(arr, np.ndarray) or arr.dtype.names is not None or arr.dtype.kind not in "biuf":
+        raise ValueError(f"{path}: expected a plain numeric array, got dtype {getattr(arr, 'dtype', type(arr))}")
+    if arr.ndim == 1:
+        arr = arr[:, None]
+    if arr.ndim != 2:
+        raise ValueError(f"{path}: expected a 1-D or 2-D array, got shape {arr.shape}")
+    if arr.shape[0] == 0 or arr.shape[1] == 0:
+        raise ValueError(f"{path}: no data rows (array shape {arr.shape})")
+    data = arr.astype(np.float64)
+    bad = ~np.isfinite(data)
+    if bad.any():
+        i, j = (int(x) for x in np.argwhere(bad)[0])
+        raise ValueError(f"{path}: row {i + 1}, column {j + 1}: value {data[i, j]} is not finite")
+    return Table(path, None, data, np.arange(1, data.shape[0] + 1, dtype=np.int64), "row")
+
+
+def load_table(path: str | os.PathLike) -> Table:
+    """Read a numeric table from a CSV (``.csv``/``.txt``) or ``.npy`` file.
+
+    Parameters
+    ----------
+    path : path-like
+
+    Returns
+    -------
+    Table
+
+    Raises
+    ------
+    FileNotFoundError
+        The file does not exist.
+    ValueError
+        Unsupported extension, ragged rows, unparsable or non-finite values,
+        empty file; the message names file, line and column.
+    """
+    p = Path(path)
+    if not p.is_file():
+        raise FileNotFoundError(f"{p}: no such file")
+    suffix = p.suffix.lower()
+    if suffix in (".csv", ".txt"):
+        return _read_csv(p)
+    if suffix == ".npy":
+        return _read_npy(p)
+    raise ValueError(f"{p}: unsupported file type {p.suffix!r} (expected .csv, .txt or .npy)")
+
+
+def load_phi_force(path: str | os.PathLike) -> tuple[np.ndarray, list[str] | None]:
+    """Read LV mode shapes at the forcing DOFs ``Phi_Jl``, shape ``(n_J, L)``.
+
+    Parameters
+    ----------
+    path : path-like
+        CSV (optional header row = modal channel names), ``.npy``, or ``.npz``
+        with an array named ``phi_force``.
+
+    Returns
+    -------
+    phi_force : numpy.ndarray, shape (n_J, L)
+    names : list of str or None
+        Modal channel names from a CSV header.
+    """
+    p = Path(path)
+    if p.suffix.lower() == ".npz":
+        if not p.is_file():
+            raise FileNotFoundError(f"{p}: no such file")
+        try:
+            with np.load(p, allow_pickle=False) as z:
+                if "phi_force" not in z:
+                    raise ValueError(f"{p}: no array named 'phi_force' (arrays: {sorted(z.files)})")
+                phi = np.asarray(z["phi_force"], dtype=np.float64)
+        except ValueError:
+            raise
+        except Exception as exc:  # noqa: BLE001
+            raise ValueError(f"{p}: not a valid .npz file ({exc})") from None
+        if phi.ndim != 2 or 0 in phi.shape:
+            raise ValueError(f"{p}: phi_force must be a non-empty 2-D (n_J, L) array, got shape {phi.shape}")
+        if not np.all(np.isfinite(phi)):
+            i, j = (int(x) for x in np.argwhere(~np.isfinite(phi))[0])
+            raise ValueError(f"{p}: phi_force[{i}, {j}] is {phi[i, j]} (must be finite)")
+        return phi, None
+    tab = load_table(p)
+    return tab.data, tab.names
+
+
+def _time_base(tab: Table, sample_rate: float | None, t0: float) -> tuple[np.ndarray, np.ndarray, list[str] | None]:
+    """Split a table into (times, channel values, channel names) and validate the time base."""
+    names = tab.names
+    if sample_rate is not None:
+        if not (isinstance(sample_rate, (int, float)) and math.isfinite(sample_rate) and sample_rate > 0):
+            raise ValueError(f"sample_rate must be a finite number > 0 Hz, got {sample_rate!r}")
+        if names is not None and _looks_like_time(names[0]):
+            raise ValueError(
+                f"{tab.path}: column 1 is named {names[0]!r} (a time column) but sample_rate was also given; "
+                "give either a time column or sample_rate"
+            )
+        if not math.isfinite(t0):
+            raise ValueError(f"t0 must be finite, got {t0!r}")
+        times = t0 + np.arange(tab.data.shape[0], dtype=np.float64) / float(sample_rate)
+        return times, tab.data, names
+    if tab.data.shape[1] < 2:
+        raise ValueError(
+            f"{tab.path}: {tab.data.shape[1]} column(s); without sample_rate column 1 must be the time (s) "
+            "followed by at least one channel"
+        )
+    times = tab.data[:, 0]
+    values = tab.data[:, 1:]
+    hint = " (column 1 is read as time because no sample_rate was given)"
+    if times.shape[0] < 2:
+        raise ValueError(f"{tab.path}: only one sample; the sample rate cannot be derived from the time column{hint}")
+    dt = np.diff(times)
+    bad = np.flatnonzero(~(dt > 0))
+    if bad.size:
+        k = int(bad[0]) + 1
+        raise ValueError(
+            f"{tab.where(k, 0)}: time {float(times[k])!r} s is not greater than the previous time {float(times[k - 1])!r} s "
+            f"(times must be strictly increasing){hint}"
+        )
+    ref = float(np.median(dt))
+    bad = np.flatnonzero(np.abs(dt - ref) > UNIFORM_DT_RTOL * ref)
+    if bad.size:
+        k = int(bad[0]) + 1
+        raise ValueError(
+            f"{tab.where(k, 0)}: non-uniform time step: {float(dt[k - 1])!r} s from the previous sample vs. the "
+            f"median step {ref!r} s (tolerance {UNIFORM_DT_RTOL:.0%}); resample the record to a uniform rate"
+        )
+    return times, values, None if names is None else names[1:]
+
+
+def make_bag(
+    output: str | os.PathLike,
+    *,
+    forces: str | os.PathLike | None = None,
+    phi_force: str | os.PathLike | None = None,
+    modal: str | os.PathLike | None = None,
+    sample_rate: float | None = None,
+    t0: float = 0.0,
+    block_size: int = DEFAULT_BLOCK_SIZE,
+    source: str | None = None,
+    description: str | None = None,
+    overwrite: bool = False,
+) -> Path:
+    """Validate input files and write a force bag.
+
+    Parameters
+    ----------
+    output : path-like
+        Bag directory to create.
+    forces : path-like, optional
+        Physical forces ``F_J`` (N), CSV or ``.npy``; requires ``phi_force``.
+    phi_force : path-like, optional
+        ``Phi_Jl`` (n_J, L): CSV, ``.npy`` or ``.npz`` (key ``phi_force``).
+    modal : path-like, optional
+        Modal forces ``F_l`` (N) directly, CSV or ``.npy`` (exclusive with ``forces``).
+    sample_rate : float, optional
+        Hz; if given the files have no time column and ``t = t0 + k/sample_rate``.
+    t0 : float
+        Time of the first sample (s) when ``sample_rate`` is given.
+    block_size : int
+        Samples per bag message.
+    source, description : str, optional
+        Stored in the event metadata (``source`` defaults to the input file name).
+    overwrite : bool
+        Replace an existing bag.
+
+    Returns
+    -------
+    pathlib.Path
+        The bag directory.
+
+    Raises
+    ------
+    ValueError
+        Invalid combination of arguments or invalid file contents (the message
+        names file, line, column and problem).
+    FileNotFoundError, FileExistsError
+        Missing input / existing output without ``overwrite``.
+    """
+    if (forces is None) == (modal is None):
+        raise ValueError("give exactly one of forces (physical F_J, with phi_force) or modal (modal forces F_l)")
+    meta: dict[str, Any] = {"created_by": "gmss_ros.io.make_bag"}
+    if forces is not None:
+        if phi_force is None:
+            raise ValueError("forces given without phi_force (needed to compute the modal forces F_l = Phi_lJ F_J)")
+        tab = load_table(forces)
+        phi, modal_names = load_phi_force(phi_force)
+        times, f_j, names = _time_base(tab, sample_rate, t0)
+        if phi.shape[0] != f_j.shape[1]:
+            raise ValueError(
+                f"{tab.path}: {f_j.shape[1]} force channel(s) but {phi_force} has {phi.shape[0]} row(s) (n_J); "
+                f"phi_force must be (n_J, L) with one row per force channel"
+            )
+        q = f_j @ phi
+        phys_names = names if names is not None else default_channels("F_", f_j.shape[1])
+        mod_names = modal_names if modal_names is not None else default_channels("mode_", q.shape[1])
+        meta["input"] = {"forces": str(forces), "phi_force": str(phi_force)}
+        meta["source"] = source if source is not None else Path(forces).name
+        physical, phys = f_j, phys_names
+    else:
+        if phi_force is not None:
+            raise ValueError("phi_force is only used with forces (modal forces are given directly)")
+        tab = load_table(modal)
+        times, q, names = _time_base(tab, sample_rate, t0)
+        mod_names = names if names is not None else default_channels("mode_", q.shape[1])
+        meta["input"] = {"modal": str(modal)}
+        meta["source"] = source if source is not None else Path(modal).name
+        physical, phys = None, None
+    if description is not None:
+        meta["description"] = description
+    return write_force_bag(
+        output,
+        times,
+        q,
+        modal_channels=mod_names,
+        physical_force=physical,
+        physical_channels=phys,
+        block_size=block_size,
+        metadata=meta,
+        overwrite=overwrite,
+    )
+
+
+# --------------------------------------------------------------------------- command line
+
+
+def add_make_bag_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the ``make-bag`` arguments to ``parser`` (a subcommand parser of ``gmss``).
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The same parser; call :func:`run_make_bag` with the parsed namespace.
+    """
+    parser.add_argument("output", help="bag directory to create (rosbag2 layout: metadata.yaml + .mcap)")
+    src = parser.add_mutually_exclusive_group(required=True)
+    src.add_argument("--forces", metavar="FILE", help="physical forces F_J (N): CSV or .npy; needs --phi-force")
+    src.add_argument("--modal", metavar="FILE", help="modal forces F_l (N): CSV or .npy")
+    parser.add_argument(
+        "--phi-force", metavar="FILE", help="LV mode shapes at the force DOFs Phi_Jl (n_J, L): CSV, .npy or .npz"
+    )
+    parser.add_argument(
+        "--sample-rate",
+        type=float,
+        metavar="HZ",
+        help="sample rate; if given the files have no time column (default: column 1 is time in s)",
+    )
+    parser.add_argument("--t0", type=float, default=0.0, metavar="S", help="time of the first sample with --sample-rate")
+    parser.add_argument("--block-size", type=int, default=DEFAULT_BLOCK_SIZE, metavar="N", help="samples per message")
+    parser.add_argument("--source", help="event source description stored in the bag (default: input file name)")
+    parser.add_argument("--description", help="free-text description stored in the bag")
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing bag")
+    return parser
+
+
+def run_make_bag(args: argparse.Namespace) -> int:
+    """Run ``make-bag`` from parsed arguments.
+
+    Returns
+    -------
+    int
+        0 on success (summary on stdout); 2 on invalid input (one ``error:``
+        line on stderr, no bag written).
+    """
+    try:
+        path = make_bag(
+            args.output,
+            forces=args.forces,
+            phi_force=args.phi_force,
+            modal=args.modal,
+            sample_rate=args.sample_rate,
+            t0=args.t0,
+            block_size=args.block_size,
+            source=args.source,
+            description=args.description,
+            overwrite=args.overwrite,
+        )
+    except (ValueError, TypeError, OSError) as exc:
+        print(f"gmss make-bag: error: {exc}", file=sys.stderr)
+        return 2
+    from gmss_ros.io.bag import read_force_bag
+
+    bag = read_force_bag(path)
+    rate = bag.sample_rate
+    print(
+        f"wrote {path}: {bag.n_samples} samples"
+        + (f" at {rate:.6g} Hz" if rate else "")
+        + f", {len(bag.channels)} modal channel(s)"
+        + (f", {len(bag.physical_channels)} force channel(s)" if bag.physical_channels else "")
+    )
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``python -m gmss_ros.io.make_bag`` entry point."""
+    parser = argparse.ArgumentParser(prog="gmss make-bag", description="Build a force bag from CSV/.npy force histories.")
+    add_make_bag_arguments(parser)
+    return run_make_bag(parser.parse_args(argv))
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -114,13 +114,19 @@ def test_generator_reproduces_committed_files(tmp_path):
 
 
 def test_tuned_constants_are_the_roots():
-    """The committed factors are the root-find results (the design step is reproducible)."""
+    """The committed factors are the root-find results (the design step is reproducible).
+
+    The LV root is only defined to ~1e-9: the lowest eigenvalues of its stiff full model
+    carry round-off of ~eps * lambda_max.
+    """
     s, p = galileo.tune_spacecraft()
     assert s == pytest.approx(galileo.SC_STIFFNESS_SCALE, rel=1e-10)
     assert p == pytest.approx(galileo.SC_AXIAL_FACTOR, rel=1e-10)
-    s, k = galileo.tune_launch_vehicle()
-    assert s == pytest.approx(galileo.LV_STIFFNESS_SCALE, rel=1e-10)
-    assert k == pytest.approx(galileo.LV_JOINT_FACTOR, rel=1e-10)
+    # (a bracket of +-20 % around the design value keeps the LV root find short)
+    k0 = galileo.LV_JOINT_FACTOR
+    s, k = galileo.tune_launch_vehicle((0.8 * k0, 1.2 * k0))
+    assert s == pytest.approx(galileo.LV_STIFFNESS_SCALE, rel=1e-8)
+    assert k == pytest.approx(galileo.LV_JOINT_FACTOR, rel=1e-8)
 
 
 def test_cli_writes_the_files(tmp_path):
@@ -373,3 +379,25 @@ def test_coupled_response_is_liftoff_like():
     assert 0.2 <= max(lateral) <= 0.45
     assert min(lateral) > 0.05
     assert 5000.0 >= 10 * f.max()
+
+
+# ------------------------------------------------------------------ shipped bag
+BAG = CONFIG.parent / "bags" / "galileo_liftoff"
+
+
+def test_shipped_bag_holds_the_event_and_its_modal_forces(lv_files, event_files):
+    bag_mod = pytest.importorskip("gmss_ros.io.bag")
+    if not BAG.is_dir():
+        pytest.fail(f"{BAG} missing: run python tools/make_galileo.py --bag bags/galileo_liftoff")
+    lv_meta, lv = lv_files
+    ev_meta, ev = event_files
+    b = bag_mod.read_force_bag(BAG)
+    np.testing.assert_allclose(b.times, ev["times"], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(b.physical_force, ev["force"])
+    assert list(b.physical_channels) == ev_meta["channels"] == lv_meta["forcing"]
+    assert list(b.channels) == lv_meta["modes"]
+    expected = ev["force"] @ lv["phi_force"]  # F_l = Phi_lJ F_J (Eq. 15)
+    scale = np.abs(expected).max(axis=0)
+    assert np.all(np.abs(b.modal_force - expected) <= 1e-12 * scale)
+    assert b.sample_rate == pytest.approx(ev_meta["sample_rate_hz"])
+    assert b.metadata["model_set"] == "config/galileo.yaml"

@@ -38,7 +38,8 @@ def _retune() -> int:
         rel = abs(const - root) / abs(root)
         worst = max(worst, rel)
         print(f"{name:20s} constant {const:.13g}  root {float(root):.13g}  rel. diff {rel:.2e}")
-    return 0 if worst < 1e-10 else 1
+    # the LV root is defined to ~1e-9 only (round-off of its lowest eigenvalues)
+    return 0 if worst < 1e-8 else 1
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -443,11 +443,12 @@ def fixed_interface_frequencies(model: PhysicalModel) -> np.ndarray:
     return np.sqrt(np.maximum(w2, 0.0)) / (2.0 * math.pi)
 
 
-def tune_spacecraft() -> tuple[float, float]:
+def tune_spacecraft(bracket: tuple[float, float] = (0.05, 20.0)) -> tuple[float, float]:
     """Root-find the SC factors: ``(stiffness_scale, axial_factor)``.
 
-    ``axial_factor`` is the root of ``f_12 / f_1 = 267.3 / 23.78`` (independent of the
-    overall scale); then ``stiffness_scale = (23.78 / f_1)²``.
+    ``axial_factor`` is the root in ``bracket`` of ``f_12 / f_1 = 267.3 / 23.78``
+    (independent of the overall scale; Brent's method on the log of both); then
+    ``stiffness_scale = (23.78 / f_1)²``.
     """
     target = SC_TARGET_HZ[1] / SC_TARGET_HZ[0]
 
@@ -455,7 +456,7 @@ def tune_spacecraft() -> tuple[float, float]:
         f = fixed_interface_frequencies(spacecraft_model(1.0, math.exp(log_p)))
         return math.log(f[-1] / f[0] / target)
 
-    log_p = brentq(ratio, math.log(0.05), math.log(20.0), xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+    log_p = brentq(ratio, math.log(bracket[0]), math.log(bracket[1]), xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
     p = math.exp(log_p)
     f1 = fixed_interface_frequencies(spacecraft_model(1.0, p))[0]
     return (SC_TARGET_HZ[0] / f1) ** 2, p
@@ -625,11 +626,12 @@ def elastic_frequencies(model: PhysicalModel, n_elastic: int = LV_N_ELASTIC) -> 
     return np.sqrt(np.maximum(w2[LV_N_RIGID:], 0.0)) / (2.0 * math.pi)
 
 
-def tune_launch_vehicle() -> tuple[float, float]:
+def tune_launch_vehicle(bracket: tuple[float, float] = (1e-4, 1.0)) -> tuple[float, float]:
     """Root-find the LV factors: ``(stiffness_scale, joint_factor)``.
 
-    ``joint_factor`` is the root of ``f_57 / f_1 = 193.0 / 1.2`` (kept elastic modes;
-    independent of the overall scale), then ``stiffness_scale = (1.2 / f_1)²``.
+    ``joint_factor`` is the root in ``bracket`` of ``f_57 / f_1 = 193.0 / 1.2`` (kept
+    elastic modes; independent of the overall scale), then
+    ``stiffness_scale = (1.2 / f_1)²``.
     """
     target = LV_TARGET_HZ[1] / LV_TARGET_HZ[0]
 
@@ -637,7 +639,7 @@ def tune_launch_vehicle() -> tuple[float, float]:
         f = elastic_frequencies(launch_vehicle_model(1.0, math.exp(log_k)))
         return math.log(f[-1] / f[0] / target)
 
-    log_k = brentq(ratio, math.log(1e-4), math.log(1.0), xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+    log_k = brentq(ratio, math.log(bracket[0]), math.log(bracket[1]), xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
     k = math.exp(log_k)
     f1 = elastic_frequencies(launch_vehicle_model(1.0, k))[0]
     return (LV_TARGET_HZ[0] / f1) ** 2, k
@@ -940,7 +942,7 @@ def write_example_bag(path, *, example: dict | None = None):
     Parameters
     ----------
     path : str or Path
-        Bag directory (must not exist).
+        Bag directory (replaced if it exists).
     example : dict, optional
         :func:`build_example` output (computed if omitted).
     """
@@ -960,4 +962,4 @@ def write_example_bag(path, *, example: dict | None = None):
     }
     return write_force_bag(path, ex["times"], modal_force(ex), modal_channels=mode_labels,
                            physical_force=ex["force"], physical_channels=[ex["lv"].labels[k] for k in ex["lv"].forcing],
-                           metadata=metadata)
+                           metadata=metadata, overwrite=True)

@@ -2,4 +2,7 @@
 # ROS 2 parameters file of the Galileo example: `--ros-args --params-file config/galileo.yaml`.
 # Model paths are relative to this file's directory (gmss_ros.io.models resolves them).
 /**:
-  ros__parameters: {spacecraft: galileo_sc.yaml, launch_vehicle: galileo_lv.yaml, event: galileo_event.yaml}
+  ros__parameters:
+    spacecraft: galileo_sc.yaml
+    launch_vehicle: galileo_lv.yaml
+    event: galileo_event.yaml

@@ -401,3 +401,14 @@ def test_shipped_bag_holds_the_event_and_its_modal_forces(lv_files, event_files)
     assert np.all(np.abs(b.modal_force - expected) <= 1e-12 * scale)
     assert b.sample_rate == pytest.approx(ev_meta["sample_rate_hz"])
     assert b.metadata["model_set"] == "config/galileo.yaml"
+
+
+def test_params_file_is_a_ros2_parameters_file():
+    """rclpy's own parser reads config/galileo.yaml (what --params-file feeds the nodes)."""
+    rclpy_parameter = pytest.importorskip("rclpy.parameter")
+    params = rclpy_parameter.parameter_dict_from_yaml_file(str(CONFIG / "galileo.yaml"), use_wildcard=True)
+    values = {k: v.value.string_value for k, v in params.items()}
+    assert values == {"spacecraft": "galileo_sc.yaml", "launch_vehicle": "galileo_lv.yaml",
+                      "event": "galileo_event.yaml"}
+    for name in values.values():
+        assert (CONFIG / name).is_file()

@@ -27,20 +27,21 @@ adapter of three beams ("legs") from a rigid ring on node 3 down to the separati
 fittings 6, 7, 8, pinned there (ball joints).  Massless rotations (ry, rz at 1-3 and
 all rotations at 6-8) are removed by exact static condensation, leaving x, y, z, rx at
 nodes 1-3 (12 interior DOFs) and x, y, z at 6-8 (9 interface DOFs: indeterminate,
-k_ii has rank 9 - 6 = 3).  Nominal aluminium sections are scaled by two factors found
-by root finding (:func:`tune_spacecraft`) so that the first and last fixed-interface
-frequencies are 23.78 and 267.3 Hz.
+k_ii has rank 9 - 6 = 3).  Nominal titanium tube sections are scaled by two factors
+found by root finding (:func:`tune_spacecraft`) so that the first and last
+fixed-interface frequencies are 23.78 and 267.3 Hz.
 
 Launch vehicle (physical model)
 -------------------------------
-A 3D beam stick (Shuttle/Centaur-like stack: core and boosters, orbiter/cradle section,
-Centaur upper stage) with lumped station masses and inertias, a thrust-structure beam
+A 3D beam stick (Shuttle/Centaur-like stack: core and boosters, a flexible attach
+joint, orbiter/cradle section, Centaur upper stage) with lumped station masses and
+inertias, a thrust-structure beam
 to the forcing node J (node 200) at the base, and at the top a rigid ring with three
 adapter posts and an interface ring frame carrying the interface nodes 6, 7, 8.  Its
 free-free modes: 6 rigid-body modes as a rigid-body transformation about the origin
 (``M_RR = Φ_Ra M_aa Φ_aR``, Eq. 9, a full 6x6), and the 57 lowest elastic modes,
-unit-mass normalised.  Two factors are tuned (:func:`tune_launch_vehicle`) for 1.2 and
-193.0 Hz.
+unit-mass normalised.  Two factors (overall stiffness, attach-joint stiffness) are
+tuned (:func:`tune_launch_vehicle`) for 1.2 and 193.0 Hz.
 
 Mode-shape sign rule (LV elastic modes): the translational component of largest
 magnitude is positive; components within ``1e-9`` (relative) of the largest count as
@@ -385,6 +386,8 @@ def spacecraft_model(stiffness_scale: float = SC_STIFFNESS_SCALE,
         axial force of the three adapter legs and the two bus beams (N, tension
         positive) and the lower-bus end moments at node 3 about y and z (N m).
     """
+    if not math.isclose(sum(SC_MASS.values()), SC_TOTAL_MASS, rel_tol=1e-15):
+        raise ValueError(f"SC_MASS: node masses sum to {sum(SC_MASS.values())} kg, not {SC_TOTAL_MASS} kg")
     nodes = dict(SC_NODES)
     for n, ang in zip(INTERFACE_NODES, INTERFACE_ANGLES_DEG):
         nodes[n] = _ring_point(INTERFACE_RADIUS, ang, 0.0)
@@ -456,7 +459,8 @@ def tune_spacecraft(bracket: tuple[float, float] = (0.05, 20.0)) -> tuple[float,
         f = fixed_interface_frequencies(spacecraft_model(1.0, math.exp(log_p)))
         return math.log(f[-1] / f[0] / target)
 
-    log_p = brentq(ratio, math.log(bracket[0]), math.log(bracket[1]), xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+    log_p = brentq(ratio, math.log(bracket[0]), math.log(bracket[1]), xtol=1e-15, rtol=4 * np.finfo(float).eps,
+                   maxiter=200)
     p = math.exp(log_p)
     f1 = fixed_interface_frequencies(spacecraft_model(1.0, p))[0]
     return (SC_TARGET_HZ[0] / f1) ** 2, p
@@ -511,7 +515,8 @@ def launch_vehicle_model(stiffness_scale: float = LV_STIFFNESS_SCALE,
         mass = remainder if m is None else m
         # thin-walled tube of radius r: EA = 2 EI / r², GJ = 2 G I (mean of I_y, I_z)
         ei_mean = 0.5 * ei * (1.0 + LV_EIZ_RATIO)
-        s = BeamSection(2.0 * ei_mean / r**2, ei, ei * LV_EIZ_RATIO, 2.0 * ei_mean * _shear_modulus(LV_MATERIAL) / LV_MATERIAL[0])
+        gj = 2.0 * ei_mean * _shear_modulus(LV_MATERIAL) / LV_MATERIAL[0]
+        s = BeamSection(2.0 * ei_mean / r**2, ei, ei * LV_EIZ_RATIO, gj)
         s = s.scaled(stiffness_scale * (joint_factor if name == "attach" else 1.0))
         sec[name] = (s, mass / n_el, r)
     for (a, _, name), (b, _, _) in zip(stations[:-1], stations[1:]):
@@ -600,7 +605,6 @@ def free_free_modes(model: PhysicalModel, n_elastic: int = LV_N_ELASTIC,
     their frequencies are the Rayleigh quotients ``φᵀKφ`` of the final shapes.
     """
     M, K = model.mass, model.stiffness
-    n = M.shape[0]
     w2, vec = sla.eigh(K, M, subset_by_index=[0, LV_N_RIGID + n_elastic - 1])
     phi_r = model.rigid_body_modes(reference_point)
     m_rr = phi_r.T @ M @ phi_r
@@ -616,7 +620,6 @@ def free_free_modes(model: PhysicalModel, n_elastic: int = LV_N_ELASTIC,
     mm = np.zeros((LV_N_RIGID + n_elastic,) * 2)
     mm[:LV_N_RIGID, :LV_N_RIGID] = m_rr
     mm[LV_N_RIGID:, LV_N_RIGID:] = np.eye(n_elastic)
-    assert n == phi.shape[0]
     return ModalModel(phi=phi, modal_mass=mm, omega=omega, reference_point=np.asarray(reference_point, float))
 
 
@@ -639,7 +642,8 @@ def tune_launch_vehicle(bracket: tuple[float, float] = (1e-4, 1.0)) -> tuple[flo
         f = elastic_frequencies(launch_vehicle_model(1.0, math.exp(log_k)))
         return math.log(f[-1] / f[0] / target)
 
-    log_k = brentq(ratio, math.log(bracket[0]), math.log(bracket[1]), xtol=1e-15, rtol=4 * np.finfo(float).eps, maxiter=200)
+    log_k = brentq(ratio, math.log(bracket[0]), math.log(bracket[1]), xtol=1e-15, rtol=4 * np.finfo(float).eps,
+                   maxiter=200)
     k = math.exp(log_k)
     f1 = elastic_frequencies(launch_vehicle_model(1.0, k))[0]
     return (LV_TARGET_HZ[0] / f1) ** 2, k
@@ -736,10 +740,10 @@ def _floats(values) -> list:
     return [float(v) for v in np.asarray(values, dtype=float).ravel()]
 
 
-def _dump_yaml(path, header: str, data: dict) -> None:
+def _dump_yaml(path, header: str, data: dict, *, flow: bool | None = None) -> None:
     import yaml
 
-    text = yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=110, allow_unicode=True)
+    text = yaml.safe_dump(data, sort_keys=False, default_flow_style=flow, width=110, allow_unicode=True)
     lines = "".join(f"# {h}\n" if h else "#\n" for h in header.splitlines())
     with open(path, "w", encoding="utf-8") as fh:
         fh.write(lines + text)
@@ -849,7 +853,8 @@ def write_model_files(out_dir, *, sample_rate: float = SAMPLE_RATE, duration: fl
         "format_version": 1,
         "name": lv.name,
         "description": "Shuttle/Centaur-like stack as a 3D beam stick: core, attach joint, cradle, Centaur; "
-                       "adapter posts and interface ring to nodes 6, 7, 8 at the top; forcing node J = 200 at the base.",
+                       "adapter posts and interface ring to nodes 6, 7, 8 at the top; "
+                       "forcing node J = 200 at the base.",
         "units": dict(UNITS),
         "representation": "modal",
         "matrices": "galileo_lv.npz",
@@ -923,7 +928,7 @@ def write_model_files(out_dir, *, sample_rate: float = SAMPLE_RATE, duration: fl
             "launch_vehicle": "galileo_lv.yaml",
             "event": "galileo_event.yaml",
         }},
-    })
+    }, flow=False)
     paths["galileo.yaml"] = out / "galileo.yaml"
     return paths
 

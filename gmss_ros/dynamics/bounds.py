@@ -55,6 +55,7 @@ Accelerations m/s², displacements m, loads N; ``G0`` converts to g.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
@@ -296,6 +297,17 @@ def bounds_from_statistics(stats: LVAloneStatistics, *, method: str = "eq22", we
     el = ~lv.rigid
     rg = lv.rigid
     v0 = initial_velocity(lv, stats.Q_max)
+    duration = stats.n_samples * stats.dt
+    f_low = []
+    if el.any():
+        f_low.append(float(lv.omega[el].min()) / (2 * np.pi))
+    if S:
+        f_low.append(float(sc.omega_s.min() * (1 + tun.min())) / (2 * np.pi))
+    if f_low and duration * min(f_low) < 1.0:
+        warnings.warn(
+            f"force history: {duration:.3g} s is shorter than one period of the lowest mode "
+            f"({min(f_low):.3g} Hz); v_0l and the base-drive peaks may be underestimated",
+            RuntimeWarning, stacklevel=2)
 
     W = np.zeros((T, S, L))
     Qsl = np.zeros((T, S, L))

@@ -11,7 +11,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .bounds import GMSSBounds, LVAloneStatistics, bounds_from_statistics
+from .bounds import GMSSBounds, LVAloneStatistics, _check_options, bounds_from_statistics
 from .coupling import couple
 from .launch_vehicle import LaunchVehicle
 from .spacecraft import Spacecraft
@@ -46,7 +46,7 @@ class GMSSMonitor:
         self.bound_rule = bound_rule
         self.dofs = select_dofs(sc, dofs)
         self.stats = LVAloneStatistics(sc, lv, dt, tunings)
-        bounds_from_statistics(self.stats, **self.options)  # validates the options now
+        _check_options(tunings, method, weights, interface)
         if payload == "unloaded":
             self._lv_system = couple(lv)
         elif payload == "interface_mass":

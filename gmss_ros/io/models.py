@@ -344,6 +344,8 @@ def load_spacecraft(path: str | Path):
             raise _err(p, "dofs", "required (output DOF labels) when the npz holds phi_ai / phi_as")
         n_out = len(dofs) if dofs is not None else n_i
         c_ba = npz.get("member_coefficients", (len(members or ()), n_out), required=members is not None)
+        if c_ba is None and npz.has("member_coefficients"):
+            raise _err(p, "members", "npz holds 'member_coefficients' but the YAML lists no 'members'")
         zeta = _damping(p, data, "damping.zeta_s", s)
         coords, comps = _geometry(p, iface, nodes, "interface")
         try:

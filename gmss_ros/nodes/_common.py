@@ -1,0 +1,382 @@
+"""Helpers shared by the gmss_ros nodes (player, coupling, bounds).
+
+QoS profiles
+------------
+Block topics (``/lv/*``, ``/sc/*``) carry every sample exactly once, so both ends
+are RELIABLE + VOLATILE + KEEP_ALL (:func:`block_publisher_qos`,
+:func:`block_subscription_qos`):
+
+- the publisher never overwrites an unacknowledged block (KEEP_ALL); when the DDS
+  writer's resource limit is reached because a subscriber does not keep up,
+  ``publish`` fails with a timeout and :func:`publish_with_backpressure` waits and
+  retries the same message, so the producer is throttled instead of dropping;
+- the subscription never overwrites a block its callback has not taken yet
+  (a KEEP_LAST(d) subscription would lose blocks whenever its callback falls more
+  than ``d`` blocks behind: DDS acknowledges *receipt*, not processing).
+
+Status/metadata topics are latched: RELIABLE + TRANSIENT_LOCAL + KEEP_LAST(1)
+(:func:`latched_qos`), so a late subscriber gets the last value.
+
+Parameters
+----------
+:func:`declare_parameter` / :func:`declare_string_array` declare a parameter with
+a full ``ParameterDescriptor`` (description, range, read_only) and return its value.
+
+Process lifetime
+----------------
+:func:`run_node` is the ``main()`` body of every node: it creates a private
+``rclpy.Context``, installs SIGINT/SIGTERM handlers that request a clean stop (no
+``KeyboardInterrupt`` traceback, exit code 0), spins until the node reports it is
+done or a signal arrives, then destroys the node and shuts the context down.
+Construction errors caused by bad input (``ValueError``, ``OSError``, invalid
+parameter overrides) are logged as one ``ERROR`` line and give exit code 2.
+"""
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import rclpy
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.context import Context
+from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException, ParameterUninitializedException
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+__all__ = [
+    "EXIT_OK",
+    "EXIT_FAILURE",
+    "EXIT_BAD_INPUT",
+    "NodeConfigError",
+    "block_publisher_qos",
+    "block_subscription_qos",
+    "latched_qos",
+    "clock_qos",
+    "declare_parameter",
+    "declare_string_array",
+    "publish_with_backpressure",
+    "ShutdownRequest",
+    "run_node",
+    "wait_until",
+]
+
+EXIT_OK = 0
+EXIT_FAILURE = 1
+EXIT_BAD_INPUT = 2
+
+#: rclpy's exception type for failed rcl calls (e.g. ``publish`` timing out on a full KEEP_ALL writer).
+RCLError = _rclpy.RCLError
+
+
+class NodeConfigError(ValueError):
+    """Bad node input (parameters, files): reported as one log line, exit code 2."""
+
+
+# --------------------------------------------------------------------------- QoS
+
+
+def block_publisher_qos() -> QoSProfile:
+    """RELIABLE, VOLATILE, KEEP_ALL: the profile for publishing sample blocks."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL,
+        depth=0,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
+
+
+def block_subscription_qos() -> QoSProfile:
+    """RELIABLE, VOLATILE, KEEP_ALL: subscribe to sample blocks without ever losing one."""
+    return block_publisher_qos()
+
+
+def latched_qos(depth: int = 1) -> QoSProfile:
+    """RELIABLE, TRANSIENT_LOCAL, KEEP_LAST(depth): late subscribers get the last ``depth`` messages."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
+
+
+def clock_qos() -> QoSProfile:
+    """RELIABLE, VOLATILE, KEEP_LAST(1) for ``/clock`` (matches reliable and best-effort time sources)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.VOLATILE,
+    )
+
+
+# --------------------------------------------------------------------------- parameters
+
+
+def declare_parameter(
+    node: Node,
+    name: str,
+    default: Any,
+    description: str,
+    *,
+    read_only: bool = False,
+    min_value: float | int | None = None,
+    max_value: float | int | None = None,
+    step: float | int = 0,
+    constraints: str = "",
+) -> Any:
+    """Declare a statically typed parameter with a descriptor and return its (possibly overridden) value.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+    name : str
+    default : bool, int, float, str or list
+        Default value; its type fixes the parameter type.  An ``int`` default
+        makes an integer parameter (use ``1.0``, not ``1``, for doubles).
+    description : str
+        Human-readable description including the unit.
+    read_only : bool
+        Refuse changes after start-up.
+    min_value, max_value : number, optional
+        Inclusive range (both or neither).  Doubles get a ``FloatingPointRange``,
+        integers an ``IntegerRange``; rclpy then rejects out-of-range overrides.
+    step : number
+        Range step (0 = continuous).
+    constraints : str
+        Free-text ``additional_constraints``.
+
+    Returns
+    -------
+    The parameter value.
+
+    Raises
+    ------
+    rclpy.exceptions.ParameterException
+        An override has the wrong type or is out of range.
+    """
+    desc = ParameterDescriptor(description=description, read_only=read_only, additional_constraints=constraints)
+    if (min_value is None) != (max_value is None):
+        raise ValueError(f"parameter {name!r}: give both min_value and max_value or neither")
+    if min_value is not None:
+        if isinstance(default, bool):
+            raise ValueError(f"parameter {name!r}: a bool parameter cannot have a range")
+        if isinstance(default, int):
+            desc.integer_range = [IntegerRange(from_value=int(min_value), to_value=int(max_value), step=int(step))]
+        elif isinstance(default, float):
+            desc.floating_point_range = [
+                FloatingPointRange(from_value=float(min_value), to_value=float(max_value), step=float(step))
+            ]
+        else:
+            raise ValueError(f"parameter {name!r}: ranges apply to int/float parameters only")
+    return node.declare_parameter(name, default, desc).value
+
+
+def declare_string_array(
+    node: Node, name: str, description: str, *, read_only: bool = False, constraints: str = ""
+) -> list[str]:
+    """Declare a ``string[]`` parameter whose default is the empty list; return its value.
+
+    rclpy cannot infer ``STRING_ARRAY`` from ``[]``, so the parameter is declared
+    by type; when it is not overridden the result is ``[]``.  Empty strings are
+    dropped (``-p name:="['']"`` also means "none").
+    """
+    desc = ParameterDescriptor(description=description, read_only=read_only, additional_constraints=constraints)
+    node.declare_parameter(name, Parameter.Type.STRING_ARRAY, desc)
+    try:
+        value = node.get_parameter(name).value
+    except ParameterUninitializedException:
+        return []
+    return [str(v) for v in (value or []) if str(v)]
+
+
+# --------------------------------------------------------------------------- publishing
+
+
+def publish_with_backpressure(
+    publisher,
+    msg,
+    *,
+    context: Context | None = None,
+    stop: threading.Event | None = None,
+    retry_wait: float = 0.05,
+    on_retry: Callable[[int], None] | None = None,
+) -> bool:
+    """Publish ``msg``; if the KEEP_ALL writer is full, wait for acknowledgements and retry.
+
+    Parameters
+    ----------
+    publisher : rclpy.publisher.Publisher
+    msg : message
+    context : rclpy.context.Context, optional
+        If given and no longer ok, a publish error is re-raised instead of retried.
+    stop : threading.Event, optional
+        Abort (return ``False``) when set while retrying.
+    retry_wait : float
+        Seconds to wait for acknowledgements between attempts.
+    on_retry : callable, optional
+        Called with the attempt number after each failed attempt (e.g. to log).
+
+    Returns
+    -------
+    bool
+        ``True`` once published, ``False`` if stopped first.
+
+    Notes
+    -----
+    With RELIABLE + KEEP_ALL, Fast DDS blocks ``write`` for the reliability
+    ``max_blocking_time`` when the writer history is full (a matched reader has
+    not acknowledged older samples) and then fails without storing the sample, so
+    retrying the *same* message cannot duplicate it.
+    """
+    attempt = 0
+    while True:
+        try:
+            publisher.publish(msg)
+            return True
+        except RCLError:
+            if stop is not None and stop.is_set():
+                return False
+            if context is not None and not context.ok():
+                raise
+            attempt += 1
+            if on_retry is not None:
+                on_retry(attempt)
+            publisher.wait_for_all_acked(Duration(seconds=retry_wait))
+
+
+# --------------------------------------------------------------------------- process lifetime
+
+
+class ShutdownRequest:
+    """SIGINT/SIGTERM handlers that set an event instead of raising ``KeyboardInterrupt``.
+
+    The first signal requests a clean stop; a second one restores the previous
+    handlers and re-delivers the signal (so a stuck process can still be killed).
+    Use as a context manager; the previous handlers are restored on exit.
+    """
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self) -> None:
+        self.event = threading.Event()
+        self.signum: int | None = None
+        self._previous: dict[int, Any] = {}
+
+    def _handler(self, signum, frame) -> None:  # noqa: ARG002 - signal API
+        if self.event.is_set():
+            self.restore()
+            signal.raise_signal(signum)
+            return
+        self.signum = signum
+        self.event.set()
+
+    def install(self) -> ShutdownRequest:
+        """Install the handlers (main thread only)."""
+        if threading.current_thread() is threading.main_thread():
+            for sig in self.SIGNALS:
+                self._previous[sig] = signal.signal(sig, self._handler)
+        return self
+
+    def restore(self) -> None:
+        """Restore the handlers that were active before :meth:`install`."""
+        for sig, prev in self._previous.items():
+            signal.signal(sig, prev if prev is not None else signal.SIG_DFL)
+        self._previous.clear()
+
+    def __enter__(self) -> ShutdownRequest:
+        return self.install()
+
+    def __exit__(self, *exc) -> None:
+        self.restore()
+
+
+def run_node(
+    factory: Callable[[Context], Node],
+    *,
+    name: str,
+    args: Sequence[str] | None = None,
+    done: Callable[[Node], bool] | None = None,
+    finish: Callable[[Node], int] | None = None,
+    spin_period: float = 0.1,
+) -> int:
+    """Run a node as a process: init, spin, clean shutdown; return the exit code.
+
+    Parameters
+    ----------
+    factory : callable
+        ``factory(context) -> Node``; raise ``ValueError``/``OSError`` (or let
+        rclpy raise a ``ParameterException``) for bad input.
+    name : str
+        Logger name used for the start-up error line.
+    args : sequence of str, optional
+        Command line (default ``sys.argv``), ``--ros-args`` are parsed by rcl.
+    done : callable, optional
+        ``done(node) -> bool``; spinning stops when it returns true (e.g. the
+        player reached the end of its bag).  Default: spin until a signal.
+    finish : callable, optional
+        ``finish(node) -> int`` called after spinning ends normally (not for a
+        signal), returns the exit code (default 0).
+    spin_period : float
+        ``spin_once`` timeout in s; bounds the latency of reacting to a signal.
+
+    Returns
+    -------
+    int
+        0 on success or after SIGINT/SIGTERM, 2 on bad input, 1 on an unexpected error.
+    """
+    logger = rclpy.logging.get_logger(name)
+    context = Context()
+    code = EXIT_OK
+    with ShutdownRequest() as shutdown:
+        rclpy.init(args=list(sys.argv if args is None else args), context=context, signal_handler_options=SignalHandlerOptions.NO)
+        node = None
+        executor = None
+        try:
+            try:
+                node = factory(context)
+            except (ValueError, OSError, ParameterException) as exc:
+                logger.error(f"{exc}")
+                return EXIT_BAD_INPUT
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(node)
+            while not shutdown.event.is_set() and context.ok():
+                if done is not None and done(node):
+                    break
+                executor.spin_once(timeout_sec=spin_period)
+            if not shutdown.event.is_set() and finish is not None:
+                code = finish(node)
+            elif shutdown.event.is_set():
+                sig = signal.Signals(shutdown.signum).name if shutdown.signum else "signal"
+                logger.info(f"{sig} received, shutting down")
+        finally:
+            if executor is not None:
+                executor.shutdown(timeout_sec=1.0)
+            if node is not None:
+                node.destroy_node()
+            context.try_shutdown()
+    return code
+
+
+def wait_until(predicate: Callable[[], bool], timeout: float, *, period: float = 0.01, stop: threading.Event | None = None) -> bool:
+    """Poll ``predicate`` until true, ``timeout`` (s, ``math.inf`` allowed) elapses or ``stop`` is set."""
+    deadline = time.monotonic() + timeout if math.isfinite(timeout) else math.inf
+    while True:
+        if predicate():
+            return True
+        if (stop is not None and stop.is_set()) or time.monotonic() >= deadline:
+            return False
+        if stop is not None:
+            stop.wait(period)
+        else:
+            time.sleep(period)

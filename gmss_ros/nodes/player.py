@@ -1,0 +1,594 @@
+"""Force-bag player node: replays ``/lv/modal_force`` (and ``/lv/force``) from a force bag.
+
+Like ``ros2 bag play`` but for force bags (:mod:`gmss_ros.io.bag`), with
+delivery guarantees suited to loads analysis: every sample is published exactly
+once per pass, in order.
+
+Topics
+------
+``/lv/modal_force``, ``/lv/force`` (``std_msgs/Float64MultiArray`` blocks, see
+:mod:`gmss_ros.io.blocks`)
+    RELIABLE + VOLATILE + KEEP_ALL.  ``/lv/force`` only when the bag has it; the
+    two topics carry the same samples and block boundaries and block ``k`` of
+    ``/lv/force`` is published right after block ``k`` of ``/lv/modal_force``.
+``/lv/event_info`` (``std_msgs/String``, JSON)
+    The bag's event metadata (sample rate, channels, units, source), latched.
+``/player/status`` (``std_msgs/String``, JSON)
+    Latched (RELIABLE + TRANSIENT_LOCAL, depth 1).  Fields: ``state``
+    (``playing``/``paused``/``done``), ``event`` (``waiting``, ``start``,
+    ``progress``, ``pause``, ``resume``, ``step``, ``loop``, ``done``),
+    ``bag``, ``bag_time`` (s, time of the last published sample, ``null``
+    before the first), ``fraction`` (of the current pass), ``blocks_published``,
+    ``samples_published`` (cumulative over loops), ``total_blocks``,
+    ``total_samples`` (per pass), ``loop_count`` (completed passes), ``rate``,
+    ``max_lateness_s`` (worst publication delay behind schedule).  Published on
+    every event and at most every 0.1 s while playing.  The end-of-bag marker is
+    ``state == event == "done"`` with the totals; with ``loop`` every wrap-around
+    is marked by an ``event == "loop"`` status carrying the new ``loop_count``.
+``/clock`` (``rosgraph_msgs/Clock``, when ``publish_clock``)
+    Bag log time of each block's first sample, published just before the block
+    (for ``use_sim_time`` consumers; it jumps back when looping).
+
+Services (``std_srvs/Trigger``)
+-------------------------------
+``~/pause``, ``~/resume``, ``~/step`` (publish exactly one block while paused;
+the response is sent after it was published).
+
+Timing
+------
+Block ``k`` is published at ``t_anchor + (t_k - t_anchor_bag) / rate`` where the
+anchor is the start instant (after ``delay`` and ``wait_for_subscribers``) and
+is only moved by pause/resume/step or a ``rate`` change, so errors never
+accumulate; a late block is published immediately and the schedule catches up.
+``rate = 0`` publishes as fast as the subscribers take it.
+
+Delivery guarantee
+------------------
+Publishers are RELIABLE + KEEP_ALL, so no block is ever overwritten before every
+matched reliable subscription acknowledged it.  When a subscriber cannot keep
+up, the DDS writer's resource limit is reached and ``publish`` times out without
+storing the block; the player then waits for acknowledgements and retries the
+same block (:func:`gmss_ros.nodes._common.publish_with_backpressure`), i.e. it
+slows down instead of dropping.  Subscribers that need every sample must use
+RELIABLE + KEEP_ALL too (:func:`gmss_ros.nodes._common.block_subscription_qos`):
+DDS acknowledges receipt into the reader cache, not processing, and a KEEP_LAST
+cache would overwrite blocks its callback has not taken yet.  Subscriptions
+that match after a block was published do not get it (VOLATILE): list the
+topics in ``wait_for_subscribers`` to hold playback until they are matched (for
+the player's own topics this is the DDS-level match of its publisher).  Before
+exiting, the player waits (up to 10 s) until all published data is acknowledged.
+
+Exit codes (``main``)
+---------------------
+0 at the end of the bag (never with ``loop``) or after SIGINT/SIGTERM; 2 for a
+missing/corrupt bag, a bag without ``/lv/modal_force`` or an invalid parameter
+(one ``ERROR`` log line, nothing published); 1 on an unexpected error.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import threading
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray, String
+from std_srvs.srv import Trigger
+
+from gmss_ros.io.bag import EVENT_INFO_TOPIC, FORCE_TOPIC, MODAL_FORCE_TOPIC, ForceBag, read_force_bag
+from gmss_ros.io.blocks import encode_block
+from gmss_ros.nodes._common import (
+    EXIT_FAILURE,
+    EXIT_OK,
+    NodeConfigError,
+    block_publisher_qos,
+    clock_qos,
+    declare_parameter,
+    declare_string_array,
+    latched_qos,
+    publish_with_backpressure,
+    run_node,
+)
+
+__all__ = ["EXAMPLE_BAG", "STATUS_TOPIC", "CLOCK_TOPIC", "default_bag_path", "Player", "main"]
+
+#: Name of the example bag shipped in ``bags/`` (installed to ``share/gmss_ros/bags/``).
+EXAMPLE_BAG = "galileo_liftoff"
+STATUS_TOPIC = "/player/status"
+CLOCK_TOPIC = "/clock"
+#: Minimum interval between two "progress" status messages (s).
+STATUS_PERIOD = 0.1
+#: How long the player waits for acknowledgements of its last messages before exiting (s).
+FINAL_ACK_TIMEOUT = 10.0
+_MAX = 1e9  # upper bound of the open-ended double ranges
+
+
+def default_bag_path() -> str:
+    """Return the example bag: the installed share directory if present, else the source tree's ``bags/``."""
+    try:
+        from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+        try:
+            share = Path(get_package_share_directory("gmss_ros")) / "bags" / EXAMPLE_BAG
+            if share.exists():
+                return str(share)
+        except (PackageNotFoundError, OSError):  # not installed / AMENT_PREFIX_PATH unset
+            pass
+    except ImportError:  # pragma: no cover - ament_index_python ships with rclpy
+        pass
+    return str(Path(__file__).resolve().parents[2] / "bags" / EXAMPLE_BAG)
+
+
+class Player(Node):
+    """Plays a force bag; see the module docstring for topics, services and guarantees.
+
+    Parameters
+    ----------
+    node_name : str
+        Node name (default ``player``).
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``, ...).
+
+    Raises
+    ------
+    FileNotFoundError, gmss_ros.io.bag.BagError, NodeConfigError
+        Missing/corrupt bag, bag without ``/lv/modal_force``, empty playback
+        window; raised before any publisher exists, so nothing is published.
+    rclpy.exceptions.ParameterException
+        Parameter override of the wrong type or out of range.
+
+    Attributes
+    ----------
+    finished : threading.Event
+        Set when playback ended (end of bag, stop or error).
+    exit_code : int
+        0 after a normal end or stop, 1 if the playback thread failed.
+    schedule_log : collections.deque of (int, float, float)
+        ``(block index, due, published)`` monotonic times (s) of the last 10000
+        scheduled publications (``rate > 0`` only).
+    """
+
+    def __init__(self, node_name: str = "player", **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self._thread: threading.Thread | None = None
+        try:
+            self._setup(node_name)
+        except BaseException:
+            Node.destroy_node(self)  # a half-built node must not linger in the graph
+            raise
+
+    def _setup(self, node_name: str) -> None:
+        bag_path = declare_parameter(
+            self, "bag", default_bag_path(), "Force bag to play: rosbag2 directory or .mcap file", read_only=True
+        )
+        self._rate = declare_parameter(
+            self,
+            "rate",
+            1.0,
+            "Playback speed factor (1 = real time); 0 = as fast as the subscribers take it",
+            min_value=0.0,
+            max_value=_MAX,
+        )
+        start_offset = declare_parameter(
+            self, "start_offset", 0.0, "Start this many s after the first sample", read_only=True, min_value=0.0, max_value=_MAX
+        )
+        duration = declare_parameter(
+            self, "duration", 0.0, "Play this many s of the bag (0 = to the end)", read_only=True, min_value=0.0, max_value=_MAX
+        )
+        self._loop = declare_parameter(self, "loop", False, "Restart at the end of the bag instead of exiting", read_only=True)
+        self._delay = declare_parameter(
+            self, "delay", 0.0, "Wait this many s (wall clock) before the first block", read_only=True, min_value=0.0, max_value=_MAX
+        )
+        publish_clock = declare_parameter(
+            self, "publish_clock", False, "Publish rosgraph_msgs/Clock on /clock (bag log time) for use_sim_time nodes", read_only=True
+        )
+        start_paused = declare_parameter(self, "start_paused", False, "Start paused (use ~/resume or ~/step)", read_only=True)
+        self._wait_topics = declare_string_array(
+            self,
+            "wait_for_subscribers",
+            "Topics that must each have at least one matched subscription before playback starts",
+            read_only=True,
+        )
+        block_size = declare_parameter(
+            self,
+            "block_size",
+            0,
+            "Samples per published block (0 = the blocks recorded in the bag)",
+            read_only=True,
+            min_value=0,
+            max_value=10**9,
+        )
+        if not bag_path:
+            raise NodeConfigError("parameter 'bag' is empty: give a force bag directory or .mcap file")
+
+        # Load and validate everything before creating any publisher: bad input publishes nothing.
+        self._bag: ForceBag = read_force_bag(bag_path)
+        try:
+            self._blocks = list(
+                self._bag.blocks(start_offset=start_offset, duration=duration, block_size=block_size or None)
+            )
+        except ValueError as exc:
+            raise NodeConfigError(str(exc)) from None
+        self._total_samples = sum(b.n_samples for b in self._blocks)
+        self._has_force = self._bag.physical_force is not None
+
+        qos = block_publisher_qos()
+        self._pub_modal = self.create_publisher(Float64MultiArray, MODAL_FORCE_TOPIC, qos)
+        self._pub_force = self.create_publisher(Float64MultiArray, FORCE_TOPIC, qos) if self._has_force else None
+        self._pub_status = self.create_publisher(String, STATUS_TOPIC, latched_qos())
+        self._pub_info = self.create_publisher(String, EVENT_INFO_TOPIC, latched_qos())
+        self._pub_clock = self.create_publisher(Clock, CLOCK_TOPIC, clock_qos()) if publish_clock else None
+        self._own_publishers = {
+            p.topic_name: p for p in (self._pub_modal, self._pub_force, self._pub_status, self._pub_info, self._pub_clock) if p
+        }
+
+        # Playback state, guarded by self._cv.
+        self._cv = threading.Condition()
+        self._status_lock = threading.Lock()
+        self._stop = threading.Event()
+        self.finished = threading.Event()
+        self.exit_code = EXIT_OK
+        self._state = "paused" if start_paused else "playing"
+        self._started = False
+        self._next = 0
+        self._pass_samples = 0
+        self._blocks_published = 0
+        self._samples_published = 0
+        self._loop_count = 0
+        self._bag_time: float | None = None
+        self._anchor_wall = 0.0
+        self._anchor_bag = self._blocks[0].times[0]
+        self._pos_at_pause = self._anchor_bag
+        self._steps_pending = 0
+        self._loop_event = False
+        self._last_status = 0.0
+        self._max_lateness = 0.0
+        self.schedule_log: deque[tuple[int, float, float]] = deque(maxlen=10000)
+
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.create_service(Trigger, "~/pause", self._srv_pause)
+        self.create_service(Trigger, "~/resume", self._srv_resume)
+        self.create_service(Trigger, "~/step", self._srv_step)
+
+        self._pub_info.publish(String(data=json.dumps(self._bag.metadata, sort_keys=True)))
+        self._publish_status("waiting")
+        rate = self._bag.sample_rate
+        self.get_logger().info(
+            f"playing {bag_path}: {len(self._blocks)} blocks, {self._total_samples} samples"
+            + (f" at {rate:.6g} Hz" if rate else "")
+            + f", rate {self._rate:g}"
+            + (", /lv/force" if self._has_force else "")
+            + (", loop" if self._loop else "")
+        )
+        self._thread = threading.Thread(target=self._run, name=f"{node_name}_playback", daemon=True)
+        self._thread.start()
+
+    # ----------------------------------------------------------------- public helpers
+
+    @property
+    def bag(self) -> ForceBag:
+        """The loaded bag."""
+        return self._bag
+
+    @property
+    def total_samples(self) -> int:
+        """Samples per pass (after ``start_offset``/``duration``)."""
+        return self._total_samples
+
+    @property
+    def total_blocks(self) -> int:
+        """Blocks per pass."""
+        return len(self._blocks)
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """Stop playback and join the playback thread."""
+        self._stop.set()
+        with self._cv:
+            self._cv.notify_all()
+        if self._thread is not None and self._thread.is_alive() and threading.current_thread() is not self._thread:
+            self._thread.join(timeout)
+
+    def wait_all_acked(self, timeout: float = FINAL_ACK_TIMEOUT) -> bool:
+        """Wait until every matched reliable subscription acknowledged all published data."""
+        deadline = time.monotonic() + timeout
+        ok = True
+        for pub in self._own_publishers.values():
+            remaining = max(0.0, deadline - time.monotonic())
+            ok = pub.wait_for_all_acked(Duration(seconds=remaining)) and ok
+        return ok
+
+    def destroy_node(self) -> None:
+        """Stop the playback thread, then destroy the node."""
+        self.stop()
+        super().destroy_node()
+
+    # ----------------------------------------------------------------- status
+
+    def _status(self, event: str) -> dict[str, Any]:
+        n = self._total_samples
+        return {
+            "state": self._state,
+            "event": event,
+            "bag": str(self._bag.path),
+            "bag_time": self._bag_time,
+            "fraction": (self._pass_samples / n) if n else 1.0,
+            "blocks_published": self._blocks_published,
+            "samples_published": self._samples_published,
+            "total_blocks": len(self._blocks),
+            "total_samples": n,
+            "loop_count": self._loop_count,
+            "rate": self._rate,
+            "max_lateness_s": self._max_lateness,
+        }
+
+    def _publish_status(self, event: str) -> None:
+        with self._status_lock:
+            with self._cv:
+                payload = self._status(event)
+            self._pub_status.publish(String(data=json.dumps(payload)))
+            self._last_status = time.monotonic()
+
+    # ----------------------------------------------------------------- parameters and services
+
+    def _bag_position(self, now: float) -> float:
+        """Current bag time (s) under the lock: where the schedule is, clamped to the next block."""
+        if self._state == "paused":
+            return self._pos_at_pause
+        if self._next >= len(self._blocks):
+            return float(self._blocks[-1].times[-1])
+        t_next = float(self._blocks[self._next].times[0])
+        if self._rate <= 0.0 or not self._started:
+            return t_next
+        return min(self._anchor_bag + (now - self._anchor_wall) * self._rate, t_next)
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        for p in params:
+            if p.name == "rate":
+                value = float(p.value)
+                if not (math.isfinite(value) and value >= 0.0):
+                    return SetParametersResult(successful=False, reason="rate must be a finite number >= 0")
+                with self._cv:
+                    now = time.monotonic()
+                    pos = self._bag_position(now)
+                    self._anchor_bag, self._anchor_wall = pos, now
+                    self._rate = value
+                    self._cv.notify_all()
+        return SetParametersResult(successful=True)
+
+    def _srv_pause(self, request, response):
+        with self._cv:
+            if self._state == "done":
+                response.success, response.message = False, "playback is done"
+                return response
+            if self._state == "paused":
+                response.success, response.message = True, "already paused"
+                return response
+            self._pos_at_pause = self._bag_position(time.monotonic())
+            self._state = "paused"
+            self._cv.notify_all()
+        self._publish_status("pause")
+        response.success, response.message = True, f"paused at bag time {self._pos_at_pause:.6f} s"
+        return response
+
+    def _srv_resume(self, request, response):
+        with self._cv:
+            if self._state == "done":
+                response.success, response.message = False, "playback is done"
+                return response
+            if self._state == "playing":
+                response.success, response.message = True, "already playing"
+                return response
+            self._anchor_bag, self._anchor_wall = self._pos_at_pause, time.monotonic()
+            self._state = "playing"
+            self._cv.notify_all()
+        self._publish_status("resume")
+        response.success, response.message = True, f"resumed at bag time {self._pos_at_pause:.6f} s"
+        return response
+
+    def _srv_step(self, request, response):
+        with self._cv:
+            if self._state != "paused":
+                response.success = False
+                response.message = "playback is done" if self._state == "done" else "step is only available while paused"
+                return response
+            if self._next >= len(self._blocks) and not self._loop:
+                response.success, response.message = False, "end of bag"
+                return response
+            target = self._blocks_published + 1
+            self._steps_pending += 1
+            self._cv.notify_all()
+            ok = self._cv.wait_for(
+                lambda: self._blocks_published >= target or self._stop.is_set() or self._state == "done", timeout=5.0
+            )
+        if ok and self._blocks_published >= target:
+            response.success = True
+            response.message = f"published block {self._next - 1} (bag time {self._bag_time:.6f} s)"
+        else:
+            response.success, response.message = False, "step did not complete"
+        return response
+
+    # ----------------------------------------------------------------- playback thread
+
+    def _wait_before_start(self) -> bool:
+        """Wait for the required subscribers, then ``delay``; False if stopped meanwhile."""
+        if self._wait_topics:
+            logged = False
+            while not self._stop.is_set():
+                missing = [t for t in self._wait_topics if self._subscriber_count(t) < 1]
+                if not missing:
+                    break
+                if not logged:
+                    self.get_logger().info(f"waiting for subscribers on {missing}")
+                    logged = True
+                self._stop.wait(0.02)
+            else:
+                return False
+        if self._delay > 0.0 and self._stop.wait(self._delay):
+            return False
+        return not self._stop.is_set()
+
+    def _subscriber_count(self, topic: str) -> int:
+        try:
+            name = self.resolve_topic_name(topic)
+        except Exception:  # noqa: BLE001 - invalid name: fall back to the literal
+            name = topic
+        pub = self._own_publishers.get(name)
+        if pub is not None:
+            return pub.get_subscription_count()  # DDS-level match of our own writer
+        return self.count_subscribers(name)
+
+    def _next_block(self) -> tuple[int, float | None, bool] | None:
+        """Block until the next block is due; return (index, due, stepping) or None when finished/stopped."""
+        with self._cv:
+            while True:
+                if self._stop.is_set():
+                    return None
+                if self._next >= len(self._blocks):
+                    if not self._loop:
+                        self._state = "done"
+                        self._cv.notify_all()
+                        return None
+                    self._wrap()
+                    continue
+                t_k = float(self._blocks[self._next].times[0])
+                if self._state == "paused":
+                    if self._steps_pending > 0:
+                        self._steps_pending -= 1
+                        self._pos_at_pause = t_k
+                        return self._take(), None, True
+                    self._cv.wait(0.5)
+                    continue
+                if self._rate <= 0.0:
+                    return self._take(), None, False
+                due = self._anchor_wall + (t_k - self._anchor_bag) / self._rate
+                wait = due - time.monotonic()
+                if wait <= 0.0:
+                    return self._take(), due, False
+                self._cv.wait(min(wait, 0.5))
+
+    def _take(self) -> int:
+        k = self._next
+        self._next += 1
+        return k
+
+    def _wrap(self) -> None:
+        """End of a pass with ``loop``: restart at the first block (under the lock)."""
+        first, last = self._blocks[0], self._blocks[-1]
+        if self._rate > 0.0 and self._state == "playing":
+            # the first block of the next pass is due one sample period after the last sample
+            dt = float(last.times[-1] - last.times[-2]) if last.n_samples > 1 else 0.0
+            t_end = float(last.times[-1]) + dt
+            self._anchor_wall += (t_end - self._anchor_bag) / self._rate
+        self._anchor_bag = float(first.times[0])
+        self._pos_at_pause = self._anchor_bag
+        self._next = 0
+        self._pass_samples = 0
+        self._loop_count += 1
+        self._loop_event = True
+
+    def _publish_block(self, k: int) -> bool:
+        blk = self._blocks[k]
+        if self._pub_clock is not None:
+            ns = blk.log_time_ns
+            self._pub_clock.publish(Clock(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
+        ctx = self.context
+        ok = publish_with_backpressure(
+            self._pub_modal,
+            encode_block(blk.times, blk.modal_force, self._bag.channels),
+            context=ctx,
+            stop=self._stop,
+            on_retry=self._log_backpressure,
+        )
+        if ok and self._pub_force is not None:
+            ok = publish_with_backpressure(
+                self._pub_force,
+                encode_block(blk.times, blk.physical_force, self._bag.physical_channels),
+                context=ctx,
+                stop=self._stop,
+                on_retry=self._log_backpressure,
+            )
+        return ok
+
+    def _log_backpressure(self, attempt: int) -> None:
+        if attempt == 1:
+            self.get_logger().debug("subscribers are not keeping up: waiting for acknowledgements")
+
+    def _run(self) -> None:
+        try:
+            if not self._wait_before_start():
+                return
+            with self._cv:
+                now = time.monotonic()
+                self._anchor_wall, self._anchor_bag = now, float(self._blocks[0].times[0])
+                self._started = True
+            self._publish_status("start")
+            while True:
+                self._loop_event = False
+                item = self._next_block()
+                if self._loop_event:
+                    self._publish_status("loop")
+                if item is None:
+                    break
+                k, due, stepping = item
+                if not self._publish_block(k):
+                    break
+                published = time.monotonic()
+                blk = self._blocks[k]
+                with self._cv:
+                    self._blocks_published += 1
+                    self._samples_published += blk.n_samples
+                    self._pass_samples += blk.n_samples
+                    self._bag_time = float(blk.times[-1])
+                    if due is not None:
+                        self._max_lateness = max(self._max_lateness, published - due)
+                        self.schedule_log.append((k, due, published))
+                    self._cv.notify_all()
+                if stepping:
+                    self._publish_status("step")
+                elif published - self._last_status >= STATUS_PERIOD:
+                    self._publish_status("progress")
+            if self._state == "done":
+                self._publish_status("done")
+                self.get_logger().info(
+                    f"done: {self._blocks_published} blocks, {self._samples_published} samples published"
+                )
+        except Exception as exc:  # noqa: BLE001 - report and exit non-zero
+            if self._stop.is_set() or not self.context.ok():
+                return  # shutting down: publishers may already be gone
+            self.exit_code = EXIT_FAILURE
+            self.get_logger().error(f"playback failed: {type(exc).__name__}: {exc}")
+        finally:
+            self.finished.set()
+            with self._cv:
+                self._cv.notify_all()
+
+
+def _finish(node: Player) -> int:
+    """After the end of the bag: let reliable subscribers acknowledge everything, then exit."""
+    if not node.wait_all_acked(FINAL_ACK_TIMEOUT):
+        node.get_logger().warning("not every subscriber acknowledged all data before exit")
+    return node.exit_code
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console entry point ``player`` (``ros2 run gmss_ros player --ros-args -p bag:=...``)."""
+    return run_node(
+        lambda ctx: Player(context=ctx),
+        name="player",
+        args=args,
+        done=lambda node: node.finished.is_set(),
+        finish=_finish,
+    )
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

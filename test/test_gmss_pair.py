@@ -100,21 +100,28 @@ def state(M, C, K):
 
 
 def truth_response_X(sc, lv, s, l, t, *, v0=None, F0=None, omega_s=None):
-    """Direct solution in (Q, q), converted to X; returns y_X (nt, 6): X, Xdot, Xddot."""
+    """Direct solution in (Q, q) on a uniform grid from 0 (``y_{k+1} = e^{AΔt} y_k``), converted to X;
+    returns y_X (nt, 6): X, Ẋ, Ẍ."""
     M, C, K, M_sl, a = truth_pair(sc, lv, s, l, omega_s)
     A = state(M, C, K)
     if v0 is not None:
         y0 = np.array([0, 0, v0 / M_sl, 0.0])
     else:
         y0 = np.concatenate([[0, 0], np.linalg.solve(M, [F0, 0.0])])
-    Y = np.array([sla.expm(A * tt) @ y0 for tt in t])
+    assert t[0] == 0 and np.allclose(np.diff(t), t[1] - t[0], rtol=1e-12)  # uniform grid: exact stepping
+    E = sla.expm(A * (t[1] - t[0]))
+    Y = np.empty((t.size, 4))
+    Y[0] = y0
+    for k in range(1, t.size):
+        Y[k] = E @ Y[k - 1]
     Ydd = Y @ A.T
     scale = np.array([M_sl, M_sl / a])
     return np.column_stack([Y[:, :2] * scale, Y[:, 2:] * scale, Ydd[:, 2:] * scale])
 
 
-def truth_peak(sc, lv, s, l, column, *, v0=None, F0=None, ppc=200, decay=9.0):
-    """max_t |y_X[column]| by a dense grid over the decay window + bounded refinement."""
+def truth_peaks(sc, lv, s, l, *, v0=None, F0=None, ppc=100, decay=9.0):
+    """max_t |X_ℓ|, |X_s|, |Ẍ_ℓ|, |Ẍ_s| by a dense grid over the decay window + bounded refinement;
+    also the ratio (last sample / peak) showing that the window covered the decay."""
     M, C, K, M_sl, a = truth_pair(sc, lv, s, l)
     A = state(M, C, K)
     lam = np.linalg.eigvals(A)
@@ -131,17 +138,21 @@ def truth_peak(sc, lv, s, l, column, *, v0=None, F0=None, ppc=200, decay=9.0):
         Y[k] = E @ Y[k - 1]
     scale = np.array([M_sl, M_sl / a])
     full = np.column_stack([Y[:, :2] * scale, (Y @ A.T)[:, 2:] * scale])  # X_l, X_s, Xdd_l, Xdd_s
-    f = np.abs(full[:, column])
-    k = int(np.argmax(f))
+    peaks, tails = [], []
+    for column in range(4):
+        f = np.abs(full[:, column])
+        k = int(np.argmax(f))
 
-    def neg(tt):
-        y = sla.expm(A * tt) @ y0
-        yy = np.concatenate([y[:2] * scale, (A @ y)[2:] * scale])
-        return -abs(yy[column])
+        def neg(tt):
+            y = sla.expm(A * tt) @ y0
+            yy = np.concatenate([y[:2] * scale, (A @ y)[2:] * scale])
+            return -abs(yy[column])
 
-    res = minimize_scalar(neg, bounds=(max(0.0, (k - 1) * dt), (k + 1) * dt), method="bounded",
-                          options={"xatol": 1e-13 * max(1.0, k * dt)})
-    return max(-res.fun, f[k]), f[-1] / max(f[k], 1e-300)
+        res = minimize_scalar(neg, bounds=(max(0.0, (k - 1) * dt), (k + 1) * dt), method="bounded",
+                              options={"xatol": 1e-13 * max(1.0, k * dt)})
+        peaks.append(max(-res.fun, f[k]))
+        tails.append(f[-1] / max(f[k], 1e-300))
+    return np.array(peaks), np.array(tails)
 
 
 def sub(p, idx):
@@ -428,15 +439,17 @@ def test_exact_peak_matches_dense_numerical_peak(ic):
     pairs = [(0, 1), (1, 2), (2, 5), (3, 3), (0, 7)]
     idx = tuple(np.array(x) for x in zip(*pairs))
     ps = sub(p, idx)
+    truth = [truth_peaks(sc, lv, s, l, **kw) for s, l in pairs]
     for col, q in enumerate(("X_l", "X_s", "Xdd_l", "Xdd_s")):
         pk = gp.exact_peak(ps, quantity=q, **kx)
         assert pk.converged.all()
         for j, (s, l) in enumerate(pairs):
-            ref, tail = truth_peak(sc, lv, s, l, col, **kw)
+            ref, tail = truth[j][0][col], truth[j][1][col]
             assert tail < 1e-3
             np.testing.assert_allclose(pk.value[j], ref, rtol=1e-6, err_msg=f"{q} {(s, l)}")
-        qf = np.sqrt(ps.mu_sl / ps.M_sl) if q in ("X_s", "Xdd_s") else 1 / ps.M_sl
-        np.testing.assert_allclose(pk.q_value, qf * pk.value, rtol=1e-12)
+            _, _, _, M_sl, a = truth_pair(sc, lv, s, l)  # back to modal units (Q_ℓ, q_s) of Eq. 12
+            q_ref = ref / (M_sl if col % 2 == 0 else abs(M_sl / a))
+            np.testing.assert_allclose(pk.q_value[j], q_ref, rtol=1e-6)
 
 
 # --------------------------------------------------------------------------- special cases
@@ -471,8 +484,8 @@ def test_rigid_lv_mode():
     pki = gp.exact_peak(ps, F_0l=1.0)
     assert pki.converged.all()
     for s in range(p.shape[0]):
-        ref, _ = truth_peak(sc, lv, s, 0, 1, F0=1.0)
-        np.testing.assert_allclose(pki.value[s], ref, rtol=1e-6)
+        ref, _ = truth_peaks(sc, lv, s, 0, F0=1.0)
+        np.testing.assert_allclose(pki.value[s], ref[1], rtol=1e-6)
 
 
 def test_uncoupled_pair_mu_zero_and_exact_tuning():
@@ -650,3 +663,25 @@ def test_bad_input_raises_value_error_naming_argument():
         gp.response_eq16(p, 1.0, [0.0], derivative=3)
     with pytest.raises(ValueError, match="methods"):
         gp.gmss_spectra(p, 1.0, methods=("eq99",))
+
+
+def test_non_unit_elastic_modal_mass_is_a_rescaling():
+    """Scaling an elastic LV mode (Φ → cΦ, M_ℓℓ → c²M_ℓℓ, Q̇ → Q̇/c) changes no physical result:
+    coupled frequencies and the q_s bounds for the same physical initial velocity."""
+    sc, lv = model(seed=24, n_b=2)
+    c = 3.7
+    lv2 = dict(lv, modal_mass=lv["modal_mass"].copy(), phi_il=lv["phi_il"].copy())
+    lv2["modal_mass"][2, 2] *= c**2
+    lv2["phi_il"][:, 2] *= c
+    p, p2 = params(sc, lv), params(sc, lv2)
+    R, R2 = gp.coupled_roots(p), gp.coupled_roots(p2)
+    np.testing.assert_allclose(R2.omega_0l[:, 2], R.omega_0l[:, 2], rtol=1e-12)
+    np.testing.assert_allclose(R2.sigma_l[:, 2], R.sigma_l[:, 2], rtol=1e-12)
+    for s in range(p.shape[0]):
+        M, C, K, _, _ = truth_pair(sc, lv2, s, 2)
+        w = np.sqrt(np.sort(sla.eigh(K, M, eigvals_only=True)))
+        np.testing.assert_allclose([R2.omega_0l[s, 2], R2.omega_0s[s, 2]], w, rtol=1e-10)
+    qdot = 0.3  # physical LV modal velocity of the unscaled mode; v_0l = M_sl Q̇_ℓ(0)
+    b = gp.gmss_bound(p, p.M_sl * qdot)
+    b2 = gp.gmss_bound(p2, p2.M_sl * qdot / c)
+    np.testing.assert_allclose(b2.Q_sl[:, 2], b.Q_sl[:, 2], rtol=1e-12)

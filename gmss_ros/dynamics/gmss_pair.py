@@ -1087,20 +1087,23 @@ def exact_peak(p: PairParameters, *, v_0l: Any = None, F_0l: Any = None, quantit
     value = np.zeros(N)
     time = np.zeros(N)
     conv = np.zeros(N, bool)
-    for b0 in range(0, N, block):
-        sl = slice(b0, min(N, b0 + block))
+    inf = np.zeros(N, bool)
+    if qi == 0:  # X_l of a rigid, undamped LV mode with net momentum drifts without bound
+        p_mom = (1 + mu) * y0[:, 2] + mu * y0[:, 3]
+        inf = drift & (p_mom != 0)
+        value[inf] = np.inf
+        conv[inf] = True
+    todo = np.flatnonzero(~inf)
+    for b0 in range(0, todo.size, block):
+        sl = todo[b0:b0 + block]
         val, tim, cv = _peak_block(A[sl], y0[sl], g[sl], dt[sl], Ms[sl], Kd[sl], dual[sl], mu[sl], drift[sl],
                                    n_chunks, chunk, n_candidates)
         value[sl], time[sl], conv[sl] = val, tim, cv
-    if qi == 0:
-        p_mom = (1 + mu) * y0[:, 2] + mu * y0[:, 3]
-        inf = drift & (p_mom != 0)
-        value = np.where(inf, np.inf, value)
-        conv = conv | inf
     value = value.reshape(shape)
     qf = p.q_per_X if qi in (1, 3) else 1.0 / p.M_sl
-    return ExactPeak(value=value, q_value=np.where(qf == 0, 0.0, qf * value), time=time.reshape(shape),
-                     converged=conv.reshape(shape))
+    with np.errstate(invalid="ignore"):
+        qv = np.where(qf == 0, 0.0, qf * value)
+    return ExactPeak(value=value, q_value=qv, time=time.reshape(shape), converged=conv.reshape(shape))
 
 
 def _peak_block(A, y0, g, dt, Ms, Kd, dual, mu, drift, n_chunks, K, n_cand):
@@ -1145,7 +1148,8 @@ def _peak_block(A, y0, g, dt, Ms, Kd, dual, mu, drift, n_chunks, K, n_cand):
         En = 0.5 * (np.einsum("ni,nij,nj->n", V, Ms[act], V) + np.einsum("ni,ni->n", Kd[act], X * X))
         pm = (1 + mu[act]) * V[:, 0] + mu[act] * V[:, 1]
         En = np.where(drift[act], En - pm * pm / (2 * (1 + mu[act])), En)
-        bound = np.sqrt(2 * np.maximum(En, 0.0) * dual[act])
+        da = dual[act]
+        bound = np.where(np.isinf(da), np.inf, np.sqrt(2 * np.maximum(En, 0.0) * np.where(np.isinf(da), 0.0, da)))
         done = bound <= runmax[act]
         conv[act[done]] = True
         act = act[~done]

@@ -10,8 +10,8 @@ import time
 
 import numpy as np
 
-from gmss_ros.dynamics.gmss_pair import (coupled_roots, exact_peak, gmss_bound, gmss_bound_eq23, gmss_spectra,
-                                         pair_parameters, PairParameters)
+from gmss_ros.dynamics.gmss_pair import (PairParameters, coupled_roots, exact_peak, gmss_bound, gmss_bound_eq23,
+                                         gmss_spectra, pair_parameters)
 
 
 def synthetic_model(n_s: int = 1000, n_l: int = 500, n_i: int = 12, seed: int = 0):
@@ -86,7 +86,8 @@ def main() -> None:
         print(f"{label:<38}{t:>10.3f}{1e9 * t / n_pairs:>10.1f}")
     print(f"{'TOTAL params + Eqs. 17, 22, 23':<38}{total:>10.3f}{1e9 * total / n_pairs:>10.1f}")
     ratio = b22.Q_sl[b23.Q_sl > 0] / b23.Q_sl[b23.Q_sl > 0]
-    print(f"Eq.22 / Eq.23 over coupled pairs: median {np.median(ratio):.4f}, range [{ratio.min():.4f}, {ratio.max():.4f}]")
+    print(f"Eq.22 / Eq.23 over coupled pairs: median {np.median(ratio):.4f}, "
+          f"range [{ratio.min():.4f}, {ratio.max():.4f}]")
     if args.exact_pairs:
         rng = np.random.default_rng(1)
         flat = rng.choice(n_pairs, size=min(args.exact_pairs, n_pairs), replace=False)
@@ -100,7 +101,8 @@ def main() -> None:
         ok = pk.q_value > 1e-12 * pk.q_value.max()
         e22 = b22.Q_sl[idx][ok] / pk.q_value[ok]
         e23 = b23.Q_sl[idx][ok] / pk.q_value[ok]
-        print(f"bound / exact peak on the subset: Eq.22 median {np.median(e22):.3f} [{e22.min():.3f}, {e22.max():.3f}], "
+        print(f"bound / exact peak on the subset: Eq.22 median {np.median(e22):.3f} "
+              f"[{e22.min():.3f}, {e22.max():.3f}], "
               f"Eq.23 median {np.median(e23):.3f} [{e23.min():.3f}, {e23.max():.3f}]")
 
 

@@ -390,10 +390,12 @@ def _near_tuned_pairs(seed, n, xi_max):
 
 
 def test_eq22_eq23_against_exact_peak_within_stated_approximation():
-    """Near tuning (|r - 1| <= 0.1, μ <= 0.05) the paper's approximation holds: measured with
-    seed-independent margins, |Q_sℓ/exact − 1| <= 1.5 % for ξ <= 0.005 and <= 6 % for ξ <= 0.02;
-    wide band (0.2 <= r <= 5, ξ <= 0.05): within [0.8, 1.25] (carrier/beat not separated)."""
-    for xi_max, tol in ((0.005, 0.015), (0.02, 0.06)):
+    """Near tuning (|r - 1| <= 0.1, μ <= 0.05, θ < β) the paper's approximation holds.  Measured over
+    seeds 12, 30, 31 (300 pairs each): Eq. 22 within [-0.5 %, +1.5 %] for ξ <= 0.005 and
+    [-5.5 %, +1.3 %] for ξ <= 0.02 (Eq. 23 similar); asserted with margin: 2.5 % and 8 %.  Wide band
+    (0.2 <= r <= 5, ξ <= 0.05; carrier and beat not separated): measured [0.95, 1.17], asserted
+    [0.85, 1.25]."""
+    for xi_max, tol in ((0.005, 0.025), (0.02, 0.08)):
         p = _near_tuned_pairs(12, 300, xi_max)
         R = gp.coupled_roots(p)
         assert np.all(np.abs(R.theta) < R.beta)  # the paper's θ < β
@@ -415,7 +417,7 @@ def test_eq22_eq23_against_exact_peak_within_stated_approximation():
     pk = gp.exact_peak(p, v_0l=1.0)
     for b in (gp.gmss_bound(p, 1.0), gp.gmss_bound_eq23(p, 1.0)):
         ratio = b.X_s / pk.value
-        assert 0.8 <= ratio.min() and ratio.max() <= 1.25
+        assert 0.85 <= ratio.min() and ratio.max() <= 1.25
 
 
 def test_response_bounds_bound_exact_peaks():
@@ -525,7 +527,6 @@ def test_exact_tuning_with_coupling():
     p0 = params(sc, lv)
     s, l = 1, 2
     ws = np.sqrt(p0.omega_e[s, l] ** 2)
-    p = params(sc, dict(sc=None, **{}) and lv or lv, tuning=None)
     sc2 = dict(sc)
     sc2["omega_s"] = sc["omega_s"].copy()
     sc2["omega_s"][s] = ws

@@ -100,6 +100,13 @@ elastic modes without residual), never for rigid modes.  Here ``v_0ℓ`` is alwa
 ``|X_s|``) for the undamped pair.  Accelerations: the same beat argument gives
 ``Ẍ_s,max ≈ ω_s²(ρ_ℓ² − ρ_s²) X_s,max = (1 − ξ_0²) ω_0ℓ ω_0s X_s,max``.
 
+Accuracy of Eqs. 22-23 (measured against the exact peak; see :func:`gmss_bound`):
+a few per cent near tuning for ξ <= 2 %, within [0.95, 1.17] far from tuning; both can
+be slightly *below* the exact peak (they are estimates, not strict bounds).  Rigorous
+upper bounds of Eq. 16 itself: :func:`response_bounds`; the exact peak of the damped pair:
+:func:`exact_peak` (certified by an energy bound).  Whole-model evaluation in cache-sized
+blocks: :func:`gmss_spectra`.
+
 Special cases
 -------------
 Rigid LV modes (``ω = 0``): ``k_ℓℓ`` is checked to vanish (interface stiffness cannot
@@ -336,7 +343,8 @@ def pair_parameters(
         bad = (val < -1e-9 * scale) & ~(rig & (name == "k_ii"))
         if np.any(bad):
             l0 = int(np.flatnonzero(bad)[0])
-            raise ValueError(f"{name}: not positive semi-definite along LV mode {l0} (Φ_ℓi {name} Φ_iℓ = {val[l0]:.6g})")
+            raise ValueError(
+                f"{name}: not positive semi-definite along LV mode {l0} (Φ_ℓi {name} Φ_iℓ = {val[l0]:.6g})")
     badr = rig & (np.abs(k_l) > 1e-6 * kscale)
     if np.any(badr):
         l0 = int(np.flatnonzero(badr)[0])
@@ -778,7 +786,8 @@ class GmssBound(NamedTuple):
     tau_2: np.ndarray | None
 
 
-def _first_max(b: np.ndarray, g: np.ndarray, tol: float = 1e-14, maxiter: int = 50) -> np.ndarray:
+def _first_max(b: np.ndarray, g: np.ndarray, tol: float = 1e-14,
+               maxiter: int = 50) -> tuple[np.ndarray, np.ndarray]:
     """Smallest positive root x of ``(1 − bx) cos x = (b + g(1 − bx)) sin x`` (Eq. 21, x = ρτ̄).
 
     It is the first maximum of ``h(x) = (1 − bx) e^{−gx} sin x``.  With ``N = 1 − bx``,
@@ -786,7 +795,7 @@ def _first_max(b: np.ndarray, g: np.ndarray, tol: float = 1e-14, maxiter: int = 
     ``N > 0``; ``φ' = −b²/(N² + D²) <= 0``, so ``H(x) = x − φ(x)`` is strictly increasing
     (``H' >= 1``), the root is unique and Newton's method on H, kept inside the bracket
     ``(0, x_hi)`` (``x_hi = 1/b`` for b > 0, else π), converges from ``x_0 = φ(0)``.
-    All elements are solved at once.
+    All elements are solved at once.  Returns ``x`` and ``sin x``.
     """
     b, g = np.broadcast_arrays(np.asarray(b, float), np.asarray(g, float))
     shape = b.shape
@@ -814,7 +823,9 @@ def _first_max(b: np.ndarray, g: np.ndarray, tol: float = 1e-14, maxiter: int = 
             idx = idx[~conv]
         if idx is not None and idx.size == 0:
             break
-    return x.reshape(shape)
+    N = 1.0 - b * x
+    D = b + g * N
+    return x.reshape(shape), (N / np.hypot(N, D)).reshape(shape)  # sin x = N / |(N, D)| at the root
 
 
 def gmss_bound(p: PairParameters, v_0l: Any, *, roots: CoupledRoots | None = None,
@@ -825,7 +836,14 @@ def gmss_bound(p: PairParameters, v_0l: Any, *, roots: CoupledRoots | None = Non
     ``D_2max = h_2(ρ_sτ̄_2)/(2ω_s²ρ_s)``, ``h_2 = (1 − (ρ_s/ρ_ℓ)θτ) e^{−βτ} sin ρ_sτ``
     (Eq. 20 rewritten), τ̄ the smallest positive roots of Eq. 21 (both solved
     vectorised).  ``X_s,max = v_0ℓ sqrt(ω_ℓ² + k_ℓℓ) D_max``; ``Q_sℓ = sqrt(μ/M_sℓ) X_s,max``.
-    Valid for ξ_0² << 1 and |θ| < β (the paper's assumptions).
+
+    Accuracy (against :func:`exact_peak`, tests): an estimate, not a strict bound.  Near
+    tuning (|r − 1| <= 0.1, μ <= 0.05) within [−0.5 %, +1.5 %] for ξ <= 0.005 and
+    [−5.5 %, +1.3 %] for ξ <= 0.02; over 0.2 <= r <= 5, ξ <= 0.05 within [0.95, 1.17] of
+    the exact peak.  The paper's conditions ξ_0² << 1 and |θ| < β are not sufficient: the
+    θτ/ρ_s term of D_1 also needs ``|θ| << ΔΩ/2``; for nearly uncoupled (μ ~ 1e-7), nearly
+    tuned pairs with unequal damping (e.g. interface damping c_ℓℓ) it over-estimates (up to
+    ~20x seen in ``bench/bench_gmss.py``), while Eq. 23 stays within ~15 %.
 
     Parameters
     ----------
@@ -843,12 +861,12 @@ def gmss_bound(p: PairParameters, v_0l: Any, *, roots: CoupledRoots | None = Non
     ws2 = p.omega_s**2
     b1 = th / R.rho_s
     g1 = R.beta / R.rho_l
-    x1 = _first_max(b1, g1)
-    D1 = (1 - b1 * x1) * np.exp(-g1 * x1) * np.sin(x1) / (2 * ws2 * R.rho_l)
+    x1, s1 = _first_max(b1, g1)
+    D1 = (1 - b1 * x1) * np.exp(-g1 * x1) * s1 / (2 * ws2 * R.rho_l)
     b2 = th / R.rho_l
     g2 = R.beta / R.rho_s
-    x2 = _first_max(b2, g2)
-    D2 = (1 - b2 * x2) * np.exp(-g2 * x2) * np.sin(x2) / (2 * ws2 * R.rho_s)
+    x2, s2 = _first_max(b2, g2)
+    D2 = (1 - b2 * x2) * np.exp(-g2 * x2) * s2 / (2 * ws2 * R.rho_s)
     Dm = np.maximum(D1, D2)
     X_s = v0 * p.omega_e * Dm
     acc = ws2 * (R.rho_l**2 - R.rho_s**2)

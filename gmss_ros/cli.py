@@ -1,6 +1,797 @@
-"""Placeholder for the ``gmss`` command line (filled in by later issues)."""
+"""The ``gmss`` command: offline GMSS analysis, reports, model checks, bags and the ROS demo.
+
+Commands
+--------
+``gmss table1``       Table 1 of the paper (coupled transient vs GMSS bound) from a force
+                      bag or an event, no ROS needed.
+``gmss report``       HTML report with figures from a force bag or a ``gmss demo`` run.
+``gmss check-model``  Model-check report of a spacecraft model file.
+``gmss frequencies``  Coupled, launch-vehicle and spacecraft natural frequencies.
+``gmss make-bag``     Force bag from CSV/.npy force histories (:mod:`gmss_ros.io.make_bag`).
+``gmss demo``         The ROS 2 pipeline on the shipped example (:mod:`gmss_ros.demo`).
+
+Errors are one line on stderr, ``gmss <command>: error: <what and where>``, with exit
+code 2 for usage errors and 1 for failures; ``--debug`` shows the traceback instead.
+Entry point: :func:`main` (console script ``gmss``; also ``python -m gmss_ros.cli``).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+__all__ = ["main", "build_parser", "CLIError"]
+
+PROG = "gmss"
+EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+_PKG_ROOT = Path(__file__).resolve().parents[1]  # source checkout root (holds config/, bags/)
+_SHIPPED_BAG = "galileo_liftoff"
+_DEFAULT_PARAMS = "galileo.yaml"
 
 
-def main() -> int:  # pragma: no cover - replaced
-    print("gmss: not yet implemented")
-    return 1
+class CLIError(Exception):
+    """A failure reported as one ``gmss <cmd>: error: ...`` line with exit ``code``."""
+
+    def __init__(self, message: str, code: int = EXIT_FAILURE) -> None:
+        super().__init__(message)
+        self.code = code
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose usage errors are one line (raised, printed by :func:`main`)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise CLIError(message, EXIT_USAGE)
+
+
+class _Formatter(argparse.RawDescriptionHelpFormatter):
+    """Keep the description and epilog as written; show meaningful defaults."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        h = action.help or ""
+        if ("%(default)" in h or not action.option_strings or action.default in (None, False, argparse.SUPPRESS)
+                or isinstance(action, (argparse._HelpAction, argparse._VersionAction))):
+            return h
+        return h + " (default: %(default)s)"
+
+
+# ============================================================== locating files
+def _share_dirs() -> list[Path]:
+    """Candidate roots of the package data: source checkout, venv/prefix share, ament prefixes."""
+    roots = [_PKG_ROOT, Path(sys.prefix) / "share" / "gmss_ros"]
+    for pre in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if pre:
+            roots.append(Path(pre) / "share" / "gmss_ros")
+    return roots
+
+
+def shipped_bag() -> Path | None:
+    """The shipped example force bag ``bags/galileo_liftoff`` (source tree or installed), or None."""
+    for root in _share_dirs():
+        for cand in (root / "bags" / _SHIPPED_BAG, root / "bags" / f"{_SHIPPED_BAG}.mcap",
+                     root / "bags" / _SHIPPED_BAG / f"{_SHIPPED_BAG}.mcap"):
+            if cand.exists():
+                return cand
+    return None
+
+
+def default_params() -> Path:
+    """``config/galileo.yaml`` of the source tree or the installed share directory."""
+    from gmss_ros.io.models import resolve_model_path
+
+    p = resolve_model_path(_DEFAULT_PARAMS)
+    if p.is_file():
+        return p
+    for root in _share_dirs():
+        if (root / "config" / _DEFAULT_PARAMS).is_file():
+            return root / "config" / _DEFAULT_PARAMS
+    raise CLIError(f"{p}: default parameters file not found (give --params or --sc/--lv)")
+
+
+def _existing_file(value: str, what: str, hint: str) -> Path:
+    """A user-given model/params path; relative names are also looked up in config/."""
+    from gmss_ros.io.models import resolve_model_path
+
+    p = Path(value).expanduser()
+    if p.is_file():
+        return p
+    if p.exists():
+        raise CLIError(f"{p}: {what} is not a file")
+    alt = resolve_model_path(value)
+    if not p.is_absolute() and alt.is_file():
+        return alt
+    raise CLIError(f"{p}: {what} not found ({hint})")
+
+
+def _display(p: Path | str) -> str:
+    """Path relative to the working directory when shorter (for messages and titles)."""
+    p = Path(p)
+    try:
+        rel = os.path.relpath(p)
+        return rel if len(rel) < len(str(p)) else str(p)
+    except ValueError:
+        return str(p)
+
+
+# ============================================================== inputs
+@dataclass
+class Inputs:
+    """Models and force record of an offline run, with where they came from."""
+
+    sc: Any
+    lv: Any
+    times: Any
+    modal_force: Any
+    modal_channels: list | None
+    physical_force: Any
+    physical_channels: list | None
+    source: str
+    model_files: dict = field(default_factory=dict)
+    models: str = ""
+    notes: list = field(default_factory=list)
+
+
+def _load_models(args: argparse.Namespace) -> tuple[Any, Any, Any, dict, str, bool]:
+    """(sc, lv, event or None, files, description, explicit) from --params / --sc --lv / default."""
+    from gmss_ros.io import models as mio
+
+    params = getattr(args, "params", None)
+    sc_path, lv_path = getattr(args, "sc", None), getattr(args, "lv", None)
+    if params and (sc_path or lv_path):
+        raise CLIError("--params and --sc/--lv are alternatives: give one of them", EXIT_USAGE)
+    if bool(sc_path) != bool(lv_path):
+        raise CLIError("--sc and --lv go together (or use --params P for a parameters file naming both)",
+                       EXIT_USAGE)
+    if sc_path:
+        sp = _existing_file(sc_path, "spacecraft model file", "a YAML file with kind: spacecraft")
+        lp = _existing_file(lv_path, "launch-vehicle model file", "a YAML file with kind: launch_vehicle")
+        sc = mio.load_spacecraft(sp)
+        lv = mio.load_launch_vehicle(lp)
+        lv_if = mio.launch_vehicle_interface_labels(lp)
+        if tuple(sc.interface_labels) != tuple(lv_if):
+            raise CLIError(f"{lp}: interface DOFs {list(lv_if)} differ from those of {sp} "
+                           f"{list(sc.interface_labels)} (same labels, same order required)")
+        files = {"spacecraft": _display(sp), "launch_vehicle": _display(lp)}
+        return sc, lv, None, files, f"{_display(sp)} + {_display(lp)}", True
+    explicit = bool(params)
+    pp = (_existing_file(params, "parameters file", "a ROS 2 parameters file naming spacecraft, launch_vehicle "
+                         "and optionally event, e.g. config/galileo.yaml") if explicit else default_params())
+    ms = mio.load_model_set(pp)
+    files = {"parameters": _display(pp), **{k: _display(v) for k, v in ms.files.items()}}
+    return ms.spacecraft, ms.launch_vehicle, ms.event, files, _display(pp), explicit
+
+
+def _read_bag(path: Path) -> Any:
+    from gmss_ros.io.bag import read_force_bag
+
+    if not path.exists():
+        raise CLIError(f"{path}: bag not found (expected a rosbag2 bag directory or .mcap file with "
+                       "/lv/modal_force; make one with 'gmss make-bag')")
+    return read_force_bag(path)
+
+
+def load_inputs(args: argparse.Namespace, bag: str | Path | None = None) -> Inputs:
+    """Resolve models and forces from the common options.
+
+    Forces: ``bag`` (or ``--bag``); else the event of an explicit parameters file;
+    else, with no model options at all, the shipped bag (or, if it is not installed,
+    the event of ``config/galileo.yaml``).
+    """
+    import numpy as np
+
+    sc, lv, event, files, models, explicit = _load_models(args)
+    bag = bag if bag is not None else getattr(args, "bag", None)
+    notes = []
+    if bag is None and not explicit:
+        bag = shipped_bag()
+        if bag is None and event is None:
+            raise CLIError("the shipped example bag bags/galileo_liftoff is not installed: give --bag B")
+    if bag is not None:
+        b = _read_bag(Path(bag))
+        if b.sample_rate is None:
+            raise CLIError(f"{b.path}: samples are not uniformly spaced; the offline analysis needs a constant "
+                           "time step (resample, then 'gmss make-bag')")
+        if b.modal_force.shape[1] != lv.n_modes:
+            raise CLIError(f"{b.path}: {b.modal_force.shape[1]} modal-force channels, but launch vehicle "
+                           f"{lv.name} ({files.get('launch_vehicle', models)}) has {lv.n_modes} modes: the bag "
+                           "was made for other models (give them with --params or --sc/--lv)")
+        default_names = [f"mode_{k + 1}" for k in range(lv.n_modes)]
+        if lv.mode_labels and list(b.channels) not in (list(lv.mode_labels), default_names):
+            notes.append(f"modal channels of {_display(b.path)} ({', '.join(b.channels[:4])}, ...) differ from the "
+                         f"mode labels of {lv.name} ({', '.join(lv.mode_labels[:4])}, ...): are these the right "
+                         "models?")
+        dur = float(b.times[-1] - b.times[0])
+        src = f"{_display(b.path)} ({b.n_samples} samples, {dur:.6g} s at {b.sample_rate:.6g} Hz)"
+        return Inputs(sc, lv, b.times, b.modal_force, list(b.channels), b.physical_force,
+                      None if b.physical_channels is None else list(b.physical_channels), src,
+                      {**files, "force_bag": _display(b.path)}, models, notes)
+    if event is None:
+        what = "the models from --sc/--lv carry" if "parameters" not in files else f"{files['parameters']} names"
+        raise CLIError(f"no force record: {what} no event; give --bag B (a force bag, see 'gmss make-bag')")
+    times, force, channels = event
+    modal = lv.modal_force_from(force)
+    dt = (times[-1] - times[0]) / (times.size - 1)
+    src = f"event {files.get('event', '?')} ({times.size} samples, {times[-1] - times[0]:.6g} s at {1 / dt:.6g} Hz)"
+    return Inputs(sc, lv, np.asarray(times), modal, None, force, list(channels), src, files, models, notes)
+
+
+# ============================================================== option types
+def _tunings(text: str) -> list[float]:
+    """``"0,0.05,-0.05"`` -> [0.0, 0.05, -0.05]; each shift finite and > -1."""
+    parts = [p.strip() for p in text.split(",")]
+    out = []
+    for p in parts:
+        try:
+            v = float(p)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{p!r} is not a number: expected comma-separated relative frequency shifts, e.g. 0,0.05,-0.05"
+            ) from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{p!r} is not a finite relative frequency shift")
+        if v <= -1.0:
+            raise argparse.ArgumentTypeError(
+                f"{v:g} would make the spacecraft frequencies zero or negative: each relative shift must be "
+                "> -1 (e.g. -0.05 for -5 %)")
+        out.append(v)
+    return out
+
+
+def _dofs(text: str) -> Any:
+    """``paper``, ``all`` or comma-separated output DOF labels."""
+    t = text.strip()
+    if t in ("paper", "all"):
+        return t
+    labs = [x.strip() for x in t.split(",") if x.strip()]
+    if not labs:
+        raise argparse.ArgumentTypeError("expected 'paper', 'all' or labels like n1_d1,n1_d2")
+    return labs
+
+
+def _fix_negative_values(argv: list[str]) -> list[str]:
+    """``--tunings -0.05,0.05`` -> ``--tunings=-0.05,0.05`` (argparse would take it for an option)."""
+    out = []
+    i = 0
+    while i < len(argv):
+        a = argv[i]
+        if a == "--tunings" and i + 1 < len(argv) and argv[i + 1].startswith("-") and argv[i + 1][1:2].isdigit():
+            out.append(f"--tunings={argv[i + 1]}")
+            i += 2
+            continue
+        out.append(a)
+        i += 1
+    return out
+
+
+# ============================================================== shared options
+def _add_debug(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                   help="show the full traceback on errors")
+
+
+def _add_models(p: argparse.ArgumentParser, *, bag: bool) -> None:
+    g = p.add_argument_group("models and forces")
+    if bag:
+        g.add_argument("--bag", metavar="B", help="force bag (rosbag2 directory or .mcap with /lv/modal_force); "
+                       "default: the shipped bags/galileo_liftoff, or the event of --params")
+    g.add_argument("--params", metavar="P", help="ROS 2 parameters file naming spacecraft, launch_vehicle and "
+                   "(optional) event models (default: config/galileo.yaml)")
+    g.add_argument("--sc", metavar="S", help="spacecraft model file (with --lv, instead of --params)")
+    g.add_argument("--lv", metavar="L", help="launch-vehicle model file (with --sc)")
+
+
+def _add_gmss(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("GMSS options")
+    g.add_argument("--method", choices=("eq22", "eq23", "exact"), default="eq22",
+                   help="pair bound: Eqs. 20-22, closed form Eq. 23, or the exact peak of Eq. 16")
+    g.add_argument("--tunings", type=_tunings, default="0,0.05,-0.05", metavar="T1,T2,...",
+                   help="relative shifts of the SC frequencies enveloped by the bound (0.05 = +5 %%)")
+    g.add_argument("--bound", dest="bound_rule", choices=("eq31", "eq32", "max", "min"), default="eq31",
+                   help="acceleration bound of the 'shock spectra' column")
+    g.add_argument("--dofs", type=_dofs, default="paper", metavar="D",
+                   help="output DOFs: 'paper' (nodes 1-3, DOFs 1-3), 'all' (every node, DOFs 1-3) or labels "
+                        "n1_d1,n2_d3,...")
+
+
+def _add_quiet(p: argparse.ArgumentParser) -> None:
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+
+
+# ============================================================== progress
+class _Progress:
+    """tqdm bar on stderr, shown only when the run lasts more than ``delay`` s."""
+
+    def __init__(self, total: int, desc: str, quiet: bool, delay: float = 2.0) -> None:
+        self.bar = None
+        if not quiet:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=total, desc=desc, unit="sample", unit_scale=True, file=sys.stderr,
+                            delay=delay, leave=False, dynamic_ncols=True)
+
+    def __call__(self, n: int) -> None:
+        if self.bar is not None:
+            self.bar.update(n)
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.close()
+
+
+def _analyse(args: argparse.Namespace, inp: Inputs, cmd: str, keep_history: bool) -> Any:
+    from gmss_ros.report import run_analysis
+
+    n = int(len(inp.times))
+    prog = _Progress(n, f"gmss {cmd}", args.quiet)
+    try:
+        a = run_analysis(inp.sc, inp.lv, inp.times, inp.modal_force, modal_channels=inp.modal_channels,
+                         physical_force=inp.physical_force, physical_channels=inp.physical_channels,
+                         dofs=args.dofs, tunings=args.tunings, method=args.method, bound_rule=args.bound_rule,
+                         keep_history=keep_history, progress=prog, source=inp.source, model_files=inp.model_files)
+    finally:
+        prog.close()
+    for w in [*inp.notes, *a.warnings]:
+        _warn(cmd, w)
+    a.warnings = [*inp.notes, *a.warnings]
+    return a
+
+
+def _warn(cmd: str, msg: str) -> None:
+    print(f"{PROG} {cmd}: warning: {' '.join(str(msg).split())}", file=sys.stderr)
+
+
+# ============================================================== table1
+_TABLE1_EPILOG = """\
+examples:
+  gmss table1                                   # shipped Galileo bag + config/galileo.yaml
+  gmss table1 --json > table1.json              # rows as JSON (node, dof, transient_g, bound_g, ratio, ...)
+  gmss table1 --bag my_event --params my.yaml   # your force bag and models
+  gmss table1 --params config/galileo.yaml      # the event named in the parameters file (no bag)
+  gmss table1 --sc sc.yaml --lv lv.yaml --bag B --method exact --tunings 0,0.1,-0.1
+
+Transient: peak |acceleration| of the exact coupled transient; shock spectra: the GMSS
+bound (envelope over the tunings); ratio = bound / transient. The paper's Table 1
+columns are printed for reference (the example re-creates the paper's model, values
+differ). Progress goes to stderr, results to stdout.
+"""
+
+
+def _fmt_table(a: Any) -> str:
+    from gmss_ros.report import PAPER_TABLE1
+
+    rows = a.table.rows
+    paper = any(r["label"] in PAPER_TABLE1 for r in rows)
+    head = f"{'Node':>4s} {'DOF':>4s} {'Transient':>10s} {'Shock spectra':>14s} {'Ratio':>6s} {'Eq.31':>7s} {'Eq.32':>7s}"
+    if paper:
+        head += f"   {'Paper tr.':>9s} {'Paper s.s.':>10s}"
+    lines = ["Comparison of the transient and generalized shock spectra (acceleration in g's)", head]
+    last = object()
+    for r in rows:
+        node = "" if r["node"] == last else (str(r["node"]) if r["node"] is not None else r["label"])
+        last = r["node"]
+        dof = "" if r["dof"] is None else str(r["dof"])
+        line = (f"{node:>4s} {dof:>4s} {r['transient_g']:10.2f} {r['bound_g']:14.2f} {r['ratio']:6.2f} "
+                f"{r['eq31_g']:7.2f} {r['eq32_g']:7.2f}")
+        if paper and r["label"] in PAPER_TABLE1:
+            pt, ps = PAPER_TABLE1[r["label"]]
+            line += f"   {pt:9.2f} {ps:10.2f}"
+        lines.append(line)
+    return "\n".join(lines)
+
+
+def _summary(a: Any) -> str:
+    rows = a.table.rows
+    bad = [r["label"] for r in rows if not r["bound_g"] >= r["transient_g"]]
+    ratios = [r["ratio"] for r in rows]
+    if bad:
+        return f"bound < transient at {len(bad)} of {len(rows)} DOFs: {', '.join(bad)}"
+    return f"bound >= transient at all {len(rows)} DOFs (ratio {min(ratios):.2f} to {max(ratios):.2f})"
+
+
+def _json_rows(a: Any) -> list:
+    out = []
+    for r in a.table.to_data():
+        out.append({k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()})
+    return out
+
+
+def run_table1(args: argparse.Namespace) -> int:
+    """``gmss table1``: print the Table-1 comparison (text or ``--json``)."""
+    from gmss_ros.report import PAPER_TABLE1
+
+    t0 = time.perf_counter()
+    inp = load_inputs(args)
+    a = _analyse(args, inp, "table1", keep_history=False)
+    if args.json:
+        print(json.dumps(_json_rows(a), indent=1))
+        return EXIT_OK
+    meta = a.table.meta
+    tun = ", ".join(f"{100 * x:+g} %" if x else "0" for x in meta["tunings"])
+    print(f"Forces:  {inp.source}")
+    print(f"Models:  {inp.models} (spacecraft {inp.sc.name}, launch vehicle {inp.lv.name})")
+    print(f"GMSS:    method {meta['method']}, tunings {tun}, shock spectra = {a.table.bound_rule} envelope")
+    print()
+    print(_fmt_table(a))
+    print()
+    print(f"{_summary(a)}; computed in {time.perf_counter() - t0:.1f} s.")
+    if any(r["label"] in PAPER_TABLE1 for r in a.table.rows):
+        print("Paper columns: the paper's Table 1, for reference (the shipped example re-creates its model).")
+    return EXIT_OK
+
+
+def _build_table1(p: argparse.ArgumentParser) -> None:
+    _add_models(p, bag=True)
+    _add_gmss(p)
+    p.add_argument("--json", action="store_true", help="print the rows as a JSON list instead of the table")
+    _add_quiet(p)
+
+
+# ============================================================== report
+_REPORT_EPILOG = """\
+examples:
+  gmss report -o report                          # the shipped Galileo bag
+  gmss report bags/galileo_liftoff -o report     # a force bag (rosbag2 directory or .mcap)
+  gmss report runs/demo_20250101 -o report       # a run directory written by 'gmss demo'
+  gmss report my_event --params my.yaml -o out --embed
+
+Writes DIR/index.html (open it in a browser; no network needed), the PNG figures it
+shows (table1, accelerations, srs, forces), table1.json/.txt and srs.csv.
+"""
+
+
+def _run_dir_inputs(path: Path) -> tuple[Path, dict]:
+    """(force bag, run info) of a ``gmss demo`` run directory (``run.json`` naming the input bag)."""
+    info_path = path / "run.json"
+    try:
+        info = json.loads(info_path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise CLIError(f"{info_path}: not valid JSON ({exc})") from None
+    if not isinstance(info, dict):
+        raise CLIError(f"{info_path}: expected a JSON object")
+    bag = info.get("bag") or info.get("input_bag")
+    if not isinstance(bag, str) or not bag:
+        raise CLIError(f"{info_path}: missing field 'bag' (the input force bag of the run)")
+    cands = [Path(bag)] if Path(bag).is_absolute() else [path / bag, Path(bag), _PKG_ROOT / bag]
+    for c in cands:
+        if c.exists():
+            return c, info
+    raise CLIError(f"{info_path}: field 'bag': {bag} not found (looked in {', '.join(map(str, cands))})")
+
+
+def run_report(args: argparse.Namespace) -> int:
+    """``gmss report``: offline analysis of a bag or run directory -> DIR/index.html."""
+    from gmss_ros.report import write_report
+
+    t0 = time.perf_counter()
+    src = Path(args.input) if args.input else None
+    extra = {}
+    if src is not None and not src.exists():
+        raise CLIError(f"{src}: not found (expected a force bag or a 'gmss demo' run directory)")
+    if src is not None and src.is_dir() and (src / "run.json").is_file():
+        bag, info = _run_dir_inputs(src)
+        extra["Run directory"] = _display(src)
+        if info.get("params") and not (args.params or args.sc or args.lv):
+            args.params = str(info["params"]) if Path(info["params"]).exists() else str(src / info["params"])
+        src = bag
+    inp = load_inputs(args, bag=src)
+    a = _analyse(args, inp, "report", keep_history=True)
+    cmd = "gmss report " + " ".join(_quote(x) for x in args._argv)
+    index = write_report(a, args.output, embed=args.embed, command=cmd, extra=extra)
+    print(f"wrote {_display(index)} ({_summary(a)}; {time.perf_counter() - t0:.1f} s)")
+    return EXIT_OK
+
+
+def _quote(x: str) -> str:
+    import shlex
+
+    return shlex.quote(x)
+
+
+def _build_report(p: argparse.ArgumentParser) -> None:
+    p.add_argument("input", nargs="?", metavar="RUN_OR_BAG",
+                   help="force bag or 'gmss demo' run directory (default: the shipped bags/galileo_liftoff)")
+    p.add_argument("-o", "--output", required=True, metavar="DIR", help="report directory (created)")
+    _add_models(p, bag=False)
+    _add_gmss(p)
+    p.add_argument("--embed", action="store_true", help="embed the PNGs in index.html (one portable file)")
+    _add_quiet(p)
+
+
+# ============================================================== check-model
+_CHECK_EPILOG = """\
+examples:
+  gmss check-model config/galileo_sc.yaml
+  gmss check-model config/galileo.yaml          # the spacecraft of a parameters file
+  gmss check-model my_sc.yaml --json
+
+Checks symmetry/definiteness, k_ii rank, free-free rigid-body modes, mass/CG/inertia
+and effective-mass fractions. Exit status 1 when the check fails.
+"""
+
+
+def run_check_model(args: argparse.Namespace) -> int:
+    """``gmss check-model FILE``: print the model-check report; exit 1 if it fails."""
+    from gmss_ros.io import models as mio
+
+    p = _existing_file(args.file, "model file", "a spacecraft model YAML file, e.g. config/galileo_sc.yaml")
+    _, data = mio.read_model_yaml(p)
+    kind = data.get("kind")
+    if kind is None and any(isinstance(v, dict) and "ros__parameters" in v for v in data.values()):
+        pp, params = mio.ros_parameters(p)
+        if not isinstance(params.get("spacecraft"), str):
+            raise CLIError(f"{p}: missing field 'ros__parameters.spacecraft'")
+        p = mio.resolve_model_path(params["spacecraft"], pp.parent)
+        kind = "spacecraft"
+    if kind != "spacecraft":
+        raise CLIError(f"{p}: field 'kind': {kind!r}; check-model checks spacecraft models (kind: spacecraft)")
+    sc = mio.load_spacecraft(p)
+    rep = sc.check()
+    if args.json:
+        print(json.dumps({"file": str(p), **rep.to_dict()}, indent=1))
+    else:
+        print(f"File: {_display(p)}")
+        print(str(rep))
+    if not rep.ok:
+        print(f"{PROG} check-model: error: {_display(p)}: model check FAILED ({'; '.join(rep.errors)})",
+              file=sys.stderr)
+        return EXIT_FAILURE
+    return EXIT_OK
+
+
+def _build_check_model(p: argparse.ArgumentParser) -> None:
+    p.add_argument("file", metavar="FILE", help="spacecraft model YAML file (or a parameters file naming one)")
+    p.add_argument("--json", action="store_true", help="print the check as JSON")
+
+
+# ============================================================== frequencies
+_FREQ_EPILOG = """\
+examples:
+  gmss frequencies                               # Galileo example
+  gmss frequencies --params my.yaml --json
+"""
+
+
+def run_frequencies(args: argparse.Namespace) -> int:
+    """``gmss frequencies``: coupled, LV-alone and SC fixed-interface natural frequencies."""
+    import numpy as np
+
+    from gmss_ros.dynamics import couple
+
+    sc, lv, _, files, models, _ = _load_models(args)
+    fc = np.sort(couple(lv, sc).frequencies_hz())
+    flv = np.sort(lv.omega / (2 * np.pi))
+    fsc = np.asarray(sc.frequencies_hz)
+    if args.json:
+        print(json.dumps({"coupled_hz": fc.tolist(), "launch_vehicle_hz": flv.tolist(),
+                          "spacecraft_fixed_interface_hz": fsc.tolist(), "models": files}, indent=1))
+        return EXIT_OK
+    print(f"Models: {models} (spacecraft {sc.name}, launch vehicle {lv.name})")
+    print(f"{'mode':>4s} {'coupled [Hz]':>13s} {'LV alone [Hz]':>14s} {'SC fixed-if [Hz]':>17s}")
+
+    def cell(v: np.ndarray, k: int, w: int) -> str:
+        if k >= v.size:
+            return " " * w
+        return f"{'rigid':>{w}s}" if v[k] < 1e-3 else f"{v[k]:{w}.3f}"
+
+    for k in range(max(fc.size, flv.size, fsc.size)):
+        print(f"{k + 1:4d} {cell(fc, k, 13)} {cell(flv, k, 14)} {cell(fsc, k, 17)}".rstrip())
+    return EXIT_OK
+
+
+def _build_frequencies(p: argparse.ArgumentParser) -> None:
+    _add_models(p, bag=False)
+    p.add_argument("--json", action="store_true", help="print the frequencies as JSON")
+
+
+# ============================================================== delegated commands
+_MAKE_BAG_EPILOG = """\
+examples:
+  gmss make-bag my_event --forces forces.csv --phi-force phi_J.npy   # physical F_J, time column first
+  gmss make-bag my_event --modal modal.npy --sample-rate 5000
+  gmss table1 --bag my_event --params my.yaml                        # then analyse it
+"""
+
+_DEMO_EPILOG = """\
+examples:
+  gmss demo                 # play the shipped Galileo bag through the ROS 2 nodes
+  gmss report RUN -o out    # report of the run directory the demo wrote
+"""
+
+
+def _build_make_bag(p: argparse.ArgumentParser) -> None:
+    from gmss_ros.io.make_bag import add_make_bag_arguments
+
+    add_make_bag_arguments(p)
+
+
+def run_make_bag(args: argparse.Namespace) -> int:
+    """``gmss make-bag``: delegated to :func:`gmss_ros.io.make_bag.run_make_bag`."""
+    from gmss_ros.io.make_bag import run_make_bag as run
+
+    return int(run(args))
+
+
+def _demo_module():
+    try:
+        import gmss_ros.demo as demo
+    except ModuleNotFoundError as exc:
+        if exc.name == "gmss_ros.demo":
+            raise CLIError("not available yet: gmss_ros.demo is not part of this checkout "
+                           "(use 'gmss table1' / 'gmss report' for the offline analysis)") from None
+        raise
+    return demo
+
+
+def _build_demo(p: argparse.ArgumentParser) -> None:
+    try:
+        demo = _demo_module()
+    except CLIError:
+        p.description = (p.description or "") + " (not available yet in this checkout)"
+        return
+    demo.add_demo_arguments(p)
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    """``gmss demo``: delegated to :func:`gmss_ros.demo.run_demo`."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ.setdefault("ROS_LOG_DIR", str(Path.cwd() / "log" / "ros"))
+    return int(_demo_module().run_demo(args))
+
+
+# ============================================================== parser
+@dataclass(frozen=True)
+class _Command:
+    name: str
+    help: str
+    description: str
+    epilog: str
+    build: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+
+
+COMMANDS: tuple = (
+    _Command("demo", "run the ROS 2 pipeline on the shipped example (player, coupling, bounds)",
+             "Run the ROS 2 nodes on the shipped Galileo example and record a run directory.",
+             _DEMO_EPILOG, _build_demo, run_demo),
+    _Command("table1", "Table 1: coupled transient vs GMSS bound (offline, no ROS)",
+             "Offline GMSS analysis of a force record: the paper's Table 1 (transient vs shock-spectra "
+             "acceleration in g at the spacecraft DOFs) plus the ratio.", _TABLE1_EPILOG, _build_table1, run_table1),
+    _Command("report", "HTML report with figures from a force bag or a demo run",
+             "Offline analysis of a force bag (or of the input bag of a 'gmss demo' run) written as an HTML "
+             "report: Table 1 chart, accelerations vs bounds, SRS, forces, coupled modes, models.",
+             _REPORT_EPILOG, _build_report, run_report),
+    _Command("check-model", "model-check report of a spacecraft model file",
+             "Print the model-check report of a spacecraft model file.", _CHECK_EPILOG, _build_check_model,
+             run_check_model),
+    _Command("frequencies", "coupled / launch-vehicle / spacecraft natural frequencies",
+             "Natural frequencies of the coupled system, the launch vehicle alone and the spacecraft "
+             "with its interface fixed.", _FREQ_EPILOG, _build_frequencies, run_frequencies),
+    _Command("make-bag", "force bag from CSV/.npy force histories",
+             "Build a force bag (rosbag2/MCAP, /lv/modal_force + /lv/force) from CSV or .npy force histories.",
+             _MAKE_BAG_EPILOG, _build_make_bag, run_make_bag),
+)
+
+_MAIN_EPILOG = """\
+quick start (from a clone, no ROS needed):
+  gmss table1                    # Table 1 of the shipped Galileo example
+  gmss report -o report          # then open report/index.html
+  gmss check-model config/galileo_sc.yaml
+  gmss demo                      # the same through the ROS 2 nodes
+
+'gmss <command> --help' shows each command's options and examples.
+"""
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("gmss_ros")
+    except Exception:  # pragma: no cover - not installed
+        return "unknown"
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The ``gmss`` parser; only ``command``'s options are built (others list their help).
+
+    Parameters
+    ----------
+    command : str, optional
+        Sub-command whose arguments to add (building them may import heavier modules);
+        ``"*"`` builds every command.
+    """
+    import textwrap
+
+    parser = _Parser(prog=PROG, formatter_class=_Formatter, epilog=_MAIN_EPILOG,
+                     description="gmss_ros: spacecraft loads with generalized modal shock spectra (GMSS).")
+    parser.add_argument("--debug", action="store_true", help="show the full traceback on errors")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    sub = parser.add_subparsers(dest="command", metavar="<command>", title="commands", parser_class=_Parser)
+    for c in COMMANDS:
+        p = sub.add_parser(c.name, help=c.help, description=textwrap.fill(c.description, 88), epilog=c.epilog,
+                           formatter_class=_Formatter)
+        p.set_defaults(_run=c.run, _cmd=c.name)
+        if command in (c.name, "*"):
+            c.build(p)
+            _add_debug(p)
+    return parser
+
+
+def _find_command(argv: Sequence[str]) -> str | None:
+    names = {c.name for c in COMMANDS}
+    for a in argv:
+        if a in names:
+            return a
+        if not a.startswith("-"):
+            return None
+    return None
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``gmss``; returns the exit status (0 ok, 1 failure, 2 usage error).
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        Arguments without the program name (default ``sys.argv[1:]``).
+    """
+    argv = list(sys.argv[1:] if argv is None else argv)
+    argv = _fix_negative_values(argv)
+    cmd = _find_command(argv)
+    debug = "--debug" in argv
+    label = f"{PROG} {cmd}" if cmd else PROG
+    old_show = warnings.showwarning
+    if not debug:
+        def _show(message: Any, *_a: Any, **_k: Any) -> None:
+            print(f"{label}: warning: {' '.join(str(message).split())}", file=sys.stderr)
+
+        warnings.showwarning = _show  # type: ignore[assignment]
+    try:
+        parser = build_parser(cmd)
+        args = parser.parse_args(argv)
+        debug = bool(getattr(args, "debug", False))
+        if getattr(args, "_run", None) is None:
+            raise CLIError("missing command (one of: " + ", ".join(c.name for c in COMMANDS)
+                           + f"); see '{PROG} --help'", EXIT_USAGE)
+        args._argv = argv[argv.index(cmd) + 1:] if cmd in argv else []
+        return int(args._run(args))
+    except CLIError as exc:
+        if debug:
+            raise
+        hint = f" (see '{label} --help')" if exc.code == EXIT_USAGE and "--help" not in str(exc) else ""
+        print(f"{label}: error: {_one_line(exc)}{hint}", file=sys.stderr)
+        return exc.code
+    except (ValueError, TypeError, OSError) as exc:
+        if debug:
+            raise
+        print(f"{label}: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_FAILURE
+    except KeyboardInterrupt:
+        print(f"{label}: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # a bug: still one line, the traceback with --debug
+        if debug:
+            raise
+        print(f"{label}: error: internal error {type(exc).__name__}: {_one_line(exc)} "
+              "(rerun with --debug for the traceback)", file=sys.stderr)
+        return EXIT_FAILURE
+    finally:
+        warnings.showwarning = old_show
+
+
+def _one_line(exc: BaseException) -> str:
+    msg = " ".join(str(exc).split())
+    if isinstance(exc, FileNotFoundError) and exc.filename and str(exc.filename) not in msg:
+        msg = f"{exc.filename}: {msg}"
+    return msg or type(exc).__name__
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -29,7 +29,7 @@ Eq. 15: ``M_sℓ = M_ℓℓ + Φ_ℓi (m_ii)_res Φ_iℓ``, ``μ_sℓ = m_sℓ /
 ``ω_ℓ = ω_N sqrt(M_ℓℓ/M_sℓ)``, ``ξ_ℓ = ξ_N sqrt(M_ℓℓ/M_sℓ)`` (the paper's
 ``ω_N/sqrt(M_sℓ)`` for unit-mass elastic modes), ``c_ℓℓ = Φ_ℓi c_ii Φ_iℓ / M_sℓ``,
 ``k_ℓℓ = Φ_ℓi k_ii Φ_iℓ / M_sℓ``.  Substituting ``X_ℓ = M_sℓ Q_ℓ`` and
-``X_s = (M_sℓ / a_sℓ) q_s`` and multiplying the s row by ``a_sℓ / M_sℓ`` gives
+``X_s = (M_sℓ / a_sℓ) q_s`` (the ℓ row is unchanged, the s row is multiplied by ``a_sℓ``) gives
 
     (1+μ) Ẍ_ℓ + μ Ẍ_s + (2ξ_ℓω_ℓ + c_ℓℓ) Ẋ_ℓ + (ω_ℓ² + k_ℓℓ) X_ℓ = F_ℓ = Φ_ℓJ F_J
       μ  Ẍ_ℓ + μ Ẍ_s +        μ 2ξ_sω_s Ẋ_s +        μ ω_s²  X_s = 0          (Eq. 14)

@@ -84,22 +84,18 @@ if HAVE_NUMBA:  # pragma: no cover - compiled
     def _scan_store_numba(a, c0, c1, Wr, xi0, X):
         c = X.shape[0]
         m = a.shape[0]
+        x = xi0.copy()
         total = np.zeros(m, dtype=np.complex128)
-        for j in range(m):
-            x = xi0[j]
-            aj = a[j]
-            c0j = c0[j]
-            c1j = c1[j]
-            s = 0j
-            w0 = Wr[0, j] + 1j * Wr[0, m + j]
-            for k in range(c):
-                s += x
+        for k in range(c):  # time outer, modes inner: contiguous rows of Wr and X
+            for j in range(m):
+                xj = x[j]
+                total[j] += xj
+                w0 = Wr[k, j] + 1j * Wr[k, m + j]
                 w1 = Wr[k + 1, j] + 1j * Wr[k + 1, m + j]
-                x = aj * x + c0j * w0 + c1j * w1
-                X[k, j] = x.real
-                X[k, m + j] = x.imag
-                w0 = w1
-            total[j] = s
+                xj = a[j] * xj + c0[j] * w0 + c1[j] * w1
+                X[k, j] = xj.real
+                X[k, m + j] = xj.imag
+                x[j] = xj
         return total
 
 

@@ -1,0 +1,52 @@
+"""The integrator's hot loops: numba kernel and numpy fallback against a plain Python recursion."""
+import numpy as np
+import pytest
+
+from gmss_ros.dynamics import _kernels as kn
+
+
+def _naive(a, c0, c1, Wr, xi0):
+    m = a.size
+    w = Wr[:, :m] + 1j * Wr[:, m:]
+    x = xi0.copy()
+    out = []
+    total = np.zeros(m, complex)
+    for k in range(w.shape[0] - 1):
+        total += x
+        x = a * x + c0 * w[k] + c1 * w[k + 1]
+        out.append(x.copy())
+    return np.array(out), total
+
+
+@pytest.mark.parametrize("use_numba", [False, True])
+@pytest.mark.parametrize("c", [1, 2, 37, 700])
+def test_scan_store_matches_plain_recursion(use_numba, c):
+    if use_numba and not kn.HAVE_NUMBA:
+        pytest.fail("numba is pinned in requirements.txt and must be importable")
+    rng = np.random.default_rng(c)
+    m = 9
+    a = np.exp((-0.05 + 1j) * rng.uniform(0.01, 0.5, m))
+    a[0] = 1.0  # an undamped zero eigenvalue (rigid velocity)
+    c0 = rng.normal(size=m) + 1j * rng.normal(size=m)
+    c1 = rng.normal(size=m) + 1j * rng.normal(size=m)
+    Wr = rng.normal(size=(c + 1, 2 * m))
+    xi0 = rng.normal(size=m) + 1j * rng.normal(size=m)
+    X = np.empty((c, 2 * m))
+    total = kn.scan_store(a, c0, c1, Wr, xi0, X, use_numba=use_numba)
+    want, want_total = _naive(a, c0, c1, Wr, xi0)
+    np.testing.assert_allclose(X[:, :m] + 1j * X[:, m:], want, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(total, want_total, rtol=1e-12, atol=1e-12)
+
+
+def test_linear_scan_any_block_size():
+    rng = np.random.default_rng(1)
+    m, n = 5, 1001
+    a = np.exp((-0.01 + 1j) * rng.uniform(0.01, 0.3, m))
+    g = rng.normal(size=(n, m)) + 1j * rng.normal(size=(n, m))
+    x0 = rng.normal(size=m) + 0j
+    want = [x0]
+    for k in range(n):
+        want.append(a * want[-1] + g[k])
+    want = np.array(want)
+    for block in (None, 1, 7, 64, 5000):
+        np.testing.assert_allclose(kn.linear_scan(a, g, x0, block=block), want, rtol=1e-11, atol=1e-11)

@@ -585,7 +585,10 @@ class CouplingNode(Node):
         """Publish a stream event now (and log it); remembered for the next periodic status."""
         self._worst = max(self._worst, level)
         self._last_event = message
-        (self.get_logger().error if level == ERROR else self.get_logger().warning)(message)
+        if level == ERROR:  # one call site per severity (rclpy logger contexts are per call site)
+            self.get_logger().error(message)
+        else:
+            self.get_logger().warning(message)
         self._publish_diag(self._status(level, message))
 
     def _periodic(self) -> None:

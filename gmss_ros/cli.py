@@ -186,8 +186,10 @@ def load_inputs(args: argparse.Namespace, bag: str | Path | None = None) -> Inpu
     """
     import numpy as np
 
-    sc, lv, event, files, models, explicit = _load_models(args)
     bag = bag if bag is not None else getattr(args, "bag", None)
+    if bag is not None and not Path(bag).exists():
+        _read_bag(Path(bag))  # fails fast, before the models are loaded
+    sc, lv, event, files, models, explicit = _load_models(args)
     notes = []
     if bag is None and not explicit:
         bag = shipped_bag()

@@ -1,0 +1,273 @@
+"""The ``gmss`` command through its real entry points (console script and ``python -m``).
+
+Every run is a subprocess; forces are a short slice (first 1 s) of the Galileo event
+written to a temporary bag, so the offline analysis stays around a second.
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from gmss_ros.dynamics import table1
+from gmss_ros.io.bag import write_force_bag
+from gmss_ros.io.models import load_model_set
+
+REPO = Path(__file__).resolve().parents[1]
+CONFIG = REPO / "config"
+SLICE_S = 1.0  # every peak of the Galileo example occurs before 0.7 s
+COMMANDS = ("demo", "table1", "report", "check-model", "frequencies", "make-bag")
+_SCRIPT = Path(sys.executable).with_name("gmss")
+GMSS = [str(_SCRIPT)] if _SCRIPT.exists() else [sys.executable, "-m", "gmss_ros.cli"]
+
+
+def _env() -> dict:
+    env = dict(os.environ)
+    env.update(MPLBACKEND="Agg", ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_LOG_DIR=str(REPO / "log" / "ros"), PYTHONWARNINGS="ignore::DeprecationWarning")
+    return env
+
+
+def gmss(*args, cwd: Path | None = None, cmd: list | None = None) -> subprocess.CompletedProcess:
+    """Run ``gmss args...`` and return the completed process (text output)."""
+    return subprocess.run([*(cmd or GMSS), *map(str, args)], capture_output=True, text=True, env=_env(),
+                          cwd=cwd or REPO, timeout=120)
+
+
+def one_line_error(proc: subprocess.CompletedProcess, command: str) -> str:
+    """The single stderr line of a failed run, checked to be ``gmss <command>: error: ...``."""
+    lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith(f"gmss {command}: error: "), lines[0]
+    assert "Traceback" not in proc.stderr
+    return lines[0]
+
+
+@pytest.fixture(scope="module")
+def models():
+    return load_model_set(CONFIG / "galileo.yaml")
+
+
+@pytest.fixture(scope="module")
+def short(models, tmp_path_factory):
+    """First SLICE_S of the Galileo event as a force bag, with its modal forces."""
+    t, f, ch = models.event
+    n = int(round(SLICE_S / (t[1] - t[0]))) + 1
+    lv = models.launch_vehicle
+    modal = lv.modal_force_from(f[:n])
+    path = write_force_bag(tmp_path_factory.mktemp("bags") / "galileo_1s", t[:n], modal,
+                           modal_channels=list(lv.mode_labels), physical_force=f[:n], physical_channels=list(ch),
+                           metadata={"source": "test slice of the Galileo event"})
+    return {"bag": path, "times": t[:n], "modal": modal, "dt": float(t[1] - t[0])}
+
+
+# ------------------------------------------------------------------ help
+def test_main_help_lists_every_command():
+    proc = gmss("--help")
+    assert proc.returncode == 0, proc.stderr
+    for c in COMMANDS:
+        assert re.search(rf"^\s+{re.escape(c)}\b", proc.stdout, re.M), c
+    assert "quick start" in proc.stdout and "gmss table1" in proc.stdout
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_command_help_has_usage_and_examples(command):
+    proc = gmss(command, "--help")
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith(f"usage: gmss {command}")
+    assert "examples:" in proc.stdout
+    assert f"gmss {command}" in proc.stdout.split("examples:")[1]
+
+
+def test_python_m_entry_point_and_version():
+    proc = gmss("--version", cmd=[sys.executable, "-m", "gmss_ros.cli"])
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("gmss ")
+    proc = gmss("table1", "--help", cmd=[sys.executable, "-m", "gmss_ros.cli"])
+    assert proc.returncode == 0 and "--tunings" in proc.stdout
+
+
+def test_no_command_is_a_usage_error():
+    proc = gmss()
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("gmss: error: missing command") and proc.stderr.count("\n") == 1
+
+
+# ------------------------------------------------------------------ table1
+def test_table1_json_schema_and_values(short, models):
+    proc = gmss("table1", "--bag", short["bag"], "--json", "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    rows = json.loads(proc.stdout)
+    assert isinstance(rows, list) and len(rows) == 9
+    assert [(r["node"], r["dof"]) for r in rows] == [(n, d) for n in (1, 2, 3) for d in (1, 2, 3)]
+    for r in rows:
+        for key in ("transient_g", "bound_g", "ratio", "eq31_g", "eq32_g"):
+            assert isinstance(r[key], float) and np.isfinite(r[key]), (r, key)
+        assert r["transient_g"] > 0
+        assert r["bound_g"] >= r["transient_g"], r  # the GMSS bound is conservative on the example
+        assert r["ratio"] == pytest.approx(r["bound_g"] / r["transient_g"], rel=1e-12)
+    # same numbers as the library on the same forces (the CLI streams blocks, table1 runs batch)
+    ref = table1(models.spacecraft, models.launch_vehicle, short["modal"], short["dt"],
+                 dofs=[f"n{n}_d{d}" for n in (1, 2, 3) for d in (1, 2, 3)])
+    for r, q in zip(rows, ref.rows):
+        assert r["label"] == q["label"]
+        assert r["transient_g"] == pytest.approx(q["transient_g"], rel=1e-9)
+        assert r["bound_g"] == pytest.approx(q["bound_g"], rel=1e-9)
+
+
+def test_table1_text_and_options(short):
+    proc = gmss("table1", "--bag", short["bag"], "--tunings", "-0.05,0,0.05", "--method", "eq23", "--dofs",
+                "n1_d1,n3_d2", "-q")
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    assert "Transient" in out and "Shock spectra" in out and "Ratio" in out
+    assert "galileo_1s" in out and "method eq23" in out and "-5 %" in out
+    rows = [ln.split() for ln in out.splitlines() if re.match(r"^\s*\d*\s+\d\s+\d+\.\d\d\s", ln)]
+    assert len(rows) == 2, out
+    assert proc.stderr == ""  # --quiet: no progress bar
+
+
+def test_table1_from_the_event_of_a_params_file(tmp_path, models):
+    """Without --bag the event named by the parameters file is analysed."""
+    t, f, ch = models.event
+    n = int(round(SLICE_S / (t[1] - t[0]))) + 1
+    np.savez(tmp_path / "ev.npz", times=t[:n], force=f[:n])
+    ev = yaml.safe_load((CONFIG / "galileo_event.yaml").read_text())
+    ev.update(data="ev.npz", duration=float(t[n - 1]))
+    (tmp_path / "ev.yaml").write_text(yaml.safe_dump(ev))
+    params = {"/**": {"ros__parameters": {"spacecraft": str(CONFIG / "galileo_sc.yaml"),
+                                          "launch_vehicle": str(CONFIG / "galileo_lv.yaml"), "event": "ev.yaml"}}}
+    (tmp_path / "p.yaml").write_text(yaml.safe_dump(params))
+    proc = gmss("table1", "--params", tmp_path / "p.yaml", "--json", "-q")
+    assert proc.returncode == 0, proc.stderr
+    rows = json.loads(proc.stdout)
+    assert len(rows) == 9 and all(r["bound_g"] >= r["transient_g"] for r in rows)
+
+
+# ------------------------------------------------------------------ report
+def test_report_writes_html_with_existing_pngs(short, tmp_path):
+    out = tmp_path / "rep"
+    proc = gmss("report", short["bag"], "-o", out, "-q")
+    assert proc.returncode == 0, proc.stderr
+    assert "index.html" in proc.stdout
+    page = (out / "index.html").read_text(encoding="utf-8")
+    srcs = re.findall(r'<img[^>]*\ssrc="([^"]+)"', page)
+    assert len(srcs) >= 4
+    for s in srcs:
+        assert not re.match(r"^[a-z]+://", s), s  # nothing fetched at view time
+        p = out / s
+        assert p.is_file(), s
+        data = p.read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000, s
+    for href in re.findall(r'href="([^"]+)"', page):
+        assert (out / href).is_file(), href
+    assert "Table 1" in page and "Coupled modes" in page and "galileo_sc" in page
+    assert json.loads((out / "table1.json").read_text())[0]["label"] == "n1_d1"
+
+
+# ------------------------------------------------------------------ check-model
+def test_check_model_ok_text_and_json():
+    proc = gmss("check-model", "config/galileo_sc.yaml")
+    assert proc.returncode == 0, proc.stderr
+    assert "result: OK" in proc.stdout and "total mass" in proc.stdout
+    proc = gmss("check-model", "config/galileo_sc.yaml", "--json")
+    assert proc.returncode == 0
+    data = json.loads(proc.stdout)
+    assert data["ok"] is True and data["n_rigid_free_free"] == 6
+
+
+def test_check_model_failure_exits_1(tmp_path, models):
+    """A Craig-Bampton model without interface stiffness: 9 free-free rigid modes, not 6."""
+    sc = models.spacecraft
+    np.savez(tmp_path / "bad.npz", m_ii=sc.m_ii, m_is=sc.m_is, k_ii=np.zeros_like(sc.k_ii), omega_s=sc.omega_s)
+    src = yaml.safe_load((CONFIG / "galileo_sc.yaml").read_text())
+    doc = {"kind": "spacecraft", "format_version": 1, "name": "bad_cb", "units": src["units"],
+           "representation": "craig_bampton", "matrices": "bad.npz", "damping": {"zeta_s": 0.01},
+           "interface": src["interface"], "nodes": src["nodes"]}
+    (tmp_path / "bad.yaml").write_text(yaml.safe_dump(doc))
+    proc = gmss("check-model", tmp_path / "bad.yaml")
+    assert proc.returncode == 1
+    assert "result: FAILED" in proc.stdout
+    line = one_line_error(proc, "check-model")
+    assert "bad.yaml" in line and "rigid-body modes" in line
+
+
+# ------------------------------------------------------------------ bad input
+@pytest.fixture(scope="module")
+def sc_missing_field(tmp_path_factory):
+    """galileo_sc.yaml without its 'interface' field (matrices copied next to it)."""
+    d = tmp_path_factory.mktemp("badsc")
+    shutil.copy(CONFIG / "galileo_sc.npz", d / "galileo_sc.npz")
+    doc = yaml.safe_load((CONFIG / "galileo_sc.yaml").read_text())
+    del doc["interface"]
+    (d / "sc.yaml").write_text(yaml.safe_dump(doc))
+    return d / "sc.yaml"
+
+
+@pytest.fixture(scope="module")
+def foreign_bag(tmp_path_factory):
+    """A valid force bag with 5 modal channels (made for another launch vehicle)."""
+    t = np.arange(200) / 1000.0
+    return write_force_bag(tmp_path_factory.mktemp("foreign") / "five", t, np.zeros((200, 5)))
+
+
+@pytest.mark.parametrize("case", [
+    "missing_bag", "missing_params", "missing_sc_field_check", "missing_sc_field_table1", "tunings",
+    "tunings_text", "method", "sc_without_lv", "params_and_sc", "foreign_bag", "corrupt_bag", "lv_in_check_model",
+    "report_missing_input", "report_without_output", "unknown_option", "unknown_dof",
+])
+def test_bad_input_gives_one_line_error(case, tmp_path, sc_missing_field, foreign_bag, short):
+    corrupt = tmp_path / "corrupt"
+    corrupt.mkdir()
+    (corrupt / "corrupt.mcap").write_bytes(b"\x89MCAP0\r\nnot really an mcap file")
+    cases = {  # args, exit code, text the message must contain
+        "missing_bag": (["table1", "--bag", tmp_path / "nope"], 1, ["nope", "bag not found"]),
+        "missing_params": (["table1", "--params", tmp_path / "nope.yaml"], 1, ["nope.yaml", "not found"]),
+        "missing_sc_field_check": (["check-model", sc_missing_field], 1, ["sc.yaml", "interface"]),
+        "missing_sc_field_table1": (["table1", "--sc", sc_missing_field, "--lv", CONFIG / "galileo_lv.yaml"], 1,
+                                    ["sc.yaml", "interface"]),
+        "tunings": (["table1", "--tunings", "-1.5"], 2, ["--tunings", "-1.5", "> -1"]),
+        "tunings_text": (["table1", "--tunings", "0,five"], 2, ["--tunings", "five"]),
+        "method": (["table1", "--method", "eq99"], 2, ["--method", "eq99", "eq22"]),
+        "sc_without_lv": (["table1", "--sc", CONFIG / "galileo_sc.yaml"], 2, ["--sc and --lv"]),
+        "params_and_sc": (["frequencies", "--params", CONFIG / "galileo.yaml", "--sc", "x.yaml"], 2, ["--params"]),
+        "foreign_bag": (["table1", "--bag", foreign_bag], 1, ["five", "5 modal-force channels", "63 modes"]),
+        "corrupt_bag": (["table1", "--bag", corrupt], 1, ["corrupt"]),
+        "lv_in_check_model": (["check-model", CONFIG / "galileo_lv.yaml"], 1, ["galileo_lv.yaml", "kind"]),
+        "report_missing_input": (["report", tmp_path / "nope", "-o", tmp_path / "out"], 1, ["nope", "not found"]),
+        "report_without_output": (["report"], 2, ["-o/--output"]),
+        "unknown_option": (["table1", "--frobnicate"], 2, ["--frobnicate"]),
+        "unknown_dof": (["table1", "--bag", short["bag"], "--dofs", "n9_d9"], 1, ["n9_d9", "galileo_sc"]),
+    }
+    args, code, needles = cases[case]
+    proc = gmss(*args)
+    assert proc.returncode == code, (proc.returncode, proc.stderr)
+    line = one_line_error(proc, args[0])
+    for n in needles:
+        assert n in line, (n, line)
+
+
+def test_debug_shows_the_traceback(tmp_path):
+    for argv in (["--debug", "table1", "--bag", tmp_path / "nope"], ["table1", "--bag", tmp_path / "nope", "--debug"]):
+        proc = gmss(*argv)
+        assert proc.returncode != 0
+        assert "Traceback (most recent call last)" in proc.stderr
+        assert "bag not found" in proc.stderr
+
+
+def test_frequencies_table(models):
+    proc = gmss("frequencies", "--json")
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)
+    lv, sc = models.launch_vehicle, models.spacecraft
+    assert len(data["coupled_hz"]) == lv.n_modes + sc.n_modes
+    assert data["spacecraft_fixed_interface_hz"] == pytest.approx(list(sc.frequencies_hz))
+    assert sum(f < 1e-3 for f in data["coupled_hz"]) == 6  # free-free: 6 rigid-body modes

@@ -1,0 +1,123 @@
+"""gmss_ros.report: streamed offline analysis and the HTML report (in-process, short records)."""
+from __future__ import annotations
+
+import base64
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gmss_ros.dynamics import G0, table1
+from gmss_ros.io.models import load_model_set
+from gmss_ros.report import (
+    PAPER_LABELS,
+    PAPER_TABLE1,
+    resolve_dofs,
+    run_analysis,
+    srs_envelopes,
+    srs_frequencies,
+    write_report,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+SLICE_S = 0.5  # shorter than the lowest LV period (1.2 Hz): the analysis must say so
+
+
+@pytest.fixture(scope="module")
+def models():
+    return load_model_set(REPO / "config" / "galileo.yaml")
+
+
+@pytest.fixture(scope="module")
+def record(models):
+    t, f, ch = models.event
+    n = int(round(SLICE_S / (t[1] - t[0]))) + 1
+    return t[:n], f[:n], list(ch), models.launch_vehicle.modal_force_from(f[:n])
+
+
+@pytest.fixture(scope="module")
+def analysis(models, record):
+    t, f, ch, modal = record
+    return run_analysis(models.spacecraft, models.launch_vehicle, t, modal, physical_force=f, physical_channels=ch,
+                        block_size=700, source="slice", model_files={"parameters": "config/galileo.yaml"})
+
+
+def test_streamed_analysis_equals_batch_table1(models, record, analysis):
+    t, _, _, modal = record
+    with pytest.warns(RuntimeWarning, match="shorter than one period"):
+        ref = table1(models.spacecraft, models.launch_vehicle, modal, t[1] - t[0], dofs=list(PAPER_LABELS))
+    assert [r["label"] for r in analysis.table.rows] == list(PAPER_LABELS)
+    for r, q in zip(analysis.table.rows, ref.rows):
+        for key in ("transient_g", "bound_g", "eq31_g", "eq32_g"):
+            assert r[key] == pytest.approx(q[key], rel=1e-9), key
+    # the transient column is the peak of the recorded history
+    peaks = np.abs(analysis.sc_acceleration[:, analysis.dof_indices]).max(axis=0) / G0
+    np.testing.assert_allclose(peaks, [r["transient_g"] for r in analysis.table.rows], rtol=1e-12)
+    assert analysis.sc_acceleration.shape == (t.size, models.spacecraft.n_out)
+
+
+def test_short_record_warning_is_kept(analysis):
+    assert any("shorter than one period" in w for w in analysis.warnings), analysis.warnings
+
+
+def test_srs_frequencies_sixth_octave():
+    f = srs_frequencies()
+    assert f[0] == 5.0 and f[-1] == 500.0
+    np.testing.assert_allclose(f[1:-1] / f[:-2], 2 ** (1 / 6), rtol=1e-12)
+    assert 1.0 < f[-1] / f[-2] <= 2 ** (1 / 6)
+
+
+def test_srs_tends_to_the_peak_acceleration_at_high_frequency(analysis):
+    """An oscillator far stiffer than the content follows its base: SRS(500 Hz) ~ peak |a|."""
+    f, S = srs_envelopes(analysis)
+    peak = np.array([r["transient_g"] for r in analysis.table.rows]) * G0
+    np.testing.assert_allclose(S[-1], peak, rtol=0.05)
+    assert np.all(S >= 0) and S.shape == (f.size, len(analysis.table.rows))
+
+
+def test_resolve_dofs(models):
+    sc = models.spacecraft
+    assert resolve_dofs(sc, "paper") == list(PAPER_LABELS)
+    assert resolve_dofs(sc, "all") is None
+    assert resolve_dofs(sc, "n1_d1, n2_d2") == ["n1_d1", "n2_d2"]
+    with pytest.raises(ValueError, match="n5_d1"):
+        resolve_dofs(sc, ["n5_d1"])
+    with pytest.raises(ValueError, match="empty"):
+        resolve_dofs(sc, [])
+
+
+@pytest.mark.parametrize("case", ["uneven", "channels", "nan"])
+def test_run_analysis_rejects_bad_records(models, record, case):
+    t, _, _, modal = record
+    t, modal = t.copy(), modal.copy()
+    if case == "uneven":
+        t[5:] += 1e-4
+        match = "not uniformly sampled"
+    elif case == "channels":
+        modal = modal[:, :10]
+        match = "10 modal-force channels"
+    else:
+        modal[3, 2] = np.nan
+        match = "NaN"
+    with pytest.raises(ValueError, match=match):
+        run_analysis(models.spacecraft, models.launch_vehicle, t, modal, source="rec")
+
+
+def test_report_embedded_is_one_self_contained_file(analysis, tmp_path):
+    index = write_report(analysis, tmp_path / "r", embed=True, command="gmss report slice -o r")
+    page = index.read_text(encoding="utf-8")
+    srcs = re.findall(r'<img[^>]*\ssrc="([^"]+)"', page)
+    assert len(srcs) == 4
+    for s in srcs:
+        assert s.startswith("data:image/png;base64,")
+        assert base64.b64decode(s.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not re.search(r'(src|href)="(https?:)?//', page)  # nothing from the network
+    assert "shorter than one period" in page  # the warning reaches the reader
+    for lab, (tr, ss) in PAPER_TABLE1.items():  # the paper's values are shown for reference
+        assert f"{tr:.2f}" in page and f"{ss:.2f}" in page
+    rows = json.loads((tmp_path / "r" / "table1.json").read_text())
+    assert rows == json.loads(json.dumps(analysis.table.to_data()))
+    srs = np.loadtxt(tmp_path / "r" / "srs.csv", delimiter=",", skiprows=1)
+    assert srs.shape == (srs_frequencies().size, 1 + len(PAPER_LABELS))

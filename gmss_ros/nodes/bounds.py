@@ -1,0 +1,693 @@
+"""Bounds node: running GMSS bounds, SRS envelopes and the Table-1 summary of a load event.
+
+The node feeds LV modal forces to :class:`gmss_ros.dynamics.monitor.GMSSMonitor`
+(LV-alone analysis, v_0l, base-drive peaks: Eqs. 24-32) and the coupled spacecraft
+accelerations from the ``coupling`` node to the same monitor (running transient
+maxima) and to :class:`gmss_ros.dynamics.srs.SRSStream` (SRS envelopes).  It publishes
+the running results at ``publish_rate`` and, at the end of the bag, the final
+summary, which equals :func:`gmss_ros.dynamics.table1` on the same data.  All numbers
+come from :mod:`gmss_ros.dynamics`.
+
+Parameters
+----------
+``spacecraft``, ``launch_vehicle``, ``model_dir`` (string, read-only)
+    Models, resolved as by the ``coupling`` node.
+``dt`` (double, s, read-only, default 0)
+    Sample interval; 0 = from ``/lv/event_info`` or the first block with >= 2 samples.
+``time_tolerance`` (double, fraction of dt, default 1e-3), ``check_channel_names`` (bool, default true)
+    Stream checks, as in the ``coupling`` node.
+``tunings`` (double[], default [0.0, 0.05, -0.05]), ``method`` (``eq22``), ``weights``
+(``calibrated``), ``interface`` (``lv_alone``), ``payload`` (``unloaded``), ``bound_rule``
+(``eq31``), ``dofs`` (string[], default: every ``n<node>_d1..3``) -- all read-only
+    GMSS options, see :class:`~gmss_ros.dynamics.monitor.GMSSMonitor` and
+    :func:`~gmss_ros.dynamics.table1`.
+``design_limit_g`` (double, g, default 0 = none)
+    Design limit load: a summary row is ERROR when its transient exceeds it.
+``publish_rate`` (double, Hz, default 2)
+    Rate of ``/gmss/bounds``, ``/gmss/envelope``, ``/gmss/summary`` and ``/diagnostics``.
+``srs_q`` (double, default 10), ``srs_f_min`` / ``srs_f_max`` (double, Hz, default 2 / 500),
+``srs_points_per_octave`` (int, default 6; 0 disables the envelope), ``srs_intersample``
+(bool, default false) -- read-only
+    SRS of the SC accelerations (abs. acceleration, maximax); frequencies at or above
+    half the sample rate are dropped.
+``final_timeout`` (double, s, default 10)
+    After the end-of-bag marker, publish the final summary (marked ``incomplete``)
+    if not every announced sample arrived within this time.
+``publish_latency`` (bool, default false)
+    Publish ``/gmss/latency`` (see below).
+
+Subscribed topics
+-----------------
+``/lv/modal_force``, ``/sc/acceleration`` (blocks, RELIABLE + VOLATILE + KEEP_ALL);
+``/player/status`` and ``/lv/event_info`` (``std_msgs/String`` JSON, latched).
+
+Published topics
+----------------
+``/gmss/summary`` (``diagnostic_msgs/DiagnosticArray``, RELIABLE + TRANSIENT_LOCAL, depth 1)
+    One ``DiagnosticStatus`` per summary DOF, ``name = "bounds: <label>"``,
+    ``hardware_id`` = spacecraft name, key-values ``node``, ``dof``, ``label``,
+    ``transient_g``, ``bound_g``, ``ratio`` (bound/transient), ``eq31_g``, ``eq32_g``
+    (floats written with ``repr``: exact), ``design_limit_g``, ``state``
+    (``running``, ``final`` or ``incomplete``), ``force_samples``,
+    ``response_samples``, ``notes`` (library warnings, e.g. a record shorter than
+    one period of the lowest mode).  Level OK while transient <= bound, WARN when
+    the transient exceeds the bound, ERROR when it exceeds ``design_limit_g``.
+    Published at ``publish_rate`` while data arrive, and once with ``state = final``
+    at the end of the bag (then not again until the stream restarts).
+``/diagnostics`` (``DiagnosticArray``, RELIABLE, depth 10)
+    The same statuses at ``publish_rate`` plus ``bounds: inputs`` (counters, stream
+    state); stream events (bad block, gap, loop/restart -> monitor reset) immediately.
+``/gmss/bounds`` (``std_msgs/Float64MultiArray``, latched)
+    A one-sample block (layout of :mod:`gmss_ros.io.blocks`): column 0 the stream time
+    (s, last modal-force sample fed), then for each output DOF ``<label>`` of
+    ``sc.labels`` the channels ``<label>.transient`` (running max of
+    ``|/sc/acceleration|``), ``<label>.eq31``, ``<label>.eq32`` (GMSS acceleration
+    bounds, envelope over the tunings), m/s^2.
+``/gmss/envelope`` (``std_msgs/Float64MultiArray``, latched)
+    Running SRS envelopes: ``layout.dim[0]`` ``label="frequency"``, ``size=F``,
+    ``stride=F*(C+1)``; ``layout.dim[1]`` ``label="frequency_hz,<label_1>,...,<label_C>"``
+    (the ``sc.labels``), ``size=stride=C+1``; ``data`` row-major (F, C+1): column 0 the
+    oscillator natural frequency (Hz), columns 1..C the maximax absolute-acceleration
+    SRS (m/s^2, Q = ``srs_q``) of each output DOF.
+``/gmss/latency`` (block, RELIABLE + KEEP_ALL, only with ``publish_latency``)
+    One sample per block fed on both inputs: column 0 the block's first sample time
+    (s), channel ``latency_s``: wall time from the ``/lv/modal_force`` block's DDS
+    source timestamp to the end of the later of its two monitor updates.
+
+Stream segments
+---------------
+The monitor covers one *segment* of contiguous data.  A discontinuity of
+``/lv/modal_force`` (time gap, repeated/backward time: loop or restart) or a
+backward time on ``/sc/acceleration`` resets the monitor and the SRS (WARN on
+``/diagnostics``); the other input joins the new segment when its own data reach the
+segment start (after a loop: when it, too, goes back in time), its blocks of the old
+segment are discarded (counted).  A gap in ``/sc/acceleration`` alone is reported
+and its samples are missing from the transient maxima.  Bad blocks (layout, channel
+count/names, NaN/Inf, spacing) are reported (ERROR) and skipped.  The final summary
+is ``final`` only when the segment holds every sample the player announced.
+"""
+from __future__ import annotations
+
+import array
+import json
+import sys
+import time
+import warnings
+from collections import OrderedDict
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+
+from gmss_ros.io.bag import EVENT_INFO_TOPIC, MODAL_FORCE_TOPIC
+from gmss_ros.io.blocks import encode_block
+from gmss_ros.nodes._common import (
+    NodeConfigError,
+    block_publisher_qos,
+    block_subscription_qos,
+    declare_parameter,
+    declare_string_array,
+    latched_qos,
+    run_node,
+)
+from gmss_ros.nodes.coupling import (
+    ACCELERATION_TOPIC,
+    DIAGNOSTICS_TOPIC,
+    ERROR,
+    OK,
+    WARN,
+    StreamChecker,
+    Verdict,
+    event_info_dt,
+    key_values,
+    level_byte,
+    load_models,
+    params_file_dirs,
+    wants_help,
+)
+
+__all__ = [
+    "SUMMARY_TOPIC",
+    "BOUNDS_TOPIC",
+    "ENVELOPE_TOPIC",
+    "LATENCY_TOPIC",
+    "STATUS_TOPIC",
+    "encode_envelope",
+    "decode_envelope",
+    "summary_rows",
+    "BoundsNode",
+    "main",
+]
+
+SUMMARY_TOPIC = "/gmss/summary"
+BOUNDS_TOPIC = "/gmss/bounds"
+ENVELOPE_TOPIC = "/gmss/envelope"
+LATENCY_TOPIC = "/gmss/latency"
+STATUS_TOPIC = "/player/status"
+_MAX = 1e9
+
+
+# --------------------------------------------------------------------------- message layouts
+
+
+def encode_envelope(freq: np.ndarray, envelope: np.ndarray, channels: Sequence[str]) -> Float64MultiArray:
+    """Build the ``/gmss/envelope`` message (layout in the module docstring).
+
+    Parameters
+    ----------
+    freq : (F,) array_like
+        Natural frequencies, Hz.
+    envelope : (F, C) array_like
+        SRS values, m/s^2.
+    channels : sequence of str
+        The C channel names.
+    """
+    f = np.asarray(freq, dtype=np.float64)
+    env = np.asarray(envelope, dtype=np.float64)
+    if env.shape != (f.shape[0], len(channels)):
+        raise ValueError(f"envelope: expected shape ({f.shape[0]}, {len(channels)}), got {env.shape}")
+    mat = np.empty((f.shape[0], env.shape[1] + 1))
+    mat[:, 0] = f
+    mat[:, 1:] = env
+    width = mat.shape[1]
+    msg = Float64MultiArray()
+    msg.layout.dim = [
+        MultiArrayDimension(label="frequency", size=f.shape[0], stride=f.shape[0] * width),
+        MultiArrayDimension(label=",".join(["frequency_hz", *channels]), size=width, stride=width),
+    ]
+    msg.data = array.array("d", mat.tobytes())
+    return msg
+
+
+def decode_envelope(msg: Any) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Parse a ``/gmss/envelope`` message into ``(freq (F,), envelope (F, C), channels)``.
+
+    Raises
+    ------
+    ValueError
+        The layout is not the envelope layout.
+    """
+    dims = list(msg.layout.dim)
+    if len(dims) != 2 or dims[0].label != "frequency" or not dims[1].label.startswith("frequency_hz"):
+        raise ValueError("not a /gmss/envelope message: layout.dim must be ['frequency', 'frequency_hz,<channels>']")
+    names = dims[1].label.split(",")[1:]
+    n, width = int(dims[0].size), int(dims[1].size)
+    if width != len(names) + 1:
+        raise ValueError(f"layout.dim[1].size is {width} but its label names {len(names) + 1} columns")
+    data = np.asarray(msg.data, dtype=np.float64)
+    if data.size != n * width:
+        raise ValueError(f"data has {data.size} elements, layout says {n} x {width}")
+    mat = data.reshape(n, width)
+    return mat[:, 0].copy(), mat[:, 1:].copy(), names
+
+
+def summary_rows(msg: DiagnosticArray) -> list[dict[str, str]]:
+    """Key-values of every status of a ``/gmss/summary`` message, as dicts of strings (plus ``level``)."""
+    out = []
+    for st in msg.status:
+        row = {kv.key: kv.value for kv in st.values}
+        row["level"] = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
+        row["name"] = st.name
+        out.append(row)
+    return out
+
+
+# --------------------------------------------------------------------------- node
+
+
+@dataclass
+class _Input:
+    """Book-keeping of one input stream."""
+
+    checker: StreamChecker
+    segment: int = 0  # segment the stream is in (0: none)
+    need_restart: bool = False  # must go back in time to join the current segment
+    discarded: int = 0  # samples of an old segment, dropped
+    fed: int = 0  # samples fed to the monitor (all segments)
+    last_fed: float | None = None
+    done_times: dict = field(default_factory=dict)
+
+
+class BoundsNode(Node):
+    """The ``bounds`` node (see the module docstring).
+
+    Parameters
+    ----------
+    node_name : str
+        Default ``bounds``.
+    args : sequence of str, optional
+        Command line, used to find ``--params-file`` directories for relative model paths.
+    **kwargs
+        Passed to :class:`rclpy.node.Node`.
+
+    Raises
+    ------
+    NodeConfigError
+        Bad models or GMSS options; raised before any publisher is created.
+    """
+
+    def __init__(self, node_name: str = "bounds", *, args: Sequence[str] | None = None, **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        ro = {"read_only": True}
+        sc_file = declare_parameter(self, "spacecraft", "", "Spacecraft model YAML file", **ro)
+        lv_file = declare_parameter(self, "launch_vehicle", "", "Launch-vehicle model YAML file", **ro)
+        model_dir = declare_parameter(self, "model_dir", "", "Base directory of relative model paths", **ro)
+        dt = declare_parameter(
+            self, "dt", 0.0, "Sample interval, s (0 = from /lv/event_info or the first block)", min_value=0.0, max_value=_MAX, **ro
+        )
+        tol = declare_parameter(
+            self, "time_tolerance", 1e-3, "Allowed sample-time deviation, fraction of dt", min_value=0.0, max_value=0.5
+        )
+        check_names = declare_parameter(self, "check_channel_names", True, "Require the model's channel names", **ro)
+        tunings = declare_parameter(
+            self, "tunings", [0.0, 0.05, -0.05], "Relative SC frequency shifts enveloped by the bounds", **ro
+        )
+        method = declare_parameter(self, "method", "eq22", "GMSS pair bound (see gmss_ros.dynamics.bounds)", **ro)
+        weights = declare_parameter(self, "weights", "calibrated", "Modal weights W_sl (Eq. 25)", **ro)
+        interface = declare_parameter(self, "interface", "lv_alone", "Interface acceleration bound (Eq. 26/27)", **ro)
+        payload = declare_parameter(self, "payload", "unloaded", "LV-alone configuration: unloaded | interface_mass", **ro)
+        bound_rule = declare_parameter(self, "bound_rule", "eq31", "Design bound: eq31 | eq32 | max | min", **ro)
+        dofs = declare_string_array(self, "dofs", "Summary DOF labels (default every n<node>_d1..3)", **ro)
+        self._limit_g = declare_parameter(
+            self, "design_limit_g", 0.0, "Design limit load, g (0 = none): transient above it is ERROR", min_value=0.0, max_value=_MAX
+        )
+        rate = declare_parameter(self, "publish_rate", 2.0, "Publication rate of the running results, Hz", min_value=0.01, max_value=1000.0, **ro)
+        self._srs_q = declare_parameter(self, "srs_q", 10.0, "SRS amplification factor Q", min_value=0.51, max_value=1000.0, **ro)
+        self._srs_fmin = declare_parameter(self, "srs_f_min", 2.0, "Lowest SRS frequency, Hz", min_value=1e-6, max_value=_MAX, **ro)
+        self._srs_fmax = declare_parameter(self, "srs_f_max", 500.0, "Highest SRS frequency, Hz", min_value=1e-6, max_value=_MAX, **ro)
+        self._srs_ppo = declare_parameter(
+            self, "srs_points_per_octave", 6, "SRS frequencies per octave (0 = no envelope)", min_value=0, max_value=96, **ro
+        )
+        self._srs_inter = declare_parameter(self, "srs_intersample", False, "Exact inter-sample SRS peaks (slower)", **ro)
+        self._final_timeout = declare_parameter(
+            self, "final_timeout", 10.0, "Wait for missing samples after end of bag, s", min_value=0.0, max_value=_MAX
+        )
+        self._publish_latency = declare_parameter(self, "publish_latency", False, "Publish /gmss/latency", **ro)
+        if self._srs_ppo and self._srs_fmax <= self._srs_fmin:
+            raise NodeConfigError(f"parameter 'srs_f_max' ({self._srs_fmax} Hz) must exceed 'srs_f_min' ({self._srs_fmin} Hz)")
+
+        dirs = ([Path(model_dir)] if model_dir else []) + params_file_dirs(args)
+        self.spacecraft, self.launch_vehicle = load_models(sc_file, lv_file, dirs)
+        self._options = dict(
+            tunings=tuple(float(t) for t in tunings), method=method, weights=weights, interface=interface,
+            payload=payload, dofs=list(dofs) or None, bound_rule=bound_rule,
+        )
+        self._notes: list[str] = []
+        self.monitor = None
+        # Validate the GMSS options now (bad options: exit 2, nothing published).
+        self._build_monitor(dt if dt > 0.0 else 1e-3)
+        if not dt > 0.0:
+            self.monitor = None  # rebuilt once the sample interval is known
+        self._dt = dt if dt > 0.0 else None
+
+        lv, sc = self.launch_vehicle, self.spacecraft
+        names = check_names and bool(lv.mode_labels)
+        modes = list(lv.mode_labels or [f"mode_{k + 1}" for k in range(lv.n_modes)])
+        self.force = _Input(StreamChecker(MODAL_FORCE_TOPIC, modes, self._dt, tol, names))
+        self.response = _Input(StreamChecker(ACCELERATION_TOPIC, list(sc.labels), self._dt, tol, check_names))
+        self.srs = None
+        self._segment = 0
+        self._segment_start: float | None = None
+        self.resets = 0
+        self._worst = OK
+        self._last_event = ""
+        self._announced: int | None = None
+        self._done_at: float | None = None
+        self.final_state: str | None = None  # "final" / "incomplete" once published for this segment
+        self._dirty = False
+        self._latency_src: OrderedDict = OrderedDict()
+
+        self._pub_summary = self.create_publisher(DiagnosticArray, SUMMARY_TOPIC, latched_qos())
+        self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        self._pub_bounds = self.create_publisher(Float64MultiArray, BOUNDS_TOPIC, latched_qos())
+        self._pub_env = self.create_publisher(Float64MultiArray, ENVELOPE_TOPIC, latched_qos()) if self._srs_ppo else None
+        self._pub_latency = (
+            self.create_publisher(Float64MultiArray, LATENCY_TOPIC, block_publisher_qos()) if self._publish_latency else None
+        )
+        self.create_subscription(Float64MultiArray, MODAL_FORCE_TOPIC, self._on_force, block_subscription_qos())
+        self.create_subscription(Float64MultiArray, ACCELERATION_TOPIC, self._on_response, block_subscription_qos())
+        self.create_subscription(String, STATUS_TOPIC, self._on_status, latched_qos())
+        self.create_subscription(String, EVENT_INFO_TOPIC, self._on_event_info, latched_qos())
+        self.create_timer(1.0 / rate, self._periodic)
+        self.get_logger().info(
+            f"GMSS bounds of {sc.name} on {lv.name}: {len(self._summary_dofs())} summary DOFs, tunings "
+            f"{list(self._options['tunings'])}, {method}/{weights}/{interface}/{payload}, design bound {bound_rule}"
+        )
+
+    # ------------------------------------------------------------------ library calls
+
+    def _quiet(self, fn, *a):
+        """Call ``fn(*a)``, collecting the library's warnings as notes (reported on the summary)."""
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            out = fn(*a)
+        for w in caught:
+            text = str(w.message)
+            if text not in self._notes:
+                self._notes.append(text)
+        return out
+
+    def _build_monitor(self, dt: float) -> None:
+        from gmss_ros.dynamics.monitor import GMSSMonitor
+
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # "0 s of force history": nothing fed yet
+                self.monitor = GMSSMonitor(self.spacecraft, self.launch_vehicle, dt, **self._options)
+        except (ValueError, TypeError) as exc:
+            raise NodeConfigError(f"GMSS options: {exc}") from None
+
+    def _summary_dofs(self) -> list[str]:
+        from gmss_ros.dynamics.table1 import select_dofs
+
+        return [self.spacecraft.labels[k] for k in select_dofs(self.spacecraft, self._options["dofs"])]
+
+    def _ensure_dt(self, dt: float | None) -> bool:
+        """Make sure the monitor and the SRS exist once the sample interval is known."""
+        if dt is None:
+            return False
+        if self._dt is None:
+            self._dt = dt
+        for inp in (self.force, self.response):
+            if inp.checker.dt is None:
+                inp.checker.dt = self._dt
+        if self.monitor is None:
+            self._build_monitor(self._dt)
+        if self.srs is None and self._srs_ppo:
+            from gmss_ros.dynamics.srs import SRSStream
+
+            sr = 1.0 / self._dt
+            fmax = min(self._srs_fmax, 0.45 * sr)
+            n = max(2, int(round(self._srs_ppo * np.log2(fmax / self._srs_fmin))) + 1)
+            freq = np.geomspace(self._srs_fmin, fmax, n)
+            if fmax < self._srs_fmax:
+                self.get_logger().warning(f"srs_f_max {self._srs_fmax} Hz lowered to {fmax:.6g} Hz (0.45 x sample rate)")
+            self.srs = SRSStream(sr, freq, self._srs_q, self.spacecraft.n_out, intersample=self._srs_inter)
+        return True
+
+    # ------------------------------------------------------------------ stream segments
+
+    def _new_segment(self, t0: float, inp: _Input, other: _Input) -> None:
+        tol = inp.checker.tolerance * (self._dt or 0.0)
+        had = self._segment > 0
+        self._segment += 1
+        self._segment_start = t0
+        inp.segment = self._segment
+        inp.need_restart = False
+        other.need_restart = other.checker.last_time is not None and other.checker.last_time >= t0 - tol
+        if had:
+            self.monitor.reset()
+            if self.srs is not None:
+                self.srs.reset()
+            self.resets += 1
+        self._notes = []
+        self.final_state = None
+        self._latency_src.clear()
+        self.force.done_times.clear()
+        self.response.done_times.clear()
+
+    def _place(self, inp: _Input, other: _Input, v: Verdict) -> bool:
+        """Decide whether an accepted block is fed to the monitor (see "Stream segments").
+
+        A new segment (monitor reset) starts only at the first block ever, at a
+        discontinuity of a stream that is in the current segment (except a gap of
+        ``/sc/acceleration``: reported, fed), or when a stream outside the current
+        segment goes back to before its start.  A stream outside the current segment
+        joins it at the first block at or after the segment start (after a loop: its
+        own restart); its earlier blocks are discarded.
+        """
+        t0 = float(v.times[0])
+        tol = inp.checker.tolerance * (self._dt or 0.0)
+        start = self._segment_start
+        if start is None:
+            new = True
+        elif inp.segment == self._segment:
+            if v.kind == "continue":
+                return True
+            if inp is self.response and v.kind == "gap":
+                self._report(WARN, v.message + "; these samples are missing from the transient maxima")
+                return True
+            new = True
+        else:
+            at_or_after = t0 >= start - tol
+            if v.kind == "first" or (at_or_after and (not inp.need_restart or v.kind == "restart")):
+                inp.segment = self._segment
+                inp.need_restart = False
+                return True
+            new = v.kind == "restart"
+            if not new:
+                inp.discarded += v.times.shape[0]
+                return False
+        was = self._segment
+        self._new_segment(t0, inp, other)
+        if was:
+            self._report(WARN, v.message + f"; monitor reset, new segment from t={t0:.9g} s")
+        return True
+
+    # ------------------------------------------------------------------ callbacks
+
+    def _on_event_info(self, msg: String) -> None:
+        if self._dt is None:
+            self._ensure_dt(event_info_dt(msg))
+
+    def _on_status(self, msg: String) -> None:
+        try:
+            status = json.loads(msg.data)
+        except ValueError:
+            self._report(ERROR, f"{STATUS_TOPIC}: not JSON: {msg.data[:80]!r}")
+            return
+        if status.get("state") == "done" and isinstance(status.get("total_samples"), int):
+            if self._announced is None:
+                self._announced = int(status["total_samples"])
+                self._done_at = time.monotonic()
+                self.get_logger().info(f"end of bag announced: {self._announced} samples")
+                self._check_final()
+        elif status.get("event") in ("waiting", "start"):
+            self._announced = None
+            self._done_at = None
+
+    def _accept(self, inp: _Input, other: _Input, msg: Float64MultiArray) -> Verdict | None:
+        v = inp.checker.check(msg)
+        if not v.accepted:
+            self._report(ERROR, v.message + " (skipped)")
+            return None
+        if not self._ensure_dt(inp.checker.dt):
+            return None
+        if not self._place(inp, other, v):
+            return None
+        return v
+
+    def _on_force(self, msg: Float64MultiArray, info: Any) -> None:
+        v = self._accept(self.force, self.response, msg)
+        if v is None:
+            return
+        try:
+            self._quiet(self.monitor.update_force, v.values)
+        except ValueError as exc:
+            self._report(ERROR, f"{MODAL_FORCE_TOPIC}: monitor rejected block ({exc}); skipped")
+            return
+        self._fed(self.force, v, info)
+
+    def _on_response(self, msg: Float64MultiArray) -> None:
+        v = self._accept(self.response, self.force, msg)
+        if v is None:
+            return
+        try:
+            self._quiet(self.monitor.update_response, v.values)
+            if self.srs is not None:
+                self._quiet(self.srs.update, v.values)
+        except ValueError as exc:
+            self._report(ERROR, f"{ACCELERATION_TOPIC}: monitor rejected block ({exc}); skipped")
+            return
+        self._fed(self.response, v, None)
+
+    def _fed(self, inp: _Input, v: Verdict, info: Any) -> None:
+        n = v.times.shape[0]
+        inp.fed += n
+        inp.last_fed = float(v.times[-1])
+        self._dirty = True
+        if self._pub_latency is not None:
+            key = float(v.times[0])
+            if info is not None:
+                self._latency_src[key] = info.get("source_timestamp") if isinstance(info, dict) else None
+                while len(self._latency_src) > 100000:
+                    self._latency_src.popitem(last=False)
+            other = self.response if inp is self.force else self.force
+            inp.done_times[key] = True
+            if key in other.done_times:
+                other.done_times.pop(key)
+                inp.done_times.pop(key)
+                src = self._latency_src.pop(key, None)
+                if src:
+                    lat = (time.time_ns() - int(src)) * 1e-9
+                    self._pub_latency.publish(encode_block([key], [[lat]], ["latency_s"]))
+        self._check_final()
+
+    # ------------------------------------------------------------------ outputs
+
+    def _table(self):
+        m = self.monitor
+        if m is None or m.n_force_samples == 0 or m.n_response_samples == 0:
+            return None
+        return self._quiet(m.table)
+
+    def _row_statuses(self, tbl, state: str) -> list[DiagnosticStatus]:
+        out = []
+        limit = self._limit_g
+        notes = "; ".join(self._notes)
+        for r in tbl.rows:
+            tr, bd = r["transient_g"], r["bound_g"]
+            if limit > 0.0 and tr > limit:
+                level, text = ERROR, f"transient {tr:.4g} g exceeds the design limit {limit:.4g} g"
+            elif tr > bd:
+                level, text = WARN, f"transient {tr:.4g} g exceeds the GMSS bound {bd:.4g} g"
+            else:
+                level, text = OK, f"transient {tr:.4g} g <= bound {bd:.4g} g (ratio {r['ratio']:.3g})"
+            if state == "incomplete":
+                level = max(level, WARN)
+                text += "; incomplete: not every announced sample arrived"
+            out.append(
+                DiagnosticStatus(
+                    level=level_byte(level),
+                    name=f"{self.get_name()}: {r['label']}",
+                    message=f"{text} [{state}]",
+                    hardware_id=self.spacecraft.name,
+                    values=key_values(
+                        node=r["node"],
+                        dof=r["dof"],
+                        label=r["label"],
+                        transient_g=float(tr),
+                        bound_g=float(bd),
+                        ratio=float(r["ratio"]),
+                        eq31_g=float(r["eq31_g"]),
+                        eq32_g=float(r["eq32_g"]),
+                        design_limit_g=float(limit),
+                        state=state,
+                        force_samples=self.monitor.n_force_samples,
+                        response_samples=self.monitor.n_response_samples,
+                        notes=notes,
+                    ),
+                )
+            )
+        return out
+
+    def _inputs_status(self, level: int, message: str) -> DiagnosticStatus:
+        f, r = self.force, self.response
+        return DiagnosticStatus(
+            level=level_byte(level),
+            name=f"{self.get_name()}: inputs",
+            message=message,
+            hardware_id=self.spacecraft.name,
+            values=key_values(
+                force_blocks=f.checker.blocks_in,
+                force_samples=f.checker.samples_in,
+                force_blocks_skipped=f.checker.blocks_bad,
+                force_discarded=f.discarded,
+                response_blocks=r.checker.blocks_in,
+                response_samples=r.checker.samples_in,
+                response_blocks_skipped=r.checker.blocks_bad,
+                response_discarded=r.discarded,
+                monitor_force_samples=self.monitor.n_force_samples if self.monitor else 0,
+                monitor_response_samples=self.monitor.n_response_samples if self.monitor else 0,
+                segment_start_s=self._segment_start,
+                resets=self.resets,
+                announced_samples=self._announced,
+                state=self.final_state or "running",
+                dt_s=self._dt,
+                last_event=self._last_event,
+            ),
+        )
+
+    def _diag(self, statuses: list[DiagnosticStatus], publisher=None) -> DiagnosticArray:
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = statuses
+        (publisher or self._pub_diag).publish(arr)
+        return arr
+
+    def _report(self, level: int, message: str) -> None:
+        self._worst = max(self._worst, level)
+        self._last_event = message
+        if level == ERROR:  # one call site per severity (rclpy logger contexts are per call site)
+            self.get_logger().error(message)
+        else:
+            self.get_logger().warning(message)
+        self._diag([self._inputs_status(level, message)])
+
+    def _publish_running(self, tbl) -> None:
+        b = tbl.bounds
+        values = np.column_stack([tbl.transient_peak, b.envelope("A_eq31"), b.envelope("A_eq32")]).reshape(1, -1)
+        names = [f"{lab}.{q}" for lab in self.spacecraft.labels for q in ("transient", "eq31", "eq32")]
+        t = self.force.last_fed if self.force.last_fed is not None else 0.0
+        self._pub_bounds.publish(encode_block([t], values, names))
+        if self._pub_env is not None and self.srs is not None and self.srs.n_samples:
+            self._pub_env.publish(encode_envelope(self.srs.freq, self.srs.envelope, self.spacecraft.labels))
+
+    def _check_final(self) -> None:
+        """Publish the final summary once every announced sample is in (or the timeout passed)."""
+        if self._announced is None or self.final_state is not None or self.monitor is None:
+            return
+        m = self.monitor
+        complete = m.n_force_samples >= self._announced and m.n_response_samples >= self._announced
+        timed_out = time.monotonic() - (self._done_at or 0.0) > self._final_timeout
+        if not (complete or timed_out):
+            return
+        state = "final" if complete else "incomplete"
+        tbl = self._table()
+        if tbl is None:
+            self.final_state = state
+            self._report(ERROR, f"end of bag: no data received on {MODAL_FORCE_TOPIC} and/or {ACCELERATION_TOPIC}")
+            return
+        statuses = self._row_statuses(tbl, state)
+        self._diag(statuses, self._pub_summary)
+        self._publish_running(tbl)
+        self.final_state = state
+        self._dirty = False
+        msg = (
+            f"{state} summary: {m.n_force_samples} force / {m.n_response_samples} response samples"
+            f" of {self._announced} announced"
+        )
+        if complete:
+            self.get_logger().info(msg)
+        else:
+            self.get_logger().warning(msg)
+        self._diag([self._inputs_status(OK if complete else WARN, msg), *statuses])
+        if complete:
+            self.get_logger().info("\n" + tbl.format())
+
+    def _periodic(self) -> None:
+        self._check_final()
+        level, self._worst = self._worst, OK
+        texts = {OK: "ok", WARN: "stream discontinuity since the last report", ERROR: "blocks rejected since the last report"}
+        statuses = [self._inputs_status(level, texts[level])]
+        if self.final_state is None and self._dirty:
+            tbl = self._table()
+            if tbl is not None:
+                rows = self._row_statuses(tbl, "running")
+                self._diag(rows, self._pub_summary)
+                self._publish_running(tbl)
+                statuses += rows
+                self._dirty = False
+        elif self.final_state is not None:
+            tbl = self._table()
+            if tbl is not None:
+                statuses += self._row_statuses(tbl, self.final_state)
+        self._diag(statuses)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console entry point ``bounds`` (``ros2 run gmss_ros bounds --ros-args --params-file ...``)."""
+    argv = list(sys.argv if args is None else args)
+    if wants_help(argv):
+        print(__doc__)
+        return 0
+    return run_node(lambda ctx: BoundsNode(context=ctx, args=argv), name="bounds", args=argv)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

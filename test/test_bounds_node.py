@@ -1,0 +1,174 @@
+"""Bounds node in-process: the final summary equals table1() on the same data; stream faults are reported.
+
+Truth: :func:`gmss_ros.dynamics.table1` on the whole record (its own batch coupled
+transient and LV-alone analysis), independent of the streaming nodes.
+"""
+import json
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.parameter import Parameter
+from std_msgs.msg import Float64MultiArray, String
+from std_srvs.srv import Trigger
+
+from gmss_ros.dynamics import couple, table1
+from gmss_ros.io.bag import write_force_bag
+from gmss_ros.io.blocks import decode_block, encode_block
+from gmss_ros.io.models import load_model_set
+from gmss_ros.nodes._common import block_publisher_qos, latched_qos
+from gmss_ros.nodes.bounds import BoundsNode, decode_envelope, summary_rows
+from gmss_ros.nodes.coupling import CouplingNode
+from gmss_ros.nodes.player import Player
+from ros_helpers import REPO, ros_env  # noqa: F401  (fixture)
+
+MODAL, ACC = "/lv/modal_force", "/sc/acceleration"
+SC_FILE, LV_FILE = REPO / "config" / "galileo_sc.yaml", REPO / "config" / "galileo_lv.yaml"
+NUMERIC = ("transient_g", "bound_g", "ratio", "eq31_g", "eq32_g")
+
+
+@pytest.fixture(scope="module")
+def galileo():
+    """Galileo models and 1000 samples (0.2 s) of its liftoff modal forces."""
+    ms = load_model_set(REPO / "config" / "galileo.yaml")
+    times, force, _ = ms.event
+    lv, sc = ms.launch_vehicle, ms.spacecraft
+    i0, n = 2000, 1000
+    return {"sc": sc, "lv": lv, "t": times[i0 : i0 + n] - times[i0], "F": force[i0 : i0 + n] @ lv.phi_force,
+            "dt": float(times[1] - times[0]), "system": couple(lv, sc)}
+
+
+def _models(**extra):
+    return [Parameter("spacecraft", value=str(SC_FILE)), Parameter("launch_vehicle", value=str(LV_FILE))] + [
+        Parameter(k, value=v) for k, v in extra.items()
+    ]
+
+
+def _assert_rows_equal(rows, ref_rows):
+    assert [r["label"] for r in rows] == [r["label"] for r in ref_rows]
+    for r, ref in zip(rows, ref_rows):
+        assert r["node"] == str(ref["node"]) and r["dof"] == str(ref["dof"])
+        for k in NUMERIC:
+            got, want = float(r[k]), float(ref[k])
+            assert got == pytest.approx(want, rel=1e-9, abs=0), (r["label"], k, got, want)
+
+
+def _final(col):
+    for m in reversed(col.messages):
+        rows = summary_rows(m)
+        if rows and rows[0]["state"] in ("final", "incomplete"):
+            return rows
+    return None
+
+
+@pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
+def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, galileo):
+    g = galileo
+    bag = write_force_bag(tmp_path / "short", g["t"], g["F"], modal_channels=list(g["lv"].mode_labels), block_size=100)
+    coupling = ros_env.add(CouplingNode(context=ros_env.context, parameter_overrides=_models()))
+    bounds = ros_env.add(
+        BoundsNode(context=ros_env.context, parameter_overrides=_models(publish_rate=20.0, design_limit_g=1.0))
+    )
+    env_col = ros_env.collector("/gmss/envelope", Float64MultiArray, latched_qos())
+    player = ros_env.add(
+        Player(context=ros_env.context, parameter_overrides=[Parameter("bag", value=str(bag)),
+                                                            Parameter("rate", value=0.0),
+                                                            Parameter("start_paused", value=True)])
+    )
+    # every reliable endpoint matched before the first block: player->coupling, player->bounds, coupling->bounds
+    assert ros_env.spin_until(
+        lambda: player._pub_modal.get_subscription_count() >= 2
+        and coupling._pubs[ACC].get_subscription_count() >= 1, 10
+    )
+    assert ros_env.call(Trigger, "/player/resume").success
+    summary = ros_env.collector("/gmss/summary", DiagnosticArray, latched_qos())
+    assert ros_env.spin_until(lambda: _final(summary) is not None, 30), "no final summary"
+    rows = _final(summary)
+    assert all(r["state"] == "final" for r in rows)
+    assert all(r["force_samples"] == r["response_samples"] == "1000" for r in rows)
+
+    ref = table1(g["sc"], g["lv"], g["F"], g["dt"])
+    _assert_rows_equal(rows, ref.rows)
+    assert len(rows) == 18  # default: every node, DOF 1-3
+    # levels: transient <= bound -> OK unless above the 1 g design limit -> ERROR
+    for r, want in zip(rows, ref.rows):
+        expect = 2 if want["transient_g"] > 1.0 else (1 if want["transient_g"] > want["bound_g"] else 0)
+        assert r["level"] == expect, r
+    assert "shorter than one period" in rows[0]["notes"]  # 0.2 s record: the library's caveat is reported
+
+    # a late subscriber still gets the final summary (transient_local)
+    late = ros_env.collector("/gmss/summary", DiagnosticArray, latched_qos(), node=ros_env.node("late"))
+    assert late.wait_for(1, 5)
+    _assert_rows_equal(summary_rows(late.last()), ref.rows)
+    assert summary_rows(late.last())[0]["state"] == "final"
+
+    # running bounds block and SRS envelope layouts
+    bcol = ros_env.collector("/gmss/bounds", Float64MultiArray, latched_qos())
+    assert bcol.wait_for(1, 5)
+    t, v, ch = decode_block(bcol.last())
+    assert ch[:3] == ["n1_d1.transient", "n1_d1.eq31", "n1_d1.eq32"] and len(ch) == 3 * g["sc"].n_out
+    assert t[0] == pytest.approx(g["t"][-1])
+    np.testing.assert_allclose(v[0, 0::3], ref.transient_peak, rtol=1e-9)
+    np.testing.assert_allclose(v[0, 1::3], ref.bounds.A_eq31.max(axis=0), rtol=1e-9)
+    assert env_col.wait_for(1, 5)
+    freq, env, names = decode_envelope(env_col.last())
+    assert names == list(g["sc"].labels) and env.shape == (freq.size, g["sc"].n_out)
+    assert freq[0] == pytest.approx(2.0) and np.all(np.diff(freq) > 0) and np.all(env >= 0)
+    # SRS at high frequency tends to the peak acceleration (rigid oscillator)
+    assert bounds.srs.n_samples == 1000
+
+
+@pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
+def test_bounds_faults_reset_and_final_after_loop(ros_env, galileo):
+    g = galileo
+    sc, lv, t, F = g["sc"], g["lv"], g["t"], g["F"]
+    bounds = ros_env.add(
+        BoundsNode(context=ros_env.context, parameter_overrides=_models(dt=g["dt"], publish_rate=10.0))
+    )
+    pf = ros_env.probe.create_publisher(Float64MultiArray, MODAL, block_publisher_qos())
+    pa = ros_env.probe.create_publisher(Float64MultiArray, ACC, block_publisher_qos())
+    ps = ros_env.probe.create_publisher(String, "/player/status", latched_qos())
+    diag = ros_env.collector("/diagnostics", DiagnosticArray, 100)
+    summary = ros_env.collector("/gmss/summary", DiagnosticArray, latched_qos())
+    for p in (pf, pa, ps):
+        assert ros_env.wait_for_match(p, 1)
+    modes, labels = list(lv.mode_labels), list(sc.labels)
+
+    def acc(a, b):  # the coupled response from rest at sample a
+        return g["system"].integrator(g["dt"]).step(F[a:b]).sc_acceleration(0)
+
+    # segment 1: [0, 100), then a gap: [200, 300) on both inputs -> new segment at t[200]
+    pf.publish(encode_block(t[0:100], F[0:100], modes))
+    pa.publish(encode_block(t[0:100], acc(0, 100), labels))
+    pf.publish(encode_block(t[200:300], F[200:300], modes))
+    pa.publish(encode_block(t[200:300], acc(200, 300), labels))
+    # bad blocks: wrong channel count (force), NaN (response)
+    pf.publish(encode_block(t[300:400], F[300:400, :10], modes[:10]))
+    bad = acc(200, 400)[100:]
+    bad[3, 2] = np.nan
+    pa.publish(encode_block(t[300:400], bad, labels))
+    # loop: back to t[0], 400 samples on both; response published first for the first block (any order works)
+    full = acc(0, 400)
+    pa.publish(encode_block(t[0:100], full[0:100], labels))
+    for a in range(0, 400, 100):
+        pf.publish(encode_block(t[a : a + 100], F[a : a + 100], modes))
+        if a:
+            pa.publish(encode_block(t[a : a + 100], full[a : a + 100], labels))
+    ps.publish(String(data=json.dumps({"state": "done", "event": "done", "total_samples": 400, "total_blocks": 4})))
+
+    assert ros_env.spin_until(lambda: _final(summary) is not None, 20), "no final summary"
+    rows = _final(summary)
+    assert rows[0]["state"] == "final"
+    _assert_rows_equal(rows, table1(sc, lv, F[0:400], g["dt"]).rows)
+
+    msgs = [s.message for m in diag.messages for s in m.status if s.name == "bounds: inputs"]
+    levels = [s.level[0] for m in diag.messages for s in m.status if s.name == "bounds: inputs"]
+    assert any("10 channels but the model expects 63" in m for m in msgs), msgs
+    assert any("NaN" in m and ACC in m for m in msgs), msgs
+    resets = [m for m, lv_ in zip(msgs, levels) if lv_ == 1 and "monitor reset" in m]
+    assert len(resets) == 2 and "gap" in resets[0] and "went back" in resets[1], resets
+    assert bounds.resets == 2
+    assert bounds.force.checker.blocks_bad == 1 and bounds.response.checker.blocks_bad == 1
+    # the node is still alive and reporting after the faults
+    n = len(diag)
+    assert ros_env.spin_until(lambda: len(diag) > n, 2)

@@ -10,7 +10,7 @@ their GMSS bounds, shock response spectra, the Table-1 chart with the paper's va
 reference, the coupled-mode table and a model summary).
 
 Units: SI inside (N, m/s², s, Hz); tables and figures show accelerations in g
-(:data:`gmss_ros.dynamics.G0`) and forces in MN.
+(:data:`gmss_ros.dynamics.G0`) and forces in MN, kN or N as their size suits.
 """
 from __future__ import annotations
 
@@ -323,6 +323,15 @@ def _grid(rows: Sequence[Mapping]) -> tuple[int, int, list]:
     return int(math.ceil(len(rows) / nc)), nc, [divmod(k, nc) for k in range(len(rows))]
 
 
+def _force_unit(peak: float) -> tuple[float, str]:
+    """Scale and unit of a force axis (MN, kN or N) for a peak in N."""
+    if peak >= 1e6:
+        return 1e6, "MN"
+    if peak >= 1e3:
+        return 1e3, "kN"
+    return 1.0, "N"
+
+
 def plot_forces(a: Analysis, path: Path, n_modal: int = 4) -> Path:
     """Physical forces F_J (MN) and the largest rigid and elastic LV modal forces F_ℓ against time.
 
@@ -343,18 +352,20 @@ def plot_forces(a: Analysis, path: Path, n_modal: int = 4) -> Path:
     t = a.times
     if has_phys:
         ax = axes.pop(0)
+        scale, unit = _force_unit(float(np.abs(a.physical_force).max()))
         for j in range(a.physical_force.shape[1]):
             name = a.physical_channels[j] if a.physical_channels else f"F_{j + 1}"
-            ax.plot(t, a.physical_force[:, j] / 1e6, lw=0.9, label=name)
-        ax.set_ylabel("force [MN]")
+            ax.plot(t, a.physical_force[:, j] / scale, lw=0.9, label=name)
+        ax.set_ylabel(f"force [{unit}]")
         ax.set_title("Physical forces $F_J$ at the launch-vehicle forcing DOFs", fontsize=10)
         ax.legend(loc="best", fontsize=8, ncol=3)
         ax.grid(alpha=0.3)
     for ax, (what, pick, n_all) in zip(axes, groups):
+        scale, unit = _force_unit(float(peak[pick].max()))
         for k in pick:
             tag = "rigid" if lv.rigid[k] else f"{lv.omega[k] / (2 * np.pi):.3g} Hz"
-            ax.plot(t, a.modal_force[:, k] / 1e6, lw=0.8, label=f"{a.modal_channels[k]} ({tag})")
-        ax.set_ylabel("modal force [MN]")
+            ax.plot(t, a.modal_force[:, k] / scale, lw=0.8, label=f"{a.modal_channels[k]} ({tag})")
+        ax.set_ylabel(f"modal force [{unit}]")
         ax.set_title(f"LV modal forces $F_\\ell$, {what} modes: the {len(pick)} largest of {n_all}", fontsize=10)
         ax.legend(loc="best", fontsize=8, ncol=4)
         ax.grid(alpha=0.3)
@@ -528,16 +539,20 @@ def _model_html(a: Analysis) -> str:
     sc, lv = a.spacecraft, a.launch_vehicle
     chk = sc.check()
     mass = f"{chk.total_mass:.6g} kg" if chk.total_mass is not None else "n/a (no interface geometry)"
+    z = np.asarray(sc.zeta_s, dtype=float)
+    zeta = (f"{z.min():.3g}" if z.size and np.ptp(z) == 0 else f"{z.min():.3g}-{z.max():.3g}") if z.size else "n/a"
     items = [
         ("Spacecraft", f"{sc.name}: {sc.n_out} output DOFs, {sc.n_interface} interface DOFs "
                        f"({', '.join(sc.interface_labels)}), {sc.n_modes} fixed-interface modes "
-                       f"{sc.frequencies_hz.min():.2f}-{sc.frequencies_hz.max():.1f} Hz, damping zeta "
-                       f"{np.min(sc.zeta_s):.3g}-{np.max(sc.zeta_s):.3g}, total mass {mass}"
+                       f"{sc.frequencies_hz.min():.2f}-{sc.frequencies_hz.max():.1f} Hz, damping zeta_s {zeta}, "
+                       f"total mass {mass}"
          if sc.n_modes else f"{sc.name}: {sc.n_out} output DOFs, {sc.n_interface} interface DOFs, no modes"),
         ("Launch vehicle", f"{lv.name}: {lv.n_modes} modes ({int(lv.rigid.sum())} rigid), forcing DOFs "
                            f"{', '.join(lv.force_labels) if lv.force_labels else 'n/a'}"),
     ]
-    items += [(f"{k.replace('_', ' ')} file", v) for k, v in a.model_files.items()]
+    names = {"parameters": "Parameters file", "spacecraft": "Spacecraft file", "launch_vehicle": "Launch-vehicle file",
+             "event": "Event file", "force_bag": "Force bag"}
+    items += [(names.get(k, k.replace("_", " ")), v) for k, v in a.model_files.items()]
     body = "".join(f"<tr><th class='l'>{_esc(k)}</th><td>{_esc(v)}</td></tr>" for k, v in items)
     return (f"<table class='meta'>{body}</table><p>Model check "
             f"(<code>gmss check-model</code>): <span class='{'ok' if chk.ok else 'bad'}'>"

@@ -770,6 +770,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         hint = f" (see '{label} --help')" if exc.code == EXIT_USAGE and "--help" not in str(exc) else ""
         print(f"{label}: error: {_one_line(exc)}{hint}", file=sys.stderr)
         return exc.code
+    except BrokenPipeError:  # e.g. `gmss table1 | head`: the reader left, not an error
+        try:
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - silence the flush at exit
+        except OSError:
+            pass
+        return EXIT_OK
     except (ValueError, TypeError, OSError) as exc:
         if debug:
             raise

@@ -271,3 +271,13 @@ def test_frequencies_table(models):
     assert len(data["coupled_hz"]) == lv.n_modes + sc.n_modes
     assert data["spacecraft_fixed_interface_hz"] == pytest.approx(list(sc.frequencies_hz))
     assert sum(f < 1e-3 for f in data["coupled_hz"]) == 6  # free-free: 6 rigid-body modes
+
+
+def test_make_bag_is_delegated(tmp_path):
+    np.save(tmp_path / "modal.npy", np.zeros((50, 63)))
+    proc = gmss("make-bag", tmp_path / "bag", "--modal", tmp_path / "modal.npy", "--sample-rate", 1000)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "bag" / "metadata.yaml").is_file() and "50 samples" in proc.stdout
+    proc = gmss("make-bag", tmp_path / "bag2", "--modal", tmp_path / "missing.npy", "--sample-rate", 1000)
+    assert proc.returncode == 2
+    assert "missing.npy" in one_line_error(proc, "make-bag")

@@ -1,0 +1,987 @@
+"""Shock response spectrum (SRS): batch :func:`srs` and streaming :class:`SRSStream`.
+
+The SRS is the peak response of a bank of base-excited single-degree-of-freedom
+(SDOF) oscillators.  For natural frequency :math:`f_n` (Hz), :math:`\\omega = 2\\pi f_n`,
+:math:`\\zeta = 1/(2Q)` and base acceleration :math:`a(t)` (m/s^2) the relative
+displacement :math:`z` (m) obeys
+
+.. math:: \\ddot z + 2\\zeta\\omega\\dot z + \\omega^2 z = -a(t),
+
+and the reported responses are the absolute acceleration
+:math:`\\ddot z + a = -(2\\zeta\\omega\\dot z + \\omega^2 z)` (m/s^2, ``"absacce"``), the
+pseudo-velocity :math:`\\omega z` (m/s, ``"pvelo"``) and the relative displacement
+:math:`z` (m, ``"reldisp"``).
+
+Method
+------
+The input is modelled as the piecewise-linear interpolant of its samples (the
+Smallwood / ISO 18431-4 ramp-invariant model used by ``pyyeti.srs.srs`` and
+``endaq``).  Each oscillator is written in complex modal form
+:math:`\\dot\\eta = p\\eta + k a(t)`, :math:`y = \\mathrm{Re}\\,\\eta`,
+:math:`p = -\\zeta\\omega + i\\omega\\sqrt{1-\\zeta^2}`, and propagated exactly over one
+sample interval :math:`h` (``_Bank``).  Its sampled impulse response is that of the ISO
+ramp-invariant recursion (the two filters agree to rounding), but the complex
+first-order form avoids the ill-conditioning of the direct-form coefficients at
+low :math:`f_n h`.
+
+Speed: the time axis is cut into blocks of ``L`` samples.  Within a block the
+zero-state response is a lower-triangular Toeplitz matrix times the input block,
+stacked over all frequencies into one BLAS matrix product; the block-to-block state
+is a first-order complex recurrence solved by a log-depth (Hillis-Steele) scan; the
+free response from the block-start state is a rank-2 update added by the same
+BLAS call.  Memory is bounded by processing ``_CHUNK`` samples at a time.
+
+Accuracy at few samples per cycle
+---------------------------------
+Two effects make a sampled SRS wrong when :math:`sr/f_n` is small:
+
+* peak picking: the peak falls between samples (error up to
+  :math:`1-\\cos(\\pi f_n/sr)`, 4.9 % at 10 points per cycle);
+* bias: the piecewise-linear model attenuates input content at frequency
+  :math:`f` by :math:`\\mathrm{sinc}^2(f/sr)` (3.2 % at 10 points per cycle).
+
+``intersample=True`` (default) removes the first: on every sample interval the
+response is :math:`y(\\tau) = \\mathrm{Re}(A_0 + A_1\\tau + \\alpha e^{p\\tau})` exactly
+(for the piecewise-linear input), and its maximum is found by Newton iteration from a
+9-point grid.  Only intervals that can beat the current peak are evaluated: with
+:math:`y(\\tau) = w_1 y_{n-1} + w_2 y_n + w_3 a_{n-1} + w_4 a_n`, :math:`w_1, w_2 \\ge 0`,
+an interval is skipped when :math:`m + D|m| + W\\max(|a_{n-1}|, |a_n|)` is below the
+peak, with :math:`m = \\max(y_{n-1}, y_n)`, :math:`D = \\sup|w_1 + w_2 - 1|`,
+:math:`W = \\sup(|w_3| + |w_4|)` (a rigorous bound).  The result is the exact
+continuous-time peak of the piecewise-linear-input response.  Unlike ``pyyeti``'s
+whole-record upsampling, this is done per frequency, so a frequency's value does not
+depend on which other frequencies are requested.
+
+``rolloff="fir"`` (default) reduces the second: the samples are passed through the
+symmetric 5-tap pre-emphasis ``[1/90, -23/180, 37/30, -23/180, 1/90]`` whose response
+:math:`G(\\nu)` makes :math:`\\mathrm{sinc}^2(\\nu)G(\\nu) = 1 + O(\\nu^6)`.  The ramp-invariant
+recursion is then applied to the filtered samples.  The filter looks two samples
+ahead: samples before the record are zero (the ISO convention), the last two are
+extended by odd reflection about the last sample, so the last filtered sample equals
+the last input sample.  ``rolloff="none"`` with ``intersample=False`` is the plain ISO
+sampled SRS (``pyyeti.srs.srs(..., rolloff='none')``).
+
+Measured residual error (``bench/bench_srs.py``, table "accuracy"): peak absolute
+acceleration for a unit sine at :math:`f_n` (60 cycles, Q = 10, 16 random phases),
+relative to the exact steady-state amplitude :math:`Q\\sqrt{1+1/Q^2}`; worst case over
+the phases.  ``pyyeti`` is ``pyyeti.srs.srs`` with its default ``rolloff='lanczos'``,
+``ppc=12``.
+
+=======  ===============  =================  ===============  =========
+sr/f_n   ISO (none, off)  none + intersample  fir + intersample  pyyeti
+=======  ===============  =================  ===============  =========
+ 3       -65.3 %          -39.7 %            -10.5 %          -11.4 %
+ 4       -47.4 %          -18.9 %            -1.7 %           -2.9 %
+ 5       -36.4 %          -12.5 %            -0.62 %          -1.8 %
+ 6       -27.5 %          -8.82 %            -0.25 %          -1.2 %
+ 8       -14.2 %          -5.06 %            -0.06 %          -0.92 %
+10       -8.03 %          -3.26 %            -0.02 %          -0.84 %
+12       -5.57 %          -2.27 %            -0.008 %         -5.6 %
+20       -2.05 %          -0.82 %            -0.0004 %        -2.0 %
+50       -0.33 %          -0.13 %            <1e-5            -0.33 %
+=======  ===============  =================  ===============  =========
+
+(The ``pyyeti`` column jumps at sr/f_n = 12 because it upsamples only below ``ppc``.)
+With ``intersample=True`` the value is the continuous-time peak for the modelled
+input to ~1e-12 relative (checked against ``scipy.integrate.solve_ivp``); what is
+left is the interpolation model (the "fir" column), below 0.1 % for
+:math:`sr/f_n \\ge 8`.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any, NamedTuple
+
+import numpy as np
+
+__all__ = ["srs", "SRSStream", "SRSPeaks", "srs_coefficients"]
+
+_STYPES = ("absacce", "pvelo", "reldisp")
+_PEAKS = ("abs", "pos", "neg", "all")
+_ROLLOFFS = ("fir", "none")
+
+# Pre-emphasis taps g_0, g_1, g_2 of the symmetric 5-tap filter: maximally flat
+# sinc^2(nu) * (g0 + 2 g1 cos(2 pi nu) + 2 g2 cos(4 pi nu)) = 1 + O(nu^6).
+_G0, _G1, _G2 = 37.0 / 30.0, -23.0 / 180.0, 1.0 / 90.0
+
+_L = 16  # block length of the blocked recurrence (samples)
+_CHUNK_ELEMS = 1 << 19  # bound on n_freq * chunk_length (memory of one chunk of responses)
+_SEG = 16  # blocks per segment of the block-carry scan
+_GRID = 8  # intervals of the inter-sample search grid
+_NEWTON = 4  # Newton iterations of the inter-sample search
+_BOUND_GRID = 64  # points used to bound the inter-sample weights
+_MAX_PENDING = 200_000  # queued inter-sample candidates before an intermediate evaluation
+
+
+class SRSPeaks(NamedTuple):
+    """Peaks of the SRS responses, all magnitudes in the units of ``stype``.
+
+    Attributes
+    ----------
+    abs : numpy.ndarray
+        Maximax, ``max |y(t)|``.
+    pos : numpy.ndarray
+        ``|max y(t)|`` (positive peak; ``pyyeti`` ``peak='pos'``).
+    neg : numpy.ndarray
+        ``|min y(t)|`` (negative peak; ``pyyeti`` ``peak='neg'``).
+    """
+
+    abs: np.ndarray
+    pos: np.ndarray
+    neg: np.ndarray
+
+
+# --------------------------------------------------------------------------- checks
+def _scalar(value: Any, name: str) -> float:
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name}: must be a real number, got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: must be a real number, got {value!r}") from None
+    if arr.ndim != 0:
+        raise ValueError(f"{name}: must be a scalar, got shape {arr.shape}")
+    out = float(arr)
+    if not math.isfinite(out):
+        raise ValueError(f"{name}: must be finite, got {out}")
+    return out
+
+
+def _check_sr(sr: Any) -> float:
+    out = _scalar(sr, "sr")
+    if out <= 0.0:
+        raise ValueError(f"sr: sample rate must be > 0 Hz, got {out}")
+    return out
+
+
+def _check_q(Q: Any) -> float:
+    out = _scalar(Q, "Q")
+    if out <= 0.5:
+        raise ValueError(f"Q: must be > 0.5 (underdamped oscillators only), got {out}")
+    return out
+
+
+def _check_freq(freq: Any, sr: float) -> np.ndarray:
+    try:
+        arr = np.asarray(freq, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError("freq: must be a 1-D array of frequencies in Hz") from None
+    if arr.ndim == 0:
+        arr = arr.reshape(1)
+    if arr.ndim != 1 or arr.size == 0:
+        raise ValueError(f"freq: must be a non-empty 1-D array of frequencies in Hz, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError("freq: contains NaN or Inf")
+    if np.any(arr <= 0.0):
+        raise ValueError(f"freq: all frequencies must be > 0 Hz, got min {arr.min()}")
+    if np.any(arr >= 0.5 * sr):
+        raise ValueError(f"freq: all frequencies must be < sr/2 = {0.5 * sr} Hz (Nyquist), got max {arr.max()}")
+    return arr
+
+
+def _check_choice(value: Any, name: str, choices: tuple) -> str:
+    if not isinstance(value, str) or value not in choices:
+        raise ValueError(f"{name}: must be one of {choices}, got {value!r}")
+    return value
+
+
+def _check_signal(value: Any, name: str, n_channels: int | None = None) -> tuple[np.ndarray, bool]:
+    """Return (signal as a float (n, channels) array, input_was_1d)."""
+    if np.iscomplexobj(value):
+        raise ValueError(f"{name}: must be real, got a complex array")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: cannot be converted to a float array") from None
+    one_d = arr.ndim == 1
+    if arr.ndim == 1:
+        arr = arr.reshape(-1, 1)
+    elif arr.ndim != 2:
+        raise ValueError(f"{name}: must have shape (n,) or (n, channels), got {arr.shape}")
+    if arr.shape[0] < 1 or arr.shape[1] < 1:
+        raise ValueError(f"{name}: needs at least one sample and one channel, got shape {arr.shape}")
+    if n_channels is not None and arr.shape[1] != n_channels:
+        raise ValueError(f"{name}: expected {n_channels} channel(s) (shape (m, {n_channels})), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise ValueError(f"{name}: contains NaN or Inf (first at sample {int(bad[0])}, channel {int(bad[1])})")
+    return arr, one_d
+
+
+# ---------------------------------------------------------------------- coefficients
+def _phi12(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """phi1(z) = (e^z - 1)/z and phi2(z) = (e^z - 1 - z)/z^2, accurate for small |z|."""
+    phi1 = np.empty_like(z)
+    phi2 = np.empty_like(z)
+    small = np.abs(z) < 0.5
+    zs = z[small]
+    # Taylor series: phi_k(z) = sum_j z^j / (j + k)!; 20 terms give < 1e-22 for |z| < 0.5.
+    s1 = np.zeros_like(zs)
+    s2 = np.zeros_like(zs)
+    for j in range(20, -1, -1):
+        s1 = s1 * zs + 1.0 / math.factorial(j + 1)
+        s2 = s2 * zs + 1.0 / math.factorial(j + 2)
+    phi1[small] = s1
+    phi2[small] = s2
+    zl = z[~small]
+    em1 = np.expm1(zl)
+    phi1[~small] = em1 / zl
+    phi2[~small] = (em1 - zl) / (zl * zl)
+    return phi1, phi2
+
+
+def _modal(sr: float, freq: np.ndarray, Q: float, stype: str):
+    """Continuous pole p (rad/s), input gain k and one-step coefficients (mu, beta0, beta1)."""
+    h = 1.0 / sr
+    w = 2.0 * np.pi * freq
+    zeta = 0.5 / Q
+    wd = w * math.sqrt(1.0 - zeta * zeta)
+    p = -zeta * w + 1j * wd
+    if stype == "absacce":
+        num = 2.0 * zeta * w * p + w * w  # absacce = -(c zdot + k z) = (c s + k) A(s) / (s^2 + c s + k)
+    elif stype == "reldisp":
+        num = -np.ones_like(p)
+    else:  # pvelo
+        num = -w + 0j
+    # H(s) = num(s)/((s-p)(s-conj p)) = R/(s-p) + conj(R)/(s-conj p), R = num(p)/(2 i wd);
+    # eta' = p eta + 2R a, y = Re(eta) reproduces H(s).
+    k = num / (1j * wd)
+    z = p * h
+    phi1, phi2 = _phi12(z)
+    mu = np.exp(z)
+    beta1 = k * h * phi2
+    beta0 = k * h * (phi1 - phi2)
+    return p, k, mu, beta0, beta1
+
+
+def srs_coefficients(sr: float, freq: Any, Q: float = 10.0, stype: str = "absacce") -> tuple[np.ndarray, np.ndarray]:
+    """Ramp-invariant recursion coefficients ``(b, a)`` of each oscillator.
+
+    ``y[n] = b0 x[n] + b1 x[n-1] + b2 x[n-2] - a1 y[n-1] - a2 y[n-2]``, the Smallwood /
+    ISO 18431-4 filter, obtained here from the exact complex modal propagation.  Useful
+    with :func:`scipy.signal.lfilter` to get response time histories.
+
+    Parameters
+    ----------
+    sr : float
+        Sample rate (Hz), > 0.
+    freq : array_like
+        Natural frequencies (Hz), 1-D, each in (0, sr/2).
+    Q : float, optional
+        Amplification factor, > 0.5; damping ratio ``zeta = 1/(2Q)``.
+    stype : {"absacce", "pvelo", "reldisp"}, optional
+        Response type (see :func:`srs`).
+
+    Returns
+    -------
+    b : numpy.ndarray
+        (n_freq, 3) numerator coefficients.
+    a : numpy.ndarray
+        (n_freq, 3) denominator coefficients, ``a[:, 0] = 1``.
+    """
+    sr = _check_sr(sr)
+    freq = _check_freq(freq, sr)
+    Q = _check_q(Q)
+    stype = _check_choice(stype, "stype", _STYPES)
+    _, _, mu, beta0, beta1 = _modal(sr, freq, Q, stype)
+    # Impulse response h[m] = Re(e[m]) of y = Re(eta), eta[n] = mu eta[n-1] + beta0 x[n-1]
+    # + beta1 x[n]; the denominator is (1 - mu z^-1)(1 - conj(mu) z^-1) and b = a * h.
+    a1 = -2.0 * mu.real
+    a2 = np.abs(mu) ** 2
+    e1 = mu * beta1 + beta0
+    h0, h1, h2 = beta1.real, e1.real, (mu * e1).real
+    b0 = h0
+    b1 = h1 + a1 * h0
+    b2 = h2 + a1 * h1 + a2 * h0
+    b = np.stack([b0, b1, b2], axis=1)
+    a = np.stack([np.ones_like(a1), a1, a2], axis=1)
+    return b, a
+
+
+class _Bank:
+    """Per-frequency constants of the blocked recurrence and of the inter-sample search.
+
+    Notation: ``e[m]`` is the complex modal response at sample m to a unit input sample
+    at 0 (``y = Re(eta)``; ``Re(e)`` is the ramp-invariant impulse response), ``mu`` the
+    one-sample pole, ``M = mu^L`` the one-block pole.  The carry ``rho_j`` is the part of
+    ``eta`` at the first sample of block j due to everything before the block, so that
+    ``eta[jL + i] = mu^i rho_j + sum_{k<=i} e[i-k] x[jL + k]`` and
+    ``rho_{j+1} = M rho_j + sum_k e[L-k] x[jL + k]``.
+    """
+
+    def __init__(self, sr: float, freq: np.ndarray, Q: float, stype: str, L: int = _L):
+        F = freq.size
+        self.n_freq = F
+        self.L = L
+        self.h = 1.0 / sr
+        p, k, mu, beta0, beta1 = _modal(sr, freq, Q, stype)
+        self.p, self.k, self.mu, self.beta0, self.beta1 = p, k, mu, beta0, beta1
+        z = p * self.h
+        self.z = z
+        m = np.arange(L + 1)
+        e = np.exp(z[:, None] * (m - 1)[None, :]) * (mu * beta1 + beta0)[:, None]
+        e[:, 0] = beta1
+        self.e = e
+        self._short: dict[int, tuple] = {}
+        self._work: dict[int, tuple] = {}
+        i = np.arange(L)
+        # Whole blocks: TO[f] = [T_f | Re mu^i | -Im mu^i], (L, L+2).
+        diff = i[:, None] - i[None, :]
+        T = np.where(diff[None, :, :] >= 0, e.real[:, np.clip(diff, 0, None)], 0.0)
+        pw = np.exp(z[:, None] * i[None, :])
+        self.TO = np.ascontiguousarray(np.concatenate([T, pw.real[:, :, None], -pw.imag[:, :, None]], axis=2))
+        # Segments of S blocks for the carry scan; |M^-S| <= e^300 keeps the scaled sums finite.
+        zb = z * L
+        sig_blk = float(np.max(-zb.real))
+        S = int(max(1, min(_SEG, 300.0 // max(sig_blk, 1e-300))))
+        self.seg = S
+        self.chunk = L * S * max(1, round(_CHUNK_ELEMS / (F * L * S)))  # samples per chunk
+        nseg = self.chunk // (L * S)
+        jj = np.arange(S)
+        self.seg_pos = np.exp(zb[None, :] * jj[:, None])  # M^jj, (S, F)
+        self.M_S = np.exp(zb * S)
+        # Scaled carry increments: Gs[jj] (L, 2F) columns (Re, Im) of M^-(jj+1) e[L-k], k < L.
+        # Used as (nseg, L) @ (L, 2F) per jj: small BLAS calls (single-threaded).
+        g = e[:, L - i]  # (F, L)
+        scale = np.exp(-zb[None, :] * (jj + 1)[:, None])  # (S, F)
+        gsc = scale[:, :, None] * g[None, :, :]  # (S, F, L)
+        self.Gs = np.ascontiguousarray(np.concatenate([gsc.real, gsc.imag], axis=1).transpose(0, 2, 1))
+        # inter-sample search grid, u = tau/h in [0, 1]
+        self.grid_u = np.linspace(0.0, 1.0, _GRID + 1)
+        self.grid_exp = np.exp(z[:, None] * self.grid_u[None, :])
+        self.D, self.W = self._bounds()
+
+    def short_mats(self, r: int):
+        """(TO_r, G_r, mu^r) for one block of r < L samples, cached."""
+        got = self._short.get(r)
+        if got is None:
+            i = np.arange(r)
+            TO = np.ascontiguousarray(np.concatenate([self.TO[:, :r, :r], self.TO[:, :r, self.L :]], axis=2))
+            g = self.e[:, r - i]
+            G = np.ascontiguousarray(np.concatenate([g.real, g.imag], axis=0))  # (2F, r)
+            got = (TO, G, np.exp(self.z * r))
+            self._short[r] = got
+        return got
+
+    def work(self, nseg: int):
+        """Reusable buffers (cs, starts, rhs, Y) for nseg segments of whole blocks."""
+        got = self._work.get(nseg)
+        if got is None:
+            F, L, S = self.n_freq, self.L, self.seg
+            nbp = nseg * S
+            got = (
+                np.empty((S + 1, nseg, 2 * F)),
+                np.empty((nseg + 1, F), dtype=complex),
+                np.empty((F, L + 2, nbp)),
+                np.empty((F, L, nbp)),
+            )
+            if len(self._work) > 4:
+                self._work.clear()
+            self._work[nseg] = got
+        return got
+
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """D = sup|w1 + w2 - 1| and W = sup(|w3| + |w4|) over each sample interval."""
+        F = self.n_freq
+        u = np.linspace(0.0, 1.0, _BOUND_GRID + 1)
+        idx = np.repeat(np.arange(F), 4)
+        eye = np.tile(np.eye(4), (F, 1))
+        vals = _interval_values(self, idx, eye[:, 0], eye[:, 1], eye[:, 2], eye[:, 3], u)
+        vals = vals.reshape(F, 4, -1)
+        D = np.max(np.abs(vals[:, 0] + vals[:, 1] - 1.0), axis=1)
+        W = np.max(np.abs(vals[:, 2]) + np.abs(vals[:, 3]), axis=1)
+        # Grid sup -> true sup: the weights are smooth on the scale of the interval.
+        return D * 1.05 + 1e-13, W * 1.05 + 1e-13
+
+
+def _interval_setup(bank: _Bank, f: np.ndarray, y0, y1, a0, a1):
+    """Coefficients of y(u) = Re(A0 + A1 u + alpha exp(z u)) on a sample interval, u = tau/h."""
+    mu = bank.mu[f]
+    z = bank.z[f]
+    k = bank.k[f] * bank.h  # gain per unit u: d eta/du = z eta + k h a
+    q = (mu.real * y0 + (bank.beta0[f] * a0 + bank.beta1[f] * a1).real - y1) / mu.imag
+    eta0 = y0 + 1j * q
+    s = a1 - a0  # input slope per unit u
+    A1 = -k * s / z
+    A0 = (A1 - k * a0) / z
+    alpha = eta0 - A0
+    return z, A0, A1, alpha
+
+
+def _interval_values(bank: _Bank, f, y0, y1, a0, a1, u: np.ndarray) -> np.ndarray:
+    z, A0, A1, alpha = _interval_setup(bank, f, y0, y1, a0, a1)
+    return (A0[:, None] + A1[:, None] * u[None, :] + alpha[:, None] * np.exp(z[:, None] * u[None, :])).real
+
+
+def _interval_max(bank: _Bank, f: np.ndarray, y0, y1, a0, a1, sign: np.ndarray) -> np.ndarray:
+    """Exact max over each interval of sign * y (continuous time, piecewise-linear input)."""
+    z, A0, A1, alpha = _interval_setup(bank, f, y0, y1, a0, a1)
+    u = bank.grid_u
+    ex = bank.grid_exp[f]
+    A0c, A1c, alc, zc = A0[:, None], A1[:, None], alpha[:, None], z[:, None]
+    sign = sign[:, None]
+    best = sign * (A0c + A1c * u[None, :] + alc * ex).real
+    out = best.max(axis=1)
+    # Safeguarded Newton on y'(u) = 0 from every grid point, each kept within +-1 grid
+    # cell (there is at most one interior maximum per interval: w h < pi).
+    half = 1.0 / _GRID
+    uu = np.broadcast_to(u, best.shape).copy()
+    lo = np.maximum(uu - half, 0.0)
+    hi = np.minimum(uu + half, 1.0)
+    za = zc * alc
+    zza = zc * za
+    A1r = A1c.real
+    for _ in range(_NEWTON):
+        ex = np.exp(zc * uu)
+        d1 = (za * ex).real + A1r
+        d2 = (zza * ex).real
+        step = np.divide(d1, d2, out=np.zeros_like(d1), where=sign * d2 < 0.0)
+        uu -= step
+        np.maximum(uu, lo, out=uu)
+        np.minimum(uu, hi, out=uu)
+    val = sign * (A0c + A1c * uu + alc * np.exp(zc * uu)).real
+    return np.maximum(out, val.max(axis=1))
+
+
+# --------------------------------------------------------------------------- engine
+class _State:
+    """Filter state and running peaks of one oscillator bank, per channel."""
+
+    __slots__ = ("rho", "y_prev", "a_prev", "has_prev", "ymax", "ymin", "n", "cand", "n_cand")
+
+    def __init__(self, F: int, nch: int):
+        self.rho = np.zeros((F, nch), dtype=complex)  # mu*eta[n-1] + beta0*a[n-1]
+        self.y_prev = np.zeros((F, nch))
+        self.a_prev = np.zeros(nch)
+        self.has_prev = False
+        self.ymax = np.full((F, nch), -np.inf)
+        self.ymin = np.full((F, nch), np.inf)
+        self.n = 0
+        self.cand: list = []  # pending inter-sample candidates, see _collect
+        self.n_cand = 0
+
+    def copy(self) -> "_State":
+        new = _State.__new__(_State)
+        new.rho = self.rho.copy()
+        new.y_prev = self.y_prev.copy()
+        new.a_prev = self.a_prev.copy()
+        new.has_prev = self.has_prev
+        new.ymax = self.ymax.copy()
+        new.ymin = self.ymin.copy()
+        new.n = self.n
+        new.cand = list(self.cand)
+        new.n_cand = self.n_cand
+        return new
+
+
+def _block_response(bank: _Bank, x: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, int, np.ndarray]:
+    """Responses of one channel to samples x, and the outgoing carry.
+
+    ``x`` holds either whole blocks (``m`` a multiple of ``L``) or one short block
+    (``m < L``).  Returns ``(Y, nb, rho_out)``: ``Y`` of shape (F, r, nbp) with sample
+    ``j*r + i`` at ``Y[:, i, j]`` for blocks ``j < nb`` (r = block length; columns
+    ``j >= nb`` are padding).  ``Y`` is a work buffer of the bank, valid until the next
+    call with the same number of segments.
+    """
+    F = bank.n_freq
+    m = x.size
+    L = bank.L
+    if m < L:
+        TO, G, mur = bank.short_mats(m)
+        g = G @ x
+        rho_out = mur * rho + (g[:F] + 1j * g[F:])
+        rhs = np.empty((F, m + 2, 1))
+        rhs[:, :m, 0] = x
+        rhs[:, m, 0] = rho.real
+        rhs[:, m + 1, 0] = rho.imag
+        return np.matmul(TO, rhs), 1, rho_out
+    S = bank.seg
+    nb = m // L
+    nseg = -(-nb // S)
+    nbp = nseg * S
+    if nbp != nb:
+        xp = np.zeros(nbp * L)
+        xp[:m] = x
+    else:
+        xp = x
+    cs, starts, rhs, Y = bank.work(nseg)
+    # cs[jj + 1, k] = M^-(jj+1) * (carry increment of block kS + jj), columns (Re, Im)
+    np.matmul(xp.reshape(nseg, S, L).transpose(1, 0, 2), bank.Gs, out=cs[1:])
+    cs[0] = 0.0
+    for jj in range(1, S + 1):  # exclusive prefix sums over jj (faster than np.cumsum here)
+        cs[jj] += cs[jj - 1]
+    C = cs[:, :, :F] + 1j * cs[:, :, F:]  # (S+1, nseg, F)
+    # carries at segment starts: rho_{(k+1)S} = M^S (rho_{kS} + C[S, k])
+    starts[0] = rho
+    MS = bank.M_S
+    for k in range(nseg):
+        np.multiply(MS, starts[k] + C[S, k], out=starts[k + 1])
+    # carry at the start of block kS + jj: M^jj (rho_{kS} + C[jj, k])
+    Cb = C[:S]
+    Cb += starts[None, :nseg, :]
+    Cb *= bank.seg_pos[:, None, :]
+    Ct = Cb.transpose(2, 1, 0)  # (F, nseg, S) in time order
+    rhs[:, :L, :] = np.ascontiguousarray(xp.reshape(nbp, L).T)
+    rhs[:, L, :].reshape(F, nseg, S)[...] = Ct.real
+    rhs[:, L + 1, :].reshape(F, nseg, S)[...] = Ct.imag
+    np.matmul(bank.TO, rhs, out=Y)
+    rho_out = starts[nseg].copy() if nbp == nb else Ct[:, nb // S, nb % S].copy()
+    return Y, nb, rho_out
+
+
+def _advance(bank: _Bank, a: np.ndarray, st: _State, want: str, intersample: bool) -> None:
+    """Process filtered input samples a (m, nch) into state st (in place)."""
+    F = bank.n_freq
+    m_total, nch = a.shape
+    L = bank.L
+    chunk = bank.chunk
+    start = 0
+    while start < m_total:
+        stop = min(m_total, start + chunk)
+        for c in range(nch):
+            x = np.ascontiguousarray(a[start:stop, c])
+            _advance_channel(bank, x, st, c, want, intersample)
+        st.a_prev = a[stop - 1].copy()
+        st.has_prev = True
+        st.n += stop - start
+        start = stop
+        if st.n_cand > _MAX_PENDING:
+            _flush(bank, st, want)
+    _flush(bank, st, want)
+
+
+def _advance_channel(bank: _Bank, x: np.ndarray, st: _State, c: int, want: str, intersample: bool) -> None:
+    F = bank.n_freq
+    m = x.size
+    L = bank.L
+    pieces = []  # (Y, number of valid blocks)
+    rho = st.rho[:, c]
+    nfull = (m // L) * L
+    if nfull:
+        Y, nb, rho = _block_response(bank, x[:nfull], rho)
+        pieces.append((Y, nb))
+    if nfull < m:
+        Y, nb, rho = _block_response(bank, x[nfull:], rho)
+        pieces.append((Y, nb))
+    st.rho[:, c] = rho
+    cmax = np.full(F, -np.inf)
+    cmin = np.full(F, np.inf)
+    for Y, nb in pieces:
+        if nb == Y.shape[2]:
+            flat = Y.reshape(F, -1)
+            np.maximum(cmax, flat.max(axis=1), out=cmax)
+            np.minimum(cmin, flat.min(axis=1), out=cmin)
+        else:
+            part = Y[:, :, :nb]
+            np.maximum(cmax, part.max(axis=(1, 2)), out=cmax)
+            np.minimum(cmin, part.min(axis=(1, 2)), out=cmin)
+    ymax = st.ymax[:, c]
+    ymin = st.ymin[:, c]
+    np.maximum(ymax, cmax, out=ymax)
+    np.minimum(ymin, cmin, out=ymin)
+    if intersample and (st.has_prev or m > 1):
+        _collect(bank, pieces, x, st, c, cmax, cmin, want)
+    Y, nb = pieces[-1]
+    st.y_prev[:, c] = Y[:, -1, nb - 1]
+
+
+def _fetch(pieces: list, f: np.ndarray, n: np.ndarray) -> np.ndarray:
+    """Responses y[f, n] of the current chunk (n = sample index within the chunk)."""
+    out = np.empty(f.size)
+    off = 0
+    for Y, nb in pieces:
+        r = Y.shape[1]
+        cnt = r * nb
+        sel = (n >= off) & (n < off + cnt)
+        k = n[sel] - off
+        out[sel] = Y[f[sel], k % r, k // r]
+        off += cnt
+    return out
+
+
+def _thresholds(ymax: np.ndarray, ymin: np.ndarray, want: str) -> tuple[np.ndarray, np.ndarray]:
+    """Levels that sign * y must reach to change the requested peaks (+1, -1 sides)."""
+    if want == "abs":
+        t = np.maximum(ymax, -ymin)
+        return t, t
+    return ymax, -ymin
+
+
+def _collect(bank: _Bank, pieces, x, st: _State, c: int, cmax, cmin, want: str) -> None:
+    """Queue the sample intervals whose exact inter-sample extreme may change a peak.
+
+    An interval n-1 -> n can hold a value of ``sign*y`` above ``level`` only if
+    ``m + D|m| + W max(|a[n-1]|, |a[n]|) >= level`` with ``m = max(sign*y[n-1], sign*y[n])``
+    (rigorous, see the module notes); hence one of its end samples has
+    ``sign*y >= level - D max|y| - W max|a|``.  Such samples are found on the rows that
+    can change at all, and the intervals on both sides of them are queued with their
+    bound.
+    """
+    has_prev = st.has_prev
+    if has_prev:
+        a_ext = np.concatenate(([st.a_prev[c]], x))
+        yp = st.y_prev[:, c]
+        cmax = np.maximum(cmax, yp)
+        cmin = np.minimum(cmin, yp)
+    else:
+        a_ext = x
+        yp = None
+    amax = float(np.max(np.abs(a_ext)))
+    cabs = np.maximum(np.abs(cmax), np.abs(cmin))
+    tp, tn = _thresholds(st.ymax[:, c], st.ymin[:, c], want)
+    tp = tp - (1e-13 * np.abs(tp) + 1e-300)
+    tn = tn - (1e-13 * np.abs(tn) + 1e-300)
+    slack = bank.D * cabs + bank.W * amax
+    rows = np.nonzero((cmax + slack >= tp) | (-cmin + slack >= tn))[0]
+    if rows.size == 0:
+        return
+    hi = (tp - slack)[rows]
+    lo = -(tn - slack)[rows]
+    fr, er = [], []  # candidate samples: frequency row, index in a_ext
+    base = 1 if has_prev else 0
+    if has_prev:
+        hit = (yp[rows] >= hi) | (yp[rows] <= lo)
+        fr.append(rows[hit])
+        er.append(np.zeros(int(hit.sum()), dtype=np.intp))
+    off = 0
+    for Y, nb in pieces:
+        r, nbp = Y.shape[1], Y.shape[2]
+        Yr = np.take(Y, rows, axis=0).reshape(rows.size, -1)  # (R, r*nbp), block-major
+        hit = Yr >= hi[:, None]
+        hit |= Yr <= lo[:, None]
+        flat = np.flatnonzero(hit)  # flatnonzero: much faster than nonzero on 2-D
+        ri, col = np.divmod(flat, r * nbp)
+        ii, jj = np.divmod(col, nbp)
+        valid = jj < nb
+        fr.append(rows[ri[valid]])
+        er.append(base + off + jj[valid] * r + ii[valid])
+        off += r * nb
+    f = np.concatenate(fr)
+    e = np.concatenate(er)
+    if f.size == 0:
+        return
+    # intervals q-1 -> q (q = right end in a_ext) on both sides of each sample
+    n_ext = a_ext.size
+    q = np.concatenate((e, e + 1))
+    f = np.concatenate((f, f))
+    ok = (q >= 1) & (q < n_ext)
+    key = np.unique(f[ok] * n_ext + q[ok])
+    f = key // n_ext
+    q = key % n_ext
+
+    def y_at(fi, ei):
+        out = _fetch(pieces, fi, ei - base)
+        if has_prev:
+            z0 = ei == 0
+            out[z0] = yp[fi[z0]]
+        return out
+
+    y0 = y_at(f, q - 1)
+    y1 = y_at(f, q)
+    a0 = a_ext[q - 1]
+    a1 = a_ext[q]
+    aw = bank.W[f] * np.maximum(np.abs(a0), np.abs(a1))
+    for sign, lev in ((1.0, tp), (-1.0, tn)):
+        mp = np.maximum(sign * y0, sign * y1)
+        bound = mp + bank.D[f] * np.abs(mp) + aw
+        k = bound >= lev[f]
+        if np.any(k):
+            st.cand.append((f[k], c, sign, y0[k], y1[k], a0[k], a1[k], bound[k]))
+            st.n_cand += int(k.sum())
+
+
+def _flush(bank: _Bank, st: _State, want: str) -> None:
+    """Evaluate the queued intervals exactly and raise / lower the running peaks."""
+    if not st.cand:
+        return
+    nch = st.ymax.shape[1]
+    f = np.concatenate([q[0] for q in st.cand])
+    cc = np.concatenate([np.full(q[0].size, q[1]) for q in st.cand])
+    sg = np.concatenate([np.full(q[0].size, q[2]) for q in st.cand])
+    y0, y1, a0, a1, bound = (np.concatenate([q[i] for q in st.cand]) for i in range(3, 8))
+    st.cand = []
+    st.n_cand = 0
+    tp, tn = _thresholds(st.ymax, st.ymin, want)
+    lev = np.where(sg > 0, tp[f, cc], tn[f, cc])
+    keep = bound >= lev - (1e-13 * np.abs(lev) + 1e-300)
+    if not np.any(keep):
+        return
+    f, cc, sg, y0, y1, a0, a1 = f[keep], cc[keep], sg[keep], y0[keep], y1[keep], a0[keep], a1[keep]
+    vals = _interval_max(bank, f, y0, y1, a0, a1, sg)
+    flat = f * nch + cc
+    pos = sg > 0
+    np.maximum.at(st.ymax.reshape(-1), flat[pos], vals[pos])
+    np.minimum.at(st.ymin.reshape(-1), flat[~pos], -vals[~pos])
+
+
+def _peaks(st: _State, peak: str):
+    vmax = st.ymax
+    vmin = st.ymin
+    if st.n == 0:
+        z = np.zeros_like(vmax)
+        pos = neg = ab = z
+    else:
+        pos = np.abs(vmax)
+        neg = np.abs(vmin)
+        ab = np.maximum(pos, neg)
+    if peak == "abs":
+        return ab
+    if peak == "pos":
+        return pos
+    if peak == "neg":
+        return neg
+    return SRSPeaks(ab, pos, neg)
+
+
+def _prefilter(ext: np.ndarray) -> np.ndarray:
+    """5-tap pre-emphasis of ext (n+4, nch) -> (n, nch) at ext[2:-2]."""
+    return _G0 * ext[2:-2] + _G1 * (ext[1:-3] + ext[3:-1]) + _G2 * (ext[:-4] + ext[4:])
+
+
+# -------------------------------------------------------------------------- public
+class SRSStream:
+    """Streaming shock response spectrum: feed blocks, read the running peaks.
+
+    The envelope after any sequence of :meth:`update` calls equals :func:`srs` of the
+    concatenated blocks (same options) to rounding (<= 1e-12 relative), whatever the
+    block sizes.
+
+    Parameters
+    ----------
+    sr : float
+        Sample rate (Hz), > 0.
+    freq : array_like
+        Natural frequencies (Hz), 1-D, each in (0, sr/2).
+    Q : float, optional
+        Amplification factor, > 0.5; damping ratio ``zeta = 1/(2Q)``.  Default 10.
+    n_channels : int, optional
+        Number of input channels (columns of each block).  Default 1.
+    stype : {"absacce", "pvelo", "reldisp"}, optional
+        Response type, see :func:`srs`.
+    rolloff : {"fir", "none"}, optional
+        Bias correction, see :func:`srs`.  With ``"fir"`` the last two samples of the
+        stream are provisionally completed by reflection (as at the end of a batch
+        record) and re-done exactly when the next block arrives.
+    intersample : bool, optional
+        Exact inter-sample peaks, see :func:`srs`.
+
+    Attributes
+    ----------
+    n_samples : int
+        Samples received so far.
+
+    Notes
+    -----
+    Cost per call: a few tens of numpy/BLAS calls plus O(m * n_freq) work; the
+    oscillator state is carried in complex modal form, so any block length m >= 1 is
+    exact.  Results are read-only copies; :meth:`reset` restarts from rest.
+    """
+
+    def __init__(
+        self,
+        sr: float,
+        freq: Any,
+        Q: float = 10.0,
+        n_channels: int = 1,
+        *,
+        stype: str = "absacce",
+        rolloff: str = "fir",
+        intersample: bool = True,
+    ) -> None:
+        self._sr = _check_sr(sr)
+        self._freq = _check_freq(freq, self._sr)
+        self._Q = _check_q(Q)
+        if isinstance(n_channels, (bool, np.bool_)) or not isinstance(n_channels, (int, np.integer)) or n_channels < 1:
+            raise ValueError(f"n_channels: must be an integer >= 1, got {n_channels!r}")
+        self._nch = int(n_channels)
+        self._stype = _check_choice(stype, "stype", _STYPES)
+        self._rolloff = _check_choice(rolloff, "rolloff", _ROLLOFFS)
+        if not isinstance(intersample, (bool, np.bool_)):
+            raise ValueError(f"intersample: must be True or False, got {intersample!r}")
+        self._intersample = bool(intersample)
+        self._bank = _Bank(self._sr, self._freq, self._Q, self._stype)
+        self._mode = "all"  # track both signed peaks; srs(peak="abs") uses "abs" (fewer candidates)
+        self.reset()
+
+    # ------------------------------------------------------------------ properties
+    @property
+    def freq(self) -> np.ndarray:
+        """Natural frequencies (Hz), (n_freq,)."""
+        return self._freq.copy()
+
+    @property
+    def n_samples(self) -> int:
+        """Samples received so far."""
+        return self._n
+
+    @property
+    def envelope(self) -> np.ndarray:
+        """Maximax SRS so far, (n_freq, n_channels), units of ``stype`` (0 before data)."""
+        return _peaks(self._current(), "abs").copy()
+
+    @property
+    def pos(self) -> np.ndarray:
+        """``|max y|`` so far, (n_freq, n_channels)."""
+        return _peaks(self._current(), "pos").copy()
+
+    @property
+    def neg(self) -> np.ndarray:
+        """``|min y|`` so far, (n_freq, n_channels)."""
+        return _peaks(self._current(), "neg").copy()
+
+    # --------------------------------------------------------------------- methods
+    def reset(self) -> None:
+        """Forget all data: oscillators at rest, peaks cleared."""
+        F = self._freq.size
+        self._state = _State(F, self._nch)
+        self._view: _State | None = self._state
+        self._raw = np.zeros((5, self._nch))  # last raw samples, zeros before the record
+        self._pend = np.zeros((0, self._nch))  # model input samples not yet committed (< L)
+        self._n = 0
+
+    def update(self, block: Any) -> None:
+        """Process the next block of base acceleration (m/s^2).
+
+        Parameters
+        ----------
+        block : array_like
+            (m,) (only if ``n_channels == 1``) or (m, n_channels), m >= 1, finite.
+        """
+        arr, _ = _check_signal(block, "block", self._nch)
+        self._push(arr)
+
+    def _push(self, arr: np.ndarray) -> None:
+        """Commit whole blocks of model input; keep the rest pending (see ``_current``)."""
+        m = arr.shape[0]
+        N = self._n
+        if self._rolloff == "none":
+            new = arr
+        else:
+            # filtered samples lo .. hi-1 are final (their 2-sample look-ahead is known)
+            ext = np.concatenate((self._raw[-4:], arr), axis=0)  # raw samples N-4 .. N+m-1
+            lo = max(N - 2, 0)
+            hi = N + m - 2
+            if hi > lo:
+                e0 = lo - (N - 4)
+                new = _prefilter(ext[e0 - 2 : e0 + (hi - lo) + 2])
+            else:
+                new = ext[:0]
+            self._raw = np.concatenate((self._raw, arr), axis=0)[-5:]
+        pend = np.concatenate((self._pend, new), axis=0) if self._pend.shape[0] else new
+        L = self._bank.L
+        k = (pend.shape[0] // L) * L
+        if k:
+            _advance(self._bank, pend[:k], self._state, self._mode, self._intersample)
+        self._pend = pend[k:].copy()
+        self._n = N + m
+        self._view = None  # provisional peaks are computed on demand
+
+    def _current(self) -> _State:
+        """State including the pending samples and, for "fir", the reflected end."""
+        if self._view is not None:
+            return self._view
+        tail = self._pend
+        if self._rolloff == "fir" and self._n > 0:
+            Nn = self._n
+            raw = self._raw  # samples Nn-5 .. Nn-1 (zeros before the record)
+            last = raw[-1]
+            refl = np.stack((2.0 * last - raw[-2], 2.0 * last - raw[-3]))
+            ext = np.concatenate((raw, refl), axis=0)  # samples Nn-5 .. Nn+1
+            t_lo = max(Nn - 2, 0)
+            e0 = t_lo - (Nn - 5)
+            tail = np.concatenate((tail, _prefilter(ext[e0 - 2 : e0 + (Nn - t_lo) + 2])), axis=0)
+        if tail.shape[0] == 0:
+            self._view = self._state
+        else:
+            view = self._state.copy()
+            _advance(self._bank, tail, view, self._mode, self._intersample)
+            self._view = view
+        return self._view
+
+
+def srs(
+    accel: Any,
+    sr: float,
+    freq: Any,
+    Q: float = 10.0,
+    *,
+    peak: str = "abs",
+    stype: str = "absacce",
+    rolloff: str = "fir",
+    intersample: bool = True,
+):
+    """Shock response spectrum of base accelerations.
+
+    Parameters
+    ----------
+    accel : array_like
+        Base acceleration (m/s^2), (n,) or (n, channels), n >= 1, finite, sampled at
+        ``sr``.  The oscillators start at rest and the input is zero before sample 0
+        (ISO 18431-4 zero initial conditions); peaks are taken over
+        ``0 <= t <= (n - 1)/sr``.
+    sr : float
+        Sample rate (Hz), > 0.
+    freq : array_like
+        Natural frequencies (Hz), 1-D (a scalar is taken as one frequency), each in
+        (0, sr/2).
+    Q : float, optional
+        Amplification factor, > 0.5; damping ratio ``zeta = 1/(2Q)``.  Default 10.
+    peak : {"abs", "pos", "neg", "all"}, optional
+        ``"abs"`` maximax ``max|y|`` (default); ``"pos"`` ``|max y|``; ``"neg"``
+        ``|min y|`` (the ``pyyeti`` conventions); ``"all"`` returns an
+        :class:`SRSPeaks` ``(abs, pos, neg)`` computed in one pass.
+    stype : {"absacce", "pvelo", "reldisp"}, optional
+        Response: absolute acceleration (m/s^2, default), pseudo-velocity
+        ``omega * z`` (m/s) or relative displacement ``z`` (m).
+    rolloff : {"fir", "none"}, optional
+        ``"fir"`` (default) compensates the sinc^2 attenuation of the piecewise-linear
+        input model with a 5-tap pre-emphasis (see the module notes); ``"none"`` is the
+        plain ramp-invariant (ISO) model.
+    intersample : bool, optional
+        If True (default) the peak is the exact continuous-time peak between samples
+        (for the modelled input); if False, the peak over the samples only (as
+        ``pyyeti.srs.srs`` / ``endaq``).
+
+    Returns
+    -------
+    numpy.ndarray or SRSPeaks
+        (n_freq,) for 1-D ``accel``, else (n_freq, channels), in the units of
+        ``stype``.
+
+    Raises
+    ------
+    ValueError
+        If ``accel`` has a bad shape or NaN/Inf, ``sr <= 0``, a frequency is not in
+        (0, sr/2), ``Q <= 0.5``, or an option is unknown.
+
+    Notes
+    -----
+    The result at each frequency depends only on that frequency (no whole-record
+    resampling).  Residual errors at few points per cycle are tabulated in the module
+    docstring (``gmss_ros.dynamics.srs``).  ``rolloff="none", intersample=False``
+    reproduces ``pyyeti.srs.srs(accel, sr, freq, Q, rolloff='none')`` to ~1e-9
+    relative (``pyyeti``'s direct-form filter loses digits at low ``freq/sr``).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> sr = 1000.0
+    >>> t = np.arange(0, 5, 1 / sr)
+    >>> sh = srs(np.sin(2 * np.pi * 15 * t), sr, [10.0, 15.0, 20.0], Q=20)
+    >>> print(f"{sh[1]:.1f}")
+    20.0
+    """
+    sr = _check_sr(sr)
+    freq = _check_freq(freq, sr)
+    Q = _check_q(Q)
+    peak = _check_choice(peak, "peak", _PEAKS)
+    arr, one_d = _check_signal(accel, "accel")
+    stream = SRSStream(sr, freq, Q, arr.shape[1], stype=stype, rolloff=rolloff, intersample=intersample)
+    stream._mode = "abs" if peak == "abs" else "all"
+    stream._push(arr)
+    out = _peaks(stream._current(), peak)
+    if one_d:
+        if isinstance(out, SRSPeaks):
+            return SRSPeaks(*(v[:, 0].copy() for v in out))
+        return out[:, 0].copy()
+    return out

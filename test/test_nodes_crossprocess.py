@@ -1,0 +1,132 @@
+"""player, coupling and bounds as separate processes on a short bag (the deployed configuration).
+
+Checks: the final summary reaches a test subscriber and equals table1() on the bag's
+data; every published sample comes out of the coupling node (count in = count out);
+a subscriber joining after the end still gets the summary (transient_local); a
+missing bag and a corrupt MCAP make the player exit non-zero while coupling and
+bounds keep running; SIGINT stops both cleanly (exit 0, no traceback).
+"""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+
+from gmss_ros.dynamics import table1
+from gmss_ros.io.bag import write_force_bag
+from gmss_ros.io.models import load_model_set
+from gmss_ros.nodes._common import latched_qos
+from gmss_ros.nodes.bounds import summary_rows
+from ros_helpers import REPO, ros_env  # noqa: F401  (fixture)
+
+PARAMS = REPO / "config" / "galileo.yaml"
+N = 1000  # samples (0.2 s at 5 kHz)
+
+
+class Proc:
+    """A node process with its output in files (no pipe can fill up)."""
+
+    def __init__(self, tmp_path, name, args, env):
+        self.name = name
+        self.out = open(tmp_path / f"{name}.log", "w+")  # noqa: SIM115 - closed in stop()
+        cmd = [sys.executable, "-m", f"gmss_ros.nodes.{name.split('_')[0]}", "--ros-args", *args]
+        self.p = subprocess.Popen(cmd, env=env, stdout=self.out, stderr=subprocess.STDOUT, cwd=str(tmp_path))
+
+    def log(self):
+        self.out.flush()
+        self.out.seek(0)
+        return self.out.read()
+
+    def wait(self, timeout):
+        try:
+            return self.p.wait(timeout)
+        except subprocess.TimeoutExpired:
+            return None
+
+    def stop(self, sig=signal.SIGINT, timeout=10.0):
+        if self.p.poll() is None:
+            self.p.send_signal(sig)
+        try:
+            rc = self.p.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.p.kill()
+            rc = self.p.wait()
+        return rc
+
+
+def _final(col):
+    for m in reversed(col.messages):
+        rows = summary_rows(m)
+        if rows and rows[0]["state"] in ("final", "incomplete"):
+            return rows
+    return None
+
+
+@pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
+def test_three_processes_final_summary_late_joiner_and_bad_bags(ros_env, tmp_path):
+    ms = load_model_set(PARAMS)
+    times, force, _ = ms.event
+    sc, lv = ms.spacecraft, ms.launch_vehicle
+    F = force[2000 : 2000 + N] @ lv.phi_force
+    t = times[2000 : 2000 + N] - times[2000]
+    bag = write_force_bag(tmp_path / "short", t, F, modal_channels=list(lv.mode_labels), block_size=100)
+    env = ros_env.subprocess_env()
+
+    acc = ros_env.collector("/sc/acceleration")
+    summary = ros_env.collector("/gmss/summary", DiagnosticArray, latched_qos())
+    coupling = Proc(tmp_path, "coupling", ["--params-file", str(PARAMS)], env)
+    bounds = Proc(tmp_path, "bounds", ["--params-file", str(PARAMS), "-p", "publish_rate:=5.0"], env)
+    procs = [coupling, bounds]
+    try:
+        probe = ros_env.probe
+        ok = ros_env.spin_until(
+            lambda: probe.count_subscribers("/lv/modal_force") >= 2 and probe.count_publishers("/sc/acceleration") >= 1
+            and acc.subscription.get_publisher_count() >= 1 and probe.count_subscribers("/sc/acceleration") >= 2,
+            30,
+        )
+        assert ok, coupling.log() + bounds.log()
+        player = Proc(tmp_path, "player", ["-p", f"bag:={bag}", "-p", "rate:=0.0", "-p", "delay:=1.0",
+                                           "-p", "wait_for_subscribers:=['/lv/modal_force']"], env)
+        procs.append(player)
+        assert ros_env.spin_until(lambda: _final(summary) is not None, 40), player.log() + bounds.log()
+        assert player.wait(15) == 0, player.log()
+
+        rows = _final(summary)
+        assert rows[0]["state"] == "final", rows[0]
+        assert all(r["force_samples"] == r["response_samples"] == str(N) for r in rows)
+        ref = table1(sc, lv, F, float(times[1] - times[0]))
+        assert [r["label"] for r in rows] == [r["label"] for r in ref.rows]
+        for r, want in zip(rows, ref.rows):
+            for k in ("transient_g", "bound_g", "ratio"):
+                assert float(r[k]) == pytest.approx(want[k], rel=1e-9), (r["label"], k)
+        # count in = count out on the coupling node's output, each sample exactly once
+        assert ros_env.spin_until(lambda: sum(m.layout.dim[0].size for m in acc.messages) >= N, 5)
+        ros_env.spin_for(0.2)
+        ts, _, _ = acc.stacked()
+        assert ts.shape == (N,) and (ts == t).all()
+
+        # a subscriber joining after the end still gets the final summary
+        late = ros_env.collector("/gmss/summary", DiagnosticArray, latched_qos(), node=ros_env.node("late_joiner"))
+        assert late.wait_for(1, 10)
+        assert summary_rows(late.last())[0]["state"] == "final"
+
+        # bad bags: the player fails (exit 2, one ERROR line), the other nodes keep running
+        corrupt = tmp_path / "corrupt"
+        corrupt.mkdir()
+        (corrupt / "corrupt.mcap").write_bytes(b"\x89MCAP0\r\n" + os.urandom(300))
+        for name, path in (("player_missing", tmp_path / "nope"), ("player_corrupt", corrupt)):
+            bad = Proc(tmp_path, name, ["-p", f"bag:={path}"], env)
+            procs.append(bad)
+            rc = bad.wait(30)
+            assert rc == 2, (name, rc, bad.log())
+            assert "ERROR" in bad.log() and "Traceback" not in bad.log()
+        assert coupling.p.poll() is None and bounds.p.poll() is None
+    finally:
+        codes = {p.name: p.stop() for p in reversed(procs)}
+    for p in (coupling, bounds):
+        assert codes[p.name] == 0, p.log()
+        assert "Traceback" not in p.log(), p.log()
+        assert "SIGINT received" in p.log()

@@ -605,13 +605,19 @@ def write_report(analysis: Analysis, out_dir: str | os.PathLike, *, title: str |
         "table1": plot_table1(a, out / "table1.png"),
         "accelerations": plot_accelerations(a, out / "accelerations.png"),
     }
-    figs["srs"], f_srs, S = plot_srs(a, out / "srs.png", Q=Q)
+    try:
+        figs["srs"], f_srs, S = plot_srs(a, out / "srs.png", Q=Q)
+    except ModuleNotFoundError as exc:  # gmss_ros.dynamics.srs not in this checkout yet
+        if exc.name != "gmss_ros.dynamics.srs":
+            raise
+        f_srs = S = None
     figs["forces"] = plot_forces(a, out / "forces.png")
     (out / "table1.json").write_text(a.table.to_json(indent=1) + "\n", encoding="utf-8")
     (out / "table1.txt").write_text(a.table.format() + "\n", encoding="utf-8")
     hdr = "frequency_hz," + ",".join(r["label"] for r in a.table.rows)
-    np.savetxt(out / "srs.csv", np.column_stack([f_srs, S / G0]), delimiter=",", header=hdr, comments="",
-               fmt="%.6g")
+    if S is not None:
+        np.savetxt(out / "srs.csv", np.column_stack([f_srs, S / G0]), delimiter=",", header=hdr, comments="",
+                   fmt="%.6g")
 
     rows = a.table.rows
     ratios = [r["ratio"] for r in rows]
@@ -637,6 +643,12 @@ def write_report(analysis: Analysis, out_dir: str | os.PathLike, *, title: str |
     warn_html = "".join(f"<p class='warn'>Warning: {_esc(w)}</p>" for w in a.warnings)
     title = title or f"GMSS loads report: {a.spacecraft.name} on {a.launch_vehicle.name}"
     img = {k: _img(p, out, k, embed) for k, p in figs.items()}
+    if S is not None:
+        srs_html = (f'<p class="note">Maximax absolute-acceleration SRS of the coupled SC accelerations, Q = {Q:g}, '
+                    f"1/6-octave frequencies {f_srs[0]:g}-{f_srs[-1]:g} Hz. "
+                    f'Data: <a href="srs.csv">srs.csv</a>.</p>\n{img["srs"]}')
+    else:
+        srs_html = "<p class='warn'>SRS not available: gmss_ros.dynamics.srs is not part of this installation.</p>"
     page = f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{_esc(title)}</title>
 <meta name="viewport" content="width=device-width, initial-scale=1"><style>{_CSS}</style></head>
@@ -659,9 +671,7 @@ Data: <a href="table1.json">table1.json</a>, <a href="table1.txt">table1.txt</a>
 <p class="note">Coupled transient (blue) with the GMSS bound as &plusmn;bound (red dashed); the dot marks the peak.</p>
 {img['accelerations']}
 <h2>3. Shock response spectra</h2>
-<p class="note">Maximax absolute-acceleration SRS of the coupled SC accelerations, Q = {Q:g}, 1/6-octave
-frequencies {f_srs[0]:g}-{f_srs[-1]:g} Hz. Data: <a href="srs.csv">srs.csv</a>.</p>
-{img['srs']}
+{srs_html}
 <h2>4. Force histories</h2>
 {img['forces']}
 <h2>5. Coupled modes</h2>

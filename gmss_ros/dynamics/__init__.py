@@ -37,6 +37,7 @@ from .monitor import GMSSMonitor
 from .recovery import StreamingIntegrator, TransientResult
 from .rigid import COMPONENTS, mass_properties, rigid_body_modes
 from .spacecraft import Spacecraft
+from .srs import SRSPeaks, SRSStream, srs, srs_coefficients
 from .table1 import Table1, table1
 
 __all__ = [
@@ -75,6 +76,10 @@ __all__ = [
     "response_eq16",
     "response_exact",
     "sdof_peaks",
+    "srs",
+    "srs_coefficients",
+    "SRSPeaks",
+    "SRSStream",
     "table1",
     "COMPONENTS",
     "CoupledSystem",

@@ -105,10 +105,10 @@ _ROLLOFFS = ("fir", "none")
 _G0, _G1, _G2 = 37.0 / 30.0, -23.0 / 180.0, 1.0 / 90.0
 
 _L = 16  # block length of the blocked recurrence (samples)
-_CHUNK_ELEMS = 1 << 19  # bound on n_freq * chunk_length (memory of one chunk of responses)
+_CHUNK_ELEMS = 1 << 18  # bound on n_freq * chunk_length (memory of one chunk of responses)
 _SEG = 16  # blocks per segment of the block-carry scan
 _GRID = 8  # intervals of the inter-sample search grid
-_NEWTON = 4  # Newton iterations of the inter-sample search
+_NEWTON = 3  # Newton iterations of the inter-sample search
 _BOUND_GRID = 64  # points used to bound the inter-sample weights
 _MAX_PENDING = 200_000  # queued inter-sample candidates before an intermediate evaluation
 
@@ -340,12 +340,15 @@ class _Bank:
         jj = np.arange(S)
         self.seg_pos = np.exp(zb[None, :] * jj[:, None])  # M^jj, (S, F)
         self.M_S = np.exp(zb * S)
+        self.tri = np.tril(np.ones((S + 1, S + 1)))  # exclusive prefix sums as one GEMM
+        self.M_pow = np.exp(zb[None, :] * np.arange(S + 1)[:, None])  # M^j, (S+1, F)
         # Scaled carry increments: Gs[jj] (L, 2F) columns (Re, Im) of M^-(jj+1) e[L-k], k < L.
         # Used as (nseg, L) @ (L, 2F) per jj: small BLAS calls (single-threaded).
         g = e[:, L - i]  # (F, L)
         scale = np.exp(-zb[None, :] * (jj + 1)[:, None])  # (S, F)
         gsc = scale[:, :, None] * g[None, :, :]  # (S, F, L)
-        self.Gs = np.ascontiguousarray(np.concatenate([gsc.real, gsc.imag], axis=1).transpose(0, 2, 1))
+        # (S, L, 2F) with (Re, Im) interleaved per frequency: the product views as complex.
+        self.Gs = np.ascontiguousarray(np.stack([gsc.real, gsc.imag], axis=3).transpose(0, 2, 1, 3).reshape(S, L, 2 * F))
         # inter-sample search grid, u = tau/h in [0, 1]
         self.grid_u = np.linspace(0.0, 1.0, _GRID + 1)
         self.grid_exp = np.exp(z[:, None] * self.grid_u[None, :])
@@ -497,6 +500,8 @@ def _block_response(bank: _Bank, x: np.ndarray, rho: np.ndarray) -> tuple[np.nda
         return np.matmul(TO, rhs), 1, rho_out
     S = bank.seg
     nb = m // L
+    if nb < S:
+        return _few_blocks(bank, x, nb, rho)
     nseg = -(-nb // S)
     nbp = nseg * S
     if nbp != nb:
@@ -508,9 +513,13 @@ def _block_response(bank: _Bank, x: np.ndarray, rho: np.ndarray) -> tuple[np.nda
     # cs[jj + 1, k] = M^-(jj+1) * (carry increment of block kS + jj), columns (Re, Im)
     np.matmul(xp.reshape(nseg, S, L).transpose(1, 0, 2), bank.Gs, out=cs[1:])
     cs[0] = 0.0
-    for jj in range(1, S + 1):  # exclusive prefix sums over jj (faster than np.cumsum here)
-        cs[jj] += cs[jj - 1]
-    C = cs[:, :, :F] + 1j * cs[:, :, F:]  # (S+1, nseg, F)
+    if nseg <= 2:  # exclusive prefix sums over jj: one small GEMM ...
+        flat = cs.reshape(S + 1, -1)
+        np.matmul(bank.tri, flat.copy(), out=flat)
+    else:  # ... or slab adds (np.cumsum along axis 0 is slow here)
+        for jj in range(1, S + 1):
+            cs[jj] += cs[jj - 1]
+    C = cs.view(complex)  # (S+1, nseg, F)
     # carries at segment starts: rho_{(k+1)S} = M^S (rho_{kS} + C[S, k])
     starts[0] = rho
     MS = bank.M_S
@@ -527,6 +536,24 @@ def _block_response(bank: _Bank, x: np.ndarray, rho: np.ndarray) -> tuple[np.nda
     np.matmul(bank.TO, rhs, out=Y)
     rho_out = starts[nseg].copy() if nbp == nb else Ct[:, nb // S, nb % S].copy()
     return Y, nb, rho_out
+
+
+def _few_blocks(bank: _Bank, x: np.ndarray, nb: int, rho: np.ndarray) -> tuple[np.ndarray, int, np.ndarray]:
+    """``_block_response`` for 1 <= nb < S whole blocks: one short segment, no padding."""
+    F, L = bank.n_freq, bank.L
+    cs = np.empty((nb + 1, 1, 2 * F))
+    cs[0] = 0.0
+    np.matmul(x.reshape(nb, 1, L), bank.Gs[:nb], out=cs[1:])
+    flat = cs.reshape(nb + 1, -1)
+    np.matmul(bank.tri[: nb + 1, : nb + 1], flat.copy(), out=flat)  # exclusive prefix sums
+    C = cs.view(complex)[:, 0, :]  # (nb+1, F)
+    rho_out = bank.M_pow[nb] * (rho + C[nb])
+    starts = bank.seg_pos[:nb] * (C[:nb] + rho)  # carry at the start of each block, (nb, F)
+    rhs = np.empty((F, L + 2, nb))
+    rhs[:, :L, :] = np.ascontiguousarray(x.reshape(nb, L).T)
+    rhs[:, L, :] = starts.real.T
+    rhs[:, L + 1, :] = starts.imag.T
+    return np.matmul(bank.TO, rhs), nb, rho_out
 
 
 def _advance(bank: _Bank, a: np.ndarray, st: _State, want: str, intersample: bool) -> None:

@@ -110,6 +110,7 @@ _SEG = 16  # blocks per segment of the block-carry scan
 _GRID = 8  # intervals of the inter-sample search grid
 _NEWTON = 3  # Newton iterations of the inter-sample search
 _BOUND_GRID = 64  # points used to bound the inter-sample weights
+_SMALL = 64  # chunks up to this many samples use _collect_small
 _MAX_PENDING = 200_000  # queued inter-sample candidates before an intermediate evaluation
 
 
@@ -557,7 +558,11 @@ def _few_blocks(bank: _Bank, x: np.ndarray, nb: int, rho: np.ndarray) -> tuple[n
 
 
 def _advance(bank: _Bank, a: np.ndarray, st: _State, want: str, intersample: bool) -> None:
-    """Process filtered input samples a (m, nch) into state st (in place)."""
+    """Process filtered input samples a (m, nch) into state st (in place).
+
+    Inter-sample candidates stay queued in ``st`` (evaluated by :func:`_flush` when the
+    peaks are read, or when the queue exceeds ``_MAX_PENDING``).
+    """
     F = bank.n_freq
     m_total, nch = a.shape
     L = bank.L
@@ -574,7 +579,6 @@ def _advance(bank: _Bank, a: np.ndarray, st: _State, want: str, intersample: boo
         start = stop
         if st.n_cand > _MAX_PENDING:
             _flush(bank, st, want)
-    _flush(bank, st, want)
 
 
 def _advance_channel(bank: _Bank, x: np.ndarray, st: _State, c: int, want: str, intersample: bool) -> None:
@@ -607,7 +611,10 @@ def _advance_channel(bank: _Bank, x: np.ndarray, st: _State, c: int, want: str, 
     np.maximum(ymax, cmax, out=ymax)
     np.minimum(ymin, cmin, out=ymin)
     if intersample and (st.has_prev or m > 1):
-        _collect(bank, pieces, x, st, c, cmax, cmin, want)
+        if m <= _SMALL:
+            _collect_small(bank, pieces, x, st, c, want)
+        else:
+            _collect(bank, pieces, x, st, c, cmax, cmin, want)
     Y, nb = pieces[-1]
     st.y_prev[:, c] = Y[:, -1, nb - 1]
 
@@ -717,28 +724,57 @@ def _collect(bank: _Bank, pieces, x, st: _State, c: int, cmax, cmin, want: str) 
             st.n_cand += int(k.sum())
 
 
-def _flush(bank: _Bank, st: _State, want: str) -> None:
-    """Evaluate the queued intervals exactly and raise / lower the running peaks."""
-    if not st.cand:
+def _collect_small(bank: _Bank, pieces, x, st: _State, c: int, want: str) -> None:
+    """``_collect`` for short inputs (streaming): the bound of every interval, no selection."""
+    F = bank.n_freq
+    y = np.concatenate([Y[:, :, :nb].transpose(0, 2, 1).reshape(F, -1) for Y, nb in pieces], axis=1)
+    if st.has_prev:
+        y = np.concatenate((st.y_prev[:, c : c + 1], y), axis=1)
+        a_ext = np.concatenate((st.a_prev[c : c + 1], x))
+    else:
+        a_ext = x
+    aa = np.abs(a_ext)
+    aw = bank.W[:, None] * np.maximum(aa[:-1], aa[1:])[None, :]
+    tp, tn = _thresholds(st.ymax[:, c], st.ymin[:, c], want)
+    y0, y1 = y[:, :-1], y[:, 1:]
+    for sign, lev in ((1.0, tp), (-1.0, tn)):
+        mp = np.maximum(y0, y1) if sign > 0 else -np.minimum(y0, y1)
+        bound = mp + bank.D[:, None] * np.abs(mp) + aw
+        f, n = np.nonzero(bound >= (lev - (1e-13 * np.abs(lev) + 1e-300))[:, None])
+        if f.size:
+            st.cand.append((f, c, sign, y0[f, n], y1[f, n], a_ext[n], a_ext[n + 1], bound[f, n]))
+            st.n_cand += f.size
+
+
+def _flush(bank: _Bank, st: _State, want: str, also: _State | None = None) -> None:
+    """Evaluate the queued intervals exactly and raise / lower the running peaks.
+
+    With ``also`` (a provisional copy of ``st`` that went further), the queues of both
+    are evaluated in one call: ``st``'s results go to both states, ``also``'s to
+    ``also`` only.
+    """
+    cands = st.cand + (also.cand if also is not None else [])
+    n_own = sum(q[0].size for q in st.cand)
+    st.cand, st.n_cand = [], 0
+    if also is not None:
+        also.cand, also.n_cand = [], 0
+    if not cands:
         return
     nch = st.ymax.shape[1]
-    f = np.concatenate([q[0] for q in st.cand])
-    cc = np.concatenate([np.full(q[0].size, q[1]) for q in st.cand])
-    sg = np.concatenate([np.full(q[0].size, q[2]) for q in st.cand])
-    y0, y1, a0, a1, bound = (np.concatenate([q[i] for q in st.cand]) for i in range(3, 8))
-    st.cand = []
-    st.n_cand = 0
-    tp, tn = _thresholds(st.ymax, st.ymin, want)
-    lev = np.where(sg > 0, tp[f, cc], tn[f, cc])
-    keep = bound >= lev - (1e-13 * np.abs(lev) + 1e-300)
-    if not np.any(keep):
-        return
-    f, cc, sg, y0, y1, a0, a1 = f[keep], cc[keep], sg[keep], y0[keep], y1[keep], a0[keep], a1[keep]
+    f = np.concatenate([q[0] for q in cands])
+    cc = np.concatenate([np.full(q[0].size, q[1]) for q in cands])
+    sg = np.concatenate([np.full(q[0].size, q[2]) for q in cands])
+    y0, y1, a0, a1 = (np.concatenate([q[i] for q in cands]) for i in range(3, 7))
     vals = _interval_max(bank, f, y0, y1, a0, a1, sg)
     flat = f * nch + cc
     pos = sg > 0
-    np.maximum.at(st.ymax.reshape(-1), flat[pos], vals[pos])
-    np.minimum.at(st.ymin.reshape(-1), flat[~pos], -vals[~pos])
+    targets = [(st, slice(0, n_own))]
+    if also is not None:
+        targets.append((also, slice(0, None)))
+    for t, part in targets:
+        p, fl, v = pos[part], flat[part], vals[part]
+        np.maximum.at(t.ymax.reshape(-1), fl[p], v[p])
+        np.minimum.at(t.ymin.reshape(-1), fl[~p], -v[~p])
 
 
 def _peaks(st: _State, peak: str):
@@ -918,10 +954,13 @@ class SRSStream:
             e0 = t_lo - (Nn - 5)
             tail = np.concatenate((tail, _prefilter(ext[e0 - 2 : e0 + (Nn - t_lo) + 2])), axis=0)
         if tail.shape[0] == 0:
+            _flush(self._bank, self._state, self._mode)
             self._view = self._state
         else:
             view = self._state.copy()
+            view.cand, view.n_cand = [], 0
             _advance(self._bank, tail, view, self._mode, self._intersample)
+            _flush(self._bank, self._state, self._mode, also=view)
             self._view = view
         return self._view
 

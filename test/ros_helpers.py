@@ -95,10 +95,18 @@ class Collector:
     subscription: Any
     arrivals: list[float] = field(default_factory=list)
     messages: list[Any] = field(default_factory=list)
+    _stall: float = 0.0
 
     def _callback(self, msg) -> None:
+        if self._stall > 0.0:
+            stall, self._stall = self._stall, 0.0
+            time.sleep(stall)  # a slow consumer: blocks the executor like a heavy callback would
         self.arrivals.append(time.monotonic())
         self.messages.append(msg)
+
+    def stall_next(self, seconds: float) -> None:
+        """Make the next callback sleep ``seconds`` before recording (simulates a slow subscriber)."""
+        self._stall = float(seconds)
 
     def __len__(self) -> int:
         return len(self.messages)

@@ -1,6 +1,5 @@
 """Force-bag player: in-process (own Context/domain, executor) and as a subprocess."""
 import json
-import os
 import re
 import signal
 import subprocess
@@ -16,7 +15,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from gmss_ros.io.bag import BagError, write_force_bag
-from gmss_ros.nodes._common import latched_qos
+from gmss_ros.nodes._common import RCLError, AckWindow, latched_qos, publish_with_backpressure
 from gmss_ros.nodes.player import Player, main
 from ros_helpers import REPO, ros_env  # noqa: F401  (fixture)
 
@@ -235,6 +234,66 @@ def test_params_file_matches_declared_parameters(ros_env, tmp_path):
     assert player.describe_parameter("bag").read_only
 
 
+def test_inprocess_slow_subscriber_loses_nothing(ros_env, tmp_path):
+    bag, t, q, _ = _bag(tmp_path, n=6000, block=2, physical=False)  # 3000 tiny blocks
+    cm = ros_env.collector(MODAL)
+    cm.stall_next(0.5)  # the executor (and so the subscriber) is blocked while the player runs at rate 0
+    player = _player(ros_env, bag, rate=0.0, wait_for_subscribers=[MODAL])
+    assert ros_env.spin_until(lambda: player.finished.is_set() and len(cm) == 3000, 15), len(cm)
+    np.testing.assert_array_equal(cm.stacked()[0], t)
+
+
+class _FakePublisher:
+    def __init__(self, fail=0):
+        self.acked = False
+        self.fail = fail
+        self.published = []
+
+    def wait_for_all_acked(self, timeout):
+        assert timeout.nanoseconds == 0  # only non-blocking probes: never hold the GIL
+        return self.acked
+
+    def publish(self, msg):
+        if self.fail:
+            self.fail -= 1
+            raise RCLError("cannot publish data")
+        self.published.append(msg)
+
+
+def test_ack_window_holds_until_acknowledged():
+    import threading
+
+    pub = _FakePublisher()
+    win = AckWindow([pub, None], max_blocks=3, max_bytes=10**9)
+    for _ in range(3):
+        assert win.admit()
+        win.sent(8)
+    timer = threading.Timer(0.2, lambda: setattr(pub, "acked", True))
+    stalls = []
+    start = time.monotonic()
+    timer.start()
+    assert win.admit(on_stall=stalls.append, stall_after=0.05)
+    assert time.monotonic() - start >= 0.2 and win.blocks == 0 and win.waits == 1
+    assert len(stalls) == 1 and stalls[0] >= 0.05
+    pub.acked = False
+    win.blocks = 3
+    stop = threading.Event()
+    threading.Timer(0.1, stop.set).start()
+    assert not win.admit(stop)  # stop while held
+    win2 = AckWindow([pub], max_blocks=10, max_bytes=16)
+    win2.sent(16)
+    stop.clear()
+    threading.Timer(0.05, stop.set).start()
+    assert not win2.admit(stop)  # the byte limit holds too
+
+
+def test_publish_retries_the_same_message_after_a_full_writer():
+    pub = _FakePublisher(fail=2)
+    attempts = []
+    assert publish_with_backpressure(pub, "m", retry_wait=0.001, on_retry=attempts.append)
+    assert pub.published == ["m"] and attempts == [1, 2]
+
+
 # --------------------------------------------------------------------------- cross-process
 
 
@@ -273,6 +332,26 @@ def test_subprocess_player_delivers_all_samples_and_exits_0(ros_env, tmp_path):
     np.testing.assert_array_equal(times, t)
     np.testing.assert_array_equal(values, q)
     np.testing.assert_array_equal(cf.stacked()[1], f)
+
+
+def test_subprocess_player_waits_for_a_stalled_subscriber(ros_env, tmp_path):
+    # 5600 blocks: the 5000-sample DDS reader cache fills while the subscriber stalls for 1.5 s
+    bag, t, q, _ = _bag(tmp_path, n=560000, fs=1000.0, block=100, physical=False)
+    cm = ros_env.collector(MODAL)
+    cm.stall_next(1.5)
+    proc = _spawn(ros_env, f"bag:={bag}", "rate:=0.0", f"wait_for_subscribers:=[{MODAL}]")
+    try:
+        assert ros_env.spin_until(lambda: len(cm) == 5600, 25), len(cm)
+        assert ros_env.spin_until(lambda: proc.poll() is not None, 15)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        out, err = proc.communicate(timeout=5)
+    assert proc.returncode == 0, err
+    print(next((ln for ln in (out + err).splitlines() if "done:" in ln), ""))
+    times, values, _ = cm.stacked()
+    np.testing.assert_array_equal(times, t)  # nothing lost, nothing repeated
+    np.testing.assert_array_equal(values, q)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

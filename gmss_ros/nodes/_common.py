@@ -6,10 +6,11 @@ Block topics (``/lv/*``, ``/sc/*``) carry every sample exactly once, so both end
 are RELIABLE + VOLATILE + KEEP_ALL (:func:`block_publisher_qos`,
 :func:`block_subscription_qos`):
 
-- the publisher never overwrites an unacknowledged block (KEEP_ALL); when the DDS
-  writer's resource limit is reached because a subscriber does not keep up,
-  ``publish`` fails with a timeout and :func:`publish_with_backpressure` waits and
-  retries the same message, so the producer is throttled instead of dropping;
+- the publisher never overwrites an unacknowledged block (KEEP_ALL) and keeps a
+  bounded number of unacknowledged blocks in flight (:class:`AckWindow`), so a
+  subscriber that does not keep up throttles the producer instead of losing
+  data; should the DDS writer's KEEP_ALL limit still be hit, ``publish`` times
+  out without storing the block and :func:`publish_with_backpressure` retries it;
 - the subscription never overwrites a block its callback has not taken yet
   (a KEEP_LAST(d) subscription would lose blocks whenever its callback falls more
   than ``d`` blocks behind: DDS acknowledges *receipt*, not processing).
@@ -33,7 +34,6 @@ parameter overrides) are logged as one ``ERROR`` line and give exit code 2.
 """
 from __future__ import annotations
 
-import math
 import signal
 import sys
 import threading
@@ -64,15 +64,19 @@ __all__ = [
     "clock_qos",
     "declare_parameter",
     "declare_string_array",
+    "all_acked",
+    "wait_all_acked",
+    "AckWindow",
     "publish_with_backpressure",
     "ShutdownRequest",
     "run_node",
-    "wait_until",
 ]
 
 EXIT_OK = 0
 EXIT_FAILURE = 1
 EXIT_BAD_INPUT = 2
+
+_ZERO = Duration(seconds=0)
 
 #: rclpy's exception type for failed rcl calls (e.g. ``publish`` timing out on a full KEEP_ALL writer).
 RCLError = _rclpy.RCLError
@@ -203,16 +207,124 @@ def declare_string_array(
 # --------------------------------------------------------------------------- publishing
 
 
+def all_acked(publishers: Sequence[Any]) -> bool:
+    """Non-blocking: have all matched reliable subscriptions acknowledged everything published?"""
+    return all(p.wait_for_all_acked(_ZERO) for p in publishers)
+
+
+def wait_all_acked(
+    publishers: Sequence[Any], timeout: float, *, stop: threading.Event | None = None, max_poll: float = 0.02
+) -> bool:
+    """Wait until :func:`all_acked` or ``timeout`` (s) elapses, polling so that the GIL is released.
+
+    ``Publisher.wait_for_all_acked(timeout)`` blocks *holding the GIL*, which
+    starves every other Python thread of the process (e.g. an executor that
+    must take the very samples being waited for); this helper sleeps between
+    non-blocking checks instead.
+    """
+    deadline = time.monotonic() + timeout
+    poll = 0.0005
+    while not all_acked(publishers):
+        now = time.monotonic()
+        if now >= deadline or (stop is not None and stop.is_set()):
+            return False
+        time.sleep(min(poll, deadline - now))
+        poll = min(2 * poll, max_poll)
+    return True
+
+
+class AckWindow:
+    """Bounded in-flight window for RELIABLE + KEEP_ALL publishers.
+
+    Before each publish call :meth:`admit`; after it, :meth:`sent`.  While fewer
+    than ``max_blocks`` messages / ``max_bytes`` bytes were published since all
+    subscriptions were last seen to have acknowledged everything, :meth:`admit`
+    returns at once; beyond that it waits (sleeping, GIL released) until they
+    all acknowledged.  The window is far below the DDS writer's KEEP_ALL
+    resource limit, so ``publish`` never blocks inside Fast DDS (which would
+    hold the GIL for ``max_blocking_time`` and starve in-process subscribers),
+    and a subscriber that stops taking messages throttles the publisher instead
+    of losing data.  Acknowledgements come with DDS heartbeats; with windows of
+    ~1 MB or more they are piggybacked on the data (a few ms); small windows can
+    wait for the periodic heartbeat (~3 s with Fast DDS defaults).
+
+    Parameters
+    ----------
+    publishers : sequence of rclpy Publisher
+        Publishers sharing the window (e.g. ``/lv/modal_force`` and ``/lv/force``).
+    max_blocks : int
+        Messages in flight before waiting.
+    max_bytes : int
+        Payload bytes in flight before waiting.
+    """
+
+    def __init__(self, publishers: Sequence[Any], *, max_blocks: int = 1024, max_bytes: int = 16 << 20) -> None:
+        self.publishers = [p for p in publishers if p is not None]
+        self.max_blocks = int(max_blocks)
+        self.max_bytes = int(max_bytes)
+        self.blocks = 0
+        self.bytes = 0
+        self.waits = 0
+        self.wait_time = 0.0
+
+    def sent(self, nbytes: int = 0) -> None:
+        """Account for one published message of ``nbytes`` payload bytes."""
+        self.blocks += 1
+        self.bytes += int(nbytes)
+
+    def admit(
+        self,
+        stop: threading.Event | None = None,
+        *,
+        on_stall: Callable[[float], None] | None = None,
+        stall_after: float = 5.0,
+    ) -> bool:
+        """Wait until another message may be published.
+
+        Parameters
+        ----------
+        stop : threading.Event, optional
+            Give up (return ``False``) when set.
+        on_stall : callable, optional
+            Called once with the waiting time when acknowledgements have been
+            missing for ``stall_after`` s (e.g. to log a warning).
+        stall_after : float
+            Seconds before ``on_stall`` is called.
+
+        Returns
+        -------
+        bool
+            ``True`` when the message may be published.
+        """
+        if self.blocks < self.max_blocks and self.bytes < self.max_bytes:
+            if self.blocks and self.blocks % 64 == 0 and all_acked(self.publishers):
+                self.blocks = self.bytes = 0  # cheap opportunistic reset
+            return True
+        t0 = time.monotonic()
+        self.waits += 1
+        warned = False
+        while not wait_all_acked(self.publishers, 0.1, stop=stop):
+            if stop is not None and stop.is_set():
+                return False
+            waited = time.monotonic() - t0
+            if on_stall is not None and not warned and waited >= stall_after:
+                on_stall(waited)
+                warned = True
+        self.wait_time += time.monotonic() - t0
+        self.blocks = self.bytes = 0
+        return True
+
+
 def publish_with_backpressure(
     publisher,
     msg,
     *,
     context: Context | None = None,
     stop: threading.Event | None = None,
-    retry_wait: float = 0.05,
+    retry_wait: float = 0.02,
     on_retry: Callable[[int], None] | None = None,
 ) -> bool:
-    """Publish ``msg``; if the KEEP_ALL writer is full, wait for acknowledgements and retry.
+    """Publish ``msg``; if the KEEP_ALL writer is full, sleep and retry the same message.
 
     Parameters
     ----------
@@ -223,7 +335,7 @@ def publish_with_backpressure(
     stop : threading.Event, optional
         Abort (return ``False``) when set while retrying.
     retry_wait : float
-        Seconds to wait for acknowledgements between attempts.
+        Seconds to sleep (GIL released) between attempts.
     on_retry : callable, optional
         Called with the attempt number after each failed attempt (e.g. to log).
 
@@ -237,7 +349,8 @@ def publish_with_backpressure(
     With RELIABLE + KEEP_ALL, Fast DDS blocks ``write`` for the reliability
     ``max_blocking_time`` when the writer history is full (a matched reader has
     not acknowledged older samples) and then fails without storing the sample, so
-    retrying the *same* message cannot duplicate it.
+    retrying the *same* message cannot duplicate it.  Use :class:`AckWindow` to
+    stay clear of that limit in the first place.
     """
     attempt = 0
     while True:
@@ -252,7 +365,11 @@ def publish_with_backpressure(
             attempt += 1
             if on_retry is not None:
                 on_retry(attempt)
-            publisher.wait_for_all_acked(Duration(seconds=retry_wait))
+            if stop is not None:
+                if stop.wait(retry_wait):
+                    return False
+            else:
+                time.sleep(retry_wait)
 
 
 # --------------------------------------------------------------------------- process lifetime
@@ -307,7 +424,7 @@ def run_node(
     name: str,
     args: Sequence[str] | None = None,
     done: Callable[[Node], bool] | None = None,
-    finish: Callable[[Node], int] | None = None,
+    finish: Callable[[Node, threading.Event], int] | None = None,
     spin_period: float = 0.1,
 ) -> int:
     """Run a node as a process: init, spin, clean shutdown; return the exit code.
@@ -325,8 +442,9 @@ def run_node(
         ``done(node) -> bool``; spinning stops when it returns true (e.g. the
         player reached the end of its bag).  Default: spin until a signal.
     finish : callable, optional
-        ``finish(node) -> int`` called after spinning ends normally (not for a
-        signal), returns the exit code (default 0).
+        ``finish(node, shutdown_event) -> int`` called after spinning ends
+        normally (not for a signal), returns the exit code (default 0); it should
+        return early when ``shutdown_event`` gets set (SIGINT/SIGTERM).
     spin_period : float
         ``spin_once`` timeout in s; bounds the latency of reacting to a signal.
 
@@ -355,7 +473,7 @@ def run_node(
                     break
                 executor.spin_once(timeout_sec=spin_period)
             if not shutdown.event.is_set() and finish is not None:
-                code = finish(node)
+                code = finish(node, shutdown.event)
             elif shutdown.event.is_set():
                 sig = signal.Signals(shutdown.signum).name if shutdown.signum else "signal"
                 logger.info(f"{sig} received, shutting down")
@@ -366,17 +484,3 @@ def run_node(
                 node.destroy_node()
             context.try_shutdown()
     return code
-
-
-def wait_until(predicate: Callable[[], bool], timeout: float, *, period: float = 0.01, stop: threading.Event | None = None) -> bool:
-    """Poll ``predicate`` until true, ``timeout`` (s, ``math.inf`` allowed) elapses or ``stop`` is set."""
-    deadline = time.monotonic() + timeout if math.isfinite(timeout) else math.inf
-    while True:
-        if predicate():
-            return True
-        if (stop is not None and stop.is_set()) or time.monotonic() >= deadline:
-            return False
-        if stop is not None:
-            stop.wait(period)
-        else:
-            time.sleep(period)

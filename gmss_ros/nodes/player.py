@@ -45,11 +45,12 @@ accumulate; a late block is published immediately and the schedule catches up.
 Delivery guarantee
 ------------------
 Publishers are RELIABLE + KEEP_ALL, so no block is ever overwritten before every
-matched reliable subscription acknowledged it.  When a subscriber cannot keep
-up, the DDS writer's resource limit is reached and ``publish`` times out without
-storing the block; the player then waits for acknowledgements and retries the
-same block (:func:`gmss_ros.nodes._common.publish_with_backpressure`), i.e. it
-slows down instead of dropping.  Subscribers that need every sample must use
+matched reliable subscription acknowledged it, and at most ~1024 blocks / 16 MB
+are in flight (:class:`gmss_ros.nodes._common.AckWindow`): beyond that the
+player waits (GIL released) until every subscription acknowledged everything.
+A subscriber that cannot keep up therefore slows playback down instead of losing
+blocks; if the DDS writer limit is hit anyway, ``publish`` times out without
+storing the block and the same block is retried.  Subscribers that need every sample must use
 RELIABLE + KEEP_ALL too (:func:`gmss_ros.nodes._common.block_subscription_qos`):
 DDS acknowledges receipt into the reader cache, not processing, and a KEEP_LAST
 cache would overwrite blocks its callback has not taken yet.  Subscriptions
@@ -57,6 +58,18 @@ that match after a block was published do not get it (VOLATILE): list the
 topics in ``wait_for_subscribers`` to hold playback until they are matched (for
 the player's own topics this is the DDS-level match of its publisher).  Before
 exiting, the player waits (up to 10 s) until all published data is acknowledged.
+
+Known limit (Fast DDS, Jazzy): a subscription in the *same process* (another
+``Context``) is served by intraprocess delivery, where "acknowledged" means
+"stored in the reader cache" and samples a full reader cache (5000 samples,
+the Fast DDS default resource limit) rejected are never redelivered: an
+in-process subscriber more than ~5000 blocks behind stalls playback (a warning
+is logged after 5 s).  Across processes the reliable protocol redelivers them
+and the guarantee holds (tested with a stalled subscriber).  Run consumers in
+their own process, keep in-process ones ahead of ~5000 blocks, or disable
+intraprocess delivery with a Fast DDS XML profile
+(``<library_settings><intraprocess_delivery>OFF</intraprocess_delivery>``, via
+``FASTRTPS_DEFAULT_PROFILES_FILE``).
 
 Exit codes (``main``)
 ---------------------
@@ -68,17 +81,14 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import threading
 import time
 from collections import deque
 from pathlib import Path
 from typing import Any
 
-import rclpy
 from builtin_interfaces.msg import Time
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, String
@@ -89,6 +99,7 @@ from gmss_ros.io.blocks import encode_block
 from gmss_ros.nodes._common import (
     EXIT_FAILURE,
     EXIT_OK,
+    AckWindow,
     NodeConfigError,
     block_publisher_qos,
     clock_qos,
@@ -97,6 +108,7 @@ from gmss_ros.nodes._common import (
     latched_qos,
     publish_with_backpressure,
     run_node,
+    wait_all_acked,
 )
 
 __all__ = ["EXAMPLE_BAG", "STATUS_TOPIC", "CLOCK_TOPIC", "default_bag_path", "Player", "main"]
@@ -227,6 +239,7 @@ class Player(Node):
         self._pub_status = self.create_publisher(String, STATUS_TOPIC, latched_qos())
         self._pub_info = self.create_publisher(String, EVENT_INFO_TOPIC, latched_qos())
         self._pub_clock = self.create_publisher(Clock, CLOCK_TOPIC, clock_qos()) if publish_clock else None
+        self._window = AckWindow([self._pub_modal, self._pub_force])
         self._own_publishers = {
             p.topic_name: p for p in (self._pub_modal, self._pub_force, self._pub_status, self._pub_info, self._pub_clock) if p
         }
@@ -297,14 +310,13 @@ class Player(Node):
         if self._thread is not None and self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout)
 
-    def wait_all_acked(self, timeout: float = FINAL_ACK_TIMEOUT) -> bool:
-        """Wait until every matched reliable subscription acknowledged all published data."""
-        deadline = time.monotonic() + timeout
-        ok = True
-        for pub in self._own_publishers.values():
-            remaining = max(0.0, deadline - time.monotonic())
-            ok = pub.wait_for_all_acked(Duration(seconds=remaining)) and ok
-        return ok
+    def wait_all_acked(self, timeout: float = FINAL_ACK_TIMEOUT, stop: threading.Event | None = None) -> bool:
+        """Wait until every matched reliable subscription acknowledged all published data.
+
+        Acknowledgements of the last messages may wait for the next DDS
+        heartbeat (up to ~3 s with Fast DDS defaults).
+        """
+        return wait_all_acked(list(self._own_publishers.values()), timeout, stop=stop)
 
     def destroy_node(self) -> None:
         """Stop the playback thread, then destroy the node."""
@@ -497,30 +509,34 @@ class Player(Node):
 
     def _publish_block(self, k: int) -> bool:
         blk = self._blocks[k]
+        if not self._window.admit(self._stop, on_stall=self._log_stall):
+            return False
         if self._pub_clock is not None:
             ns = blk.log_time_ns
             self._pub_clock.publish(Clock(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
         ctx = self.context
+        msg = encode_block(blk.times, blk.modal_force, self._bag.channels)
         ok = publish_with_backpressure(
-            self._pub_modal,
-            encode_block(blk.times, blk.modal_force, self._bag.channels),
-            context=ctx,
-            stop=self._stop,
-            on_retry=self._log_backpressure,
+            self._pub_modal, msg, context=ctx, stop=self._stop, on_retry=self._log_backpressure
         )
+        self._window.sent(8 * len(msg.data))
         if ok and self._pub_force is not None:
+            msg = encode_block(blk.times, blk.physical_force, self._bag.physical_channels)
             ok = publish_with_backpressure(
-                self._pub_force,
-                encode_block(blk.times, blk.physical_force, self._bag.physical_channels),
-                context=ctx,
-                stop=self._stop,
-                on_retry=self._log_backpressure,
+                self._pub_force, msg, context=ctx, stop=self._stop, on_retry=self._log_backpressure
             )
+            self._window.sent(8 * len(msg.data))
         return ok
+
+    def _log_stall(self, waited: float) -> None:
+        self.get_logger().warning(
+            f"subscribers have not acknowledged published blocks for {waited:.1f} s; playback is held "
+            "(a stalled subscriber, or an in-process one more than 5000 blocks behind: see the player docs)"
+        )
 
     def _log_backpressure(self, attempt: int) -> None:
         if attempt == 1:
-            self.get_logger().debug("subscribers are not keeping up: waiting for acknowledgements")
+            self.get_logger().debug("DDS writer full: retrying the same block")
 
     def _run(self) -> None:
         try:
@@ -558,8 +574,10 @@ class Player(Node):
                     self._publish_status("progress")
             if self._state == "done":
                 self._publish_status("done")
+                w = self._window
                 self.get_logger().info(
                     f"done: {self._blocks_published} blocks, {self._samples_published} samples published"
+                    + (f" (held {w.waits}x for acknowledgements, {w.wait_time:.2f} s)" if w.waits else "")
                 )
         except Exception as exc:  # noqa: BLE001 - report and exit non-zero
             if self._stop.is_set() or not self.context.ok():
@@ -572,9 +590,9 @@ class Player(Node):
                 self._cv.notify_all()
 
 
-def _finish(node: Player) -> int:
+def _finish(node: Player, shutdown: threading.Event) -> int:
     """After the end of the bag: let reliable subscribers acknowledge everything, then exit."""
-    if not node.wait_all_acked(FINAL_ACK_TIMEOUT):
+    if not node.wait_all_acked(FINAL_ACK_TIMEOUT, stop=shutdown) and not shutdown.is_set():
         node.get_logger().warning("not every subscriber acknowledged all data before exit")
     return node.exit_code
 

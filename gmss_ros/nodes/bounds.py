@@ -31,8 +31,9 @@ Parameters
     SRS of the SC accelerations (abs. acceleration, maximax); frequencies at or above
     half the sample rate are dropped.
 ``final_timeout`` (double, s, default 10)
-    After the end-of-bag marker, publish the final summary (marked ``incomplete``)
-    if not every announced sample arrived within this time.
+    After the end-of-bag marker, publish the final summary marked ``incomplete`` when
+    samples are still missing and none arrived for this long (superseded by a
+    ``final`` one if they do arrive later).
 ``publish_latency`` (bool, default false)
     Publish ``/gmss/latency`` (see below).
 
@@ -56,7 +57,9 @@ Published topics
     at the end of the bag (then not again until the stream restarts).
 ``/diagnostics`` (``DiagnosticArray``, RELIABLE, depth 10)
     The same statuses at ``publish_rate`` plus ``bounds: inputs`` (counters, stream
-    state); stream events (bad block, gap, loop/restart -> monitor reset) immediately.
+    state, ``force_publishers`` / ``response_publishers`` / ``status_publishers`` =
+    matched publishers of the inputs); stream events (bad block, gap, loop/restart ->
+    monitor reset) immediately.
 ``/gmss/bounds`` (``std_msgs/Float64MultiArray``, latched)
     A one-sample block (layout of :mod:`gmss_ros.io.blocks`): column 0 the stream time
     (s, last modal-force sample fed), then for each output DOF ``<label>`` of
@@ -320,6 +323,7 @@ class BoundsNode(Node):
         self._done_at: float | None = None
         self.final_state: str | None = None  # "final" / "incomplete" once published for this segment
         self._dirty = False
+        self._last_progress = 0.0
         self._latency_src: OrderedDict = OrderedDict()
 
         self._pub_summary = self.create_publisher(DiagnosticArray, SUMMARY_TOPIC, latched_qos())
@@ -329,9 +333,11 @@ class BoundsNode(Node):
         self._pub_latency = (
             self.create_publisher(Float64MultiArray, LATENCY_TOPIC, block_publisher_qos()) if self._publish_latency else None
         )
-        self.create_subscription(Float64MultiArray, MODAL_FORCE_TOPIC, self._on_force, block_subscription_qos())
-        self.create_subscription(Float64MultiArray, ACCELERATION_TOPIC, self._on_response, block_subscription_qos())
-        self.create_subscription(String, STATUS_TOPIC, self._on_status, latched_qos())
+        self._subs = {
+            "force": self.create_subscription(Float64MultiArray, MODAL_FORCE_TOPIC, self._on_force, block_subscription_qos()),
+            "response": self.create_subscription(Float64MultiArray, ACCELERATION_TOPIC, self._on_response, block_subscription_qos()),
+            "status": self.create_subscription(String, STATUS_TOPIC, self._on_status, latched_qos()),
+        }
         self.create_subscription(String, EVENT_INFO_TOPIC, self._on_event_info, latched_qos())
         self.create_timer(1.0 / rate, self._periodic)
         self.get_logger().info(
@@ -510,6 +516,7 @@ class BoundsNode(Node):
         n = v.times.shape[0]
         inp.fed += n
         inp.last_fed = float(v.times[-1])
+        self._last_progress = time.monotonic()
         self._dirty = True
         if self._pub_latency is not None:
             key = float(v.times[0])
@@ -600,6 +607,7 @@ class BoundsNode(Node):
                 state=self.final_state or "running",
                 dt_s=self._dt,
                 last_event=self._last_event,
+                **{f"{k}_publishers": sub.get_publisher_count() for k, sub in self._subs.items()},
             ),
         )
 
@@ -630,12 +638,12 @@ class BoundsNode(Node):
 
     def _check_final(self) -> None:
         """Publish the final summary once every announced sample is in (or the timeout passed)."""
-        if self._announced is None or self.final_state is not None or self.monitor is None:
+        if self._announced is None or self.final_state == "final" or self.monitor is None:
             return
         m = self.monitor
         complete = m.n_force_samples >= self._announced and m.n_response_samples >= self._announced
-        timed_out = time.monotonic() - (self._done_at or 0.0) > self._final_timeout
-        if not (complete or timed_out):
+        idle = time.monotonic() - max(self._done_at or 0.0, self._last_progress)
+        if not complete and (self.final_state == "incomplete" or idle <= self._final_timeout):
             return
         state = "final" if complete else "incomplete"
         tbl = self._table()

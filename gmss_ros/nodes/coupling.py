@@ -44,8 +44,11 @@ KEEP_ALL, backpressure instead of loss):
 - ``/sc/member_load``: member loads ``C_ba u_a`` (Eq. 33), N or N m, channels
   ``sc.member_labels`` (only when the model has member coefficients);
 - ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``): one status named
-  ``coupling: /lv/modal_force`` with counters, immediately on every stream event and
-  every ``diagnostics_period``.
+  ``coupling: /lv/modal_force`` with counters (``blocks_in``, ``samples_in``,
+  ``blocks_out``, ``samples_out``, ``blocks_skipped``, ``gaps``, ``restarts``,
+  ``resets``, ``dt_s``, ``last_time_s``, ``last_event``, ``input_publishers`` = matched
+  ``/lv/modal_force`` publishers), immediately on every stream event and every
+  ``diagnostics_period``.
 
 Stream checks
 -------------
@@ -508,7 +511,7 @@ class CouplingNode(Node):
         qos = block_publisher_qos()
         self._pubs = {topic: self.create_publisher(Float64MultiArray, topic, qos) for topic in self._channels}
         self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
-        self.create_subscription(Float64MultiArray, MODAL_FORCE_TOPIC, self._on_block, block_subscription_qos())
+        self._sub = self.create_subscription(Float64MultiArray, MODAL_FORCE_TOPIC, self._on_block, block_subscription_qos())
         self.create_subscription(String, EVENT_INFO_TOPIC, self._on_event_info, latched_qos())
         self.create_timer(period, self._periodic)
         self.get_logger().info(
@@ -572,6 +575,7 @@ class CouplingNode(Node):
                 dt_s=c.dt,
                 last_time_s=c.last_time,
                 last_event=self._last_event,
+                input_publishers=self._sub.get_publisher_count(),
             ),
         )
 

@@ -1,0 +1,497 @@
+"""``gmss demo``: the ROS 2 pipeline (player -> coupling -> bounds) on the shipped example.
+
+What it does
+------------
+1. Finds the force bag (``--bag``, default the shipped ``bags/galileo_liftoff``; if it
+   is missing, the Galileo example bag is generated into the run directory with
+   :func:`gmss_ros.examples.galileo.write_example_bag`) and the parameters file
+   (``--params``, default ``config/galileo.yaml``).
+2. Starts ``coupling`` and ``bounds`` as separate processes
+   (``python -m gmss_ros.nodes.<node> --ros-args --params-file <params>``), waits until
+   their endpoints are discovered, then starts ``player`` on the bag.
+3. Records every output topic -- ``/sc/acceleration``, ``/sc/interface_force``,
+   ``/sc/member_load``, ``/gmss/summary``, ``/gmss/bounds``, ``/gmss/envelope``,
+   ``/diagnostics``, ``/player/status``, ``/lv/event_info`` -- as received
+   (serialized CDR, receive time as log time) to a rosbag2 directory with MCAP
+   storage written with ``rosbags`` (``<out>/record``; Foxglove and ``ros2 bag``
+   open it).
+4. When the bounds node publishes the final summary (after the player's end-of-bag
+   marker), prints the Table-1 summary, stops coupling and bounds with SIGINT,
+   closes the recording and writes ``run.json`` (inputs, domain, exit codes, timing),
+   ``summary.json`` (the rows) and ``table1.txt`` into the run directory.
+
+Isolation: the children get ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, a private
+``ROS_DOMAIN_ID`` (``--domain-id``; by default a free id in 60..99 leased with a lock
+file so concurrent demos/tests never share one) and ``ROS_LOG_DIR=<out>/log``.
+
+Exit code 0 when the final summary is complete and every node exited cleanly; 1
+otherwise (a message says what went wrong; node logs are in ``<out>/logs``); 130
+after Ctrl-C (children stopped, recording closed).
+"""
+from __future__ import annotations
+
+import argparse
+import fcntl
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+__all__ = ["RECORDED_TOPICS", "add_demo_arguments", "run_demo"]
+
+_REPO = Path(__file__).resolve().parents[1]
+_EXAMPLE_BAG = "galileo_liftoff"
+_DEFAULT_PARAMS = "galileo.yaml"
+_DOMAIN_RANGE = (60, 99)
+_LOCK_DIR = Path(tempfile.gettempdir()) / "gmss_ros_domains"
+
+#: topic -> (message type, QoS kind) of everything the demo records.
+RECORDED_TOPICS: dict[str, tuple[str, str]] = {
+    "/sc/acceleration": ("std_msgs/msg/Float64MultiArray", "block"),
+    "/sc/interface_force": ("std_msgs/msg/Float64MultiArray", "block"),
+    "/sc/member_load": ("std_msgs/msg/Float64MultiArray", "block"),
+    "/gmss/summary": ("diagnostic_msgs/msg/DiagnosticArray", "latched"),
+    "/gmss/bounds": ("std_msgs/msg/Float64MultiArray", "latched"),
+    "/gmss/envelope": ("std_msgs/msg/Float64MultiArray", "latched"),
+    "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", "reliable"),
+    "/player/status": ("std_msgs/msg/String", "latched"),
+    "/lv/event_info": ("std_msgs/msg/String", "latched"),
+}
+
+
+class DemoError(RuntimeError):
+    """A demo failure reported as one line (exit code 1)."""
+
+
+# --------------------------------------------------------------------------- arguments
+
+
+def add_demo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the ``gmss demo`` options to ``parser`` and return it.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+    """
+    parser.add_argument("--bag", type=Path, default=None,
+                        help="force bag to play (default: the shipped bags/galileo_liftoff; generated if missing)")
+    parser.add_argument("--params", type=Path, default=None,
+                        help="ROS 2 parameters file naming the models (default: config/galileo.yaml)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="run directory (default: runs/<UTC timestamp> in the current directory)")
+    parser.add_argument("--domain-id", type=int, default=None,
+                        help=f"ROS_DOMAIN_ID of the pipeline (default: a free id in {_DOMAIN_RANGE[0]}..{_DOMAIN_RANGE[1]})")
+    parser.add_argument("--rate", type=float, default=0.0,
+                        help="playback speed (1 = real time, 0 = as fast as the nodes go)")
+    parser.add_argument("--publish-rate", type=float, default=2.0, help="bounds node publication rate, Hz")
+    parser.add_argument("--timeout", type=float, default=600.0, help="give up after this many s")
+    return parser
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+class _DomainLease:
+    """Exclusive lease of a ROS domain id (``flock`` on a lock file), or a fixed id."""
+
+    def __init__(self, fixed: int | None) -> None:
+        self._fh = None
+        if fixed is not None:
+            if not 0 <= fixed <= 232:
+                raise DemoError(f"--domain-id {fixed}: must be in 0..232")
+            self.domain_id = fixed
+            return
+        _LOCK_DIR.mkdir(parents=True, exist_ok=True)
+        lo, hi = _DOMAIN_RANGE
+        for did in range(lo, hi + 1):
+            fh = open(_LOCK_DIR / f"{did}.lock", "w")  # noqa: SIM115 - held while leased
+            try:
+                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                fh.close()
+                continue
+            self.domain_id, self._fh = did, fh
+            return
+        raise DemoError(f"no free ROS domain id in {lo}..{hi}: pass --domain-id")
+
+    def release(self) -> None:
+        if self._fh is not None:
+            fcntl.flock(self._fh, fcntl.LOCK_UN)
+            self._fh.close()
+            self._fh = None
+
+
+def _find_params(path: Path | None) -> Path:
+    if path is not None:
+        if not path.is_file():
+            raise DemoError(f"--params {path}: file not found")
+        return path.resolve()
+    cands = [_REPO / "config" / _DEFAULT_PARAMS]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        cands.append(Path(get_package_share_directory("gmss_ros")) / "config" / _DEFAULT_PARAMS)
+    except Exception:  # noqa: BLE001 - not installed with colcon
+        pass
+    cands.append(Path(sys.prefix) / "share" / "gmss_ros" / "config" / _DEFAULT_PARAMS)
+    for c in cands:
+        if c.is_file():
+            return c.resolve()
+    raise DemoError(f"parameters file {_DEFAULT_PARAMS} not found (looked in {', '.join(map(str, cands))}); pass --params")
+
+
+def _find_bag(path: Path | None, out: Path) -> tuple[Path, bool]:
+    """(bag, generated?)."""
+    if path is not None:
+        if not path.exists():
+            raise DemoError(f"--bag {path}: not found")
+        return path.resolve(), False
+    from gmss_ros.nodes.player import default_bag_path
+
+    shipped = Path(default_bag_path())
+    if shipped.exists():
+        return shipped.resolve(), False
+    from gmss_ros.examples.galileo import write_example_bag
+
+    target = out / _EXAMPLE_BAG
+    print(f"[demo] {shipped} is missing: generating the Galileo example bag in {target}", flush=True)
+    return Path(write_example_bag(target)).resolve(), True
+
+
+def _qos(kind: str):
+    """rosbags ``Qos`` of the offered profile recorded for a topic kind."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    inf = QosTime(sec=9223372036, nsec=854775807)
+    durability = QosDurability.TRANSIENT_LOCAL if kind == "latched" else QosDurability.VOLATILE
+    history, depth = {"block": (QosHistory.KEEP_ALL, 0), "latched": (QosHistory.KEEP_LAST, 1)}.get(
+        kind, (QosHistory.KEEP_LAST, 100)
+    )
+    return Qos(history=history, depth=depth, reliability=QosReliability.RELIABLE, durability=durability,
+               deadline=inf, lifespan=inf, liveliness=QosLiveliness.AUTOMATIC, liveliness_lease_duration=inf,
+               avoid_ros_namespace_conventions=False)
+
+
+class _Child:
+    """A node process with its output in ``<out>/logs/<name>.log``."""
+
+    def __init__(self, name: str, module: str, ros_args: list[str], env: dict, logs: Path) -> None:
+        self.name = name
+        self.log_path = logs / f"{name}.log"
+        self._fh = open(self.log_path, "w")  # noqa: SIM115 - closed in stop()
+        self.cmd = [sys.executable, "-m", f"gmss_ros.nodes.{module}", "--ros-args", *ros_args]
+        # own session: a Ctrl-C in the terminal reaches only the demo, which then stops each node once
+        self.proc = subprocess.Popen(self.cmd, env=env, stdout=self._fh, stderr=subprocess.STDOUT,
+                                     start_new_session=True)
+        self.returncode: int | None = None
+
+    def poll(self) -> int | None:
+        self.returncode = self.proc.poll()
+        return self.returncode
+
+    def stop(self, timeout: float = 15.0) -> int:
+        import signal
+
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+        try:
+            self.returncode = self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.returncode = self.proc.wait()
+        self._fh.close()
+        return self.returncode
+
+    def tail(self, n: int = 5) -> str:
+        try:
+            lines = self.log_path.read_text(encoding="utf-8", errors="replace").splitlines()
+        except OSError:
+            return ""
+        return "\n".join(f"    {line}" for line in lines[-n:])
+
+
+class _Recorder:
+    """Subscribes to :data:`RECORDED_TOPICS` (serialized) and writes a rosbag2/MCAP directory."""
+
+    def __init__(self, node, path: Path) -> None:
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        from gmss_ros.io.blocks import rosbags_typestore
+        from gmss_ros.nodes._common import block_subscription_qos, latched_qos
+
+        ts = rosbags_typestore()
+        self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.counts: dict[str, int] = {}
+        self.summary = None  # last /gmss/summary (deserialized)
+        self.diagnostics: dict[str, dict[str, str]] = {}  # status name -> key-values of its last report
+        self.subscriptions = {}
+        for topic, (msgtype, kind) in RECORDED_TOPICS.items():
+            conn = self.writer.add_connection(topic, msgtype, typestore=ts, offered_qos_profiles=[_qos(kind)])
+            msg_cls = _msg_class(msgtype)
+            qos = block_subscription_qos() if kind == "block" else latched_qos() if kind == "latched" else 100
+            self.counts[topic] = 0
+            self.subscriptions[topic] = node.create_subscription(
+                msg_cls, topic, self._callback(topic, conn, msg_cls), qos, raw=True
+            )
+
+    def _callback(self, topic: str, conn, msg_cls):
+        from rclpy.serialization import deserialize_message
+
+        def on_message(raw: bytes, info: dict) -> None:
+            stamp = int(info.get("received_timestamp") or time.time_ns())
+            self.writer.write(conn, stamp, bytes(raw))
+            self.counts[topic] += 1
+            if topic == "/gmss/summary":
+                self.summary = deserialize_message(raw, msg_cls)
+            elif topic == "/diagnostics":
+                for st in deserialize_message(raw, msg_cls).status:
+                    self.diagnostics[st.name] = {kv.key: kv.value for kv in st.values}
+
+        return on_message
+
+    def close(self) -> None:
+        self.writer.close()
+
+
+def _msg_class(msgtype: str):
+    import importlib
+
+    pkg, _, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+def _rows(summary) -> list[dict[str, Any]]:
+    """Table-1 rows (typed) from a ``/gmss/summary`` message."""
+    from gmss_ros.nodes.bounds import summary_rows
+
+    out = []
+    for r in summary_rows(summary):
+        out.append({
+            "node": int(r["node"]) if r.get("node") else None,
+            "dof": int(r["dof"]) if r.get("dof") else None,
+            "label": r["label"],
+            **{k: float(r[k]) for k in ("transient_g", "bound_g", "ratio", "eq31_g", "eq32_g")},
+            "level": int(r["level"]),
+            "state": r["state"],
+            "force_samples": int(r["force_samples"]),
+            "response_samples": int(r["response_samples"]),
+            "notes": r.get("notes", ""),
+        })
+    return out
+
+
+def _format(rows: list[dict[str, Any]]) -> str:
+    from gmss_ros.dynamics.table1 import Table1
+
+    return Table1(rows=rows, bounds=None, transient_peak=None).format()
+
+
+# --------------------------------------------------------------------------- main
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    """Run the demo (see the module docstring); return the exit code.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        From a parser set up by :func:`add_demo_arguments`.
+    """
+    try:
+        return _run(args)
+    except DemoError as exc:
+        print(f"gmss demo: error: {exc}", file=sys.stderr)
+        return 1
+
+
+def _run(args: argparse.Namespace) -> int:
+    t_start = time.monotonic()
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    out = (args.out or Path("runs") / stamp).resolve()
+    if out.exists() and any(out.iterdir()):
+        raise DemoError(f"--out {out}: exists and is not empty")
+    (out / "logs").mkdir(parents=True, exist_ok=True)
+    (out / "log").mkdir(exist_ok=True)
+    params = _find_params(args.params)
+    bag, generated = _find_bag(args.bag, out)
+    if not (args.rate >= 0.0):
+        raise DemoError(f"--rate {args.rate}: must be >= 0")
+
+    lease = _DomainLease(args.domain_id)
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(lease.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               ROS_LOG_DIR=str(out / "log"), PYTHONUNBUFFERED="1")
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ["ROS_LOG_DIR"] = str(out / "log")
+
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.signals import SignalHandlerOptions
+
+    from gmss_ros.nodes._common import ShutdownRequest
+
+    print(f"[demo] run directory {out}", flush=True)
+    print(f"[demo] bag {bag}{' (generated)' if generated else ''}, params {params}, ROS_DOMAIN_ID={lease.domain_id}",
+          flush=True)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=lease.domain_id, signal_handler_options=SignalHandlerOptions.NO)
+    node = Node("gmss_demo_recorder", context=ctx)
+    executor = SingleThreadedExecutor(context=ctx)
+    executor.add_node(node)
+    recorder = _Recorder(node, out / "record")
+    children: list[_Child] = []
+    result: dict[str, Any] = {"state": "not started"}
+    code = 1
+    error: DemoError | None = None
+    with ShutdownRequest() as shutdown:
+        try:
+            code, result = _pipeline(args, node, executor, recorder, children, env, out, params, bag, shutdown, t_start)
+        except DemoError as exc:
+            error, result = exc, {"state": "failed", "error": str(exc)}
+        finally:
+            for ch in reversed(children):
+                ch.stop()
+            executor.spin_once(timeout_sec=0.05)
+            recorder.close()
+            executor.shutdown(timeout_sec=1.0)
+            node.destroy_node()
+            ctx.try_shutdown()
+            lease.release()
+    exits = {ch.name: ch.returncode for ch in children}
+    if error is not None:
+        print(f"gmss demo: error: {error} (logs in {out / 'logs'})", file=sys.stderr)
+    elif code == 0 and any(rc != 0 for rc in exits.values()):
+        bad = ", ".join(f"{n} exited {rc}" for n, rc in exits.items() if rc != 0)
+        print(f"gmss demo: error: {bad} (logs in {out / 'logs'})", file=sys.stderr)
+        code = 1
+    info = {
+        "bag": str(bag),
+        "bag_generated": generated,
+        "params": str(params),
+        "record": "record",
+        "domain_id": lease.domain_id,
+        "rate": args.rate,
+        "started_utc": stamp,
+        "wall_time_s": round(time.monotonic() - t_start, 3),
+        "exit_codes": exits,
+        "recorded_messages": recorder.counts,
+        **result,
+    }
+    (out / "run.json").write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
+    print(f"[demo] recorded {sum(recorder.counts.values())} messages to {out / 'record'}; run info {out / 'run.json'}",
+          flush=True)
+    return code
+
+
+def resume(node, executor, spin_until) -> None:
+    """Call ``/player/resume`` (std_srvs/Trigger) and wait for the answer."""
+    from std_srvs.srv import Trigger
+
+    client = node.create_client(Trigger, "/player/resume")
+    try:
+        if not spin_until(client.service_is_ready, 30.0):
+            raise DemoError("service /player/resume not available")
+        future = client.call_async(Trigger.Request())
+        if not spin_until(future.done, 30.0) or not future.result().success:
+            raise DemoError("/player/resume failed")
+    finally:
+        node.destroy_client(client)
+
+
+def _pipeline(args, node, executor, recorder, children, env, out, params, bag, shutdown, t_start):
+    """Start the nodes, wait for the final summary; return (exit code, run-info fields)."""
+    logs = out / "logs"
+    deadline = t_start + args.timeout
+
+    def spin_until(pred, timeout: float) -> bool:
+        end = min(deadline, time.monotonic() + timeout)
+        while not pred():
+            if shutdown.event.is_set() or time.monotonic() > end:
+                return False
+            for ch in children:
+                if ch.poll() is not None and ch.name != "player":
+                    raise DemoError(f"{ch.name} exited with code {ch.returncode}:\n{ch.tail()}")
+            executor.spin_once(timeout_sec=0.05)
+        return True
+
+    p = ["--params-file", str(params)]
+    children.append(_Child("coupling", "coupling", p, env, logs))
+    children.append(_Child("bounds", "bounds", [*p, "-p", f"publish_rate:={args.publish_rate}"], env, logs))
+    ready = spin_until(
+        lambda: node.count_subscribers("/lv/modal_force") >= 2
+        and recorder.subscriptions["/sc/acceleration"].get_publisher_count() >= 1
+        and recorder.subscriptions["/gmss/summary"].get_publisher_count() >= 1,
+        60.0,
+    )
+    if shutdown.event.is_set():
+        return 130, {"state": "interrupted"}
+    if not ready:
+        raise DemoError("coupling/bounds did not come up within 60 s:\n" + "\n".join(c.tail() for c in children))
+    print("[demo] coupling and bounds are up; starting the player (paused until every node is matched)", flush=True)
+    children.append(_Child("player", "player", ["-p", f"bag:={bag}", "-p", f"rate:={float(args.rate)}",
+                                                "-p", "start_paused:=true"], env, logs))
+
+    def matched() -> bool:
+        d = recorder.diagnostics
+        c, b = d.get("coupling: /lv/modal_force", {}), d.get("bounds: inputs", {})
+        return (
+            all(recorder.subscriptions[t].get_publisher_count() >= 1 for t in ("/player/status", "/lv/event_info"))
+            and int(c.get("input_publishers") or 0) >= 1
+            and all(int(b.get(f"{k}_publishers") or 0) >= 1 for k in ("force", "response", "status"))
+        )
+
+    if not spin_until(matched, 60.0):
+        if shutdown.event.is_set():
+            return 130, {"state": "interrupted"}
+        raise DemoError("the player was not matched by every node within 60 s:\n" + children[-1].tail())
+    resume(node, executor, spin_until)
+
+    def final() -> bool:
+        s = recorder.summary
+        return s is not None and bool(s.status) and {kv.key: kv.value for kv in s.status[0].values}.get("state") in (
+            "final", "incomplete")
+
+    player = children[-1]
+    last_print = 0.0
+
+    def progress() -> bool:
+        nonlocal last_print
+        if final():
+            return True
+        if player.poll() not in (None, 0):
+            raise DemoError(f"player exited with code {player.returncode}:\n{player.tail()}")
+        if time.monotonic() - last_print > 2.0:
+            last_print = time.monotonic()
+            n = recorder.counts["/sc/acceleration"]
+            print(f"[demo] {n} response blocks so far", flush=True)
+        return False
+
+    if not spin_until(progress, args.timeout):
+        if shutdown.event.is_set():
+            print("[demo] interrupted: stopping the nodes", flush=True)
+            return 130, {"state": "interrupted"}
+        raise DemoError(f"no final summary within --timeout {args.timeout} s (logs in {logs})")
+    rows = _rows(recorder.summary)
+    state = rows[0]["state"] if rows else "empty"
+    player.proc.wait(30)
+    player.poll()
+    spin_until(lambda: False, 0.3)  # let the last diagnostics/status reach the recorder
+    text = _format(rows)
+    print(text, flush=True)
+    (out / "table1.txt").write_text(text + "\n", encoding="utf-8")
+    (out / "summary.json").write_text(json.dumps(rows, indent=2) + "\n", encoding="utf-8")
+    worst = max((r["level"] for r in rows), default=2)
+    print(f"[demo] summary {state}: {rows[0]['force_samples'] if rows else 0} samples, worst level "
+          f"{['OK', 'WARN', 'ERROR', 'STALE'][min(worst, 3)]}", flush=True)
+    code = 0 if state == "final" else 1
+    if code:
+        print(f"gmss demo: error: the summary is {state} (not every sample reached the bounds node)", file=sys.stderr)
+    return code, {"state": state, "worst_level": worst}

@@ -456,3 +456,26 @@ def test_stream_bad_input():
     with pytest.raises(ValueError, match="block"):
         st.update(np.ones((0, 2)))
     assert st.n_samples == 0
+
+
+def test_many_candidates_with_intermediate_evaluation(monkeypatch):
+    """Stationary sine: every cycle's peak is a candidate; a tiny queue limit forces many
+    intermediate evaluations, and the peak must still be the steady-state amplitude
+    (scaled by the documented fir gain sinc^2 G at 8 points per cycle, <= 4.2e-4)."""
+    import importlib
+
+    mod = importlib.import_module("gmss_ros.dynamics.srs")
+    monkeypatch.setattr(mod, "_MAX_PENDING", 5)
+    Q, sr, ppc = 10.0, 800.0, 8.0
+    f = sr / ppc
+    t = np.arange(int(80 * ppc) + 1) / sr
+    x = np.sin(2 * np.pi * f * t + 1.1)
+    amp = Q * np.sqrt(1 + 1 / Q**2)
+    out = srs(x, sr, [f], Q, peak="all")
+    for v in out:
+        assert abs(v[0] / amp - 1) <= 4.2e-4
+    st = SRSStream(sr, [f], Q)
+    for blk in np.array_split(x, 9):
+        st.update(blk)
+        _ = st.envelope
+    assert st.envelope[0, 0] == pytest.approx(out.abs[0], rel=1e-12)

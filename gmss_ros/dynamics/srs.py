@@ -24,68 +24,83 @@ ramp-invariant recursion (the two filters agree to rounding), but the complex
 first-order form avoids the ill-conditioning of the direct-form coefficients at
 low :math:`f_n h`.
 
-Speed: the time axis is cut into blocks of ``L`` samples.  Within a block the
-zero-state response is a lower-triangular Toeplitz matrix times the input block,
-stacked over all frequencies into one BLAS matrix product; the block-to-block state
-is a first-order complex recurrence solved by a log-depth (Hillis-Steele) scan; the
-free response from the block-start state is a rank-2 update added by the same
-BLAS call.  Memory is bounded by processing ``_CHUNK`` samples at a time.
+Speed: the time axis is cut into blocks of ``L = 16`` samples.  Within a block the
+response is a lower-triangular Toeplitz matrix (zero-state part) plus a rank-2 free
+response from the block-start carry; both are one small matrix per frequency, applied
+to all blocks of a chunk by a batched BLAS product (kept small so that OpenBLAS stays
+single-threaded: a multi-threaded GEMM stalls badly on a loaded 2-core machine).  The
+block-to-block carry is a first-order complex recurrence solved by segmented scaled
+prefix sums.  Memory is bounded: ``~2**18 / n_freq`` samples are processed at a time.
+Measured (``bench/bench_srs.py``, 100,000 samples at 10 kHz, 200 frequencies, 2-core
+machine): 56-62 ms for the ISO sampled SRS (2.0-2.1x ``pyyeti.srs.srs(rolloff='none',
+parallel='no')``, same numbers to 7e-10), 82-90 ms for the default exact-peak SRS
+(2.8x ``pyyeti``'s default ``rolloff='lanczos'``, which is ~90x less accurate).
 
 Accuracy at few samples per cycle
 ---------------------------------
 Two effects make a sampled SRS wrong when :math:`sr/f_n` is small:
 
 * peak picking: the peak falls between samples (error up to
-  :math:`1-\\cos(\\pi f_n/sr)`, 4.9 % at 10 points per cycle);
+  :math:`1-\\cos(\\pi f_n/sr)` for a sinusoidal response, 4.9 % at 10 points per cycle);
 * bias: the piecewise-linear model attenuates input content at frequency
   :math:`f` by :math:`\\mathrm{sinc}^2(f/sr)` (3.2 % at 10 points per cycle).
 
-``intersample=True`` (default) removes the first: on every sample interval the
-response is :math:`y(\\tau) = \\mathrm{Re}(A_0 + A_1\\tau + \\alpha e^{p\\tau})` exactly
-(for the piecewise-linear input), and its maximum is found by Newton iteration from a
-9-point grid.  Only intervals that can beat the current peak are evaluated: with
-:math:`y(\\tau) = w_1 y_{n-1} + w_2 y_n + w_3 a_{n-1} + w_4 a_n`, :math:`w_1, w_2 \\ge 0`,
-an interval is skipped when :math:`m + D|m| + W\\max(|a_{n-1}|, |a_n|)` is below the
-peak, with :math:`m = \\max(y_{n-1}, y_n)`, :math:`D = \\sup|w_1 + w_2 - 1|`,
-:math:`W = \\sup(|w_3| + |w_4|)` (a rigorous bound).  The result is the exact
-continuous-time peak of the piecewise-linear-input response.  Unlike ``pyyeti``'s
-whole-record upsampling, this is done per frequency, so a frequency's value does not
-depend on which other frequencies are requested.
+``intersample=True`` (default) removes the first.  On a sample interval the model
+response is exactly :math:`y(\\tau) = \\mathrm{Re}(A_0 + A_1\\tau + \\alpha e^{p\\tau})`,
+so its maximum is found by safeguarded Newton iteration from a 9-point grid (to
+rounding).  Only intervals that can beat the current peak are evaluated: writing
+:math:`y(\\tau) = w_1 y_{n-1} + w_2 y_n + w_3 a_{n-1} + w_4 a_n` with
+:math:`w_1, w_2 \\ge 0`, an interval is skipped when
+:math:`m + D|m| + W\\max(|a_{n-1}|, |a_n|)` is below the peak, where
+:math:`m = \\max(y_{n-1}, y_n)`, :math:`D = \\sup|w_1 + w_2 - 1|` and
+:math:`W = \\sup(|w_3| + |w_4|)` -- a rigorous bound, so the result is the exact
+continuous-time peak of the modelled response (checked against
+``scipy.integrate.solve_ivp`` to 2e-13).  This is done per frequency: unlike
+``pyyeti``'s whole-record upsampling, a frequency's value does not depend on which
+other frequencies are requested.  Note that with broadband input the excursion
+between samples is not limited to :math:`1-\\cos(\\pi f_n/sr)`: the damping term feeds
+the input through, e.g. +3.8e-4 at :math:`sr/f_n = 1800` for white noise.
 
 ``rolloff="fir"`` (default) reduces the second: the samples are passed through the
 symmetric 5-tap pre-emphasis ``[1/90, -23/180, 37/30, -23/180, 1/90]`` whose response
-:math:`G(\\nu)` makes :math:`\\mathrm{sinc}^2(\\nu)G(\\nu) = 1 + O(\\nu^6)`.  The ramp-invariant
-recursion is then applied to the filtered samples.  The filter looks two samples
-ahead: samples before the record are zero (the ISO convention), the last two are
-extended by odd reflection about the last sample, so the last filtered sample equals
-the last input sample.  ``rolloff="none"`` with ``intersample=False`` is the plain ISO
-sampled SRS (``pyyeti.srs.srs(..., rolloff='none')``).
+:math:`G(\\nu)` makes :math:`\\mathrm{sinc}^2(\\nu)G(\\nu) = 1 + O(\\nu^6)`; the ramp-invariant
+model is then applied to the filtered samples (the model input is the
+piecewise-linear interpolant of the filtered samples; the filter is independent of
+the frequencies requested).  It looks two samples ahead: samples before the record are
+zero (the ISO convention), after it they are the odd reflection about the last sample,
+so the last filtered sample equals the last input sample.  On pulses with slope
+discontinuities (a sampled half-sine) the pre-emphasis rings slightly: +3.7e-4 at
+10 points per cycle against the closed form, where ``rolloff="none"`` errs by
+-8e-5.  ``rolloff="none"`` with ``intersample=False`` is the plain ISO sampled SRS of
+``pyyeti.srs.srs(..., rolloff='none')`` and ``endaq``.
 
 Measured residual error (``bench/bench_srs.py``, table "accuracy"): peak absolute
-acceleration for a unit sine at :math:`f_n` (60 cycles, Q = 10, 16 random phases),
-relative to the exact steady-state amplitude :math:`Q\\sqrt{1+1/Q^2}`; worst case over
-the phases.  ``pyyeti`` is ``pyyeti.srs.srs`` with its default ``rolloff='lanczos'``,
-``ppc=12``.
+acceleration for a unit sine at :math:`f_n` (60 cycles, Q = 10), relative to the exact
+steady-state amplitude :math:`Q\\sqrt{1+1/Q^2}`, worst of 16 random phases.
+"pyyeti" is ``pyyeti.srs.srs`` with its defaults (``rolloff='lanczos'``, ``ppc=12``:
+the whole record is upsampled when ``sr/max(freq) < 12``).
 
-=======  ===============  =================  ===============  =========
-sr/f_n   ISO (none, off)  none + intersample  fir + intersample  pyyeti
-=======  ===============  =================  ===============  =========
- 3       -65.3 %          -39.7 %            -10.5 %          -11.4 %
- 4       -47.4 %          -18.9 %            -1.7 %           -2.9 %
- 5       -36.4 %          -12.5 %            -0.62 %          -1.8 %
- 6       -27.5 %          -8.82 %            -0.25 %          -1.2 %
- 8       -14.2 %          -5.06 %            -0.06 %          -0.92 %
-10       -8.03 %          -3.26 %            -0.02 %          -0.84 %
-12       -5.57 %          -2.27 %            -0.008 %         -5.6 %
-20       -2.05 %          -0.82 %            -0.0004 %        -2.0 %
-50       -0.33 %          -0.13 %            <1e-5            -0.33 %
-=======  ===============  =================  ===============  =========
+=======  ===========  ===========  ============  =========  =======
+sr/f_n   ISO          none +       fir +         fir,       pyyeti
+         (sampled)    intersample  intersample   sampled    default
+=======  ===========  ===========  ============  =========  =======
+  3      -39.9 %      -31.6 %      -7.60 %       -18.9 %    -4.8 %
+  4      -37.8 %      -19.0 %      -1.95 %       -24.7 %    -5.4 %
+  5      -15.4 %      -12.5 %      -0.55 %       -3.8 %     -2.0 %
+  6      -20.0 %      -8.8 %       -0.21 %       -12.5 %    -5.6 %
+  8      -12.2 %      -5.0 %       -0.041 %      -7.5 %     -2.4 %
+ 10      -6.5 %       -3.2 %       -0.011 %      -3.3 %     -1.7 %
+ 12      -5.6 %       -2.3 %       -0.0040 %     -3.4 %     -5.6 %
+ 16      -2.5 %       -1.3 %       -0.0008 %     -1.2 %     -2.5 %
+ 20      -1.7 %       -0.82 %      -0.0002 %     -0.88 %    -1.7 %
+ 50      -0.31 %      -0.13 %      -3e-7         -0.18 %    -0.31 %
+=======  ===========  ===========  ============  =========  =======
 
-(The ``pyyeti`` column jumps at sr/f_n = 12 because it upsamples only below ``ppc``.)
-With ``intersample=True`` the value is the continuous-time peak for the modelled
-input to ~1e-12 relative (checked against ``scipy.integrate.solve_ivp``); what is
-left is the interpolation model (the "fir" column), below 0.1 % for
-:math:`sr/f_n \\ge 8`.
+The "none + intersample" column is the sinc^2 bias alone (the peak is exact); the
+default ("fir + intersample") leaves 0.04 % at 8 and 0.011 % at 10 points per cycle.
+On band-limited random input (content < sr/4) the default SRS is within 2.1e-4 of the
+band-limited truth (FFT-upsampled by 8) at every frequency up to sr/10, against
+1.9e-2 for ``pyyeti``'s default and 4.2e-2 for the ISO sampled SRS.
 """
 from __future__ import annotations
 
@@ -835,9 +850,26 @@ class SRSStream:
 
     Notes
     -----
-    Cost per call: a few tens of numpy/BLAS calls plus O(m * n_freq) work; the
-    oscillator state is carried in complex modal form, so any block length m >= 1 is
-    exact.  Results are read-only copies; :meth:`reset` restarts from rest.
+    Whole blocks of 16 model-input samples are committed on :meth:`update`; the last
+    < 16 samples (and, for ``"fir"``, the two reflected look-ahead samples) are
+    processed provisionally, on a copy of the state, when a peak property is read.
+    The exact inter-sample evaluation is also deferred to that read (one vectorised
+    call).  Measured cost with 200 frequencies, one channel (2-core machine):
+    ~0.2-0.5 ms per :meth:`update` of 10-100 samples, ~0.5-0.7 ms per read of
+    :attr:`envelope` after it, ~1.2-1.4 ms per update of 1000 samples (about the
+    batch throughput).  The properties return copies.  Not thread-safe (one stream per
+    thread).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> rng = np.random.default_rng(0)
+    >>> x = rng.standard_normal((3000, 2))
+    >>> stream = SRSStream(1000.0, [5.0, 50.0, 200.0], Q=10.0, n_channels=2)
+    >>> for block in np.array_split(x, 17):
+    ...     stream.update(block)
+    >>> bool(np.allclose(stream.envelope, srs(x, 1000.0, [5.0, 50.0, 200.0]), rtol=1e-12))
+    True
     """
 
     def __init__(

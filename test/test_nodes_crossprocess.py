@@ -14,6 +14,7 @@ import time
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
+from std_srvs.srv import Trigger
 
 from gmss_ros.dynamics import table1
 from gmss_ros.io.bag import write_force_bag
@@ -77,6 +78,7 @@ def test_three_processes_final_summary_late_joiner_and_bad_bags(ros_env, tmp_pat
 
     acc = ros_env.collector("/sc/acceleration")
     summary = ros_env.collector("/gmss/summary", DiagnosticArray, latched_qos())
+    diag = ros_env.collector("/diagnostics", DiagnosticArray, 100)
     coupling = Proc(tmp_path, "coupling", ["--params-file", str(PARAMS)], env)
     bounds = Proc(tmp_path, "bounds", ["--params-file", str(PARAMS), "-p", "publish_rate:=5.0"], env)
     procs = [coupling, bounds]
@@ -88,9 +90,22 @@ def test_three_processes_final_summary_late_joiner_and_bad_bags(ros_env, tmp_pat
             30,
         )
         assert ok, coupling.log() + bounds.log()
-        player = Proc(tmp_path, "player", ["-p", f"bag:={bag}", "-p", "rate:=0.0", "-p", "delay:=1.0",
-                                           "-p", "wait_for_subscribers:=['/lv/modal_force']"], env)
+        # the player starts paused; it is resumed once every node reports its inputs matched (no lost block,
+        # no missed end-of-bag marker however slow discovery is)
+        player = Proc(tmp_path, "player", ["-p", f"bag:={bag}", "-p", "rate:=0.0", "-p", "start_paused:=true"], env)
         procs.append(player)
+
+        def matched():
+            last = {}
+            for m in diag.messages:
+                for st in m.status:
+                    last[st.name] = {kv.key: kv.value for kv in st.values}
+            c, b = last.get("coupling: /lv/modal_force", {}), last.get("bounds: inputs", {})
+            return c.get("input_publishers") == "1" and all(
+                b.get(f"{k}_publishers") == "1" for k in ("force", "response", "status"))
+
+        assert ros_env.spin_until(matched, 30), player.log()
+        assert ros_env.call(Trigger, "/player/resume").success
         assert ros_env.spin_until(lambda: _final(summary) is not None, 40), player.log() + bounds.log()
         assert player.wait(15) == 0, player.log()
 

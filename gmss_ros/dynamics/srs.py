@@ -351,8 +351,6 @@ class _Bank:
         sig_blk = float(np.max(-zb.real))
         S = int(max(1, min(_SEG, 300.0 // max(sig_blk, 1e-300))))
         self.seg = S
-        self.chunk = L * S * max(1, round(_CHUNK_ELEMS / (F * L * S)))  # samples per chunk
-        nseg = self.chunk // (L * S)
         jj = np.arange(S)
         self.seg_pos = np.exp(zb[None, :] * jj[:, None])  # M^jj, (S, F)
         self.M_S = np.exp(zb * S)
@@ -382,21 +380,21 @@ class _Bank:
             self._short[r] = got
         return got
 
-    def work(self, nseg: int):
-        """Reusable buffers (cs, starts, rhs, Y) for nseg segments of whole blocks."""
-        got = self._work.get(nseg)
+    def work(self, nseg: int, nch: int):
+        """Reusable buffers (cs, starts, rhs, Y) for nseg segments of whole blocks, nch channels."""
+        got = self._work.get((nseg, nch))
         if got is None:
             F, L, S = self.n_freq, self.L, self.seg
             nbp = nseg * S
             got = (
-                np.empty((S + 1, nseg, 2 * F)),
-                np.empty((nseg + 1, F), dtype=complex),
-                np.empty((F, L + 2, nbp)),
-                np.empty((F, L, nbp)),
+                np.empty((S + 1, nch * nseg, 2 * F)),
+                np.empty((nseg + 1, nch, F), dtype=complex),
+                np.empty((F, nch, L + 2, nbp)),
+                np.empty((F, nch, L, nbp)),
             )
             if len(self._work) > 4:
                 self._work.clear()
-            self._work[nseg] = got
+            self._work[(nseg, nch)] = got
         return got
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -494,26 +492,26 @@ class _State:
 
 
 def _block_response(bank: _Bank, x: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, int, np.ndarray]:
-    """Responses of one channel to samples x, and the outgoing carry.
+    """Responses to samples x (m, nch), and the outgoing carries (F, nch).
 
     ``x`` holds either whole blocks (``m`` a multiple of ``L``) or one short block
-    (``m < L``).  Returns ``(Y, nb, rho_out)``: ``Y`` of shape (F, r, nbp) with sample
-    ``j*r + i`` at ``Y[:, i, j]`` for blocks ``j < nb`` (r = block length; columns
-    ``j >= nb`` are padding).  ``Y`` is a work buffer of the bank, valid until the next
-    call with the same number of segments.
+    (``m < L``).  Returns ``(Y, nb, rho_out)``: ``Y`` of shape (F, nch, r, nbp) with
+    sample ``j*r + i`` of channel c at ``Y[:, c, i, j]`` for blocks ``j < nb``
+    (r = block length; blocks ``j >= nb`` are padding).  ``Y`` may be a work buffer of
+    the bank, valid until the next call with the same shape.
     """
     F = bank.n_freq
-    m = x.size
+    m, nch = x.shape
     L = bank.L
     if m < L:
         TO, G, mur = bank.short_mats(m)
-        g = G @ x
-        rho_out = mur * rho + (g[:F] + 1j * g[F:])
-        rhs = np.empty((F, m + 2, 1))
-        rhs[:, :m, 0] = x
-        rhs[:, m, 0] = rho.real
-        rhs[:, m + 1, 0] = rho.imag
-        return np.matmul(TO, rhs), 1, rho_out
+        g = G @ x  # (2F, nch)
+        rho_out = mur[:, None] * rho + (g[:F] + 1j * g[F:])
+        rhs = np.empty((F, nch, m + 2, 1))
+        rhs[:, :, :m, 0] = x.T
+        rhs[:, :, m, 0] = rho.real
+        rhs[:, :, m + 1, 0] = rho.imag
+        return np.matmul(TO[:, None], rhs), 1, rho_out
     S = bank.seg
     nb = m // L
     if nb < S:
@@ -521,55 +519,59 @@ def _block_response(bank: _Bank, x: np.ndarray, rho: np.ndarray) -> tuple[np.nda
     nseg = -(-nb // S)
     nbp = nseg * S
     if nbp != nb:
-        xp = np.zeros(nbp * L)
+        xp = np.zeros((nbp * L, nch))
         xp[:m] = x
     else:
         xp = x
-    cs, starts, rhs, Y = bank.work(nseg)
-    # cs[jj + 1, k] = M^-(jj+1) * (carry increment of block kS + jj), columns (Re, Im)
-    np.matmul(xp.reshape(nseg, S, L).transpose(1, 0, 2), bank.Gs, out=cs[1:])
+    cs, starts, rhs, Y = bank.work(nseg, nch)
+    # cs[jj + 1, (c, k)] = M^-(jj+1) * (carry increment of block kS + jj of channel c)
+    xs = xp.reshape(nseg, S, L, nch).transpose(1, 3, 0, 2).reshape(S, nch * nseg, L)
+    np.matmul(xs, bank.Gs, out=cs[1:])
     cs[0] = 0.0
-    if nseg <= 2:  # exclusive prefix sums over jj: one small GEMM ...
+    if nseg * nch <= 2:  # exclusive prefix sums over jj: one small GEMM ...
         flat = cs.reshape(S + 1, -1)
         np.matmul(bank.tri, flat.copy(), out=flat)
     else:  # ... or slab adds (np.cumsum along axis 0 is slow here)
         for jj in range(1, S + 1):
             cs[jj] += cs[jj - 1]
-    C = cs.view(complex)  # (S+1, nseg, F)
+    C = cs.view(complex).reshape(S + 1, nch, nseg, F)
     # carries at segment starts: rho_{(k+1)S} = M^S (rho_{kS} + C[S, k])
-    starts[0] = rho
+    starts[0] = rho.T
     MS = bank.M_S
     for k in range(nseg):
-        np.multiply(MS, starts[k] + C[S, k], out=starts[k + 1])
+        np.multiply(MS, starts[k] + C[S, :, k], out=starts[k + 1])
     # carry at the start of block kS + jj: M^jj (rho_{kS} + C[jj, k])
     Cb = C[:S]
-    Cb += starts[None, :nseg, :]
-    Cb *= bank.seg_pos[:, None, :]
-    Ct = Cb.transpose(2, 1, 0)  # (F, nseg, S) in time order
-    rhs[:, :L, :] = np.ascontiguousarray(xp.reshape(nbp, L).T)
-    rhs[:, L, :].reshape(F, nseg, S)[...] = Ct.real
-    rhs[:, L + 1, :].reshape(F, nseg, S)[...] = Ct.imag
-    np.matmul(bank.TO, rhs, out=Y)
-    rho_out = starts[nseg].copy() if nbp == nb else Ct[:, nb // S, nb % S].copy()
+    Cb += starts[None, :nseg].transpose(0, 2, 1, 3)
+    Cb *= bank.seg_pos[:, None, None, :]
+    Ct = Cb.transpose(3, 1, 2, 0)  # (F, nch, nseg, S) in time order
+    rhs[:, :, :L, :] = np.ascontiguousarray(xp.reshape(nbp, L, nch).transpose(2, 1, 0))
+    rhs[:, :, L, :].reshape(F, nch, nseg, S)[...] = Ct.real
+    rhs[:, :, L + 1, :].reshape(F, nch, nseg, S)[...] = Ct.imag
+    np.matmul(bank.TO[:, None], rhs, out=Y)
+    rho_out = starts[nseg].T.copy() if nbp == nb else Ct[:, :, nb // S, nb % S].copy()
     return Y, nb, rho_out
 
 
 def _few_blocks(bank: _Bank, x: np.ndarray, nb: int, rho: np.ndarray) -> tuple[np.ndarray, int, np.ndarray]:
     """``_block_response`` for 1 <= nb < S whole blocks: one short segment, no padding."""
     F, L = bank.n_freq, bank.L
-    cs = np.empty((nb + 1, 1, 2 * F))
+    nch = x.shape[1]
+    cs = np.empty((nb + 1, nch, 2 * F))
     cs[0] = 0.0
-    np.matmul(x.reshape(nb, 1, L), bank.Gs[:nb], out=cs[1:])
+    xb = x.reshape(nb, L, nch)
+    np.matmul(xb.transpose(0, 2, 1), bank.Gs[:nb], out=cs[1:])
     flat = cs.reshape(nb + 1, -1)
     np.matmul(bank.tri[: nb + 1, : nb + 1], flat.copy(), out=flat)  # exclusive prefix sums
-    C = cs.view(complex)[:, 0, :]  # (nb+1, F)
-    rho_out = bank.M_pow[nb] * (rho + C[nb])
-    starts = bank.seg_pos[:nb] * (C[:nb] + rho)  # carry at the start of each block, (nb, F)
-    rhs = np.empty((F, L + 2, nb))
-    rhs[:, :L, :] = np.ascontiguousarray(x.reshape(nb, L).T)
-    rhs[:, L, :] = starts.real.T
-    rhs[:, L + 1, :] = starts.imag.T
-    return np.matmul(bank.TO, rhs), nb, rho_out
+    C = cs.view(complex)  # (nb+1, nch, F)
+    rho_out = (bank.M_pow[nb] * (rho.T + C[nb])).T
+    starts = bank.seg_pos[:nb, None, :] * (C[:nb] + rho.T[None])  # block-start carries (nb, nch, F)
+    rhs = np.empty((F, nch, L + 2, nb))
+    rhs[:, :, :L, :] = np.ascontiguousarray(xb.transpose(2, 1, 0))
+    st = starts.transpose(2, 1, 0)  # (F, nch, nb)
+    rhs[:, :, L, :] = st.real
+    rhs[:, :, L + 1, :] = st.imag
+    return np.matmul(bank.TO[:, None], rhs), nb, rho_out
 
 
 def _advance(bank: _Bank, a: np.ndarray, st: _State, want: str, intersample: bool) -> None:
@@ -578,16 +580,15 @@ def _advance(bank: _Bank, a: np.ndarray, st: _State, want: str, intersample: boo
     Inter-sample candidates stay queued in ``st`` (evaluated by :func:`_flush` when the
     peaks are read, or when the queue exceeds ``_MAX_PENDING``).
     """
-    F = bank.n_freq
     m_total, nch = a.shape
-    L = bank.L
-    chunk = bank.chunk
+    L, S = bank.L, bank.seg
+    # bounded memory: ~_CHUNK_ELEMS responses per chunk, up to 4x that for several
+    # channels (longer chunks amortise the per-chunk, per-channel candidate search)
+    chunk = L * S * max(1, round(_CHUNK_ELEMS * min(nch, 4) / (bank.n_freq * L * S * nch)))
     start = 0
     while start < m_total:
         stop = min(m_total, start + chunk)
-        for c in range(nch):
-            x = np.ascontiguousarray(a[start:stop, c])
-            _advance_channel(bank, x, st, c, want, intersample)
+        _advance_chunk(bank, np.ascontiguousarray(a[start:stop]), st, want, intersample)
         st.a_prev = a[stop - 1].copy()
         st.has_prev = True
         st.n += stop - start
@@ -596,12 +597,12 @@ def _advance(bank: _Bank, a: np.ndarray, st: _State, want: str, intersample: boo
             _flush(bank, st, want)
 
 
-def _advance_channel(bank: _Bank, x: np.ndarray, st: _State, c: int, want: str, intersample: bool) -> None:
+def _advance_chunk(bank: _Bank, x: np.ndarray, st: _State, want: str, intersample: bool) -> None:
     F = bank.n_freq
-    m = x.size
+    m, nch = x.shape
     L = bank.L
-    pieces = []  # (Y, number of valid blocks)
-    rho = st.rho[:, c]
+    pieces = []  # (Y (F, nch, r, nbp), number of valid blocks)
+    rho = st.rho
     nfull = (m // L) * L
     if nfull:
         Y, nb, rho = _block_response(bank, x[:nfull], rho)
@@ -609,29 +610,26 @@ def _advance_channel(bank: _Bank, x: np.ndarray, st: _State, c: int, want: str, 
     if nfull < m:
         Y, nb, rho = _block_response(bank, x[nfull:], rho)
         pieces.append((Y, nb))
-    st.rho[:, c] = rho
-    cmax = np.full(F, -np.inf)
-    cmin = np.full(F, np.inf)
+    st.rho[...] = rho
+    cmax = np.full((F, nch), -np.inf)
+    cmin = np.full((F, nch), np.inf)
     for Y, nb in pieces:
-        if nb == Y.shape[2]:
-            flat = Y.reshape(F, -1)
-            np.maximum(cmax, flat.max(axis=1), out=cmax)
-            np.minimum(cmin, flat.min(axis=1), out=cmin)
-        else:
-            part = Y[:, :, :nb]
-            np.maximum(cmax, part.max(axis=(1, 2)), out=cmax)
-            np.minimum(cmin, part.min(axis=(1, 2)), out=cmin)
-    ymax = st.ymax[:, c]
-    ymin = st.ymin[:, c]
-    np.maximum(ymax, cmax, out=ymax)
-    np.minimum(ymin, cmin, out=ymin)
+        r = Y.shape[2]
+        flat = Y.reshape(F * nch, -1) if nb == Y.shape[3] else Y[:, :, :, :nb].reshape(F * nch, r * nb)
+        np.maximum(cmax, flat.max(axis=1).reshape(F, nch), out=cmax)
+        np.minimum(cmin, flat.min(axis=1).reshape(F, nch), out=cmin)
+    np.maximum(st.ymax, cmax, out=st.ymax)
+    np.minimum(st.ymin, cmin, out=st.ymin)
     if intersample and (st.has_prev or m > 1):
-        if m <= _SMALL:
-            _collect_small(bank, pieces, x, st, c, want)
-        else:
-            _collect(bank, pieces, x, st, c, cmax, cmin, want)
+        for c in range(nch):
+            pc = [(Y[:, c], nb) for Y, nb in pieces]
+            xc = np.ascontiguousarray(x[:, c])
+            if m <= _SMALL:
+                _collect_small(bank, pc, xc, st, c, want)
+            else:
+                _collect(bank, pc, xc, st, c, cmax[:, c], cmin[:, c], want)
     Y, nb = pieces[-1]
-    st.y_prev[:, c] = Y[:, -1, nb - 1]
+    st.y_prev[...] = Y[:, :, -1, nb - 1]
 
 
 def _fetch(pieces: list, f: np.ndarray, n: np.ndarray) -> np.ndarray:
@@ -779,7 +777,20 @@ def _flush(bank: _Bank, st: _State, want: str, also: _State | None = None) -> No
     f = np.concatenate([q[0] for q in cands])
     cc = np.concatenate([np.full(q[0].size, q[1]) for q in cands])
     sg = np.concatenate([np.full(q[0].size, q[2]) for q in cands])
-    y0, y1, a0, a1 = (np.concatenate([q[i] for q in cands]) for i in range(3, 7))
+    y0, y1, a0, a1, bound = (np.concatenate([q[i] for q in cands]) for i in range(3, 8))
+    # drop intervals that can no longer change a peak (the levels have risen since)
+    ref = also if also is not None else st
+    tp, tn = _thresholds(ref.ymax, ref.ymin, want)
+    lev = np.where(sg > 0, tp[f, cc], tn[f, cc])
+    if also is not None:  # st's own intervals are judged against st's levels
+        tp0, tn0 = _thresholds(st.ymax, st.ymin, want)
+        own = slice(0, n_own)
+        lev[own] = np.where(sg[own] > 0, tp0[f[own], cc[own]], tn0[f[own], cc[own]])
+    keep = np.flatnonzero(bound >= lev - (1e-13 * np.abs(lev) + 1e-300))
+    if keep.size == 0:
+        return
+    n_own = int(np.searchsorted(keep, n_own))
+    f, cc, sg, y0, y1, a0, a1 = f[keep], cc[keep], sg[keep], y0[keep], y1[keep], a0[keep], a1[keep]
     vals = _interval_max(bank, f, y0, y1, a0, a1, sg)
     flat = f * nch + cc
     pos = sg > 0

@@ -1,0 +1,198 @@
+#!/usr/bin/env python3
+"""Benchmark of the ROS 2 pipeline: player -> coupling -> bounds as separate processes.
+
+Two runs on the example bag (``bags/galileo_liftoff``, 4 s at 5 kHz, 201 blocks):
+
+* ``rate 0`` (as fast as the nodes go): wall time from resuming the player to the
+  bounds node's final summary, against the event duration (target >= 20x faster
+  than real time), plus the time the coupling node needed for the whole stream
+  (last ``/sc/acceleration`` block); nothing lost: samples published = samples on
+  ``/sc/acceleration`` = samples in the final summary.
+* ``rate 1`` (real time): delay from a block's publication by the player (DDS source
+  timestamp) to the end of the bounds node's update for that block (both monitor
+  updates), from ``/gmss/latency`` (``publish_latency:=true``): p50 / p99 / max; and
+  the coupling stage alone (publication -> ``/sc/acceleration`` received by the bench).
+
+Usage::
+
+    .venv/bin/python bench/bench_nodes.py [--bag DIR] [--duration S] [--rates 0 1]
+
+Runs in its own ROS domain (leased like ``gmss demo``), localhost discovery only.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("ROS_LOG_DIR", str(ROOT / "log" / "ros"))
+
+import rclpy  # noqa: E402
+from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
+from rclpy.context import Context  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.node import Node  # noqa: E402
+from std_msgs.msg import Float64MultiArray, String  # noqa: E402
+
+from gmss_ros.demo import _Child, _DomainLease, resume  # noqa: E402
+from gmss_ros.io.bag import read_force_bag  # noqa: E402
+from gmss_ros.nodes._common import block_subscription_qos, latched_qos  # noqa: E402
+from gmss_ros.nodes.bounds import summary_rows  # noqa: E402
+
+PARAMS = ROOT / "config" / "galileo.yaml"
+
+
+def run(rate: float, bag: Path, duration: float, logs: Path, timeout: float = 600.0) -> dict:
+    """One pipeline run; returns the measured figures."""
+    lease = _DomainLease(None)
+    env = dict(os.environ, ROS_DOMAIN_ID=str(lease.domain_id), PYTHONUNBUFFERED="1")
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=lease.domain_id)
+    node = Node("bench_nodes", context=ctx)
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    acc_n, acc_last = [0], [None]
+    lat_t, lat = [], []
+    summary, diag = [None], {}
+
+    src, coup_lat = {}, []
+
+    def on_force(msg, info):
+        src[float(np.frombuffer(msg.data, count=1)[0])] = info["source_timestamp"]
+
+    def on_acc(msg):
+        now = time.time_ns()
+        acc_n[0] += msg.layout.dim[0].size
+        acc_last[0] = time.monotonic()
+        ts = src.pop(float(np.frombuffer(msg.data, count=1)[0]), None)
+        if ts:
+            coup_lat.append((now - ts) * 1e-9)
+
+    def on_lat(msg):
+        d = np.frombuffer(msg.data)
+        lat_t.append(d[0])
+        lat.append(d[1])
+
+    def on_diag(msg):
+        for st in msg.status:
+            diag[st.name] = {kv.key: kv.value for kv in st.values}
+
+    node.create_subscription(Float64MultiArray, "/lv/modal_force", on_force, block_subscription_qos())
+    node.create_subscription(Float64MultiArray, "/sc/acceleration", on_acc, block_subscription_qos())
+    node.create_subscription(Float64MultiArray, "/gmss/latency", on_lat, block_subscription_qos())
+    node.create_subscription(DiagnosticArray, "/gmss/summary", lambda m: summary.__setitem__(0, m), latched_qos())
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
+    status = [None]
+    node.create_subscription(String, "/player/status", lambda m: status.__setitem__(0, json.loads(m.data)), latched_qos())
+    children = []
+
+    def spin_until(pred, t):
+        end = time.monotonic() + t
+        while not pred():
+            if time.monotonic() > end:
+                return False
+            ex.spin_once(timeout_sec=0.02)
+        return True
+
+    try:
+        p = ["--params-file", str(PARAMS)]
+        tag = f"rate{rate:g}"
+        children.append(_Child(f"coupling_{tag}", "coupling", p, env, logs))
+        children.append(_Child(f"bounds_{tag}", "bounds", [*p, "-p", "publish_latency:=true", "-p", "final_timeout:=60.0"],
+                               env, logs))
+        children.append(_Child(f"player_{tag}", "player", ["-p", f"bag:={bag}", "-p", f"rate:={rate}", "-p",
+                                                           f"duration:={duration}", "-p", "start_paused:=true"], env, logs))
+
+        def matched():
+            c, b = diag.get("coupling: /lv/modal_force", {}), diag.get("bounds: inputs", {})
+            return c.get("input_publishers") == "1" and all(
+                b.get(f"{k}_publishers") == "1" for k in ("force", "response", "status"))
+
+        if not spin_until(matched, 90):
+            raise RuntimeError("nodes did not match: see " + str(logs))
+        resume(node, ex, spin_until)
+        t0 = time.monotonic()
+
+        def final():
+            m = summary[0]
+            return m is not None and m.status and summary_rows(m)[0]["state"] in ("final", "incomplete")
+
+        if not spin_until(final, timeout):
+            raise RuntimeError(f"no final summary within {timeout} s: see {logs}")
+        wall = time.monotonic() - t0
+        spin_until(lambda: False, 0.3)
+        rows = summary_rows(summary[0])
+        return {
+            "rate": rate,
+            "wall_s": wall,
+            "coupling_s": (acc_last[0] - t0) if acc_last[0] else float("nan"),
+            "published": (status[0] or {}).get("samples_published"),
+            "acc_out": acc_n[0],
+            "force_in": int(rows[0]["force_samples"]),
+            "resp_in": int(rows[0]["response_samples"]),
+            "state": rows[0]["state"],
+            "latency": np.asarray(lat),
+            "coupling_latency": np.asarray(coup_lat),
+        }
+    finally:
+        for ch in reversed(children):
+            ch.stop()
+        ex.shutdown(timeout_sec=1.0)
+        node.destroy_node()
+        ctx.try_shutdown()
+        lease.release()
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--bag", type=Path, default=ROOT / "bags" / "galileo_liftoff")
+    ap.add_argument("--duration", type=float, default=0.0, help="play only this many s of the bag (0 = all)")
+    ap.add_argument("--rates", type=float, nargs="+", default=[0.0, 1.0])
+    args = ap.parse_args(argv)
+    fb = read_force_bag(args.bag)
+    i0, i1 = fb.select(0.0, args.duration)
+    n = i1 - i0
+    event_s = n / fb.sample_rate
+    logs = ROOT / "log" / "bench_nodes"
+    logs.mkdir(parents=True, exist_ok=True)
+    print(f"bag {args.bag}: {n} samples, {event_s:.3f} s of event at {fb.sample_rate:g} Hz; logs in {logs}")
+    hdr = (f"{'rate':>5s} {'wall s':>8s} {'x real':>7s} {'coupl. s':>9s} {'published':>9s} {'/sc/acc':>8s} "
+           f"{'bnd F':>6s} {'bnd A':>6s} {'state':>10s} {'lat p50':>8s} {'lat p99':>8s} {'lat max':>8s}")
+    results = []
+    for rate in args.rates:
+        results.append(run(rate, args.bag, args.duration, logs))
+    print(hdr)
+    ok = True
+    for r in results:
+        lat = r["latency"] * 1e3
+        p50, p99, mx = (np.percentile(lat, 50), np.percentile(lat, 99), lat.max()) if lat.size else (np.nan,) * 3
+        print(f"{r['rate']:5g} {r['wall_s']:8.2f} {event_s / r['wall_s']:7.2f} {r['coupling_s']:9.2f} "
+              f"{r['published']!s:>9s} {r['acc_out']:8d} {r['force_in']:6d} {r['resp_in']:6d} {r['state']:>10s} "
+              f"{p50:7.1f}ms {p99:7.1f}ms {mx:7.1f}ms")
+        ok &= r["published"] == r["acc_out"] == r["force_in"] == r["resp_in"] == n and r["state"] == "final"
+    print("coupling-stage delay (player publication -> /sc/acceleration received here):")
+    for r in results:
+        c = r["coupling_latency"] * 1e3
+        if c.size:
+            print(f"  rate {r['rate']:g}: p50 {np.percentile(c, 50):.1f} ms, p99 {np.percentile(c, 99):.1f} ms, "
+                  f"max {c.max():.1f} ms over {c.size} blocks")
+    print("nothing lost (count in = count out, final summary complete)" if ok else "LOSS OR INCOMPLETE SUMMARY")
+    for r in results:
+        if r["rate"] == 0.0:
+            x = event_s / r["wall_s"]
+            print(f"rate 0: {x:.2f}x real time end to end (target >= 20x: {'met' if x >= 20 else 'NOT met'}); "
+                  f"coupling alone {event_s / r['coupling_s']:.2f}x")
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -100,6 +100,24 @@ def speed_table(repeat: int) -> None:
             print(f"  {k}: {best[k] / (N / block) * 1e6:.0f} us per update() call")
 
 
+def per_call_table() -> None:
+    """Streaming cost per call: update(block) followed by a read of .envelope."""
+    rng = np.random.default_rng(3)
+    print("\n=== SRSStream per call (update + envelope read), 200 freqs, Q=10, white noise ===")
+    print(f"{'channels':>8s} {'block':>6s} {'us/call':>9s} {'us/sample/channel':>18s}")
+    for nch in (1, 6):
+        x = rng.standard_normal((30_000, nch))
+        for block in (1, 10, 100, 1000):
+            st = SRSStream(SR, FREQ, Q, nch)
+            n = min(x.shape[0], 200 * block)
+            t0 = time.perf_counter()
+            for i in range(0, n, block):
+                st.update(x[i : i + block])
+                _ = st.envelope
+            dt = (time.perf_counter() - t0) / (n // block)
+            print(f"{nch:8d} {block:6d} {dt * 1e6:9.0f} {dt * 1e6 / block / nch:18.2f}")
+
+
 def accuracy_table() -> None:
     import pyyeti.srs as ps
 
@@ -135,6 +153,7 @@ def main() -> None:
     print(f"load average at start: {os.getloadavg()[0]:.2f} (2 cores shared)")
     speed_table(3 if args.quick else args.repeat)
     if not args.quick:
+        per_call_table()
         accuracy_table()
 
 

@@ -31,10 +31,12 @@ to all blocks of a chunk by a batched BLAS product (kept small so that OpenBLAS 
 single-threaded: a multi-threaded GEMM stalls badly on a loaded 2-core machine).  The
 block-to-block carry is a first-order complex recurrence solved by segmented scaled
 prefix sums.  Memory is bounded: ``~2**18 / n_freq`` samples are processed at a time.
-Measured (``bench/bench_srs.py``, 100,000 samples at 10 kHz, 200 frequencies, 2-core
-machine): 56-62 ms for the ISO sampled SRS (2.0-2.1x ``pyyeti.srs.srs(rolloff='none',
-parallel='no')``, same numbers to 7e-10), 82-90 ms for the default exact-peak SRS
-(2.8x ``pyyeti``'s default ``rolloff='lanczos'``, which is ~90x less accurate).
+Measured (``bench/bench_srs.py``, 100,000 samples at 10 kHz, 200 frequencies, one
+channel, shared 2-core machine): 57-62 ms for the ISO sampled SRS, 1.9-2.1x
+``pyyeti.srs.srs(rolloff='none', parallel='no')`` with the same numbers (to 7e-10);
+80-90 ms for the default exact-peak SRS, 2.8-2.9x ``pyyeti``'s default
+``rolloff='lanczos'`` (which is 90x less accurate on band-limited input, see below).
+Several channels share one batched product per chunk (6 channels: ~3x ``pyyeti``).
 
 Accuracy at few samples per cycle
 ---------------------------------
@@ -865,11 +867,11 @@ class SRSStream:
     < 16 samples (and, for ``"fir"``, the two reflected look-ahead samples) are
     processed provisionally, on a copy of the state, when a peak property is read.
     The exact inter-sample evaluation is also deferred to that read (one vectorised
-    call).  Measured cost with 200 frequencies, one channel (2-core machine):
-    ~0.2-0.5 ms per :meth:`update` of 10-100 samples, ~0.5-0.7 ms per read of
-    :attr:`envelope` after it, ~1.2-1.4 ms per update of 1000 samples (about the
-    batch throughput).  The properties return copies.  Not thread-safe (one stream per
-    thread).
+    call).  Measured with 200 frequencies (2-core machine), per :meth:`update` followed
+    by a read of :attr:`envelope`: 0.7-0.9 ms for blocks of 1-100 samples and 2 ms for
+    1000 samples (one channel); 3.1-4.5 ms and 15 ms with 6 channels.  Without reads,
+    1000-sample updates run at about the batch throughput (1.1-1.7 ms each, 1 channel).
+    The properties return copies.  Not thread-safe (one stream per thread).
 
     Examples
     --------

@@ -139,9 +139,48 @@ def test_three_processes_final_summary_late_joiner_and_bad_bags(ros_env, tmp_pat
             assert rc == 2, (name, rc, bad.log())
             assert "ERROR" in bad.log() and "Traceback" not in bad.log()
         assert coupling.p.poll() is None and bounds.p.poll() is None
-    finally:
-        codes = {p.name: p.stop() for p in reversed(procs)}
-    for p in (coupling, bounds):
+    finally:  # coupling gets SIGINT, bounds SIGTERM: both are clean stops
+        codes = {p.name: p.stop(signal.SIGTERM if p is bounds else signal.SIGINT) for p in reversed(procs)}
+    for p, sig in ((coupling, "SIGINT"), (bounds, "SIGTERM")):
         assert codes[p.name] == 0, p.log()
         assert "Traceback" not in p.log(), p.log()
-        assert "SIGINT received" in p.log()
+        assert f"{sig} received" in p.log()
+
+
+@pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
+def test_gmss_demo_records_mcap_run_directory(ros_env, tmp_path):
+    """``gmss demo`` end to end on a short bag: exit 0, Table 1 printed, rosbag2/MCAP recording, run.json."""
+    import json
+
+    from rosbags.rosbag2 import Reader
+
+    from gmss_ros.io.blocks import rosbags_typestore
+
+    ms = load_model_set(PARAMS)
+    times, force, _ = ms.event
+    lv = ms.launch_vehicle
+    F = force[:N] @ lv.phi_force
+    bag = write_force_bag(tmp_path / "short", times[:N], F, modal_channels=list(lv.mode_labels), block_size=100)
+    gmss = os.path.join(os.path.dirname(sys.executable), "gmss")
+    cmd = [gmss] if os.path.exists(gmss) else [sys.executable, "-m", "gmss_ros.cli"]
+    out = tmp_path / "run"
+    r = subprocess.run([*cmd, "demo", "--bag", str(bag), "--out", str(out), "--domain-id", str(ros_env.domain_id)],
+                       env=ros_env.subprocess_env(), capture_output=True, text=True, timeout=120, cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "Comparison of the transient and generalized shock spectra" in r.stdout
+    info = json.loads((out / "run.json").read_text())
+    assert info["state"] == "final" and info["exit_codes"] == {"coupling": 0, "bounds": 0, "player": 0}
+    assert info["bag"] == str(bag) and info["domain_id"] == ros_env.domain_id
+    assert any((out / "log").iterdir())  # ROS_LOG_DIR of the nodes inside the run directory
+    ts = rosbags_typestore()
+    with Reader(out / "record") as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        assert counts["/sc/acceleration"] == counts["/sc/interface_force"] == N // 100
+        assert counts["/gmss/summary"] >= 1 and counts["/diagnostics"] >= 1 and counts["/player/status"] >= 1
+        last = None
+        for conn, _, raw in reader.messages([c for c in reader.connections if c.topic == "/gmss/summary"]):
+            last = ts.deserialize_cdr(raw, conn.msgtype)
+    vals = {kv.key: kv.value for kv in last.status[0].values}
+    ref = table1(ms.spacecraft, lv, F, float(times[1] - times[0])).rows[0]
+    assert vals["state"] == "final" and float(vals["bound_g"]) == pytest.approx(ref["bound_g"], rel=1e-9)
+    assert list((out / "record").glob("*.mcap")) and (out / "record" / "metadata.yaml").is_file()

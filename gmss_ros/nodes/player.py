@@ -311,12 +311,25 @@ class Player(Node):
             self._thread.join(timeout)
 
     def wait_all_acked(self, timeout: float = FINAL_ACK_TIMEOUT, stop: threading.Event | None = None) -> bool:
-        """Wait until every matched reliable subscription acknowledged all published data.
+        """Wait until every subscription acknowledged all published data.
 
-        Acknowledgements of the last messages may wait for the next DDS
-        heartbeat (up to ~3 s with Fast DDS defaults).
+        "Every" means: each of the player's publishers is DDS-matched with at
+        least as many subscriptions as the ROS graph lists for its topic (the
+        writer side of discovery can lag the reader side, and a latched status
+        must not be lost by exiting before the match) and all of them
+        acknowledged everything.  Acknowledgements of the last messages may wait
+        for the next DDS heartbeat (up to ~3 s with Fast DDS defaults).
         """
-        return wait_all_acked(list(self._own_publishers.values()), timeout, stop=stop)
+        pubs = list(self._own_publishers.items())
+        deadline = time.monotonic() + timeout
+        while True:
+            unmatched = [name for name, p in pubs if p.get_subscription_count() < self.count_subscribers(name)]
+            remaining = deadline - time.monotonic()
+            if not unmatched:
+                return wait_all_acked([p for _, p in pubs], max(0.0, remaining), stop=stop)
+            if remaining <= 0.0 or (stop is not None and stop.is_set()):
+                return False
+            time.sleep(0.01)
 
     def destroy_node(self) -> None:
         """Stop the playback thread, then destroy the node."""
@@ -593,7 +606,10 @@ class Player(Node):
 def _finish(node: Player, shutdown: threading.Event) -> int:
     """After the end of the bag: let reliable subscribers acknowledge everything, then exit."""
     if not node.wait_all_acked(FINAL_ACK_TIMEOUT, stop=shutdown) and not shutdown.is_set():
-        node.get_logger().warning("not every subscriber acknowledged all data before exit")
+        node.get_logger().warning(
+            f"exiting although some subscriptions listed in the ROS graph were not matched or did not "
+            f"acknowledge all data within {FINAL_ACK_TIMEOUT:g} s (incompatible QoS?)"
+        )
     return node.exit_code
 
 

@@ -92,7 +92,8 @@ def run(rate: float, bag: Path, duration: float, logs: Path, timeout: float = 60
     node.create_subscription(DiagnosticArray, "/gmss/summary", lambda m: summary.__setitem__(0, m), latched_qos())
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
     status = [None]
-    node.create_subscription(String, "/player/status", lambda m: status.__setitem__(0, json.loads(m.data)), latched_qos())
+    node.create_subscription(String, "/player/status", lambda m: status.__setitem__(0, json.loads(m.data)),
+                             latched_qos())
     children = []
 
     def spin_until(pred, t):
@@ -107,10 +108,11 @@ def run(rate: float, bag: Path, duration: float, logs: Path, timeout: float = 60
         p = ["--params-file", str(PARAMS)]
         tag = f"rate{rate:g}"
         children.append(_Child(f"coupling_{tag}", "coupling", p, env, logs))
-        children.append(_Child(f"bounds_{tag}", "bounds", [*p, "-p", "publish_latency:=true", "-p", "final_timeout:=60.0"],
-                               env, logs))
-        children.append(_Child(f"player_{tag}", "player", ["-p", f"bag:={bag}", "-p", f"rate:={rate}", "-p",
-                                                           f"duration:={duration}", "-p", "start_paused:=true"], env, logs))
+        bounds_args = [*p, "-p", "publish_latency:=true", "-p", "final_timeout:=60.0"]
+        children.append(_Child(f"bounds_{tag}", "bounds", bounds_args, env, logs))
+        player_args = ["-p", f"bag:={bag}", "-p", f"rate:={rate}", "-p", f"duration:={duration}",
+                       "-p", "start_paused:=true"]
+        children.append(_Child(f"player_{tag}", "player", player_args, env, logs))
 
         def matched():
             c, b = diag.get("coupling: /lv/modal_force", {}), diag.get("bounds: inputs", {})

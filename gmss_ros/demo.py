@@ -85,7 +85,8 @@ def add_demo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPars
     parser.add_argument("--out", type=Path, default=None,
                         help="run directory (default: runs/<UTC timestamp> in the current directory)")
     parser.add_argument("--domain-id", type=int, default=None,
-                        help=f"ROS_DOMAIN_ID of the pipeline (default: a free id in {_DOMAIN_RANGE[0]}..{_DOMAIN_RANGE[1]})")
+                        help="ROS_DOMAIN_ID of the pipeline (default: a free id in "
+                             f"{_DOMAIN_RANGE[0]}..{_DOMAIN_RANGE[1]})")
     parser.add_argument("--rate", type=float, default=0.0,
                         help="playback speed (1 = real time, 0 = as fast as the nodes go)")
     parser.add_argument("--publish-rate", type=float, default=2.0, help="bounds node publication rate, Hz")
@@ -142,7 +143,8 @@ def _find_params(path: Path | None) -> Path:
     for c in cands:
         if c.is_file():
             return c.resolve()
-    raise DemoError(f"parameters file {_DEFAULT_PARAMS} not found (looked in {', '.join(map(str, cands))}); pass --params")
+    raise DemoError(f"parameters file {_DEFAULT_PARAMS} not found (looked in {', '.join(map(str, cands))}); "
+                    "pass --params")
 
 
 def _find_bag(path: Path | None, out: Path) -> tuple[Path, bool]:

@@ -161,8 +161,13 @@ def test_bounds_faults_reset_and_final_after_loop(ros_env, galileo):
     assert rows[0]["state"] == "final"
     _assert_rows_equal(rows, table1(sc, lv, F[0:400], g["dt"]).rows)
 
-    msgs = [s.message for m in diag.messages for s in m.status if s.name == "bounds: inputs"]
-    levels = [s.level[0] for m in diag.messages for s in m.status if s.name == "bounds: inputs"]
+    def inputs():
+        sts = [s for m in diag.messages for s in m.status if s.name == "bounds: inputs"]
+        return [s.message for s in sts], [s.level[0] for s in sts]
+
+    # /diagnostics is another topic: its event reports may arrive after the summary
+    assert ros_env.spin_until(lambda: sum("monitor reset" in m for m in inputs()[0]) >= 2, 5), inputs()[0]
+    msgs, levels = inputs()
     assert any("10 channels but the model expects 63" in m for m in msgs), msgs
     assert any("NaN" in m and ACC in m for m in msgs), msgs
     resets = [m for m, lv_ in zip(msgs, levels) if lv_ == 1 and "monitor reset" in m]

@@ -114,7 +114,11 @@ def test_bad_blocks_reported_skipped_and_node_keeps_running(ros_env, galileo):
     def events():
         return [(s.level[0], s.message) for m in diag.messages for s in m.status]
 
-    assert ros_env.spin_until(lambda: sum(lv == 2 for lv, _ in events()) >= 2 and sum(lv == 1 for lv, _ in events()) >= 2, 5)
+    def enough():
+        ev = events()
+        return sum(lv == 2 for lv, _ in ev) >= 2 and sum(lv == 1 for lv, _ in ev) >= 2
+
+    assert ros_env.spin_until(enough, 5)
     ev = events()
     errors = [m for lv, m in ev if lv == 2 and "rejected" in m]
     warns = [m for lv, m in ev if lv == 1 and "reset" in m]

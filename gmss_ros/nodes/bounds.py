@@ -55,7 +55,7 @@ Published topics
     the transient exceeds the bound, ERROR when it exceeds ``design_limit_g``.
     Published at ``publish_rate`` while data arrive, and once with ``state = final``
     at the end of the bag (then not again until the stream restarts).
-``/diagnostics`` (``DiagnosticArray``, RELIABLE, depth 10)
+``/diagnostics`` (``DiagnosticArray``, RELIABLE, KEEP_LAST(100))
     The same statuses at ``publish_rate`` plus ``bounds: inputs`` (counters, stream
     state, ``force_publishers`` / ``response_publishers`` / ``status_publishers`` =
     matched publishers of the inputs); stream events (bad block, gap, loop/restart ->
@@ -92,6 +92,7 @@ is ``final`` only when the segment holds every sample the player announced.
 from __future__ import annotations
 
 import array
+import functools
 import json
 import sys
 import time
@@ -104,6 +105,7 @@ from typing import Any
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
@@ -120,9 +122,11 @@ from gmss_ros.nodes._common import (
 )
 from gmss_ros.nodes.coupling import (
     ACCELERATION_TOPIC,
+    DIAGNOSTICS_DEPTH,
     DIAGNOSTICS_TOPIC,
     ERROR,
     OK,
+    PERIODIC_TEXT,
     WARN,
     StreamChecker,
     Verdict,
@@ -257,42 +261,39 @@ class BoundsNode(Node):
     def __init__(self, node_name: str = "bounds", *, args: Sequence[str] | None = None, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         ro = {"read_only": True}
-        sc_file = declare_parameter(self, "spacecraft", "", "Spacecraft model YAML file", **ro)
-        lv_file = declare_parameter(self, "launch_vehicle", "", "Launch-vehicle model YAML file", **ro)
-        model_dir = declare_parameter(self, "model_dir", "", "Base directory of relative model paths", **ro)
-        dt = declare_parameter(
-            self, "dt", 0.0, "Sample interval, s (0 = from /lv/event_info or the first block)", min_value=0.0, max_value=_MAX, **ro
-        )
-        tol = declare_parameter(
-            self, "time_tolerance", 1e-3, "Allowed sample-time deviation, fraction of dt", min_value=0.0, max_value=0.5
-        )
-        check_names = declare_parameter(self, "check_channel_names", True, "Require the model's channel names", **ro)
-        tunings = declare_parameter(
-            self, "tunings", [0.0, 0.05, -0.05], "Relative SC frequency shifts enveloped by the bounds", **ro
-        )
-        method = declare_parameter(self, "method", "eq22", "GMSS pair bound (see gmss_ros.dynamics.bounds)", **ro)
-        weights = declare_parameter(self, "weights", "calibrated", "Modal weights W_sl (Eq. 25)", **ro)
-        interface = declare_parameter(self, "interface", "lv_alone", "Interface acceleration bound (Eq. 26/27)", **ro)
-        payload = declare_parameter(self, "payload", "unloaded", "LV-alone configuration: unloaded | interface_mass", **ro)
-        bound_rule = declare_parameter(self, "bound_rule", "eq31", "Design bound: eq31 | eq32 | max | min", **ro)
+        p = functools.partial(declare_parameter, self)
+        sc_file = p("spacecraft", "", "Spacecraft model YAML file", **ro)
+        lv_file = p("launch_vehicle", "", "Launch-vehicle model YAML file", **ro)
+        model_dir = p("model_dir", "", "Base directory of relative model paths", **ro)
+        dt = p("dt", 0.0, "Sample interval, s (0 = from /lv/event_info or the first block)",
+               min_value=0.0, max_value=_MAX, **ro)
+        tol = p("time_tolerance", 1e-3, "Allowed sample-time deviation, fraction of dt",
+                min_value=0.0, max_value=0.5, **ro)
+        check_names = p("check_channel_names", True, "Require the model's channel names", **ro)
+        tunings = p("tunings", [0.0, 0.05, -0.05], "Relative SC frequency shifts enveloped by the bounds", **ro)
+        method = p("method", "eq22", "GMSS pair bound (see gmss_ros.dynamics.bounds)", **ro)
+        weights = p("weights", "calibrated", "Modal weights W_sl (Eq. 25)", **ro)
+        interface = p("interface", "lv_alone", "Interface acceleration bound (Eq. 26/27)", **ro)
+        payload = p("payload", "unloaded", "LV-alone configuration: unloaded | interface_mass", **ro)
+        bound_rule = p("bound_rule", "eq31", "Design bound: eq31 | eq32 | max | min", **ro)
         dofs = declare_string_array(self, "dofs", "Summary DOF labels (default every n<node>_d1..3)", **ro)
-        self._limit_g = declare_parameter(
-            self, "design_limit_g", 0.0, "Design limit load, g (0 = none): transient above it is ERROR", min_value=0.0, max_value=_MAX
-        )
-        rate = declare_parameter(self, "publish_rate", 2.0, "Publication rate of the running results, Hz", min_value=0.01, max_value=1000.0, **ro)
-        self._srs_q = declare_parameter(self, "srs_q", 10.0, "SRS amplification factor Q", min_value=0.51, max_value=1000.0, **ro)
-        self._srs_fmin = declare_parameter(self, "srs_f_min", 2.0, "Lowest SRS frequency, Hz", min_value=1e-6, max_value=_MAX, **ro)
-        self._srs_fmax = declare_parameter(self, "srs_f_max", 500.0, "Highest SRS frequency, Hz", min_value=1e-6, max_value=_MAX, **ro)
-        self._srs_ppo = declare_parameter(
-            self, "srs_points_per_octave", 6, "SRS frequencies per octave (0 = no envelope)", min_value=0, max_value=96, **ro
-        )
-        self._srs_inter = declare_parameter(self, "srs_intersample", False, "Exact inter-sample SRS peaks (slower)", **ro)
-        self._final_timeout = declare_parameter(
-            self, "final_timeout", 10.0, "Wait for missing samples after end of bag, s", min_value=0.0, max_value=_MAX
-        )
-        self._publish_latency = declare_parameter(self, "publish_latency", False, "Publish /gmss/latency", **ro)
+        self._limit_g = p("design_limit_g", 0.0, "Design limit load, g (0 = none): a transient above it is ERROR",
+                          min_value=0.0, max_value=_MAX)
+        rate = p("publish_rate", 2.0, "Publication rate of the running results, Hz",
+                 min_value=0.01, max_value=1000.0, **ro)
+        self._srs_q = p("srs_q", 10.0, "SRS amplification factor Q", min_value=0.51, max_value=1000.0, **ro)
+        self._srs_fmin = p("srs_f_min", 2.0, "Lowest SRS frequency, Hz", min_value=1e-6, max_value=_MAX, **ro)
+        self._srs_fmax = p("srs_f_max", 500.0, "Highest SRS frequency, Hz", min_value=1e-6, max_value=_MAX, **ro)
+        self._srs_ppo = p("srs_points_per_octave", 6, "SRS frequencies per octave (0 = no envelope)",
+                          min_value=0, max_value=96, **ro)
+        self._srs_inter = p("srs_intersample", False, "Exact inter-sample SRS peaks (slower)", **ro)
+        self._final_timeout = p("final_timeout", 10.0, "Wait for missing samples after the end of the bag, s",
+                                min_value=0.0, max_value=_MAX)
+        self._publish_latency = p("publish_latency", False, "Publish /gmss/latency", **ro)
         if self._srs_ppo and self._srs_fmax <= self._srs_fmin:
-            raise NodeConfigError(f"parameter 'srs_f_max' ({self._srs_fmax} Hz) must exceed 'srs_f_min' ({self._srs_fmin} Hz)")
+            raise NodeConfigError(
+                f"parameter 'srs_f_max' ({self._srs_fmax} Hz) must exceed 'srs_f_min' ({self._srs_fmin} Hz)")
+        self.add_on_set_parameters_callback(self._on_set_parameters)
 
         dirs = ([Path(model_dir)] if model_dir else []) + params_file_dirs(args)
         self.spacecraft, self.launch_vehicle = load_models(sc_file, lv_file, dirs)
@@ -327,15 +328,19 @@ class BoundsNode(Node):
         self._latency_src: OrderedDict = OrderedDict()
 
         self._pub_summary = self.create_publisher(DiagnosticArray, SUMMARY_TOPIC, latched_qos())
-        self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_DEPTH)
         self._pub_bounds = self.create_publisher(Float64MultiArray, BOUNDS_TOPIC, latched_qos())
-        self._pub_env = self.create_publisher(Float64MultiArray, ENVELOPE_TOPIC, latched_qos()) if self._srs_ppo else None
-        self._pub_latency = (
-            self.create_publisher(Float64MultiArray, LATENCY_TOPIC, block_publisher_qos()) if self._publish_latency else None
-        )
+        self._pub_env = None
+        if self._srs_ppo:
+            self._pub_env = self.create_publisher(Float64MultiArray, ENVELOPE_TOPIC, latched_qos())
+        self._pub_latency = None
+        if self._publish_latency:
+            self._pub_latency = self.create_publisher(Float64MultiArray, LATENCY_TOPIC, block_publisher_qos())
         self._subs = {
-            "force": self.create_subscription(Float64MultiArray, MODAL_FORCE_TOPIC, self._on_force, block_subscription_qos()),
-            "response": self.create_subscription(Float64MultiArray, ACCELERATION_TOPIC, self._on_response, block_subscription_qos()),
+            "force": self.create_subscription(
+                Float64MultiArray, MODAL_FORCE_TOPIC, self._on_force, block_subscription_qos()),
+            "response": self.create_subscription(
+                Float64MultiArray, ACCELERATION_TOPIC, self._on_response, block_subscription_qos()),
             "status": self.create_subscription(String, STATUS_TOPIC, self._on_status, latched_qos()),
         }
         self.create_subscription(String, EVENT_INFO_TOPIC, self._on_event_info, latched_qos())
@@ -344,6 +349,15 @@ class BoundsNode(Node):
             f"GMSS bounds of {sc.name} on {lv.name}: {len(self._summary_dofs())} summary DOFs, tunings "
             f"{list(self._options['tunings'])}, {method}/{weights}/{interface}/{payload}, design bound {bound_rule}"
         )
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        """Run-time changes of ``design_limit_g`` and ``final_timeout`` (the others are read-only)."""
+        for prm in params:
+            if prm.name == "design_limit_g":
+                self._limit_g = float(prm.value)
+            elif prm.name == "final_timeout":
+                self._final_timeout = float(prm.value)
+        return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ library calls
 
@@ -392,7 +406,8 @@ class BoundsNode(Node):
             n = max(2, int(round(self._srs_ppo * np.log2(fmax / self._srs_fmin))) + 1)
             freq = np.geomspace(self._srs_fmin, fmax, n)
             if fmax < self._srs_fmax:
-                self.get_logger().warning(f"srs_f_max {self._srs_fmax} Hz lowered to {fmax:.6g} Hz (0.45 x sample rate)")
+                self.get_logger().warning(
+                    f"srs_f_max {self._srs_fmax} Hz lowered to {fmax:.6g} Hz (0.45 x sample rate)")
             self.srs = SRSStream(sr, freq, self._srs_q, self.spacecraft.n_out, intersample=self._srs_inter)
         return True
 
@@ -671,8 +686,7 @@ class BoundsNode(Node):
     def _periodic(self) -> None:
         self._check_final()
         level, self._worst = self._worst, OK
-        texts = {OK: "ok", WARN: "stream discontinuity since the last report", ERROR: "blocks rejected since the last report"}
-        statuses = [self._inputs_status(level, texts[level])]
+        statuses = [self._inputs_status(level, PERIODIC_TEXT[level])]
         if self.final_state is None and self._dirty:
             tbl = self._table()
             if tbl is not None:

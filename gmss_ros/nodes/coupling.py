@@ -43,7 +43,7 @@ KEEP_ALL, backpressure instead of loss):
   DOFs (Eq. 11), N, channels ``sc.interface_labels``;
 - ``/sc/member_load``: member loads ``C_ba u_a`` (Eq. 33), N or N m, channels
   ``sc.member_labels`` (only when the model has member coefficients);
-- ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``): one status named
+- ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``, RELIABLE, KEEP_LAST(100)): one status named
   ``coupling: /lv/modal_force`` with counters (``blocks_in``, ``samples_in``,
   ``blocks_out``, ``samples_out``, ``blocks_skipped``, ``gaps``, ``restarts``,
   ``resets``, ``dt_s``, ``last_time_s``, ``last_event``, ``input_publishers`` = matched
@@ -74,7 +74,6 @@ from __future__ import annotations
 import json
 import math
 import sys
-import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -112,6 +111,8 @@ __all__ = [
     "key_values",
     "level_byte",
     "wants_help",
+    "PERIODIC_TEXT",
+    "DIAGNOSTICS_DEPTH",
     "event_info_dt",
     "CouplingNode",
     "main",
@@ -126,6 +127,14 @@ OK = 0
 WARN = 1
 ERROR = 2
 _MAX = 1e9  # upper bound of open-ended double ranges
+#: History depth of the /diagnostics publisher (RELIABLE, VOLATILE): event bursts are not overwritten.
+DIAGNOSTICS_DEPTH = 100
+#: Message of the periodic status by its level (the worst event since the previous one).
+PERIODIC_TEXT = {
+    OK: "ok",
+    WARN: "stream discontinuity since the last report",
+    ERROR: "blocks rejected since the last report",
+}
 
 
 # --------------------------------------------------------------------------- stream checks
@@ -470,14 +479,17 @@ class CouplingNode(Node):
             "time_tolerance",
             1e-3,
             "Allowed sample-time deviation from t_prev + dt, as a fraction of dt",
+            read_only=True,
             min_value=0.0,
             max_value=0.5,
         )
         check_names = declare_parameter(
-            self, "check_channel_names", True, "Require the input channel names to equal the LV mode labels", read_only=True
+            self, "check_channel_names", True, "Require the input channel names to equal the LV mode labels",
+            read_only=True,
         )
         period = declare_parameter(
-            self, "diagnostics_period", 1.0, "Period of the /diagnostics status, s", read_only=True, min_value=0.01, max_value=3600.0
+            self, "diagnostics_period", 1.0, "Period of the /diagnostics status, s",
+            read_only=True, min_value=0.01, max_value=3600.0,
         )
         dirs = ([Path(model_dir)] if model_dir else []) + params_file_dirs(args)
         self.spacecraft, self.launch_vehicle = load_models(sc_file, lv_file, dirs)
@@ -510,8 +522,9 @@ class CouplingNode(Node):
         # Everything validated: create the endpoints.
         qos = block_publisher_qos()
         self._pubs = {topic: self.create_publisher(Float64MultiArray, topic, qos) for topic in self._channels}
-        self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
-        self._sub = self.create_subscription(Float64MultiArray, MODAL_FORCE_TOPIC, self._on_block, block_subscription_qos())
+        self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_DEPTH)
+        self._sub = self.create_subscription(
+            Float64MultiArray, MODAL_FORCE_TOPIC, self._on_block, block_subscription_qos())
         self.create_subscription(String, EVENT_INFO_TOPIC, self._on_event_info, latched_qos())
         self.create_timer(period, self._periodic)
         self.get_logger().info(
@@ -597,8 +610,7 @@ class CouplingNode(Node):
 
     def _periodic(self) -> None:
         level, self._worst = self._worst, OK
-        text = {OK: "ok", WARN: "stream discontinuity since the last report", ERROR: "blocks rejected since the last report"}
-        self._publish_diag(self._status(level, text.get(level, "")))
+        self._publish_diag(self._status(level, PERIODIC_TEXT[level]))
 
 
 def main(args: list[str] | None = None) -> int:

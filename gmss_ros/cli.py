@@ -310,12 +310,12 @@ def _add_quiet(p: argparse.ArgumentParser) -> None:
 class _Progress:
     """tqdm bar on stderr, shown only when the run lasts more than ``delay`` s."""
 
-    def __init__(self, total: int, desc: str, quiet: bool, delay: float = 2.0) -> None:
+    def __init__(self, total: int, desc: str, quiet: bool, delay: float = 2.0, unit: str = "sample") -> None:
         self.bar = None
         if not quiet:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=total, desc=desc, unit="sample", unit_scale=True, file=sys.stderr,
+            self.bar = tqdm(total=total, desc=desc, unit=unit, unit_scale=unit == "sample", file=sys.stderr,
                             delay=delay, leave=False, dynamic_ncols=True)
 
     def __call__(self, n: int) -> None:
@@ -448,22 +448,16 @@ shows (table1, accelerations, srs, forces), table1.json/.txt and srs.csv.
 """
 
 
-def _run_dir_inputs(path: Path) -> tuple[Path, dict]:
-    """(force bag, run info) of a ``gmss demo`` run directory (``run.json`` naming the input bag)."""
-    info_path = path / "run.json"
-    try:
-        info = json.loads(info_path.read_text(encoding="utf-8"))
-    except json.JSONDecodeError as exc:
-        raise CLIError(f"{info_path}: not valid JSON ({exc})") from None
-    if not isinstance(info, dict):
-        raise CLIError(f"{info_path}: expected a JSON object")
-    bag = info.get("bag") or info.get("input_bag")
+def _run_dir_bag(run: Any) -> Path:
+    """The input force bag named by a run directory's ``run.json``."""
+    info_path = run.path / "run.json"
+    bag = run.info.get("bag")
     if not isinstance(bag, str) or not bag:
         raise CLIError(f"{info_path}: missing field 'bag' (the input force bag of the run)")
-    cands = [Path(bag)] if Path(bag).is_absolute() else [path / bag, Path(bag), _PKG_ROOT / bag]
+    cands = [Path(bag)] if Path(bag).is_absolute() else [run.path / bag, Path(bag), _PKG_ROOT / bag]
     for c in cands:
         if c.exists():
-            return c, info
+            return c
     raise CLIError(f"{info_path}: field 'bag': {bag} not found (looked in {', '.join(map(str, cands))})")
 
 
@@ -476,16 +470,31 @@ def run_report(args: argparse.Namespace) -> int:
     extra = {}
     if src is not None and not src.exists():
         raise CLIError(f"{src}: not found (expected a force bag or a 'gmss demo' run directory)")
+    run = None
     if src is not None and src.is_dir() and (src / "run.json").is_file():
-        bag, info = _run_dir_inputs(src)
+        from gmss_ros.report import read_run
+
+        run = read_run(src)
         extra["Run directory"] = _display(src)
-        if info.get("params") and not (args.params or args.sc or args.lv):
-            args.params = str(info["params"]) if Path(info["params"]).exists() else str(src / info["params"])
-        src = bag
+        params = run.info.get("params")
+        if isinstance(params, str) and params and not (args.params or args.sc or args.lv):
+            args.params = params if Path(params).is_absolute() else str(src / params)
+        src = _run_dir_bag(run)
+        if run.info.get("state") != "final":
+            _warn("report", f"run {_display(run.path)} ended in state {run.info.get('state')!r}"
+                  + (f" ({run.info['error']})" if run.info.get("error") else ""))
+        for pr in run.problems:
+            _warn("report", pr)
     inp = load_inputs(args, bag=src)
     a = _analyse(args, inp, "report", keep_history=True)
     cmd = "gmss report " + " ".join(_quote(x) for x in args._argv)
-    index = write_report(a, args.output, embed=args.embed, command=cmd, extra=extra)
+    from gmss_ros.report import REPORT_STEPS
+
+    prog = _Progress(REPORT_STEPS, "gmss report: figures", args.quiet, delay=1.0, unit="step")
+    try:
+        index = write_report(a, args.output, embed=args.embed, command=cmd, extra=extra, run=run, progress=prog)
+    finally:
+        prog.close()
     print(f"wrote {_display(index)} ({_summary(a)}; {time.perf_counter() - t0:.1f} s)")
     return EXIT_OK
 

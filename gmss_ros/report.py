@@ -32,6 +32,9 @@ __all__ = [
     "PAPER_LABELS",
     "Analysis",
     "run_analysis",
+    "RunRecord",
+    "compare_run",
+    "read_run",
     "resolve_dofs",
     "srs_frequencies",
     "srs_envelopes",
@@ -48,6 +51,8 @@ PAPER_TABLE1: dict = dict(zip(PAPER_LABELS, zip(
     (2.30, 1.03, 1.02, 1.93, 0.70, 1.29, 2.89, 0.74, 1.26))))
 
 _DIRECTION = {1: "x", 2: "y", 3: "z", 4: "rx", 5: "ry", 6: "rz"}
+#: Steps of :func:`write_report` reported to its ``progress`` callback (4 figures, the page).
+REPORT_STEPS = 5
 #: Default samples per block of the offline stream (fastest measured on the Galileo example).
 DEFAULT_BLOCK = 1000
 
@@ -298,6 +303,164 @@ def srs_envelopes(analysis: Analysis, freq: Any = None, Q: float = 10.0) -> tupl
     return f, np.asarray(srs(acc, analysis.sample_rate, f, Q))
 
 
+# ============================================================== ROS runs
+@dataclass
+class RunRecord:
+    """What a ``gmss demo`` run directory holds, for comparison with the offline analysis.
+
+    Attributes
+    ----------
+    path : Path
+        The run directory.
+    info : dict
+        ``run.json`` (input ``bag``, ``params``, ``record``, exit codes, state, ...).
+    acc_times : (m,) ndarray or None
+        Sample times of the recorded ``/sc/acceleration`` blocks, s.
+    acc_values : (m, C) ndarray or None
+        Recorded accelerations, m/s².
+    acc_channels : list of str or None
+        Their C output DOF labels.
+    summary : list of dict or None
+        Final Table-1 rows of the ROS run (``summary.json``, else the last
+        ``/gmss/summary`` message of the recording), with float ``transient_g``,
+        ``bound_g`` and ``ratio``.
+    problems : list of str
+        What could not be read (the report says so instead of failing).
+    """
+
+    path: Path
+    info: dict
+    acc_times: np.ndarray | None = None
+    acc_values: np.ndarray | None = None
+    acc_channels: list | None = None
+    summary: list | None = None
+    problems: list = field(default_factory=list)
+
+
+def _summary_from_status(msg: Any) -> list:
+    rows = []
+    for st in msg.status:
+        kv = {x.key: x.value for x in st.values}
+        if "transient_g" not in kv:
+            continue
+        row: dict = {"label": kv.get("label", st.name), "state": kv.get("state", "")}
+        for k in ("transient_g", "bound_g", "ratio", "eq31_g", "eq32_g"):
+            try:
+                row[k] = float(kv[k])
+            except (KeyError, ValueError):
+                row[k] = float("nan")
+        rows.append(row)
+    return rows
+
+
+def read_run(run_dir: str | os.PathLike) -> RunRecord:
+    """Read a ``gmss demo`` run directory (``run.json``, ``summary.json``, the MCAP recording).
+
+    Parameters
+    ----------
+    run_dir : path-like
+
+    Returns
+    -------
+    RunRecord
+
+    Raises
+    ------
+    ValueError
+        No readable ``run.json`` (problems with the recording are collected in
+        :attr:`RunRecord.problems` instead).
+    """
+    path = Path(run_dir)
+    info_path = path / "run.json"
+    try:
+        info = json.loads(info_path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ValueError(f"{info_path}: not found (not a 'gmss demo' run directory)") from None
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{info_path}: not valid JSON ({exc})") from None
+    if not isinstance(info, dict):
+        raise ValueError(f"{info_path}: expected a JSON object")
+    run = RunRecord(path=path, info=info)
+    summary_path = path / "summary.json"
+    if summary_path.is_file():
+        try:
+            rows = json.loads(summary_path.read_text(encoding="utf-8"))
+            run.summary = [dict(r) for r in rows if isinstance(r, dict) and "label" in r]
+        except (json.JSONDecodeError, TypeError) as exc:
+            run.problems.append(f"{summary_path}: unreadable ({exc})")
+    record = path / str(info.get("record", "record"))
+    if not record.exists():
+        run.problems.append(f"{record}: recording not found")
+        return run
+    try:
+        from rosbags.rosbag2 import Reader
+
+        from gmss_ros.io.blocks import deserialize_block, rosbags_typestore
+
+        ts = rosbags_typestore()
+        times, vals, chans, last_summary = [], [], None, None
+        with Reader(record) as reader:
+            conns = [c for c in reader.connections if c.topic in ("/sc/acceleration", "/gmss/summary")]
+            for conn, _, raw in reader.messages(connections=conns):
+                if conn.topic == "/sc/acceleration":
+                    t, v, ch = deserialize_block(raw, typestore=ts)
+                    if chans is None:
+                        chans = list(ch)
+                    if list(ch) == chans and t.size:
+                        times.append(t)
+                        vals.append(v)
+                else:
+                    last_summary = ts.deserialize_cdr(raw, conn.msgtype)
+        if times:
+            t = np.concatenate(times)
+            order = np.argsort(t, kind="stable")
+            run.acc_times, run.acc_values, run.acc_channels = t[order], np.vstack(vals)[order], chans
+        else:
+            run.problems.append(f"{record}: no /sc/acceleration samples recorded")
+        if run.summary is None and last_summary is not None:
+            run.summary = _summary_from_status(last_summary)
+    except Exception as exc:  # noqa: BLE001 - a damaged recording must not stop the offline report
+        run.problems.append(f"{record}: cannot read the recording ({type(exc).__name__}: {exc})")
+    return run
+
+
+def compare_run(a: Analysis, run: RunRecord) -> list:
+    """Per table row: the ROS run's summary and recorded accelerations against the offline analysis.
+
+    Returns
+    -------
+    list of dict
+        ``label``, ``offline_transient_g``, ``run_transient_g``, ``offline_bound_g``,
+        ``run_bound_g``, ``recorded_peak_g``, ``max_diff_g`` (max |recorded - offline|
+        over the common samples), ``coverage`` (fraction of the offline samples
+        recorded); None where the run has no value.
+    """
+    from gmss_ros.dynamics import G0
+
+    summ = {r["label"]: r for r in (run.summary or [])}
+    idx = ok = None
+    if run.acc_times is not None:
+        k = np.rint((run.acc_times - a.times[0]) / a.dt).astype(np.int64)
+        inside = (k >= 0) & (k < a.times.size)
+        ok = inside.copy()
+        ok[inside] = np.abs(a.times[k[inside]] - run.acc_times[inside]) <= 1e-3 * a.dt
+        idx = k
+    out = []
+    for r, col in zip(a.table.rows, a.dof_indices):
+        s = summ.get(r["label"], {})
+        row = {"label": r["label"], "offline_transient_g": r["transient_g"], "offline_bound_g": r["bound_g"],
+               "run_transient_g": s.get("transient_g"), "run_bound_g": s.get("bound_g"),
+               "recorded_peak_g": None, "max_diff_g": None, "coverage": None}
+        if idx is not None and r["label"] in run.acc_channels and ok.any():
+            c = run.acc_channels.index(r["label"])
+            rec = run.acc_values[ok, c]
+            row["recorded_peak_g"] = float(np.abs(rec).max()) / G0
+            row["max_diff_g"] = float(np.abs(rec - a.sc_acceleration[idx[ok], col]).max()) / G0
+            row["coverage"] = float(np.unique(idx[ok]).size) / a.times.size
+        out.append(row)
+    return out
+
+
 # ============================================================== figures
 def _figure(w: float, h: float):
     from matplotlib.figure import Figure
@@ -374,8 +537,13 @@ def plot_forces(a: Analysis, path: Path, n_modal: int = 4) -> Path:
     return path
 
 
-def plot_accelerations(a: Analysis, path: Path) -> Path:
-    """Coupled SC accelerations (g) per output DOF with their GMSS bounds as ±bound lines."""
+def plot_accelerations(a: Analysis, path: Path, run: "RunRecord | None" = None,
+                       overlay: Sequence[str] = ()) -> Path:
+    """Coupled SC accelerations (g) per output DOF with their GMSS bounds as ±bound lines.
+
+    The accelerations recorded from the ROS pipeline (``run``) are overlaid (dotted) at
+    the DOFs listed in ``overlay`` (those where they differ visibly from the offline ones).
+    """
     from gmss_ros.dynamics import G0
 
     rows = a.table.rows
@@ -391,10 +559,14 @@ def plot_accelerations(a: Analysis, path: Path) -> Path:
         b = r["bound_g"]
         ax.axhline(b, color="C3", ls="--", lw=1.2, label="GMSS bound")
         ax.axhline(-b, color="C3", ls="--", lw=1.2)
+        if run is not None and run.acc_channels and r["label"] in run.acc_channels and r["label"] in overlay:
+            c = run.acc_channels.index(r["label"])
+            ax.plot(run.acc_times, run.acc_values[:, c] / G0, lw=1.0, ls=":", color="C1", label="ROS run (recorded)")
         kpk = int(np.argmax(np.abs(y)))
         ax.plot(a.times[kpk], y[kpk], "o", ms=4, color="k")
         ax.set_title(f"{_row_title(r)}: peak {r['transient_g']:.2f} g, bound {b:.2f} g", fontsize=9)
-        ax.set_ylim(-1.15 * b, 1.15 * b)
+        lim = 1.15 * max(b, r["transient_g"])
+        ax.set_ylim(-lim, lim)
         ax.grid(alpha=0.3)
         if j == 0:
             ax.set_ylabel("acceleration [g]")
@@ -559,8 +731,50 @@ def _model_html(a: Analysis) -> str:
             f"{'OK' if chk.ok else 'FAILED'}</span></p><pre>{_esc(str(chk))}</pre>")
 
 
+def _fmt(v: Any, spec: str = ".3f") -> str:
+    return "" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+def _run_html(a: Analysis, run: RunRecord) -> str:
+    info = run.info
+    rows = compare_run(a, run)
+    state = info.get("state", "?")
+    err = info.get("error")
+    exits = ", ".join(f"{k} {v}" for k, v in (info.get("exit_codes") or {}).items())
+    head = [f"<p>Run directory <code>{_esc(run.path)}</code>: state <b>{_esc(state)}</b>"
+            + (f", error: {_esc(err)}" if err else "") + (f"; node exit codes: {_esc(exits)}" if exits else "")
+            + (f"; wall time {_esc(info['wall_time_s'])} s" if "wall_time_s" in info else "") + ".</p>"]
+    head += [f"<p class='warn'>{_esc(pr)}</p>" for pr in run.problems]
+    diffs = [r["max_diff_g"] for r in rows if r["max_diff_g"] is not None]
+    dt_, db_ = [], []
+    for r in rows:
+        if r["run_transient_g"] is not None:
+            dt_.append(abs(r["run_transient_g"] - r["offline_transient_g"]))
+        if r["run_bound_g"] is not None:
+            db_.append(abs(r["run_bound_g"] - r["offline_bound_g"]))
+    if diffs or dt_:
+        agree = max(diffs + dt_ + db_)
+        cls = "ok" if agree < 5e-3 else "bad"
+        head.append(f"<p class='{cls}'>ROS pipeline vs offline analysis of the same bag: largest difference "
+                    f"{agree:.2g} g (recorded accelerations, final transient peaks and bounds).</p>")
+    body = ["<table><tr><th class='l'>DOF</th><th>Offline transient [g]</th><th>ROS transient [g]</th>"
+            "<th>Offline bound [g]</th><th>ROS bound [g]</th><th>Recorded peak [g]</th>"
+            "<th>max |recorded - offline| [g]</th><th>Samples recorded</th></tr>"]
+    for r in rows:
+        cov = "" if r["coverage"] is None else f"{100 * r['coverage']:.1f} %"
+        body.append(
+            f"<tr><td class='l'>{_esc(r['label'])}</td><td>{_fmt(r['offline_transient_g'])}</td>"
+            f"<td>{_fmt(r['run_transient_g'])}</td><td>{_fmt(r['offline_bound_g'])}</td>"
+            f"<td>{_fmt(r['run_bound_g'])}</td><td>{_fmt(r['recorded_peak_g'])}</td>"
+            f"<td>{_fmt(r['max_diff_g'], '.2e')}</td>"
+            f"<td>{cov}</td></tr>")
+    body.append("</table>")
+    return "\n".join(head + body)
+
+
 def write_report(analysis: Analysis, out_dir: str | os.PathLike, *, title: str | None = None, embed: bool = False,
-                 Q: float = 10.0, command: str | None = None, extra: Mapping[str, str] | None = None) -> Path:
+                 Q: float = 10.0, command: str | None = None, extra: Mapping[str, str] | None = None,
+                 run: RunRecord | None = None, progress: Callable[[int], None] | None = None) -> Path:
     """Write ``index.html`` and its PNG figures into ``out_dir``.
 
     Parameters
@@ -580,6 +794,11 @@ def write_report(analysis: Analysis, out_dir: str | os.PathLike, *, title: str |
         Command line that reproduces the report (shown in it).
     extra : mapping, optional
         More "label -> text" rows for the run information table.
+    run : RunRecord, optional
+        A ``gmss demo`` run of the same bag (:func:`read_run`): its recorded
+        accelerations are overlaid and its final summary compared with the offline rows.
+    progress : callable, optional
+        Called with 1 after each of the :data:`REPORT_STEPS` steps (figures, page).
 
     Returns
     -------
@@ -601,17 +820,22 @@ def write_report(analysis: Analysis, out_dir: str | os.PathLike, *, title: str |
     if out.exists() and not out.is_dir():
         raise ValueError(f"{out}: exists and is not a directory")
     out.mkdir(parents=True, exist_ok=True)
-    figs = {
-        "table1": plot_table1(a, out / "table1.png"),
-        "accelerations": plot_accelerations(a, out / "accelerations.png"),
-    }
+    cmp_rows = compare_run(a, run) if run is not None else []
+    overlay = [r["label"] for r in cmp_rows if r["max_diff_g"] is not None and r["max_diff_g"] > 1e-3]
+    step = progress or (lambda n: None)
+    figs = {"table1": plot_table1(a, out / "table1.png")}
+    step(1)
+    figs["accelerations"] = plot_accelerations(a, out / "accelerations.png", run=run, overlay=overlay)
+    step(1)
     try:
         figs["srs"], f_srs, S = plot_srs(a, out / "srs.png", Q=Q)
     except ModuleNotFoundError as exc:  # gmss_ros.dynamics.srs not in this checkout yet
         if exc.name != "gmss_ros.dynamics.srs":
             raise
         f_srs = S = None
+    step(1)
     figs["forces"] = plot_forces(a, out / "forces.png")
+    step(1)
     (out / "table1.json").write_text(a.table.to_json(indent=1) + "\n", encoding="utf-8")
     (out / "table1.txt").write_text(a.table.format() + "\n", encoding="utf-8")
     hdr = "frequency_hz," + ",".join(r["label"] for r in a.table.rows)
@@ -643,6 +867,15 @@ def write_report(analysis: Analysis, out_dir: str | os.PathLike, *, title: str |
     warn_html = "".join(f"<p class='warn'>Warning: {_esc(w)}</p>" for w in a.warnings)
     title = title or f"GMSS loads report: {a.spacecraft.name} on {a.launch_vehicle.name}"
     img = {k: _img(p, out, k, embed) for k, p in figs.items()}
+    run_html = run_note = ""
+    if run is not None:
+        run_html = "<h2>1b. ROS 2 run (gmss demo) vs offline analysis</h2>\n" + _run_html(a, run)
+        if overlay:
+            run_note = ("Dotted orange: the accelerations recorded from the ROS 2 pipeline where they differ from the "
+                        f"offline ones by more than 0.001 g ({', '.join(overlay)}).")
+        elif run.acc_times is not None:
+            run_note = ("The accelerations recorded from the ROS 2 pipeline agree with these curves within 0.001 g at "
+                        "every DOF (section 1b), so they are not drawn separately.")
     if S is not None:
         srs_html = (f'<p class="note">Maximax absolute-acceleration SRS of the coupled SC accelerations, Q = {Q:g}, '
                     f"1/6-octave frequencies {f_srs[0]:g}-{f_srs[-1]:g} Hz. "
@@ -667,8 +900,10 @@ transient. The paper's columns are its Table 1, for reference: the shipped examp
 model and forcing, it is not the same model, so the numbers are expected to differ.
 Data: <a href="table1.json">table1.json</a>, <a href="table1.txt">table1.txt</a>.</p>
 {img['table1']}
+{run_html}
 <h2>2. Spacecraft accelerations vs GMSS bounds</h2>
-<p class="note">Coupled transient (blue) with the GMSS bound as &plusmn;bound (red dashed); the dot marks the peak.</p>
+<p class="note">Coupled transient (blue) with the GMSS bound as &plusmn;bound (red dashed); the dot marks the peak.
+{run_note}</p>
 {img['accelerations']}
 <h2>3. Shock response spectra</h2>
 {srs_html}
@@ -685,4 +920,5 @@ Data: <a href="table1.json">table1.json</a>, <a href="table1.txt">table1.txt</a>
     tmp = out / ".index.html.tmp"
     tmp.write_text(page, encoding="utf-8")
     os.replace(tmp, index)
+    step(1)
     return index

@@ -1,6 +1,6 @@
 """The ``gmss`` command through its real entry points (console script and ``python -m``).
 
-Every run is a subprocess; forces are a short slice (first 1 s) of the Galileo event
+Every run is a subprocess; forces are a short slice (first 0.7 s) of the Galileo event
 written to a temporary bag, so the offline analysis stays around a second.
 """
 from __future__ import annotations
@@ -23,7 +23,7 @@ from gmss_ros.io.models import load_model_set
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "config"
-SLICE_S = 1.0  # every peak of the Galileo example occurs before 0.7 s
+SLICE_S = 0.7  # the peaks of the Galileo example at nodes 1-3 occur before 0.7 s
 COMMANDS = ("demo", "table1", "report", "check-model", "frequencies", "make-bag")
 _SCRIPT = Path(sys.executable).with_name("gmss")
 GMSS = [str(_SCRIPT)] if _SCRIPT.exists() else [sys.executable, "-m", "gmss_ros.cli"]
@@ -115,8 +115,9 @@ def test_table1_json_schema_and_values(short, models):
         assert r["bound_g"] >= r["transient_g"], r  # the GMSS bound is conservative on the example
         assert r["ratio"] == pytest.approx(r["bound_g"] / r["transient_g"], rel=1e-12)
     # same numbers as the library on the same forces (the CLI streams blocks, table1 runs batch)
-    ref = table1(models.spacecraft, models.launch_vehicle, short["modal"], short["dt"],
-                 dofs=[f"n{n}_d{d}" for n in (1, 2, 3) for d in (1, 2, 3)])
+    with pytest.warns(RuntimeWarning, match="shorter than one period"):
+        ref = table1(models.spacecraft, models.launch_vehicle, short["modal"], short["dt"],
+                     dofs=[f"n{n}_d{d}" for n in (1, 2, 3) for d in (1, 2, 3)])
     for r, q in zip(rows, ref.rows):
         assert r["label"] == q["label"]
         assert r["transient_g"] == pytest.approx(q["transient_g"], rel=1e-9)
@@ -132,7 +133,10 @@ def test_table1_text_and_options(short):
     assert "galileo_1s" in out and "method eq23" in out and "-5 %" in out
     rows = [ln.split() for ln in out.splitlines() if re.match(r"^\s*\d*\s+\d\s+\d+\.\d\d\s", ln)]
     assert len(rows) == 2, out
-    assert proc.stderr == ""  # --quiet: no progress bar
+    assert "%|" not in proc.stderr  # --quiet: no progress bar
+    # the record is shorter than the lowest LV period (1.2 Hz): one warning line says so
+    assert [ln for ln in proc.stderr.splitlines() if ln] == [
+        ln for ln in proc.stderr.splitlines() if ln.startswith("gmss table1: warning: ")]
 
 
 def test_table1_from_the_event_of_a_params_file(tmp_path, models):
@@ -154,10 +158,17 @@ def test_table1_from_the_event_of_a_params_file(tmp_path, models):
 
 # ------------------------------------------------------------------ report
 def test_report_writes_html_with_existing_pngs(short, tmp_path):
+    """From a 'gmss demo' run directory (run.json naming the bag; its recording is missing)."""
     out = tmp_path / "rep"
-    proc = gmss("report", short["bag"], "-o", out, "-q")
+    src = tmp_path / "run"
+    src.mkdir()
+    (src / "run.json").write_text(json.dumps({"bag": str(short["bag"]), "params": str(CONFIG / "galileo.yaml"),
+                                              "record": "record", "state": "final"}))
+    proc = gmss("report", src, "-o", out, "-q")
     assert proc.returncode == 0, proc.stderr
     assert "index.html" in proc.stdout
+    assert "gmss report: warning:" in proc.stderr and "recording not found" in proc.stderr
+    assert "ROS 2 run" in (out / "index.html").read_text(encoding="utf-8")
     page = (out / "index.html").read_text(encoding="utf-8")
     srcs = re.findall(r'<img[^>]*\ssrc="([^"]+)"', page)
     assert len(srcs) >= 4
@@ -219,12 +230,29 @@ def foreign_bag(tmp_path_factory):
     return write_force_bag(tmp_path_factory.mktemp("foreign") / "five", t, np.zeros((200, 5)))
 
 
+#: Bad-input cases run through the console script; the others call main() in-process.
+SUBPROCESS_CASES = {"missing_bag", "missing_params", "missing_sc_field_table1", "tunings", "method", "report_missing_input"}
+
+
+def in_process(capsys, *args) -> subprocess.CompletedProcess:
+    """``gmss.cli.main(args)`` in this process, returned like a finished subprocess."""
+    from gmss_ros.cli import main
+
+    capsys.readouterr()
+    code = main([str(a) for a in args])
+    cap = capsys.readouterr()
+    return subprocess.CompletedProcess(["gmss", *map(str, args)], code, cap.out, cap.err)
+
+
 @pytest.mark.parametrize("case", [
     "missing_bag", "missing_params", "missing_sc_field_check", "missing_sc_field_table1", "tunings",
     "tunings_text", "method", "sc_without_lv", "params_and_sc", "foreign_bag", "corrupt_bag", "lv_in_check_model",
-    "report_missing_input", "report_without_output", "unknown_option", "unknown_dof",
+    "report_missing_input", "report_without_output", "run_without_bag", "unknown_option", "unknown_dof",
 ])
-def test_bad_input_gives_one_line_error(case, tmp_path, sc_missing_field, foreign_bag, short):
+def test_bad_input_gives_one_line_error(case, tmp_path, sc_missing_field, foreign_bag, short, capsys):
+    run_no_bag = tmp_path / "run"
+    run_no_bag.mkdir()
+    (run_no_bag / "run.json").write_text('{"state": "failed"}')
     corrupt = tmp_path / "corrupt"
     corrupt.mkdir()
     (corrupt / "corrupt.mcap").write_bytes(b"\x89MCAP0\r\nnot really an mcap file")
@@ -244,11 +272,15 @@ def test_bad_input_gives_one_line_error(case, tmp_path, sc_missing_field, foreig
         "lv_in_check_model": (["check-model", CONFIG / "galileo_lv.yaml"], 1, ["galileo_lv.yaml", "kind"]),
         "report_missing_input": (["report", tmp_path / "nope", "-o", tmp_path / "out"], 1, ["nope", "not found"]),
         "report_without_output": (["report"], 2, ["-o/--output"]),
+        "run_without_bag": (["report", run_no_bag, "-o", tmp_path / "out"], 1, ["run.json", "'bag'"]),
         "unknown_option": (["table1", "--frobnicate"], 2, ["--frobnicate"]),
         "unknown_dof": (["table1", "--bag", short["bag"], "--dofs", "n9_d9"], 1, ["n9_d9", "galileo_sc"]),
     }
     args, code, needles = cases[case]
-    proc = gmss(*args)
+    if case in SUBPROCESS_CASES:
+        proc = gmss(*args)
+    else:  # the same main() in-process (saves an interpreter start per case)
+        proc = in_process(capsys, *args)
     assert proc.returncode == code, (proc.returncode, proc.stderr)
     line = one_line_error(proc, args[0])
     for n in needles:
@@ -256,11 +288,17 @@ def test_bad_input_gives_one_line_error(case, tmp_path, sc_missing_field, foreig
 
 
 def test_debug_shows_the_traceback(tmp_path):
-    for argv in (["--debug", "table1", "--bag", tmp_path / "nope"], ["table1", "--bag", tmp_path / "nope", "--debug"]):
-        proc = gmss(*argv)
-        assert proc.returncode != 0
-        assert "Traceback (most recent call last)" in proc.stderr
-        assert "bag not found" in proc.stderr
+    proc = gmss("table1", "--bag", tmp_path / "nope", "--debug")
+    assert proc.returncode != 0
+    assert "Traceback (most recent call last)" in proc.stderr
+    assert "bag not found" in proc.stderr
+
+
+def test_debug_before_the_command_raises(tmp_path):
+    from gmss_ros.cli import CLIError, main
+
+    with pytest.raises(CLIError, match="bag not found"):
+        main(["--debug", "table1", "--bag", str(tmp_path / "nope")])
 
 
 def test_frequencies_table(models):

@@ -14,6 +14,8 @@ from gmss_ros.io.models import load_model_set
 from gmss_ros.report import (
     PAPER_LABELS,
     PAPER_TABLE1,
+    compare_run,
+    read_run,
     resolve_dofs,
     run_analysis,
     srs_envelopes,
@@ -121,3 +123,56 @@ def test_report_embedded_is_one_self_contained_file(analysis, tmp_path):
     assert rows == json.loads(json.dumps(analysis.table.to_data()))
     srs = np.loadtxt(tmp_path / "r" / "srs.csv", delimiter=",", skiprows=1)
     assert srs.shape == (srs_frequencies().size, 1 + len(PAPER_LABELS))
+
+
+def write_record(path: Path, times, acc, channels, summary_rows=None) -> None:
+    """A minimal ``gmss demo`` recording: /sc/acceleration blocks (+ a /gmss/summary)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+
+    from gmss_ros.io.blocks import BLOCK_MSGTYPE, rosbags_typestore, serialize_block
+
+    ts = rosbags_typestore()
+    with Writer(path, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        c = w.add_connection("/sc/acceleration", BLOCK_MSGTYPE, typestore=ts)
+        for a in range(0, len(times), 300):
+            w.write(c, int(round(times[a] * 1e9)), serialize_block(times[a:a + 300], acc[a:a + 300], channels,
+                                                                    typestore=ts))
+        if summary_rows is not None:
+            mt = "diagnostic_msgs/msg/DiagnosticArray"
+            T = ts.types
+            status = [T["diagnostic_msgs/msg/DiagnosticStatus"](
+                level=0, name=f"bounds: {r['label']}", message="", hardware_id="",
+                values=[T["diagnostic_msgs/msg/KeyValue"](key=k, value=str(v)) for k, v in r.items()])
+                for r in summary_rows]
+            stamp = T["builtin_interfaces/msg/Time"](sec=0, nanosec=0)
+            msg = T[mt](header=T["std_msgs/msg/Header"](stamp=stamp, frame_id=""), status=status)
+            cs = w.add_connection("/gmss/summary", mt, typestore=ts)
+            w.write(cs, int(round(times[-1] * 1e9)), ts.serialize_cdr(msg, mt))
+
+
+def test_run_directory_is_compared_with_the_offline_analysis(analysis, tmp_path):
+    """Recorded accelerations (one DOF off by 0.01 g) and the run's final summary against the offline rows."""
+    sc = analysis.spacecraft
+    acc = analysis.sc_acceleration.copy()
+    k = sc.labels.index("n2_d2")
+    acc[100:, k] += 0.01 * G0
+    rows = [{"label": r["label"], "transient_g": r["transient_g"], "bound_g": r["bound_g"], "ratio": r["ratio"],
+             "state": "final"} for r in analysis.table.rows]
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    write_record(run_dir / "record", analysis.times, acc, list(sc.labels), summary_rows=rows)
+    (run_dir / "run.json").write_text(json.dumps({"bag": "b", "record": "record", "state": "final"}))
+    run = read_run(run_dir)
+    assert run.problems == [] and run.acc_values.shape == acc.shape
+    cmp = {r["label"]: r for r in compare_run(analysis, run)}
+    assert cmp["n2_d2"]["max_diff_g"] == pytest.approx(0.01, rel=1e-9)
+    assert all(r["max_diff_g"] < 1e-12 for lab, r in cmp.items() if lab != "n2_d2")
+    assert all(r["coverage"] == 1.0 for r in cmp.values())
+    for r in analysis.table.rows:
+        assert cmp[r["label"]]["run_transient_g"] == pytest.approx(r["transient_g"], rel=1e-12)
+    page = write_report(analysis, tmp_path / "rep", run=run).read_text(encoding="utf-8")
+    assert "ROS 2 run" in page and "more than 0.001 g (n2_d2)" in page
+
+    (run_dir / "run.json").write_text("{not json")
+    with pytest.raises(ValueError, match="run.json: not valid JSON"):
+        read_run(run_dir)

@@ -397,18 +397,29 @@ class BoundsNode(Node):
             if inp.checker.dt is None:
                 inp.checker.dt = self._dt
         if self.monitor is None:
-            self._build_monitor(self._dt)
+            try:
+                self._build_monitor(self._dt)
+            except NodeConfigError as exc:
+                self._report(ERROR, f"cannot set up the GMSS monitor for dt={self._dt!r} s: {exc}; block skipped")
+                return False
         if self.srs is None and self._srs_ppo:
             from gmss_ros.dynamics.srs import SRSStream
 
             sr = 1.0 / self._dt
             fmax = min(self._srs_fmax, 0.45 * sr)
-            n = max(2, int(round(self._srs_ppo * np.log2(fmax / self._srs_fmin))) + 1)
-            freq = np.geomspace(self._srs_fmin, fmax, n)
-            if fmax < self._srs_fmax:
-                self.get_logger().warning(
-                    f"srs_f_max {self._srs_fmax} Hz lowered to {fmax:.6g} Hz (0.45 x sample rate)")
-            self.srs = SRSStream(sr, freq, self._srs_q, self.spacecraft.n_out, intersample=self._srs_inter)
+            try:
+                if fmax <= self._srs_fmin:
+                    raise ValueError(f"srs_f_min {self._srs_fmin} Hz is not below 0.45 x the sample rate {sr:.6g} Hz")
+                n = max(2, int(round(self._srs_ppo * np.log2(fmax / self._srs_fmin))) + 1)
+                self.srs = SRSStream(sr, np.geomspace(self._srs_fmin, fmax, n), self._srs_q, self.spacecraft.n_out,
+                                     intersample=self._srs_inter)
+            except ValueError as exc:
+                self._srs_ppo = 0
+                self._report(ERROR, f"SRS envelope disabled: {exc}")
+            else:
+                if fmax < self._srs_fmax:
+                    self.get_logger().warning(
+                        f"srs_f_max {self._srs_fmax} Hz lowered to {fmax:.6g} Hz (0.45 x sample rate)")
         return True
 
     # ------------------------------------------------------------------ stream segments

@@ -546,7 +546,12 @@ class CouplingNode(Node):
             self._report(ERROR, v.message + " (skipped; nothing published for it)")
             return
         if self._integ is None:
-            self._integ = self.system.integrator(self.checker.dt)
+            try:
+                self._integ = self.system.integrator(self.checker.dt)
+            except ValueError as exc:
+                self.checker.forget()
+                self._report(ERROR, f"cannot integrate with dt={self.checker.dt!r} s ({exc}); block skipped")
+                return
         elif v.kind in ("gap", "restart"):
             self._integ.reset()
             self.resets += 1

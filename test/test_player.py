@@ -48,7 +48,7 @@ def _late_status(env, timeout=5.0):
 def test_rate0_delivers_every_sample_once_and_latches_end_marker(ros_env, tmp_path):
     bag, t, q, f = _bag(tmp_path, n=4000, block=25)
     cm, cf = ros_env.collector(MODAL), ros_env.collector(FORCE)
-    player = _player(ros_env, bag, rate=0.0, wait_for_subscribers=[MODAL, FORCE])
+    player = _player(ros_env, bag, rate=0.0, wait_for_subscribers=[f"{MODAL}:1", FORCE])
     start = time.monotonic()
     assert ros_env.spin_until(lambda: player.finished.is_set(), 20)
     assert ros_env.spin_until(lambda: len(cm) == len(cf) == 160, 10), (len(cm), len(cf))
@@ -206,6 +206,21 @@ def test_bad_bags_raise_before_publishing(ros_env, tmp_path):
     probe = ros_env.probe
     assert probe.count_publishers(MODAL) == 0 and probe.count_publishers(STATUS) == 0
     assert "player" not in probe.get_node_names()
+
+
+def test_wait_for_subscribers_counts(ros_env, tmp_path):
+    bag, t, _, _ = _bag(tmp_path, n=40, block=10, physical=False)
+    first = ros_env.collector(MODAL)
+    player = _player(ros_env, bag, rate=0.0, wait_for_subscribers=[f"{MODAL}:2"])
+    ros_env.spin_for(0.4)
+    assert len(first) == 0 and not player.finished.is_set()  # one subscription is not enough
+    second = ros_env.collector(MODAL, node=ros_env.node("second"))
+    assert ros_env.spin_until(lambda: player.finished.is_set() and len(first) == len(second) == 4, 5)
+    np.testing.assert_array_equal(second.stacked()[0], t)
+    for bad in (f"{MODAL}:0", f"{MODAL}:x", ":2"):
+        with pytest.raises(ValueError, match="bad entry"):
+            Player(context=ros_env.context, parameter_overrides=[
+                Parameter("bag", value=str(bag)), Parameter("wait_for_subscribers", value=[bad])])
 
 
 def test_main_exit_code_2_with_one_error_line(tmp_path, capfd):

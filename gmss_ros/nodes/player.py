@@ -56,8 +56,14 @@ DDS acknowledges receipt into the reader cache, not processing, and a KEEP_LAST
 cache would overwrite blocks its callback has not taken yet.  Subscriptions
 that match after a block was published do not get it (VOLATILE): list the
 topics in ``wait_for_subscribers`` to hold playback until they are matched (for
-the player's own topics this is the DDS-level match of its publisher).  Before
-exiting, the player waits (up to 10 s) until all published data is acknowledged.
+the player's own topics this is the DDS-level match of its publisher;
+``topic:N`` waits for N subscriptions, e.g. ``/lv/modal_force:2`` for coupling
+and bounds).  A subscription's own view of the match (``get_publisher_count()``)
+can be ahead of the player's, so it does not prove that the player will deliver
+to it.  In addition, before the first block after a start, resume or step, the
+player waits up to 2 s until its block publishers are DDS-matched with every
+subscription the ROS graph lists for their topics.  Before exiting, the player
+waits (up to 10 s) until every subscription is matched and acknowledged all data.
 
 Known limit (Fast DDS, Jazzy): a subscription in the *same process* (another
 ``Context``) is served by intraprocess delivery, where "acknowledged" means
@@ -122,6 +128,23 @@ STATUS_PERIOD = 0.1
 #: How long the player waits for acknowledgements of its last messages before exiting (s).
 FINAL_ACK_TIMEOUT = 10.0
 _MAX = 1e9  # upper bound of the open-ended double ranges
+
+
+def _parse_wait_for(entries: list[str]) -> list[tuple[str, int]]:
+    """Parse ``wait_for_subscribers`` entries ``topic`` / ``topic:N`` into ``(topic, N)``."""
+    out = []
+    for entry in entries:
+        topic, sep, count = entry.strip().rpartition(":") if ":" in entry else (entry.strip(), "", "1")
+        try:
+            n = int(count)
+        except ValueError:
+            n = 0
+        if not topic or n < 1:
+            raise NodeConfigError(
+                f"parameter 'wait_for_subscribers': bad entry {entry!r} (expected 'topic' or 'topic:N' with N >= 1)"
+            )
+        out.append((topic, n))
+    return out
 
 
 def default_bag_path() -> str:
@@ -204,11 +227,12 @@ class Player(Node):
             self, "publish_clock", False, "Publish rosgraph_msgs/Clock on /clock (bag log time) for use_sim_time nodes", read_only=True
         )
         start_paused = declare_parameter(self, "start_paused", False, "Start paused (use ~/resume or ~/step)", read_only=True)
-        self._wait_topics = declare_string_array(
+        wait_for = declare_string_array(
             self,
             "wait_for_subscribers",
-            "Topics that must each have at least one matched subscription before playback starts",
+            "Topics that must each have a matched subscription before playback starts; 'topic:N' = N subscriptions",
             read_only=True,
+            constraints="entries 'topic' or 'topic:N' with N >= 1",
         )
         block_size = declare_parameter(
             self,
@@ -221,6 +245,7 @@ class Player(Node):
         )
         if not bag_path:
             raise NodeConfigError("parameter 'bag' is empty: give a force bag directory or .mcap file")
+        self._wait_topics = _parse_wait_for(wait_for)
 
         # Load and validate everything before creating any publisher: bad input publishes nothing.
         self._bag: ForceBag = read_force_bag(bag_path)
@@ -263,6 +288,7 @@ class Player(Node):
         self._pos_at_pause = self._anchor_bag
         self._steps_pending = 0
         self._loop_event = False
+        self._resync = False
         self._last_status = 0.0
         self._max_lateness = 0.0
         self.schedule_log: deque[tuple[int, float, float]] = deque(maxlen=10000)
@@ -414,6 +440,7 @@ class Player(Node):
                 return response
             self._anchor_bag, self._anchor_wall = self._pos_at_pause, time.monotonic()
             self._state = "playing"
+            self._resync = True
             self._cv.notify_all()
         self._publish_status("resume")
         response.success, response.message = True, f"resumed at bag time {self._pos_at_pause:.6f} s"
@@ -430,6 +457,7 @@ class Player(Node):
                 return response
             target = self._blocks_published + 1
             self._steps_pending += 1
+            self._resync = True
             self._cv.notify_all()
             ok = self._cv.wait_for(
                 lambda: self._blocks_published >= target or self._stop.is_set() or self._state == "done", timeout=5.0
@@ -448,7 +476,7 @@ class Player(Node):
         if self._wait_topics:
             logged = False
             while not self._stop.is_set():
-                missing = [t for t in self._wait_topics if self._subscriber_count(t) < 1]
+                missing = [f"{t}:{n}" for t, n in self._wait_topics if self._subscriber_count(t) < n]
                 if not missing:
                     break
                 if not logged:
@@ -460,6 +488,22 @@ class Player(Node):
         if self._delay > 0.0 and self._stop.wait(self._delay):
             return False
         return not self._stop.is_set()
+
+    def _await_graph_matches(self, timeout: float = 2.0) -> None:
+        """Wait (bounded) until the block publishers matched every subscription the ROS graph lists."""
+        pubs = [(p.topic_name, p) for p in (self._pub_modal, self._pub_force) if p is not None]
+        deadline = time.monotonic() + timeout
+        while not self._stop.is_set():
+            lagging = [name for name, p in pubs if p.get_subscription_count() < self.count_subscribers(name)]
+            if not lagging:
+                return
+            if time.monotonic() >= deadline:
+                self.get_logger().warning(
+                    f"publishing although subscriptions listed in the ROS graph on {lagging} are not matched "
+                    f"after {timeout:g} s (incompatible QoS?)"
+                )
+                return
+            self._stop.wait(0.01)
 
     def _subscriber_count(self, topic: str) -> int:
         try:
@@ -555,6 +599,7 @@ class Player(Node):
         try:
             if not self._wait_before_start():
                 return
+            self._await_graph_matches()
             with self._cv:
                 now = time.monotonic()
                 self._anchor_wall, self._anchor_bag = now, float(self._blocks[0].times[0])
@@ -568,6 +613,9 @@ class Player(Node):
                 if item is None:
                     break
                 k, due, stepping = item
+                if self._resync:
+                    self._resync = False
+                    self._await_graph_matches()
                 if not self._publish_block(k):
                     break
                 published = time.monotonic()

@@ -56,7 +56,8 @@ class _Formatter(argparse.RawDescriptionHelpFormatter):
 
     def _get_help_string(self, action: argparse.Action) -> str:
         h = action.help or ""
-        if ("%(default)" in h or not action.option_strings or action.default in (None, False, argparse.SUPPRESS)
+        if ("%(default)" in h or not action.option_strings or action.default is None or action.default is False
+                or action.default == argparse.SUPPRESS
                 or isinstance(action, (argparse._HelpAction, argparse._VersionAction))):
             return h
         return h + " (default: %(default)s)"
@@ -370,7 +371,8 @@ def _fmt_table(a: Any) -> str:
 
     rows = a.table.rows
     paper = any(r["label"] in PAPER_TABLE1 for r in rows)
-    head = f"{'Node':>4s} {'DOF':>4s} {'Transient':>10s} {'Shock spectra':>14s} {'Ratio':>6s} {'Eq.31':>7s} {'Eq.32':>7s}"
+    head = (f"{'Node':>4s} {'DOF':>4s} {'Transient':>10s} {'Shock spectra':>14s} {'Ratio':>6s} {'Eq.31':>7s} "
+            f"{'Eq.32':>7s}")
     if paper:
         head += f"   {'Paper tr.':>9s} {'Paper s.s.':>10s}"
     lines = ["Comparison of the transient and generalized shock spectra (acceleration in g's)", head]
@@ -611,8 +613,9 @@ examples:
 
 _DEMO_EPILOG = """\
 examples:
-  gmss demo                 # play the shipped Galileo bag through the ROS 2 nodes
-  gmss report RUN -o out    # report of the run directory the demo wrote
+  gmss demo                                  # shipped Galileo bag through player -> coupling -> bounds
+  gmss demo --out runs/liftoff --rate 1      # real-time playback into a chosen run directory
+  gmss report runs/liftoff -o report         # then: HTML report, ROS run checked against offline
 """
 
 

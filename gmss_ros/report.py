@@ -648,8 +648,10 @@ def plot_table1(a: Analysis, path: Path) -> Path:
 _CSS = """
 body{font-family:system-ui,-apple-system,"Segoe UI",Helvetica,Arial,sans-serif;margin:1.5em auto;max-width:1180px;
 color:#222;padding:0 1em;line-height:1.4}
-h1{font-size:1.5em;margin-bottom:.2em}h2{font-size:1.2em;border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:1.6em}
-table{border-collapse:collapse;margin:.5em 0;font-size:.92em}td,th{border:1px solid #ccc;padding:.2em .6em;text-align:right}
+h1{font-size:1.5em;margin-bottom:.2em}
+h2{font-size:1.2em;border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:1.6em}
+table{border-collapse:collapse;margin:.5em 0;font-size:.92em}
+td,th{border:1px solid #ccc;padding:.2em .6em;text-align:right}
 th{background:#f2f2f2}td.l,th.l{text-align:left}.ok{color:#176b1d;font-weight:600}.bad{color:#b00020;font-weight:600}
 .meta td{text-align:left}img{max-width:100%;border:1px solid #ddd;margin:.3em 0}pre{background:#f7f7f7;padding:.6em;
 overflow-x:auto;font-size:.85em}.note{color:#555;font-size:.9em}.warn{background:#fff4e5;border-left:4px solid #f0a030;

@@ -231,7 +231,8 @@ def foreign_bag(tmp_path_factory):
 
 
 #: Bad-input cases run through the console script; the others call main() in-process.
-SUBPROCESS_CASES = {"missing_bag", "missing_params", "missing_sc_field_table1", "tunings", "method", "report_missing_input"}
+SUBPROCESS_CASES = {"missing_bag", "missing_params", "missing_sc_field_table1", "tunings", "method",
+                    "report_missing_input"}
 
 
 def in_process(capsys, *args) -> subprocess.CompletedProcess:

@@ -51,7 +51,7 @@ from gmss_ros.nodes.bounds import summary_rows  # noqa: E402
 PARAMS = ROOT / "config" / "galileo.yaml"
 
 
-def run(rate: float, bag: Path, duration: float, logs: Path, timeout: float = 600.0) -> dict:
+def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0, timeout: float = 600.0) -> dict:
     """One pipeline run; returns the measured figures."""
     lease = _DomainLease(None)
     env = dict(os.environ, ROS_DOMAIN_ID=str(lease.domain_id), PYTHONUNBUFFERED="1")
@@ -111,7 +111,7 @@ def run(rate: float, bag: Path, duration: float, logs: Path, timeout: float = 60
         bounds_args = [*p, "-p", "publish_latency:=true", "-p", "final_timeout:=60.0"]
         children.append(_Child(f"bounds_{tag}", "bounds", bounds_args, env, logs))
         player_args = ["-p", f"bag:={bag}", "-p", f"rate:={rate}", "-p", f"duration:={duration}",
-                       "-p", "start_paused:=true"]
+                       "-p", "start_paused:=true", "-p", f"block_size:={block_size}"]
         children.append(_Child(f"player_{tag}", "player", player_args, env, logs))
 
         def matched():
@@ -159,6 +159,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--bag", type=Path, default=ROOT / "bags" / "galileo_liftoff")
     ap.add_argument("--duration", type=float, default=0.0, help="play only this many s of the bag (0 = all)")
     ap.add_argument("--rates", type=float, nargs="+", default=[0.0, 1.0])
+    ap.add_argument("--block-size", type=int, default=0, help="re-block the bag (player block_size; 0 = as recorded)")
     args = ap.parse_args(argv)
     fb = read_force_bag(args.bag)
     i0, i1 = fb.select(0.0, args.duration)
@@ -166,12 +167,13 @@ def main(argv: list[str] | None = None) -> int:
     event_s = n / fb.sample_rate
     logs = ROOT / "log" / "bench_nodes"
     logs.mkdir(parents=True, exist_ok=True)
-    print(f"bag {args.bag}: {n} samples, {event_s:.3f} s of event at {fb.sample_rate:g} Hz; logs in {logs}")
+    blocks = f"{args.block_size}-sample blocks" if args.block_size else "blocks as recorded"
+    print(f"bag {args.bag}: {n} samples, {event_s:.3f} s of event at {fb.sample_rate:g} Hz, {blocks}; logs in {logs}")
     hdr = (f"{'rate':>5s} {'wall s':>8s} {'x real':>7s} {'coupl. s':>9s} {'published':>9s} {'/sc/acc':>8s} "
            f"{'bnd F':>6s} {'bnd A':>6s} {'state':>10s} {'lat p50':>8s} {'lat p99':>8s} {'lat max':>8s}")
     results = []
     for rate in args.rates:
-        results.append(run(rate, args.bag, args.duration, logs))
+        results.append(run(rate, args.bag, args.duration, logs, args.block_size))
     print(hdr)
     ok = True
     for r in results:

@@ -145,6 +145,8 @@ class ModalSolution:
         else:
             self._setup_dense(damping, stiffness, input_matrix, M)
         self.condition = cond
+        #: output maps cached by :meth:`TransientResult.linear` (keyed by the quantity asked for)
+        self.output_cache: dict = {}
 
     # ------------------------------------------------------------------ setup
     def _setup_diagonal(self, mu: np.ndarray, V: np.ndarray, E: int, R: int) -> None:

@@ -71,11 +71,7 @@ class GMSSMonitor:
     def update_force(self, modal_force: Any) -> None:
         """Feed a block of LV modal forces (m, L), N."""
         res = self._integ.step(modal_force)
-        L = self.lv.n_modes
-        eye = np.eye(self._lv_system.n_dof)[:L]
-        Q = res.linear([(eye, 0)])
-        Qdd = res.linear([(eye, 2)])
-        self.stats.update(Q, Qdd)
+        self.stats.update(res.lv_modal(0), res.lv_modal(2))
 
     def update_response(self, sc_acceleration: Any) -> None:
         """Feed a block of coupled SC accelerations (m, n_out), m/s², in ``sc.labels`` order."""

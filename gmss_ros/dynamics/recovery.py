@@ -46,18 +46,53 @@ class TransientResult:
         return self.time.shape[0]
 
     # ---------------------------------------------------------- generic map
-    def linear(self, terms: Sequence[tuple[np.ndarray, int]]) -> np.ndarray:
+    def linear(self, terms: Sequence[tuple[np.ndarray, int]] | None = None, *, key: Any = None,
+               build=None) -> np.ndarray:
         """Σ_d Q_d x^(d): a sum of linear maps ``Q_d`` (p, n) of coupled coordinate derivatives.
 
         Parameters
         ----------
         terms : sequence of (Q, deriv)
             ``Q`` (p, n) acting on the coupled coordinates, ``deriv`` in {0, 1, 2}.
+        key : hashable, optional
+            Cache key: the output maps built from ``terms`` (or from ``build()``) are kept
+            on the integrator's solver and reused by later blocks asking for the same key.
+        build : callable, optional
+            Returns ``terms``; called only when ``key`` is not cached yet.
 
         Returns
         -------
         (n_steps, p) ndarray
         """
+        sol = self._solver
+        cache = sol.output_cache
+        entry = cache.get(key) if key is not None else None
+        if entry is None:
+            if terms is None:
+                terms = build()
+            entry = self._output_maps(terms)
+            if key is not None:
+                cache[key] = entry
+        Tstack, T_rigid, T_input = entry
+        p = Tstack.shape[1]
+        out = np.empty((len(self), p))
+        k = 0
+        need_rigid = T_rigid is not None
+        for X, xi_prev, r_prev, u_prev in self._chunks:
+            c = X.shape[0]
+            np.matmul(X, Tstack, out=out[k:k + c])
+            if need_rigid:
+                if xi_prev is None:
+                    r = r_prev[None, :]
+                else:
+                    r = sol.rigid_positions(X, xi_prev, r_prev, u_prev, self.modal_force[k:k + c])
+                out[k:k + c] += r @ T_rigid.T
+            k += c
+        if T_input is not None:
+            out += self.modal_force @ T_input.T
+        return out
+
+    def _output_maps(self, terms):
         sol = self._solver
         maps = sol.output_maps()
         p = terms[0][0].shape[0]
@@ -72,32 +107,20 @@ class TransientResult:
                 T_rigid += QP[:, : sol.n_rigid]
             if d == 2:
                 T_input += QP @ sol.Bm
-        Tstack = np.vstack([T.real.T, -T.imag.T])  # Re(xi T^T) = [xr | xi] @ [Tr^T; -Ti^T]
-        out = np.empty((len(self), p))
-        k = 0
+        Tstack = np.ascontiguousarray(np.vstack([T.real.T, -T.imag.T]))  # Re(xi T^T) = [xr | xi] @ [Tr^T; -Ti^T]
         need_rigid = (not sol.dense) and sol.n_rigid and np.any(T_rigid)
-        for X, xi_prev, r_prev, u_prev in self._chunks:
-            c = X.shape[0]
-            np.matmul(X, Tstack, out=out[k:k + c])
-            if need_rigid:
-                if xi_prev is None:
-                    r = r_prev[None, :]
-                else:
-                    r = sol.rigid_positions(X, xi_prev, r_prev, u_prev, self.modal_force[k:k + c])
-                out[k:k + c] += r @ T_rigid.T
-            k += c
-        if np.any(T_input):
-            out += self.modal_force @ T_input.T
-        return out
+        return Tstack, (T_rigid if need_rigid else None), (T_input if np.any(T_input) else None)
 
     def coupled(self, deriv: int = 0) -> np.ndarray:
         """Coupled coordinates x = [Q_ℓ; q_s ...] or their derivatives, (n_steps, n)."""
-        return self.linear([(np.eye(self.system.n_dof), _deriv(deriv))])
+        d = _deriv(deriv)
+        return self.linear(key=("coupled", d), build=lambda: [(np.eye(self.system.n_dof), d)])
 
     def lv_modal(self, deriv: int = 0) -> np.ndarray:
         """LV modal coordinates Q_ℓ (or derivatives), (n_steps, L)."""
         L = self.system.lv.n_modes
-        return self.linear([(np.eye(self.system.n_dof)[:L], _deriv(deriv))])
+        d = _deriv(deriv)
+        return self.linear(key=("lv", d), build=lambda: [(np.eye(self.system.n_dof)[:L], d)])
 
     # -------------------------------------------------------- spacecraft maps
     def _sc(self, k: int):
@@ -127,16 +150,20 @@ class TransientResult:
 
     def q_i(self, k: int = 0, deriv: int = 0) -> np.ndarray:
         """Interface modal coordinates q_i = Φ_iℓ Q_ℓ of spacecraft k (Eq. 10), (n_steps, Ī)."""
-        return self.linear([(self._map_qi(k), _deriv(deriv))])
+        d = _deriv(deriv)
+        return self.linear(key=("q_i", k, d), build=lambda: [(self._map_qi(k), d)])
 
     def sc_modal(self, k: int = 0, deriv: int = 0) -> np.ndarray:
         """Fixed-interface modal coordinates q_s of spacecraft k, (n_steps, S)."""
-        return self.linear([(self._map_qs(k), _deriv(deriv))])
+        d = _deriv(deriv)
+        return self.linear(key=("q_s", k, d), build=lambda: [(self._map_qs(k), d)])
 
     def sc_displacement(self, k: int = 0, deriv: int = 0, dofs: Any = None) -> np.ndarray:
         """Physical motion u_a = φ_ai q_i + φ_as q_s at the output DOFs (m; deriv 1: m/s; 2: m/s²)."""
         rows = None if dofs is None else ck.index_array(dofs, "dofs", self._sc(k)[0].n_out)
-        return self.linear([(self._map_physical(k, rows), _deriv(deriv))])
+        d = _deriv(deriv)
+        rkey = None if rows is None else tuple(int(r) for r in rows)
+        return self.linear(key=("phys", k, rkey, d), build=lambda: [(self._map_physical(k, rows), d)])
 
     def sc_acceleration(self, k: int = 0, dofs: Any = None) -> np.ndarray:
         """Absolute acceleration at the output DOFs of spacecraft k (Eq. 30), m/s², (n_steps, n_out)."""
@@ -145,7 +172,7 @@ class TransientResult:
     def interface_force(self, k: int = 0) -> np.ndarray:
         """Force from the LV on spacecraft k at its interface DOFs (Eq. 11), N, (n_steps, Ī)."""
         sc, _, _ = self._sc(k)
-        return self.linear([
+        return self.linear(key=("F_I", k), build=lambda: [
             (self._map_qi(k, sc.k_ii), 0),
             (self._map_qi(k, sc.c_ii), 1),
             (self._map_qi(k, sc.m_ii) + self._map_qs(k, sc.m_is), 2),
@@ -184,6 +211,8 @@ class TransientResult:
             C = ck.as_float_array(C_ba, "C_ba", ndim=2)
             if C.shape[1] != sc.n_out:
                 raise ValueError(f"C_ba: expected {sc.n_out} columns (output DOFs), got {C.shape[1]}")
+        if C_ba is None:
+            return self.linear(key=("member", k), build=lambda: [(C @ self._map_physical(k), 0)])
         return self.linear([(C @ self._map_physical(k), 0)])
 
 

@@ -50,3 +50,24 @@ def test_linear_scan_any_block_size():
     want = np.array(want)
     for block in (None, 1, 7, 64, 5000):
         np.testing.assert_allclose(kn.linear_scan(a, g, x0, block=block), want, rtol=1e-11, atol=1e-11)
+
+
+def test_sdof_tracker_numba_equals_numpy_path():
+    from gmss_ros.dynamics.basedrive import SDOFPeakTracker
+
+    rng = np.random.default_rng(3)
+    u = rng.normal(size=(3000, 4)).cumsum(axis=0) * 0.01
+    w = 2 * np.pi * rng.uniform(2, 60, 10)
+    z = rng.uniform(0.005, 0.05, 10)
+    cols = rng.integers(0, 4, 10)
+    out = []
+    for use in (True, False):
+        tr = SDOFPeakTracker(1e-3, w, z, columns=cols, n_inputs=4, use_numba=use)
+        k = 0
+        while k < u.shape[0]:
+            m = int(rng.integers(1, 400))
+            tr.update(u[k:k + m])
+            k += m
+        out.append((tr.disp, tr.acc, tr.abs_acc))
+    for a, b in zip(*out):
+        np.testing.assert_allclose(a, b, rtol=1e-11)

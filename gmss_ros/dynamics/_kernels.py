@@ -110,3 +110,38 @@ def scan_store(a: np.ndarray, c0: np.ndarray, c1: np.ndarray, Wr: np.ndarray, xi
     if use_numba and HAVE_NUMBA:
         return _scan_store_numba(a, c0, c1, Wr, xi0.astype(np.complex128), X)
     return _scan_store_numpy(a, c0, c1, Wr, xi0, X)
+
+
+if HAVE_NUMBA:  # pragma: no cover - compiled
+
+    @numba.njit(cache=True)
+    def _sdof_track_numba(a, c0, c1, lam_r, lam_i, w, z, cols, u, prev, xi, dmax, amax, aamax):
+        n = u.shape[0]
+        m = a.shape[0]
+        for k in range(n):
+            for j in range(m):
+                u1 = u[k, cols[j]]
+                x = a[j] * xi[j] + c0[j] * prev[j] + c1[j] * u1
+                xi[j] = x
+                zd = 2.0 * x.real
+                zdot = 2.0 * (lam_r[j] * x.real - lam_i[j] * x.imag)
+                zdd = -u1 - 2.0 * z[j] * w[j] * zdot - w[j] * w[j] * zd
+                if abs(zd) > dmax[j]:
+                    dmax[j] = abs(zd)
+                if abs(zdd) > amax[j]:
+                    amax[j] = abs(zdd)
+                if abs(zdd + u1) > aamax[j]:
+                    aamax[j] = abs(zdd + u1)
+                prev[j] = u1
+
+
+def sdof_track(a, c0, c1, lam, w, z, cols, u, prev, xi, dmax, amax, aamax) -> bool:
+    """Advance base-driven oscillators over the samples ``u`` (n, C_in), updating state and maxima in place.
+
+    Returns False when numba is not available (the caller then uses its numpy path).
+    """
+    if not HAVE_NUMBA:
+        return False
+    _sdof_track_numba(a, c0, c1, lam.real.copy(), lam.imag.copy(), w, z, cols, np.ascontiguousarray(u), prev, xi,
+                      dmax, amax, aamax)
+    return True

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _checks as ck
-from ._kernels import scan_store
+from ._kernels import scan_store, sdof_track
 from .integrate import phi_functions
 
 CHUNK = 2048
@@ -46,7 +46,8 @@ class SDOFPeakTracker:
     Feeding a record in blocks of any size gives the same maxima as one block.
     """
 
-    def __init__(self, dt: float, omega, zeta, *, columns=None, n_inputs: int | None = None) -> None:
+    def __init__(self, dt: float, omega, zeta, *, columns=None, n_inputs: int | None = None,
+                 use_numba: bool = True) -> None:
         self.dt = h = ck.positive_scalar(dt, "dt")
         w = ck.vector(omega, "omega")
         z = ck.vector(zeta, "zeta", w.size)
@@ -61,6 +62,7 @@ class SDOFPeakTracker:
         if cols.size and (cols.min() < 0 or cols.max() >= self.n_inputs):
             raise ValueError(f"columns: index out of range for {self.n_inputs} input columns")
         self.columns = cols
+        self.use_numba = use_numba
         self.omega, self.zeta = w, z
         wd = w * np.sqrt(1.0 - z**2)
         self._lam = lam = -z * w + 1j * wd
@@ -93,10 +95,15 @@ class SDOFPeakTracker:
         start = 0
         if self._prev is None:
             # at t = 0 the oscillator is at rest: relative acceleration -u(0)
-            self._prev = u[0, cols].copy()
+            self._prev = u[0, cols].astype(float)
             self.acc = np.maximum(self.acc, np.abs(self._prev))
             start = 1
         w, z, lam = self.omega, self.zeta, self._lam
+        if start < u.shape[0] and self.use_numba and sdof_track(
+                self._a, self._c0, self._c1, lam, w, z, cols, u[start:], self._prev, self._xi,
+                self.disp, self.acc, self.abs_acc):
+            self.n_samples += u.shape[0]
+            return
         for s0 in range(start, u.shape[0], CHUNK):
             blk = u[s0:s0 + CHUNK][:, cols]
             c = blk.shape[0]

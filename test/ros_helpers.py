@@ -56,17 +56,26 @@ _counter_lock = threading.Lock()
 
 
 class DomainLease:
-    """Exclusive lease of a ROS domain id, held until :meth:`release`."""
+    """Exclusive lease of a ROS domain id, held until :meth:`release`.
 
-    def __init__(self) -> None:
+    Parameters
+    ----------
+    domain_range : (int, int), optional
+        Inclusive id range; default ``(DOMAIN_MIN, DOMAIN_MAX)`` read at call time.
+    """
+
+    def __init__(self, domain_range: tuple[int, int] | None = None) -> None:
         global _counter
+        lo, hi = domain_range if domain_range is not None else (DOMAIN_MIN, DOMAIN_MAX)
+        if not (0 <= lo <= hi <= 232):
+            raise ValueError(f"domain_range {domain_range} must satisfy 0 <= lo <= hi <= 232")
         _LOCK_DIR.mkdir(parents=True, exist_ok=True)
-        span = DOMAIN_MAX - DOMAIN_MIN + 1
+        span = hi - lo + 1
         with _counter_lock:
             start = (os.getpid() * 7 + _counter) % span
             _counter += 1
         for i in range(span):
-            did = DOMAIN_MIN + (start + i) % span
+            did = lo + (start + i) % span
             fh = open(_LOCK_DIR / f"{did}.lock", "w")  # noqa: SIM115 - kept open while leased
             try:
                 fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -76,7 +85,7 @@ class DomainLease:
             self.domain_id = did
             self._fh = fh
             return
-        raise RuntimeError(f"no free ROS domain id in [{DOMAIN_MIN}, {DOMAIN_MAX}]")
+        raise RuntimeError(f"no free ROS domain id in [{lo}, {hi}]")
 
     def release(self) -> None:
         """Give the domain id back."""
@@ -141,10 +150,16 @@ class Collector:
 
 
 class RosEnv:
-    """An isolated rclpy context + executor on a leased domain id."""
+    """An isolated rclpy context + executor on a leased domain id.
 
-    def __init__(self) -> None:
-        self._lease = DomainLease()
+    Parameters
+    ----------
+    domain_range : (int, int), optional
+        Restrict the leased id to this inclusive range (see :class:`DomainLease`).
+    """
+
+    def __init__(self, domain_range: tuple[int, int] | None = None) -> None:
+        self._lease = DomainLease(domain_range)
         self.domain_id = self._lease.domain_id
         self.context = Context()
         rclpy.init(context=self.context, domain_id=self.domain_id)

@@ -240,25 +240,27 @@ class AckWindow:
     than ``max_blocks`` messages / ``max_bytes`` bytes were published since all
     subscriptions were last seen to have acknowledged everything, :meth:`admit`
     returns at once; beyond that it waits (sleeping, GIL released) until they
-    all acknowledged.  The window is far below the DDS writer's KEEP_ALL
-    resource limit, so ``publish`` never blocks inside Fast DDS (which would
-    hold the GIL for ``max_blocking_time`` and starve in-process subscribers),
-    and a subscriber that stops taking messages throttles the publisher instead
-    of losing data.  Acknowledgements come with DDS heartbeats; with windows of
-    ~1 MB or more they are piggybacked on the data (a few ms); small windows can
-    wait for the periodic heartbeat (~3 s with Fast DDS defaults).
+    all acknowledged.  The window stays below the DDS writer's KEEP_ALL
+    resource limit (5000 samples with Fast DDS defaults), so ``publish`` never
+    blocks inside Fast DDS (which would hold the GIL for ``max_blocking_time``
+    and starve in-process subscribers), and a subscriber that stops taking
+    messages throttles the publisher instead of losing data.  Across processes
+    the acknowledgement of the last messages of a window may wait for the next
+    periodic DDS heartbeat (up to ~3 s with Fast DDS defaults), which is why the
+    window is large: it is reached rarely, and every 64 messages a non-blocking
+    check resets it when everything is already acknowledged.
 
     Parameters
     ----------
     publishers : sequence of rclpy Publisher
         Publishers sharing the window (e.g. ``/lv/modal_force`` and ``/lv/force``).
     max_blocks : int
-        Messages in flight before waiting.
+        Messages in flight before waiting (keep below 5000, the Fast DDS limit).
     max_bytes : int
-        Payload bytes in flight before waiting.
+        Payload bytes in flight before waiting (bounds the writer's memory).
     """
 
-    def __init__(self, publishers: Sequence[Any], *, max_blocks: int = 1024, max_bytes: int = 16 << 20) -> None:
+    def __init__(self, publishers: Sequence[Any], *, max_blocks: int = 4096, max_bytes: int = 256 << 20) -> None:
         self.publishers = [p for p in publishers if p is not None]
         self.max_blocks = int(max_blocks)
         self.max_bytes = int(max_bytes)

@@ -45,7 +45,7 @@ accumulate; a late block is published immediately and the schedule catches up.
 Delivery guarantee
 ------------------
 Publishers are RELIABLE + KEEP_ALL, so no block is ever overwritten before every
-matched reliable subscription acknowledged it, and at most ~1024 blocks / 16 MB
+matched reliable subscription acknowledged it, and at most 4096 messages / 256 MB
 are in flight (:class:`gmss_ros.nodes._common.AckWindow`): beyond that the
 player waits (GIL released) until every subscription acknowledged everything.
 A subscriber that cannot keep up therefore slows playback down instead of losing

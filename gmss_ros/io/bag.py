@@ -439,7 +439,7 @@ def write_force_bag(
         raise ValueError(f"metadata is not JSON-serializable: {exc}") from None
 
     if path.exists() and not overwrite:
-        raise FileExistsError(f"{path} exists already (pass overwrite=True to replace it)")
+        raise FileExistsError(f"{path} exists already (overwrite=True, or --overwrite on the command line, replaces it)")
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent))
     try:

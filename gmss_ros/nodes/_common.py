@@ -15,6 +15,12 @@ are RELIABLE + VOLATILE + KEEP_ALL (:func:`block_publisher_qos`,
   (a KEEP_LAST(d) subscription would lose blocks whenever its callback falls more
   than ``d`` blocks behind: DDS acknowledges *receipt*, not processing).
 
+GIL caveat (measured with rclpy 7.1.6): ``Publisher.wait_for_all_acked(timeout)``
+and a ``publish`` blocked on a full KEEP_ALL writer hold the GIL, starving every
+other Python thread of the process (an in-process subscriber's executor stops
+taking messages); use :func:`wait_all_acked` / :class:`AckWindow`, which only
+make non-blocking checks and sleep in between.
+
 Status/metadata topics are latched: RELIABLE + TRANSIENT_LOCAL + KEEP_LAST(1)
 (:func:`latched_qos`), so a late subscriber gets the last value.
 

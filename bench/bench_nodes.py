@@ -111,7 +111,8 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         bounds_args = [*p, "-p", "publish_latency:=true", "-p", "final_timeout:=60.0"]
         children.append(_Child(f"bounds_{tag}", "bounds", bounds_args, env, logs))
         player_args = ["-p", f"bag:={bag}", "-p", f"rate:={rate}", "-p", f"duration:={duration}",
-                       "-p", "start_paused:=true", "-p", f"block_size:={block_size}"]
+                       "-p", "start_paused:=true", "-p", f"block_size:={block_size}",
+                       "-p", "wait_for_subscribers:=['/lv/modal_force:2']"]
         children.append(_Child(f"player_{tag}", "player", player_args, env, logs))
 
         def matched():

@@ -439,7 +439,8 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
         raise DemoError("coupling/bounds did not come up within 60 s:\n" + "\n".join(c.tail() for c in children))
     print("[demo] coupling and bounds are up; starting the player (paused until every node is matched)", flush=True)
     children.append(_Child("player", "player", ["-p", f"bag:={bag}", "-p", f"rate:={float(args.rate)}",
-                                                "-p", "start_paused:=true"], env, logs))
+                                                "-p", "start_paused:=true",
+                                                "-p", "wait_for_subscribers:=['/lv/modal_force:2']"], env, logs))
 
     def matched() -> bool:
         d = recorder.diagnostics

@@ -104,7 +104,8 @@ def test_three_processes_final_summary_late_joiner_and_bad_bags(ros_env, tmp_pat
         assert ok, coupling.log() + bounds.log()
         # the player starts paused; it is resumed once every node reports its inputs matched (no lost block,
         # no missed end-of-bag marker however slow discovery is)
-        player = Proc(tmp_path, "player", ["-p", f"bag:={bag}", "-p", "rate:=0.0", "-p", "start_paused:=true"], env)
+        player = Proc(tmp_path, "player", ["-p", f"bag:={bag}", "-p", "rate:=0.0", "-p", "start_paused:=true",
+                                           "-p", "wait_for_subscribers:=['/lv/modal_force:2']"], env)
         procs.append(player)
 
         def matched():

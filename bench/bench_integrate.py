@@ -41,14 +41,16 @@ def main() -> None:
     F_J = liftoff_force(n_steps, dt, rng)
     F_l = lv.modal_force_from(F_J)
 
-    t_build, integ = best_of(lambda: system.integrator(dt))
-    t_solve_acc, acc = best_of(lambda: system.integrator(dt).step(F_l).sc_acceleration(0))
+    system.integrator(dt).step(F_l[:10])  # warm-up: numba kernels load from their cache
+    t_build, integ = best_of(lambda: system.integrator(dt), 5)
+    t_solve_acc, acc = best_of(lambda: integ.step(F_l).sc_acceleration(0) if not integ.reset() else None, 5)
 
     def ours_full():
         r = system.integrator(dt).step(F_l)
         return r.coupled(0), r.coupled(1), r.coupled(2)
 
-    t_full, (d, v, a) = best_of(ours_full)
+    t_full, (d, v, a) = best_of(ours_full, 5)
+    t_full -= t_build  # ours_full builds its own integrator
 
     force = (system.input_matrix @ F_l.T)
     t_b_unc, su = best_of(lambda: ode.SolveUnc(system.mass, system.damping, system.stiffness, dt, pre_eig=True), 1)

@@ -20,8 +20,7 @@ from gmss_ros.nodes._common import block_publisher_qos, latched_qos
 from gmss_ros.nodes.bounds import BoundsNode, decode_envelope, summary_rows
 from gmss_ros.nodes.coupling import CouplingNode
 from gmss_ros.nodes.player import Player
-import ros_helpers
-from ros_helpers import REPO
+from ros_helpers import REPO, ros_env  # noqa: F401  (fixture: leased domain id, own Context)
 
 MODAL, ACC = "/lv/modal_force", "/sc/acceleration"
 SC_FILE, LV_FILE = REPO / "config" / "galileo_sc.yaml", REPO / "config" / "galileo_lv.yaml"
@@ -29,16 +28,6 @@ NUMERIC = ("transient_g", "bound_g", "ratio", "eq31_g", "eq32_g")
 
 
 
-@pytest.fixture
-def ros_env(monkeypatch):
-    """``ros_helpers.RosEnv`` leasing its domain id from 150-199 (the ids reserved for these node tests)."""
-    monkeypatch.setattr(ros_helpers, "DOMAIN_MIN", 150)
-    monkeypatch.setattr(ros_helpers, "DOMAIN_MAX", 199)
-    env = ros_helpers.RosEnv()
-    try:
-        yield env
-    finally:
-        env.close()
 
 @pytest.fixture(scope="module")
 def galileo():

@@ -17,23 +17,12 @@ from pathlib import Path
 
 import pytest
 
-import ros_helpers
-from ros_helpers import REPO
+from ros_helpers import REPO, ros_env  # noqa: F401  (fixture: leased domain id, own Context)
 
 COLCON = Path(sys.executable).with_name("colcon")
 
 
 
-@pytest.fixture
-def ros_env(monkeypatch):
-    """``ros_helpers.RosEnv`` leasing its domain id from 150-199 (the ids reserved for these node tests)."""
-    monkeypatch.setattr(ros_helpers, "DOMAIN_MIN", 150)
-    monkeypatch.setattr(ros_helpers, "DOMAIN_MAX", 199)
-    env = ros_helpers.RosEnv()
-    try:
-        yield env
-    finally:
-        env.close()
 
 @pytest.fixture(scope="module")
 def install(tmp_path_factory):

@@ -13,8 +13,7 @@ from gmss_ros.io.blocks import encode_block
 from gmss_ros.io.models import load_model_set
 from gmss_ros.nodes._common import block_publisher_qos
 from gmss_ros.nodes.coupling import CouplingNode, StreamChecker
-import ros_helpers
-from ros_helpers import REPO
+from ros_helpers import REPO, ros_env  # noqa: F401  (fixture: leased domain id, own Context)
 from std_msgs.msg import Float64MultiArray
 
 MODAL = "/lv/modal_force"
@@ -22,16 +21,6 @@ CONFIG = REPO / "config" / "galileo.yaml"
 
 
 
-@pytest.fixture
-def ros_env(monkeypatch):
-    """``ros_helpers.RosEnv`` leasing its domain id from 150-199 (the ids reserved for these node tests)."""
-    monkeypatch.setattr(ros_helpers, "DOMAIN_MIN", 150)
-    monkeypatch.setattr(ros_helpers, "DOMAIN_MAX", 199)
-    env = ros_helpers.RosEnv()
-    try:
-        yield env
-    finally:
-        env.close()
 
 @pytest.fixture(scope="module")
 def galileo():

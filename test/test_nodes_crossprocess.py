@@ -20,24 +20,13 @@ from gmss_ros.io.bag import write_force_bag
 from gmss_ros.io.models import load_model_set
 from gmss_ros.nodes._common import latched_qos
 from gmss_ros.nodes.bounds import summary_rows
-import ros_helpers
-from ros_helpers import REPO
+from ros_helpers import REPO, ros_env  # noqa: F401  (fixture: leased domain id, own Context)
 
 PARAMS = REPO / "config" / "galileo.yaml"
 N = 1000  # samples (0.2 s at 5 kHz)
 
 
 
-@pytest.fixture
-def ros_env(monkeypatch):
-    """``ros_helpers.RosEnv`` leasing its domain id from 150-199 (the ids reserved for these node tests)."""
-    monkeypatch.setattr(ros_helpers, "DOMAIN_MIN", 150)
-    monkeypatch.setattr(ros_helpers, "DOMAIN_MAX", 199)
-    env = ros_helpers.RosEnv()
-    try:
-        yield env
-    finally:
-        env.close()
 
 class Proc:
     """A node process with its output in files (no pipe can fill up)."""

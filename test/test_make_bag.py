@@ -1,6 +1,7 @@
 """make_bag: CSV/.npy force histories -> force bag, with validation of every bad-input path."""
 import argparse
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -209,3 +210,22 @@ def test_argument_combinations_and_files(tmp_path):
     make_bag(tmp_path / "out", modal=q)
     with pytest.raises(FileExistsError):
         make_bag(tmp_path / "out", modal=q)
+
+
+def test_phi_force_from_a_launch_vehicle_model_file(tmp_path):
+    """--phi-force may name the LV model file: its phi_force maps F_J to the modal forces."""
+    from gmss_ros.io.bag import read_force_bag
+    from gmss_ros.io.make_bag import make_bag
+    from gmss_ros.io.models import load_event, load_launch_vehicle
+
+    repo = Path(__file__).resolve().parents[1]
+    lv_file = repo / "config" / "galileo_lv.yaml"
+    times, F_J, _ = load_event(repo / "config" / "galileo_event.yaml")
+    n = 300
+    csv = tmp_path / "forces.csv"
+    np.savetxt(csv, np.column_stack([times[:n], F_J[:n]]), delimiter=",", header="t,Fx,Fy,Fz", comments="")
+    make_bag(tmp_path / "bag", forces=csv, phi_force=lv_file)
+    bag = read_force_bag(tmp_path / "bag")
+    lv = load_launch_vehicle(lv_file)
+    np.testing.assert_allclose(bag.modal_force, F_J[:n] @ lv.phi_force, rtol=1e-12, atol=1e-6)
+    assert list(bag.channels) == list(lv.mode_labels)

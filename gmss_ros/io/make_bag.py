@@ -202,8 +202,9 @@ def load_phi_force(path: str | os.PathLike) -> tuple[np.ndarray, list[str] | Non
     Parameters
     ----------
     path : path-like
-        CSV (optional header row = modal channel names), ``.npy``, or ``.npz``
-        with an array named ``phi_force``.
+        CSV (optional header row = modal channel names), ``.npy``, ``.npz``
+        with an array named ``phi_force``, or a launch-vehicle model file (``.yaml``,
+        :func:`gmss_ros.io.models.load_launch_vehicle`: its ``phi_force`` and mode labels).
 
     Returns
     -------
@@ -212,6 +213,13 @@ def load_phi_force(path: str | os.PathLike) -> tuple[np.ndarray, list[str] | Non
         Modal channel names from a CSV header.
     """
     p = Path(path)
+    if p.suffix.lower() in (".yaml", ".yml"):
+        from gmss_ros.io.models import load_launch_vehicle
+
+        lv = load_launch_vehicle(p)
+        if lv.phi_force is None:
+            raise ValueError(f"{p}: the launch-vehicle model has no phi_force (mode shapes at the forcing DOFs)")
+        return np.asarray(lv.phi_force, dtype=np.float64), list(lv.mode_labels)
     if p.suffix.lower() == ".npz":
         if not p.is_file():
             raise FileNotFoundError(f"{p}: no such file")
@@ -391,7 +399,7 @@ def add_make_bag_arguments(parser: argparse.ArgumentParser) -> argparse.Argument
     src.add_argument("--forces", metavar="FILE", help="physical forces F_J (N): CSV or .npy; needs --phi-force")
     src.add_argument("--modal", metavar="FILE", help="modal forces F_l (N): CSV or .npy")
     parser.add_argument(
-        "--phi-force", metavar="FILE", help="LV mode shapes at the force DOFs Phi_Jl (n_J, L): CSV, .npy or .npz"
+        "--phi-force", metavar="FILE", help="LV mode shapes at the force DOFs Phi_Jl (n_J, L): CSV, .npy, .npz, or a launch-vehicle model .yaml"
     )
     parser.add_argument(
         "--sample-rate",

@@ -42,7 +42,7 @@ import scipy.linalg as sla
 from . import _checks as ck
 from ._kernels import linear_scan, scan_store  # noqa: F401 (linear_scan re-exported)
 
-#: Condition number of the complex mode matrix above which the dense fallback is used.
+#: 1-norm condition number of the complex mode matrix above which the dense fallback is used.
 COND_LIMIT = 1e8
 
 
@@ -137,11 +137,20 @@ class ModalSolution:
         mu, V = sla.eig(Ay)
         self.dense = True
         cond = np.inf
+        Vinv = None
         if np.all(np.isfinite(mu)):
+            # 1-norm condition number from the inverse the diagonal form needs anyway (an SVD costs more
+            # than everything else here and stalls under multithreaded BLAS on small matrices)
             with np.errstate(all="ignore"):
-                cond = np.linalg.cond(V)
+                try:
+                    Vinv = np.linalg.inv(V)
+                    cond = float(np.linalg.norm(V, 1) * np.linalg.norm(Vinv, 1))
+                except np.linalg.LinAlgError:
+                    cond = np.inf
+            if not np.isfinite(cond):
+                cond = np.inf
         if cond < COND_LIMIT:
-            self._setup_diagonal(mu, V, E, R)
+            self._setup_diagonal(mu, V, Vinv, E, R)
         else:
             self._setup_dense(damping, stiffness, input_matrix, M)
         self.condition = cond
@@ -149,10 +158,9 @@ class ModalSolution:
         self.output_cache: dict = {}
 
     # ------------------------------------------------------------------ setup
-    def _setup_diagonal(self, mu: np.ndarray, V: np.ndarray, E: int, R: int) -> None:
+    def _setup_diagonal(self, mu: np.ndarray, V: np.ndarray, Vinv: np.ndarray, E: int, R: int) -> None:
         self.dense = False
         n, h = self.n, self.dt
-        Vinv = np.linalg.inv(V)
         tol = 1e-12 * max(1.0, float(np.max(np.abs(mu))))
         pos = mu.imag > tol
         real = np.abs(mu.imag) <= tol

@@ -145,3 +145,18 @@ def sdof_track(a, c0, c1, lam, w, z, cols, u, prev, xi, dmax, amax, aamax) -> bo
     _sdof_track_numba(a, c0, c1, lam.real.copy(), lam.imag.copy(), w, z, cols, np.ascontiguousarray(u), prev, xi,
                       dmax, amax, aamax)
     return True
+
+
+def warm_up() -> None:
+    """Load (or compile) the numba kernels now, on tiny inputs, instead of on the first real block.
+
+    Nodes call this at start-up so that the first streamed block is not delayed by ~0.5 s of JIT/cache loading.
+    """
+    if not HAVE_NUMBA:
+        return
+    a = np.array([0.5 + 0.1j])
+    X = np.empty((1, 2))
+    scan_store(a, a, a, np.zeros((2, 2)), np.zeros(1, dtype=complex), X)
+    z = np.zeros(1)
+    sdof_track(a, a, a, a, np.ones(1), np.full(1, 0.01), np.zeros(1, dtype=np.intp), np.zeros((1, 1)), z.copy(),
+               np.zeros(1, dtype=complex), z.copy(), z.copy(), z.copy())

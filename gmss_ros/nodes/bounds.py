@@ -260,6 +260,9 @@ class BoundsNode(Node):
 
     def __init__(self, node_name: str = "bounds", *, args: Sequence[str] | None = None, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
+        from gmss_ros.dynamics._kernels import warm_up
+
+        warm_up()  # numba kernels loaded now, not on the first block
         ro = {"read_only": True}
         p = functools.partial(declare_parameter, self)
         sc_file = p("spacecraft", "", "Spacecraft model YAML file", **ro)

@@ -459,6 +459,9 @@ class CouplingNode(Node):
     def __init__(self, node_name: str = "coupling", *, args: Sequence[str] | None = None, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         from gmss_ros.dynamics import couple
+        from gmss_ros.dynamics._kernels import warm_up
+
+        warm_up()  # numba kernels loaded now, not on the first block
 
         sc_file = declare_parameter(self, "spacecraft", "", "Spacecraft model YAML file", read_only=True)
         lv_file = declare_parameter(self, "launch_vehicle", "", "Launch-vehicle model YAML file", read_only=True)
@@ -539,6 +542,14 @@ class CouplingNode(Node):
         dt = event_info_dt(msg)
         if dt is not None and self.checker.dt is None:
             self.checker.dt = dt
+        if self._integ is None and self.checker.dt is not None:
+            # build the exact integrator now (eigen-decompositions, output maps), before the first block arrives
+            try:
+                self._integ = self.system.integrator(self.checker.dt)
+                self._integ.step(np.zeros((1, self.system.lv.n_modes))).sc_acceleration(0)
+                self._integ.reset()
+            except ValueError:
+                self._integ = None  # reported, with the block, by _on_block
 
     def _on_block(self, msg: Float64MultiArray) -> None:
         v = self.checker.check(msg)

@@ -186,13 +186,9 @@ class TransientResult:
         """
         sc = self._sc(k)[0]
         scalar = np.ndim(a) == 0 and np.ndim(b) == 0
-        ia = ck.index_array(np.atleast_1d(a), "a", sc.n_out) if np.ndim(a) == 0 else np.asarray(a, dtype=np.intp)
-        ib = ck.index_array(np.atleast_1d(b), "b", sc.n_out) if np.ndim(b) == 0 else np.asarray(b, dtype=np.intp)
+        ia, ib = (_dof_indices(x, name, sc.n_out) for x, name in ((a, "a"), (b, "b")))
         if ia.shape != ib.shape:
             raise ValueError(f"a, b: need the same number of DOFs, got {ia.size} and {ib.size}")
-        for name, idx in (("a", ia), ("b", ib)):
-            if np.any((idx < 0) | (idx >= sc.n_out)):
-                raise ValueError(f"{name}: DOF index out of range 0..{sc.n_out - 1}")
         Q = self._map_physical(k, ia) - self._map_physical(k, ib)
         out = self.linear([(Q, 0)])
         return out[:, 0] if scalar else out
@@ -214,6 +210,16 @@ class TransientResult:
         if C_ba is None:
             return self.linear(key=("member", k), build=lambda: [(C @ self._map_physical(k), 0)])
         return self.linear([(C @ self._map_physical(k), 0)])
+
+
+def _dof_indices(x: Any, name: str, n: int) -> np.ndarray:
+    """Output DOF indices (repeats allowed: DOF pairs may share a DOF)."""
+    idx = np.atleast_1d(np.asarray(x))
+    if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer):
+        raise ValueError(f"{name}: expected integer DOF indices, got {x!r}")
+    if np.any((idx < 0) | (idx >= n)):
+        raise ValueError(f"{name}: DOF index out of range 0..{n - 1}")
+    return idx.astype(np.intp)
 
 
 def _deriv(d: int) -> int:

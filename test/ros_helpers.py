@@ -1,8 +1,6 @@
 """Test utilities for rclpy tests (plain pytest, no launch_testing).
 
-Usage in a test module::
-
-    from ros_helpers import ros_env  # noqa: F401  (pytest fixture)
+Usage in a test module (the ``ros_env`` fixture is registered for every module by ``test/conftest.py``)::
 
     def test_something(ros_env):
         node = ros_env.node("probe")

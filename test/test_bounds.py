@@ -7,8 +7,6 @@ Truth used here:
 * analytic results: a short impulse on a single mode gives Q(t) = I h(t); a constant thrust on a free
   body gives F/M.
 """
-import warnings
-
 import numpy as np
 import pytest
 from scipy import signal
@@ -20,7 +18,6 @@ from gmss_ros.dynamics import (
     LaunchVehicle,
     LVAloneStatistics,
     Spacecraft,
-    bounds_from_statistics,
     couple,
     gmss_bounds,
     initial_velocity,

@@ -20,7 +20,7 @@ from gmss_ros.nodes._common import block_publisher_qos, latched_qos
 from gmss_ros.nodes.bounds import BoundsNode, decode_envelope, summary_rows
 from gmss_ros.nodes.coupling import CouplingNode
 from gmss_ros.nodes.player import Player
-from ros_helpers import REPO, ros_env  # noqa: F401  (fixture: leased domain id, own Context)
+from ros_helpers import REPO
 
 MODAL, ACC = "/lv/modal_force", "/sc/acceleration"
 SC_FILE, LV_FILE = REPO / "config" / "galileo_sc.yaml", REPO / "config" / "galileo_lv.yaml"

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from ros_helpers import REPO, ros_env  # noqa: F401  (fixture: leased domain id, own Context)
+from ros_helpers import REPO
 
 COLCON = Path(sys.executable).with_name("colcon")
 

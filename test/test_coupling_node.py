@@ -13,7 +13,7 @@ from gmss_ros.io.blocks import encode_block
 from gmss_ros.io.models import load_model_set
 from gmss_ros.nodes._common import block_publisher_qos
 from gmss_ros.nodes.coupling import CouplingNode, StreamChecker
-from ros_helpers import REPO, ros_env  # noqa: F401  (fixture: leased domain id, own Context)
+from ros_helpers import REPO
 from std_msgs.msg import Float64MultiArray
 
 MODAL = "/lv/modal_force"

@@ -20,7 +20,7 @@ from gmss_ros.io.bag import write_force_bag
 from gmss_ros.io.models import load_model_set
 from gmss_ros.nodes._common import latched_qos
 from gmss_ros.nodes.bounds import summary_rows
-from ros_helpers import REPO, ros_env  # noqa: F401  (fixture: leased domain id, own Context)
+from ros_helpers import REPO
 
 PARAMS = REPO / "config" / "galileo.yaml"
 N = 1000  # samples (0.2 s at 5 kHz)

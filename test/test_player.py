@@ -17,7 +17,7 @@ from std_srvs.srv import Trigger
 from gmss_ros.io.bag import BagError, write_force_bag
 from gmss_ros.nodes._common import RCLError, AckWindow, latched_qos, publish_with_backpressure
 from gmss_ros.nodes.player import Player, main
-from ros_helpers import REPO, ros_env  # noqa: F401  (fixture)
+from ros_helpers import REPO
 
 MODAL = "/lv/modal_force"
 FORCE = "/lv/force"

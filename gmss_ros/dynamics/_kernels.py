@@ -135,15 +135,14 @@ if HAVE_NUMBA:  # pragma: no cover - compiled
                 prev[j] = u1
 
 
-def sdof_track(a, c0, c1, lam, w, z, cols, u, prev, xi, dmax, amax, aamax) -> bool:
+def sdof_track(a, c0, c1, lam_r, lam_i, w, z, cols, u, prev, xi, dmax, amax, aamax) -> bool:
     """Advance base-driven oscillators over the samples ``u`` (n, C_in), updating state and maxima in place.
 
     Returns False when numba is not available (the caller then uses its numpy path).
     """
     if not HAVE_NUMBA:
         return False
-    _sdof_track_numba(a, c0, c1, lam.real.copy(), lam.imag.copy(), w, z, cols, np.ascontiguousarray(u), prev, xi,
-                      dmax, amax, aamax)
+    _sdof_track_numba(a, c0, c1, lam_r, lam_i, w, z, cols, np.ascontiguousarray(u), prev, xi, dmax, amax, aamax)
     return True
 
 
@@ -155,8 +154,8 @@ def warm_up() -> None:
     if not HAVE_NUMBA:
         return
     a = np.array([0.5 + 0.1j])
+    z = np.zeros(1)
     X = np.empty((1, 2))
     scan_store(a, a, a, np.zeros((2, 2)), np.zeros(1, dtype=complex), X)
-    z = np.zeros(1)
-    sdof_track(a, a, a, a, np.ones(1), np.full(1, 0.01), np.zeros(1, dtype=np.intp), np.zeros((1, 1)), z.copy(),
+    sdof_track(a, a, a, z.copy(), z.copy(), np.ones(1), np.full(1, 0.01), np.zeros(1, dtype=np.intp), np.zeros((1, 1)), z.copy(),
                np.zeros(1, dtype=complex), z.copy(), z.copy(), z.copy())

@@ -66,6 +66,7 @@ class SDOFPeakTracker:
         self.omega, self.zeta = w, z
         wd = w * np.sqrt(1.0 - z**2)
         self._lam = lam = -z * w + 1j * wd
+        self._lam_r, self._lam_i = lam.real.copy(), lam.imag.copy()
         p1, p2, _ = phi_functions(lam * h)
         self._a = np.exp(lam * h)
         gain = -1.0 / (2j * wd)  # xi' = lam xi + gain * u, z = 2 Re xi
@@ -100,7 +101,7 @@ class SDOFPeakTracker:
             start = 1
         w, z, lam = self.omega, self.zeta, self._lam
         if start < u.shape[0] and self.use_numba and sdof_track(
-                self._a, self._c0, self._c1, lam, w, z, cols, u[start:], self._prev, self._xi,
+                self._a, self._c0, self._c1, self._lam_r, self._lam_i, w, z, cols, u[start:], self._prev, self._xi,
                 self.disp, self.acc, self.abs_acc):
             self.n_samples += u.shape[0]
             return

@@ -56,7 +56,7 @@ Accelerations m/s², displacements m, loads N; ``G0`` converts to g.
 from __future__ import annotations
 
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Sequence
 
 import numpy as np
@@ -127,7 +127,6 @@ class GMSSBounds:
     F_eq33: np.ndarray | None = None
     F_eq34: np.ndarray | None = None
     member_labels: tuple = ()
-    extra: dict = field(default_factory=dict)
 
     @property
     def acceleration(self) -> np.ndarray:

@@ -40,7 +40,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from . import _checks as ck
-from ._kernels import linear_scan, scan_store  # noqa: F401 (linear_scan re-exported)
+from ._kernels import scan_store
 
 #: 1-norm condition number of the complex mode matrix above which the dense fallback is used.
 COND_LIMIT = 1e8

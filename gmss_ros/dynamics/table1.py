@@ -13,7 +13,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from .bounds import G0, GMSSBounds, gmss_bounds
+from .bounds import G0, GMSSBounds
 from .coupling import couple
 from .launch_vehicle import LaunchVehicle
 from .spacecraft import Spacecraft

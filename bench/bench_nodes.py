@@ -51,6 +51,13 @@ from gmss_ros.nodes.bounds import summary_rows  # noqa: E402
 PARAMS = ROOT / "config" / "galileo.yaml"
 
 
+def _cpu_s(pid: int) -> float:
+    """User + system CPU seconds of a process so far (Linux /proc)."""
+    with open(f"/proc/{pid}/stat") as fh:
+        fields = fh.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0, timeout: float = 600.0) -> dict:
     """One pipeline run; returns the measured figures."""
     lease = _DomainLease(None)
@@ -122,6 +129,8 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
 
         if not spin_until(matched, 90):
             raise RuntimeError("nodes did not match: see " + str(logs))
+        cpu0 = {ch.name: _cpu_s(ch.proc.pid) for ch in children}
+        cpu0["bench"] = time.process_time()
         resume(node, ex, spin_until)
         t0 = time.monotonic()
 
@@ -132,6 +141,8 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         if not spin_until(final, timeout):
             raise RuntimeError(f"no final summary within {timeout} s: see {logs}")
         wall = time.monotonic() - t0
+        cpu = {ch.name.split("_")[0]: _cpu_s(ch.proc.pid) - cpu0[ch.name] for ch in children}
+        cpu["bench"] = time.process_time() - cpu0["bench"]
         spin_until(lambda: False, 0.3)
         rows = summary_rows(summary[0])
         return {
@@ -145,6 +156,7 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
             "state": rows[0]["state"],
             "latency": np.asarray(lat),
             "coupling_latency": np.asarray(coup_lat),
+            "cpu": cpu,
         }
     finally:
         for ch in reversed(children):
@@ -190,6 +202,9 @@ def main(argv: list[str] | None = None) -> int:
         if c.size:
             print(f"  rate {r['rate']:g}: p50 {np.percentile(c, 50):.1f} ms, p99 {np.percentile(c, 99):.1f} ms, "
                   f"max {c.max():.1f} ms over {c.size} blocks")
+    print("CPU seconds per process between resume and final summary:")
+    for r in results:
+        print(f"  rate {r['rate']:g}: " + ", ".join(f"{k} {v:.2f}" for k, v in r["cpu"].items()))
     print("nothing lost (count in = count out, final summary complete)" if ok else "LOSS OR INCOMPLETE SUMMARY")
     for r in results:
         if r["rate"] == 0.0:

@@ -71,3 +71,33 @@ def test_sdof_tracker_numba_equals_numpy_path():
         out.append((tr.disp, tr.acc, tr.abs_acc))
     for a, b in zip(*out):
         np.testing.assert_allclose(a, b, rtol=1e-11)
+
+
+@pytest.mark.parametrize("use_numba", [False, True])
+def test_sdof_grid_equals_general_tracker(use_numba):
+    """Grid (every frequency by every input) = the general tracker on the flattened grid, any blocking."""
+    from gmss_ros.dynamics.basedrive import SDOFPeakGrid, SDOFPeakTracker
+
+    if use_numba and not kn.HAVE_NUMBA:
+        pytest.fail("numba is pinned in requirements.txt and must be importable")
+    rng = np.random.default_rng(11)
+    G, L = 7, 5
+    u = rng.normal(size=(2500, L)).cumsum(axis=0) * 0.01
+    w = 2 * np.pi * rng.uniform(2, 80, G)
+    z = rng.uniform(0.0, 0.05, G)
+    grid = SDOFPeakGrid(1e-3, w, z, L, use_numba=use_numba)
+    ref = SDOFPeakTracker(1e-3, np.repeat(w, L), np.repeat(z, L), columns=np.tile(np.arange(L), G), n_inputs=L,
+                          use_numba=False)
+    k = 0
+    while k < u.shape[0]:
+        m = int(rng.integers(1, 300))
+        grid.update(u[k:k + m])
+        k += m
+    ref.update(u)
+    np.testing.assert_allclose(grid.disp, ref.disp.reshape(G, L), rtol=1e-11)
+    np.testing.assert_allclose(grid.acc, ref.acc.reshape(G, L), rtol=1e-11)
+    assert grid.n_samples == u.shape[0]
+    grid.reset()
+    assert not grid.disp.any() and not grid.acc.any()
+    with pytest.raises(ValueError, match="accel: expected 5 columns"):
+        grid.update(np.zeros((3, 4)))

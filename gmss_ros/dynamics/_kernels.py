@@ -146,6 +146,60 @@ def sdof_track(a, c0, c1, lam_r, lam_i, w, z, cols, u, prev, xi, dmax, amax, aam
     return True
 
 
+if HAVE_NUMBA:  # pragma: no cover - compiled
+
+    @numba.njit(cache=True)
+    def _sdof_grid_numba(coef, U, xr, xi, dmax, amax):
+        # coef (G, 8): a_r, a_i, c0_r, c0_i, c1_r, c1_i, k_r, k_i; U (n + 1, L), row 0 = previous sample
+        n = U.shape[0] - 1
+        G, L = xr.shape
+        sr = np.empty(L)
+        si = np.empty(L)
+        dm = np.empty(L)
+        am = np.empty(L)
+        for g in range(G):  # group outer: its state stays in L1 over the whole block
+            a_r, a_i = coef[g, 0], coef[g, 1]
+            c0r, c0i, c1r, c1i = coef[g, 2], coef[g, 3], coef[g, 4], coef[g, 5]
+            k_r, k_i = coef[g, 6], coef[g, 7]
+            for j in range(L):
+                sr[j] = xr[g, j]
+                si[j] = xi[g, j]
+                dm[j] = dmax[g, j]
+                am[j] = amax[g, j]
+            for k in range(n):
+                for j in range(L):  # contiguous, independent: vectorised
+                    u0 = U[k, j]
+                    u1 = U[k + 1, j]
+                    x_r = sr[j]
+                    x_i = si[j]
+                    nr = a_r * x_r - a_i * x_i + c0r * u0 + c1r * u1
+                    ni = a_r * x_i + a_i * x_r + c0i * u0 + c1i * u1
+                    sr[j] = nr
+                    si[j] = ni
+                    dm[j] = max(dm[j], abs(nr))
+                    am[j] = max(am[j], abs(k_r * nr + k_i * ni - u1))
+            for j in range(L):
+                xr[g, j] = sr[j]
+                xi[g, j] = si[j]
+                dmax[g, j] = dm[j]
+                amax[g, j] = am[j]
+
+
+def sdof_grid(coef, U, xr, xi, dmax, amax) -> bool:
+    """Advance a grid of base-driven oscillators (group g, input column j) over ``U[1:]``, in place.
+
+    ``coef`` (G, 8) holds per group the recursion ``x' = a x + c0 u_prev + c1 u`` (complex
+    a, c0, c1 as real/imag pairs) and the relative-acceleration map ``z̈ = k_r Re x + k_i Im x - u``;
+    ``U`` (n + 1, L) the previous sample and the n new ones; ``xr, xi`` (G, L) the complex state,
+    ``dmax`` (G, L) running max |Re x| (the displacement is 2 Re x), ``amax`` running max |z̈|.
+    Returns False when numba is not available (the caller then uses its numpy path).
+    """
+    if not HAVE_NUMBA:
+        return False
+    _sdof_grid_numba(coef, np.ascontiguousarray(U), xr, xi, dmax, amax)
+    return True
+
+
 def warm_up() -> None:
     """Load (or compile) the numba kernels now, on tiny inputs, instead of on the first real block.
 
@@ -159,3 +213,5 @@ def warm_up() -> None:
     scan_store(a, a, a, np.zeros((2, 2)), np.zeros(1, dtype=complex), X)
     sdof_track(a, a, a, z.copy(), z.copy(), np.ones(1), np.full(1, 0.01), np.zeros(1, dtype=np.intp), np.zeros((1, 1)), z.copy(),
                np.zeros(1, dtype=complex), z.copy(), z.copy(), z.copy())
+    g = np.zeros((1, 1))
+    sdof_grid(np.zeros((1, 8)), np.zeros((2, 1)), g.copy(), g.copy(), g.copy(), g.copy())

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _checks as ck
-from ._kernels import scan_store, sdof_track
+from ._kernels import HAVE_NUMBA, scan_store, sdof_grid, sdof_track
 from .integrate import phi_functions
 
 CHUNK = 2048
@@ -122,6 +122,109 @@ class SDOFPeakTracker:
             self.abs_acc = np.maximum(self.abs_acc, np.abs(zdd + blk).max(axis=0))
             self._xi = xr[-1] + 1j * xim[-1]
             self._prev = blk[-1].copy()
+        self.n_samples += u.shape[0]
+
+
+class SDOFPeakGrid:
+    """Running peaks of a grid of base-driven oscillators: every frequency by every input.
+
+    Oscillator (g, j) has circular frequency ``omega[g]``, damping ``zeta[g]`` and is
+    driven by input column j: ``z̈ + 2ζ_g ω_g ż + ω_g² z = -ü_j(t)`` (the equation of
+    :class:`SDOFPeakTracker`, whose results this equals to rounding).  This is the shape
+    of the Eq. 25 base-drive peaks: SC mode s (per tuning) driven by each LV mode ℓ.
+    The numba kernel keeps one group's state in cache and vectorises over the inputs.
+
+    Parameters
+    ----------
+    dt : float
+        Sample interval, s.
+    omega, zeta : (G,) array_like
+        Circular frequency (rad/s, > 0) and damping ratio (0 <= ζ < 1) per group.
+    n_inputs : int
+        Input columns L.
+
+    Attributes
+    ----------
+    disp, acc : (G, L) ndarray
+        max |z| and max |z̈| (relative acceleration) over the samples so far.
+    """
+
+    def __init__(self, dt: float, omega, zeta, n_inputs: int, *, use_numba: bool = True) -> None:
+        self.dt = h = ck.positive_scalar(dt, "dt")
+        w = ck.vector(omega, "omega")
+        z = ck.vector(zeta, "zeta", w.size)
+        if np.any(w <= 0):
+            raise ValueError("omega: oscillator frequencies must be > 0")
+        if np.any((z < 0) | (z >= 1)):
+            raise ValueError("zeta: damping ratios must be in [0, 1)")
+        self.n_inputs = L = int(n_inputs)
+        self.omega, self.zeta = w, z
+        self.use_numba = use_numba
+        wd = w * np.sqrt(1.0 - z**2)
+        lam = -z * w + 1j * wd
+        p1, p2, _ = phi_functions(lam * h)
+        gain = -1.0 / (2j * wd)
+        a, c0, c1 = np.exp(lam * h), gain * h * (p1 - p2), gain * h * p2
+        # z = 2 Re x, ż = 2 Re(λ x), z̈ = -ü - 2ζω ż - ω² z = k_r Re x + k_i Im x - ü
+        k_r = -4.0 * z * w * lam.real - 2.0 * w**2
+        k_i = 4.0 * z * w * lam.imag
+        self._coef = np.ascontiguousarray(np.column_stack([a.real, a.imag, c0.real, c0.imag, c1.real, c1.imag,
+                                                           k_r, k_i]))
+        # without numba: the general tracker's numpy path on the flattened grid
+        self._numpy = not (use_numba and HAVE_NUMBA)
+        self._fallback = SDOFPeakTracker(dt, np.repeat(w, L), np.repeat(z, L), columns=np.tile(np.arange(L), w.size),
+                                         n_inputs=L, use_numba=False) if self._numpy else None
+        self.reset()
+
+    def reset(self) -> None:
+        """Back to rest, maxima cleared."""
+        G, L = self.omega.size, self.n_inputs
+        self._xr = np.zeros((G, L))
+        self._xi = np.zeros((G, L))
+        self._dmax = np.zeros((G, L))
+        self._amax = np.zeros((G, L))
+        self._prev = None
+        if self._fallback is not None:
+            self._fallback.reset()
+        self.n_samples = 0
+
+    @property
+    def disp(self) -> np.ndarray:
+        """max |z| per oscillator, (G, L)."""
+        if self._numpy:
+            return self._fallback.disp.reshape(self._dmax.shape)
+        return 2.0 * self._dmax
+
+    @property
+    def acc(self) -> np.ndarray:
+        """max |z̈| (relative acceleration) per oscillator, (G, L)."""
+        if self._numpy:
+            return self._fallback.acc.reshape(self._amax.shape)
+        return self._amax.copy()
+
+    def update(self, accel) -> None:
+        """Feed base accelerations (n, L) sampled every dt."""
+        u = ck.as_float_array(accel, "accel", ndim=2)
+        if u.shape[1] != self.n_inputs:
+            raise ValueError(f"accel: expected {self.n_inputs} columns, got {u.shape[1]}")
+        if u.shape[0] == 0:
+            return
+        if self._numpy:
+            self._fallback.update(u)
+            self.n_samples += u.shape[0]
+            return
+        start = 0
+        if self._prev is None:
+            # at t = 0 the oscillators are at rest: relative acceleration -u(0)
+            self._prev = u[0].copy()
+            np.maximum(self._amax, np.abs(self._prev)[None, :], out=self._amax)
+            start = 1
+        if start < u.shape[0]:
+            U = np.empty((u.shape[0] - start + 1, self.n_inputs))
+            U[0] = self._prev
+            U[1:] = u[start:]
+            sdof_grid(self._coef, U, self._xr, self._xi, self._dmax, self._amax)
+            self._prev = u[-1].copy()
         self.n_samples += u.shape[0]
 
 

@@ -62,7 +62,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import gmss_pair as gp
-from .basedrive import SDOFPeakTracker
+from .basedrive import SDOFPeakGrid, SDOFPeakTracker
 from .launch_vehicle import LaunchVehicle
 from .lv_alone import LVAloneResponse, initial_velocity
 from .spacecraft import Spacecraft
@@ -145,6 +145,16 @@ def _interface_part(history: np.ndarray, maps: np.ndarray) -> np.ndarray:
     return np.abs(history @ maps.T).max(axis=0)
 
 
+def _stack_maps(maps: dict, L: int) -> tuple:
+    """Stack named (p_k, L) maps into one (Σp_k, L) matrix; return it with the row slice of each name."""
+    rows, slices, k = [], {}, 0
+    for name, m in maps.items():
+        slices[name] = slice(k, k + m.shape[0])
+        rows.append(m)
+        k += m.shape[0]
+    return (np.ascontiguousarray(np.vstack(rows)) if rows else np.zeros((0, L))), slices
+
+
 def _check_options(tunings, method, weights, interface) -> np.ndarray:
     if method not in METHODS:
         raise ValueError(f"method: must be one of {METHODS}, got {method!r}")
@@ -191,13 +201,15 @@ class LVAloneStatistics:
         self.sc, self.lv, self.dt, self.phi_il = sc, lv, float(dt), phi_il
         S, L = sc.n_modes, lv.n_modes
         self.a_sl = sc.m_is.T @ phi_il  # (S, L) participation of LV mode l in SC mode s
-        self._single, self._full = [], []
-        for tau in self.tunings:
-            ws = sc.omega_s * (1.0 + tau)
-            if S:
-                self._single.append(SDOFPeakTracker(dt, np.repeat(ws, L), np.repeat(sc.zeta_s, L),
-                                                    columns=np.tile(np.arange(L), S), n_inputs=L))
-                self._full.append(SDOFPeakTracker(dt, ws, sc.zeta_s, n_inputs=S))
+        T = self.tunings.size
+        self._single, self._full = None, None
+        if S:
+            # SC mode s at tuning t (group t*S + s) driven by each LV mode alone: (T*S, L) oscillators
+            ws_all = (sc.omega_s[None, :] * (1.0 + self.tunings[:, None])).ravel()
+            self._single = SDOFPeakGrid(dt, ws_all, np.tile(sc.zeta_s, T), L)
+            # and by all LV modes at once (input column s of Qdd @ a_sl.T for group t*S + s)
+            self._full = SDOFPeakTracker(dt, ws_all, np.tile(sc.zeta_s, T), columns=np.tile(np.arange(S), T),
+                                         n_inputs=S)
         phi_ai, phi_as = sc.phi_ai, sc.phi_as
         maps_acc = {"q_i": phi_il, "eq31": phi_ai @ phi_il, "eq32": (phi_ai - phi_as @ sc.m_is.T) @ phi_il}
         maps_disp = {}
@@ -208,6 +220,9 @@ class LVAloneStatistics:
                 inv_w2 = 1.0 / (sc.omega_s * (1.0 + tau)) ** 2
                 maps_acc[f"member_acc_{t}"] = (C @ phi_as * inv_w2[None, :]) @ sc.m_is.T @ phi_il
         self._maps_acc, self._maps_disp = maps_acc, maps_disp
+        # one product per block for all interface-part maps of a kind
+        self._stack_acc = _stack_maps(maps_acc, phi_il.shape[1])
+        self._stack_disp = _stack_maps(maps_disp, phi_il.shape[1])
         self.reset()
 
     def reset(self) -> None:
@@ -215,11 +230,22 @@ class LVAloneStatistics:
         L = self.lv.n_modes
         self.Q_max = np.zeros(L)
         self.Qdd_max = np.zeros(L)
-        for tr in self._single + self._full:
-            tr.reset()
-        self.acc_parts = {k: np.zeros(m.shape[0]) for k, m in self._maps_acc.items()}
-        self.disp_parts = {k: np.zeros(m.shape[0]) for k, m in self._maps_disp.items()}
+        for tr in (self._single, self._full):
+            if tr is not None:
+                tr.reset()
+        self._acc_max = np.zeros(self._stack_acc[0].shape[0])
+        self._disp_max = np.zeros(self._stack_disp[0].shape[0])
         self.n_samples = 0
+
+    @property
+    def acc_parts(self) -> dict:
+        """Running max_t |map @ Q̈_0ℓ(t)| per interface-part map (name -> (p,) array)."""
+        return {k: self._acc_max[sl].copy() for k, sl in self._stack_acc[1].items()}
+
+    @property
+    def disp_parts(self) -> dict:
+        """Running max_t |map @ Q_0ℓ(t)| per interface-part map (name -> (p,) array)."""
+        return {k: self._disp_max[sl].copy() for k, sl in self._stack_disp[1].items()}
 
     def update(self, Q: np.ndarray, Qdd: np.ndarray) -> None:
         """Feed LV-alone modal displacements and accelerations, each (n, L)."""
@@ -232,14 +258,11 @@ class LVAloneStatistics:
             return
         self.Q_max = np.maximum(self.Q_max, np.abs(Q).max(axis=0))
         self.Qdd_max = np.maximum(self.Qdd_max, np.abs(Qdd).max(axis=0))
-        base_full = Qdd @ self.a_sl.T
-        for single, full in zip(self._single, self._full):
-            single.update(Qdd)
-            full.update(base_full)
-        for k, m in self._maps_acc.items():
-            self.acc_parts[k] = np.maximum(self.acc_parts[k], _interface_part(Qdd, m))
-        for k, m in self._maps_disp.items():
-            self.disp_parts[k] = np.maximum(self.disp_parts[k], _interface_part(Q, m))
+        if self._single is not None:
+            self._single.update(Qdd)
+            self._full.update(Qdd @ self.a_sl.T)
+        np.maximum(self._acc_max, _interface_part(Qdd, self._stack_acc[0]), out=self._acc_max)
+        np.maximum(self._disp_max, _interface_part(Q, self._stack_disp[0]), out=self._disp_max)
         self.n_samples += Q.shape[0]
 
     def base_drive(self, t: int) -> tuple:
@@ -248,9 +271,10 @@ class LVAloneStatistics:
         if not S:
             z = np.zeros((0, L))
             return z, z, np.zeros(0), np.zeros(0)
-        single, full = self._single[t], self._full[t]
+        g = slice(t * S, (t + 1) * S)
         amp = np.abs(self.a_sl)
-        return (amp * single.disp.reshape(S, L), amp * single.acc.reshape(S, L), full.disp.copy(), full.acc.copy())
+        return (amp * self._single.disp[g], amp * self._single.acc[g], self._full.disp[g].copy(),
+                self._full.acc[g].copy())
 
 
 def gmss_bounds(sc: Spacecraft, lv: LaunchVehicle, lv_alone: LVAloneResponse, *,

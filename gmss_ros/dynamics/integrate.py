@@ -194,6 +194,12 @@ class ModalSolution:
         self.r_xi = h * p1
         self.r0c = h * h * (p2 - p3)
         self.r1c = h * h * p3
+        # the same in real arithmetic, for all samples of a chunk at once:
+        # d eta_r[k] = [Re xi_k | Im xi_k] @ rig_X + u_k @ rig_U0 + u_{k+1} @ rig_U1
+        A = self.W_r * self.r_xi[None, :]
+        self.rig_X = np.ascontiguousarray(np.vstack([A.real.T, -A.imag.T]))  # (2m, R)
+        self.rig_U0 = np.ascontiguousarray((self.W_r @ (self.r0c[:, None] * G)).real.T)  # (L, R)
+        self.rig_U1 = np.ascontiguousarray((self.W_r @ (self.r1c[:, None] * G)).real.T)
         self.n_state = m
 
     def _setup_dense(self, damping, stiffness, input_matrix, M) -> None:
@@ -273,17 +279,13 @@ class ModalSolution:
         R = self.n_rigid
         if self.dense or R == 0:
             return np.zeros((c, 0))
-        m = self.n_state
-        U = np.vstack([u_prev[None, :], u])
-        Wr = U @ self.Gt
-        w = Wr[:, :m] + 1j * Wr[:, m:]
-        xi = np.empty((c, m), dtype=complex)
-        xi[0] = xi_prev
-        xi[1:] = X[:-1, :m] + 1j * X[:-1, m:]
-        hint = xi * self.r_xi
-        hint += self.r0c * w[:-1]
-        hint += self.r1c * w[1:]
-        d_r = hint.real @ self.W_r.real.T - hint.imag @ self.W_r.imag.T
+        d_r = np.empty((c, R))
+        d_r[0] = xi_prev.real @ self.rig_X[: self.n_state] + xi_prev.imag @ self.rig_X[self.n_state:]
+        d_r[0] += u_prev @ self.rig_U0
+        if c > 1:
+            np.matmul(X[:-1], self.rig_X, out=d_r[1:])
+            d_r[1:] += u[:-1] @ self.rig_U0
+        d_r += u @ self.rig_U1
         out = np.cumsum(d_r, axis=0)
         out += r_prev[None, :]
         return out

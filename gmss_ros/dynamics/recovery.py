@@ -39,6 +39,7 @@ class TransientResult:
         self._solver = solver
         # chunks: (X (c, 2m) real | imaginary modal states, xi_prev, r_prev, u_prev) per chunk
         self._chunks = chunks
+        self._rigid: dict = {}  # rigid-body positions per chunk, computed once
         self.modal_force = u
         self.time = time
 
@@ -78,14 +79,17 @@ class TransientResult:
         out = np.empty((len(self), p))
         k = 0
         need_rigid = T_rigid is not None
-        for X, xi_prev, r_prev, u_prev in self._chunks:
+        for j, (X, xi_prev, r_prev, u_prev) in enumerate(self._chunks):
             c = X.shape[0]
             np.matmul(X, Tstack, out=out[k:k + c])
             if need_rigid:
-                if xi_prev is None:
-                    r = r_prev[None, :]
-                else:
-                    r = sol.rigid_positions(X, xi_prev, r_prev, u_prev, self.modal_force[k:k + c])
+                r = self._rigid.get(j)
+                if r is None:
+                    if xi_prev is None:
+                        r = r_prev[None, :]
+                    else:
+                        r = sol.rigid_positions(X, xi_prev, r_prev, u_prev, self.modal_force[k:k + c])
+                    self._rigid[j] = r
                 out[k:k + c] += r @ T_rigid.T
             k += c
         if T_input is not None:

@@ -40,11 +40,13 @@ parameter overrides) are logged as one ``ERROR`` line and give exit code 2.
 """
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
 
 import rclpy
@@ -426,6 +428,26 @@ class ShutdownRequest:
         self.restore()
 
 
+def _start_profile():
+    """Developer aid: with ``GMSS_PROFILE_DIR`` set, profile the spin loop (cProfile)."""
+    if not os.environ.get("GMSS_PROFILE_DIR"):
+        return None
+    import cProfile
+
+    prof = cProfile.Profile()
+    prof.enable()
+    return prof
+
+
+def _stop_profile(prof, name: str) -> None:
+    if prof is None:
+        return
+    prof.disable()
+    out = Path(os.environ["GMSS_PROFILE_DIR"])
+    out.mkdir(parents=True, exist_ok=True)
+    prof.dump_stats(str(out / f"{name}.prof"))
+
+
 def run_node(
     factory: Callable[[Context], Node],
     *,
@@ -476,10 +498,12 @@ def run_node(
                 return EXIT_BAD_INPUT
             executor = SingleThreadedExecutor(context=context)
             executor.add_node(node)
+            profile = _start_profile()
             while not shutdown.event.is_set() and context.ok():
                 if done is not None and done(node):
                     break
                 executor.spin_once(timeout_sec=spin_period)
+            _stop_profile(profile, name)
             if not shutdown.event.is_set() and finish is not None:
                 code = finish(node, shutdown.event)
             elif shutdown.event.is_set():

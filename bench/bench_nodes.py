@@ -93,9 +93,11 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         for st in msg.status:
             diag[st.name] = {kv.key: kv.value for kv in st.values}
 
-    node.create_subscription(Float64MultiArray, "/lv/modal_force", on_force, block_subscription_qos())
-    node.create_subscription(Float64MultiArray, "/sc/acceleration", on_acc, block_subscription_qos())
-    node.create_subscription(Float64MultiArray, "/gmss/latency", on_lat, block_subscription_qos())
+    observe = rate > 0.0
+    if observe:  # at rate 0 the bench only watches the summary: no extra subscriber loads the 2 cores
+        node.create_subscription(Float64MultiArray, "/lv/modal_force", on_force, block_subscription_qos())
+        node.create_subscription(Float64MultiArray, "/sc/acceleration", on_acc, block_subscription_qos())
+        node.create_subscription(Float64MultiArray, "/gmss/latency", on_lat, block_subscription_qos())
     node.create_subscription(DiagnosticArray, "/gmss/summary", lambda m: summary.__setitem__(0, m), latched_qos())
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
     status = [None]
@@ -115,7 +117,7 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         p = ["--params-file", str(PARAMS)]
         tag = f"rate{rate:g}"
         children.append(_Child(f"coupling_{tag}", "coupling", p, env, logs))
-        bounds_args = [*p, "-p", "publish_latency:=true", "-p", "final_timeout:=60.0"]
+        bounds_args = [*p, "-p", f"publish_latency:={'true' if observe else 'false'}", "-p", "final_timeout:=60.0"]
         children.append(_Child(f"bounds_{tag}", "bounds", bounds_args, env, logs))
         player_args = ["-p", f"bag:={bag}", "-p", f"rate:={rate}", "-p", f"duration:={duration}",
                        "-p", "start_paused:=true", "-p", f"block_size:={block_size}",
@@ -143,8 +145,12 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         wall = time.monotonic() - t0
         cpu = {ch.name.split("_")[0]: _cpu_s(ch.proc.pid) - cpu0[ch.name] for ch in children}
         cpu["bench"] = time.process_time() - cpu0["bench"]
-        spin_until(lambda: False, 0.3)
         rows = summary_rows(summary[0])
+        if not observe:  # samples the coupling node published, from its periodic /diagnostics status
+            spin_until(lambda: diag.get("coupling: /lv/modal_force", {}).get("samples_out") == rows[0]["force_samples"],
+                       3.0)
+            acc_n[0] = int(diag.get("coupling: /lv/modal_force", {}).get("samples_out", -1))
+        spin_until(lambda: False, 0.3)
         return {
             "rate": rate,
             "wall_s": wall,
@@ -210,7 +216,8 @@ def main(argv: list[str] | None = None) -> int:
         if r["rate"] == 0.0:
             x = event_s / r["wall_s"]
             print(f"rate 0: {x:.2f}x real time end to end (target >= 20x: {'met' if x >= 20 else 'NOT met'}); "
-                  f"coupling alone {event_s / r['coupling_s']:.2f}x")
+                  + (f"coupling alone {event_s / r['coupling_s']:.2f}x" if r["coupling_s"] == r["coupling_s"] else
+                     "(no observer on the block topics at rate 0)"))
     return 0 if ok else 1
 
 

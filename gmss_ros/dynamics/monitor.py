@@ -63,6 +63,21 @@ class GMSSMonitor:
         self.transient_peak = np.zeros(self.sc.n_out)
         self.n_response_samples = 0
 
+    def warm_up(self) -> None:
+        """Run every code path once on a few zero samples, then :meth:`reset`.
+
+        Output maps get built and compiled-kernel specialisations loaded now, so that the
+        first real block is not delayed (the nodes call this at start-up).
+        """
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # "shorter than one period": expected for 3 samples
+            self.update_force(np.zeros((3, self.lv.n_modes)))
+            self.update_response(np.zeros((3, self.sc.n_out)))
+            self.table()
+        self.reset()
+
     @property
     def n_force_samples(self) -> int:
         """Modal-force samples fed to the LV-alone analysis."""

@@ -382,6 +382,7 @@ class BoundsNode(Node):
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # "0 s of force history": nothing fed yet
                 self.monitor = GMSSMonitor(self.spacecraft, self.launch_vehicle, dt, **self._options)
+                self.monitor.warm_up()
         except (ValueError, TypeError) as exc:
             raise NodeConfigError(f"GMSS options: {exc}") from None
 

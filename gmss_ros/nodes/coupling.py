@@ -43,6 +43,10 @@ KEEP_ALL, backpressure instead of loss):
   DOFs (Eq. 11), N, channels ``sc.interface_labels``;
 - ``/sc/member_load``: member loads ``C_ba u_a`` (Eq. 33), N or N m, channels
   ``sc.member_labels`` (only when the model has member coefficients);
+
+  an output topic with no matched subscriber at the time of a block is neither computed
+  nor published for that block (the integration itself always runs, so a subscriber that
+  joins later gets correct values from its first block on);
 - ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``, RELIABLE, KEEP_LAST(100)): one status named
   ``coupling: /lv/modal_force`` with counters (``blocks_in``, ``samples_in``,
   ``blocks_out``, ``samples_out``, ``blocks_skipped``, ``gaps``, ``restarts``,
@@ -546,10 +550,26 @@ class CouplingNode(Node):
             # build the exact integrator now (eigen-decompositions, output maps), before the first block arrives
             try:
                 self._integ = self.system.integrator(self.checker.dt)
-                self._integ.step(np.zeros((1, self.system.lv.n_modes))).sc_acceleration(0)
-                self._integ.reset()
+                self._warm_up()
             except ValueError:
                 self._integ = None  # reported, with the block, by _on_block
+
+    def _outputs(self, res, topics) -> dict:
+        """The coupled outputs of one integrated block for the given topics (Eqs. 30, 11, 33)."""
+        out = {}
+        if ACCELERATION_TOPIC in topics:
+            out[ACCELERATION_TOPIC] = res.sc_acceleration(0)
+        if INTERFACE_FORCE_TOPIC in topics:
+            out[INTERFACE_FORCE_TOPIC] = res.interface_force(0)
+        if MEMBER_LOAD_TOPIC in topics:
+            out[MEMBER_LOAD_TOPIC] = res.member_loads(0)
+        return out
+
+    def _warm_up(self) -> None:
+        """Run every code path of a block once (output maps built, numba specialisations loaded), then reset."""
+        L = self.system.lv.n_modes
+        self._outputs(self._integ.step(np.zeros((3, L))), self._pubs)
+        self._integ.reset()
 
     def _on_block(self, msg: Float64MultiArray) -> None:
         v = self.checker.check(msg)
@@ -569,10 +589,10 @@ class CouplingNode(Node):
             self._report(WARN, v.message + "; integrator reset to the initial conditions at this block")
         try:
             res = self._integ.step(v.values)
-            outputs = {ACCELERATION_TOPIC: res.sc_acceleration(0), INTERFACE_FORCE_TOPIC: res.interface_force(0)}
-            if self._has_members:
-                outputs[MEMBER_LOAD_TOPIC] = res.member_loads(0)
-            msgs = {t: encode_block(v.times, outputs[t], self._channels[t]) for t in self._pubs}
+            # a topic nobody subscribes to is neither computed nor published (the integration always runs)
+            topics = [t for t, pub in self._pubs.items() if pub.get_subscription_count() > 0]
+            outputs = self._outputs(res, topics)
+            msgs = {t: encode_block(v.times, outputs[t], self._channels[t]) for t in topics}
         except ValueError as exc:  # should not happen after the checks; never publish half a result
             self._integ.reset()
             self.checker.forget()

@@ -15,11 +15,21 @@ Second table ("accuracy"): worst error over 16 phases of the peak response to a 
 sine at the natural frequency (60 cycles) relative to the exact steady-state amplitude
 Q sqrt(1 + 1/Q^2) -- the table in the ``gmss_ros.dynamics.srs`` docstring.
 
+Third table ("streaming, 21 channels, 100-sample blocks"): the bounds node's use,
+``SRSStream(5000, geomspace(2, 500, 49), 10, 21)`` fed 20001 samples of white noise in
+100-sample blocks with 3 envelope reads, for both engines (numba kernels and the
+numpy fallback, ``USE_NUMBA = False``) and both ``intersample`` settings; best of 3
+(``time.perf_counter``), stream construction not included.
+
+The speed table runs the default engine (numba when importable, see
+``gmss_ros.dynamics._srs_kernels``) and, for two lines, the numpy engine.
+
 Run: ``.venv/bin/python bench/bench_srs.py [--repeat N] [--quick]``.
 """
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 import time
@@ -28,7 +38,9 @@ import numpy as np
 from scipy import signal
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
-from gmss_ros.dynamics.srs import SRSStream, srs  # noqa: E402
+from gmss_ros.dynamics.srs import SRSStream, srs, warm_up  # noqa: E402
+
+_srs_mod = importlib.import_module("gmss_ros.dynamics.srs")
 
 SR = 10_000.0
 N = 100_000
@@ -55,6 +67,20 @@ def _interleaved(fns: dict, repeat: int) -> tuple[dict, dict]:
     return best, out
 
 
+def _numpy_engine(fn):
+    """fn run with the numpy engine (module switch ``USE_NUMBA``)."""
+
+    def run():
+        saved = _srs_mod.USE_NUMBA
+        _srs_mod.USE_NUMBA = False
+        try:
+            return fn()
+        finally:
+            _srs_mod.USE_NUMBA = saved
+
+    return run
+
+
 def speed_table(repeat: int) -> None:
     import pyyeti.srs as ps
 
@@ -78,6 +104,8 @@ def speed_table(repeat: int) -> None:
             "ours default (fir + intersample)": lambda: srs(x, SR, FREQ, Q),
             "ours SRSStream, 1000-sample blocks": lambda: stream(1000),
             "ours SRSStream, 100-sample blocks": lambda: stream(100),
+            "ours ISO, numpy engine": _numpy_engine(lambda: srs(x, SR, FREQ, Q, rolloff="none", intersample=False)),
+            "ours default, numpy engine": _numpy_engine(lambda: srs(x, SR, FREQ, Q)),
         }
         best, out = _interleaved(fns, repeat)
         t_none = best["pyyeti rolloff='none'"]
@@ -118,6 +146,44 @@ def per_call_table() -> None:
             print(f"{nch:8d} {block:6d} {dt * 1e6:9.0f} {dt * 1e6 / block / nch:18.2f}")
 
 
+def node_table(repeat: int = 3) -> None:
+    """The bounds node's case: 21 channels, 100-sample blocks, 3 envelope reads."""
+    sr, n, nch, block = 5000.0, 20001, 21, 100
+    freq = np.geomspace(2.0, 500.0, 49)
+    x = np.random.default_rng(8).standard_normal((n, nch))
+    print(f"\n=== streaming, {nch} channels, {block}-sample blocks: {n} samples at {sr:g} Hz, {freq.size} freqs "
+          f"2-500 Hz, Q=10, 3 envelope reads (best of {repeat}) ===")
+    print(f"{'engine':>6s} {'intersample':>11s} {'total ms':>9s} {'us/update':>10s} {'ns/osc-step':>12s}")
+    out = {}
+    for inter in (False, True):
+        for engine in ("numba", "numpy"):
+            if engine == "numba" and not (_srs_mod.USE_NUMBA and _srs_mod._sk.HAVE_NUMBA):
+                continue
+
+            def run():
+                st = SRSStream(sr, freq, 10.0, nch, intersample=inter)
+                t0 = time.perf_counter()
+                for k, i in enumerate(range(0, n, block)):
+                    st.update(x[i : i + block])
+                    if k % 67 == 66:
+                        _ = st.envelope
+                env = st.envelope
+                return time.perf_counter() - t0, env
+
+            fn = run if engine == "numba" else _numpy_engine(run)
+            best = np.inf
+            for _ in range(repeat):
+                dt, env = fn()
+                best = min(best, dt)
+            out[engine, inter] = env
+            print(f"{engine:>6s} {str(inter):>11s} {best * 1e3:9.1f} {best / -(-n // block) * 1e6:10.0f} "
+                  f"{best / (n * nch * freq.size) * 1e9:12.2f}")
+    for inter in (False, True):
+        if ("numba", inter) in out:
+            d = np.max(np.abs(out["numba", inter] / out["numpy", inter] - 1))
+            print(f"  intersample={inter}: max rel. difference numba vs numpy engine {d:.1e}")
+
+
 def accuracy_table() -> None:
     import pyyeti.srs as ps
 
@@ -151,6 +217,10 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="speed table only, 3 repeats")
     args = ap.parse_args()
     print(f"load average at start: {os.getloadavg()[0]:.2f} (2 cores shared)")
+    t0 = time.perf_counter()
+    warm_up()
+    print(f"numba engine: {_srs_mod.USE_NUMBA and _srs_mod._sk.HAVE_NUMBA}; warm_up() {time.perf_counter() - t0:.2f} s")
+    node_table()
     speed_table(3 if args.quick else args.repeat)
     if not args.quick:
         per_call_table()

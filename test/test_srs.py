@@ -2,16 +2,28 @@
 
 Truth used: closed-form SDOF responses (step, ramp-step, half-sine, steady-state sine),
 scipy.integrate.solve_ivp at tight tolerance, and pyyeti.srs.srs (imported inside the
-tests: it changes numpy's print options).
+tests: it changes numpy's print options).  These run with the default engine (numba when
+importable); the numba engine is also checked against the numpy engine (module switch
+``USE_NUMBA``) and against a long-double recursion.
 """
 from __future__ import annotations
+
+import importlib
+import json
+import os
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
+from gmss_ros.dynamics import _srs_kernels
 from gmss_ros.dynamics.srs import SRSPeaks, SRSStream, srs, srs_coefficients
+
+_srs_mod = importlib.import_module("gmss_ros.dynamics.srs")  # the module (the package exports the function)
+_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
 # ----------------------------------------------------------------------------- helpers
@@ -479,3 +491,155 @@ def test_many_candidates_with_intermediate_evaluation(monkeypatch):
         st.update(blk)
         _ = st.envelope
     assert st.envelope[0, 0] == pytest.approx(out.abs[0], rel=1e-12)
+
+
+# ------------------------------------------------------------ numba engine vs numpy engine
+def _need_numba():
+    if os.environ.get("GMSS_NO_NUMBA"):
+        pytest.skip("GMSS_NO_NUMBA is set: the numba engine is disabled")
+    if not _srs_kernels.HAVE_NUMBA:
+        pytest.fail("numba is pinned in requirements.txt and must be importable")
+
+
+def _stream(x, sr, freq, Q, sizes, reads=(), **kw):
+    """SRSStream fed with blocks of the given sizes (cycled); envelope read after the blocks in ``reads``."""
+    st = SRSStream(sr, freq, Q, x.shape[1], **kw)
+    i = k = 0
+    while i < x.shape[0]:
+        m = sizes[k % len(sizes)]
+        st.update(x[i : i + m])
+        i += m
+        if k in reads:
+            _ = st.envelope
+        k += 1
+    return st
+
+
+@pytest.mark.parametrize("rolloff,intersample", [("fir", False), ("none", False), ("fir", True), ("none", True)])
+@pytest.mark.parametrize("stype", ["absacce", "pvelo", "reldisp"])
+def test_numba_engine_equals_numpy_engine(monkeypatch, rolloff, intersample, stype):
+    """Same peaks (abs, pos, neg) to 1e-12 from both engines, batch and any block splitting, 3 channels."""
+    _need_numba()
+    rng = np.random.default_rng([7, len(rolloff), int(intersample), len(stype)])
+    sr, Q = 1000.0, 12.0
+    freq = np.geomspace(0.5, 450.0, 17)
+    x = rng.standard_normal((2500, 3)) * [1.0, 30.0, 0.01]
+    x[:, 2] += np.sin(2 * np.pi * 40.0 * np.arange(2500) / sr)  # a sine: long runs of near-peak cycles
+    kw = dict(stype=stype, rolloff=rolloff, intersample=intersample)
+    monkeypatch.setattr(_srs_mod, "USE_NUMBA", False)
+    ref = srs(x, sr, freq, Q, peak="all", **kw)
+    ref_abs = srs(x, sr, freq, Q, **kw)
+    assert not SRSStream(sr, freq, Q, 3, **kw)._fast
+    monkeypatch.setattr(_srs_mod, "USE_NUMBA", True)
+    assert SRSStream(sr, freq, Q, 3, **kw)._fast
+    got = srs(x, sr, freq, Q, peak="all", **kw)
+    for g, r in zip(got, ref):
+        np.testing.assert_allclose(g, r, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(srs(x, sr, freq, Q, **kw), ref_abs, rtol=1e-12, atol=0)
+    sizes = [int(v) for v in rng.integers(1, 400, 40)]
+    for blocks, reads in (([1, 1, 2, 100], ()), ([100], (3, 7, 20)), (sizes, range(0, 200, 3)), ([2500], ())):
+        st = _stream(x, sr, freq, Q, blocks, reads, **kw)
+        for g, r in zip((st.envelope, st.pos, st.neg), ref):
+            np.testing.assert_allclose(g, r, rtol=1e-12, atol=0)
+
+
+def test_numba_engine_long_record_against_extended_precision():
+    """The kernel's recursion against a long-double one (independent truth): 1e-13 after 30000
+    samples at f/sr down to 1e-4 (slowly decaying oscillators accumulate rounding)."""
+    _need_numba()
+    rng = np.random.default_rng(21)
+    sr, Q = 2000.0, 25.0
+    freq = np.array([0.2, 1.0, 13.0, 170.0, 900.0])
+    x = rng.standard_normal(30000)
+    got = srs(x, sr, freq, Q, peak="all", rolloff="none", intersample=False)
+    ld = np.longdouble
+    _, _, mu, b0, b1 = _srs_mod._modal(sr, freq, Q, "absacce")
+    mur, mui, b0r, b0i, b1r, b1i = (v.astype(ld) for v in (mu.real, mu.imag, b0.real, b0.imag, b1.real, b1.imag))
+    rr = np.zeros(freq.size, ld)
+    ri = np.zeros(freq.size, ld)
+    ymax = np.full(freq.size, -np.inf, ld)
+    ymin = np.full(freq.size, np.inf, ld)
+    for a in x.astype(ld):
+        er, ei = rr + b1r * a, ri + b1i * a
+        rr, ri = mur * er - mui * ei + b0r * a, mur * ei + mui * er + b0i * a
+        ymax = np.maximum(ymax, er)
+        ymin = np.minimum(ymin, er)
+    np.testing.assert_allclose(got.pos, np.abs(ymax).astype(float), rtol=1e-13, atol=0)
+    np.testing.assert_allclose(got.neg, np.abs(ymin).astype(float), rtol=1e-13, atol=0)
+
+
+def test_numba_engine_read_only_and_strided_blocks(monkeypatch):
+    """Blocks as decoded from messages (read-only) or column slices (strided): same result as the numpy engine."""
+    _need_numba()
+    rng = np.random.default_rng(22)
+    base = rng.standard_normal((1200, 5))
+    freq = np.geomspace(2.0, 200.0, 9)
+    for rolloff in ("fir", "none"):
+        monkeypatch.setattr(_srs_mod, "USE_NUMBA", False)
+        ref = srs(base[:, 1:4], 500.0, freq, 10.0, rolloff=rolloff, intersample=False)
+        monkeypatch.setattr(_srs_mod, "USE_NUMBA", True)
+        st = SRSStream(500.0, freq, 10.0, 3, rolloff=rolloff, intersample=False)
+        for i in range(0, 1200, 100):
+            if i % 200:
+                blk = np.frombuffer(np.ascontiguousarray(base[i : i + 100, 1:4]).tobytes()).reshape(-1, 3)
+                assert not blk.flags.writeable
+            else:
+                blk = base[i : i + 100, 1:4]
+                assert not blk.flags.c_contiguous
+            st.update(blk)
+        np.testing.assert_allclose(st.envelope, ref, rtol=1e-12, atol=0)
+
+
+_NODE_CASE = """
+import json
+import numpy as np
+import numba
+from gmss_ros.dynamics import _srs_kernels as k
+from gmss_ros.dynamics.srs import SRSStream, warm_up
+
+def counts():
+    kernels = {n: getattr(k, n) for n in dir(k)}
+    return {n: len(d.signatures) for n, d in kernels.items() if isinstance(d, numba.core.dispatcher.Dispatcher)}
+
+warm_up()
+before = counts()
+x = np.random.default_rng(0).standard_normal((1001, 21))
+for inter in (False, True):
+    s = SRSStream(5000.0, np.geomspace(2.0, 500.0, 49), 10.0, 21, intersample=inter)
+    for i in range(0, 1001, 100):
+        s.update(np.frombuffer(x[i : i + 100].tobytes()).reshape(-1, 21))  # read-only, as from a message
+        if i % 300 == 0:
+            _ = s.envelope
+print(json.dumps({"before": before, "after": counts()}))
+"""
+
+
+def _python(code: str, **env) -> subprocess.CompletedProcess:
+    e = dict(os.environ, PYTHONPATH=_ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""), **env)
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=e, timeout=300, check=False)
+
+
+def test_warm_up_loads_every_kernel_signature_of_the_node_case():
+    """After warm_up(), streaming the bounds node's case (21 channels, 100-sample read-only blocks,
+    with and without intersample) compiles nothing new (fresh process)."""
+    _need_numba()
+    out = _python(_NODE_CASE)
+    assert out.returncode == 0, out.stderr
+    res = json.loads(out.stdout.strip().splitlines()[-1])
+    assert res["before"] == res["after"]
+    assert res["before"]["_run_peaks"] == 1 and res["before"]["_run_intersample"] == 1
+
+
+def test_gmss_no_numba_forces_numpy_engine():
+    code = (
+        "import sys, numpy as np\n"
+        "from gmss_ros.dynamics import _srs_kernels as k\n"
+        "from gmss_ros.dynamics.srs import SRSStream, warm_up\n"
+        "warm_up()\n"
+        "s = SRSStream(100.0, [5.0], 10.0)\n"
+        "s.update(np.ones(20))\n"
+        "print(k.HAVE_NUMBA, s._fast, 'numba' in sys.modules, float(s.envelope[0, 0]) > 0)\n"
+    )
+    out = _python(code, GMSS_NO_NUMBA="1")
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["False", "False", "False", "True"]

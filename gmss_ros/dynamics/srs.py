@@ -24,19 +24,39 @@ ramp-invariant recursion (the two filters agree to rounding), but the complex
 first-order form avoids the ill-conditioning of the direct-form coefficients at
 low :math:`f_n h`.
 
-Speed: the time axis is cut into blocks of ``L = 16`` samples.  Within a block the
-response is a lower-triangular Toeplitz matrix (zero-state part) plus a rank-2 free
-response from the block-start carry; both are one small matrix per frequency, applied
-to all blocks of a chunk by a batched BLAS product (kept small so that OpenBLAS stays
-single-threaded: a multi-threaded GEMM stalls badly on a loaded 2-core machine).  The
-block-to-block carry is a first-order complex recurrence solved by segmented scaled
-prefix sums.  Memory is bounded: ``~2**18 / n_freq`` samples are processed at a time.
+Speed: two engines compute the same filters (to rounding: <= 1e-12 relative, checked by
+``test/test_srs.py``).
+
+* numba (default when numba is importable; :mod:`gmss_ros.dynamics._srs_kernels`): the
+  exact per-sample recursion :math:`\\eta_n = \\rho_n + \\beta_1 a_n`,
+  :math:`\\rho_{n+1} = \\mu\\eta_n + \\beta_0 a_n` in real arithmetic, time outer and the
+  (channel x frequency) oscillators inner (vectorised, two samples per pass over the
+  state, no ``fastmath``), tracking the signed peaks.  With ``intersample=True`` the
+  responses of a chunk of ``~2**17`` oscillator-samples are stored and screened for
+  candidate intervals (the bound below) in the same call.  ``GMSS_NO_NUMBA=1`` (numba
+  never imported) or :data:`USE_NUMBA` ``= False`` select the numpy engine; call
+  :func:`warm_up` at start-up to load the compiled kernels (~0.2 s from numba's
+  cache, ~5 s to compile after an edit of the kernels).
+* numpy (fallback): the time axis is cut into blocks of ``L = 16`` samples.  Within a
+  block the response is a lower-triangular Toeplitz matrix (zero-state part) plus a
+  rank-2 free response from the block-start carry; both are one small matrix per
+  frequency, applied to all blocks of a chunk by a batched BLAS product (kept small so
+  that OpenBLAS stays single-threaded: a multi-threaded GEMM stalls badly on a loaded
+  2-core machine).  The block-to-block carry is a first-order complex recurrence
+  solved by segmented scaled prefix sums.  Memory is bounded: ``~2**18 / n_freq``
+  samples are processed at a time.
+
 Measured (``bench/bench_srs.py``, 100,000 samples at 10 kHz, 200 frequencies, one
-channel, shared 2-core machine): 57-62 ms for the ISO sampled SRS, 1.9-2.1x
-``pyyeti.srs.srs(rolloff='none', parallel='no')`` with the same numbers (to 7e-10);
-80-90 ms for the default exact-peak SRS, 2.8-2.9x ``pyyeti``'s default
+channel, shared 2-core machine), numba engine: 13-14 ms for the ISO sampled SRS,
+7.5-8.1x ``pyyeti.srs.srs(rolloff='none', parallel='no')`` with the same numbers (to
+7e-10); 26-27 ms for the default exact-peak SRS, 8.6-9.2x ``pyyeti``'s default
 ``rolloff='lanczos'`` (which is 90x less accurate on band-limited input, see below).
-Several channels share one batched product per chunk (6 channels: ~3x ``pyyeti``).
+Numpy engine: 54-61 ms and 79-86 ms (1.9x and 2.8-2.9x ``pyyeti``).  6 channels,
+default SRS: 0.15 s (numba), 0.71 s (numpy), 3.1 s for ``pyyeti``'s default.  The
+bounds node's stream (49 frequencies, 21 channels, 20001 samples at 5 kHz in
+100-sample blocks, 3 reads, ``intersample=False``): 17 ms with numba (0.8 ns per
+oscillator-sample), 131-154 ms with numpy; 62-65 ms and 0.56-0.62 s with
+``intersample=True``.
 
 Accuracy at few samples per cycle
 ---------------------------------
@@ -111,7 +131,14 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-__all__ = ["srs", "SRSStream", "SRSPeaks", "srs_coefficients"]
+from . import _srs_kernels as _sk
+
+__all__ = ["srs", "SRSStream", "SRSPeaks", "srs_coefficients", "warm_up"]
+
+#: Use the numba kernels of :mod:`gmss_ros.dynamics._srs_kernels` when numba is available
+#: (read when a stream is created).  Set to False to force the numpy engine; with
+#: ``GMSS_NO_NUMBA=1`` numba is never imported and this switch has no effect.
+USE_NUMBA = True
 
 _STYPES = ("absacce", "pvelo", "reldisp")
 _PEAKS = ("abs", "pos", "neg", "all")
@@ -129,6 +156,7 @@ _NEWTON = 3  # Newton iterations of the inter-sample search
 _BOUND_GRID = 64  # points used to bound the inter-sample weights
 _SMALL = 64  # chunks up to this many samples use _collect_small
 _MAX_PENDING = 200_000  # queued inter-sample candidates before an intermediate evaluation
+_KCHUNK_ELEMS = 1 << 17  # numba path, intersample: stored responses per chunk (1 MiB, cache-resident)
 
 
 class SRSPeaks(NamedTuple):
@@ -188,7 +216,7 @@ def _check_freq(freq: Any, sr: float) -> np.ndarray:
         arr = arr.reshape(1)
     if arr.ndim != 1 or arr.size == 0:
         raise ValueError(f"freq: must be a non-empty 1-D array of frequencies in Hz, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ValueError("freq: contains NaN or Inf")
     if np.any(arr <= 0.0):
         raise ValueError(f"freq: all frequencies must be > 0 Hz, got min {arr.min()}")
@@ -220,7 +248,7 @@ def _check_signal(value: Any, name: str, n_channels: int | None = None) -> tuple
         raise ValueError(f"{name}: needs at least one sample and one channel, got shape {arr.shape}")
     if n_channels is not None and arr.shape[1] != n_channels:
         raise ValueError(f"{name}: expected {n_channels} channel(s) (shape (m, {n_channels})), got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         bad = np.argwhere(~np.isfinite(arr))[0]
         raise ValueError(f"{name}: contains NaN or Inf (first at sample {int(bad[0])}, channel {int(bad[1])})")
     return arr, one_d
@@ -369,6 +397,18 @@ class _Bank:
         self.grid_u = np.linspace(0.0, 1.0, _GRID + 1)
         self.grid_exp = np.exp(z[:, None] * self.grid_u[None, :])
         self.D, self.W = self._bounds()
+        # numba engine: one-step coefficients (Re mu, Im mu, Re beta0, Im beta0, Re beta1, Im beta1)
+        self.coef = np.ascontiguousarray(np.stack([mu.real, mu.imag, beta0.real, beta0.imag, beta1.real, beta1.imag]))
+        self._kbuf: dict[tuple[int, int], np.ndarray] = {}
+
+    def kernel_buffer(self, rows: int, nch: int) -> np.ndarray:
+        """Reusable (rows, nch * n_freq) buffer of stored responses for the numba engine."""
+        got = self._kbuf.get((rows, nch))
+        if got is None:
+            if len(self._kbuf) > 4:
+                self._kbuf.clear()
+            got = self._kbuf[(rows, nch)] = np.empty((rows, nch * self.n_freq))
+        return got
 
     def short_mats(self, r: int):
         """(TO_r, G_r, mu^r) for one block of r < L samples, cached."""
@@ -576,12 +616,16 @@ def _few_blocks(bank: _Bank, x: np.ndarray, nb: int, rho: np.ndarray) -> tuple[n
     return np.matmul(bank.TO[:, None], rhs), nb, rho_out
 
 
-def _advance(bank: _Bank, a: np.ndarray, st: _State, want: str, intersample: bool) -> None:
+def _advance(bank: _Bank, a: np.ndarray, st: _State, want: str, intersample: bool, fast: bool = False) -> None:
     """Process filtered input samples a (m, nch) into state st (in place).
 
     Inter-sample candidates stay queued in ``st`` (evaluated by :func:`_flush` when the
-    peaks are read, or when the queue exceeds ``_MAX_PENDING``).
+    peaks are read, or when the queue exceeds ``_MAX_PENDING``).  ``fast`` selects the
+    numba engine (:func:`_advance_kernel`; any ``m``), else the blocked numpy engine.
     """
+    if fast:
+        _advance_kernel(bank, a, st, want, intersample)
+        return
     m_total, nch = a.shape
     L, S = bank.L, bank.seg
     # bounded memory: ~_CHUNK_ELEMS responses per chunk, up to 4x that for several
@@ -591,6 +635,39 @@ def _advance(bank: _Bank, a: np.ndarray, st: _State, want: str, intersample: boo
     while start < m_total:
         stop = min(m_total, start + chunk)
         _advance_chunk(bank, np.ascontiguousarray(a[start:stop]), st, want, intersample)
+        st.a_prev = a[stop - 1].copy()
+        st.has_prev = True
+        st.n += stop - start
+        start = stop
+        if st.n_cand > _MAX_PENDING:
+            _flush(bank, st, want)
+
+
+def _advance_kernel(bank: _Bank, a: np.ndarray, st: _State, want: str, intersample: bool) -> None:
+    """``_advance`` with the numba kernels: per-sample recursion, then (``intersample``)
+    the candidate intervals of each chunk of stored responses, queued in ``st``.
+
+    The candidates are those of :func:`_collect` (same rigorous bound, same levels: the
+    peaks including the chunk's samples), found by :func:`_srs_kernels.run_intersample`.
+    """
+    m_total, nch = a.shape
+    if not intersample:
+        _sk.run_peaks(a, bank.coef, st.rho, st.y_prev, st.ymax, st.ymin)
+        st.a_prev = a[-1].copy()
+        st.has_prev = True
+        st.n += m_total
+        return
+    F = bank.n_freq
+    chunk = max(1, _KCHUNK_ELEMS // (F * nch))
+    Y = bank.kernel_buffer(min(chunk, m_total), nch)
+    start = 0
+    while start < m_total:
+        stop = min(m_total, start + chunk)
+        got = _sk.run_intersample(a[start:stop], bank.coef, st.rho, st.y_prev, st.ymax, st.ymin, st.a_prev,
+                                  st.has_prev, bank.D, bank.W, want == "abs", Y)
+        if got[0].size:
+            st.cand.append(got)
+            st.n_cand += got[0].size
         st.a_prev = a[stop - 1].copy()
         st.has_prev = True
         st.n += stop - start
@@ -777,8 +854,9 @@ def _flush(bank: _Bank, st: _State, want: str, also: _State | None = None) -> No
         return
     nch = st.ymax.shape[1]
     f = np.concatenate([q[0] for q in cands])
-    cc = np.concatenate([np.full(q[0].size, q[1]) for q in cands])
-    sg = np.concatenate([np.full(q[0].size, q[2]) for q in cands])
+    # channel and sign: one scalar per queue entry (numpy engine) or one per interval (numba)
+    cc = np.concatenate([np.full(q[0].size, q[1]) if np.ndim(q[1]) == 0 else q[1] for q in cands])
+    sg = np.concatenate([np.full(q[0].size, q[2]) if np.ndim(q[2]) == 0 else q[2] for q in cands])
     y0, y1, a0, a1, bound = (np.concatenate([q[i] for q in cands]) for i in range(3, 8))
     # drop intervals that can no longer change a peak (the levels have risen since)
     ref = also if also is not None else st
@@ -824,8 +902,10 @@ def _peaks(st: _State, peak: str):
     return SRSPeaks(ab, pos, neg)
 
 
-def _prefilter(ext: np.ndarray) -> np.ndarray:
-    """5-tap pre-emphasis of ext (n+4, nch) -> (n, nch) at ext[2:-2]."""
+def _prefilter(ext: np.ndarray, fast: bool = False) -> np.ndarray:
+    """5-tap pre-emphasis of ext (n+4, nch) -> (n, nch) at ext[2:-2] (``fast``: numba, same numbers)."""
+    if fast:
+        return _sk.prefilter(ext, _G0, _G1, _G2)
     return _G0 * ext[2:-2] + _G1 * (ext[1:-3] + ext[3:-1]) + _G2 * (ext[:-4] + ext[4:])
 
 
@@ -863,14 +943,19 @@ class SRSStream:
 
     Notes
     -----
-    Whole blocks of 16 model-input samples are committed on :meth:`update`; the last
-    < 16 samples (and, for ``"fir"``, the two reflected look-ahead samples) are
-    processed provisionally, on a copy of the state, when a peak property is read.
-    The exact inter-sample evaluation is also deferred to that read (one vectorised
-    call).  Measured with 200 frequencies (2-core machine), per :meth:`update` followed
-    by a read of :attr:`envelope`: 0.7-0.9 ms for blocks of 1-100 samples and 2 ms for
-    1000 samples (one channel); 3.1-4.5 ms and 15 ms with 6 channels.  Without reads,
-    1000-sample updates run at about the batch throughput (1.1-1.7 ms each, 1 channel).
+    With the numba engine every sample is committed on :meth:`update`; with the numpy
+    engine whole blocks of 16 model-input samples are, and the last < 16 are kept
+    pending.  The pending samples and, for ``"fir"``, the two reflected look-ahead
+    samples are processed provisionally, on a copy of the state, when a peak property
+    is read.  The exact inter-sample evaluation is also deferred to that read (one
+    vectorised call).  Measured with 200 frequencies (2-core machine, numba engine),
+    per :meth:`update` followed by a read of :attr:`envelope` (default options):
+    0.33-0.45 ms for blocks of 1-100 samples and 0.83 ms for 1000 samples (one
+    channel); 1.1-1.7 ms and 3.9-5.2 ms with 6 channels (mostly the exact inter-sample
+    evaluation of the candidates at each read; numpy engine: 0.7-0.9 ms, 2 ms,
+    3.1-4.5 ms, 15 ms).  Without reads, 1000-sample updates take 0.30 ms (1 channel).
+    With 21 channels, 49 frequencies and ``intersample=False`` (the bounds node), a
+    100-sample update takes ~85 us.
     The properties return copies.  Not thread-safe (one stream per thread).
 
     Examples
@@ -908,6 +993,7 @@ class SRSStream:
             raise ValueError(f"intersample: must be True or False, got {intersample!r}")
         self._intersample = bool(intersample)
         self._bank = _Bank(self._sr, self._freq, self._Q, self._stype)
+        self._fast = bool(USE_NUMBA and _sk.HAVE_NUMBA)  # numba engine (see _advance_kernel)
         self._mode = "all"  # track both signed peaks; srs(peak="abs") uses "abs" (fewer candidates)
         self.reset()
 
@@ -971,15 +1057,15 @@ class SRSStream:
             hi = N + m - 2
             if hi > lo:
                 e0 = lo - (N - 4)
-                new = _prefilter(ext[e0 - 2 : e0 + (hi - lo) + 2])
+                new = _prefilter(ext[e0 - 2 : e0 + (hi - lo) + 2], self._fast)
             else:
                 new = ext[:0]
-            self._raw = np.concatenate((self._raw, arr), axis=0)[-5:]
+            self._raw = np.concatenate((self._raw, arr[-5:]), axis=0)[-5:]
         pend = np.concatenate((self._pend, new), axis=0) if self._pend.shape[0] else new
-        L = self._bank.L
+        L = 1 if self._fast else self._bank.L  # the numba engine commits every sample
         k = (pend.shape[0] // L) * L
         if k:
-            _advance(self._bank, pend[:k], self._state, self._mode, self._intersample)
+            _advance(self._bank, pend[:k], self._state, self._mode, self._intersample, self._fast)
         self._pend = pend[k:].copy()
         self._n = N + m
         self._view = None  # provisional peaks are computed on demand
@@ -997,17 +1083,38 @@ class SRSStream:
             ext = np.concatenate((raw, refl), axis=0)  # samples Nn-5 .. Nn+1
             t_lo = max(Nn - 2, 0)
             e0 = t_lo - (Nn - 5)
-            tail = np.concatenate((tail, _prefilter(ext[e0 - 2 : e0 + (Nn - t_lo) + 2])), axis=0)
+            tail = np.concatenate((tail, _prefilter(ext[e0 - 2 : e0 + (Nn - t_lo) + 2], self._fast)), axis=0)
         if tail.shape[0] == 0:
             _flush(self._bank, self._state, self._mode)
             self._view = self._state
         else:
             view = self._state.copy()
             view.cand, view.n_cand = [], 0
-            _advance(self._bank, tail, view, self._mode, self._intersample)
+            _advance(self._bank, tail, view, self._mode, self._intersample, self._fast)
             _flush(self._bank, self._state, self._mode, also=view)
             self._view = view
         return self._view
+
+
+def warm_up() -> None:
+    """Load (or compile) the numba kernels of the SRS now, instead of on the first block.
+
+    Runs :class:`SRSStream` (both ``rolloff`` options, with and without
+    ``intersample``) on a few samples, so that every kernel is compiled or loaded
+    from numba's on-disk cache with the argument types of real calls: later calls do
+    not compile again.  Nodes should call it at start-up.  No-op when numba is unavailable
+    (or :data:`USE_NUMBA` is False).
+    """
+    if not (USE_NUMBA and _sk.HAVE_NUMBA):
+        return
+    _sk.warm_up()
+    x = np.array([[1.0, -1.0], [0.5, 0.25], [-0.5, 1.0]])
+    for rolloff in _ROLLOFFS:
+        for intersample in (False, True):
+            st = SRSStream(100.0, [5.0, 20.0], 10.0, 2, rolloff=rolloff, intersample=intersample)
+            st.update(x[:1])
+            st.update(x[1:])
+            _ = st.envelope
 
 
 def srs(

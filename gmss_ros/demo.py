@@ -397,15 +397,38 @@ def resume(node, executor, spin_until) -> None:
     """Call ``/player/resume`` (std_srvs/Trigger) and wait for the answer."""
     from std_srvs.srv import Trigger
 
+    import json
+
+    from std_msgs.msg import String
+
+    from gmss_ros.nodes._common import latched_qos
+
+    # The player's latched status confirms the resume too: a service response can be lost when the
+    # server's response writer has not yet matched the new client (a DDS discovery race).
+    state = {}
+
+    def on_status(msg):
+        try:
+            state.update(json.loads(msg.data))
+        except ValueError:
+            pass
+
+    sub = node.create_subscription(String, "/player/status", on_status, latched_qos())
     client = node.create_client(Trigger, "/player/resume")
     try:
         if not spin_until(client.service_is_ready, 30.0):
             raise DemoError("service /player/resume not available")
-        future = client.call_async(Trigger.Request())
-        if not spin_until(future.done, 30.0) or not future.result().success:
-            raise DemoError("/player/resume failed")
+        for _attempt in range(3):
+            future = client.call_async(Trigger.Request())
+            if spin_until(lambda: future.done() or state.get("state") in ("playing", "done"), 5.0):
+                break
+        else:
+            raise DemoError("/player/resume: no response and no change of /player/status")
+        if future.done() and not future.result().success and state.get("state") not in ("playing", "done"):
+            raise DemoError(f"/player/resume failed: {future.result().message}")
     finally:
         node.destroy_client(client)
+        node.destroy_subscription(sub)
 
 
 def _pipeline(args, node, executor, recorder, children, env, out, params, bag, shutdown, t_start):

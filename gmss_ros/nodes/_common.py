@@ -40,6 +40,7 @@ parameter overrides) are logged as one ``ERROR`` line and give exit code 2.
 """
 from __future__ import annotations
 
+import inspect
 import os
 import signal
 import sys
@@ -53,7 +54,7 @@ import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.context import Context
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterException, ParameterUninitializedException
+from rclpy.exceptions import InvalidHandle, ParameterException, ParameterUninitializedException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -428,6 +429,68 @@ class ShutdownRequest:
         self.restore()
 
 
+def with_message_info(callback: Callable[[Any, Any], None]) -> Callable[..., None]:
+    """Wrap a ``callback(msg, info)`` subscription callback so that every executor can call it.
+
+    rclpy passes the message info when the callback takes two arguments; the
+    SingleThreadedExecutor calls ``callback(msg, info)``, the EventsExecutor of rclpy 7.1
+    ``callback((msg, info))``.  The wrapper accepts both and advertises two parameters.
+    """
+
+    def wrapper(*args: Any) -> None:
+        msg, info = args if len(args) == 2 else args[0]
+        callback(msg, info)
+
+    P = inspect.Parameter
+    wrapper.__signature__ = inspect.Signature([P("msg", P.POSITIONAL_ONLY), P("info", P.POSITIONAL_ONLY)])
+    wrapper.__wrapped_callback__ = callback
+    return wrapper
+
+
+#: Most messages :func:`take_queued` takes in one call.
+DRAIN_LIMIT = 16
+
+
+def take_queued(subscription, limit: int = DRAIN_LIMIT) -> list[tuple[Any, Any]]:
+    """Take the messages already waiting for ``subscription`` (non-blocking), as ``(msg, info)`` pairs.
+
+    A callback that falls behind (e.g. at ``rate 0``) calls this to process the blocks
+    queued behind the one it was given in one batch: the numerics then run once per batch
+    instead of once per block.  Messages taken here are not delivered to the callback
+    again; the executor finds nothing to take for them.  Uses the subscription handle's
+    ``take_message``, exactly as rclpy's executors do.
+    """
+    out: list[tuple[Any, Any]] = []
+    try:
+        with subscription.handle:
+            for _ in range(int(limit)):
+                item = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+                if item is None:
+                    break
+                out.append(item)
+    except InvalidHandle:  # destroyed meanwhile (shutting down)
+        pass
+    return out
+
+
+def make_executor(context: Context):
+    """The executor of a node process: rclpy's EventsExecutor unless ``GMSS_EXECUTOR=single``.
+
+    The EventsExecutor (``rclpy.experimental``, C++ event queue) costs about 50-70 µs per
+    received block against 170-200 µs for the SingleThreadedExecutor (measured on the
+    2-core test machine).  Either runs the same callbacks; nodes tested in-process with a
+    SingleThreadedExecutor behave the same.
+    """
+    if os.environ.get("GMSS_EXECUTOR", "events").lower() != "single":
+        try:
+            from rclpy.experimental.events_executor import EventsExecutor
+        except ImportError:  # older rclpy: fall back
+            pass
+        else:
+            return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
 def _start_profile():
     """Developer aid: with ``GMSS_PROFILE_DIR`` set, profile the spin loop (cProfile)."""
     if not os.environ.get("GMSS_PROFILE_DIR"):
@@ -496,7 +559,7 @@ def run_node(
             except (ValueError, OSError, ParameterException) as exc:
                 logger.error(f"{exc}")
                 return EXIT_BAD_INPUT
-            executor = SingleThreadedExecutor(context=context)
+            executor = make_executor(context)
             executor.add_node(node)
             profile = _start_profile()
             while not shutdown.event.is_set() and context.ok():

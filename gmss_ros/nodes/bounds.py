@@ -119,6 +119,8 @@ from gmss_ros.nodes._common import (
     declare_string_array,
     latched_qos,
     run_node,
+    take_queued,
+    with_message_info,
 )
 from gmss_ros.nodes.coupling import (
     ACCELERATION_TOPIC,
@@ -261,8 +263,10 @@ class BoundsNode(Node):
     def __init__(self, node_name: str = "bounds", *, args: Sequence[str] | None = None, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         from gmss_ros.dynamics._kernels import warm_up
+        from gmss_ros.dynamics.srs import warm_up as srs_warm_up
 
         warm_up()  # numba kernels loaded now, not on the first block
+        srs_warm_up()
         ro = {"read_only": True}
         p = functools.partial(declare_parameter, self)
         sc_file = p("spacecraft", "", "Spacecraft model YAML file", **ro)
@@ -318,6 +322,7 @@ class BoundsNode(Node):
         self.force = _Input(StreamChecker(MODAL_FORCE_TOPIC, modes, self._dt, tol, names))
         self.response = _Input(StreamChecker(ACCELERATION_TOPIC, list(sc.labels), self._dt, tol, check_names))
         self.srs = None
+        self._pending: list[list] = [[], []]  # accepted, not yet fed (force, response) blocks of a callback
         self._segment = 0
         self._segment_start: float | None = None
         self.resets = 0
@@ -341,9 +346,11 @@ class BoundsNode(Node):
             self._pub_latency = self.create_publisher(Float64MultiArray, LATENCY_TOPIC, block_publisher_qos())
         self._subs = {
             "force": self.create_subscription(
-                Float64MultiArray, MODAL_FORCE_TOPIC, self._on_force, block_subscription_qos()),
+                Float64MultiArray, MODAL_FORCE_TOPIC, with_message_info(self._on_force), block_subscription_qos(),
+                raw=True),
             "response": self.create_subscription(
-                Float64MultiArray, ACCELERATION_TOPIC, self._on_response, block_subscription_qos()),
+                Float64MultiArray, ACCELERATION_TOPIC, with_message_info(self._on_response), block_subscription_qos(),
+                raw=True),
             "status": self.create_subscription(String, STATUS_TOPIC, self._on_status, latched_qos()),
         }
         self.create_subscription(String, EVENT_INFO_TOPIC, self._on_event_info, latched_qos())
@@ -429,6 +436,7 @@ class BoundsNode(Node):
     # ------------------------------------------------------------------ stream segments
 
     def _new_segment(self, t0: float, inp: _Input, other: _Input) -> None:
+        self._flush()  # accepted blocks of the ending segment are fed before the reset
         tol = inp.checker.tolerance * (self._dt or 0.0)
         had = self._segment > 0
         self._segment += 1
@@ -507,40 +515,61 @@ class BoundsNode(Node):
             self._announced = None
             self._done_at = None
 
-    def _accept(self, inp: _Input, other: _Input, msg: Float64MultiArray) -> Verdict | None:
-        v = inp.checker.check(msg)
-        if not v.accepted:
-            self._report(ERROR, v.message + " (skipped)")
-            return None
-        if not self._ensure_dt(inp.checker.dt):
-            return None
-        if not self._place(inp, other, v):
-            return None
-        return v
+    def _on_force(self, msg: Float64MultiArray | bytes, info: Any) -> None:
+        self._on_blocks(self.force, msg, info)
 
-    def _on_force(self, msg: Float64MultiArray, info: Any) -> None:
-        v = self._accept(self.force, self.response, msg)
-        if v is None:
-            return
-        try:
-            self._quiet(self.monitor.update_force, v.values)
-        except ValueError as exc:
-            self._report(ERROR, f"{MODAL_FORCE_TOPIC}: monitor rejected block ({exc}); skipped")
-            return
-        self._fed(self.force, v, info)
+    def _on_response(self, msg: Float64MultiArray | bytes, info: Any) -> None:
+        self._on_blocks(self.response, msg, info)
 
-    def _on_response(self, msg: Float64MultiArray) -> None:
-        v = self._accept(self.response, self.force, msg)
-        if v is None:
-            return
-        try:
-            self._quiet(self.monitor.update_response, v.values)
-            if self.srs is not None:
-                self._quiet(self.srs.update, v.values)
-        except ValueError as exc:
-            self._report(ERROR, f"{ACCELERATION_TOPIC}: monitor rejected block ({exc}); skipped")
-            return
-        self._fed(self.response, v, None)
+    def _feed_force(self, values: np.ndarray) -> None:
+        self._quiet(self.monitor.update_force, values)
+
+    def _feed_response(self, values: np.ndarray) -> None:
+        self._quiet(self.monitor.update_response, values)
+        if self.srs is not None:
+            self._quiet(self.srs.update, values)
+
+    def _on_blocks(self, inp: _Input, msg: Any, info: Any) -> None:
+        """The block that triggered the callback and every block already queued on both inputs.
+
+        Blocks are checked and placed (see "Stream segments") one by one in their order of
+        arrival (DDS reception time), exactly as one-at-a-time delivery would; the accepted
+        ones are fed to the monitor in one batch per input, flushed before any monitor reset
+        and at the end.  The force and response parts of the monitor are independent, so the
+        results equal block-by-block feeding; batching only removes per-block overhead when
+        the node is behind (e.g. ``rate 0``).
+        """
+        items = [(inp, msg, info)]
+        items += [(self.force, m, i) for m, i in take_queued(self._subs["force"])]
+        items += [(self.response, m, i) for m, i in take_queued(self._subs["response"])]
+        if len(items) > 1:
+            items.sort(key=lambda it: it[2].get("received_timestamp", 0) if isinstance(it[2], dict) else 0)
+        for which, m, i in items:
+            other = self.response if which is self.force else self.force
+            v = which.checker.check(m)
+            if not v.accepted:
+                self._report(ERROR, v.message + " (skipped)")
+                continue
+            if not self._ensure_dt(which.checker.dt) or not self._place(which, other, v):
+                continue
+            self._pending[which is self.response].append((v, i))
+        self._flush()
+
+    def _flush(self) -> None:
+        """Feed the pending accepted blocks of both inputs to the monitor (one batch per input)."""
+        for k, (inp, feed) in enumerate(((self.force, self._feed_force), (self.response, self._feed_response))):
+            batch, self._pending[k] = self._pending[k], []
+            if not batch:
+                continue
+            values = batch[0][0].values if len(batch) == 1 else np.concatenate([v.values for v, _ in batch])
+            try:
+                feed(values)
+            except ValueError as exc:
+                topic = MODAL_FORCE_TOPIC if inp is self.force else ACCELERATION_TOPIC
+                self._report(ERROR, f"{topic}: monitor rejected {len(batch)} block(s) ({exc}); skipped")
+                continue
+            for v, info in batch:
+                self._fed(inp, v, info)
 
     def _fed(self, inp: _Input, v: Verdict, info: Any) -> None:
         n = v.times.shape[0]

@@ -89,7 +89,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 
 from gmss_ros.io.bag import EVENT_INFO_TOPIC, MODAL_FORCE_TOPIC
-from gmss_ros.io.blocks import decode_block, encode_block
+from gmss_ros.io.blocks import decode_block, decode_block_cdr, encode_block_cdr
 from gmss_ros.nodes._common import (
     NodeConfigError,
     block_publisher_qos,
@@ -98,6 +98,7 @@ from gmss_ros.nodes._common import (
     latched_qos,
     publish_with_backpressure,
     run_node,
+    take_queued,
 )
 
 __all__ = [
@@ -243,7 +244,10 @@ class StreamChecker:
 
     def _check(self, msg: Any) -> Verdict:
         try:
-            times, values, names = decode_block(msg)
+            if isinstance(msg, (bytes, bytearray, memoryview)):  # raw subscription: serialized CDR
+                times, values, names = decode_block_cdr(msg)
+            else:
+                times, values, names = decode_block(msg)
         except ValueError as exc:
             return self._bad(f"invalid block layout: {exc}")
         n = times.shape[0]
@@ -531,7 +535,7 @@ class CouplingNode(Node):
         self._pubs = {topic: self.create_publisher(Float64MultiArray, topic, qos) for topic in self._channels}
         self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_DEPTH)
         self._sub = self.create_subscription(
-            Float64MultiArray, MODAL_FORCE_TOPIC, self._on_block, block_subscription_qos())
+            Float64MultiArray, MODAL_FORCE_TOPIC, self._on_block, block_subscription_qos(), raw=True)
         self.create_subscription(String, EVENT_INFO_TOPIC, self._on_event_info, latched_qos())
         self.create_timer(period, self._periodic)
         self.get_logger().info(
@@ -571,37 +575,64 @@ class CouplingNode(Node):
         self._outputs(self._integ.step(np.zeros((3, L))), self._pubs)
         self._integ.reset()
 
-    def _on_block(self, msg: Float64MultiArray) -> None:
-        v = self.checker.check(msg)
-        if not v.accepted:
-            self._report(ERROR, v.message + " (skipped; nothing published for it)")
-            return
+    def _on_block(self, msg: Float64MultiArray | bytes) -> None:
+        """One queued block and every block queued behind it: checked one by one, integrated in batches."""
+        batch: list[Verdict] = []
+        for m in [msg, *(item[0] for item in take_queued(self._sub))]:
+            v = self.checker.check(m)
+            if not v.accepted:
+                self._report(ERROR, v.message + " (skipped; nothing published for it)")
+                continue
+            if v.kind in ("gap", "restart", "first"):
+                self._integrate(batch)  # everything before the discontinuity first
+                batch = []
+                if not self._prepare(v):
+                    continue
+            batch.append(v)
+        self._integrate(batch)
+
+    def _prepare(self, v: Verdict) -> bool:
+        """Integrator ready for a block starting a stream segment (built, or reset after a gap/restart)."""
         if self._integ is None:
             try:
                 self._integ = self.system.integrator(self.checker.dt)
             except ValueError as exc:
                 self.checker.forget()
                 self._report(ERROR, f"cannot integrate with dt={self.checker.dt!r} s ({exc}); block skipped")
-                return
+                return False
         elif v.kind in ("gap", "restart"):
             self._integ.reset()
             self.resets += 1
             self._report(WARN, v.message + "; integrator reset to the initial conditions at this block")
+        return True
+
+    def _integrate(self, batch: list[Verdict]) -> None:
+        """Integrate consecutive accepted blocks in one step and publish the outputs block by block."""
+        if not batch:
+            return
         try:
-            res = self._integ.step(v.values)
+            values = batch[0].values if len(batch) == 1 else np.concatenate([v.values for v in batch])
+            res = self._integ.step(values)
             # a topic nobody subscribes to is neither computed nor published (the integration always runs)
             topics = [t for t, pub in self._pubs.items() if pub.get_subscription_count() > 0]
             outputs = self._outputs(res, topics)
-            msgs = {t: encode_block(v.times, outputs[t], self._channels[t]) for t in topics}
+            msgs = []
+            k = 0
+            for v in batch:
+                n = v.times.shape[0]
+                msgs.append({t: encode_block_cdr(v.times, outputs[t][k:k + n], self._channels[t]) for t in topics})
+                k += n
         except ValueError as exc:  # should not happen after the checks; never publish half a result
             self._integ.reset()
             self.checker.forget()
-            self._report(ERROR, f"{MODAL_FORCE_TOPIC}: integration failed ({exc}); block skipped, integrator reset")
+            self._report(ERROR, f"{MODAL_FORCE_TOPIC}: integration failed ({exc}); {len(batch)} block(s) skipped, "
+                                "integrator reset")
             return
-        for topic, out in msgs.items():
-            publish_with_backpressure(self._pubs[topic], out, context=self.context)
-        self.samples_out += v.times.shape[0]
-        self.blocks_out += 1
+        for block_msgs, v in zip(msgs, batch):
+            for topic, out in block_msgs.items():
+                publish_with_backpressure(self._pubs[topic], out, context=self.context)
+            self.samples_out += v.times.shape[0]
+            self.blocks_out += 1
 
     # ------------------------------------------------------------------ diagnostics
 

@@ -101,7 +101,7 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from gmss_ros.io.bag import EVENT_INFO_TOPIC, FORCE_TOPIC, MODAL_FORCE_TOPIC, ForceBag, read_force_bag
-from gmss_ros.io.blocks import encode_block
+from gmss_ros.io.blocks import encode_block_cdr
 from gmss_ros.nodes._common import (
     EXIT_FAILURE,
     EXIT_OK,
@@ -572,17 +572,17 @@ class Player(Node):
             ns = blk.log_time_ns
             self._pub_clock.publish(Clock(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
         ctx = self.context
-        msg = encode_block(blk.times, blk.modal_force, self._bag.channels)
+        raw = encode_block_cdr(blk.times, blk.modal_force, self._bag.channels)  # serialized: no message object
         ok = publish_with_backpressure(
-            self._pub_modal, msg, context=ctx, stop=self._stop, on_retry=self._log_backpressure
+            self._pub_modal, raw, context=ctx, stop=self._stop, on_retry=self._log_backpressure
         )
-        self._window.sent(8 * len(msg.data))
+        self._window.sent(len(raw))
         if ok and self._pub_force is not None:
-            msg = encode_block(blk.times, blk.physical_force, self._bag.physical_channels)
+            raw = encode_block_cdr(blk.times, blk.physical_force, self._bag.physical_channels)
             ok = publish_with_backpressure(
-                self._pub_force, msg, context=ctx, stop=self._stop, on_retry=self._log_backpressure
+                self._pub_force, raw, context=ctx, stop=self._stop, on_retry=self._log_backpressure
             )
-            self._window.sent(8 * len(msg.data))
+            self._window.sent(len(raw))
         return ok
 
     def _log_stall(self, waited: float) -> None:

@@ -286,3 +286,40 @@ def test_member_load_and_relative_displacement_bounds(case, models, event):
     d_phys = np.abs(xs[:, ia] - xs[:, ib]).max(axis=0)
     assert np.all(d.max(axis=0) >= d_phys)
     assert G0 == 9.80665
+
+
+def test_uncoupled_pairs_are_skipped_without_changing_the_bounds(models, event):
+    """Pairs whose participation is round-off (symmetry) are not integrated; the bounds are unchanged.
+
+    Truth: the same bounds with every pair integrated (``coupling_tol=0``), and a mode pair made
+    exactly uncoupled by construction (an SC mode orthogonal to an LV mode through the interface).
+    """
+    from gmss_ros.io.models import load_model_set
+    from ros_helpers import REPO
+
+    ms = load_model_set(REPO / "config" / "galileo.yaml")
+    sc, lv = ms.spacecraft, ms.launch_vehicle
+    t, F_J, _ = ms.event
+    n = 5000
+    F = F_J[:n] @ lv.phi_force
+    dt = float(t[1] - t[0])
+    every = table1(sc, lv, F, dt, coupling_tol=0.0)
+    fast = table1(sc, lv, F, dt)
+    unc = fast.bounds.uncoupled
+    assert 0.5 < unc.mean() < 0.9  # the symmetric example: most pairs are uncoupled
+    assert np.all(np.abs(sc.m_is.T @ lv.phi_interface)[every.bounds.uncoupled] == 0)  # tol 0: exact zeros only
+    # the uncoupled participations are round-off, the coupled ones are not
+    a = np.abs(sc.m_is.T @ lv.phi_interface) / (np.abs(sc.m_is.T) @ np.abs(lv.phi_interface))
+    assert a[unc].max() < 1e-7 < 1e-5 < a[~unc].min()
+    for name in ("P_s", "Q_s", "Qdd_s", "A_eq31", "A_eq32", "F_eq33", "F_eq34"):
+        x, y = getattr(every.bounds, name), getattr(fast.bounds, name)
+        np.testing.assert_allclose(y, x, rtol=0, atol=1e-12 * np.abs(x).max(), err_msg=name)
+    for ra, rb in zip(every.rows, fast.rows):
+        assert rb["bound_g"] == pytest.approx(ra["bound_g"], rel=1e-12)
+    assert np.all(fast.bounds.P_sl[:, unc] == 0) and np.all(fast.bounds.W_sl[:, unc] == 0)
+    # the truss test model has no uncoupled pair: nothing is skipped
+    lv_t, sc_t = models
+    stats = LVAloneStatistics(sc_t, lv_t, DT)
+    assert not stats.uncoupled.any()
+    with pytest.raises(ValueError, match="coupling_tol"):
+        LVAloneStatistics(sc_t, lv_t, DT, coupling_tol=-1.0)

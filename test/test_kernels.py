@@ -101,3 +101,28 @@ def test_sdof_grid_equals_general_tracker(use_numba):
     assert not grid.disp.any() and not grid.acc.any()
     with pytest.raises(ValueError, match="accel: expected 5 columns"):
         grid.update(np.zeros((3, 4)))
+
+
+@pytest.mark.parametrize("use_numba", [False, True])
+def test_sdof_grid_active_mask(use_numba):
+    """Only active oscillators are integrated (same values as the full grid), the others report 0."""
+    from gmss_ros.dynamics.basedrive import SDOFPeakGrid
+
+    rng = np.random.default_rng(12)
+    G, L = 9, 6
+    u = rng.normal(size=(1500, L)).cumsum(axis=0) * 0.01
+    w = 2 * np.pi * rng.uniform(2, 80, G)
+    z = rng.uniform(0.0, 0.05, G)
+    active = rng.random((G, L)) < 0.5
+    active[3] = active[1]  # two groups sharing a sub-grid
+    active[5] = False  # a group with nothing to integrate
+    full = SDOFPeakGrid(1e-3, w, z, L, use_numba=False)
+    part = SDOFPeakGrid(1e-3, w, z, L, active=active, use_numba=use_numba)
+    for k in range(0, u.shape[0], 250):
+        full.update(u[k:k + 250])
+        part.update(u[k:k + 250])
+    np.testing.assert_allclose(part.disp[active], full.disp[active], rtol=1e-11)
+    np.testing.assert_allclose(part.acc[active], full.acc[active], rtol=1e-11)
+    assert not part.disp[~active].any() and not part.acc[~active].any()
+    with pytest.raises(ValueError, match=r"active: expected shape \(9, 6\)"):
+        SDOFPeakGrid(1e-3, w, z, L, active=active[:, :5])

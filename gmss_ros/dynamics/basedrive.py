@@ -142,6 +142,9 @@ class SDOFPeakGrid:
         Circular frequency (rad/s, > 0) and damping ratio (0 <= ζ < 1) per group.
     n_inputs : int
         Input columns L.
+    active : (G, L) bool array_like, optional
+        Oscillators to integrate (default all); the others are never integrated and
+        report 0.  Groups with the same active columns share one dense sub-grid.
 
     Attributes
     ----------
@@ -149,7 +152,7 @@ class SDOFPeakGrid:
         max |z| and max |z̈| (relative acceleration) over the samples so far.
     """
 
-    def __init__(self, dt: float, omega, zeta, n_inputs: int, *, use_numba: bool = True) -> None:
+    def __init__(self, dt: float, omega, zeta, n_inputs: int, *, active=None, use_numba: bool = True) -> None:
         self.dt = h = ck.positive_scalar(dt, "dt")
         w = ck.vector(omega, "omega")
         z = ck.vector(zeta, "zeta", w.size)
@@ -158,7 +161,11 @@ class SDOFPeakGrid:
         if np.any((z < 0) | (z >= 1)):
             raise ValueError("zeta: damping ratios must be in [0, 1)")
         self.n_inputs = L = int(n_inputs)
-        self.omega, self.zeta = w, z
+        G = w.size
+        act = np.ones((G, L), dtype=bool) if active is None else np.asarray(active, dtype=bool)
+        if act.shape != (G, L):
+            raise ValueError(f"active: expected shape ({G}, {L}), got {act.shape}")
+        self.omega, self.zeta, self.active = w, z, act.copy()
         self.use_numba = use_numba
         wd = w * np.sqrt(1.0 - z**2)
         lam = -z * w + 1j * wd
@@ -168,39 +175,54 @@ class SDOFPeakGrid:
         # z = 2 Re x, ż = 2 Re(λ x), z̈ = -ü - 2ζω ż - ω² z = k_r Re x + k_i Im x - ü
         k_r = -4.0 * z * w * lam.real - 2.0 * w**2
         k_i = 4.0 * z * w * lam.imag
-        self._coef = np.ascontiguousarray(np.column_stack([a.real, a.imag, c0.real, c0.imag, c1.real, c1.imag,
-                                                           k_r, k_i]))
-        # without numba: the general tracker's numpy path on the flattened grid
+        coef = np.column_stack([a.real, a.imag, c0.real, c0.imag, c1.real, c1.imag, k_r, k_i])
+        # dense sub-grids: groups with identical active columns
+        self._parts = []
+        rows: dict[bytes, list[int]] = {}
+        for g in range(G):
+            if act[g].any():
+                rows.setdefault(act[g].tobytes(), []).append(g)
+        for g_list in rows.values():
+            gi = np.asarray(g_list, dtype=np.intp)
+            cj = np.flatnonzero(act[gi[0]])
+            self._parts.append((gi, cj, np.ascontiguousarray(coef[gi])))
+        # without numba: the general tracker's numpy path on the active oscillators
         self._numpy = not (use_numba and HAVE_NUMBA)
-        self._fallback = SDOFPeakTracker(dt, np.repeat(w, L), np.repeat(z, L), columns=np.tile(np.arange(L), w.size),
-                                         n_inputs=L, use_numba=False) if self._numpy else None
+        self._fallback = None
+        if self._numpy:
+            gg, jj = np.nonzero(act)
+            self._flat = (gg, jj)
+            self._fallback = SDOFPeakTracker(dt, w[gg], z[gg], columns=jj, n_inputs=L, use_numba=False) \
+                if gg.size else None
         self.reset()
 
     def reset(self) -> None:
         """Back to rest, maxima cleared."""
-        G, L = self.omega.size, self.n_inputs
-        self._xr = np.zeros((G, L))
-        self._xi = np.zeros((G, L))
-        self._dmax = np.zeros((G, L))
-        self._amax = np.zeros((G, L))
+        self._state = [tuple(np.zeros((gi.size, cj.size)) for _ in range(4)) for gi, cj, _ in self._parts]
         self._prev = None
         if self._fallback is not None:
             self._fallback.reset()
         self.n_samples = 0
 
+    def _assemble(self, k: int, scale: float) -> np.ndarray:
+        out = np.zeros(self.active.shape)
+        if self._numpy:
+            if self._fallback is not None:
+                out[self._flat] = self._fallback.disp if k == 2 else self._fallback.acc
+            return out
+        for (gi, cj, _), st in zip(self._parts, self._state):
+            out[np.ix_(gi, cj)] = scale * st[k]
+        return out
+
     @property
     def disp(self) -> np.ndarray:
-        """max |z| per oscillator, (G, L)."""
-        if self._numpy:
-            return self._fallback.disp.reshape(self._dmax.shape)
-        return 2.0 * self._dmax
+        """max |z| per oscillator, (G, L) (0 where not active)."""
+        return self._assemble(2, 2.0)
 
     @property
     def acc(self) -> np.ndarray:
-        """max |z̈| (relative acceleration) per oscillator, (G, L)."""
-        if self._numpy:
-            return self._fallback.acc.reshape(self._amax.shape)
-        return self._amax.copy()
+        """max |z̈| (relative acceleration) per oscillator, (G, L) (0 where not active)."""
+        return self._assemble(3, 1.0)
 
     def update(self, accel) -> None:
         """Feed base accelerations (n, L) sampled every dt."""
@@ -210,20 +232,24 @@ class SDOFPeakGrid:
         if u.shape[0] == 0:
             return
         if self._numpy:
-            self._fallback.update(u)
+            if self._fallback is not None:
+                self._fallback.update(u)
             self.n_samples += u.shape[0]
             return
         start = 0
         if self._prev is None:
             # at t = 0 the oscillators are at rest: relative acceleration -u(0)
             self._prev = u[0].copy()
-            np.maximum(self._amax, np.abs(self._prev)[None, :], out=self._amax)
+            for (gi, cj, _), st in zip(self._parts, self._state):
+                np.maximum(st[3], np.abs(self._prev[cj])[None, :], out=st[3])
             start = 1
         if start < u.shape[0]:
             U = np.empty((u.shape[0] - start + 1, self.n_inputs))
             U[0] = self._prev
             U[1:] = u[start:]
-            sdof_grid(self._coef, U, self._xr, self._xi, self._dmax, self._amax)
+            full = len(self._parts) == 1 and self._parts[0][1].size == self.n_inputs
+            for (gi, cj, coef), (xr, xi, dmax, amax) in zip(self._parts, self._state):
+                sdof_grid(coef, U if full else U[:, cj], xr, xi, dmax, amax)
             self._prev = u[-1].copy()
         self.n_samples += u.shape[0]
 

@@ -55,6 +55,7 @@ Accelerations m/s², displacements m, loads N; ``G0`` converts to g.
 """
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 from typing import Any, Sequence
@@ -105,6 +106,9 @@ class GMSSBounds:
         Absolute acceleration bounds, m/s².
     F_eq33, F_eq34 : (T, n_members) ndarray or None
         Member load bounds, N.
+    uncoupled : (S, L) bool ndarray
+        Pairs uncoupled through the interface (P_sℓ = W_sℓ = 0; see
+        :class:`LVAloneStatistics` ``coupling_tol``).
     """
 
     tunings: np.ndarray
@@ -127,6 +131,7 @@ class GMSSBounds:
     F_eq33: np.ndarray | None = None
     F_eq34: np.ndarray | None = None
     member_labels: tuple = ()
+    uncoupled: np.ndarray | None = None
 
     @property
     def acceleration(self) -> np.ndarray:
@@ -189,10 +194,20 @@ class LVAloneStatistics:
         Relative SC frequency shifts.
     interface_rows : index array, optional
         Rows of ``lv.phi_interface`` of this spacecraft (default all).
+    coupling_tol : float
+        Pairs (s, ℓ) whose participation ``a_sℓ = m_si Φ_iℓ`` cancels to within
+        ``coupling_tol`` of its terms, ``|a_sℓ| <= coupling_tol Σ_i |m_si| |Φ_iℓ|``, are
+        uncoupled through the interface (e.g. lateral SC modes and longitudinal LV modes
+        of a symmetric structure, where a_sℓ is round-off): their single-mode base-drive
+        peaks P_sℓ are 0 and are not integrated (``uncoupled`` mask).  Default 1e-7; on the
+        Galileo example such pairs are ≤ 6e-9 and coupled ones ≥ 5e-5, 70 % of all pairs are
+        uncoupled, and every bound equals the all-pairs computation (``coupling_tol=0``) to
+        1e-13 of its largest value (only round-off-level entries, e.g. of SC modes that no LV
+        mode excites, differ; the Table-1 rows agree to 1e-12 relative).
     """
 
     def __init__(self, sc: Spacecraft, lv: LaunchVehicle, dt: float, tunings: Sequence[float] = (0.0, 0.05, -0.05),
-                 *, interface_rows: Any = None) -> None:
+                 *, interface_rows: Any = None, coupling_tol: float = 1e-7) -> None:
         self.tunings = _check_options(tunings, "eq22", "calibrated", "lv_alone")
         phi_il = lv.phi_interface if interface_rows is None else lv.phi_interface[np.asarray(interface_rows)]
         if phi_il.shape[0] != sc.n_interface:
@@ -201,12 +216,18 @@ class LVAloneStatistics:
         self.sc, self.lv, self.dt, self.phi_il = sc, lv, float(dt), phi_il
         S, L = sc.n_modes, lv.n_modes
         self.a_sl = sc.m_is.T @ phi_il  # (S, L) participation of LV mode l in SC mode s
+        tol = float(coupling_tol)
+        if not (math.isfinite(tol) and 0.0 <= tol < 1.0):
+            raise ValueError(f"coupling_tol: must be in [0, 1), got {coupling_tol!r}")
+        self.coupling_tol = tol
+        #: (S, L) pairs uncoupled through the interface (P_sℓ = 0, not integrated)
+        self.uncoupled = np.abs(self.a_sl) <= tol * (np.abs(sc.m_is.T) @ np.abs(phi_il))
         T = self.tunings.size
         self._single, self._full = None, None
         if S:
             # SC mode s at tuning t (group t*S + s) driven by each LV mode alone: (T*S, L) oscillators
             ws_all = (sc.omega_s[None, :] * (1.0 + self.tunings[:, None])).ravel()
-            self._single = SDOFPeakGrid(dt, ws_all, np.tile(sc.zeta_s, T), L)
+            self._single = SDOFPeakGrid(dt, ws_all, np.tile(sc.zeta_s, T), L, active=np.tile(~self.uncoupled, (T, 1)))
             # and by all LV modes at once (input column s of Qdd @ a_sl.T for group t*S + s)
             self._full = SDOFPeakTracker(dt, ws_all, np.tile(sc.zeta_s, T), columns=np.tile(np.arange(S), T),
                                          n_inputs=S)
@@ -280,7 +301,7 @@ class LVAloneStatistics:
 def gmss_bounds(sc: Spacecraft, lv: LaunchVehicle, lv_alone: LVAloneResponse, *,
                 tunings: Sequence[float] = (0.0, 0.05, -0.05), method: str = "eq22",
                 weights: str = "calibrated", interface: str = "lv_alone",
-                interface_rows: Any = None) -> GMSSBounds:
+                interface_rows: Any = None, coupling_tol: float = 1e-7) -> GMSSBounds:
     """GMSS bounds of spacecraft modal, interface and physical responses (Eqs. 22-34).
 
     Parameters
@@ -299,12 +320,15 @@ def gmss_bounds(sc: Spacecraft, lv: LaunchVehicle, lv_alone: LVAloneResponse, *,
         Interface-mode part (see module docstring).
     interface_rows : index array, optional
         Rows of ``lv.phi_interface`` of this spacecraft (default: all rows).
+    coupling_tol : float
+        Pairs uncoupled through the interface (see :class:`LVAloneStatistics`).
     """
     _check_options(tunings, method, weights, interface)
     L = lv.n_modes
     if lv_alone.Qdd.shape[1] != L:
         raise ValueError(f"lv_alone: has {lv_alone.Qdd.shape[1]} modes, the launch vehicle {L}")
-    stats = LVAloneStatistics(sc, lv, lv_alone.dt, tunings, interface_rows=interface_rows)
+    stats = LVAloneStatistics(sc, lv, lv_alone.dt, tunings, interface_rows=interface_rows,
+                              coupling_tol=coupling_tol)
     stats.update(lv_alone.Q, lv_alone.Qdd)
     return bounds_from_statistics(stats, method=method, weights=weights, interface=interface)
 
@@ -383,6 +407,7 @@ def bounds_from_statistics(stats: LVAloneStatistics, *, method: str = "eq22", we
                 w[:] = W_s[:, None]
                 terms[:, el] = W_s[:, None] * pair_e
                 terms[:, rg] = W_s[:, None] * P_single[:, rg]
+            w[stats.uncoupled] = 0.0  # no participation: no weight (their terms are 0 anyway)
             return _rss(terms, axis=1), w
 
         Qs[t], W[t] = combine(Qe, Q0e, P_d, Ps_d)
@@ -421,6 +446,7 @@ def bounds_from_statistics(stats: LVAloneStatistics, *, method: str = "eq22", we
         tunings=tun, labels=sc.labels, method=method, weights=weights, interface=interface, v_0l=v0,
         W_sl=W, Q_sl=Qsl, Q_0sl=Q0sl, P_sl=Psl, P_s=Ps, Q_s=Qs, Qdd_s=Qdds, Qdd_i=Qdd_i,
         A_eq31=A31, A_eq32=A32, A_interface=A_i31, F_eq33=F33, F_eq34=F34, member_labels=sc.member_labels,
+        uncoupled=stats.uncoupled.copy(),
     )
 
 

@@ -34,18 +34,21 @@ class GMSSMonitor:
         Output DOFs of the summary (default every node/DOF 1-3).
     bound_rule : str
         Design column of the summary (see :func:`gmss_ros.dynamics.table1.build_table`).
+    coupling_tol : float
+        Pairs uncoupled through the interface (see
+        :class:`gmss_ros.dynamics.bounds.LVAloneStatistics`).
     """
 
     def __init__(self, sc: Spacecraft, lv: LaunchVehicle, dt: float, *,
                  tunings: Sequence[float] = (0.0, 0.05, -0.05), method: str = "eq22",
                  weights: str = "calibrated", interface: str = "lv_alone", payload: str = "unloaded",
-                 dofs: Any = None, bound_rule: str = "eq31") -> None:
+                 dofs: Any = None, bound_rule: str = "eq31", coupling_tol: float = 1e-7) -> None:
         self.sc, self.lv, self.dt = sc, lv, float(dt)
         self.options = {"method": method, "weights": weights, "interface": interface}
         self.payload = payload
         self.bound_rule = bound_rule
         self.dofs = select_dofs(sc, dofs)
-        self.stats = LVAloneStatistics(sc, lv, dt, tunings)
+        self.stats = LVAloneStatistics(sc, lv, dt, tunings, coupling_tol=coupling_tol)
         _check_options(tunings, method, weights, interface)
         if payload == "unloaded":
             self._lv_system = couple(lv)

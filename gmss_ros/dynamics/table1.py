@@ -119,7 +119,7 @@ def select_dofs(sc: Spacecraft, dofs: Any = None) -> np.ndarray:
 def table1(sc: Spacecraft, lv: LaunchVehicle, modal_force: Any, dt: float, *, dofs: Any = None,
            tunings: Sequence[float] = (0.0, 0.05, -0.05), method: str = "eq22", weights: str = "calibrated",
            interface: str = "lv_alone", payload: str = "unloaded", bound_rule: str = "eq31",
-           transient_peak: np.ndarray | None = None) -> Table1:
+           transient_peak: np.ndarray | None = None, coupling_tol: float = 1e-7) -> Table1:
     """Coupled transient peaks vs GMSS bounds at chosen SC DOFs (the paper's Table 1).
 
     Parameters
@@ -137,6 +137,9 @@ def table1(sc: Spacecraft, lv: LaunchVehicle, modal_force: Any, dt: float, *, do
         Which acceleration bound is the design ("shock spectra") column.
     transient_peak : (n_out,) array_like, optional
         Precomputed coupled transient peaks (m/s² per output DOF).
+    coupling_tol : float
+        Pairs uncoupled through the interface (see
+        :class:`gmss_ros.dynamics.bounds.LVAloneStatistics`).
 
     Notes
     -----
@@ -147,7 +150,7 @@ def table1(sc: Spacecraft, lv: LaunchVehicle, modal_force: Any, dt: float, *, do
 
     F = np.asarray(modal_force, dtype=float)
     mon = GMSSMonitor(sc, lv, dt, tunings=tunings, method=method, weights=weights, interface=interface,
-                      payload=payload, dofs=dofs, bound_rule=bound_rule)
+                      payload=payload, dofs=dofs, bound_rule=bound_rule, coupling_tol=coupling_tol)
     mon.update_force(F)
     if transient_peak is None:
         res = couple(lv, sc).transient(F, dt)

@@ -51,9 +51,10 @@ from gmss_ros.nodes.bounds import summary_rows  # noqa: E402
 PARAMS = ROOT / "config" / "galileo.yaml"
 
 
-def _cpu_s(pid: int) -> float:
-    """User + system CPU seconds of a process so far (Linux /proc)."""
-    with open(f"/proc/{pid}/stat") as fh:
+def _cpu_s(pid: int, tid: int | None = None) -> float:
+    """User + system CPU seconds of a process (or of one of its threads) so far (Linux /proc)."""
+    path = f"/proc/{pid}/stat" if tid is None else f"/proc/{pid}/task/{tid}/stat"
+    with open(path) as fh:
         fields = fh.read().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
@@ -132,6 +133,7 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         if not spin_until(matched, 90):
             raise RuntimeError("nodes did not match: see " + str(logs))
         cpu0 = {ch.name: _cpu_s(ch.proc.pid) for ch in children}
+        cpu0.update({ch.name + ".main": _cpu_s(ch.proc.pid, ch.proc.pid) for ch in children})
         cpu0["bench"] = time.process_time()
         resume(node, ex, spin_until)
         t0 = time.monotonic()
@@ -144,6 +146,7 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
             raise RuntimeError(f"no final summary within {timeout} s: see {logs}")
         wall = time.monotonic() - t0
         cpu = {ch.name.split("_")[0]: _cpu_s(ch.proc.pid) - cpu0[ch.name] for ch in children}
+        main = {ch.name.split("_")[0]: _cpu_s(ch.proc.pid, ch.proc.pid) - cpu0[ch.name + ".main"] for ch in children}
         cpu["bench"] = time.process_time() - cpu0["bench"]
         rows = summary_rows(summary[0])
         if not observe:  # samples the coupling node published, from its periodic /diagnostics status
@@ -163,6 +166,7 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
             "latency": np.asarray(lat),
             "coupling_latency": np.asarray(coup_lat),
             "cpu": cpu,
+            "cpu_main": main,
         }
     finally:
         for ch in reversed(children):
@@ -210,7 +214,9 @@ def main(argv: list[str] | None = None) -> int:
                   f"max {c.max():.1f} ms over {c.size} blocks")
     print("CPU seconds per process between resume and final summary:")
     for r in results:
-        print(f"  rate {r['rate']:g}: " + ", ".join(f"{k} {v:.2f}" for k, v in r["cpu"].items()))
+        print(f"  rate {r['rate']:g}: " + ", ".join(
+            f"{k} {v:.2f}" + (f" (main thread {r['cpu_main'][k]:.2f})" if k in r["cpu_main"] else "")
+            for k, v in r["cpu"].items()))
     print("nothing lost (count in = count out, final summary complete)" if ok else "LOSS OR INCOMPLETE SUMMARY")
     for r in results:
         if r["rate"] == 0.0:

@@ -305,3 +305,39 @@ def test_bad_dt_and_modal_force():
     Fn[4, 2] = np.nan
     with pytest.raises(ValueError, match="modal_force"):
         system.transient(Fn, DT)
+
+
+def test_classically_damped_system_uses_exact_uncoupled_modes(monkeypatch):
+    """Modal damping (the LV alone): closed-form complex modes, exactly uncoupled, same response.
+
+    Truth: the physical-coordinate van Loan solution of the same free-free system
+    (fe_models.solve_physical), with repeated frequencies (two identical lateral pairs) that
+    an eigen-solver may mix, plus a damped rigid-body velocity.
+    """
+    from gmss_ros.dynamics import integrate
+
+    rng = np.random.default_rng(21)
+    L = 7  # 1 rigid + 6 elastic (3 frequencies, each twice)
+    omega = np.array([0.0, 12.0, 12.0, 30.0, 30.0, 55.0, 55.0])
+    zeta = np.array([0.0, 0.02, 0.02, 0.01, 0.01, 0.05, 0.05])
+    m = np.array([3.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+    lv = LaunchVehicle(np.diag(m), omega, zeta, np.eye(L)[:3], phi_force=np.eye(L))
+    system = couple(lv)
+    F = fm.smooth_force(600, DT, L, seed=4) * 50.0
+    integ = system.integrator(DT)
+    res = integ.step(F)
+    sol = integ.solver
+    assert sol.classical and not sol.dense
+    # exactly uncoupled: every output map column of Q_l reads only its own mode pair
+    res.lv_modal(0)
+    Ts = sol.output_cache[("lv", 0)][0]
+    assert np.count_nonzero(Ts) <= 2 * L
+    M, C, K = system.mass, system.damping, system.stiffness
+    x, v, a = fm.solve_physical(M, C, K, F, DT, input_dofs=np.arange(L))
+    for got, want in ((res.lv_modal(0), x), (res.lv_modal(1), v), (res.lv_modal(2), a)):
+        assert _rel_peak(got, want) < 1e-9
+    # the general eigen-solver path gives the same numbers
+    monkeypatch.setattr(integrate, "_classical_modes", lambda *a: None)
+    gen = system.integrator(DT)
+    assert not gen.solver.classical
+    np.testing.assert_allclose(gen.step(F).lv_modal(2), res.lv_modal(2), rtol=0, atol=1e-10 * np.abs(a).max())

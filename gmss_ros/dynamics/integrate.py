@@ -72,6 +72,48 @@ def phi_functions(z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.where(small, p1, q1), np.where(small, p2, q2), np.where(small, p3, q3)
 
 
+def _classical_modes(lam: np.ndarray, Cm: np.ndarray, E: int, R: int):
+    """Complex modes of the first-order state y = [η_e; η̇] when the modal damping is diagonal.
+
+    With ``Cm`` diagonal (classical damping: off-diagonal terms <= 1e-12 of its largest
+    entry) every elastic mode j is the 2x2 block [[0, 1], [-λ_j, -c_j]] on (η_j, η̇_j),
+    with eigenvalues (-c_j ± sqrt(c_j² - 4λ_j))/2 and eigenvectors [1; μ], and every rigid
+    velocity is its own mode with eigenvalue -c_r.  Returns ``(mu, V, Vinv)`` exactly
+    block-sparse (no round-off coupling between modes, whatever the degeneracy of the
+    frequencies), or None when the damping is not classical or a mode is (nearly)
+    critically damped (defective).
+    """
+    n = lam.size
+    d = np.diag(Cm).copy()
+    scale = float(np.max(np.abs(Cm))) if Cm.size else 0.0
+    if scale > 0.0 and float(np.max(np.abs(Cm - np.diag(d)))) > 1e-12 * scale:
+        return None
+    N = E + n
+    mu = np.empty(N, dtype=complex)
+    V = np.zeros((N, N), dtype=complex)
+    Vinv = np.zeros((N, N), dtype=complex)
+    col = 0
+    for j in range(E):
+        lj, cj = float(lam[R + j]), float(d[R + j])
+        disc = cj * cj - 4.0 * lj
+        if abs(disc) <= 1e-8 * max(cj * cj, 4.0 * lj):
+            return None
+        root = np.sqrt(complex(disc))
+        m1, m2 = 0.5 * (-cj + root), 0.5 * (-cj - root)
+        rows = [j, E + R + j]
+        blk = np.array([[1.0, 1.0], [m1, m2]], dtype=complex)
+        V[np.ix_(rows, [col, col + 1])] = blk
+        Vinv[np.ix_([col, col + 1], rows)] = np.array([[m2, -1.0], [-m1, 1.0]]) / (m2 - m1)
+        mu[col], mu[col + 1] = m1, m2
+        col += 2
+    for r in range(R):
+        V[E + r, col] = 1.0
+        Vinv[col, E + r] = 1.0
+        mu[col] = -d[r]
+        col += 1
+    return mu, V, Vinv
+
+
 class ModalSolution:
     """Exact discrete-time model of M ẍ + C ẋ + K x = B u with u linear between samples.
 
@@ -134,11 +176,18 @@ class ModalSolution:
         By = np.zeros((E + n, self.n_input))
         By[E:] = Bm
         self._Ay, self._By, self._Cm = Ay, By, Cm
-        mu, V = sla.eig(Ay)
         self.dense = True
         cond = np.inf
         Vinv = None
-        if np.all(np.isfinite(mu)):
+        classical = _classical_modes(lam, Cm, E, R)
+        if classical is not None:
+            # modal damping: closed-form complex modes, exactly uncoupled (sparse output maps)
+            mu, V, Vinv = classical
+            cond = float(np.linalg.norm(V, 1) * np.linalg.norm(Vinv, 1))
+        else:
+            mu, V = sla.eig(Ay)
+        self.classical = classical is not None
+        if classical is None and np.all(np.isfinite(mu)):
             # 1-norm condition number from the inverse the diagonal form needs anyway (an SVD costs more
             # than everything else here and stalls under multithreaded BLAS on small matrices)
             with np.errstate(all="ignore"):

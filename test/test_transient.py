@@ -341,3 +341,57 @@ def test_classically_damped_system_uses_exact_uncoupled_modes(monkeypatch):
     gen = system.integrator(DT)
     assert not gen.solver.classical
     np.testing.assert_allclose(gen.step(F).lv_modal(2), res.lv_modal(2), rtol=0, atol=1e-10 * np.abs(a).max())
+
+
+@pytest.mark.parametrize("use_numba", [True, False])
+def test_uncoupled_integrator_equals_physical_solution(use_numba):
+    """The per-mode recursion of the LV alone (rigid block with full M_RR + elastic modes) is exact.
+
+    Truth: the physical-coordinate van Loan solution (fe_models.solve_physical) of the same
+    M Q'' + C Q' + K Q = F, fed in random blocks.
+    """
+    from gmss_ros.dynamics.uncoupled import UncoupledIntegrator
+
+    rng = np.random.default_rng(8)
+    R, E = 3, 5
+    A = rng.normal(size=(R, R))
+    M_RR = A @ A.T + 3.0 * np.eye(R)
+    omega = np.concatenate([np.zeros(R), 2 * np.pi * rng.uniform(3, 40, E)])
+    zeta = np.concatenate([np.zeros(R), rng.uniform(0.005, 0.08, E)])
+    M = np.zeros((R + E, R + E))
+    M[:R, :R] = M_RR
+    M[R:, R:] = np.eye(E)  # elastic modes unit-mass normalised (LaunchVehicle's convention)
+    lv = LaunchVehicle(M, omega, zeta, np.eye(R + E)[:2], phi_force=np.eye(R + E))
+    system = couple(lv)
+    F = fm.smooth_force(900, DT, R + E, seed=2) * 10.0
+    u = UncoupledIntegrator.of(system.mass, system.damping, system.stiffness, system.input_matrix, DT,
+                               use_numba=use_numba)
+    assert u is not None
+    out, k = [], 0
+    while k < F.shape[0]:
+        m = int(rng.integers(1, 200))
+        out.append(u.step(F[k:k + m]))
+        k += m
+    Q = np.vstack([q for q, _ in out])
+    Qdd = np.vstack([a for _, a in out])
+    x, _, a = fm.solve_physical(system.mass, system.damping, system.stiffness, F, DT)
+    assert _rel_peak(Q, x) < 1e-9
+    assert _rel_peak(Qdd, a) < 1e-9
+    assert np.all(Q[0] == 0.0)
+    u.reset()
+    q2, a2 = u.step(F)
+    np.testing.assert_allclose(q2, Q, rtol=0, atol=1e-12 * np.abs(Q).max())
+    with pytest.raises(ValueError, match="modal_force: contains NaN"):
+        bad = F[:5].copy()
+        bad[2, 1] = np.nan
+        u.step(bad)
+
+
+def test_uncoupled_integrator_refuses_coupled_systems():
+    from gmss_ros.dynamics.uncoupled import UncoupledIntegrator
+
+    case = fm.truss_case()
+    system, _ = _library(case)  # LV + spacecraft: coupled through the interface
+    assert UncoupledIntegrator.of(system.mass, system.damping, system.stiffness, system.input_matrix, DT) is None
+    lv_sys = couple(system.lv)
+    assert UncoupledIntegrator.of(lv_sys.mass, lv_sys.damping, lv_sys.stiffness, 2.0 * lv_sys.input_matrix, DT) is None

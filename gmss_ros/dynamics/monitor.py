@@ -16,6 +16,7 @@ from .coupling import couple
 from .launch_vehicle import LaunchVehicle
 from .spacecraft import Spacecraft
 from .table1 import Table1, build_table, select_dofs
+from .uncoupled import UncoupledIntegrator
 
 
 class GMSSMonitor:
@@ -56,12 +57,15 @@ class GMSSMonitor:
             self._lv_system = couple(lv, sc.truncated(0))
         else:
             raise ValueError(f"payload: must be 'unloaded' or 'interface_mass', got {payload!r}")
-        self._integ = self._lv_system.integrator(dt)
+        sysm = self._lv_system
+        # the unloaded LV is uncoupled: per-mode exact recursion (same solution, no eigen/output maps)
+        self._fast = UncoupledIntegrator.of(sysm.mass, sysm.damping, sysm.stiffness, sysm.input_matrix, dt)
+        self._integ = None if self._fast is not None else sysm.integrator(dt)
         self.reset()
 
     def reset(self) -> None:
         """Start over (a new event, or the stream looped)."""
-        self._integ.reset()
+        (self._fast or self._integ).reset()
         self.stats.reset()
         self.transient_peak = np.zeros(self.sc.n_out)
         self.n_response_samples = 0
@@ -88,6 +92,9 @@ class GMSSMonitor:
 
     def update_force(self, modal_force: Any) -> None:
         """Feed a block of LV modal forces (m, L), N."""
+        if self._fast is not None:
+            self.stats.update(*self._fast.step(modal_force))
+            return
         res = self._integ.step(modal_force)
         self.stats.update(res.lv_modal(0), res.lv_modal(2))
 

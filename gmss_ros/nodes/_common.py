@@ -40,6 +40,7 @@ parameter overrides) are logged as one ``ERROR`` line and give exit code 2.
 """
 from __future__ import annotations
 
+import gc
 import inspect
 import os
 import signal
@@ -473,15 +474,18 @@ def take_queued(subscription, limit: int = DRAIN_LIMIT) -> list[tuple[Any, Any]]
     return out
 
 
-def make_executor(context: Context):
+def make_executor(context: Context, name: str = ""):
     """The executor of a node process: rclpy's EventsExecutor unless ``GMSS_EXECUTOR=single``.
+
+    ``GMSS_EXECUTOR_<NAME>`` (e.g. ``GMSS_EXECUTOR_PLAYER``) overrides it for one node.
 
     The EventsExecutor (``rclpy.experimental``, C++ event queue) costs about 50-70 µs per
     received block against 170-200 µs for the SingleThreadedExecutor (measured on the
     2-core test machine).  Either runs the same callbacks; nodes tested in-process with a
     SingleThreadedExecutor behave the same.
     """
-    if os.environ.get("GMSS_EXECUTOR", "events").lower() != "single":
+    choice = os.environ.get(f"GMSS_EXECUTOR_{name.upper()}", os.environ.get("GMSS_EXECUTOR", "events"))
+    if choice.lower() != "single":
         try:
             from rclpy.experimental.events_executor import EventsExecutor
         except ImportError:  # older rclpy: fall back
@@ -559,8 +563,13 @@ def run_node(
             except (ValueError, OSError, ParameterException) as exc:
                 logger.error(f"{exc}")
                 return EXIT_BAD_INPUT
-            executor = make_executor(context)
+            executor = make_executor(context, name)
             executor.add_node(node)
+            # everything allocated at start-up (modules, models, compiled kernels) is permanent: keep it out of
+            # the cyclic garbage collector's full collections, which otherwise stall the stream for tens of ms
+            gc.collect()
+            gc.freeze()
+            gc.set_threshold(50_000, 20, 20)  # the stream allocates few reference cycles: collect rarely
             profile = _start_profile()
             while not shutdown.event.is_set() and context.ok():
                 if done is not None and done(node):

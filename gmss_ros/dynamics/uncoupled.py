@@ -53,8 +53,14 @@ class UncoupledIntegrator:
         # Q̈ = f - 2ζω Q̇ - ω² Q with Q = 2 Re ξ, Q̇ = 2 Re(λ ξ): Q̈ = f + k_r Re ξ + k_i Im ξ
         k_r = -4.0 * zw * lam.real - 2.0 * w2
         k_i = 4.0 * zw * lam.imag
-        # (8, E): one contiguous row per coefficient (the kernel vectorises over modes)
-        self._coef = np.ascontiguousarray(np.vstack([a.real, a.imag, c0.real, c0.imag, c1.real, c1.imag, k_r, k_i]))
+        # (9, E): one contiguous row per coefficient (the kernel vectorises over modes); the force is F_j, so the
+        # input weights carry 1/m_j
+        im = self._inv_m
+        self._coef = np.ascontiguousarray(np.vstack([a.real, a.imag, c0.real * im, c0.imag * im, c1.real * im,
+                                                     c1.imag * im, k_r, k_i, im]))
+        lo, hi = (int(self.elastic[0]), int(self.elastic[-1]) + 1) if self.elastic.size else (0, 0)
+        #: elastic DOFs as a slice when they are contiguous (no gather/scatter copies)
+        self._el_slice = slice(lo, hi) if hi - lo == self.elastic.size else None
         self._a, self._c0, self._c1, self._k = a, c0, c1, (k_r, k_i)
         self._Minv_RR = np.linalg.inv(M_RR) if self.rigid.size else np.zeros((0, 0))
         self.use_numba = use_numba and HAVE_NUMBA
@@ -97,7 +103,7 @@ class UncoupledIntegrator:
         E, R = self.elastic.size, self.rigid.size
         self._xr = np.zeros(E)
         self._xi = np.zeros(E)
-        self._f_prev = None  # elastic f = F/m at the previous sample
+        self._f_prev = None  # elastic forces F at the previous sample
         self._q_r = np.zeros(R)
         self._v_r = np.zeros(R)
         self._a_prev = None  # rigid acceleration at the previous sample
@@ -118,10 +124,11 @@ class UncoupledIntegrator:
             return Q, Qdd
         first = self._f_prev is None
         if self.elastic.size:
-            f = F[:, self.elastic] * self._inv_m[None, :]
-            Qe, Qdde = self._elastic(f, first)
-            Q[:, self.elastic] = Qe
-            Qdd[:, self.elastic] = Qdde
+            sl = self._el_slice
+            self._elastic(F[:, sl] if sl is not None else F[:, self.elastic], first,
+                          Q[:, sl] if sl is not None else None, Qdd[:, sl] if sl is not None else None)
+            if sl is None:
+                Q[:, self.elastic], Qdd[:, self.elastic] = self._out
         if self.rigid.size:
             Qr, Qddr = self._rigid(F[:, self.rigid], first)
             Q[:, self.rigid] = Qr
@@ -129,29 +136,29 @@ class UncoupledIntegrator:
         self.n_samples += nrow
         return Q, Qdd
 
-    def _elastic(self, f: np.ndarray, first: bool) -> tuple[np.ndarray, np.ndarray]:
-        nrow, E = f.shape
-        fp = np.empty((nrow + 1, E))
-        fp[0] = f[0] if first else self._f_prev  # at the initial instant: no step, state at rest
-        fp[1:] = f
-        self._f_prev = f[-1].copy()
-        if first:
-            fp = fp[1:]  # sample 0 is the initial instant (state 0); steps start after it
-        Qe = np.empty((fp.shape[0] - 1, E))
-        Qdde = np.empty_like(Qe)
-        if self.use_numba:
-            _uncoupled_numba(self._coef, fp, self._xr, self._xi, Qe, Qdde)
+    def _elastic(self, F_e: np.ndarray, first: bool, Q_out, Qdd_out) -> None:
+        """Elastic modes: fill Q_out, Qdd_out (views into the result, or ``self._out`` when None)."""
+        nrow, E = F_e.shape
+        if Q_out is None:
+            Q_out, Qdd_out = np.empty((nrow, E)), np.empty((nrow, E))
+            self._out = (Q_out, Qdd_out)
+        if first:  # sample 0 is the initial instant (at rest): Q = 0, Q̈ = F/m; the steps follow it
+            Q_out[0] = 0.0
+            Qdd_out[0] = F_e[0] * self._inv_m
+            prev, F_steps, Qs, Qdds = F_e[0], F_e[1:], Q_out[1:], Qdd_out[1:]
         else:
-            g = self._c0 * fp[:-1] + self._c1 * fp[1:]  # numpy path: blocked linear recursion
-            xi = linear_scan(self._a, g, self._xr + 1j * self._xi)[1:]
-            Qe[...] = 2.0 * xi.real
-            Qdde[...] = fp[1:] + self._k[0] * xi.real + self._k[1] * xi.imag
-            if xi.shape[0]:
+            prev, F_steps, Qs, Qdds = self._f_prev, F_e, Q_out, Qdd_out
+        if F_steps.shape[0]:
+            if self.use_numba:
+                _uncoupled_numba(self._coef, np.ascontiguousarray(prev), F_steps, self._xr, self._xi, Qs, Qdds)
+            else:  # numpy path: blocked linear recursion
+                fp = np.vstack([prev[None, :], F_steps])
+                g = (self._c0 * self._inv_m) * fp[:-1] + (self._c1 * self._inv_m) * fp[1:]
+                xi = linear_scan(self._a, g, self._xr + 1j * self._xi)[1:]
+                Qs[...] = 2.0 * xi.real
+                Qdds[...] = F_steps * self._inv_m + self._k[0] * xi.real + self._k[1] * xi.imag
                 self._xr, self._xi = xi[-1].real.copy(), xi[-1].imag.copy()
-        if first:  # prepend the initial instant: Q = 0, Q̈ = f(0)
-            Qe = np.vstack([np.zeros((1, E)), Qe])
-            Qdde = np.vstack([f[:1], Qdde])
-        return Qe, Qdde
+        self._f_prev = F_e[-1].copy()
 
     def _rigid(self, F_R: np.ndarray, first: bool) -> tuple[np.ndarray, np.ndarray]:
         h = self.dt
@@ -171,21 +178,22 @@ class UncoupledIntegrator:
 if HAVE_NUMBA:  # pragma: no cover - compiled
 
     @numba.njit(cache=True)
-    def _uncoupled_numba(coef, fp, xr, xi, Q, Qdd):
-        n = fp.shape[0] - 1
+    def _uncoupled_numba(coef, f_prev, F, xr, xi, Q, Qdd):
+        n = F.shape[0]
         E = xr.shape[0]
-        a_r, a_i, c0r, c0i, c1r, c1i, k_r, k_i = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6], coef[7]
+        a_r, a_i, c0r, c0i, c1r, c1i = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5]
+        k_r, k_i, im = coef[6], coef[7], coef[8]
         for k in range(n):
             for j in range(E):  # independent modes: vectorised
+                u0 = f_prev[j] if k == 0 else F[k - 1, j]
+                u1 = F[k, j]
                 x_r = xr[j]
                 x_i = xi[j]
-                u0 = fp[k, j]
-                u1 = fp[k + 1, j]
                 nr = a_r[j] * x_r - a_i[j] * x_i + c0r[j] * u0 + c1r[j] * u1
                 ni = a_r[j] * x_i + a_i[j] * x_r + c0i[j] * u0 + c1i[j] * u1
                 xr[j] = nr
                 xi[j] = ni
                 Q[k, j] = 2.0 * nr
-                Qdd[k, j] = u1 + k_r[j] * nr + k_i[j] * ni
+                Qdd[k, j] = u1 * im[j] + k_r[j] * nr + k_i[j] * ni
 else:  # pragma: no cover
     _uncoupled_numba = None

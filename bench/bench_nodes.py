@@ -183,6 +183,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=0.0, help="play only this many s of the bag (0 = all)")
     ap.add_argument("--rates", type=float, nargs="+", default=[0.0, 1.0])
     ap.add_argument("--block-size", type=int, default=0, help="re-block the bag (player block_size; 0 = as recorded)")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="run rate 0 this many times and print the distribution of the speed (noisy shared machines)")
     args = ap.parse_args(argv)
     fb = read_force_bag(args.bag)
     i0, i1 = fb.select(0.0, args.duration)
@@ -196,7 +198,8 @@ def main(argv: list[str] | None = None) -> int:
            f"{'bnd F':>6s} {'bnd A':>6s} {'state':>10s} {'lat p50':>8s} {'lat p99':>8s} {'lat max':>8s}")
     results = []
     for rate in args.rates:
-        results.append(run(rate, args.bag, args.duration, logs, args.block_size))
+        for _ in range(max(1, args.repeat) if rate == 0.0 else 1):
+            results.append(run(rate, args.bag, args.duration, logs, args.block_size))
     print(hdr)
     ok = True
     for r in results:
@@ -224,6 +227,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f"rate 0: {x:.2f}x real time end to end (target >= 20x: {'met' if x >= 20 else 'NOT met'}); "
                   + (f"coupling alone {event_s / r['coupling_s']:.2f}x" if r["coupling_s"] == r["coupling_s"] else
                      "(no observer on the block topics at rate 0)"))
+    zero = [event_s / r["wall_s"] for r in results if r["rate"] == 0.0]
+    if len(zero) > 1:
+        q = np.percentile(zero, [0, 25, 50, 75, 100])
+        print(f"rate 0 over {len(zero)} runs: median {q[2]:.1f}x (quartiles {q[1]:.1f}-{q[3]:.1f}x, "
+              f"min {q[0]:.1f}x, max {q[4]:.1f}x); {sum(x >= 20 for x in zero)} of {len(zero)} runs >= 20x")
     return 0 if ok else 1
 
 

@@ -30,19 +30,9 @@ Im beta1``.
 """
 from __future__ import annotations
 
-import os
-
 import numpy as np
 
-try:  # pragma: no cover - exercised when numba is present
-    if os.environ.get("GMSS_NO_NUMBA"):
-        raise ImportError("disabled by GMSS_NO_NUMBA")
-    import numba
-
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover
-    numba = None
-    HAVE_NUMBA = False
+from ._kernels import HAVE_NUMBA, numba  # one switch for every kernel (GMSS_NO_NUMBA=1: numpy paths)
 
 __all__ = ["HAVE_NUMBA", "prefilter", "run_intersample", "run_peaks", "warm_up"]
 

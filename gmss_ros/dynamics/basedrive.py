@@ -27,6 +27,17 @@ from .integrate import phi_functions
 CHUNK = 2048
 
 
+def _oscillators(omega, zeta) -> tuple[np.ndarray, np.ndarray]:
+    """Checked circular frequencies (rad/s, > 0) and damping ratios (0 <= ζ < 1)."""
+    w = ck.vector(omega, "omega")
+    z = ck.vector(zeta, "zeta", w.size)
+    if np.any(w <= 0):
+        raise ValueError("omega: oscillator frequencies must be > 0")
+    if np.any((z < 0) | (z >= 1)):
+        raise ValueError("zeta: damping ratios must be in [0, 1)")
+    return w, z
+
+
 class SDOFPeakTracker:
     """Streaming running maxima of base-driven oscillators (see :func:`sdof_peaks`).
 
@@ -49,12 +60,7 @@ class SDOFPeakTracker:
     def __init__(self, dt: float, omega, zeta, *, columns=None, n_inputs: int | None = None,
                  use_numba: bool = True) -> None:
         self.dt = h = ck.positive_scalar(dt, "dt")
-        w = ck.vector(omega, "omega")
-        z = ck.vector(zeta, "zeta", w.size)
-        if np.any(w <= 0):
-            raise ValueError("omega: oscillator frequencies must be > 0")
-        if np.any((z < 0) | (z >= 1)):
-            raise ValueError("zeta: damping ratios must be in [0, 1)")
+        w, z = _oscillators(omega, zeta)
         cols = np.arange(w.size) if columns is None else np.asarray(columns, dtype=np.intp)
         if cols.shape != w.shape:
             raise ValueError(f"columns: expected {w.size} entries, got shape {cols.shape}")
@@ -154,12 +160,7 @@ class SDOFPeakGrid:
 
     def __init__(self, dt: float, omega, zeta, n_inputs: int, *, active=None, use_numba: bool = True) -> None:
         self.dt = h = ck.positive_scalar(dt, "dt")
-        w = ck.vector(omega, "omega")
-        z = ck.vector(zeta, "zeta", w.size)
-        if np.any(w <= 0):
-            raise ValueError("omega: oscillator frequencies must be > 0")
-        if np.any((z < 0) | (z >= 1)):
-            raise ValueError("zeta: damping ratios must be in [0, 1)")
+        w, z = _oscillators(omega, zeta)
         self.n_inputs = L = int(n_inputs)
         G = w.size
         act = np.ones((G, L), dtype=bool) if active is None else np.asarray(active, dtype=bool)

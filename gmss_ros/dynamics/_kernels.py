@@ -81,22 +81,32 @@ def _scan_store_numpy(a, c0, c1, Wr, xi0, X):
 if HAVE_NUMBA:  # pragma: no cover - compiled
 
     @numba.njit(cache=True)
-    def _scan_store_numba(a, c0, c1, Wr, xi0, X):
+    def _scan_store_numba(ar, ai, c0r, c0i, c1r, c1i, Wr, xr0, xi0, X, total):
+        # real arithmetic, modes contiguous in the inner loop (vectorised); time outer
         c = X.shape[0]
-        m = a.shape[0]
-        x = xi0.copy()
-        total = np.zeros(m, dtype=np.complex128)
-        for k in range(c):  # time outer, modes inner: contiguous rows of Wr and X
+        m = ar.shape[0]
+        xr = xr0.copy()
+        xi = xi0.copy()
+        tr = np.zeros(m)
+        ti = np.zeros(m)
+        for k in range(c):
             for j in range(m):
-                xj = x[j]
-                total[j] += xj
-                w0 = Wr[k, j] + 1j * Wr[k, m + j]
-                w1 = Wr[k + 1, j] + 1j * Wr[k + 1, m + j]
-                xj = a[j] * xj + c0[j] * w0 + c1[j] * w1
-                X[k, j] = xj.real
-                X[k, m + j] = xj.imag
-                x[j] = xj
-        return total
+                x_r = xr[j]
+                x_i = xi[j]
+                tr[j] += x_r
+                ti[j] += x_i
+                w0r = Wr[k, j]
+                w0i = Wr[k, m + j]
+                w1r = Wr[k + 1, j]
+                w1i = Wr[k + 1, m + j]
+                nr = ar[j] * x_r - ai[j] * x_i + (c0r[j] * w0r - c0i[j] * w0i) + (c1r[j] * w1r - c1i[j] * w1i)
+                ni = ar[j] * x_i + ai[j] * x_r + (c0r[j] * w0i + c0i[j] * w0r) + (c1r[j] * w1i + c1i[j] * w1r)
+                xr[j] = nr
+                xi[j] = ni
+                X[k, j] = nr
+                X[k, m + j] = ni
+        for j in range(m):
+            total[j] = tr[j] + 1j * ti[j]
 
 
 def scan_store(a: np.ndarray, c0: np.ndarray, c1: np.ndarray, Wr: np.ndarray, xi0: np.ndarray,
@@ -108,7 +118,11 @@ def scan_store(a: np.ndarray, c0: np.ndarray, c1: np.ndarray, Wr: np.ndarray, xi
     if use_numba is None:
         use_numba = HAVE_NUMBA
     if use_numba and HAVE_NUMBA:
-        return _scan_store_numba(a, c0, c1, Wr, xi0.astype(np.complex128), X)
+        xi0 = np.asarray(xi0, dtype=np.complex128)
+        total = np.empty(a.shape[0], dtype=np.complex128)
+        _scan_store_numba(a.real.copy(), a.imag.copy(), c0.real.copy(), c0.imag.copy(), c1.real.copy(),
+                          c1.imag.copy(), np.ascontiguousarray(Wr), xi0.real.copy(), xi0.imag.copy(), X, total)
+        return total
     return _scan_store_numpy(a, c0, c1, Wr, xi0, X)
 
 

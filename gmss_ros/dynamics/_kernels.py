@@ -4,7 +4,8 @@
 (w = G u, see :mod:`gmss_ros.dynamics.integrate`) and stores the real and imaginary
 parts of ξ side by side.  The numba kernel and the numpy fallback compute the same
 numbers up to round-off (a test runs both); set ``GMSS_NO_NUMBA=1`` to force the
-fallback.  numba is an optional accelerator, not a requirement.
+fallback.  numba is an optional accelerator, not a requirement.  The kernels release the GIL
+(``nogil``): the bounds node runs its force-side numerics in a worker thread.
 """
 from __future__ import annotations
 
@@ -80,7 +81,7 @@ def _scan_store_numpy(a, c0, c1, Wr, xi0, X):
 
 if HAVE_NUMBA:  # pragma: no cover - compiled
 
-    @numba.njit(cache=True)
+    @numba.njit(cache=True, nogil=True)
     def _scan_store_numba(ar, ai, c0r, c0i, c1r, c1i, Wr, xr0, xi0, X, total):
         # real arithmetic, modes contiguous in the inner loop (vectorised); time outer
         c = X.shape[0]
@@ -128,7 +129,7 @@ def scan_store(a: np.ndarray, c0: np.ndarray, c1: np.ndarray, Wr: np.ndarray, xi
 
 if HAVE_NUMBA:  # pragma: no cover - compiled
 
-    @numba.njit(cache=True)
+    @numba.njit(cache=True, nogil=True)
     def _sdof_track_numba(a, c0, c1, lam_r, lam_i, w, z, cols, u, prev, xi, dmax, amax, aamax):
         n = u.shape[0]
         m = a.shape[0]
@@ -162,7 +163,7 @@ def sdof_track(a, c0, c1, lam_r, lam_i, w, z, cols, u, prev, xi, dmax, amax, aam
 
 if HAVE_NUMBA:  # pragma: no cover - compiled
 
-    @numba.njit(cache=True)
+    @numba.njit(cache=True, nogil=True)
     def _sdof_grid_numba(coef, U, xr, xi, dmax, amax):
         # coef (G, 8): a_r, a_i, c0_r, c0_i, c1_r, c1_i, k_r, k_i; U (n + 1, L), row 0 = previous sample
         n = U.shape[0] - 1

@@ -47,7 +47,7 @@ def _passthrough(*args, **kwargs):  # pragma: no cover - numba absent
 _njit = numba.njit if HAVE_NUMBA else _passthrough
 
 
-@_njit(cache=True)
+@_njit(cache=True, nogil=True)
 def _unpack(rho, ymax, ymin, rr, ri, mx, mn):
     """(F, nch) state -> oscillator-major work arrays (nch * F,), index c * F + f."""
     F, nch = rho.shape
@@ -61,7 +61,7 @@ def _unpack(rho, ymax, ymin, rr, ri, mx, mn):
             mn[j] = ymin[f, c]
 
 
-@_njit(cache=True)
+@_njit(cache=True, nogil=True)
 def _pack(rr, ri, mx, mn, yl, rho, y_prev, ymax, ymin):
     """Inverse of ``_unpack`` (plus the last responses into ``y_prev``)."""
     F, nch = rho.shape
@@ -74,7 +74,7 @@ def _pack(rr, ri, mx, mn, yl, rho, y_prev, ymax, ymin):
             ymin[f, c] = mn[j]
 
 
-@_njit(cache=True)
+@_njit(cache=True, nogil=True)
 def _run_peaks(x, coef, rho, y_prev, ymax, ymin):
     m, nch = x.shape
     F = coef.shape[1]
@@ -127,7 +127,7 @@ def _run_peaks(x, coef, rho, y_prev, ymax, ymin):
     _pack(rr, ri, mx, mn, yl, rho, y_prev, ymax, ymin)
 
 
-@_njit(cache=True)
+@_njit(cache=True, nogil=True)
 def _run_store(x, coef, rho, y_prev, ymax, ymin, cmax, cmin, Y):
     m, nch = x.shape
     F = coef.shape[1]
@@ -190,7 +190,7 @@ def _run_store(x, coef, rho, y_prev, ymax, ymin, cmax, cmin, Y):
             ymin[f, c] = min(ymin[f, c], mn[j])
 
 
-@_njit(cache=True)
+@_njit(cache=True, nogil=True)
 def _screen(Y, x, yp, a_prev, has_prev, D, W, hi, lo, tp, tn):
     """Candidate intervals of the stored chunk ``Y`` (m, nch * F), see :func:`run_intersample`.
 
@@ -269,7 +269,7 @@ def _screen(Y, x, yp, a_prev, has_prev, D, W, hi, lo, tp, tn):
     return of[:cnt], oc[:cnt], osg[:cnt], oy0[:cnt], oy1[:cnt], oa0[:cnt], oa1[:cnt], ob[:cnt]
 
 
-@_njit(cache=True)
+@_njit(cache=True, nogil=True)
 def _run_intersample(x, coef, rho, y_prev, ymax, ymin, a_prev, has_prev, D, W, want_abs, Y):
     m, nch = x.shape
     F = coef.shape[1]
@@ -312,7 +312,7 @@ def _run_intersample(x, coef, rho, y_prev, ymax, ymin, a_prev, has_prev, D, W, w
     return _screen(Y[:m], x, yp, a_prev, has_prev, D, W, hi, lo, tp, tn)
 
 
-@_njit(cache=True)
+@_njit(cache=True, nogil=True)
 def _prefilter(ext, g0, g1, g2, out):
     m, nch = out.shape
     for t in range(m):

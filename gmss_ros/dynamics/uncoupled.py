@@ -177,7 +177,7 @@ class UncoupledIntegrator:
 
 if HAVE_NUMBA:  # pragma: no cover - compiled
 
-    @numba.njit(cache=True)
+    @numba.njit(cache=True, nogil=True)
     def _uncoupled_numba(coef, f_prev, F, xr, xi, Q, Qdd):
         n = F.shape[0]
         E = xr.shape[0]

@@ -97,7 +97,8 @@ import json
 import sys
 import time
 import warnings
-from collections import OrderedDict
+from collections import OrderedDict, deque
+from concurrent.futures import ThreadPoolExecutor
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -229,6 +230,10 @@ def summary_rows(msg: DiagnosticArray) -> list[dict[str, str]]:
 # --------------------------------------------------------------------------- node
 
 
+#: Period (s) of the check for force batches the worker thread finished.
+HARVEST_PERIOD = 0.002
+
+
 @dataclass
 class _Input:
     """Book-keeping of one input stream."""
@@ -323,6 +328,15 @@ class BoundsNode(Node):
         self.response = _Input(StreamChecker(ACCELERATION_TOPIC, list(sc.labels), self._dt, tol, check_names))
         self.srs = None
         self._pending: list[list] = [[], []]  # accepted, not yet fed (force, response) blocks of a callback
+        # force-side numerics (LV-alone analysis, Eq. 25 base-drive peaks) run in a worker thread, in order,
+        # overlapping the response side (transient maxima, SRS) and the message handling of this thread
+        self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="bounds_force")
+        self._inflight: deque = deque()  # (future, batch) in submission order
+        self._harvesting = False
+        # finished worker batches are accounted for at the next callback or by this timer, running only while
+        # batches are in flight (rclpy 7.1's EventsExecutor has no guard conditions)
+        self._harvest_timer = self.create_timer(HARVEST_PERIOD, self._harvest_tick)
+        self._harvest_timer.cancel()
         self._segment = 0
         self._segment_start: float | None = None
         self.resets = 0
@@ -359,6 +373,11 @@ class BoundsNode(Node):
             f"GMSS bounds of {sc.name} on {lv.name}: {len(self._summary_dofs())} summary DOFs, tunings "
             f"{list(self._options['tunings'])}, {method}/{weights}/{interface}/{payload}, design bound {bound_rule}"
         )
+
+    def destroy_node(self) -> None:
+        """Stop the force worker (pending batches are dropped), then destroy the node."""
+        self._pool.shutdown(wait=True, cancel_futures=True)
+        super().destroy_node()
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         """Run-time changes of ``design_limit_g`` and ``final_timeout`` (the others are read-only)."""
@@ -437,6 +456,7 @@ class BoundsNode(Node):
 
     def _new_segment(self, t0: float, inp: _Input, other: _Input) -> None:
         self._flush()  # accepted blocks of the ending segment are fed before the reset
+        self._harvest(wait=True)
         tol = inp.checker.tolerance * (self._dt or 0.0)
         had = self._segment > 0
         self._segment += 1
@@ -521,9 +541,6 @@ class BoundsNode(Node):
     def _on_response(self, msg: Float64MultiArray | bytes, info: Any) -> None:
         self._on_blocks(self.response, msg, info)
 
-    def _feed_force(self, values: np.ndarray) -> None:
-        self._quiet(self.monitor.update_force, values)
-
     def _feed_response(self, values: np.ndarray) -> None:
         self._quiet(self.monitor.update_response, values)
         if self.srs is not None:
@@ -539,6 +556,7 @@ class BoundsNode(Node):
         results equal block-by-block feeding; batching only removes per-block overhead when
         the node is behind (e.g. ``rate 0``).
         """
+        self._harvest()
         items = [(inp, msg, info)]
         items += [(self.force, m, i) for m, i in take_queued(self._subs["force"])]
         items += [(self.response, m, i) for m, i in take_queued(self._subs["response"])]
@@ -555,9 +573,52 @@ class BoundsNode(Node):
             self._pending[which is self.response].append((v, i))
         self._flush()
 
+    def _force_job(self, values: np.ndarray) -> None:
+        """Worker thread: feed a force batch to the monitor."""
+        self.monitor.update_force(values)
+
+    def _harvest_tick(self) -> None:
+        self._harvest()
+        if not self._inflight:
+            self._harvest_timer.cancel()
+
+    def _harvest(self, wait: bool = False) -> None:
+        """Account for the force batches the worker finished (all of them with ``wait``), in order."""
+        if self._harvesting or not self._inflight:
+            return
+        self._harvesting = True  # _fed's completion check runs once, after the loop
+        done = 0
+        try:
+            while self._inflight and (wait or self._inflight[0][0].done()):
+                fut, batch = self._inflight.popleft()
+                exc = fut.exception()
+                if exc is not None:
+                    if not isinstance(exc, ValueError):
+                        raise exc
+                    self._report(ERROR, f"{MODAL_FORCE_TOPIC}: monitor rejected {len(batch)} block(s) ({exc}); "
+                                        "skipped")
+                    continue
+                for v, info in batch:
+                    self._fed(self.force, v, info)
+                done += 1
+        finally:
+            self._harvesting = False
+        if done:
+            self._check_final()
+
     def _flush(self) -> None:
-        """Feed the pending accepted blocks of both inputs to the monitor (one batch per input)."""
-        for k, (inp, feed) in enumerate(((self.force, self._feed_force), (self.response, self._feed_response))):
+        """Feed the pending accepted blocks of both inputs to the monitor (one batch per input).
+
+        The force batch goes to the worker thread (accounted for by :meth:`_harvest` once done);
+        the response batch is fed here, meanwhile.
+        """
+        batch, self._pending[0] = self._pending[0], []
+        if batch:
+            values = batch[0][0].values if len(batch) == 1 else np.concatenate([v.values for v, _ in batch])
+            self._inflight.append((self._pool.submit(self._force_job, values), batch))
+            if self._harvest_timer.is_canceled():
+                self._harvest_timer.reset()
+        for k, (inp, feed) in enumerate(((self.response, self._feed_response),), start=1):
             batch, self._pending[k] = self._pending[k], []
             if not batch:
                 continue
@@ -597,6 +658,7 @@ class BoundsNode(Node):
     # ------------------------------------------------------------------ outputs
 
     def _table(self):
+        self._harvest(wait=True)  # every submitted force batch is in the statistics
         m = self.monitor
         if m is None or m.n_force_samples == 0 or m.n_response_samples == 0:
             return None
@@ -697,6 +759,8 @@ class BoundsNode(Node):
 
     def _check_final(self) -> None:
         """Publish the final summary once every announced sample is in (or the timeout passed)."""
+        if self._harvesting:
+            return  # called again when the harvest is complete
         if self._announced is None or self.final_state == "final" or self.monitor is None:
             return
         m = self.monitor
@@ -728,6 +792,7 @@ class BoundsNode(Node):
             self.get_logger().info("\n" + tbl.format())
 
     def _periodic(self) -> None:
+        self._harvest()
         self._check_final()
         level, self._worst = self._worst, OK
         statuses = [self._inputs_status(level, PERIODIC_TEXT[level])]

@@ -763,6 +763,9 @@ class BoundsNode(Node):
             return  # called again when the harvest is complete
         if self._announced is None or self.final_state == "final" or self.monitor is None:
             return
+        self._harvest(wait=True)  # every submitted force batch counted (this may publish the final itself)
+        if self.final_state == "final":
+            return
         m = self.monitor
         complete = m.n_force_samples >= self._announced and m.n_response_samples >= self._announced
         idle = time.monotonic() - max(self._done_at or 0.0, self._last_progress)
@@ -792,7 +795,7 @@ class BoundsNode(Node):
             self.get_logger().info("\n" + tbl.format())
 
     def _periodic(self) -> None:
-        self._harvest()
+        self._harvest(wait=True)  # consistent statistics; a final summary due now is published first
         self._check_final()
         level, self._worst = self._worst, OK
         statuses = [self._inputs_status(level, PERIODIC_TEXT[level])]

@@ -230,6 +230,11 @@ def summary_rows(msg: DiagnosticArray) -> list[dict[str, str]]:
 # --------------------------------------------------------------------------- node
 
 
+def _stacked(batch: list) -> np.ndarray:
+    """The values of a batch of (verdict, info) blocks, stacked in time order."""
+    return batch[0][0].values if len(batch) == 1 else np.concatenate([v.values for v, _ in batch])
+
+
 #: Period (s) of the check for force batches the worker thread finished.
 HARVEST_PERIOD = 0.002
 
@@ -612,25 +617,20 @@ class BoundsNode(Node):
         The force batch goes to the worker thread (accounted for by :meth:`_harvest` once done);
         the response batch is fed here, meanwhile.
         """
-        batch, self._pending[0] = self._pending[0], []
-        if batch:
-            values = batch[0][0].values if len(batch) == 1 else np.concatenate([v.values for v, _ in batch])
-            self._inflight.append((self._pool.submit(self._force_job, values), batch))
+        force, response = self._pending
+        self._pending = [[], []]
+        if force:
+            self._inflight.append((self._pool.submit(self._force_job, _stacked(force)), force))
             if self._harvest_timer.is_canceled():
                 self._harvest_timer.reset()
-        for k, (inp, feed) in enumerate(((self.response, self._feed_response),), start=1):
-            batch, self._pending[k] = self._pending[k], []
-            if not batch:
-                continue
-            values = batch[0][0].values if len(batch) == 1 else np.concatenate([v.values for v, _ in batch])
+        if response:
             try:
-                feed(values)
+                self._feed_response(_stacked(response))
             except ValueError as exc:
-                topic = MODAL_FORCE_TOPIC if inp is self.force else ACCELERATION_TOPIC
-                self._report(ERROR, f"{topic}: monitor rejected {len(batch)} block(s) ({exc}); skipped")
-                continue
-            for v, info in batch:
-                self._fed(inp, v, info)
+                self._report(ERROR, f"{ACCELERATION_TOPIC}: monitor rejected {len(response)} block(s) ({exc}); skipped")
+                return
+            for v, info in response:
+                self._fed(self.response, v, info)
 
     def _fed(self, inp: _Input, v: Verdict, info: Any) -> None:
         n = v.times.shape[0]

@@ -38,6 +38,14 @@ def _oscillators(omega, zeta) -> tuple[np.ndarray, np.ndarray]:
     return w, z
 
 
+def _accel(accel, n_inputs: int) -> np.ndarray:
+    """Checked base-acceleration block (n, n_inputs)."""
+    u = ck.as_float_array(accel, "accel", ndim=2)
+    if u.shape[1] != n_inputs:
+        raise ValueError(f"accel: expected {n_inputs} columns, got {u.shape[1]}")
+    return u
+
+
 class SDOFPeakTracker:
     """Streaming running maxima of base-driven oscillators (see :func:`sdof_peaks`).
 
@@ -92,9 +100,7 @@ class SDOFPeakTracker:
 
     def update(self, accel) -> None:
         """Feed base accelerations (n, n_inputs) sampled every dt."""
-        u = ck.as_float_array(accel, "accel", ndim=2)
-        if u.shape[1] != self.n_inputs:
-            raise ValueError(f"accel: expected {self.n_inputs} columns, got {u.shape[1]}")
+        u = _accel(accel, self.n_inputs)
         if u.shape[0] == 0:
             return
         cols = self.columns
@@ -227,9 +233,7 @@ class SDOFPeakGrid:
 
     def update(self, accel) -> None:
         """Feed base accelerations (n, L) sampled every dt."""
-        u = ck.as_float_array(accel, "accel", ndim=2)
-        if u.shape[1] != self.n_inputs:
-            raise ValueError(f"accel: expected {self.n_inputs} columns, got {u.shape[1]}")
+        u = _accel(accel, self.n_inputs)
         if u.shape[0] == 0:
             return
         if self._numpy:

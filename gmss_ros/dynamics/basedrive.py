@@ -173,7 +173,6 @@ class SDOFPeakGrid:
         if act.shape != (G, L):
             raise ValueError(f"active: expected shape ({G}, {L}), got {act.shape}")
         self.omega, self.zeta, self.active = w, z, act.copy()
-        self.use_numba = use_numba
         wd = w * np.sqrt(1.0 - z**2)
         lam = -z * w + 1j * wd
         p1, p2, _ = phi_functions(lam * h)

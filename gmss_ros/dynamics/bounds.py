@@ -240,7 +240,6 @@ class LVAloneStatistics:
             for t, tau in enumerate(self.tunings):
                 inv_w2 = 1.0 / (sc.omega_s * (1.0 + tau)) ** 2
                 maps_acc[f"member_acc_{t}"] = (C @ phi_as * inv_w2[None, :]) @ sc.m_is.T @ phi_il
-        self._maps_acc, self._maps_disp = maps_acc, maps_disp
         # one product per block for all interface-part maps of a kind
         self._stack_acc = _stack_maps(maps_acc, phi_il.shape[1])
         self._stack_disp = _stack_maps(maps_disp, phi_il.shape[1])

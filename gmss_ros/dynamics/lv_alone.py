@@ -32,9 +32,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import _checks as ck
 from .coupling import couple
 from .launch_vehicle import LaunchVehicle
 from .spacecraft import Spacecraft
+from .uncoupled import UncoupledIntegrator
 
 
 @dataclass
@@ -87,19 +89,49 @@ def lv_alone_response(lv: LaunchVehicle, modal_force: np.ndarray, dt: float, *,
         Unloaded interface (the paper's example) or the spacecraft condensed to its
         interface (needs ``spacecraft``).
     """
+    F = np.asarray(modal_force, dtype=float)
+    Q, Qdd = LVAloneIntegrator(lv, dt, payload=payload, spacecraft=spacecraft).step(F)
+    return LVAloneResponse(time=float(dt) * np.arange(Q.shape[0]), dt=float(dt), Q=Q, Qdd=Qdd, payload=payload)
+
+
+def lv_alone_system(lv: LaunchVehicle, payload: str = "unloaded", spacecraft: Spacecraft | None = None):
+    """The system of the LV-alone analysis: the LV unloaded, or with the spacecraft condensed to its interface."""
     if payload == "unloaded":
-        system = couple(lv)
-    elif payload == "interface_mass":
+        return couple(lv)
+    if payload == "interface_mass":
         if spacecraft is None:
             raise ValueError("spacecraft: required for payload='interface_mass'")
-        system = couple(lv, spacecraft.truncated(0))
-    else:
-        raise ValueError(f"payload: must be 'unloaded' or 'interface_mass', got {payload!r}")
-    res = system.transient(modal_force, dt)
-    L = lv.n_modes
-    Q = res.coupled(0)[:, :L]
-    Qdd = res.coupled(2)[:, :L]
-    return LVAloneResponse(time=res.time, dt=float(dt), Q=Q, Qdd=Qdd, payload=payload)
+        return couple(lv, spacecraft.truncated(0))
+    raise ValueError(f"payload: must be 'unloaded' or 'interface_mass', got {payload!r}")
+
+
+class LVAloneIntegrator:
+    """Streaming LV-alone response: ``step(F) -> (Q_0ℓ, Q̈_0ℓ)`` for blocks of modal forces.
+
+    The unloaded LV is uncoupled and runs the per-mode exact recursion of
+    :class:`gmss_ros.dynamics.uncoupled.UncoupledIntegrator`; otherwise (interface mass,
+    or modal matrices that are not of that form) the general streaming integrator.  Both
+    give the same exact first-order-hold solution.
+    """
+
+    def __init__(self, lv: LaunchVehicle, dt: float, *, payload: str = "unloaded",
+                 spacecraft: Spacecraft | None = None) -> None:
+        system = lv_alone_system(lv, payload, spacecraft)
+        self.n_modes = lv.n_modes
+        self._fast = UncoupledIntegrator.of(system.mass, system.damping, system.stiffness, system.input_matrix,
+                                            ck.positive_scalar(dt, "dt"))
+        self._integ = None if self._fast is not None else system.integrator(dt)
+
+    def reset(self) -> None:
+        """Back to rest: the next sample is the initial instant again."""
+        (self._fast or self._integ).reset()
+
+    def step(self, modal_force) -> tuple[np.ndarray, np.ndarray]:
+        """LV modal displacements and accelerations (m, L) at the samples of a force block (m, L)."""
+        if self._fast is not None:
+            return self._fast.step(modal_force)
+        res = self._integ.step(modal_force)
+        return res.lv_modal(0), res.lv_modal(2)
 
 
 def unit_velocity_peak(omega: np.ndarray, zeta: np.ndarray) -> np.ndarray:

@@ -12,11 +12,10 @@ from typing import Any, Sequence
 import numpy as np
 
 from .bounds import GMSSBounds, LVAloneStatistics, _check_options, bounds_from_statistics
-from .coupling import couple
 from .launch_vehicle import LaunchVehicle
+from .lv_alone import LVAloneIntegrator
 from .spacecraft import Spacecraft
 from .table1 import Table1, build_table, select_dofs
-from .uncoupled import UncoupledIntegrator
 
 
 class GMSSMonitor:
@@ -51,21 +50,12 @@ class GMSSMonitor:
         self.dofs = select_dofs(sc, dofs)
         self.stats = LVAloneStatistics(sc, lv, dt, tunings, coupling_tol=coupling_tol)
         _check_options(tunings, method, weights, interface)
-        if payload == "unloaded":
-            self._lv_system = couple(lv)
-        elif payload == "interface_mass":
-            self._lv_system = couple(lv, sc.truncated(0))
-        else:
-            raise ValueError(f"payload: must be 'unloaded' or 'interface_mass', got {payload!r}")
-        sysm = self._lv_system
-        # the unloaded LV is uncoupled: per-mode exact recursion (same solution, no eigen/output maps)
-        self._fast = UncoupledIntegrator.of(sysm.mass, sysm.damping, sysm.stiffness, sysm.input_matrix, dt)
-        self._integ = None if self._fast is not None else sysm.integrator(dt)
+        self._lv_alone = LVAloneIntegrator(lv, dt, payload=payload, spacecraft=sc)
         self.reset()
 
     def reset(self) -> None:
         """Start over (a new event, or the stream looped)."""
-        (self._fast or self._integ).reset()
+        self._lv_alone.reset()
         self.stats.reset()
         self.transient_peak = np.zeros(self.sc.n_out)
         self.n_response_samples = 0
@@ -92,11 +82,7 @@ class GMSSMonitor:
 
     def update_force(self, modal_force: Any) -> None:
         """Feed a block of LV modal forces (m, L), N."""
-        if self._fast is not None:
-            self.stats.update(*self._fast.step(modal_force))
-            return
-        res = self._integ.step(modal_force)
-        self.stats.update(res.lv_modal(0), res.lv_modal(2))
+        self.stats.update(*self._lv_alone.step(modal_force))
 
     def update_response(self, sc_acceleration: Any) -> None:
         """Feed a block of coupled SC accelerations (m, n_out), m/s², in ``sc.labels`` order."""

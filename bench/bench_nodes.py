@@ -59,7 +59,21 @@ def _cpu_s(pid: int, tid: int | None = None) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0, timeout: float = 600.0) -> dict:
+def _thread_cpu(pid: int) -> dict[str, float]:
+    """CPU seconds so far of every thread of a process, keyed by ``name.tid``."""
+    out = {}
+    for tid in os.listdir(f"/proc/{pid}/task"):
+        try:
+            with open(f"/proc/{pid}/task/{tid}/comm") as fh:
+                name = fh.read().strip()
+            out[f"{name}.{tid}"] = _cpu_s(pid, int(tid))
+        except OSError:
+            continue
+    return out
+
+
+def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0, timeout: float = 600.0,
+        perf: Path | None = None) -> dict:
     """One pipeline run; returns the measured figures."""
     lease = _DomainLease(None)
     env = dict(os.environ, ROS_DOMAIN_ID=str(lease.domain_id), PYTHONUNBUFFERED="1")
@@ -135,6 +149,22 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         cpu0 = {ch.name: _cpu_s(ch.proc.pid) for ch in children}
         cpu0.update({ch.name + ".main": _cpu_s(ch.proc.pid, ch.proc.pid) for ch in children})
         cpu0["bench"] = time.process_time()
+        th0 = {ch.name: _thread_cpu(ch.proc.pid) for ch in children}
+        rec = None
+        if perf is not None:  # developer aid: sample the three nodes (all threads) over the measured window only
+            import subprocess
+            pids = ",".join(str(ch.proc.pid) for ch in children)
+            cmd = (["perf", "stat", "--per-thread", "-e", "task-clock,page-faults,context-switches", "-x", ",", "-o", str(perf), "-p", pids]
+                   if perf.suffix == ".stat" else ["perf", "record", "-q", "-F", os.environ.get("PERF_FREQ", "10000"),
+                         *os.environ.get("PERF_ARGS", "").split(), "-p", pids, "-o", str(perf)])
+            if perf.suffix == ".spy":  # py-spy on PATH: one collapsed-stack file per node
+                rec = [subprocess.Popen([os.environ.get("PY_SPY", "py-spy"), "record", "-r", "2000", "--native",
+                                         "--threads", "--idle", "-f", "raw", "-o", f"{perf}.{ch.name}", "-p",
+                                         str(ch.proc.pid)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+                       for ch in children]
+            else:
+                rec = [subprocess.Popen(cmd)]
+            time.sleep(0.5)
         resume(node, ex, spin_until)
         t0 = time.monotonic()
 
@@ -145,9 +175,20 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         if not spin_until(final, timeout):
             raise RuntimeError(f"no final summary within {timeout} s: see {logs}")
         wall = time.monotonic() - t0
+        if rec is not None:
+            import signal
+            for r in rec:
+                r.send_signal(signal.SIGINT)
+            for r in rec:
+                r.wait()
         cpu = {ch.name.split("_")[0]: _cpu_s(ch.proc.pid) - cpu0[ch.name] for ch in children}
         main = {ch.name.split("_")[0]: _cpu_s(ch.proc.pid, ch.proc.pid) - cpu0[ch.name + ".main"] for ch in children}
         cpu["bench"] = time.process_time() - cpu0["bench"]
+        threads = {}
+        for ch in children:
+            th1 = _thread_cpu(ch.proc.pid)
+            threads[ch.name.split("_")[0]] = {k: v - th0[ch.name].get(k, 0.0) for k, v in th1.items()
+                                              if v - th0[ch.name].get(k, 0.0) > 0.0}
         rows = summary_rows(summary[0])
         if not observe:  # samples the coupling node published, from its periodic /diagnostics status
             spin_until(lambda: diag.get("coupling: /lv/modal_force", {}).get("samples_out") == rows[0]["force_samples"],
@@ -167,6 +208,7 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
             "coupling_latency": np.asarray(coup_lat),
             "cpu": cpu,
             "cpu_main": main,
+            "threads": threads,
         }
     finally:
         for ch in reversed(children):
@@ -185,6 +227,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--block-size", type=int, default=0, help="re-block the bag (player block_size; 0 = as recorded)")
     ap.add_argument("--repeat", type=int, default=1,
                     help="run rate 0 this many times and print the distribution of the speed (noisy shared machines)")
+    ap.add_argument("--threads", action="store_true", help="print the CPU seconds of every node thread")
+    ap.add_argument("--perf", type=Path, default=None,
+                    help="record `perf` samples of the three nodes over the measured window into this file")
     args = ap.parse_args(argv)
     fb = read_force_bag(args.bag)
     i0, i1 = fb.select(0.0, args.duration)
@@ -199,7 +244,7 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     for rate in args.rates:
         for _ in range(max(1, args.repeat) if rate == 0.0 else 1):
-            results.append(run(rate, args.bag, args.duration, logs, args.block_size))
+            results.append(run(rate, args.bag, args.duration, logs, args.block_size, perf=args.perf))
     print(hdr)
     ok = True
     for r in results:
@@ -220,6 +265,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  rate {r['rate']:g}: " + ", ".join(
             f"{k} {v:.2f}" + (f" (main thread {r['cpu_main'][k]:.2f})" if k in r["cpu_main"] else "")
             for k, v in r["cpu"].items()))
+    if args.threads:
+        print("CPU seconds per thread (threads that ran):")
+        for r in results:
+            for proc, th in r["threads"].items():
+                print(f"  rate {r['rate']:g} {proc}: " + ", ".join(f"{k} {v:.3f}" for k, v in sorted(th.items())))
     print("nothing lost (count in = count out, final summary complete)" if ok else "LOSS OR INCOMPLETE SUMMARY")
     for r in results:
         if r["rate"] == 0.0:

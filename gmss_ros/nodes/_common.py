@@ -80,6 +80,10 @@ __all__ = [
     "publish_with_backpressure",
     "ShutdownRequest",
     "run_node",
+    "keep_heap",
+    "fastdds_profile",
+    "use_fastdds_profile",
+    "trace",
 ]
 
 EXIT_OK = 0
@@ -515,6 +519,68 @@ def _stop_profile(prof, name: str) -> None:
     prof.dump_stats(str(out / f"{name}.prof"))
 
 
+#: glibc mallopt parameters (malloc.h): block arrays come from the heap and stay there
+_M_TRIM_THRESHOLD, _M_TOP_PAD, _M_MMAP_THRESHOLD = -1, -2, -3
+
+
+_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
+
+
+def fastdds_profile(environ: dict | None = None) -> Path | None:
+    """The gmss_ros Fast DDS profile a node process should load, or ``None`` to leave DDS as configured.
+
+    ``None`` when the user already points ``FASTRTPS_DEFAULT_PROFILES_FILE`` somewhere,
+    when another RMW than Fast DDS is selected, or with ``GMSS_FASTDDS_PROFILE=0``.
+    Otherwise ``gmss_ros/data/fastdds_localhost.xml`` for
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (rmw_fastrtps adds its loopback
+    transports itself) and ``fastdds_network.xml`` (shared memory + UDPv4, like Fast
+    DDS's built-in transports) for any other range.  Both only enlarge the
+    shared-memory segment (512 kB -> 8 MB): see the comment in the XML files.
+    """
+    env = os.environ if environ is None else environ
+    if env.get(_PROFILE_ENV) or env.get("GMSS_FASTDDS_PROFILE", "1") == "0":
+        return None
+    if env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp") not in ("", "rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp"):
+        return None
+    local = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip().upper() == "LOCALHOST"
+    path = Path(__file__).resolve().parents[1] / "data" / ("fastdds_localhost.xml" if local else "fastdds_network.xml")
+    return path if path.is_file() else None
+
+
+def use_fastdds_profile() -> Path | None:
+    """Point this process's Fast DDS at :func:`fastdds_profile` (before ``rclpy.init``); return it."""
+    path = fastdds_profile()
+    if path is not None:
+        os.environ[_PROFILE_ENV] = str(path)
+    return path
+
+
+def keep_heap(mmap_threshold: int = 32 << 20, trim_threshold: int = 256 << 20) -> bool:
+    """Keep freed block-sized arrays in the process heap instead of returning them to the kernel.
+
+    numpy allocates each block's arrays afresh (hundreds of kB to a few MB).  With
+    glibc's defaults those come from ``mmap`` or from a heap top that is trimmed after
+    use, so every block first-touches new pages: ~14 000 page faults per 4-s event in
+    the coupling node, measured with ``perf stat``.  Raising the mmap and trim
+    thresholds makes the allocator reuse the same memory (faults down ~5x).  The
+    process then keeps its peak heap.  This is a no-op (returns ``False``) off glibc or
+    when ``GMSS_KEEP_HEAP=0``.
+    """
+    if os.environ.get("GMSS_KEEP_HEAP", "1") == "0" or not sys.platform.startswith("linux"):
+        return False
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return False
+    ok = mallopt(_M_MMAP_THRESHOLD, int(mmap_threshold)) == 1
+    ok &= mallopt(_M_TRIM_THRESHOLD, int(trim_threshold)) == 1
+    ok &= mallopt(_M_TOP_PAD, 16 << 20) == 1
+    return bool(ok)
+
+
 def run_node(
     factory: Callable[[Context], Node],
     *,
@@ -551,6 +617,8 @@ def run_node(
         0 on success or after SIGINT/SIGTERM, 2 on bad input, 1 on an unexpected error.
     """
     logger = rclpy.logging.get_logger(name)
+    keep_heap()
+    use_fastdds_profile()  # before rclpy.init: Fast DDS reads it when the participant is created
     context = Context()
     code = EXIT_OK
     with ShutdownRequest() as shutdown:
@@ -576,6 +644,7 @@ def run_node(
                     break
                 executor.spin_once(timeout_sec=spin_period)
             _stop_profile(profile, name)
+            _dump_trace(name)
             if not shutdown.event.is_set() and finish is not None:
                 code = finish(node, shutdown.event)
             elif shutdown.event.is_set():
@@ -588,3 +657,22 @@ def run_node(
                 node.destroy_node()
             context.try_shutdown()
     return code
+
+
+_TRACE: list | None = [] if os.environ.get("GMSS_TRACE") else None
+
+
+def trace(what: str) -> None:
+    """Developer aid: with ``GMSS_TRACE=<dir>``, record (CLOCK_MONOTONIC, thread, what) for a timeline."""
+    if _TRACE is not None:
+        _TRACE.append((time.monotonic(), threading.get_ident(), time.thread_time(), what))
+
+
+def _dump_trace(name: str) -> None:
+    if not _TRACE:
+        return
+    out = Path(os.environ["GMSS_TRACE"])
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / f"{name}.{os.getpid()}.trace", "w") as fh:
+        for t, tid, cpu, what in _TRACE:
+            fh.write(f"{t:.6f} {tid} {cpu:.6f} {what}\n")

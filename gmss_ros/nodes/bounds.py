@@ -113,6 +113,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from gmss_ros.io.bag import EVENT_INFO_TOPIC, MODAL_FORCE_TOPIC
 from gmss_ros.io.blocks import encode_block
 from gmss_ros.nodes._common import (
+    trace,
     NodeConfigError,
     block_publisher_qos,
     block_subscription_qos,
@@ -561,6 +562,7 @@ class BoundsNode(Node):
         results equal block-by-block feeding; batching only removes per-block overhead when
         the node is behind (e.g. ``rate 0``).
         """
+        trace("cb start")
         self._harvest()
         items = [(inp, msg, info)]
         items += [(self.force, m, i) for m, i in take_queued(self._subs["force"])]
@@ -576,11 +578,15 @@ class BoundsNode(Node):
             if not self._ensure_dt(which.checker.dt) or not self._place(which, other, v):
                 continue
             self._pending[which is self.response].append((v, i))
+        trace(f"cb checked {len(items)} F{len(self._pending[0])} R{len(self._pending[1])}")
         self._flush()
+        trace("cb end")
 
     def _force_job(self, values: np.ndarray) -> None:
         """Worker thread: feed a force batch to the monitor."""
+        trace(f"job {len(values)}")
         self.monitor.update_force(values)
+        trace("job end")
 
     def _harvest_tick(self) -> None:
         self._harvest()
@@ -772,13 +778,16 @@ class BoundsNode(Node):
         if not complete and (self.final_state == "incomplete" or idle <= self._final_timeout):
             return
         state = "final" if complete else "incomplete"
+        trace("final start")
         tbl = self._table()
         if tbl is None:
             self.final_state = state
             self._report(ERROR, f"end of bag: no data received on {MODAL_FORCE_TOPIC} and/or {ACCELERATION_TOPIC}")
             return
+        trace("table")
         statuses = self._row_statuses(tbl, state)
         self._diag(statuses, self._pub_summary)
+        trace("final published")
         self._publish_running(tbl)
         self.final_state = state
         self._dirty = False

@@ -91,6 +91,7 @@ from std_msgs.msg import Float64MultiArray, String
 from gmss_ros.io.bag import EVENT_INFO_TOPIC, MODAL_FORCE_TOPIC
 from gmss_ros.io.blocks import decode_block, decode_block_cdr, encode_block_cdr
 from gmss_ros.nodes._common import (
+    trace,
     NodeConfigError,
     block_publisher_qos,
     block_subscription_qos,
@@ -578,7 +579,9 @@ class CouplingNode(Node):
     def _on_block(self, msg: Float64MultiArray | bytes) -> None:
         """One queued block and every block queued behind it: checked one by one, integrated in batches."""
         batch: list[Verdict] = []
-        for m in [msg, *(item[0] for item in take_queued(self._sub))]:
+        msgs = [msg, *(item[0] for item in take_queued(self._sub))]
+        trace(f"cb {len(msgs)}")
+        for m in msgs:
             v = self.checker.check(m)
             if not v.accepted:
                 self._report(ERROR, v.message + " (skipped; nothing published for it)")
@@ -590,6 +593,7 @@ class CouplingNode(Node):
                     continue
             batch.append(v)
         self._integrate(batch)
+        trace("cb end")
 
     def _prepare(self, v: Verdict) -> bool:
         """Integrator ready for a block starting a stream segment (built, or reset after a gap/restart)."""
@@ -611,8 +615,10 @@ class CouplingNode(Node):
         if not batch:
             return
         try:
+            trace("checked")
             values = batch[0].values if len(batch) == 1 else np.concatenate([v.values for v in batch])
             res = self._integ.step(values)
+            trace("stepped")
             # a topic nobody subscribes to is neither computed nor published (the integration always runs)
             topics = [t for t, pub in self._pubs.items() if pub.get_subscription_count() > 0]
             outputs = self._outputs(res, topics)
@@ -628,6 +634,7 @@ class CouplingNode(Node):
             self._report(ERROR, f"{MODAL_FORCE_TOPIC}: integration failed ({exc}); {len(batch)} block(s) skipped, "
                                 "integrator reset")
             return
+        trace("encoded")
         for block_msgs, v in zip(msgs, batch):
             for topic, out in block_msgs.items():
                 publish_with_backpressure(self._pubs[topic], out, context=self.context)

@@ -103,6 +103,7 @@ from std_srvs.srv import Trigger
 from gmss_ros.io.bag import EVENT_INFO_TOPIC, FORCE_TOPIC, MODAL_FORCE_TOPIC, ForceBag, read_force_bag
 from gmss_ros.io.blocks import encode_block_cdr
 from gmss_ros.nodes._common import (
+    trace,
     EXIT_FAILURE,
     EXIT_OK,
     AckWindow,
@@ -619,6 +620,7 @@ class Player(Node):
                 if not self._publish_block(k):
                     break
                 published = time.monotonic()
+                trace(f"pub {k}")
                 blk = self._blocks[k]
                 with self._cv:
                     self._blocks_published += 1

@@ -323,3 +323,44 @@ def test_uncoupled_pairs_are_skipped_without_changing_the_bounds(models, event):
     assert not stats.uncoupled.any()
     with pytest.raises(ValueError, match="coupling_tol"):
         LVAloneStatistics(sc_t, lv_t, DT, coupling_tol=-1.0)
+
+
+def test_interface_parts_are_running_peaks_of_the_physical_maps(case, models, event):
+    """acc_parts / disp_parts = max_t |map @ Q(t)| with each map built in full from the SC matrices.
+
+    The statistics reduce the LV-alone histories to the interface modal coordinates first
+    (q_i = phi_il Q); the truth here applies the unreduced (p, L) maps to the (n, L) histories.
+    """
+    from gmss_ros.io.models import load_model_set
+    from ros_helpers import REPO
+
+    lv, sc = models
+    _, F = event
+    _check_interface_parts(sc, lv, F, DT)
+    ms = load_model_set(REPO / "config" / "galileo.yaml")  # with member coefficients
+    t, F_J, _ = ms.event
+    assert ms.spacecraft.member_coefficients is not None
+    _check_interface_parts(ms.spacecraft, ms.launch_vehicle, F_J[:4000] @ ms.launch_vehicle.phi_force,
+                           float(t[1] - t[0]))
+
+
+def _check_interface_parts(sc, lv, F, dt):
+    resp = lv_alone_response(lv, F, dt)
+    stats = LVAloneStatistics(sc, lv, dt)
+    for k in range(0, F.shape[0], 377):  # any blocking
+        stats.update(resp.Q[k:k + 377], resp.Qdd[k:k + 377])
+    phi_il, phi_ai, phi_as, m_is = lv.phi_interface, sc.phi_ai, sc.phi_as, sc.m_is
+    truth = {"q_i": phi_il, "eq31": phi_ai @ phi_il, "eq32": (phi_ai - phi_as @ m_is.T) @ phi_il}
+    C = sc.member_coefficients
+    if C is not None:
+        for t, tau in enumerate(stats.tunings):
+            truth[f"member_acc_{t}"] = C @ phi_as @ np.diag(1.0 / (sc.omega_s * (1 + tau)) ** 2) @ m_is.T @ phi_il
+    parts = stats.acc_parts
+    assert set(parts) == set(truth)
+    for name, Mp in truth.items():
+        ref = np.abs(resp.Qdd @ Mp.T).max(axis=0)
+        # the two association orders differ by round-off: up to ~2e-11 relative where the map's terms cancel
+        np.testing.assert_allclose(parts[name], ref, rtol=1e-10, atol=1e-14 * ref.max(), err_msg=name)
+    if C is not None:
+        ref = np.abs(resp.Q @ (C @ phi_ai @ phi_il).T).max(axis=0)
+        np.testing.assert_allclose(stats.disp_parts["member"], ref, rtol=1e-10, atol=1e-14 * ref.max())

@@ -126,3 +126,22 @@ def test_sdof_grid_active_mask(use_numba):
     assert not part.disp[~active].any() and not part.acc[~active].any()
     with pytest.raises(ValueError, match=r"active: expected shape \(9, 6\)"):
         SDOFPeakGrid(1e-3, w, z, L, active=active[:, :5])
+
+
+@pytest.mark.parametrize("use_numba", [False, True])
+def test_absmax_product_is_running_peak_of_the_product(use_numba):
+    """absmax_product = max over samples of |Y[k] @ RT|, accumulated over calls, by a plain loop."""
+    if use_numba and not kn.HAVE_NUMBA:
+        pytest.fail("numba is pinned in requirements.txt and must be importable")
+    rng = np.random.default_rng(21)
+    Y = rng.normal(size=(700, 9))
+    RT = rng.normal(size=(9, 13))
+    out = np.zeros(13)
+    for k in range(0, 700, 233):
+        kn.absmax_product(Y[k:k + 233], RT, out, use_numba=use_numba)
+    ref = np.zeros(13)
+    for row in Y:
+        ref = np.maximum(ref, np.abs([sum(row[i] * RT[i, p] for i in range(9)) for p in range(13)]))
+    np.testing.assert_allclose(out, ref, rtol=1e-13)
+    kn.absmax_product(np.zeros((0, 9)), RT, out, use_numba=use_numba)  # nothing to add
+    np.testing.assert_allclose(out, ref, rtol=1e-13)

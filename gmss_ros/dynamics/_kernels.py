@@ -215,6 +215,41 @@ def sdof_grid(coef, U, xr, xi, dmax, amax) -> bool:
     return True
 
 
+if HAVE_NUMBA:  # pragma: no cover - compiled
+
+    @numba.njit(cache=True, nogil=True)
+    def _absmax_product_numba(Y, RT, out):
+        # out[p] = max(out[p], max_k |sum_i Y[k, i] RT[i, p]|): outputs contiguous in the inner loop (vectorised)
+        n, I = Y.shape
+        P = RT.shape[1]
+        acc = np.empty(P)
+        for k in range(n):
+            for p in range(P):
+                acc[p] = 0.0
+            for i in range(I):
+                y = Y[k, i]
+                for p in range(P):
+                    acc[p] += y * RT[i, p]
+            for p in range(P):
+                a = abs(acc[p])
+                if a > out[p]:
+                    out[p] = a
+
+
+def absmax_product(Y: np.ndarray, RT: np.ndarray, out: np.ndarray, *, use_numba: bool | None = None) -> None:
+    """``out = max(out, max_k |Y[k] @ RT|)`` in place: the running peak of a linear map of a history.
+
+    ``Y`` (n, I) history, ``RT`` (I, P) map (transposed), ``out`` (P,).  The numba kernel
+    never forms the (n, P) product; the numpy fallback does.  Both sum the I terms in order.
+    """
+    if Y.shape[0] == 0 or RT.shape[1] == 0:
+        return
+    if (HAVE_NUMBA if use_numba is None else use_numba and HAVE_NUMBA):
+        _absmax_product_numba(np.ascontiguousarray(Y), np.ascontiguousarray(RT), out)
+        return
+    np.maximum(out, np.abs(Y @ RT).max(axis=0), out=out)
+
+
 def warm_up() -> None:
     """Load (or compile) the numba kernels now, on tiny inputs, instead of on the first real block.
 
@@ -230,3 +265,4 @@ def warm_up() -> None:
                np.zeros(1, dtype=complex), z.copy(), z.copy(), z.copy())
     g = np.zeros((1, 1))
     sdof_grid(np.zeros((1, 8)), np.zeros((2, 1)), g.copy(), g.copy(), g.copy(), g.copy())
+    absmax_product(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros(1))

@@ -192,6 +192,9 @@ class SDOFPeakGrid:
             gi = np.asarray(g_list, dtype=np.intp)
             cj = np.flatnonzero(act[gi[0]])
             self._parts.append((gi, cj, np.ascontiguousarray(coef[gi])))
+        #: columns of each sub-grid rounded up to a multiple of 4 (zero-input padding columns stay at rest):
+        #: the kernel's inner loop then has no scalar remainder (measured 25 % faster on the Galileo grid)
+        self._width = [-(-cj.size // 4) * 4 for _, cj, _ in self._parts]
         # without numba: the general tracker's numpy path on the active oscillators
         self._numpy = not (use_numba and HAVE_NUMBA)
         self._fallback = None
@@ -204,7 +207,7 @@ class SDOFPeakGrid:
 
     def reset(self) -> None:
         """Back to rest, maxima cleared."""
-        self._state = [tuple(np.zeros((gi.size, cj.size)) for _ in range(4)) for gi, cj, _ in self._parts]
+        self._state = [tuple(np.zeros((gi.size, w)) for _ in range(4)) for (gi, _, _), w in zip(self._parts, self._width)]
         self._prev = None
         if self._fallback is not None:
             self._fallback.reset()
@@ -217,7 +220,7 @@ class SDOFPeakGrid:
                 out[self._flat] = self._fallback.disp if k == 2 else self._fallback.acc
             return out
         for (gi, cj, _), st in zip(self._parts, self._state):
-            out[np.ix_(gi, cj)] = scale * st[k]
+            out[np.ix_(gi, cj)] = scale * st[k][:, :cj.size]
         return out
 
     @property
@@ -245,15 +248,15 @@ class SDOFPeakGrid:
             # at t = 0 the oscillators are at rest: relative acceleration -u(0)
             self._prev = u[0].copy()
             for (gi, cj, _), st in zip(self._parts, self._state):
-                np.maximum(st[3], np.abs(self._prev[cj])[None, :], out=st[3])
+                np.maximum(st[3][:, :cj.size], np.abs(self._prev[cj])[None, :], out=st[3][:, :cj.size])
             start = 1
         if start < u.shape[0]:
-            U = np.empty((u.shape[0] - start + 1, self.n_inputs))
-            U[0] = self._prev
-            U[1:] = u[start:]
-            full = len(self._parts) == 1 and self._parts[0][1].size == self.n_inputs
-            for (gi, cj, coef), (xr, xi, dmax, amax) in zip(self._parts, self._state):
-                sdof_grid(coef, U if full else U[:, cj], xr, xi, dmax, amax)
+            m = u.shape[0] - start + 1
+            for (gi, cj, coef), w, (xr, xi, dmax, amax) in zip(self._parts, self._width, self._state):
+                U = np.zeros((m, w))  # previous sample, then the new ones; padding columns 0
+                U[0, :cj.size] = self._prev[cj]
+                U[1:, :cj.size] = u[start:, cj]
+                sdof_grid(coef, U, xr, xi, dmax, amax)
             self._prev = u[-1].copy()
         self.n_samples += u.shape[0]
 

@@ -64,6 +64,7 @@ import numpy as np
 
 from . import gmss_pair as gp
 from .basedrive import SDOFPeakGrid, SDOFPeakTracker
+from ._kernels import absmax_product
 from .launch_vehicle import LaunchVehicle
 from .lv_alone import LVAloneResponse, initial_velocity
 from .spacecraft import Spacecraft
@@ -232,17 +233,23 @@ class LVAloneStatistics:
             self._full = SDOFPeakTracker(dt, ws_all, np.tile(sc.zeta_s, T), columns=np.tile(np.arange(S), T),
                                          n_inputs=S)
         phi_ai, phi_as = sc.phi_ai, sc.phi_as
-        maps_acc = {"q_i": phi_il, "eq31": phi_ai @ phi_il, "eq32": (phi_ai - phi_as @ sc.m_is.T) @ phi_il}
+        # every interface-part map is R @ phi_il, R acting on the interface modal coordinates q_i = phi_il Q_0l:
+        # the histories are reduced to the I interface coordinates once per block (I << L: fewer flops)
+        I = phi_il.shape[0]
+        maps_acc = {"q_i": np.eye(I), "eq31": phi_ai, "eq32": phi_ai - phi_as @ sc.m_is.T}
         maps_disp = {}
         if sc.member_coefficients is not None:
             C = sc.member_coefficients
-            maps_disp["member"] = C @ phi_ai @ phi_il
+            maps_disp["member"] = C @ phi_ai
             for t, tau in enumerate(self.tunings):
                 inv_w2 = 1.0 / (sc.omega_s * (1.0 + tau)) ** 2
-                maps_acc[f"member_acc_{t}"] = (C @ phi_as * inv_w2[None, :]) @ sc.m_is.T @ phi_il
+                maps_acc[f"member_acc_{t}"] = (C @ phi_as * inv_w2[None, :]) @ sc.m_is.T
         # one product per block for all interface-part maps of a kind
-        self._stack_acc = _stack_maps(maps_acc, phi_il.shape[1])
-        self._stack_disp = _stack_maps(maps_disp, phi_il.shape[1])
+        self._stack_acc = _stack_maps(maps_acc, I)
+        self._stack_disp = _stack_maps(maps_disp, I)
+        self._phi_il_T = np.ascontiguousarray(phi_il.T)
+        self._stack_acc_T = np.ascontiguousarray(self._stack_acc[0].T)
+        self._stack_disp_T = np.ascontiguousarray(self._stack_disp[0].T)
         self.reset()
 
     def reset(self) -> None:
@@ -278,11 +285,13 @@ class LVAloneStatistics:
             return
         self.Q_max = np.maximum(self.Q_max, np.abs(Q).max(axis=0))
         self.Qdd_max = np.maximum(self.Qdd_max, np.abs(Qdd).max(axis=0))
+        qdd_i = Qdd @ self._phi_il_T  # (n, I) interface modal accelerations of the LV alone
         if self._single is not None:
             self._single.update(Qdd)
-            self._full.update(Qdd @ self.a_sl.T)
-        np.maximum(self._acc_max, _interface_part(Qdd, self._stack_acc[0]), out=self._acc_max)
-        np.maximum(self._disp_max, _interface_part(Q, self._stack_disp[0]), out=self._disp_max)
+            self._full.update(qdd_i @ self.sc.m_is)  # = Qdd @ a_sl.T
+        absmax_product(qdd_i, self._stack_acc_T, self._acc_max)
+        if self._stack_disp[0].shape[0]:
+            absmax_product(Q @ self._phi_il_T, self._stack_disp_T, self._disp_max)
         self.n_samples += Q.shape[0]
 
     def base_drive(self, t: int) -> tuple:

@@ -125,8 +125,10 @@ class UncoupledIntegrator:
         first = self._f_prev is None
         if self.elastic.size:
             sl = self._el_slice
-            self._elastic(F[:, sl] if sl is not None else F[:, self.elastic], first,
-                          Q[:, sl] if sl is not None else None, Qdd[:, sl] if sl is not None else None)
+            if sl is not None:
+                self._elastic(F[:, sl], first, Q[:, sl], Qdd[:, sl], F, Q, Qdd)
+            else:
+                self._elastic(F[:, self.elastic], first, None, None)
             if sl is None:
                 Q[:, self.elastic], Qdd[:, self.elastic] = self._out
         if self.rigid.size:
@@ -136,8 +138,14 @@ class UncoupledIntegrator:
         self.n_samples += nrow
         return Q, Qdd
 
-    def _elastic(self, F_e: np.ndarray, first: bool, Q_out, Qdd_out) -> None:
-        """Elastic modes: fill Q_out, Qdd_out (views into the result, or ``self._out`` when None)."""
+    def _elastic(self, F_e: np.ndarray, first: bool, Q_out, Qdd_out, F_full=None, Q_full=None,
+                 Qdd_full=None) -> None:
+        """Elastic modes: fill Q_out, Qdd_out (views into the result, or ``self._out`` when None).
+
+        With contiguous elastic columns the numba kernel reads ``F_full`` and writes
+        ``Q_full``/``Qdd_full`` (the whole (m, n) arrays) in place at the column offset,
+        with no gather/scatter copies.
+        """
         nrow, E = F_e.shape
         if Q_out is None:
             Q_out, Qdd_out = np.empty((nrow, E)), np.empty((nrow, E))
@@ -149,8 +157,15 @@ class UncoupledIntegrator:
         else:
             prev, F_steps, Qs, Qdds = self._f_prev, F_e, Q_out, Qdd_out
         if F_steps.shape[0]:
-            if self.use_numba:
-                _uncoupled_numba(self._coef, np.ascontiguousarray(prev), F_steps, self._xr, self._xi, Qs, Qdds)
+            if self.use_numba and F_full is not None and F_full.flags.c_contiguous:
+                _uncoupled_numba(self._coef, np.ascontiguousarray(prev), F_full, 1 if first else 0,
+                                 self._el_slice.start, self._xr, self._xi, Q_full, Qdd_full)
+            elif self.use_numba:
+                Fc = np.ascontiguousarray(F_steps)
+                Qc, Qddc = np.empty(Fc.shape), np.empty(Fc.shape)
+                _uncoupled_numba(self._coef, np.ascontiguousarray(prev), Fc, 0, 0, self._xr, self._xi, Qc, Qddc)
+                Qs[...] = Qc
+                Qdds[...] = Qddc
             else:  # numpy path: blocked linear recursion
                 fp = np.vstack([prev[None, :], F_steps])
                 g = (self._c0 * self._inv_m) * fp[:-1] + (self._c1 * self._inv_m) * fp[1:]
@@ -178,22 +193,28 @@ class UncoupledIntegrator:
 if HAVE_NUMBA:  # pragma: no cover - compiled
 
     @numba.njit(cache=True, nogil=True)
-    def _uncoupled_numba(coef, f_prev, F, xr, xi, Q, Qdd):
+    def _uncoupled_numba(coef, f_prev, F, r0, c0, xr, xi, Q, Qdd):
+        # rows r0.. of F (force at the previous sample: f_prev, then row k - 1), elastic columns c0..c0+E of
+        # F, Q and Qdd; the state (xr, xi) and f_prev belong to the elastic columns
         n = F.shape[0]
         E = xr.shape[0]
         a_r, a_i, c0r, c0i, c1r, c1i = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5]
         k_r, k_i, im = coef[6], coef[7], coef[8]
-        for k in range(n):
+        for k in range(r0, n):
+            prev = f_prev if k == r0 else F[k - 1, c0:c0 + E]  # the force at the previous sample
+            Fk = F[k, c0:c0 + E]
+            Qk = Q[k, c0:c0 + E]
+            Qddk = Qdd[k, c0:c0 + E]
             for j in range(E):  # independent modes: vectorised
-                u0 = f_prev[j] if k == 0 else F[k - 1, j]
-                u1 = F[k, j]
+                u0 = prev[j]
+                u1 = Fk[j]
                 x_r = xr[j]
                 x_i = xi[j]
                 nr = a_r[j] * x_r - a_i[j] * x_i + c0r[j] * u0 + c1r[j] * u1
                 ni = a_r[j] * x_i + a_i[j] * x_r + c0i[j] * u0 + c1i[j] * u1
                 xr[j] = nr
                 xi[j] = ni
-                Q[k, j] = 2.0 * nr
-                Qdd[k, j] = u1 * im[j] + k_r[j] * nr + k_i[j] * ni
+                Qk[j] = 2.0 * nr
+                Qddk[j] = u1 * im[j] + k_r[j] * nr + k_i[j] * ni
 else:  # pragma: no cover
     _uncoupled_numba = None

@@ -110,8 +110,10 @@ def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, g
     t, v, ch = decode_block(bcol.last())
     assert ch[:3] == ["n1_d1.transient", "n1_d1.eq31", "n1_d1.eq32"] and len(ch) == 3 * g["sc"].n_out
     assert t[0] == pytest.approx(g["t"][-1])
-    np.testing.assert_allclose(v[0, 0::3], ref.transient_peak, rtol=1e-9)
-    np.testing.assert_allclose(v[0, 1::3], ref.bounds.A_eq31.max(axis=0), rtol=1e-9)
+    # rtol 1e-9; entries at round-off level (~1e-12 of the largest: outputs this event does not excite) differ by
+    # round-off between the streamed batches and the one-batch table1, so they get an absolute tolerance
+    for got, want in ((v[0, 0::3], ref.transient_peak), (v[0, 1::3], ref.bounds.A_eq31.max(axis=0))):
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12 * np.abs(want).max())
     assert env_col.wait_for(1, 5)
     freq, env, names = decode_envelope(env_col.last())
     assert names == list(g["sc"].labels) and env.shape == (freq.size, g["sc"].n_out)

@@ -161,3 +161,60 @@ def test_stream_checker_spacing_and_one_sample_blocks():
     assert v.kind == "bad" and "named 'b'" in v.message
     v = chk.check(encode_block([0.3], [[0.0, 0.0]], ["a", "b"]))
     assert v.kind == "restart"  # repeated timestamp
+
+
+def test_stream_checker_fast_path_on_serialized_blocks_keeps_every_check():
+    """Raw CDR blocks after an accepted one take the label-bytes fast path; every rejection still reports.
+
+    Each verdict is compared with a fresh checker that sees the same stream as rclpy messages
+    (the full decode path), so the fast path must give the same kinds, values and messages.
+    """
+    from rclpy.serialization import deserialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    from gmss_ros.io.blocks import cdr_label_bytes, decode_block_cdr, encode_block_cdr, split_block_cdr
+
+    names = ["a", "b", "c"]
+    rng = np.random.default_rng(5)
+    good = [encode_block_cdr(0.1 * np.arange(k * 4, k * 4 + 4), rng.normal(size=(4, 3)), names) for k in range(3)]
+    label = cdr_label_bytes(good[0])
+    assert label is not None and label.endswith(b"\x00") and all(n.encode() in label for n in names)
+    t, v, _ = decode_block_cdr(good[1])
+    ft, fv = split_block_cdr(good[1], label, 4)
+    np.testing.assert_array_equal(ft, t)
+    np.testing.assert_array_equal(fv, v)
+    assert fv.flags.c_contiguous and fv.flags.writeable and ft.flags.writeable  # owned copies, not buffer views
+    nan = rng.normal(size=(4, 3))
+    nan[2, 1] = np.nan
+    stream = [
+        good[0],
+        good[1],
+        encode_block_cdr(0.1 * np.arange(8, 12), nan, names),  # NaN: precise message from the full path
+        encode_block_cdr(0.1 * np.arange(8, 12), np.zeros((4, 3)), ["a", "b", "x"]),  # renamed channel
+        encode_block_cdr(0.1 * np.arange(8, 12), np.zeros((4, 2)), ["a", "b"]),  # channel count
+        good[1][:-9],  # truncated
+        good[2],
+        encode_block_cdr(0.1 * np.arange(20, 24), np.zeros((4, 3)), names),  # gap
+        good[0],  # restart
+    ]
+    assert split_block_cdr(stream[2], label, 4) is None and split_block_cdr(stream[3], label, 4) is None
+    assert split_block_cdr(stream[5], label, 4) is None and split_block_cdr(good[2], label, 3) is None
+    fast, full = StreamChecker("/x", names, None), StreamChecker("/x", names, None)
+
+    kinds = []
+    for raw in stream:
+        a = fast.check(raw)
+        try:
+            msg = deserialize_message(bytes(raw), Float64MultiArray)
+        except Exception:  # noqa: BLE001 - truncated CDR: rclpy refuses it, the raw checker rejects it
+            assert a.kind == "bad" and "invalid block layout" in a.message
+            kinds.append(a.kind)
+            continue
+        b = full.check(msg)
+        assert (a.kind, a.message) == (b.kind, b.message)
+        if a.accepted:
+            np.testing.assert_array_equal(a.values, b.values)
+            np.testing.assert_array_equal(a.times, b.times)
+        kinds.append(a.kind)
+    assert kinds == ["first", "continue", "bad", "bad", "bad", "bad", "continue", "gap", "restart"]
+    assert "NaN/Inf" in fast.check(stream[2]).message

@@ -552,6 +552,53 @@ def _cdr_fields_fast(buf: memoryview):
     return SAMPLE_LABEL, size0, stride0, label1, size1, stride1, offset, vec
 
 
+def cdr_label_bytes(raw: bytes | bytearray | memoryview) -> bytes | None:
+    """The raw ``layout.dim[1].label`` field (with its NUL) of a well-formed little-endian block, or ``None``."""
+    buf = memoryview(raw)
+    if len(buf) < 32:
+        return None
+    enc, n_dims, len0, label0, _, _, len1 = _FAST_HEAD.unpack_from(buf, 0)
+    if enc != b"\x00\x01" or n_dims != 2 or len0 != 7 or label0 != b"sample\x00" or 32 + len1 > len(buf):
+        return None
+    return bytes(buf[32:32 + len1])
+
+
+def split_block_cdr(raw: bytes | bytearray | memoryview, label: bytes,
+                    width: int) -> tuple[np.ndarray, np.ndarray] | None:
+    """``(times, values)`` of a block known to carry exactly ``label`` and ``width`` columns, or ``None``.
+
+    Fast path for a stream whose channel label was already checked once
+    (``label`` from :func:`cdr_label_bytes` of an accepted block): the label bytes
+    are compared, not parsed.  Returns ``None`` for anything else -- another label, an
+    inconsistent layout, truncation, a NaN/Inf anywhere -- so that the caller runs
+    :func:`decode_block_cdr` and its checks for the precise error.  The arrays are
+    owned copies, as from :func:`decode_block_cdr`.
+    """
+    buf = memoryview(raw)
+    size = len(buf)
+    if size < 32:
+        return None
+    enc, n_dims, len0, label0, size0, stride0, len1 = _FAST_HEAD.unpack_from(buf, 0)
+    if enc != b"\x00\x01" or n_dims != 2 or len0 != 7 or label0 != b"sample\x00" or len1 != len(label):
+        return None
+    pos = 32 + len1
+    pos += -(pos - 4) % 4
+    if pos + 16 > size or buf[32:32 + len1] != label:
+        return None
+    size1, stride1, offset, count = _U32X4_LE.unpack_from(buf, pos)
+    if size1 != width or stride1 != width or offset != 0 or stride0 != size0 * width or count != stride0 or size0 == 0:
+        return None
+    pos += 16
+    pos += -(pos - 4) % 8
+    if 8 * count > size - pos:
+        return None
+    vec = np.frombuffer(buf, dtype="<f8", count=count, offset=pos)
+    if not np.isfinite(vec).all():
+        return None
+    mat = vec.reshape(size0, width)
+    return np.array(mat[:, 0]), np.array(mat[:, 1:], order="C")
+
+
 def _cdr_fields(buf: memoryview):
     """General XCDR1 parser (either byte order), every read bounds-checked with a precise error."""
     size = len(buf)

@@ -89,7 +89,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 
 from gmss_ros.io.bag import EVENT_INFO_TOPIC, MODAL_FORCE_TOPIC
-from gmss_ros.io.blocks import decode_block, decode_block_cdr, encode_block_cdr
+from gmss_ros.io.blocks import cdr_label_bytes, decode_block, decode_block_cdr, encode_block_cdr, split_block_cdr
 from gmss_ros.nodes._common import (
     trace,
     NodeConfigError,
@@ -210,6 +210,7 @@ class StreamChecker:
     blocks_bad: int = field(default=0, init=False)
     gaps: int = field(default=0, init=False)
     restarts: int = field(default=0, init=False)
+    _label: bytes | None = field(default=None, init=False, repr=False)
 
     def forget(self) -> None:
         """Forget the last time: the next block counts as ``"first"``."""
@@ -244,8 +245,13 @@ class StreamChecker:
         return Verdict("bad", f"{self.topic}: block {self.blocks_in} rejected: {what}")
 
     def _check(self, msg: Any) -> Verdict:
+        raw = isinstance(msg, (bytes, bytearray, memoryview))  # raw subscription: serialized CDR
+        fast = split_block_cdr(msg, self._label, len(self.channels) + 1) if raw and self._label is not None else None
+        if fast is not None:  # same channel label as an accepted block, layout consistent, all finite
+            times, values = fast
+            return self._check_times(times, values)
         try:
-            if isinstance(msg, (bytes, bytearray, memoryview)):  # raw subscription: serialized CDR
+            if raw:
                 times, values, names = decode_block_cdr(msg)
             else:
                 times, values, names = decode_block(msg)
@@ -269,6 +275,14 @@ class StreamChecker:
             return self._bad(
                 f"{int((~finite).sum())} NaN/Inf values (first at sample {i}, t={times[i]:.9g} s, channel {names[j]!r})"
             )
+        verdict = self._check_times(times, values)
+        if raw and verdict.accepted and self.check_names:
+            self._label = cdr_label_bytes(msg)  # later blocks with these exact label bytes take the fast path
+        return verdict
+
+    def _check_times(self, times: np.ndarray, values: np.ndarray) -> Verdict:
+        """Sample spacing and continuity of a block whose layout, channels and values passed."""
+        n = times.shape[0]
         if self.dt is None and n >= 2:
             step = float(times[1] - times[0])
             if not (math.isfinite(step) and step > 0.0):

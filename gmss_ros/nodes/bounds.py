@@ -769,12 +769,16 @@ class BoundsNode(Node):
             return  # called again when the harvest is complete
         if self._announced is None or self.final_state == "final" or self.monitor is None:
             return
+        idle = time.monotonic() - max(self._done_at or 0.0, self._last_progress)
+        waiting = self.final_state == "incomplete" or idle <= self._final_timeout
+        if waiting and self.monitor.n_response_samples < self._announced:
+            return  # responses still to come: do not wait for the force worker now (it keeps running meanwhile)
         self._harvest(wait=True)  # every submitted force batch counted (this may publish the final itself)
         if self.final_state == "final":
             return
         m = self.monitor
         complete = m.n_force_samples >= self._announced and m.n_response_samples >= self._announced
-        idle = time.monotonic() - max(self._done_at or 0.0, self._last_progress)
+        idle = time.monotonic() - max(self._done_at or 0.0, self._last_progress)  # the harvest may have progressed
         if not complete and (self.final_state == "incomplete" or idle <= self._final_timeout):
             return
         state = "final" if complete else "incomplete"

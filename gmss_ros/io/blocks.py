@@ -583,7 +583,9 @@ def split_block_cdr(raw: bytes | bytearray | memoryview, label: bytes,
         return None
     pos = 32 + len1
     pos += -(pos - 4) % 4
-    if pos + 16 > size or buf[32:32 + len1] != label:
+    # compare as bytes (a memoryview compared with bytes goes item by item: ~30 us for a 700-byte label)
+    head = raw[32:32 + len1] if isinstance(raw, (bytes, bytearray)) else bytes(buf[32:32 + len1])
+    if pos + 16 > size or head != label:
         return None
     size1, stride1, offset, count = _U32X4_LE.unpack_from(buf, pos)
     if size1 != width or stride1 != width or offset != 0 or stride0 != size0 * width or count != stride0 or size0 == 0:

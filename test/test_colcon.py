@@ -79,7 +79,7 @@ def test_colcon_install_layout_and_help(install, monkeypatch, tmp_path):
     assert Path(r.stdout.strip()).is_relative_to(install), r.stdout + r.stderr
     # the Fast DDS profiles the node processes load are installed with the package
     r = subprocess.run([sys.executable, "-c", "from gmss_ros.nodes._common import fastdds_profile as f; "
-                        "print(f({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})); print(f({}))"],
+                        "print(f({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})); print(f({'GMSS_FASTDDS_PROFILE': 'network'}))"],
                        env=env, cwd=tmp_path, capture_output=True, text=True, timeout=60)
     paths = [Path(x) for x in r.stdout.split()]
     assert [p.name for p in paths] == ["fastdds_localhost.xml", "fastdds_network.xml"], r.stdout + r.stderr

@@ -67,13 +67,17 @@ def test_fastdds_profile_selection():
     local = fastdds_profile({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
     assert local == DATA / "fastdds_localhost.xml"
     assert fastdds_profile({"ROS_AUTOMATIC_DISCOVERY_RANGE": "localhost "}) == local
-    for rng in ("", "SUBNET", "SYSTEM_DEFAULT"):
-        assert fastdds_profile({"ROS_AUTOMATIC_DISCOVERY_RANGE": rng}) == DATA / "fastdds_network.xml"
-    assert fastdds_profile({}) == DATA / "fastdds_network.xml"
-    assert fastdds_profile({"RMW_IMPLEMENTATION": "rmw_fastrtps_dynamic_cpp"}) == DATA / "fastdds_network.xml"
+    for rng in ("", "SUBNET", "SYSTEM_DEFAULT"):  # other ranges: Fast DDS defaults unless opted in
+        assert fastdds_profile({"ROS_AUTOMATIC_DISCOVERY_RANGE": rng}) is None
+        assert fastdds_profile({"ROS_AUTOMATIC_DISCOVERY_RANGE": rng, "GMSS_FASTDDS_PROFILE": "network"}) == \
+            DATA / "fastdds_network.xml"
+    assert fastdds_profile({"GMSS_FASTDDS_PROFILE": "network"}) == DATA / "fastdds_network.xml"
+    assert fastdds_profile({"RMW_IMPLEMENTATION": "rmw_fastrtps_dynamic_cpp",
+                            "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}) == local
     # the user's own profile, another RMW, or the opt-out: DDS left as configured
-    assert fastdds_profile({"FASTRTPS_DEFAULT_PROFILES_FILE": "/etc/mine.xml"}) is None
-    assert fastdds_profile({"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"}) is None
+    assert fastdds_profile({"FASTRTPS_DEFAULT_PROFILES_FILE": "/etc/mine.xml",
+                            "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}) is None
+    assert fastdds_profile({"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}) is None
     assert fastdds_profile({"GMSS_FASTDDS_PROFILE": "0", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}) is None
 
 

@@ -1,9 +1,10 @@
 <?xml version="1.0" encoding="UTF-8" ?>
 <!--
-  gmss_ros Fast DDS profile for every discovery range other than LOCALHOST (SUBNET, the ROS 2
-  default; SYSTEM_DEFAULT).  Same transports as Fast DDS's built-in set (shared memory +
-  UDPv4 with default settings), except an 8 MB shared-memory segment instead of 512 kB:
-  see fastdds_localhost.xml for why.
+  gmss_ros Fast DDS profile for discovery ranges other than LOCALHOST (SUBNET, the ROS 2
+  default; SYSTEM_DEFAULT), loaded by the nodes only with GMSS_FASTDDS_PROFILE=network (or
+  point FASTRTPS_DEFAULT_PROFILES_FILE here).  Same transports as Fast DDS's built-in set
+  (shared memory + UDPv4 with default settings), except an 8 MB shared-memory segment instead
+  of 512 kB: see fastdds_localhost.xml for why.
 -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>

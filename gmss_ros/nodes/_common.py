@@ -529,21 +529,30 @@ _PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
 def fastdds_profile(environ: dict | None = None) -> Path | None:
     """The gmss_ros Fast DDS profile a node process should load, or ``None`` to leave DDS as configured.
 
-    ``None`` when the user already points ``FASTRTPS_DEFAULT_PROFILES_FILE`` somewhere,
-    when another RMW than Fast DDS is selected, or with ``GMSS_FASTDDS_PROFILE=0``.
-    Otherwise ``gmss_ros/data/fastdds_localhost.xml`` for
-    ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (rmw_fastrtps adds its loopback
-    transports itself) and ``fastdds_network.xml`` (shared memory + UDPv4, like Fast
-    DDS's built-in transports) for any other range.  Both only enlarge the
-    shared-memory segment (512 kB -> 8 MB): see the comment in the XML files.
+    * ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``: ``gmss_ros/data/fastdds_localhost.xml``
+      (rmw_fastrtps adds its loopback transports itself);
+    * any other range: ``None`` (Fast DDS defaults), unless ``GMSS_FASTDDS_PROFILE=network``
+      opts in to ``fastdds_network.xml`` (shared memory + UDPv4, like Fast DDS's built-in
+      transports; not exercised by the tests, which may not use multicast discovery);
+    * ``None`` whatever the range when ``FASTRTPS_DEFAULT_PROFILES_FILE`` is already set,
+      another RMW than Fast DDS is selected, or ``GMSS_FASTDDS_PROFILE=0``.
+
+    Both profiles only enlarge the shared-memory segment (512 kB -> 8 MB): see the
+    comment in the XML files.
     """
     env = os.environ if environ is None else environ
-    if env.get(_PROFILE_ENV) or env.get("GMSS_FASTDDS_PROFILE", "1") == "0":
+    choice = env.get("GMSS_FASTDDS_PROFILE", "auto").strip().lower()
+    if env.get(_PROFILE_ENV) or choice == "0":
         return None
     if env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp") not in ("", "rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp"):
         return None
-    local = env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip().upper() == "LOCALHOST"
-    path = Path(__file__).resolve().parents[1] / "data" / ("fastdds_localhost.xml" if local else "fastdds_network.xml")
+    if env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip().upper() == "LOCALHOST":
+        name = "fastdds_localhost.xml"
+    elif choice == "network":
+        name = "fastdds_network.xml"
+    else:
+        return None
+    path = Path(__file__).resolve().parents[1] / "data" / name
     return path if path.is_file() else None
 
 

@@ -146,6 +146,15 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
 
         if not spin_until(matched, 90):
             raise RuntimeError("nodes did not match: see " + str(logs))
+        # the resume client exists well before the timed call: DDS discovery between it and the player's
+        # service is over both ways, so the request is not held up (a fresh client's request took ~90 ms in
+        # some runs, which is discovery, not pipeline time)
+        from std_srvs.srv import Trigger
+
+        client = node.create_client(Trigger, "/player/resume")
+        if not spin_until(client.service_is_ready, 30):
+            raise RuntimeError("service /player/resume not available")
+        spin_until(lambda: False, 1.0)
         cpu0 = {ch.name: _cpu_s(ch.proc.pid) for ch in children}
         cpu0.update({ch.name + ".main": _cpu_s(ch.proc.pid, ch.proc.pid) for ch in children})
         cpu0["bench"] = time.process_time()
@@ -165,8 +174,10 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
             else:
                 rec = [subprocess.Popen(cmd)]
             time.sleep(0.5)
-        resume(node, ex, spin_until)
-        t0 = time.monotonic()
+        called: list[float] = []
+        resume(node, ex, spin_until, called, client=client)
+        t0 = called[0]  # the resume request, not its answer: the answer can come late (DDS discovery race)
+        t_answer = time.monotonic()
 
         def final():
             m = summary[0]
@@ -198,6 +209,7 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         return {
             "rate": rate,
             "wall_s": wall,
+            "resume_s": t_answer - t0,
             "coupling_s": (acc_last[0] - t0) if acc_last[0] else float("nan"),
             "published": (status[0] or {}).get("samples_published"),
             "acc_out": acc_n[0],
@@ -277,6 +289,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"rate 0: {x:.2f}x real time end to end (target >= 20x: {'met' if x >= 20 else 'NOT met'}); "
                   + (f"coupling alone {event_s / r['coupling_s']:.2f}x" if r["coupling_s"] == r["coupling_s"] else
                      "(no observer on the block topics at rate 0)"))
+    print("resume request -> answer (s): " + " ".join(f"{r['resume_s']:.3f}" for r in results))
     zero = [event_s / r["wall_s"] for r in results if r["rate"] == 0.0]
     if len(zero) > 1:
         q = np.percentile(zero, [0, 25, 50, 75, 100])

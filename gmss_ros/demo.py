@@ -393,8 +393,14 @@ def _run(args: argparse.Namespace) -> int:
     return code
 
 
-def resume(node, executor, spin_until) -> None:
-    """Call ``/player/resume`` (std_srvs/Trigger) and wait for the answer."""
+def resume(node, executor, spin_until, called: list | None = None, client=None) -> None:
+    """Call ``/player/resume`` (std_srvs/Trigger) and wait for the answer.
+
+    ``called``, if given, gets the ``time.monotonic()`` of the first request (before it
+    is sent).  ``client``: an existing ``Trigger`` client of ``/player/resume`` (kept);
+    by default one is created and destroyed here.  A client created well before the call
+    has finished DDS discovery both ways, so its request is not held up (timing runs).
+    """
     from std_srvs.srv import Trigger
 
     import json
@@ -414,11 +420,15 @@ def resume(node, executor, spin_until) -> None:
             pass
 
     sub = node.create_subscription(String, "/player/status", on_status, latched_qos())
-    client = node.create_client(Trigger, "/player/resume")
+    own = client is None
+    if own:
+        client = node.create_client(Trigger, "/player/resume")
     try:
         if not spin_until(client.service_is_ready, 30.0):
             raise DemoError("service /player/resume not available")
         for _attempt in range(3):
+            if called is not None and not called:
+                called.append(time.monotonic())
             future = client.call_async(Trigger.Request())
             if spin_until(lambda: future.done() or state.get("state") in ("playing", "done"), 5.0):
                 break
@@ -427,7 +437,8 @@ def resume(node, executor, spin_until) -> None:
         if future.done() and not future.result().success and state.get("state") not in ("playing", "done"):
             raise DemoError(f"/player/resume failed: {future.result().message}")
     finally:
-        node.destroy_client(client)
+        if own:
+            node.destroy_client(client)
         node.destroy_subscription(sub)
 
 

@@ -145,3 +145,30 @@ def test_node_process_maps_the_enlarged_shm_segment(ros_env, tmp_path):
     env["GMSS_FASTDDS_PROFILE"] = "0"
     segs = _segments_of_started_node(tmp_path, env)
     assert segs and all(kb < 1024 for kb in segs), segs
+
+
+_RUN_NODE = r"""
+import os, sys
+from gmss_ros.nodes._common import run_node
+seen = {}
+def factory(ctx):
+    seen["switch"] = sys.getswitchinterval()
+    seen["profile"] = os.environ.get("FASTRTPS_DEFAULT_PROFILES_FILE")
+    raise ValueError("stop here")  # a node factory's bad-input path: run_node returns 2
+rc = run_node(factory, name="probe", args=["probe"])
+print(rc, seen["switch"], seen["profile"])
+"""
+
+
+def test_run_node_sets_the_process_runtime_before_the_node_exists(ros_env):
+    """GIL switch interval (1 ms, overridable) and the Fast DDS profile are in place when the factory runs."""
+    env = dict(ros_env.subprocess_env(), PYTHONPATH=str(REPO))
+    for k in ("FASTRTPS_DEFAULT_PROFILES_FILE", "GMSS_FASTDDS_PROFILE", "GMSS_SWITCH_INTERVAL"):
+        env.pop(k, None)
+    out = subprocess.run([sys.executable, "-c", _RUN_NODE], env=env, capture_output=True, text=True, timeout=60)
+    rc, switch, profile = out.stdout.split()
+    assert rc == "2" and float(switch) == pytest.approx(0.001) and Path(profile) == DATA / "fastdds_localhost.xml"
+    env.update(GMSS_SWITCH_INTERVAL="0.005", FASTRTPS_DEFAULT_PROFILES_FILE="/nonexistent/mine.xml")
+    out = subprocess.run([sys.executable, "-c", _RUN_NODE], env=env, capture_output=True, text=True, timeout=60)
+    rc, switch, profile = out.stdout.split()
+    assert float(switch) == pytest.approx(0.005) and profile == "/nonexistent/mine.xml"  # the user's own wins

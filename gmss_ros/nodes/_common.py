@@ -519,6 +519,9 @@ def _stop_profile(prof, name: str) -> None:
     prof.dump_stats(str(out / f"{name}.prof"))
 
 
+#: GIL switch interval of node processes, s (``GMSS_SWITCH_INTERVAL`` overrides)
+SWITCH_INTERVAL = 0.001
+
 #: glibc mallopt parameters (malloc.h): block arrays come from the heap and stay there
 _M_TRIM_THRESHOLD, _M_TOP_PAD, _M_MMAP_THRESHOLD = -1, -2, -3
 
@@ -627,6 +630,10 @@ def run_node(
     """
     logger = rclpy.logging.get_logger(name)
     keep_heap()
+    # the bounds node's worker and executor threads and the player's playback thread hand the GIL over 5x more
+    # often than CPython's 5 ms default: a thread back from a GIL-free kernel or DDS call waits less (measured
+    # +15-20 % pipeline throughput at rate 0)
+    sys.setswitchinterval(float(os.environ.get("GMSS_SWITCH_INTERVAL", SWITCH_INTERVAL)))
     use_fastdds_profile()  # before rclpy.init: Fast DDS reads it when the participant is created
     context = Context()
     code = EXIT_OK

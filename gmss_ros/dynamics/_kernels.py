@@ -130,34 +130,51 @@ def scan_store(a: np.ndarray, c0: np.ndarray, c1: np.ndarray, Wr: np.ndarray, xi
 if HAVE_NUMBA:  # pragma: no cover - compiled
 
     @numba.njit(cache=True, nogil=True)
-    def _sdof_track_numba(a, c0, c1, lam_r, lam_i, w, z, cols, u, prev, xi, dmax, amax, aamax):
+    def _sdof_track_numba(coef, cols, u, prev, xr, xi, dmax, amax, aamax):
+        # real arithmetic, oscillators in the inner loop; coef (8, m): a_r, a_i, c0_r, c0_i, c1_r, c1_i, k_r, k_i
+        # (x' = a x + c0 u_prev + c1 u, complex; z = 2 Re x, z̈ + ü = k_r Re x + k_i Im x); u (n, C_in) rows,
+        # oscillator j driven by column cols[j]
         n = u.shape[0]
-        m = a.shape[0]
+        m = xr.shape[0]
+        ar, ai, c0r, c0i, c1r, c1i, kr, ki = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6], coef[7]
+        ub = np.empty(m)
         for k in range(n):
+            for j in range(m):  # gather this sample's inputs first: the update loop below then vectorises
+                ub[j] = u[k, cols[j]]
             for j in range(m):
-                u1 = u[k, cols[j]]
-                x = a[j] * xi[j] + c0[j] * prev[j] + c1[j] * u1
-                xi[j] = x
-                zd = 2.0 * x.real
-                zdot = 2.0 * (lam_r[j] * x.real - lam_i[j] * x.imag)
-                zdd = -u1 - 2.0 * z[j] * w[j] * zdot - w[j] * w[j] * zd
-                if abs(zd) > dmax[j]:
-                    dmax[j] = abs(zd)
-                if abs(zdd) > amax[j]:
-                    amax[j] = abs(zdd)
-                if abs(zdd + u1) > aamax[j]:
-                    aamax[j] = abs(zdd + u1)
+                u0 = prev[j]
+                u1 = ub[j]
+                x_r = xr[j]
+                x_i = xi[j]
+                nr = ar[j] * x_r - ai[j] * x_i + c0r[j] * u0 + c1r[j] * u1
+                ni = ar[j] * x_i + ai[j] * x_r + c0i[j] * u0 + c1i[j] * u1
+                xr[j] = nr
+                xi[j] = ni
                 prev[j] = u1
+                dmax[j] = max(dmax[j], abs(2.0 * nr))
+                a_abs = kr[j] * nr + ki[j] * ni
+                amax[j] = max(amax[j], abs(a_abs - u1))
+                aamax[j] = max(aamax[j], abs(a_abs))
 
 
-def sdof_track(a, c0, c1, lam_r, lam_i, w, z, cols, u, prev, xi, dmax, amax, aamax) -> bool:
+def sdof_track_coefficients(a, c0, c1, lam_r, lam_i, w, z) -> np.ndarray:
+    """(8, m) real coefficients of :func:`sdof_track` from the complex recursion and the oscillator data."""
+    k_r = -4.0 * z * w * lam_r - 2.0 * w * w
+    k_i = 4.0 * z * w * lam_i
+    return np.ascontiguousarray(np.vstack([a.real, a.imag, c0.real, c0.imag, c1.real, c1.imag, k_r, k_i]))
+
+
+def sdof_track(coef, cols, u, prev, xr, xi, dmax, amax, aamax) -> bool:
     """Advance base-driven oscillators over the samples ``u`` (n, C_in), updating state and maxima in place.
 
-    Returns False when numba is not available (the caller then uses its numpy path).
+    ``coef`` from :func:`sdof_track_coefficients`, ``cols`` (m,) each oscillator's input
+    column, ``prev`` (m,) its input at the previous sample, ``xr, xi`` (m,) the real and
+    imaginary parts of the complex state; ``dmax, amax, aamax`` the running max |z|, |z̈|,
+    |z̈ + ü|.  Returns False when numba is not available (the caller then uses its numpy path).
     """
     if not HAVE_NUMBA:
         return False
-    _sdof_track_numba(a, c0, c1, lam_r, lam_i, w, z, cols, np.ascontiguousarray(u), prev, xi, dmax, amax, aamax)
+    _sdof_track_numba(coef, cols, np.ascontiguousarray(u), prev, xr, xi, dmax, amax, aamax)
     return True
 
 
@@ -261,8 +278,8 @@ def warm_up() -> None:
     z = np.zeros(1)
     X = np.empty((1, 2))
     scan_store(a, a, a, np.zeros((2, 2)), np.zeros(1, dtype=complex), X)
-    sdof_track(a, a, a, z.copy(), z.copy(), np.ones(1), np.full(1, 0.01), np.zeros(1, dtype=np.intp), np.zeros((1, 1)), z.copy(),
-               np.zeros(1, dtype=complex), z.copy(), z.copy(), z.copy())
+    sdof_track(sdof_track_coefficients(a, a, a, z, z, np.ones(1), np.full(1, 0.01)), np.zeros(1, dtype=np.intp),
+               np.zeros((1, 1)), z.copy(), z.copy(), z.copy(), z.copy(), z.copy(), z.copy())
     g = np.zeros((1, 1))
     sdof_grid(np.zeros((1, 8)), np.zeros((2, 1)), g.copy(), g.copy(), g.copy(), g.copy())
     absmax_product(np.zeros((1, 1)), np.zeros((1, 1)), np.zeros(1))

@@ -21,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import _checks as ck
-from ._kernels import HAVE_NUMBA, scan_store, sdof_grid, sdof_track
+from ._kernels import HAVE_NUMBA, scan_store, sdof_grid, sdof_track, sdof_track_coefficients
 from .integrate import phi_functions
 
 CHUNK = 2048
@@ -86,11 +86,14 @@ class SDOFPeakTracker:
         gain = -1.0 / (2j * wd)  # xi' = lam xi + gain * u, z = 2 Re xi
         self._c0 = gain * h * (p1 - p2)
         self._c1 = gain * h * p2
+        self._coef = sdof_track_coefficients(self._a, self._c0, self._c1, self._lam_r, self._lam_i, w, z)
         self.reset()
 
     def reset(self) -> None:
         """Back to rest, maxima cleared."""
         m = self.omega.size
+        self._xr = np.zeros(m)  # complex state: real and imaginary parts (numba path)
+        self._xim = np.zeros(m)
         self._xi = np.zeros(m, dtype=complex)
         self._prev = None
         self.disp = np.zeros(m)
@@ -113,8 +116,7 @@ class SDOFPeakTracker:
             start = 1
         w, z, lam = self.omega, self.zeta, self._lam
         if start < u.shape[0] and self.use_numba and sdof_track(
-                self._a, self._c0, self._c1, self._lam_r, self._lam_i, w, z, cols, u[start:], self._prev, self._xi,
-                self.disp, self.acc, self.abs_acc):
+                self._coef, cols, u[start:], self._prev, self._xr, self._xim, self.disp, self.acc, self.abs_acc):
             self.n_samples += u.shape[0]
             return
         for s0 in range(start, u.shape[0], CHUNK):

@@ -28,7 +28,10 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):  # as in the nodes (machine probe)
+    os.environ.setdefault(_var, "1")
+
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
@@ -70,6 +73,32 @@ def _thread_cpu(pid: int) -> dict[str, float]:
         except OSError:
             continue
     return out
+
+
+def machine_probe(bag: Path) -> float:
+    """ms for a fixed piece of the pipeline's numerics in this process (best of 3): how fast the machine is now.
+
+    The bounds node's force side (``GMSSMonitor.update_force``) over the first 4 s of the bag
+    in 1600-sample batches, single-threaded BLAS as in the nodes.  On the 2-core VM this was
+    measured from ~32 ms (quiet host) to ~47 ms (busy host) within one hour; the pipeline's
+    speed follows it.
+    """
+    from gmss_ros.dynamics.monitor import GMSSMonitor
+    from gmss_ros.io.models import load_model_set
+
+    ms = load_model_set(PARAMS)
+    fb = read_force_bag(bag)
+    F = fb.modal_force[: int(4.0 * fb.sample_rate) + 1]
+    mon = GMSSMonitor(ms.spacecraft, ms.launch_vehicle, 1.0 / fb.sample_rate)
+    mon.warm_up()
+    best = float("inf")
+    for _ in range(3):
+        mon.reset()
+        t = time.perf_counter()
+        for i in range(0, F.shape[0], 1600):
+            mon.update_force(F[i:i + 1600])
+        best = min(best, time.perf_counter() - t)
+    return best * 1e3
 
 
 def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0, timeout: float = 600.0,
@@ -256,7 +285,9 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     for rate in args.rates:
         for _ in range(max(1, args.repeat) if rate == 0.0 else 1):
+            probe = machine_probe(args.bag)
             results.append(run(rate, args.bag, args.duration, logs, args.block_size, perf=args.perf))
+            results[-1]["probe_ms"] = probe
     print(hdr)
     ok = True
     for r in results:
@@ -290,6 +321,8 @@ def main(argv: list[str] | None = None) -> int:
                   + (f"coupling alone {event_s / r['coupling_s']:.2f}x" if r["coupling_s"] == r["coupling_s"] else
                      "(no observer on the block topics at rate 0)"))
     print("resume request -> answer (s): " + " ".join(f"{r['resume_s']:.3f}" for r in results))
+    print("machine probe before each run (ms, bounds force side offline; lower = faster machine): "
+          + " ".join(f"{r['probe_ms']:.0f}" for r in results))
     zero = [event_s / r["wall_s"] for r in results if r["rate"] == 0.0]
     if len(zero) > 1:
         q = np.percentile(zero, [0, 25, 50, 75, 100])

@@ -224,6 +224,14 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         cpu = {ch.name.split("_")[0]: _cpu_s(ch.proc.pid) - cpu0[ch.name] for ch in children}
         main = {ch.name.split("_")[0]: _cpu_s(ch.proc.pid, ch.proc.pid) - cpu0[ch.name + ".main"] for ch in children}
         cpu["bench"] = time.process_time() - cpu0["bench"]
+        mem = {}
+        for ch in children:
+            try:
+                with open(f"/proc/{ch.proc.pid}/status") as fh:
+                    kv = dict(line.split(":", 1) for line in fh if ":" in line)
+                mem[ch.name.split("_")[0]] = (int(kv["VmRSS"].split()[0]) // 1024, int(kv["VmHWM"].split()[0]) // 1024)
+            except (OSError, KeyError, ValueError):
+                pass
         threads = {}
         for ch in children:
             th1 = _thread_cpu(ch.proc.pid)
@@ -250,6 +258,7 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
             "cpu": cpu,
             "cpu_main": main,
             "threads": threads,
+            "mem": mem,
         }
     finally:
         for ch in reversed(children):
@@ -320,6 +329,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"rate 0: {x:.2f}x real time end to end (target >= 20x: {'met' if x >= 20 else 'NOT met'}); "
                   + (f"coupling alone {event_s / r['coupling_s']:.2f}x" if r["coupling_s"] == r["coupling_s"] else
                      "(no observer on the block topics at rate 0)"))
+    for r in results[-1:]:
+        print("memory at the final summary, MB (RSS / peak RSS): "
+              + ", ".join(f"{k} {a} / {b}" for k, (a, b) in r["mem"].items()))
     print("resume request -> answer (s): " + " ".join(f"{r['resume_s']:.3f}" for r in results))
     print("machine probe before each run (ms, bounds force side offline; lower = faster machine): "
           + " ".join(f"{r['probe_ms']:.0f}" for r in results))

@@ -172,3 +172,8 @@ def test_run_node_sets_the_process_runtime_before_the_node_exists(ros_env):
     out = subprocess.run([sys.executable, "-c", _RUN_NODE], env=env, capture_output=True, text=True, timeout=60)
     rc, switch, profile = out.stdout.split()
     assert float(switch) == pytest.approx(0.005) and profile == "/nonexistent/mine.xml"  # the user's own wins
+    env["GMSS_SWITCH_INTERVAL"] = "fast"  # a bad value: logged, the default used, the node still starts
+    out = subprocess.run([sys.executable, "-c", _RUN_NODE], env=env, capture_output=True, text=True, timeout=60)
+    rc, switch, _ = out.stdout.split()
+    assert rc == "2" and float(switch) == pytest.approx(0.001)
+    assert "GMSS_SWITCH_INTERVAL='fast'" in out.stderr + out.stdout

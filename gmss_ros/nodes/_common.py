@@ -567,6 +567,23 @@ def use_fastdds_profile() -> Path | None:
     return path
 
 
+def _switch_interval(logger=None) -> float:
+    """``GMSS_SWITCH_INTERVAL`` (s, > 0) if set and valid, else :data:`SWITCH_INTERVAL` (a bad value is logged)."""
+    text = os.environ.get("GMSS_SWITCH_INTERVAL")
+    if text is None:
+        return SWITCH_INTERVAL
+    try:
+        value = float(text)
+        if not (0.0 < value <= 1.0):
+            raise ValueError
+    except ValueError:
+        if logger is not None:
+            logger.warning(f"GMSS_SWITCH_INTERVAL={text!r} is not a number of seconds in (0, 1]; using "
+                           f"{SWITCH_INTERVAL:g} s")
+        return SWITCH_INTERVAL
+    return value
+
+
 def keep_heap(mmap_threshold: int = 32 << 20, trim_threshold: int = 256 << 20) -> bool:
     """Keep freed block-sized arrays in the process heap instead of returning them to the kernel.
 
@@ -633,7 +650,7 @@ def run_node(
     # the bounds node's worker and executor threads and the player's playback thread hand the GIL over 5x more
     # often than CPython's 5 ms default: a thread back from a GIL-free kernel or DDS call waits less (measured
     # +15-20 % pipeline throughput at rate 0)
-    sys.setswitchinterval(float(os.environ.get("GMSS_SWITCH_INTERVAL", SWITCH_INTERVAL)))
+    sys.setswitchinterval(_switch_interval(logger))
     use_fastdds_profile()  # before rclpy.init: Fast DDS reads it when the participant is created
     context = Context()
     code = EXIT_OK

@@ -113,7 +113,6 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 from gmss_ros.io.bag import EVENT_INFO_TOPIC, MODAL_FORCE_TOPIC
 from gmss_ros.io.blocks import encode_block
 from gmss_ros.nodes._common import (
-    trace,
     NodeConfigError,
     block_publisher_qos,
     block_subscription_qos,
@@ -122,6 +121,7 @@ from gmss_ros.nodes._common import (
     latched_qos,
     run_node,
     take_queued,
+    trace,
     with_message_info,
 )
 from gmss_ros.nodes.coupling import (

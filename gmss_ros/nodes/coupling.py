@@ -91,7 +91,6 @@ from std_msgs.msg import Float64MultiArray, String
 from gmss_ros.io.bag import EVENT_INFO_TOPIC, MODAL_FORCE_TOPIC
 from gmss_ros.io.blocks import cdr_label_bytes, decode_block, decode_block_cdr, encode_block_cdr, split_block_cdr
 from gmss_ros.nodes._common import (
-    trace,
     NodeConfigError,
     block_publisher_qos,
     block_subscription_qos,
@@ -100,6 +99,7 @@ from gmss_ros.nodes._common import (
     publish_with_backpressure,
     run_node,
     take_queued,
+    trace,
 )
 
 __all__ = [

@@ -103,7 +103,6 @@ from std_srvs.srv import Trigger
 from gmss_ros.io.bag import EVENT_INFO_TOPIC, FORCE_TOPIC, MODAL_FORCE_TOPIC, ForceBag, read_force_bag
 from gmss_ros.io.blocks import encode_block_cdr
 from gmss_ros.nodes._common import (
-    trace,
     EXIT_FAILURE,
     EXIT_OK,
     AckWindow,
@@ -115,6 +114,7 @@ from gmss_ros.nodes._common import (
     latched_qos,
     publish_with_backpressure,
     run_node,
+    trace,
     wait_all_acked,
 )
 

@@ -695,10 +695,13 @@ def run_node(
 _TRACE: list | None = [] if os.environ.get("GMSS_TRACE") else None
 
 
-def trace(what: str) -> None:
-    """Developer aid: with ``GMSS_TRACE=<dir>``, record (CLOCK_MONOTONIC, thread, what) for a timeline."""
+def trace(what: str, *args: Any) -> None:
+    """Developer aid: with ``GMSS_TRACE=<dir>``, record (CLOCK_MONOTONIC, thread, thread CPU, what) for a timeline.
+
+    ``what % args`` is formatted only when tracing is on (the call sits on per-block paths).
+    """
     if _TRACE is not None:
-        _TRACE.append((time.monotonic(), threading.get_ident(), time.thread_time(), what))
+        _TRACE.append((time.monotonic(), threading.get_ident(), time.thread_time(), what % args if args else what))
 
 
 def _dump_trace(name: str) -> None:

@@ -578,13 +578,13 @@ class BoundsNode(Node):
             if not self._ensure_dt(which.checker.dt) or not self._place(which, other, v):
                 continue
             self._pending[which is self.response].append((v, i))
-        trace(f"cb checked {len(items)} F{len(self._pending[0])} R{len(self._pending[1])}")
+        trace("cb checked %d F%d R%d", len(items), len(self._pending[0]), len(self._pending[1]))
         self._flush()
         trace("cb end")
 
     def _force_job(self, values: np.ndarray) -> None:
         """Worker thread: feed a force batch to the monitor."""
-        trace(f"job {len(values)}")
+        trace("job %d", len(values))
         self.monitor.update_force(values)
         trace("job end")
 

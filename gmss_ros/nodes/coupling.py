@@ -594,7 +594,7 @@ class CouplingNode(Node):
         """One queued block and every block queued behind it: checked one by one, integrated in batches."""
         batch: list[Verdict] = []
         msgs = [msg, *(item[0] for item in take_queued(self._sub))]
-        trace(f"cb {len(msgs)}")
+        trace("cb %d", len(msgs))
         for m in msgs:
             v = self.checker.check(m)
             if not v.accepted:

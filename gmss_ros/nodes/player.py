@@ -620,7 +620,7 @@ class Player(Node):
                 if not self._publish_block(k):
                     break
                 published = time.monotonic()
-                trace(f"pub {k}")
+                trace("pub %d", k)
                 blk = self._blocks[k]
                 with self._cv:
                     self._blocks_published += 1

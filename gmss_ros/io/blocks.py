@@ -522,12 +522,12 @@ _FAST_HEAD = struct.Struct("<2s2xII7sxIII")
 _U32X4_LE = struct.Struct("<IIII")
 
 
-def _cdr_fields_fast(buf: memoryview):
-    """Fields of a well-formed little-endian block in 3 struct reads, or ``None`` (then the general parser runs).
+def _fast_layout(buf: memoryview):
+    """Layout of a well-formed little-endian block from 2 struct reads, or ``None``.
 
-    Returns ``None`` for anything unusual (other encapsulation, other ``dim``
-    count or ``dim[0]`` label, truncation) so that :func:`_cdr_fields` can
-    produce the precise error.
+    Returns ``(size0, stride0, len1, size1, stride1, offset, count, data_pos)``; the
+    ``dim[1].label`` bytes are ``buf[32:32 + len1]``.  ``None`` for anything unusual
+    (other encapsulation, other ``dim`` count or ``dim[0]`` label, truncation).
     """
     size = len(buf)
     if size < 32:
@@ -545,9 +545,20 @@ def _cdr_fields_fast(buf: memoryview):
         pos += -(pos - 4) % 8
         if 8 * count > size - pos:
             return None
-        vec = np.frombuffer(buf, dtype="<f8", count=count, offset=pos)
-    else:
-        vec = np.empty(0, dtype=np.float64)
+    return size0, stride0, len1, size1, stride1, offset, count, pos
+
+
+def _cdr_fields_fast(buf: memoryview):
+    """Fields of a well-formed little-endian block, or ``None`` (then the general parser runs).
+
+    ``None`` as from :func:`_fast_layout`, so that :func:`_cdr_fields` can produce the
+    precise error.
+    """
+    lay = _fast_layout(buf)
+    if lay is None:
+        return None
+    size0, stride0, len1, size1, stride1, offset, count, pos = lay
+    vec = np.frombuffer(buf, dtype="<f8", count=count, offset=pos) if count else np.empty(0, dtype=np.float64)
     label1 = _cdr_string(bytes(buf[32 : 32 + len1]), "layout.dim[1].label")
     return SAMPLE_LABEL, size0, stride0, label1, size1, stride1, offset, vec
 
@@ -555,12 +566,8 @@ def _cdr_fields_fast(buf: memoryview):
 def cdr_label_bytes(raw: bytes | bytearray | memoryview) -> bytes | None:
     """The raw ``layout.dim[1].label`` field (with its NUL) of a well-formed little-endian block, or ``None``."""
     buf = memoryview(raw)
-    if len(buf) < 32:
-        return None
-    enc, n_dims, len0, label0, _, _, len1 = _FAST_HEAD.unpack_from(buf, 0)
-    if enc != b"\x00\x01" or n_dims != 2 or len0 != 7 or label0 != b"sample\x00" or 32 + len1 > len(buf):
-        return None
-    return bytes(buf[32:32 + len1])
+    lay = _fast_layout(buf)
+    return None if lay is None else bytes(buf[32:32 + lay[2]])
 
 
 def split_block_cdr(raw: bytes | bytearray | memoryview, label: bytes,
@@ -575,24 +582,15 @@ def split_block_cdr(raw: bytes | bytearray | memoryview, label: bytes,
     owned copies, as from :func:`decode_block_cdr`.
     """
     buf = memoryview(raw)
-    size = len(buf)
-    if size < 32:
+    lay = _fast_layout(buf)
+    if lay is None:
         return None
-    enc, n_dims, len0, label0, size0, stride0, len1 = _FAST_HEAD.unpack_from(buf, 0)
-    if enc != b"\x00\x01" or n_dims != 2 or len0 != 7 or label0 != b"sample\x00" or len1 != len(label):
+    size0, stride0, len1, size1, stride1, offset, count, pos = lay
+    if len1 != len(label) or size1 != width or stride1 != width or offset != 0 or size0 == 0 \
+            or stride0 != size0 * width or count != stride0:
         return None
-    pos = 32 + len1
-    pos += -(pos - 4) % 4
     # compare as bytes (a memoryview compared with bytes goes item by item: ~30 us for a 700-byte label)
-    head = raw[32:32 + len1] if isinstance(raw, (bytes, bytearray)) else bytes(buf[32:32 + len1])
-    if pos + 16 > size or head != label:
-        return None
-    size1, stride1, offset, count = _U32X4_LE.unpack_from(buf, pos)
-    if size1 != width or stride1 != width or offset != 0 or stride0 != size0 * width or count != stride0 or size0 == 0:
-        return None
-    pos += 16
-    pos += -(pos - 4) % 8
-    if 8 * count > size - pos:
+    if (raw[32:32 + len1] if isinstance(raw, (bytes, bytearray)) else bytes(buf[32:32 + len1])) != label:
         return None
     vec = np.frombuffer(buf, dtype="<f8", count=count, offset=pos)
     if not np.isfinite(vec).all():

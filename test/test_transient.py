@@ -343,8 +343,9 @@ def test_classically_damped_system_uses_exact_uncoupled_modes(monkeypatch):
     np.testing.assert_allclose(gen.step(F).lv_modal(2), res.lv_modal(2), rtol=0, atol=1e-10 * np.abs(a).max())
 
 
+@pytest.mark.parametrize("interleaved", [False, True])
 @pytest.mark.parametrize("use_numba", [True, False])
-def test_uncoupled_integrator_equals_physical_solution(use_numba):
+def test_uncoupled_integrator_equals_physical_solution(use_numba, interleaved):
     """The per-mode recursion of the LV alone (rigid block with full M_RR + elastic modes) is exact.
 
     Truth: the physical-coordinate van Loan solution (fe_models.solve_physical) of the same
@@ -364,9 +365,13 @@ def test_uncoupled_integrator_equals_physical_solution(use_numba):
     lv = LaunchVehicle(M, omega, zeta, np.eye(R + E)[:2], phi_force=np.eye(R + E))
     system = couple(lv)
     F = fm.smooth_force(900, DT, R + E, seed=2) * 10.0
-    u = UncoupledIntegrator.of(system.mass, system.damping, system.stiffness, system.input_matrix, DT,
-                               use_numba=use_numba)
-    assert u is not None
+    mats = [system.mass, system.damping, system.stiffness]
+    if interleaved:  # rigid and elastic DOFs mixed: the elastic columns are not one slice (gathered path)
+        perm = np.array([3, 0, 4, 5, 1, 6, 2, 7])
+        mats = [A[np.ix_(perm, perm)] for A in mats]
+        F = F[:, perm]
+    u = UncoupledIntegrator.of(*mats, np.eye(R + E), DT, use_numba=use_numba)
+    assert u is not None and (u._el_slice is None) == interleaved
     out, k = [], 0
     while k < F.shape[0]:
         m = int(rng.integers(1, 200))
@@ -374,7 +379,7 @@ def test_uncoupled_integrator_equals_physical_solution(use_numba):
         k += m
     Q = np.vstack([q for q, _ in out])
     Qdd = np.vstack([a for _, a in out])
-    x, _, a = fm.solve_physical(system.mass, system.damping, system.stiffness, F, DT)
+    x, _, a = fm.solve_physical(*mats, F, DT)
     assert _rel_peak(Q, x) < 1e-9
     assert _rel_peak(Qdd, a) < 1e-9
     assert np.all(Q[0] == 0.0)

@@ -92,9 +92,8 @@ class SDOFPeakTracker:
     def reset(self) -> None:
         """Back to rest, maxima cleared."""
         m = self.omega.size
-        self._xr = np.zeros(m)  # complex state: real and imaginary parts (numba path)
+        self._xr = np.zeros(m)  # complex state: real and imaginary parts
         self._xim = np.zeros(m)
-        self._xi = np.zeros(m, dtype=complex)
         self._prev = None
         self.disp = np.zeros(m)
         self.acc = np.zeros(m)
@@ -126,7 +125,7 @@ class SDOFPeakTracker:
             Wr[0, :m] = self._prev
             Wr[1:, :m] = blk
             X = np.empty((c, 2 * m))
-            scan_store(self._a, self._c0, self._c1, Wr, self._xi, X)
+            scan_store(self._a, self._c0, self._c1, Wr, self._xr + 1j * self._xim, X)
             xr, xim = X[:, :m], X[:, m:]
             zd = 2.0 * xr
             zdot = 2.0 * (lam.real * xr - lam.imag * xim)  # gain is imaginary: no input term
@@ -134,7 +133,7 @@ class SDOFPeakTracker:
             self.disp = np.maximum(self.disp, np.abs(zd).max(axis=0))
             self.acc = np.maximum(self.acc, np.abs(zdd).max(axis=0))
             self.abs_acc = np.maximum(self.abs_acc, np.abs(zdd + blk).max(axis=0))
-            self._xi = xr[-1] + 1j * xim[-1]
+            self._xr, self._xim = xr[-1].copy(), xim[-1].copy()
             self._prev = blk[-1].copy()
         self.n_samples += u.shape[0]
 

@@ -111,7 +111,7 @@ class UncoupledIntegrator:
 
     def step(self, modal_force: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Integrate a block of forces (m, n); return ``(Q, Qdd)`` at those samples, each (m, n)."""
-        F = np.asarray(modal_force, dtype=float)
+        F = np.ascontiguousarray(modal_force, dtype=float)  # the kernel reads whole rows
         if F.ndim != 2 or F.shape[1] != self.n:
             raise ValueError(f"modal_force: expected shape (n_steps, {self.n}), got {F.shape}")
         if not np.all(np.isfinite(F)):
@@ -157,15 +157,12 @@ class UncoupledIntegrator:
         else:
             prev, F_steps, Qs, Qdds = self._f_prev, F_e, Q_out, Qdd_out
         if F_steps.shape[0]:
-            if self.use_numba and F_full is not None and F_full.flags.c_contiguous:
+            if self.use_numba and F_full is not None:
                 _uncoupled_numba(self._coef, np.ascontiguousarray(prev), F_full, 1 if first else 0,
                                  self._el_slice.start, self._xr, self._xi, Q_full, Qdd_full)
-            elif self.use_numba:
-                Fc = np.ascontiguousarray(F_steps)
-                Qc, Qddc = np.empty(Fc.shape), np.empty(Fc.shape)
-                _uncoupled_numba(self._coef, np.ascontiguousarray(prev), Fc, 0, 0, self._xr, self._xi, Qc, Qddc)
-                Qs[...] = Qc
-                Qdds[...] = Qddc
+            elif self.use_numba:  # gathered elastic columns: Q_out, Qdd_out are fresh contiguous arrays
+                _uncoupled_numba(self._coef, np.ascontiguousarray(prev), np.ascontiguousarray(F_steps), 0, 0,
+                                 self._xr, self._xi, Qs, Qdds)
             else:  # numpy path: blocked linear recursion
                 fp = np.vstack([prev[None, :], F_steps])
                 g = (self._c0 * self._inv_m) * fp[:-1] + (self._c1 * self._inv_m) * fp[1:]

@@ -120,22 +120,23 @@ def _mutated(mutate):
     return msg
 
 
-@pytest.mark.parametrize(
-    "mutate, field",
-    [
-        (lambda m: setattr(m.layout, "dim", m.layout.dim[:1]), r"layout\.dim has 1"),
-        (lambda m: setattr(m.layout.dim[0], "label", "samples"), r"layout\.dim\[0\]\.label"),
-        (lambda m: setattr(m.layout.dim[1], "label", "t,mode_1,mode_2,rigid x,F_J7"), r"layout\.dim\[1\]\.label"),
-        (lambda m: setattr(m.layout.dim[1], "label", "time,a,,c,d"), r"layout\.dim\[1\]\.label.*channel 2"),
-        (lambda m: setattr(m.layout.dim[1], "label", "time,a,a,c,d"), r"duplicate"),
-        (lambda m: setattr(m.layout.dim[1], "label", "time,a,b,c"), r"layout\.dim\[1\]\.size is 5"),
-        (lambda m: setattr(m.layout.dim[1], "stride", 4), r"layout\.dim\[1\]\.stride"),
-        (lambda m: setattr(m.layout.dim[0], "stride", 31), r"layout\.dim\[0\]\.stride is 31, expected .* 30"),
-        (lambda m: setattr(m.layout, "data_offset", 1), r"layout\.data_offset"),
-        (lambda m: setattr(m, "data", m.data[:-1]), r"data has 29 elements"),
-        (lambda m: m.data.__setitem__(0, float("nan")), r"time\) contains NaN"),
-    ],
-)
+#: layout faults and the field each error message must name (rclpy messages and CDR bytes alike)
+LAYOUT_FAULTS = [
+    (lambda m: setattr(m.layout, "dim", m.layout.dim[:1]), r"layout\.dim has 1"),
+    (lambda m: setattr(m.layout.dim[0], "label", "samples"), r"layout\.dim\[0\]\.label"),
+    (lambda m: setattr(m.layout.dim[1], "label", "t,mode_1,mode_2,rigid x,F_J7"), r"layout\.dim\[1\]\.label"),
+    (lambda m: setattr(m.layout.dim[1], "label", "time,a,,c,d"), r"layout\.dim\[1\]\.label.*channel 2"),
+    (lambda m: setattr(m.layout.dim[1], "label", "time,a,a,c,d"), r"duplicate"),
+    (lambda m: setattr(m.layout.dim[1], "label", "time,a,b,c"), r"layout\.dim\[1\]\.size is 5"),
+    (lambda m: setattr(m.layout.dim[1], "stride", 4), r"layout\.dim\[1\]\.stride"),
+    (lambda m: setattr(m.layout.dim[0], "stride", 31), r"layout\.dim\[0\]\.stride is 31, expected .* 30"),
+    (lambda m: setattr(m.layout, "data_offset", 1), r"layout\.data_offset"),
+    (lambda m: setattr(m, "data", m.data[:-1]), r"data has 29 elements"),
+    (lambda m: m.data.__setitem__(0, float("nan")), r"time\) contains NaN"),
+]
+
+
+@pytest.mark.parametrize("mutate, field", LAYOUT_FAULTS)
 def test_decode_rejects_inconsistent_layout(mutate, field):
     with pytest.raises(ValueError, match=field):
         decode_block(_mutated(mutate))
@@ -335,21 +336,10 @@ def test_decode_cdr_truncated_error_names_the_field():
 
 @pytest.mark.parametrize(
     "mutate, field",
-    [
-        (lambda m: setattr(m.layout, "dim", m.layout.dim[:1]), r"layout\.dim has 1"),
+    LAYOUT_FAULTS + [
         (lambda m: setattr(m.layout, "dim", [*m.layout.dim, m.layout.dim[0]]), r"layout\.dim has 3"),
-        (lambda m: setattr(m.layout.dim[0], "label", "samples"), r"layout\.dim\[0\]\.label"),
         (lambda m: setattr(m.layout.dim[0], "label", ""), r"layout\.dim\[0\]\.label is ''"),
-        (lambda m: setattr(m.layout.dim[1], "label", "t,mode_1,mode_2,rigid x,F_J7"), r"layout\.dim\[1\]\.label"),
-        (lambda m: setattr(m.layout.dim[1], "label", "time,a,,c,d"), r"layout\.dim\[1\]\.label.*channel 2"),
-        (lambda m: setattr(m.layout.dim[1], "label", "time,a,a,c,d"), r"duplicate"),
-        (lambda m: setattr(m.layout.dim[1], "label", "time,a,b,c"), r"layout\.dim\[1\]\.size is 5"),
-        (lambda m: setattr(m.layout.dim[1], "stride", 4), r"layout\.dim\[1\]\.stride"),
-        (lambda m: setattr(m.layout.dim[0], "stride", 31), r"layout\.dim\[0\]\.stride is 31, expected .* 30"),
-        (lambda m: setattr(m.layout, "data_offset", 1), r"layout\.data_offset"),
-        (lambda m: setattr(m, "data", m.data[:-1]), r"data has 29 elements"),
         (lambda m: setattr(m, "data", m.data[:0]), r"data has 0 elements"),
-        (lambda m: m.data.__setitem__(0, float("nan")), r"time\) contains NaN"),
         (lambda m: m.data.__setitem__(10, float("-inf")), r"time\) contains NaN"),
     ],
 )

@@ -635,12 +635,17 @@ def _advance(bank: _Bank, a: np.ndarray, st: _State, want: str, intersample: boo
     while start < m_total:
         stop = min(m_total, start + chunk)
         _advance_chunk(bank, np.ascontiguousarray(a[start:stop]), st, want, intersample)
-        st.a_prev = a[stop - 1].copy()
-        st.has_prev = True
-        st.n += stop - start
+        _chunk_done(bank, st, a, start, stop, want)
         start = stop
-        if st.n_cand > _MAX_PENDING:
-            _flush(bank, st, want)
+
+
+def _chunk_done(bank: _Bank, st: _State, a: np.ndarray, start: int, stop: int, want: str) -> None:
+    """Account for input samples ``a[start:stop]`` processed into ``st``; flush a long candidate queue."""
+    st.a_prev = a[stop - 1].copy()
+    st.has_prev = True
+    st.n += stop - start
+    if st.n_cand > _MAX_PENDING:
+        _flush(bank, st, want)
 
 
 def _advance_kernel(bank: _Bank, a: np.ndarray, st: _State, want: str, intersample: bool) -> None:
@@ -653,9 +658,7 @@ def _advance_kernel(bank: _Bank, a: np.ndarray, st: _State, want: str, intersamp
     m_total, nch = a.shape
     if not intersample:
         _sk.run_peaks(a, bank.coef, st.rho, st.y_prev, st.ymax, st.ymin)
-        st.a_prev = a[-1].copy()
-        st.has_prev = True
-        st.n += m_total
+        _chunk_done(bank, st, a, 0, m_total, want)
         return
     F = bank.n_freq
     chunk = max(1, _KCHUNK_ELEMS // (F * nch))
@@ -668,12 +671,8 @@ def _advance_kernel(bank: _Bank, a: np.ndarray, st: _State, want: str, intersamp
         if got[0].size:
             st.cand.append(got)
             st.n_cand += got[0].size
-        st.a_prev = a[stop - 1].copy()
-        st.has_prev = True
-        st.n += stop - start
+        _chunk_done(bank, st, a, start, stop, want)
         start = stop
-        if st.n_cand > _MAX_PENDING:
-            _flush(bank, st, want)
 
 
 def _advance_chunk(bank: _Bank, x: np.ndarray, st: _State, want: str, intersample: bool) -> None:

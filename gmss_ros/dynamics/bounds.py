@@ -151,14 +151,14 @@ def _interface_part(history: np.ndarray, maps: np.ndarray) -> np.ndarray:
     return np.abs(history @ maps.T).max(axis=0)
 
 
-def _stack_maps(maps: dict, L: int) -> tuple:
-    """Stack named (p_k, L) maps into one (Σp_k, L) matrix; return it with the row slice of each name."""
+def _stack_maps(maps: dict, n: int) -> tuple:
+    """Stack named (p_k, n) maps; return the transposed stack (n, Σp_k), contiguous, and the column slice of each name."""
     rows, slices, k = [], {}, 0
     for name, m in maps.items():
         slices[name] = slice(k, k + m.shape[0])
         rows.append(m)
         k += m.shape[0]
-    return (np.ascontiguousarray(np.vstack(rows)) if rows else np.zeros((0, L))), slices
+    return np.ascontiguousarray((np.vstack(rows) if rows else np.zeros((0, n))).T), slices
 
 
 def _check_options(tunings, method, weights, interface) -> np.ndarray:
@@ -245,11 +245,9 @@ class LVAloneStatistics:
                 inv_w2 = 1.0 / (sc.omega_s * (1.0 + tau)) ** 2
                 maps_acc[f"member_acc_{t}"] = (C @ phi_as * inv_w2[None, :]) @ sc.m_is.T
         # one product per block for all interface-part maps of a kind
-        self._stack_acc = _stack_maps(maps_acc, I)
-        self._stack_disp = _stack_maps(maps_disp, I)
+        self._acc_T, self._acc_slices = _stack_maps(maps_acc, I)
+        self._disp_T, self._disp_slices = _stack_maps(maps_disp, I)
         self._phi_il_T = np.ascontiguousarray(phi_il.T)
-        self._stack_acc_T = np.ascontiguousarray(self._stack_acc[0].T)
-        self._stack_disp_T = np.ascontiguousarray(self._stack_disp[0].T)
         self.reset()
 
     def reset(self) -> None:
@@ -260,19 +258,19 @@ class LVAloneStatistics:
         for tr in (self._single, self._full):
             if tr is not None:
                 tr.reset()
-        self._acc_max = np.zeros(self._stack_acc[0].shape[0])
-        self._disp_max = np.zeros(self._stack_disp[0].shape[0])
+        self._acc_max = np.zeros(self._acc_T.shape[1])
+        self._disp_max = np.zeros(self._disp_T.shape[1])
         self.n_samples = 0
 
     @property
     def acc_parts(self) -> dict:
         """Running max_t |map @ Q̈_0ℓ(t)| per interface-part map (name -> (p,) array)."""
-        return {k: self._acc_max[sl].copy() for k, sl in self._stack_acc[1].items()}
+        return {k: self._acc_max[sl].copy() for k, sl in self._acc_slices.items()}
 
     @property
     def disp_parts(self) -> dict:
         """Running max_t |map @ Q_0ℓ(t)| per interface-part map (name -> (p,) array)."""
-        return {k: self._disp_max[sl].copy() for k, sl in self._stack_disp[1].items()}
+        return {k: self._disp_max[sl].copy() for k, sl in self._disp_slices.items()}
 
     def update(self, Q: np.ndarray, Qdd: np.ndarray) -> None:
         """Feed LV-alone modal displacements and accelerations, each (n, L)."""
@@ -289,9 +287,9 @@ class LVAloneStatistics:
         if self._single is not None:
             self._single.update(Qdd)
             self._full.update(qdd_i @ self.sc.m_is)  # = Qdd @ a_sl.T
-        absmax_product(qdd_i, self._stack_acc_T, self._acc_max)
-        if self._stack_disp[0].shape[0]:
-            absmax_product(Q @ self._phi_il_T, self._stack_disp_T, self._disp_max)
+        absmax_product(qdd_i, self._acc_T, self._acc_max)
+        if self._disp_T.shape[1]:
+            absmax_product(Q @ self._phi_il_T, self._disp_T, self._disp_max)
         self.n_samples += Q.shape[0]
 
     def base_drive(self, t: int) -> tuple:

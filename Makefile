@@ -9,7 +9,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_LOG_DIR := $(CURDIR)/log/ros
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: venv test demo bench clean
+.PHONY: venv test test-cpu demo bench clean
 
 $(STAMP): requirements.txt requirements-test.txt setup.py
 	@command -v $(PYTHON) >/dev/null || { echo "make: $(PYTHON) not found (Python 3.11 is required)"; exit 1; }
@@ -24,6 +24,11 @@ venv: $(STAMP)
 test: $(STAMP)
 	@mkdir -p $(ROS_LOG_DIR)
 	$(PY) -m pytest -q test
+
+# the numerically sensitive tests again with another CPU's arithmetic (AVX2 and SSE4 variants)
+test-cpu: $(STAMP)
+	@mkdir -p $(ROS_LOG_DIR)
+	@bash tools/cpu_variants.sh $(PY) test
 
 demo: $(STAMP)
 	@mkdir -p $(ROS_LOG_DIR)

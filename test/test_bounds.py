@@ -25,6 +25,9 @@ from gmss_ros.dynamics import (
     table1,
 )
 
+#: run again by .ci/run with another CPU's arithmetic (see pytest.ini, marker `numerics`)
+pytestmark = pytest.mark.numerics
+
 DT = 1.0e-3
 
 

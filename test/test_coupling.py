@@ -9,6 +9,9 @@ import pytest
 import fe_models as fm
 from gmss_ros.dynamics import LaunchVehicle, Spacecraft, couple
 
+#: run again by .ci/run with another CPU's arithmetic (see pytest.ini, marker `numerics`)
+pytestmark = pytest.mark.numerics
+
 RIGID_HZ = 1e-3  # |rigid-body frequency| tolerance, Hz
 
 

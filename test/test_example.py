@@ -16,6 +16,9 @@ import yaml
 
 from gmss_ros.examples import galileo
 
+#: run again by .ci/run with another CPU's arithmetic (see pytest.ini, marker `numerics`)
+pytestmark = pytest.mark.numerics
+
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 G0 = 9.80665
 
@@ -109,8 +112,52 @@ def test_generator_reproduces_committed_files(tmp_path):
         for key in old:
             a, b = new[key], old[key]
             assert a.shape == b.shape and a.dtype == b.dtype, (name, key)
+            if name == "galileo_lv.npz" and key in ("phi", "phi_interface", "phi_force", "omega"):
+                continue  # eigen-solution: per-mode tolerance from its conditioning, below
+            # Assembly, static condensation and the Φᵀ M Φ products are sums of a few hundred terms:
+            # round-off differs between CPUs (BLAS kernels, FMA, summation order) by ~1e-16 of the
+            # largest entry (measured: <= 2e-16); 1e-12 leaves a wide margin.
             scale = max(float(np.max(np.abs(b))), 1e-300)
             assert float(np.max(np.abs(a - b))) <= 1e-12 * scale, (name, key)
+        if name == "galileo_lv.npz":
+            _assert_modes_within_conditioning(new, old)
+
+
+def _assert_modes_within_conditioning(new: dict, old: dict) -> None:
+    """Regenerated LV modes equal the committed ones within what their conditioning guarantees.
+
+    A backward-stable symmetric-definite eigensolver returns the eigenpairs of (K + E, M) with
+    ``||E|| ~ eps ||K||``.  In the mass metric the eigenvector of mode j then turns by at most
+    ``||E|| / gap_j`` (Davis-Kahan): ``eps * lambda_max / min_k |lambda_j - lambda_k|``, relative to the
+    unit-mass vector, for every component (so the interface and forcing rows too).  The eigenvalue moves
+    by at most ``eps * lambda_max`` (Weyl), i.e. omega_j by ``eps * lambda_max / (2 omega_j)``.  Different
+    CPUs (BLAS kernels, SIMD width, FMA) are different E, so this is what may differ between machines;
+    the stiff LV model (lambda_max / lambda_N1 ~ 1e7) makes the low modes the sensitive ones (measured
+    across CPUs: up to 1e-9 on N1, N2 against 1e-14 on the high modes).  A constant of 100 covers the
+    solver's norm constants.
+    """
+    lam = sla.eigh(old["stiffness"], old["mass"], eigvals_only=True)
+    lam_max = float(lam[-1])
+    eps = np.finfo(float).eps
+    n_modes = old["omega"].size
+    lam_kept = old["omega"] ** 2
+    n_rigid = int(np.sum(old["omega"] == 0.0))
+    np.testing.assert_array_equal(new["omega"][:n_rigid], 0.0)  # rigid modes are defined as exactly 0
+    # the rigid-body modes are the exact rigid transformation: assembled, not solved for
+    for key in ("phi", "phi_interface", "phi_force"):
+        np.testing.assert_allclose(new[key][:, :n_rigid], old[key][:, :n_rigid], rtol=0,
+                                   atol=1e-12 * np.abs(old[key][:, :n_rigid]).max(), err_msg=key)
+    for j in range(n_rigid, n_modes):
+        others = np.delete(lam, j)  # the full spectrum: the gap to the first dropped mode counts too
+        gap = float(np.min(np.abs(others - lam_kept[j])))
+        turn = 100 * eps * lam_max / gap
+        unit = float(np.sqrt(old["phi"][:, j] @ old["mass"] @ old["phi"][:, j]))  # = 1 (unit mass)
+        for key in ("phi", "phi_interface", "phi_force"):
+            err = float(np.max(np.abs(new[key][:, j] - old[key][:, j])))
+            # components of a unit-mass vector are bounded by 1 / sqrt(m_min): use the largest |phi|
+            bound = turn * max(unit, float(np.max(np.abs(old["phi"][:, j]))))
+            assert err <= bound, (key, j, err, bound)
+        assert abs(new["omega"][j] - old["omega"][j]) <= 100 * eps * lam_max / (2 * old["omega"][j]), j
 
 
 def test_tuned_constants_are_the_roots():
@@ -333,8 +380,14 @@ def test_event_sampling_and_determinism(event_files, lv_files):
     # >= 10 points per cycle of the highest SC and LV modes
     assert meta["sample_rate_hz"] >= 10 * 267.3
     t2, F2 = galileo.liftoff_forcing()
-    np.testing.assert_array_equal(t2, t)
-    np.testing.assert_array_equal(F2, F)
+    # Regenerated forcing = committed forcing to round-off, not bit for bit: numpy's sin/cos/exp are
+    # vectorised per CPU (AVX2, AVX-512, SSE) and may differ by an ulp or two; each sample is a sum of
+    # <= 8 such terms of magnitude <= ~1.05 (times the channel scale), and the largest argument,
+    # 2 pi 131 Hz x 4 s ~ 3.3e3 rad, is the same value on every machine (one correctly rounded product).
+    # Measured between CPUs: 2.3e-16 of the channel maximum; bound: 64 eps.
+    np.testing.assert_allclose(t2, t, rtol=0, atol=4 * np.finfo(float).eps * t[-1])
+    for k in range(F.shape[1]):
+        np.testing.assert_allclose(F2[:, k], F[:, k], rtol=0, atol=64 * np.finfo(float).eps * np.abs(F[:, k]).max())
     # shapes: thrust ramps to ~30 MN with an overshoot, laterals are transients
     assert F[0].tolist() == [0.0, 0.0, 0.0]
     assert 29e6 < F[t > 3.0, 0].mean() < 31e6

@@ -17,6 +17,9 @@ from scipy.optimize import minimize_scalar
 
 from gmss_ros.dynamics import gmss_pair as gp
 
+#: run again by .ci/run with another CPU's arithmetic (see pytest.ini, marker `numerics`)
+pytestmark = pytest.mark.numerics
+
 
 # --------------------------------------------------------------------------- truth models
 def spring_network(rng, n, extra=2, k_range=(1e5, 1e6), m_range=(1.0, 10.0)):
@@ -50,7 +53,7 @@ def craig_bampton(M, K, b, n_keep, c_alpha=1e-5):
     k_ii = psi.T @ K @ psi
     m_is = (Phi.T @ M @ psi).T[:, :n_keep]
     return dict(m_ii=m_ii, m_is=m_is, k_ii=k_ii, c_ii=c_alpha * k_ii, omega_s=np.sqrt(w2[:n_keep]),
-                m_ii_res=m_ii - m_is @ m_is.T)
+                m_ii_res=m_ii - m_is @ m_is.T, K_bb=K[np.ix_(b, b)], cond_K_oo=np.linalg.cond(K[np.ix_(o, o)]))
 
 
 def free_free_lv(M, K, b):
@@ -174,8 +177,16 @@ def test_pair_matrices_equal_projected_eq12_in_X_coordinates(n_b):
             for got, ref in ((Mx, M), (Cx, C), (Kx, K)):
                 want = M_sl * D.T @ ref @ D
                 np.testing.assert_allclose(got[s, l], want, rtol=1e-9, atol=1e-9 * np.abs(want).max())
-    if n_b == 1:  # determinate interface: k_ii = 0 -> k_ll = 0
-        np.testing.assert_array_equal(p.k_ll, 0.0)
+    if n_b == 1:
+        # Determinate interface: k_ii = K_bb - K_bo K_oo^-1 K_ob is 0 in theory, round-off in practice
+        # (a difference of terms of size |K_bb|, amplified by cond(K_oo)).  k_ll = Φ_ℓi k_ii Φ_iℓ / M_sℓ is
+        # therefore checked against the same product built from the terms |K_bb|, not against 0 bit for bit.
+        K_terms = float(np.abs(sc["K_bb"]).max())
+        phi = np.abs(lv["phi_il"])
+        scale = (phi * phi).sum(axis=0) * K_terms / p.M_sl
+        eps = np.finfo(float).eps
+        assert np.all(np.abs(p.k_ll) <= 10 * eps * sc["cond_K_oo"] * scale)
+        assert np.all(np.abs(p.k_ll) < 1e-9 * lv["omega"][1] ** 2)  # negligible beside ω_ℓ²
 
 
 def test_coupled_frequencies_and_beta_match_eigenvalues():
@@ -190,8 +201,10 @@ def test_coupled_frequencies_and_beta_match_eigenvalues():
             for l in range(L):
                 M, C, K, _, _ = truth_pair(sc, lv, s, l, omega_s=ws)
                 w2 = np.sort(sla.eigh(K, M, eigvals_only=True))
-                w = np.sqrt(np.maximum(w2, 0.0))
-                np.testing.assert_allclose([R.omega_0l[k, s, l], R.omega_0s[k, s, l]], w, rtol=1e-9, atol=1e-9 * w[1])
+                # compared as ω²: a rigid pair's zero root comes out of eigh as ±eps |K|/|M|, whose square
+                # root (~1e-6 here) is round-off amplified, not a frequency error
+                got2 = np.array([R.omega_0l[k, s, l], R.omega_0s[k, s, l]]) ** 2
+                np.testing.assert_allclose(got2, w2, rtol=1e-9, atol=1e-12 * w2[1])
                 lam = np.linalg.eigvals(state(M, C, K))
                 np.testing.assert_allclose(R.beta[k, s, l], -lam.real.sum() / (4 * ws), rtol=1e-9)
 
@@ -548,8 +561,9 @@ def test_tuning_broadcasting():
     for k, d in enumerate(tun):
         sc2 = dict(sc, omega_s=sc["omega_s"] * (1 + d))
         pk = params(sc2, lv)
-        for a, b in zip(p, pk):
-            np.testing.assert_array_equal(np.asarray(a)[k], b)
+        for a, b in zip(p, pk):  # same arithmetic, other array shapes: equal to round-off (matmul order)
+            b = np.asarray(b)
+            np.testing.assert_allclose(np.asarray(a)[k], b, rtol=1e-13, atol=1e-13 * np.abs(b).max())
     R = gp.coupled_roots(p)
     assert R.beta.shape == (3, S, L)
     b = gp.gmss_bound(p, np.linspace(1, 2, L))  # v_0ℓ per LV mode broadcasts
@@ -568,8 +582,9 @@ def test_pair_parameters_from_objects():
                           phi_interface=lv["phi_il"], rigid=lv["omega"] == 0)
     a = gp.pair_parameters_from(sco, lvo, tuning=[0.0, 0.05])
     b = params(sc, lv, tuning=[0.0, 0.05])
-    for x, y in zip(a, b):
-        np.testing.assert_array_equal(x, y)
+    for x, y in zip(a, b):  # the same function on the same numbers: equal to round-off
+        y = np.asarray(y)
+        np.testing.assert_allclose(x, y, rtol=1e-13, atol=1e-13 * np.abs(y).max())
     with pytest.raises(TypeError, match="spacecraft: missing attribute"):
         gp.pair_parameters_from(SimpleNamespace(), lvo)
 

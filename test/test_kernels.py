@@ -4,6 +4,9 @@ import pytest
 
 from gmss_ros.dynamics import _kernels as kn
 
+#: run again by .ci/run with another CPU's arithmetic (see pytest.ini, marker `numerics`)
+pytestmark = pytest.mark.numerics
+
 
 def _naive(a, c0, c1, Wr, xi0):
     m = a.size

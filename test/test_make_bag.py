@@ -9,6 +9,9 @@ import pytest
 from gmss_ros.io.bag import read_force_bag
 from gmss_ros.io.make_bag import add_make_bag_arguments, make_bag, run_make_bag
 
+#: run again by .ci/run with another CPU's arithmetic (see pytest.ini, marker `numerics`)
+pytestmark = pytest.mark.numerics
+
 FS = 200.0
 
 

@@ -13,6 +13,9 @@ from gmss_ros.dynamics.launch_vehicle import LaunchVehicle
 from gmss_ros.dynamics.spacecraft import Spacecraft
 from gmss_ros.io import models
 
+#: run again by .ci/run with another CPU's arithmetic (see pytest.ini, marker `numerics`)
+pytestmark = pytest.mark.numerics
+
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 FILES = ("galileo.yaml", "galileo_sc.yaml", "galileo_sc.npz", "galileo_lv.yaml", "galileo_lv.npz",
          "galileo_event.yaml", "galileo_event.npz")
@@ -62,7 +65,10 @@ def test_load_spacecraft_matches_direct_construction():
     idx = [meta["dofs"].index(lab) for lab in meta["interface"]]
     ref = Spacecraft.from_physical(M, K, idx, zeta=0.01, n_modes=12)
     for name in ("m_ii", "m_is", "k_ii", "omega_s", "zeta_s", "phi_ai", "phi_as", "m_ii_res"):
-        np.testing.assert_array_equal(getattr(sc, name), getattr(ref, name), err_msg=name)
+        # the loader runs the same reduction on the same matrices: equal to round-off (not bit for bit:
+        # BLAS results may depend on array alignment)
+        want = getattr(ref, name)
+        np.testing.assert_allclose(getattr(sc, name), want, rtol=0, atol=1e-13 * np.abs(want).max(), err_msg=name)
     assert sc.labels == tuple(meta["dofs"]) and sc.labels[0] == "n1_d1"
     assert sc.interface_labels == tuple(meta["interface"])
     assert sc.member_labels == tuple(m["label"] for m in meta["members"])

@@ -9,6 +9,9 @@ import pytest
 import fe_models as fm
 from gmss_ros.dynamics import Spacecraft, rigid_body_modes
 
+#: run again by .ci/run with another CPU's arithmetic (see pytest.ini, marker `numerics`)
+pytestmark = pytest.mark.numerics
+
 
 def _sc(model, **kw):
     return Spacecraft.from_physical(model.M, model.K, model.info["interface"], **kw)

@@ -22,6 +22,9 @@ from scipy.optimize import minimize_scalar
 from gmss_ros.dynamics import _srs_kernels
 from gmss_ros.dynamics.srs import SRSPeaks, SRSStream, srs, srs_coefficients
 
+#: run again by .ci/run with another CPU's arithmetic (see pytest.ini, marker `numerics`)
+pytestmark = pytest.mark.numerics
+
 _srs_mod = importlib.import_module("gmss_ros.dynamics.srs")  # the module (the package exports the function)
 _ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -596,6 +599,7 @@ import numpy as np
 import numba
 from gmss_ros.dynamics import _srs_kernels as k
 from gmss_ros.dynamics.srs import SRSStream, warm_up
+
 
 def counts():
     kernels = {n: getattr(k, n) for n in dir(k)}

@@ -12,6 +12,9 @@ import pytest
 from gmss_ros.dynamics import G0, couple, table1
 from gmss_ros.io.models import load_model_set
 
+#: run again by .ci/run with another CPU's arithmetic (see pytest.ini, marker `numerics`)
+pytestmark = pytest.mark.numerics
+
 DOFS = [f"n{n}_d{d}" for n in (1, 2, 3) for d in (1, 2, 3)]
 
 

@@ -11,6 +11,9 @@ import pytest
 import fe_models as fm
 from gmss_ros.dynamics import LaunchVehicle, Spacecraft, couple
 
+#: run again by .ci/run with another CPU's arithmetic (see pytest.ini, marker `numerics`)
+pytestmark = pytest.mark.numerics
+
 DT = 1.0e-3
 N_STEPS = 700
 PEAK_TOL = 1e-6

@@ -12,4 +12,6 @@
     publish_clock: false      # rosgraph_msgs/Clock on /clock for use_sim_time nodes
     start_paused: false       # wait for ~/resume or ~/step
     block_size: 0             # samples per block, 0 = as recorded in the bag
-    wait_for_subscribers: []  # topics that need a matched subscription first, e.g. ["/lv/modal_force"]
+    wait_for_subscribers: ["/lv/modal_force"]  # topics that need a matched subscription first ("topic:N": N of
+                              # them); ["none"] plays without waiting
+    wait_timeout: 60.0        # s to wait for them, then exit with code 3 (0 = forever)

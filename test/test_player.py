@@ -373,7 +373,7 @@ def test_subprocess_player_waits_for_a_stalled_subscriber(ros_env, tmp_path):
 def test_subprocess_signal_exits_0_without_traceback(ros_env, tmp_path, sig):
     bag, *_ = _bag(tmp_path, n=6000, fs=200.0, block=20)  # 30 s of real time
     statuses = ros_env.collector(STATUS, String, latched_qos())
-    proc = _spawn(ros_env, f"bag:={bag}", "rate:=1.0")
+    proc = _spawn(ros_env, f"bag:={bag}", "rate:=1.0", "wait_for_subscribers:=['none']")  # plays into the void
     try:
         assert ros_env.spin_until(
             lambda: any(s["event"] in ("start", "progress") for s in statuses.json()), 15
@@ -387,3 +387,59 @@ def test_subprocess_signal_exits_0_without_traceback(ros_env, tmp_path, sig):
     assert proc.returncode == 0, err
     assert "Traceback" not in err and "KeyboardInterrupt" not in err
     assert f"{signal.Signals(sig).name} received, shutting down" in out + err
+
+
+def test_subprocess_player_waits_for_a_block_subscriber_by_default(ros_env, tmp_path):
+    """No wait_for_subscribers given: nothing is published until /lv/modal_force has a subscriber; with
+    none within wait_timeout the player says so in one line and exits 3, having published no block."""
+    bag, t, q, _ = _bag(tmp_path, n=200, fs=1000.0, block=50, physical=False)
+    statuses = ros_env.collector(STATUS, String, latched_qos())
+    proc = _spawn(ros_env, f"bag:={bag}", "rate:=0.0", "wait_timeout:=2.0")
+    try:
+        assert ros_env.spin_until(lambda: proc.poll() is not None, 20), "player did not give up"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        out, err = proc.communicate(timeout=5)
+    assert proc.returncode == 3, (out, err)
+    lines = [ln for ln in (out + err).splitlines() if "ERROR" in ln]
+    assert len(lines) == 1 and "no subscriber on ['/lv/modal_force:1'] after 2 s" in lines[0], lines
+    assert "Traceback" not in err
+    assert "waiting for subscribers" in out + err
+    assert all(s["event"] == "waiting" for s in statuses.json()), statuses.json()  # never started
+
+    # with a subscriber that appears late, every sample arrives
+    proc = _spawn(ros_env, f"bag:={bag}", "rate:=0.0")
+    try:
+        ros_env.spin_for(1.5)
+        cm = ros_env.collector(MODAL)
+        assert ros_env.spin_until(lambda: proc.poll() is not None, 20)
+        assert ros_env.spin_until(lambda: len(cm) == 4, 5), len(cm)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        out, err = proc.communicate(timeout=5)
+    assert proc.returncode == 0, err
+    times, values, _ = cm.stacked()
+    np.testing.assert_array_equal(times, t)
+    np.testing.assert_array_equal(values, q)
+
+
+def test_event_info_announces_the_playback_window(ros_env, tmp_path):
+    """/lv/event_info carries the window: first sample, samples per pass, partial, a fresh event id."""
+    import json
+
+    bag, t, *_ = _bag(tmp_path, n=100, fs=100.0, block=10, physical=False)
+    infos = []
+    for overrides in ({}, {"start_offset": 0.2, "duration": 0.5}):
+        player = _player(ros_env, bag, start_paused=True, **overrides)
+        info = ros_env.collector("/lv/event_info", String, latched_qos())
+        assert ros_env.spin_until(lambda: len(info) >= 1, 5)
+        infos.append(json.loads(info.last().data))
+        ros_env.remove(player)
+    whole, part = infos
+    assert whole["first_sample_time_s"] == t[0] and whole["play_samples"] == 100 and whole["partial"] == ""
+    assert part["first_sample_time_s"] == pytest.approx(t[0] + 0.2, abs=1e-12) and part["play_samples"] == 50
+    assert "start_offset=0.2 s" in part["partial"]
+    assert whole["event_id"] != part["event_id"] and len(whole["event_id"]) == 32
+    assert whole["sample_rate_hz"] == 100.0

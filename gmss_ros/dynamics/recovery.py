@@ -261,6 +261,10 @@ class StreamingIntegrator:
         self._u = None
         self.n_samples = 0
 
+    def finite(self) -> bool:
+        """True while the recursion state is finite (a huge input can overflow it to Inf/NaN)."""
+        return all(x is None or bool(np.all(np.isfinite(x))) for x in (self._xi, self._r, self._u))
+
     def step(self, modal_force: Any) -> TransientResult:
         """Integrate one block of LV modal forces (m, L); return the result at those m samples."""
         L = self.system.lv.n_modes

@@ -201,16 +201,20 @@ def declare_parameter(
 
 
 def declare_string_array(
-    node: Node, name: str, description: str, *, read_only: bool = False, constraints: str = ""
+    node: Node, name: str, description: str, *, read_only: bool = False, constraints: str = "",
+    default: Sequence[str] = (),
 ) -> list[str]:
-    """Declare a ``string[]`` parameter whose default is the empty list; return its value.
+    """Declare a ``string[]`` parameter (default: ``default``, else the empty list); return its value.
 
-    rclpy cannot infer ``STRING_ARRAY`` from ``[]``, so the parameter is declared
-    by type; when it is not overridden the result is ``[]``.  Empty strings are
+    rclpy cannot infer ``STRING_ARRAY`` from ``[]``, so without a default the parameter is
+    declared by type; when it is not overridden the result is ``[]``.  Empty strings are
     dropped (``-p name:="['']"`` also means "none").
     """
     desc = ParameterDescriptor(description=description, read_only=read_only, additional_constraints=constraints)
-    node.declare_parameter(name, Parameter.Type.STRING_ARRAY, desc)
+    if default:
+        node.declare_parameter(name, [str(v) for v in default], desc)
+    else:
+        node.declare_parameter(name, Parameter.Type.STRING_ARRAY, desc)
     try:
         value = node.get_parameter(name).value
     except ParameterUninitializedException:

@@ -79,7 +79,6 @@ import json
 import math
 import sys
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -89,7 +88,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 
 from gmss_ros.io.bag import EVENT_INFO_TOPIC, MODAL_FORCE_TOPIC
-from gmss_ros.io.blocks import cdr_label_bytes, decode_block, decode_block_cdr, encode_block_cdr, split_block_cdr
+from gmss_ros.io.blocks import encode_block_cdr
 from gmss_ros.nodes._common import (
     NodeConfigError,
     block_publisher_qos,
@@ -101,6 +100,7 @@ from gmss_ros.nodes._common import (
     take_queued,
     trace,
 )
+from gmss_ros.nodes.stream import EventInfo, StreamChecker, Verdict, missing_start
 
 __all__ = [
     "ACCELERATION_TOPIC",
@@ -141,184 +141,6 @@ PERIODIC_TEXT = {
     WARN: "stream discontinuity since the last report",
     ERROR: "blocks rejected since the last report",
 }
-
-
-# --------------------------------------------------------------------------- stream checks
-
-
-@dataclass
-class Verdict:
-    """Outcome of :meth:`StreamChecker.check` for one block.
-
-    Attributes
-    ----------
-    kind : str
-        ``"first"`` (first block of the stream), ``"continue"`` (follows the previous
-        block by one ``dt``), ``"gap"`` (samples missing before it), ``"restart"``
-        (repeated or backward time: loop/restart) or ``"bad"`` (rejected; the
-        checker state is unchanged).
-    message : str
-        Human-readable description (empty for ``"continue"``).
-    times : numpy.ndarray or None
-        Sample times (s) of an accepted block.
-    values : numpy.ndarray or None
-        Channel values of an accepted block, (n, C).
-    """
-
-    kind: str
-    message: str = ""
-    times: np.ndarray | None = None
-    values: np.ndarray | None = None
-
-    @property
-    def accepted(self) -> bool:
-        """True unless the block was rejected."""
-        return self.kind != "bad"
-
-    @property
-    def discontinuous(self) -> bool:
-        """True for the first block, a gap or a restart."""
-        return self.kind in ("first", "gap", "restart")
-
-
-@dataclass
-class StreamChecker:
-    """Continuity and content checks of one block topic (bookkeeping only, no numerics).
-
-    Parameters
-    ----------
-    topic : str
-        Topic name used in messages.
-    channels : sequence of str
-        Channel names the model expects, in order.
-    dt : float or None
-        Sample interval (s); ``None`` = infer from the first block with >= 2 samples.
-    tolerance : float
-        Allowed time deviation as a fraction of ``dt``.
-    check_names : bool
-        Require identical channel names (else only their number).
-    """
-
-    topic: str
-    channels: Sequence[str]
-    dt: float | None = None
-    tolerance: float = 1e-3
-    check_names: bool = True
-    last_time: float | None = field(default=None, init=False)
-    blocks_in: int = field(default=0, init=False)
-    samples_in: int = field(default=0, init=False)
-    blocks_bad: int = field(default=0, init=False)
-    gaps: int = field(default=0, init=False)
-    restarts: int = field(default=0, init=False)
-    _label: bytes | None = field(default=None, init=False, repr=False)
-
-    def forget(self) -> None:
-        """Forget the last time: the next block counts as ``"first"``."""
-        self.last_time = None
-
-    def check(self, msg: Any) -> Verdict:
-        """Decode and check ``msg``; update the continuity state unless it is rejected.
-
-        Parameters
-        ----------
-        msg : std_msgs.msg.Float64MultiArray
-            A block message.
-
-        Returns
-        -------
-        Verdict
-        """
-        self.blocks_in += 1
-        verdict = self._check(msg)
-        if verdict.accepted:
-            self.samples_in += verdict.times.shape[0]
-            self.last_time = float(verdict.times[-1])
-            if verdict.kind == "gap":
-                self.gaps += 1
-            elif verdict.kind == "restart":
-                self.restarts += 1
-        else:
-            self.blocks_bad += 1
-        return verdict
-
-    def _bad(self, what: str) -> Verdict:
-        return Verdict("bad", f"{self.topic}: block {self.blocks_in} rejected: {what}")
-
-    def _check(self, msg: Any) -> Verdict:
-        raw = isinstance(msg, (bytes, bytearray, memoryview))  # raw subscription: serialized CDR
-        fast = split_block_cdr(msg, self._label, len(self.channels) + 1) if raw and self._label is not None else None
-        if fast is not None:  # same channel label as an accepted block, layout consistent, all finite
-            times, values = fast
-            return self._check_times(times, values)
-        try:
-            if raw:
-                times, values, names = decode_block_cdr(msg)
-            else:
-                times, values, names = decode_block(msg)
-        except ValueError as exc:
-            return self._bad(f"invalid block layout: {exc}")
-        n = times.shape[0]
-        if n == 0:
-            return self._bad("block has no samples")
-        expected = list(self.channels)
-        if len(names) != len(expected):
-            return self._bad(
-                f"{len(names)} channels but the model expects {len(expected)} "
-                f"({', '.join(expected[:4])}{', ...' if len(expected) > 4 else ''})"
-            )
-        if self.check_names and names != expected:
-            k = next(i for i, (a, b) in enumerate(zip(names, expected)) if a != b)
-            return self._bad(f"channel {k + 1} is named {names[k]!r}, the model expects {expected[k]!r}")
-        finite = np.isfinite(values)
-        if not finite.all():
-            i, j = (int(v) for v in np.argwhere(~finite)[0])
-            return self._bad(
-                f"{int((~finite).sum())} NaN/Inf values (first at sample {i}, t={times[i]:.9g} s, channel {names[j]!r})"
-            )
-        verdict = self._check_times(times, values)
-        if raw and verdict.accepted and self.check_names:
-            self._label = cdr_label_bytes(msg)  # later blocks with these exact label bytes take the fast path
-        return verdict
-
-    def _check_times(self, times: np.ndarray, values: np.ndarray) -> Verdict:
-        """Sample spacing and continuity of a block whose layout, channels and values passed."""
-        n = times.shape[0]
-        if self.dt is None and n >= 2:
-            step = float(times[1] - times[0])
-            if not (math.isfinite(step) and step > 0.0):
-                return self._bad(f"sample times not increasing (t[0]={times[0]!r}, t[1]={times[1]!r})")
-            self.dt = step
-        tol = self.tolerance * self.dt if self.dt else 0.0
-        if n >= 2:
-            steps = np.diff(times)
-            dev = float(np.max(np.abs(steps - self.dt)))
-            if dev > tol:
-                k = int(np.argmax(np.abs(steps - self.dt)))
-                return self._bad(
-                    f"sample spacing {steps[k]:.9g} s between samples {k} and {k + 1} differs from dt={self.dt:.9g} s"
-                )
-        if self.dt is None:
-            return self._bad("cannot determine the sample interval from a 1-sample block: set parameter 'dt'")
-        t0 = float(times[0])
-        if self.last_time is None:
-            return Verdict("first", f"{self.topic}: stream starts at t={t0:.9g} s", times, values)
-        expect = self.last_time + self.dt
-        if abs(t0 - expect) <= tol:
-            return Verdict("continue", "", times, values)
-        if t0 <= self.last_time + tol:
-            return Verdict(
-                "restart",
-                f"{self.topic}: time went back from t={self.last_time:.9g} s to t={t0:.9g} s (loop/restart)",
-                times,
-                values,
-            )
-        missing = max(1, int(round((t0 - expect) / self.dt)))
-        return Verdict(
-            "gap",
-            f"{self.topic}: time gap: {missing} sample(s) missing between t={self.last_time:.9g} s and t={t0:.9g} s",
-            times,
-            values,
-        )
 
 
 # --------------------------------------------------------------------------- models
@@ -539,6 +361,10 @@ class CouplingNode(Node):
             check_names and bool(self.launch_vehicle.mode_labels),
         )
         self._integ = None
+        self._event: EventInfo | None = None  # the event announced on /lv/event_info
+        self._segment_start: float | None = None  # first sample time of the current integration from rest
+        self._publishers_seen = 0  # matched /lv/modal_force publishers at the last check
+        self._rejected_at: float | None = None  # first time of blocks the integration rejected (overflow)
         self.samples_out = 0
         self.blocks_out = 0
         self.resets = 0
@@ -562,9 +388,27 @@ class CouplingNode(Node):
     # ------------------------------------------------------------------ callbacks
 
     def _on_event_info(self, msg: String) -> None:
-        dt = event_info_dt(msg)
-        if dt is not None and self.checker.dt is None:
-            self.checker.dt = dt
+        info = EventInfo.from_json(msg.data)
+        if info is None:
+            self._report(ERROR, f"{EVENT_INFO_TOPIC}: not a JSON object: {msg.data[:80]!r}")
+            return
+        previous, self._event = self._event, info
+        new_event = previous is not None and (info.event_id != previous.event_id or info.dt != previous.dt)
+        if new_event:
+            # a new event: its first block starts a new stream, with its own sample interval
+            dt_changed = info.dt is not None and info.dt != self.checker.dt
+            self.checker.start_event(info.dt if info.dt is not None else self.checker.dt)
+            self._segment_start = None
+            if dt_changed:
+                self._integ = None  # rebuilt below for the new sample interval
+            elif self._integ is not None:
+                self._integ.reset()
+            self._report(WARN, f"{EVENT_INFO_TOPIC}: new event {info.event_id} (dt={self.checker.dt!r} s): "
+                               "stream and integrator restarted")
+        elif info.dt is not None and self.checker.dt is None:
+            self.checker.dt = info.dt
+        elif self._segment_start is not None:
+            self._check_start(self._segment_start)  # blocks arrived before the announcement
         if self._integ is None and self.checker.dt is not None:
             # build the exact integrator now (eigen-decompositions, output maps), before the first block arrives
             try:
@@ -572,6 +416,24 @@ class CouplingNode(Node):
                 self._warm_up()
             except ValueError:
                 self._integ = None  # reported, with the block, by _on_block
+
+    def _check_start(self, t0: float) -> None:
+        """ERROR at once when an integration from rest starts after the event's first sample."""
+        late = missing_start(self._event, t0, self.checker.dt, self.checker.tolerance)
+        if late > 0.0:
+            self._report(
+                ERROR,
+                f"first {late:.6g} s of the event not received on {MODAL_FORCE_TOPIC}: responses integrated from "
+                f"rest at t={t0:.9g} s are not the event's",
+            )
+
+    def _check_publishers(self) -> None:
+        """ERROR when more than one publisher feeds /lv/modal_force (two players mix their streams)."""
+        n = self._sub.get_publisher_count()
+        if n > 1 and n != self._publishers_seen:
+            self._report(ERROR, f"{n} publishers on {MODAL_FORCE_TOPIC} (two players at once?): the blocks of "
+                                "different streams are mixed and the responses are not any event's")
+        self._publishers_seen = n
 
     def _outputs(self, res, topics) -> dict:
         """The coupled outputs of one integrated block for the given topics (Eqs. 30, 11, 33)."""
@@ -595,6 +457,7 @@ class CouplingNode(Node):
         batch: list[Verdict] = []
         msgs = [msg, *(item[0] for item in take_queued(self._sub))]
         trace("cb %d", len(msgs))
+        self._check_publishers()
         for m in msgs:
             v = self.checker.check(m)
             if not v.accepted:
@@ -621,7 +484,21 @@ class CouplingNode(Node):
         elif v.kind in ("gap", "restart"):
             self._integ.reset()
             self.resets += 1
-            self._report(WARN, v.message + "; integrator reset to the initial conditions at this block")
+            t0 = float(v.times[0])
+            loop = v.kind == "restart" and missing_start(self._event, t0, self.checker.dt, self.checker.tolerance) == 0
+            if loop or self._event is None:
+                self._report(WARN, v.message + "; integrator reset to the initial conditions at this block")
+            else:  # the responses from here on start from rest in the middle of the event
+                self._report(ERROR, v.message + f"; integrator reset: responses from t={t0:.9g} s are integrated "
+                                                "from rest, not the event's")
+        t0 = float(v.times[0])
+        self._segment_start = t0
+        if v.kind == "first" and self._rejected_at is not None:
+            self._report(ERROR, f"responses from t={t0:.9g} s are integrated from rest after the blocks rejected at "
+                                f"t={self._rejected_at:.9g} s: not the event's")
+            self._rejected_at = None
+        elif v.kind == "first":
+            self._check_start(t0)
         return True
 
     def _integrate(self, batch: list[Verdict]) -> None:
@@ -631,11 +508,16 @@ class CouplingNode(Node):
         try:
             trace("checked")
             values = batch[0].values if len(batch) == 1 else np.concatenate([v.values for v in batch])
-            res = self._integ.step(values)
-            trace("stepped")
-            # a topic nobody subscribes to is neither computed nor published (the integration always runs)
-            topics = [t for t, pub in self._pubs.items() if pub.get_subscription_count() > 0]
-            outputs = self._outputs(res, topics)
+            with np.errstate(all="ignore"):  # overflow is checked below, not printed
+                res = self._integ.step(values)
+                trace("stepped")
+                # a topic nobody subscribes to is neither computed nor published (the integration always runs)
+                topics = [t for t, pub in self._pubs.items() if pub.get_subscription_count() > 0]
+                outputs = self._outputs(res, topics)
+            bad = [t for t in topics if not np.isfinite(outputs[t]).all()]
+            if bad or not self._integ.finite():
+                raise ValueError(f"non-finite responses on {', '.join(bad) or 'the integrator state'} "
+                                 f"(values up to {float(np.max(np.abs(values))):.3g} overflow the integration)")
             msgs = []
             k = 0
             for v in batch:
@@ -645,8 +527,9 @@ class CouplingNode(Node):
         except ValueError as exc:  # should not happen after the checks; never publish half a result
             self._integ.reset()
             self.checker.forget()
-            self._report(ERROR, f"{MODAL_FORCE_TOPIC}: integration failed ({exc}); {len(batch)} block(s) skipped, "
-                                "integrator reset")
+            self._rejected_at = float(batch[0].times[0])
+            self._report(ERROR, f"{MODAL_FORCE_TOPIC}: integration failed ({exc}); {len(batch)} block(s) from "
+                                f"t={self._rejected_at:.9g} s skipped, integrator reset")
             return
         trace("encoded")
         for block_msgs, v in zip(msgs, batch):

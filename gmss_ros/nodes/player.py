@@ -12,7 +12,12 @@ Topics
     two topics carry the same samples and block boundaries and block ``k`` of
     ``/lv/force`` is published right after block ``k`` of ``/lv/modal_force``.
 ``/lv/event_info`` (``std_msgs/String``, JSON)
-    The bag's event metadata (sample rate, channels, units, source), latched.
+    The bag's event metadata (sample rate, channels, units, source), latched, plus what
+    this player plays: ``event_id`` (new at every start), ``first_sample_time_s`` and
+    ``play_samples`` (first sample and samples per pass of the playback window),
+    ``partial`` (empty for the whole record, else what ``start_offset``/``duration`` leave
+    out) and ``loop``.  The consumers use it to tell at once when their stream does not
+    start at the event's first sample, and to restart on a new event.
 ``/player/status`` (``std_msgs/String``, JSON)
     Latched (RELIABLE + TRANSIENT_LOCAL, depth 1).  Fields: ``state``
     (``playing``/``paused``/``done``), ``event`` (``waiting``, ``start``,
@@ -55,7 +60,12 @@ RELIABLE + KEEP_ALL too (:func:`gmss_ros.nodes._common.block_subscription_qos`):
 DDS acknowledges receipt into the reader cache, not processing, and a KEEP_LAST
 cache would overwrite blocks its callback has not taken yet.  Subscriptions
 that match after a block was published do not get it (VOLATILE): list the
-topics in ``wait_for_subscribers`` to hold playback until they are matched (for
+topics in ``wait_for_subscribers`` (default ``/lv/modal_force``: the player never
+publishes into the void; ``['none']`` plays without waiting) to hold playback until
+they are matched, for at most ``wait_timeout`` s (then the player exits with code 3);
+once they are, it waits until no further subscription has matched for 0.5 s (nodes
+started together are discovered within a fraction of a second of each other) and
+until the matched subscribers acknowledged ``/lv/event_info`` (for
 the player's own topics this is the DDS-level match of its publisher;
 ``topic:N`` waits for N subscriptions, e.g. ``/lv/modal_force:2`` for coupling
 and bounds).  A subscription's own view of the match (``get_publisher_count()``)
@@ -81,7 +91,9 @@ Exit codes (``main``)
 ---------------------
 0 at the end of the bag (never with ``loop``) or after SIGINT/SIGTERM; 2 for a
 missing/corrupt bag, a bag without ``/lv/modal_force`` or an invalid parameter
-(one ``ERROR`` log line, nothing published); 1 on an unexpected error.
+(one ``ERROR`` log line, nothing published); 3 when the subscribers of
+``wait_for_subscribers`` did not appear within ``wait_timeout`` (one ``ERROR`` line,
+no block published); 1 on an unexpected error.
 """
 from __future__ import annotations
 
@@ -89,6 +101,7 @@ import json
 import math
 import threading
 import time
+import uuid
 from collections import deque
 from pathlib import Path
 from typing import Any
@@ -118,7 +131,7 @@ from gmss_ros.nodes._common import (
     wait_all_acked,
 )
 
-__all__ = ["EXAMPLE_BAG", "STATUS_TOPIC", "CLOCK_TOPIC", "default_bag_path", "Player", "main"]
+__all__ = ["EXAMPLE_BAG", "STATUS_TOPIC", "CLOCK_TOPIC", "EXIT_NO_SUBSCRIBER", "default_bag_path", "Player", "main"]
 
 #: Name of the example bag shipped in ``bags/`` (installed to ``share/gmss_ros/bags/``).
 EXAMPLE_BAG = "galileo_liftoff"
@@ -128,11 +141,19 @@ CLOCK_TOPIC = "/clock"
 STATUS_PERIOD = 0.1
 #: How long the player waits for acknowledgements of its last messages before exiting (s).
 FINAL_ACK_TIMEOUT = 10.0
+#: Exit code when the required subscribers did not appear within ``wait_timeout``.
+EXIT_NO_SUBSCRIBER = 3
+#: After the required subscribers matched, wait until no new subscription matched for this long (s).
+SETTLE_TIME = 0.5
+#: ... but at most this long (s).
+SETTLE_MAX = 3.0
 _MAX = 1e9  # upper bound of the open-ended double ranges
 
 
 def _parse_wait_for(entries: list[str]) -> list[tuple[str, int]]:
     """Parse ``wait_for_subscribers`` entries ``topic`` / ``topic:N`` into ``(topic, N)``."""
+    if [e.strip().lower() for e in entries] == ["none"]:
+        return []
     out = []
     for entry in entries:
         topic, sep, count = entry.strip().rpartition(":") if ":" in entry else (entry.strip(), "", "1")
@@ -187,7 +208,8 @@ class Player(Node):
     finished : threading.Event
         Set when playback ended (end of bag, stop or error).
     exit_code : int
-        0 after a normal end or stop, 1 if the playback thread failed.
+        0 after a normal end or stop, 1 if the playback thread failed, 3
+        (:data:`EXIT_NO_SUBSCRIBER`) if the required subscribers did not appear.
     schedule_log : collections.deque of (int, float, float)
         ``(block index, due, published)`` monotonic times (s) of the last 10000
         scheduled publications (``rate > 0`` only).
@@ -231,9 +253,15 @@ class Player(Node):
         wait_for = declare_string_array(
             self,
             "wait_for_subscribers",
-            "Topics that must each have a matched subscription before playback starts; 'topic:N' = N subscriptions",
+            "Topics that must each have a matched subscription before playback starts; 'topic:N' = N subscriptions; "
+            "['none'] = do not wait",
             read_only=True,
-            constraints="entries 'topic' or 'topic:N' with N >= 1",
+            constraints="entries 'topic' or 'topic:N' with N >= 1, or the single entry 'none'",
+            default=[MODAL_FORCE_TOPIC],
+        )
+        self._wait_timeout = declare_parameter(
+            self, "wait_timeout", 60.0, "Give up (exit code 3) when wait_for_subscribers is not met after this many s "
+            "(0 = wait forever)", read_only=True, min_value=0.0, max_value=_MAX
         )
         block_size = declare_parameter(
             self,
@@ -299,7 +327,7 @@ class Player(Node):
         self.create_service(Trigger, "~/resume", self._srv_resume)
         self.create_service(Trigger, "~/step", self._srv_step)
 
-        self._pub_info.publish(String(data=json.dumps(self._bag.metadata, sort_keys=True)))
+        self._pub_info.publish(String(data=json.dumps(self._event_info(start_offset, duration), sort_keys=True)))
         self._publish_status("waiting")
         rate = self._bag.sample_rate
         self.get_logger().info(
@@ -311,6 +339,25 @@ class Player(Node):
         )
         self._thread = threading.Thread(target=self._run, name=f"{node_name}_playback", daemon=True)
         self._thread.start()
+
+    def _event_info(self, start_offset: float, duration: float) -> dict[str, Any]:
+        """``/lv/event_info``: the bag's metadata plus the playback window (see the module docstring)."""
+        info = dict(self._bag.metadata)
+        first, last = self._blocks[0], self._blocks[-1]
+        whole = self._total_samples == self._bag.times.shape[0]
+        partial = ""
+        if not whole:
+            partial = (f"partial replay: t={float(first.times[0]):.9g}..{float(last.times[-1]):.9g} s of "
+                       f"{float(self._bag.times[0]):.9g}..{float(self._bag.times[-1]):.9g} s "
+                       f"(start_offset={start_offset:g} s, duration={duration:g} s)")
+        info.update(
+            event_id=uuid.uuid4().hex,
+            first_sample_time_s=float(first.times[0]),
+            play_samples=int(self._total_samples),
+            partial=partial,
+            loop=bool(self._loop),
+        )
+        return info
 
     # ----------------------------------------------------------------- public helpers
 
@@ -473,30 +520,69 @@ class Player(Node):
     # ----------------------------------------------------------------- playback thread
 
     def _wait_before_start(self) -> bool:
-        """Wait for the required subscribers, then ``delay``; False if stopped meanwhile."""
+        """Wait for the required subscribers (bounded by ``wait_timeout``), then ``delay``.
+
+        Returns False if stopped meanwhile or the timeout passed (then ``exit_code`` is
+        :data:`EXIT_NO_SUBSCRIBER`).
+        """
         if self._wait_topics:
             logged = False
+            t_start = time.monotonic()
             while not self._stop.is_set():
                 missing = [f"{t}:{n}" for t, n in self._wait_topics if self._subscriber_count(t) < n]
                 if not missing:
                     break
                 if not logged:
-                    self.get_logger().info(f"waiting for subscribers on {missing}")
+                    self.get_logger().info(f"waiting for subscribers on {missing} (wait_timeout {self._wait_timeout:g} s)")
                     logged = True
+                if self._wait_timeout > 0.0 and time.monotonic() - t_start > self._wait_timeout:
+                    self.exit_code = EXIT_NO_SUBSCRIBER
+                    self.get_logger().error(
+                        f"no subscriber on {missing} after {self._wait_timeout:g} s: start the coupling and bounds "
+                        "nodes first (or set wait_for_subscribers:=['none'] to play anyway); nothing was published"
+                    )
+                    return False
                 self._stop.wait(0.02)
             else:
                 return False
+            self._settle()
         if self._delay > 0.0 and self._stop.wait(self._delay):
             return False
         return not self._stop.is_set()
 
+    def _settle(self) -> None:
+        """Wait until no new subscription matched the block publishers for :data:`SETTLE_TIME` (bounded).
+
+        Nodes started together are discovered within a fraction of a second of each other:
+        the first match does not mean that every subscriber of the stand is matched yet.
+        """
+        pubs = [p for p in (self._pub_modal, self._pub_force) if p is not None]
+        names = [p.topic_name for p in pubs]
+
+        def counts() -> tuple:
+            return tuple(p.get_subscription_count() for p in pubs) + tuple(self.count_subscribers(n) for n in names)
+
+        t0 = last_change = time.monotonic()
+        seen = counts()
+        while not self._stop.is_set():
+            now = time.monotonic()
+            if now - last_change >= SETTLE_TIME or now - t0 >= SETTLE_MAX:
+                return
+            self._stop.wait(0.02)
+            c = counts()
+            if c != seen:
+                seen, last_change = c, time.monotonic()
+
     def _await_graph_matches(self, timeout: float = 2.0) -> None:
-        """Wait (bounded) until the block publishers matched every subscription the ROS graph lists."""
-        pubs = [(p.topic_name, p) for p in (self._pub_modal, self._pub_force) if p is not None]
+        """Wait (bounded) until the block publishers matched every subscription the ROS graph lists,
+        and the event announcement reached every matched subscriber."""
+        pubs = [(p.topic_name, p) for p in (self._pub_modal, self._pub_force, self._pub_info) if p is not None]
         deadline = time.monotonic() + timeout
         while not self._stop.is_set():
             lagging = [name for name, p in pubs if p.get_subscription_count() < self.count_subscribers(name)]
             if not lagging:
+                # the event announcement is in every consumer's queue before the first block
+                wait_all_acked([self._pub_info], max(0.0, deadline - time.monotonic()), stop=self._stop)
                 return
             if time.monotonic() >= deadline:
                 self.get_logger().warning(
@@ -655,6 +741,8 @@ class Player(Node):
 
 def _finish(node: Player, shutdown: threading.Event) -> int:
     """After the end of the bag: let reliable subscribers acknowledge everything, then exit."""
+    if node.exit_code == EXIT_NO_SUBSCRIBER:
+        return node.exit_code  # nothing was published: nothing to acknowledge
     if not node.wait_all_acked(FINAL_ACK_TIMEOUT, stop=shutdown) and not shutdown.is_set():
         node.get_logger().warning(
             f"exiting although some subscriptions listed in the ROS graph were not matched or did not "

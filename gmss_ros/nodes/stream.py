@@ -1,0 +1,291 @@
+"""Stream bookkeeping of the nodes, free of ROS: block checks, the event being played, completeness.
+
+:class:`StreamChecker` checks one block topic (layout, channels, finite and physical values, sample
+spacing, continuity) and classifies each block (:class:`Verdict`).  :class:`EventInfo` is the
+player's ``/lv/event_info``: which event is played (id, sample interval, first sample, sample count,
+partial replay), so that a node knows at once when its stream does not start at the event's first
+sample.  Nothing here imports rclpy; the nodes only wire these classes to topics.
+"""
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from gmss_ros.io.blocks import cdr_label_bytes, decode_block, decode_block_cdr, split_block_cdr
+
+__all__ = ["VALUE_LIMIT", "EventInfo", "Verdict", "StreamChecker", "missing_start"]
+
+#: Largest |value| a block may carry (N, N modal, m/s^2).  No physical load comes near it, and the
+#: coupled integration and the bounds (squares, sums over a few thousand modes) stay far from the
+#: float64 overflow at 1.8e308 for inputs below it; a larger value is a corrupt or absurd block.
+VALUE_LIMIT = 1e100
+
+
+@dataclass(frozen=True)
+class EventInfo:
+    """The event a player announces on ``/lv/event_info`` (JSON, latched).
+
+    Attributes
+    ----------
+    event_id : str or None
+        Unique per player start (``None`` from a publisher that does not set it).
+    dt : float or None
+        Sample interval, s (``1 / sample_rate_hz``).
+    first_time : float or None
+        Time of the first sample that will be played (s, event time base).
+    n_samples : int or None
+        Samples per pass (``play_samples``).
+    partial : str
+        Empty for a replay of the whole record, else what is left out (``start_offset``/``duration``).
+    """
+
+    event_id: str | None = None
+    dt: float | None = None
+    first_time: float | None = None
+    n_samples: int | None = None
+    partial: str = ""
+
+    @classmethod
+    def from_json(cls, text: str) -> "EventInfo | None":
+        """Parse the JSON text of an ``/lv/event_info`` message; ``None`` if it is not a JSON object."""
+        try:
+            d = json.loads(text)
+        except (TypeError, ValueError):
+            return None
+        if not isinstance(d, dict):
+            return None
+
+        def num(key: str) -> float | None:
+            v = d.get(key)
+            return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) else None
+
+        rate = num("sample_rate_hz")
+        n = d.get("play_samples")
+        eid = d.get("event_id")
+        partial = d.get("partial")
+        return cls(
+            event_id=str(eid) if eid is not None else None,
+            dt=1.0 / rate if rate is not None and rate > 0 else None,
+            first_time=num("first_sample_time_s"),
+            n_samples=int(n) if isinstance(n, int) and not isinstance(n, bool) and n >= 0 else None,
+            partial=partial if isinstance(partial, str) else "",
+        )
+
+
+def missing_start(event: EventInfo | None, t0: float, dt: float | None, tolerance: float) -> float:
+    """Seconds of the event missing before a stream's first sample ``t0`` (0 when it starts on time).
+
+    Parameters
+    ----------
+    event : EventInfo or None
+        The announced event (no announcement: nothing can be said, 0).
+    t0 : float
+        First sample time received, s.
+    dt : float or None
+        Sample interval, s.
+    tolerance : float
+        Allowed deviation, fraction of ``dt``.
+    """
+    if event is None or event.first_time is None:
+        return 0.0
+    tol = tolerance * (dt or 0.0)
+    late = t0 - event.first_time
+    return late if late > tol else 0.0
+
+
+@dataclass
+class Verdict:
+    """Outcome of :meth:`StreamChecker.check` for one block.
+
+    Attributes
+    ----------
+    kind : str
+        ``"first"`` (first block of the stream), ``"continue"`` (follows the previous
+        block by one ``dt``), ``"gap"`` (samples missing before it), ``"restart"``
+        (repeated or backward time: loop/restart) or ``"bad"`` (rejected; the
+        checker state is unchanged).
+    message : str
+        Human-readable description (empty for ``"continue"``).
+    times : numpy.ndarray or None
+        Sample times (s) of an accepted block.
+    values : numpy.ndarray or None
+        Channel values of an accepted block, (n, C).
+    """
+
+    kind: str
+    message: str = ""
+    times: np.ndarray | None = None
+    values: np.ndarray | None = None
+
+    @property
+    def accepted(self) -> bool:
+        """True unless the block was rejected."""
+        return self.kind != "bad"
+
+    @property
+    def discontinuous(self) -> bool:
+        """True for the first block, a gap or a restart."""
+        return self.kind in ("first", "gap", "restart")
+
+
+@dataclass
+class StreamChecker:
+    """Continuity and content checks of one block topic (bookkeeping only, no numerics).
+
+    Parameters
+    ----------
+    topic : str
+        Topic name used in messages.
+    channels : sequence of str
+        Channel names the model expects, in order.
+    dt : float or None
+        Sample interval (s); ``None`` = infer from the first block with >= 2 samples.
+    tolerance : float
+        Allowed time deviation as a fraction of ``dt``.
+    check_names : bool
+        Require identical channel names (else only their number).
+    """
+
+    topic: str
+    channels: Sequence[str]
+    dt: float | None = None
+    tolerance: float = 1e-3
+    check_names: bool = True
+    last_time: float | None = field(default=None, init=False)
+    blocks_in: int = field(default=0, init=False)
+    samples_in: int = field(default=0, init=False)
+    blocks_bad: int = field(default=0, init=False)
+    gaps: int = field(default=0, init=False)
+    restarts: int = field(default=0, init=False)
+    _label: bytes | None = field(default=None, init=False, repr=False)
+
+    def forget(self) -> None:
+        """Forget the last time: the next block counts as ``"first"``."""
+        self.last_time = None
+
+    def check(self, msg: Any) -> Verdict:
+        """Decode and check ``msg``; update the continuity state unless it is rejected.
+
+        Parameters
+        ----------
+        msg : std_msgs.msg.Float64MultiArray
+            A block message.
+
+        Returns
+        -------
+        Verdict
+        """
+        self.blocks_in += 1
+        verdict = self._check(msg)
+        if verdict.accepted:
+            self.samples_in += verdict.times.shape[0]
+            self.last_time = float(verdict.times[-1])
+            if verdict.kind == "gap":
+                self.gaps += 1
+            elif verdict.kind == "restart":
+                self.restarts += 1
+        else:
+            self.blocks_bad += 1
+        return verdict
+
+    def _bad(self, what: str) -> Verdict:
+        return Verdict("bad", f"{self.topic}: block {self.blocks_in} rejected: {what}")
+
+    def _absurd(self, times: np.ndarray, values: np.ndarray, names: Sequence[str]) -> Verdict:
+        i, j = np.unravel_index(int(np.argmax(np.abs(values))), values.shape)
+        return self._bad(
+            f"|value| {abs(float(values[i, j])):.3g} at t={times[i]:.9g} s, channel {names[j]!r} exceeds "
+            f"{VALUE_LIMIT:.0e} (no physical load is that large; the integration would overflow)"
+        )
+
+    def start_event(self, dt: float | None) -> None:
+        """A new event begins (new ``/lv/event_info``): forget the stream, take its sample interval."""
+        self.last_time = None
+        self._label = None
+        if dt is not None:
+            self.dt = dt
+
+    def _check(self, msg: Any) -> Verdict:
+        raw = isinstance(msg, (bytes, bytearray, memoryview))  # raw subscription: serialized CDR
+        fast = split_block_cdr(msg, self._label, len(self.channels) + 1) if raw and self._label is not None else None
+        if fast is not None:  # same channel label as an accepted block, layout consistent, all finite
+            times, values = fast
+            if values.size and not float(np.max(np.abs(values))) <= VALUE_LIMIT:
+                return self._absurd(times, values, list(self.channels))
+            return self._check_times(times, values)
+        try:
+            if raw:
+                times, values, names = decode_block_cdr(msg)
+            else:
+                times, values, names = decode_block(msg)
+        except ValueError as exc:
+            return self._bad(f"invalid block layout: {exc}")
+        n = times.shape[0]
+        if n == 0:
+            return self._bad("block has no samples")
+        expected = list(self.channels)
+        if len(names) != len(expected):
+            return self._bad(
+                f"{len(names)} channels but the model expects {len(expected)} "
+                f"({', '.join(expected[:4])}{', ...' if len(expected) > 4 else ''})"
+            )
+        if self.check_names and names != expected:
+            k = next(i for i, (a, b) in enumerate(zip(names, expected)) if a != b)
+            return self._bad(f"channel {k + 1} is named {names[k]!r}, the model expects {expected[k]!r}")
+        finite = np.isfinite(values)
+        if not finite.all():
+            i, j = (int(v) for v in np.argwhere(~finite)[0])
+            return self._bad(
+                f"{int((~finite).sum())} NaN/Inf values (first at sample {i}, t={times[i]:.9g} s, channel {names[j]!r})"
+            )
+        if values.size and not float(np.max(np.abs(values))) <= VALUE_LIMIT:
+            return self._absurd(times, values, names)
+        verdict = self._check_times(times, values)
+        if raw and verdict.accepted and self.check_names:
+            self._label = cdr_label_bytes(msg)  # later blocks with these exact label bytes take the fast path
+        return verdict
+
+    def _check_times(self, times: np.ndarray, values: np.ndarray) -> Verdict:
+        """Sample spacing and continuity of a block whose layout, channels and values passed."""
+        n = times.shape[0]
+        if self.dt is None and n >= 2:
+            step = float(times[1] - times[0])
+            if not (math.isfinite(step) and step > 0.0):
+                return self._bad(f"sample times not increasing (t[0]={times[0]!r}, t[1]={times[1]!r})")
+            self.dt = step
+        tol = self.tolerance * self.dt if self.dt else 0.0
+        if n >= 2:
+            steps = np.diff(times)
+            dev = float(np.max(np.abs(steps - self.dt)))
+            if dev > tol:
+                k = int(np.argmax(np.abs(steps - self.dt)))
+                return self._bad(
+                    f"sample spacing {steps[k]:.9g} s between samples {k} and {k + 1} differs from dt={self.dt:.9g} s"
+                )
+        if self.dt is None:
+            return self._bad("cannot determine the sample interval from a 1-sample block: set parameter 'dt'")
+        t0 = float(times[0])
+        if self.last_time is None:
+            return Verdict("first", f"{self.topic}: stream starts at t={t0:.9g} s", times, values)
+        expect = self.last_time + self.dt
+        if abs(t0 - expect) <= tol:
+            return Verdict("continue", "", times, values)
+        if t0 <= self.last_time + tol:
+            return Verdict(
+                "restart",
+                f"{self.topic}: time went back from t={self.last_time:.9g} s to t={t0:.9g} s (loop/restart)",
+                times,
+                values,
+            )
+        missing = max(1, int(round((t0 - expect) / self.dt)))
+        return Verdict(
+            "gap",
+            f"{self.topic}: time gap: {missing} sample(s) missing between t={self.last_time:.9g} s and t={t0:.9g} s",
+            times,
+            values,
+        )

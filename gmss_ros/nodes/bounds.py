@@ -132,15 +132,13 @@ from gmss_ros.nodes.coupling import (
     OK,
     PERIODIC_TEXT,
     WARN,
-    StreamChecker,
-    Verdict,
-    event_info_dt,
     key_values,
     level_byte,
     load_models,
     params_file_dirs,
     wants_help,
 )
+from gmss_ros.nodes.stream import EventInfo, StreamChecker, Verdict, missing_start
 
 __all__ = [
     "SUMMARY_TOPIC",
@@ -218,12 +216,14 @@ def decode_envelope(msg: Any) -> tuple[np.ndarray, np.ndarray, list[str]]:
 
 
 def summary_rows(msg: DiagnosticArray) -> list[dict[str, str]]:
-    """Key-values of every status of a ``/gmss/summary`` message, as dicts of strings (plus ``level``)."""
+    """Key-values of every status of a ``/gmss/summary`` message, as dicts of strings (plus ``level``,
+    ``name`` and ``message``)."""
     out = []
     for st in msg.status:
         row = {kv.key: kv.value for kv in st.values}
         row["level"] = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
         row["name"] = st.name
+        row["message"] = st.message
         out.append(row)
     return out
 
@@ -307,6 +307,8 @@ class BoundsNode(Node):
         self._srs_inter = p("srs_intersample", False, "Exact inter-sample SRS peaks (slower)", **ro)
         self._final_timeout = p("final_timeout", 10.0, "Wait for missing samples after the end of the bag, s",
                                 min_value=0.0, max_value=_MAX)
+        self._stall_timeout = p("stall_timeout", 5.0, "Report 'stalled' after this many s without data before the "
+                                "end of the bag (player stopped or killed)", min_value=0.1, max_value=_MAX)
         self._publish_latency = p("publish_latency", False, "Publish /gmss/latency", **ro)
         if self._srs_ppo and self._srs_fmax <= self._srs_fmin:
             raise NodeConfigError(
@@ -350,7 +352,12 @@ class BoundsNode(Node):
         self._last_event = ""
         self._announced: int | None = None
         self._done_at: float | None = None
-        self.final_state: str | None = None  # "final" / "incomplete" once published for this segment
+        self.final_state: str | None = None  # "final"/"partial"/"incomplete"/"no_data" once published (segment)
+        self._event: EventInfo | None = None  # the event announced on /lv/event_info
+        self._invalid: list[str] = []  # why the current segment cannot give the event's loads
+        self._stalled = False
+        self._player_state: str | None = None  # state of the last /player/status
+        self._stall_reason = ""
         self._dirty = False
         self._last_progress = 0.0
         self._latency_src: OrderedDict = OrderedDict()
@@ -392,6 +399,8 @@ class BoundsNode(Node):
                 self._limit_g = float(prm.value)
             elif prm.name == "final_timeout":
                 self._final_timeout = float(prm.value)
+            elif prm.name == "stall_timeout":
+                self._stall_timeout = float(prm.value)
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ library calls
@@ -477,6 +486,8 @@ class BoundsNode(Node):
             self.resets += 1
         self._notes = []
         self.final_state = None
+        self._invalid = []
+        self._stalled = False
         self._latency_src.clear()
         self.force.done_times.clear()
         self.response.done_times.clear()
@@ -500,7 +511,8 @@ class BoundsNode(Node):
             if v.kind == "continue":
                 return True
             if inp is self.response and v.kind == "gap":
-                self._report(WARN, v.message + "; these samples are missing from the transient maxima")
+                self._taint(v.message + "; these samples are missing from the transient maxima, and responses "
+                                        "after a gap are integrated from rest (coupling node restarted?)")
                 return True
             new = True
         else:
@@ -508,6 +520,11 @@ class BoundsNode(Node):
             if v.kind == "first" or (at_or_after and (not inp.need_restart or v.kind == "restart")):
                 inp.segment = self._segment
                 inp.need_restart = False
+                if t0 > start + tol:
+                    self._taint(
+                        f"first {t0 - start:.6g} s of {inp.checker.topic} missing (its stream starts at "
+                        f"t={t0:.9g} s, the segment at t={start:.9g} s): the coupling node started or restarted "
+                        "mid-event, its responses are integrated from rest")
                 return True
             new = v.kind == "restart"
             if not new:
@@ -515,15 +532,82 @@ class BoundsNode(Node):
                 return False
         was = self._segment
         self._new_segment(t0, inp, other)
-        if was:
+        late = missing_start(self._event, t0, self._dt, inp.checker.tolerance)
+        if late > 0.0:
+            what = (f"first {late:.6g} s of the event not received on {inp.checker.topic}" if v.kind == "first"
+                    else v.message)
+            self._taint(f"{what}: the segment from t={t0:.9g} s does not start at the event's first sample "
+                        f"(t={self._event.first_time:.9g} s)")
+        elif was:
             self._report(WARN, v.message + f"; monitor reset, new segment from t={t0:.9g} s")
         return True
+
+    def _taint(self, reason: str) -> None:
+        """The current segment cannot give the event's loads: say why at once (ERROR), remember it."""
+        if reason not in self._invalid:
+            self._invalid.append(reason)
+            self._dirty = True
+            self._report(ERROR, reason + " [summary incomplete]")
+
+    @property
+    def state(self) -> str:
+        """``running``, ``incomplete``, ``stalled``, or the published end state (``final``, ``partial``, ...)."""
+        if self.final_state is not None:
+            return self.final_state
+        if self._stalled:
+            return "stalled"
+        return "incomplete" if self._invalid else "running"
+
+    def _reason(self) -> str:
+        """Why the current results are not the event's final loads ('' when they may be)."""
+        out = list(self._invalid)
+        if self._stalled:
+            out.append(self._stall_reason)
+        if self._event is not None and self._event.partial and self.final_state == "partial":
+            out.append(self._event.partial)
+        return "; ".join(out)
 
     # ------------------------------------------------------------------ callbacks
 
     def _on_event_info(self, msg: String) -> None:
+        info = EventInfo.from_json(msg.data)
+        if info is None:
+            self._report(ERROR, f"{EVENT_INFO_TOPIC}: not a JSON object: {msg.data[:80]!r}")
+            return
+        previous, self._event = self._event, info
+        if previous is not None and (info.event_id != previous.event_id or info.dt != previous.dt):
+            self._new_event(info)
+        elif self._segment_start is not None:
+            late = missing_start(info, self._segment_start, self._dt, self.force.checker.tolerance)
+            if late > 0.0:  # blocks arrived before the announcement
+                self._taint(f"first {late:.6g} s of the event not received: the segment starts at "
+                            f"t={self._segment_start:.9g} s, the event at t={info.first_time:.9g} s")
         if self._dt is None:
-            self._ensure_dt(event_info_dt(msg))
+            self._ensure_dt(info.dt)
+
+    def _new_event(self, info: EventInfo) -> None:
+        """A new ``/lv/event_info`` (another event id or sample interval): start from scratch."""
+        self._flush()
+        self._harvest(wait=True)
+        dt_changed = info.dt is not None and info.dt != self._dt
+        for inp in (self.force, self.response):
+            inp.checker.start_event(info.dt if dt_changed else inp.checker.dt)
+            inp.segment, inp.need_restart = 0, False
+        if dt_changed:
+            self._dt = info.dt
+            self.monitor = None  # rebuilt (and the SRS) for the new sample interval by _ensure_dt
+            self.srs = None
+        elif self.monitor is not None:
+            self.monitor.reset()
+            if self.srs is not None:
+                self.srs.reset()
+        self._segment_start = None
+        self._announced = self._done_at = None
+        self.final_state = None
+        self._invalid, self._notes, self._stalled = [], [], False
+        self.resets += 1
+        self._ensure_dt(self._dt)
+        self._report(WARN, f"{EVENT_INFO_TOPIC}: new event {info.event_id} (dt={self._dt!r} s): monitor reset")
 
     def _on_status(self, msg: String) -> None:
         try:
@@ -531,6 +615,7 @@ class BoundsNode(Node):
         except ValueError:
             self._report(ERROR, f"{STATUS_TOPIC}: not JSON: {msg.data[:80]!r}")
             return
+        self._player_state = status.get("state") if isinstance(status.get("state"), str) else None
         if status.get("state") == "done" and isinstance(status.get("total_samples"), int):
             if self._announced is None:
                 self._announced = int(status["total_samples"])
@@ -564,6 +649,13 @@ class BoundsNode(Node):
         """
         trace("cb start")
         self._harvest()
+        if self._stalled:  # data again after a silence: the stream shows the gap (if any) by itself
+            self._stalled = False
+            self._report(WARN, "data received again after the stall")
+        n_pub = self._subs["force"].get_publisher_count()
+        if n_pub > 1:  # (remembered once per segment: _taint keeps each reason once)
+            self._taint(f"{n_pub} publishers on {MODAL_FORCE_TOPIC} (two players at once?): the blocks of different "
+                        "streams are mixed")
         items = [(inp, msg, info)]
         items += [(self.force, m, i) for m, i in take_queued(self._subs["force"])]
         items += [(self.response, m, i) for m, i in take_queued(self._subs["response"])]
@@ -606,8 +698,8 @@ class BoundsNode(Node):
                 if exc is not None:
                     if not isinstance(exc, ValueError):
                         raise exc
-                    self._report(ERROR, f"{MODAL_FORCE_TOPIC}: monitor rejected {len(batch)} block(s) ({exc}); "
-                                        "skipped")
+                    self._taint(f"{MODAL_FORCE_TOPIC}: monitor rejected {len(batch)} block(s) from "
+                                f"t={float(batch[0][0].times[0]):.9g} s ({exc}); skipped")
                     continue
                 for v, info in batch:
                     self._fed(self.force, v, info)
@@ -633,7 +725,8 @@ class BoundsNode(Node):
             try:
                 self._feed_response(_stacked(response))
             except ValueError as exc:
-                self._report(ERROR, f"{ACCELERATION_TOPIC}: monitor rejected {len(response)} block(s) ({exc}); skipped")
+                self._taint(f"{ACCELERATION_TOPIC}: monitor rejected {len(response)} block(s) from "
+                            f"t={float(response[0][0].times[0]):.9g} s ({exc}); skipped")
                 return
             for v, info in response:
                 self._fed(self.response, v, info)
@@ -674,17 +767,20 @@ class BoundsNode(Node):
         out = []
         limit = self._limit_g
         notes = "; ".join(self._notes)
+        trusted = state in ("running", "final")  # a valid stream so far, or the whole event
+        reason = self._reason()
         for r in tbl.rows:
             tr, bd = r["transient_g"], r["bound_g"]
-            if limit > 0.0 and tr > limit:
+            if not (np.isfinite(tr) and np.isfinite(bd)):
+                level, text = ERROR, f"not a valid result: transient {tr:.4g} g, bound {bd:.4g} g (non-finite)"
+            elif not trusted:  # no exceedance is claimed (nor an OK given) from a stream that is not the event's
+                level, text = WARN, f"not a valid load ({state}: {reason}); so far transient {tr:.4g} g, bound {bd:.4g} g"
+            elif limit > 0.0 and tr > limit:
                 level, text = ERROR, f"transient {tr:.4g} g exceeds the design limit {limit:.4g} g"
             elif tr > bd:
                 level, text = WARN, f"transient {tr:.4g} g exceeds the GMSS bound {bd:.4g} g"
             else:
                 level, text = OK, f"transient {tr:.4g} g <= bound {bd:.4g} g (ratio {r['ratio']:.3g})"
-            if state == "incomplete":
-                level = max(level, WARN)
-                text += "; incomplete: not every announced sample arrived"
             out.append(
                 DiagnosticStatus(
                     level=level_byte(level),
@@ -702,6 +798,7 @@ class BoundsNode(Node):
                         eq32_g=float(r["eq32_g"]),
                         design_limit_g=float(limit),
                         state=state,
+                        reason=reason,
                         force_samples=self.monitor.n_force_samples,
                         response_samples=self.monitor.n_response_samples,
                         notes=notes,
@@ -731,7 +828,8 @@ class BoundsNode(Node):
                 segment_start_s=self._segment_start,
                 resets=self.resets,
                 announced_samples=self._announced,
-                state=self.final_state or "running",
+                state=self.state,
+                reason=self._reason(),
                 dt_s=self._dt,
                 last_event=self._last_event,
                 **{f"{k}_publishers": sub.get_publisher_count() for k, sub in self._subs.items()},
@@ -764,58 +862,106 @@ class BoundsNode(Node):
             self._pub_env.publish(encode_envelope(self.srs.freq, self.srs.envelope, self.spacecraft.labels))
 
     def _check_final(self) -> None:
-        """Publish the final summary once every announced sample is in (or the timeout passed)."""
+        """Publish the end-of-bag summary once every announced sample is in (or the timeout passed).
+
+        The state is ``final`` only for a segment that starts at the event's first sample, has
+        every announced sample on both inputs and nothing that invalidates it; ``partial`` for a
+        complete deliberate partial replay; ``incomplete`` (with the reason) otherwise, and
+        ``no_data`` when nothing arrived at all.
+        """
         if self._harvesting:
             return  # called again when the harvest is complete
-        if self._announced is None or self.final_state == "final" or self.monitor is None:
+        if self._announced is None or self.final_state in ("final", "partial"):
             return
         idle = time.monotonic() - max(self._done_at or 0.0, self._last_progress)
-        waiting = self.final_state == "incomplete" or idle <= self._final_timeout
-        if waiting and self.monitor.n_response_samples < self._announced:
+        timed_out = idle > self._final_timeout
+        m = self.monitor
+        if m is None or (m.n_force_samples == 0 and m.n_response_samples == 0 and not self._inflight):
+            if timed_out and self.final_state != "no_data":
+                self.final_state = "no_data"
+                self._report(ERROR, f"end of bag announced ({self._announced} samples) but no data received on "
+                                    f"{MODAL_FORCE_TOPIC} / {ACCELERATION_TOPIC} within {self._final_timeout:g} s "
+                                    "(was this node started after the player?)")
+            return
+        waiting = self.final_state == "incomplete" or not timed_out
+        if waiting and not self._invalid and m.n_response_samples < self._announced:
             return  # responses still to come: do not wait for the force worker now (it keeps running meanwhile)
         self._harvest(wait=True)  # every submitted force batch counted (this may publish the final itself)
-        if self.final_state == "final":
+        if self.final_state in ("final", "partial"):
             return
-        m = self.monitor
         complete = m.n_force_samples >= self._announced and m.n_response_samples >= self._announced
+        caught_up = m.n_response_samples >= m.n_force_samples > 0  # every received force has its response
         idle = time.monotonic() - max(self._done_at or 0.0, self._last_progress)  # the harvest may have progressed
-        if not complete and (self.final_state == "incomplete" or idle <= self._final_timeout):
+        timed_out = idle > self._final_timeout
+        if self._invalid:
+            if self.final_state == "incomplete" or not (caught_up or complete or timed_out):
+                return
+            state = "incomplete"
+        elif complete:
+            state = "partial" if self._event is not None and self._event.partial else "final"
+        elif self.final_state == "incomplete" or not timed_out:
             return
-        state = "final" if complete else "incomplete"
+        else:
+            state = "incomplete"
+            self._invalid.append(f"{m.n_force_samples} force / {m.n_response_samples} response samples of "
+                                 f"{self._announced} announced arrived within {self._final_timeout:g} s")
         trace("final start")
         tbl = self._table()
         if tbl is None:
-            self.final_state = state
+            self.final_state = "no_data"
             self._report(ERROR, f"end of bag: no data received on {MODAL_FORCE_TOPIC} and/or {ACCELERATION_TOPIC}")
             return
         trace("table")
+        self.final_state = state
         statuses = self._row_statuses(tbl, state)
         self._diag(statuses, self._pub_summary)
         trace("final published")
         self._publish_running(tbl)
-        self.final_state = state
         self._dirty = False
         msg = (
             f"{state} summary: {m.n_force_samples} force / {m.n_response_samples} response samples"
             f" of {self._announced} announced"
         )
-        if complete:
+        if state != "final":
+            msg += f" ({self._reason()})"
+        if state == "final":
             self.get_logger().info(msg)
         else:
             self.get_logger().warning(msg)
-        self._diag([self._inputs_status(OK if complete else WARN, msg), *statuses])
-        if complete:
+        self._diag([self._inputs_status(OK if state == "final" else ERROR if state == "incomplete" else WARN, msg),
+                    *statuses])
+        if state == "final":
             self.get_logger().info("\n" + tbl.format())
+
+    def _check_stall(self) -> None:
+        """``stalled`` when data stopped before the end of the bag (player killed, network down)."""
+        if self._stalled or self.final_state is not None or self._announced is not None:
+            return
+        if self._last_progress == 0.0 or self._player_state == "paused":
+            return
+        idle = time.monotonic() - self._last_progress
+        if idle <= self._stall_timeout:
+            return
+        m = self.monitor
+        got = f"{m.n_force_samples} force / {m.n_response_samples} response samples" if m is not None else "no samples"
+        of = f" of {self._event.n_samples}" if self._event is not None and self._event.n_samples else ""
+        last = self.force.last_fed
+        self._stall_reason = (f"stalled: no data for {idle:.1f} s since t={last if last is not None else float('nan'):.9g} s "
+                              f"and no end of bag ({got}{of} received; player stopped or killed?)")
+        self._stalled = True
+        self._dirty = True
+        self._report(ERROR, self._stall_reason)
 
     def _periodic(self) -> None:
         self._harvest(wait=True)  # consistent statistics; a final summary due now is published first
         self._check_final()
+        self._check_stall()
         level, self._worst = self._worst, OK
         statuses = [self._inputs_status(level, PERIODIC_TEXT[level])]
         if self.final_state is None and self._dirty:
             tbl = self._table()
             if tbl is not None:
-                rows = self._row_statuses(tbl, "running")
+                rows = self._row_statuses(tbl, self.state)
                 self._diag(rows, self._pub_summary)
                 self._publish_running(tbl)
                 statuses += rows

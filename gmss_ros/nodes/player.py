@@ -63,9 +63,10 @@ that match after a block was published do not get it (VOLATILE): list the
 topics in ``wait_for_subscribers`` (default ``/lv/modal_force``: the player never
 publishes into the void; ``['none']`` plays without waiting) to hold playback until
 they are matched, for at most ``wait_timeout`` s (then the player exits with code 3);
-once they are, it waits until no further subscription has matched for 0.5 s (nodes
-started together are discovered within a fraction of a second of each other) and
-until the matched subscribers acknowledged ``/lv/event_info`` (for
+with the default list, once the first is matched it waits until no further subscription
+has matched for 3 s (a freshly started player discovers long-running nodes up to ~2.5 s
+apart; an explicit list such as ``['/lv/modal_force:2']`` starts as soon as it is met),
+and in all cases until the matched subscribers acknowledged ``/lv/event_info`` (for
 the player's own topics this is the DDS-level match of its publisher;
 ``topic:N`` waits for N subscriptions, e.g. ``/lv/modal_force:2`` for coupling
 and bounds).  A subscription's own view of the match (``get_publisher_count()``)
@@ -143,10 +144,12 @@ STATUS_PERIOD = 0.1
 FINAL_ACK_TIMEOUT = 10.0
 #: Exit code when the required subscribers did not appear within ``wait_timeout``.
 EXIT_NO_SUBSCRIBER = 3
-#: After the required subscribers matched, wait until no new subscription matched for this long (s).
-SETTLE_TIME = 0.5
+#: With the default ``wait_for_subscribers``: after the first match, wait until no new subscription matched
+#: for this long (s).  Measured with Fast DDS on one host (LOCALHOST): a new participant matched the second
+#: of two long-running subscribers up to 2.4 s after the first (half the starts: ~0.01 s, then ~2 s).
+SETTLE_TIME = 3.0
 #: ... but at most this long (s).
-SETTLE_MAX = 3.0
+SETTLE_MAX = 8.0
 _MAX = 1e9  # upper bound of the open-ended double ranges
 
 
@@ -545,7 +548,8 @@ class Player(Node):
                 self._stop.wait(0.02)
             else:
                 return False
-            self._settle()
+            if self._wait_topics == [(MODAL_FORCE_TOPIC, 1)]:  # the default: how many consumers is unknown
+                self._settle()
         if self._delay > 0.0 and self._stop.wait(self._delay):
             return False
         return not self._stop.is_set()
@@ -553,8 +557,8 @@ class Player(Node):
     def _settle(self) -> None:
         """Wait until no new subscription matched the block publishers for :data:`SETTLE_TIME` (bounded).
 
-        Nodes started together are discovered within a fraction of a second of each other:
-        the first match does not mean that every subscriber of the stand is matched yet.
+        The first match does not mean that every subscriber of the stand is matched yet:
+        discovery of the other long-running nodes can follow seconds later.
         """
         pubs = [p for p in (self._pub_modal, self._pub_force) if p is not None]
         names = [p.topic_name for p in pubs]

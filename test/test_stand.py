@@ -1,0 +1,307 @@
+"""The README's stand recipe, run as a user runs it, and every way such a run can go wrong.
+
+Each test starts the three executables (the console scripts ``ros2 run`` finds; the
+``python -m`` module when they are not on the venv's bin) as separate processes, with
+only the parameters the README gives, on the shipped 4-s bag at ``rate`` 1, and reads
+``/gmss/summary`` and ``/diagnostics`` like any other ROS tool.  Truth: ``table1`` on the
+bag's data (offline, same models).  Failure cases (bounds node started late, coupling node
+killed and restarted mid-bag, player killed mid-bag, two players, a second event at
+another sample rate) assert the state and the reason each node gives, and that no
+exceedance is claimed from a stream that is not the event's.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+
+from gmss_ros.dynamics import table1
+from gmss_ros.io.bag import read_force_bag, write_force_bag
+from gmss_ros.io.models import load_model_set
+from gmss_ros.nodes._common import latched_qos
+from gmss_ros.nodes.bounds import summary_rows
+from ros_helpers import REPO
+
+PARAMS = REPO / "config" / "galileo.yaml"
+BAG = REPO / "bags" / "galileo_liftoff"
+END_STATES = ("final", "partial", "incomplete", "no_data")
+BIN = Path(sys.executable).parent
+
+pytestmark = pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
+
+
+def _cmd(exe: str) -> list[str]:
+    script = BIN / exe
+    return [str(script)] if script.exists() else [sys.executable, "-m", f"gmss_ros.nodes.{exe}"]
+
+
+class Proc:
+    """A node process started as in a terminal: its output goes to a file (no pipe fills up)."""
+
+    def __init__(self, tmp_path: Path, name: str, exe: str, args: list[str], env: dict) -> None:
+        self.name = name
+        self.out = open(tmp_path / f"{name}.log", "w+")  # noqa: SIM115 - closed by the test's end
+        self.p = subprocess.Popen([*_cmd(exe), "--ros-args", *args], env=env, stdout=self.out,
+                                  stderr=subprocess.STDOUT, cwd=str(REPO))
+
+    def log(self) -> str:
+        self.out.flush()
+        self.out.seek(0)
+        return self.out.read()
+
+    def wait_log(self, text: str, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if text in self.log():
+                return True
+            if self.p.poll() is not None:
+                return text in self.log()
+            time.sleep(0.05)
+        return False
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
+        if self.p.poll() is None:
+            self.p.send_signal(sig)
+        try:
+            return self.p.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.p.kill()
+            return self.p.wait()
+
+
+class Stand:
+    """Node processes of one test plus the test's own subscriptions to the results."""
+
+    def __init__(self, ros_env, tmp_path: Path) -> None:
+        self.env = ros_env
+        self.tmp = tmp_path
+        self.procs: list[Proc] = []
+        self.summary = ros_env.collector("/gmss/summary", DiagnosticArray, latched_qos())
+        self.diag = ros_env.collector("/diagnostics", DiagnosticArray, 100)
+
+    def start(self, name: str, args: list[str], exe: str | None = None) -> Proc:
+        proc = Proc(self.tmp, name, exe or name.split("_")[0], args, self.env.subprocess_env())
+        self.procs.append(proc)
+        return proc
+
+    def nodes(self, **bounds_params) -> tuple[Proc, Proc]:
+        """coupling and bounds as the README starts them; returns once both say they are up."""
+        extra = [a for k, v in bounds_params.items() for a in ("-p", f"{k}:={v}")]
+        coupling = self.start("coupling", ["--params-file", str(PARAMS)])
+        bounds = self.start("bounds", ["--params-file", str(PARAMS), *extra])
+        assert coupling.wait_log("coupled ", 60), coupling.log()
+        assert bounds.wait_log("GMSS bounds of ", 60), bounds.log()
+        return coupling, bounds
+
+    def player(self, name: str = "player", bag: Path = BAG, rate: float = 1.0, *extra: str) -> Proc:
+        return self.start(name, ["-p", f"bag:={bag}", "-p", f"rate:={rate}", *extra])
+
+    def end_rows(self, timeout: float, states=END_STATES) -> list[dict] | None:
+        """The rows of the first summary in one of ``states`` (None if none came)."""
+        def found():
+            for m in self.summary.messages:
+                rows = summary_rows(m)
+                if rows and rows[0]["state"] in states:
+                    return rows
+            return None
+
+        self.env.spin_until(lambda: found() is not None, timeout)
+        return found()
+
+    def errors(self, name_part: str = "") -> list[str]:
+        """Messages of every ERROR status on /diagnostics (optionally of one status name)."""
+        out = []
+        for m in self.diag.messages:
+            for st in m.status:
+                level = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
+                if level >= 2 and name_part in st.name:
+                    out.append(st.message)
+        return out
+
+    def close(self) -> dict[str, int]:
+        codes = {p.name: p.stop() for p in reversed(self.procs)}
+        for p in self.procs:
+            p.out.close()
+        return codes
+
+
+@pytest.fixture
+def stand(ros_env, tmp_path):
+    s = Stand(ros_env, tmp_path)
+    try:
+        yield s
+    finally:
+        s.close()
+
+
+@pytest.fixture(scope="module")
+def reference():
+    """Table 1 of the shipped bag, offline (what ``gmss table1`` prints)."""
+    ms = load_model_set(PARAMS)
+    bag = read_force_bag(BAG)
+    return ms, bag, table1(ms.spacecraft, ms.launch_vehicle, bag.modal_force, 1.0 / bag.sample_rate)
+
+
+def _assert_equal_to(rows, ref, n):
+    assert [r["label"] for r in rows] == [r["label"] for r in ref.rows]
+    for r, want in zip(rows, ref.rows):
+        assert r["force_samples"] == r["response_samples"] == str(n), r
+        for k in ("transient_g", "bound_g", "ratio", "eq31_g", "eq32_g"):
+            assert float(r[k]) == pytest.approx(want[k], rel=1e-9), (r["label"], k)
+
+
+def _assert_no_claim(rows):
+    """A summary that is not the event's: not OK, no exceedance claimed, the reason given."""
+    for r in rows:
+        assert r["level"] == 1, r  # WARN: never OK, never an exceedance ERROR
+        assert "exceeds" not in r.get("message", "") and r["reason"], r
+
+
+# ---------------------------------------------------------------------------------------------- the recipe
+
+
+def test_recipe_as_written_ends_final_and_equal_to_table1_every_time(stand, reference):
+    """Three runs of the README recipe (coupling and bounds up, then the player, no extra parameters)."""
+    ms, bag, ref = reference
+    coupling, bounds = stand.nodes()
+    for run in range(3):
+        stand.summary.messages.clear()
+        player = stand.player(f"player_{run}")
+        rows = stand.end_rows(40)
+        assert player.p.wait(20) == 0, player.log()
+        assert rows is not None, bounds.log()
+        assert rows[0]["state"] == "final", (run, rows[0], bounds.log()[-3000:])
+        assert all(r["level"] == 0 for r in rows), rows
+        _assert_equal_to(rows, ref, bag.times.size)
+    assert not stand.errors(), stand.errors()
+    assert "Traceback" not in coupling.log() + bounds.log()
+
+
+def test_all_three_started_at_once(stand, reference):
+    """``coupling & bounds & player &``: the player waits for its subscribers, the run ends final."""
+    ms, bag, ref = reference
+    coupling = stand.start("coupling", ["--params-file", str(PARAMS)])
+    bounds = stand.start("bounds", ["--params-file", str(PARAMS)])
+    player = stand.player()
+    rows = stand.end_rows(60)
+    assert player.p.wait(30) == 0, player.log()
+    assert rows is not None and rows[0]["state"] == "final", (rows and rows[0], bounds.log()[-3000:], player.log())
+    _assert_equal_to(rows, ref, bag.times.size)
+
+
+# ---------------------------------------------------------------------------------------------- failures
+
+
+def test_bounds_node_started_late_is_incomplete_at_once(stand):
+    coupling = stand.start("coupling", ["--params-file", str(PARAMS)])
+    assert coupling.wait_log("coupled ", 60)
+    player = stand.player()
+    assert player.wait_log("playing ", 30)
+    time.sleep(1.5)  # the event is under way
+    bounds = stand.start("bounds", ["--params-file", str(PARAMS)])
+    rows = stand.end_rows(60, ("incomplete", "final", "partial"))
+    assert rows is not None, bounds.log()
+    assert rows[0]["state"] == "incomplete", rows[0]
+    assert "of the event not received on /lv/modal_force" in rows[0]["reason"], rows[0]
+    _assert_no_claim(rows)
+    # said at once on /diagnostics, not only at the end
+    errs = stand.errors("bounds: inputs")
+    assert any("of the event not received" in e for e in errs), errs
+
+
+def test_coupling_node_killed_and_restarted_mid_bag(stand):
+    coupling, bounds = stand.nodes()
+    player = stand.player()
+    assert player.wait_log("playing ", 30)
+    time.sleep(1.5)
+    coupling.p.kill()  # kill -9
+    coupling.p.wait()
+    again = stand.start("coupling_again", ["--params-file", str(PARAMS)], exe="coupling")
+    assert again.wait_log("of the event not received on /lv/modal_force: responses integrated from rest", 60), \
+        again.log()
+    rows = stand.end_rows(60, ("incomplete", "final", "partial"))
+    assert rows is not None and rows[0]["state"] == "incomplete", rows and rows[0]
+    assert "/sc/acceleration" in rows[0]["reason"], rows[0]
+    _assert_no_claim(rows)
+    assert any("of the event not received" in e for e in stand.errors("coupling")), stand.errors()
+
+
+def test_player_killed_mid_bag_is_stalled(stand):
+    coupling, bounds = stand.nodes(stall_timeout=2.0)
+    player = stand.player()
+    assert player.wait_log("playing ", 30)
+    time.sleep(1.5)
+    player.p.kill()
+    rows = stand.end_rows(30, ("stalled",))
+    assert rows is not None, bounds.log()[-3000:]
+    assert "no data for" in rows[0]["reason"] and "no end of bag" in rows[0]["reason"], rows[0]
+    _assert_no_claim(rows)
+    assert any("stalled" in e for e in stand.errors("bounds: inputs"))
+
+
+def test_two_players_at_once_are_reported(stand):
+    coupling, bounds = stand.nodes()
+    first = stand.player("player_a")
+    assert first.wait_log("playing ", 30)
+    time.sleep(1.0)
+    second = stand.player("player_b")
+    rows = stand.end_rows(60, ("incomplete", "final", "partial"))
+    assert rows is not None, bounds.log()[-3000:]
+    assert rows[0]["state"] == "incomplete", rows[0]
+    assert "2 publishers on /lv/modal_force" in rows[0]["reason"], rows[0]
+    _assert_no_claim(rows)
+    assert any("2 publishers on /lv/modal_force" in e for e in stand.errors("coupling")), stand.errors()
+    for p in (first, second):
+        p.p.wait(30)
+
+
+def test_a_new_event_at_another_rate_restarts_both_nodes(stand, tmp_path, reference):
+    """A 1 kHz event, then a 5 kHz one, through the same nodes: both end final and equal to table1."""
+    ms, bag, _ = reference
+    sc, lv = ms.spacecraft, ms.launch_vehicle
+    coupling, bounds = stand.nodes()
+    for fs, n in ((1000.0, 1000), (5000.0, 2000)):
+        step = int(round(bag.sample_rate / fs))
+        F = bag.modal_force[: n * step : step]
+        t = np.arange(F.shape[0]) / fs
+        path = write_force_bag(tmp_path / f"ev_{int(fs)}", t, F, modal_channels=list(lv.mode_labels), block_size=100)
+        stand.summary.messages.clear()
+        player = stand.player(f"player_{int(fs)}", path, 0.0)
+        rows = stand.end_rows(60, ("incomplete", "final", "partial"))
+        assert player.p.wait(30) == 0, player.log()
+        assert rows is not None and rows[0]["state"] == "final", (fs, rows and rows[0], bounds.log()[-3000:])
+        _assert_equal_to(rows, table1(sc, lv, F, 1.0 / fs), F.shape[0])
+
+
+def test_partial_replay_is_never_final(stand, reference):
+    ms, bag, ref = reference
+    coupling, bounds = stand.nodes()
+    player = stand.player("player", BAG, 0.0, "-p", "start_offset:=1.0")
+    rows = stand.end_rows(60, ("incomplete", "final", "partial"))
+    assert player.p.wait(30) == 0, player.log()
+    assert rows is not None and rows[0]["state"] == "partial", rows and rows[0]
+    assert "start_offset=1 s" in rows[0]["reason"], rows[0]
+    _assert_no_claim(rows)
+
+
+def test_bounds_node_started_after_the_player_exited_says_no_data(stand, tmp_path):
+    ms = load_model_set(PARAMS)
+    bag = read_force_bag(BAG)
+    short = write_force_bag(tmp_path / "short", bag.times[:500], bag.modal_force[:500],
+                            modal_channels=list(ms.launch_vehicle.mode_labels), block_size=100)
+    coupling = stand.start("coupling", ["--params-file", str(PARAMS)])
+    assert coupling.wait_log("coupled ", 60)
+    player = stand.player("player", short, 0.0)
+    assert player.p.wait(30) == 0, player.log()
+    bounds = stand.start("bounds", ["--params-file", str(PARAMS), "-p", "final_timeout:=1.0"])
+    assert bounds.wait_log("no data received", 60), bounds.log()
+    assert any("no data received" in e and "started after the player" in e for e in stand.errors("bounds")), \
+        stand.errors()
+    assert stand.end_rows(0.5, ("final",)) is None

@@ -31,9 +31,10 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "player = gmss_ros.nodes.player:main",
-            "coupling = gmss_ros.nodes.coupling:main",
-            "bounds = gmss_ros.nodes.bounds:main",
+            # gmss_ros.nodes._startup: signal handlers and --help before rclpy/numpy are imported
+            "player = gmss_ros.nodes._startup:player",
+            "coupling = gmss_ros.nodes._startup:coupling",
+            "bounds = gmss_ros.nodes._startup:bounds",
             "gmss = gmss_ros.cli:main",
         ],
     },

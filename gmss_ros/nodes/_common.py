@@ -26,24 +26,29 @@ Status/metadata topics are latched: RELIABLE + TRANSIENT_LOCAL + KEEP_LAST(1)
 
 Parameters
 ----------
-:func:`declare_parameter` / :func:`declare_string_array` declare a parameter with
-a full ``ParameterDescriptor`` (description, range, read_only) and return its value.
+:func:`declare_parameters` declares a node's whole table (:mod:`gmss_ros.nodes._params`)
+with full ``ParameterDescriptor`` s (description, range, read_only) and rejects an
+override the node does not declare (:func:`check_overrides`);
+:func:`declare_parameter` / :func:`declare_string_array` declare one parameter.
 
 Process lifetime
 ----------------
-:func:`run_node` is the ``main()`` body of every node: it creates a private
-``rclpy.Context``, installs SIGINT/SIGTERM handlers that request a clean stop (no
-``KeyboardInterrupt`` traceback, exit code 0), spins until the node reports it is
-done or a signal arrives, then destroys the node and shuts the context down.
-Construction errors caused by bad input (``ValueError``, ``OSError``, invalid
-parameter overrides) are logged as one ``ERROR`` line and give exit code 2.
+:func:`run_node` is the ``main()`` body of every node (called by
+:func:`gmss_ros.nodes._startup.launch`, which installs the SIGINT/SIGTERM handlers
+and answers ``--help`` before rclpy is imported): it checks the ``--params-file``
+files and ``-p`` rules (one line and exit code 2 instead of rcl's ``RCLError``),
+creates a private ``rclpy.Context``, spins until the node reports it is done or a
+signal arrives (a signal during start-up: exit 0 once the current step is done), then
+destroys the node and shuts the context down.  Construction errors caused by bad
+input (``ValueError``, ``OSError``, invalid or unknown parameter overrides) are logged
+as one ``ERROR`` line and give exit code 2.
 """
 from __future__ import annotations
 
+import difflib
 import gc
 import inspect
 import os
-import signal
 import sys
 import threading
 import time
@@ -63,6 +68,8 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
+from gmss_ros.nodes._startup import NodeInfo, ParamSpec, ShutdownRequest, check_ros_args, override_names
+
 __all__ = [
     "EXIT_OK",
     "EXIT_FAILURE",
@@ -74,6 +81,8 @@ __all__ = [
     "clock_qos",
     "declare_parameter",
     "declare_string_array",
+    "declare_parameters",
+    "check_overrides",
     "all_acked",
     "wait_all_acked",
     "AckWindow",
@@ -216,6 +225,97 @@ def declare_string_array(
     except ParameterUninitializedException:
         return []
     return [str(v) for v in (value or []) if str(v)]
+
+
+#: The command line of the node process (set by :func:`run_node`): tells a ``/**`` file section (shared by the
+#: package's nodes) from ``-p`` rules and sections naming this node; ``None`` for nodes created in-process.
+_PROCESS_ARGV: list[str] | None = None
+
+
+def declare_parameters(node: Node, info: NodeInfo) -> dict[str, Any]:
+    """Declare every parameter of a node's table, reject unknown overrides, return ``{name: value}``.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+    info : gmss_ros.nodes._startup.NodeInfo
+        The node's table (:mod:`gmss_ros.nodes._params`).
+
+    Returns
+    -------
+    dict
+        Declared (possibly overridden) values, ``[]`` for an unset ``string[]``.
+
+    Raises
+    ------
+    NodeConfigError
+        An override names a parameter the node does not declare (:func:`check_overrides`).
+    rclpy.exceptions.ParameterException
+        An override has the wrong type or is out of range.
+    """
+    check_overrides(node, info)
+    values: dict[str, Any] = {}
+    for p in info.parameters:
+        if p.string_array:
+            values[p.name] = declare_string_array(node, p.name, p.description, read_only=p.read_only,
+                                                  constraints=p.constraints)
+        else:
+            default = p.default() if callable(p.default) else p.default
+            values[p.name] = declare_parameter(
+                node, p.name, default, p.description, read_only=p.read_only, min_value=p.min_value,
+                max_value=p.max_value, step=p.step, constraints=p.constraints)
+    return values
+
+
+def check_overrides(node: Node, info: NodeInfo, argv: Sequence[str] | None = None) -> None:
+    """Raise :class:`NodeConfigError` if an override names a parameter ``node`` does not declare.
+
+    Overrides are what rclpy matched to this node (``-p`` rules, ``parameter_overrides``,
+    file sections naming the node or a wildcard such as ``/**``).  A name from the
+    node's table or rclpy's own parameters is accepted; so is a name of a sibling node's
+    table (or a :data:`gmss_ros.nodes._params.FILE_ONLY` key) when it comes from a
+    wildcard section only, since one ``/**`` section serves all three nodes.  Anything
+    else is an error naming the parameter and the closest valid name.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+    info : NodeInfo
+        The node's table.
+    argv : sequence of str, optional
+        The process command line (default: the one :func:`run_node` was given; unknown for
+        in-process nodes, where a sibling's name is accepted wherever it comes from).
+    """
+    from gmss_ros.nodes._params import RCLPY_PARAMETERS, known_names
+
+    own = set(info.names()) | set(RCLPY_PARAMETERS) | set(getattr(node, "_parameters", {}))
+    overrides = list(getattr(node, "_parameter_overrides", {}))
+    unknown = [n for n in overrides if n not in own]
+    if not unknown:
+        return
+    argv = _PROCESS_ARGV if argv is None else argv
+    package = known_names()
+    if argv is None:
+        shared, direct = set(package), set()
+    else:
+        shared, direct = override_names(argv)
+    bad = [n for n in unknown if not (n in package and n in shared and n not in direct)]
+    if not bad:
+        return
+    choices = sorted(own)
+    parts = []
+    for n in bad:
+        if n in package:
+            from gmss_ros.nodes._params import NODES
+
+            owners = [k for k, v in NODES.items() if n in v.names()] or ["a shared params file section"]
+            parts.append(f"{n!r} (a parameter of {', '.join(owners)}; set it in a '/**' section or for that node)")
+            continue
+        close = difflib.get_close_matches(n, choices, n=1, cutoff=0.6)
+        parts.append(f"{n!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+    what = "parameter" if len(bad) == 1 else "parameters"
+    raise NodeConfigError(f"unknown {what} {', '.join(parts)}: {node.get_name()} does not declare "
+                          f"{'it' if len(bad) == 1 else 'them'} (see {info.name} --help)")
 
 
 # --------------------------------------------------------------------------- publishing
@@ -389,49 +489,6 @@ def publish_with_backpressure(
 
 
 # --------------------------------------------------------------------------- process lifetime
-
-
-class ShutdownRequest:
-    """SIGINT/SIGTERM handlers that set an event instead of raising ``KeyboardInterrupt``.
-
-    The first signal requests a clean stop; a second one restores the previous
-    handlers and re-delivers the signal (so a stuck process can still be killed).
-    Use as a context manager; the previous handlers are restored on exit.
-    """
-
-    SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-    def __init__(self) -> None:
-        self.event = threading.Event()
-        self.signum: int | None = None
-        self._previous: dict[int, Any] = {}
-
-    def _handler(self, signum, frame) -> None:  # noqa: ARG002 - signal API
-        if self.event.is_set():
-            self.restore()
-            signal.raise_signal(signum)
-            return
-        self.signum = signum
-        self.event.set()
-
-    def install(self) -> ShutdownRequest:
-        """Install the handlers (main thread only)."""
-        if threading.current_thread() is threading.main_thread():
-            for sig in self.SIGNALS:
-                self._previous[sig] = signal.signal(sig, self._handler)
-        return self
-
-    def restore(self) -> None:
-        """Restore the handlers that were active before :meth:`install`."""
-        for sig, prev in self._previous.items():
-            signal.signal(sig, prev if prev is not None else signal.SIG_DFL)
-        self._previous.clear()
-
-    def __enter__(self) -> ShutdownRequest:
-        return self.install()
-
-    def __exit__(self, *exc) -> None:
-        self.restore()
 
 
 def with_message_info(callback: Callable[[Any, Any], None]) -> Callable[..., None]:
@@ -618,6 +675,7 @@ def run_node(
     done: Callable[[Node], bool] | None = None,
     finish: Callable[[Node, threading.Event], int] | None = None,
     spin_period: float = 0.1,
+    shutdown: ShutdownRequest | None = None,
 ) -> int:
     """Run a node as a process: init, spin, clean shutdown; return the exit code.
 
@@ -639,12 +697,45 @@ def run_node(
         return early when ``shutdown_event`` gets set (SIGINT/SIGTERM).
     spin_period : float
         ``spin_once`` timeout in s; bounds the latency of reacting to a signal.
+    shutdown : ShutdownRequest, optional
+        Handlers already installed by the caller (:func:`gmss_ros.nodes._startup.launch`
+        installs them before the node's modules are imported); default: installed here.
 
     Returns
     -------
     int
-        0 on success or after SIGINT/SIGTERM, 2 on bad input, 1 on an unexpected error.
+        0 on success or after SIGINT/SIGTERM (also one arriving during start-up), 2 on bad
+        input (a bad ``--params-file`` or ``-p`` rule: one line on stderr), 1 on an
+        unexpected error.
     """
+    global _PROCESS_ARGV
+    own_handlers = shutdown is None
+    if shutdown is None:
+        shutdown = ShutdownRequest().install()
+    try:
+        argv = list(sys.argv if args is None else args)
+        problem = check_ros_args(argv)
+        if problem is not None:
+            print(f"{name}: {problem}", file=sys.stderr, flush=True)
+            return EXIT_BAD_INPUT
+        _PROCESS_ARGV = argv
+        return _run_node(factory, name, argv, done, finish, spin_period, shutdown)
+    finally:
+        _PROCESS_ARGV = None
+        if own_handlers:
+            shutdown.restore()
+
+
+def _stopped_early(shutdown: ShutdownRequest, logger) -> bool:
+    """True (and logged) if a signal arrived during start-up."""
+    if shutdown.event.is_set():
+        logger.info(f"{shutdown.name} received during start-up, shutting down")
+        return True
+    return False
+
+
+def _run_node(factory, name, argv, done, finish, spin_period, shutdown) -> int:
+    """:func:`run_node` once the handlers are in place and the command line was checked."""
     logger = rclpy.logging.get_logger(name)
     keep_heap()
     # the bounds node's worker and executor threads and the player's playback thread hand the GIL over 5x more
@@ -652,43 +743,51 @@ def run_node(
     # +15-20 % pipeline throughput at rate 0)
     sys.setswitchinterval(_switch_interval(logger))
     use_fastdds_profile()  # before rclpy.init: Fast DDS reads it when the participant is created
+    if _stopped_early(shutdown, logger):
+        return EXIT_OK
     context = Context()
     code = EXIT_OK
-    with ShutdownRequest() as shutdown:
-        rclpy.init(args=list(sys.argv if args is None else args), context=context, signal_handler_options=SignalHandlerOptions.NO)
-        node = None
-        executor = None
+    try:
+        rclpy.init(args=argv, context=context, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as exc:  # what check_ros_args does not foresee: one line, no traceback
+        print(f"{name}: cannot initialise ROS: {str(exc).splitlines()[0]}", file=sys.stderr, flush=True)
+        return EXIT_BAD_INPUT
+    node = None
+    executor = None
+    try:
+        if _stopped_early(shutdown, logger):
+            return EXIT_OK
         try:
-            try:
-                node = factory(context)
-            except (ValueError, OSError, ParameterException) as exc:
-                logger.error(f"{exc}")
-                return EXIT_BAD_INPUT
-            executor = make_executor(context, name)
-            executor.add_node(node)
-            # everything allocated at start-up (modules, models, compiled kernels) is permanent: keep it out of
-            # the cyclic garbage collector's full collections, which otherwise stall the stream for tens of ms
-            gc.collect()
-            gc.freeze()
-            gc.set_threshold(50_000, 20, 20)  # the stream allocates few reference cycles: collect rarely
-            profile = _start_profile()
-            while not shutdown.event.is_set() and context.ok():
-                if done is not None and done(node):
-                    break
-                executor.spin_once(timeout_sec=spin_period)
-            _stop_profile(profile, name)
-            _dump_trace(name)
-            if not shutdown.event.is_set() and finish is not None:
-                code = finish(node, shutdown.event)
-            elif shutdown.event.is_set():
-                sig = signal.Signals(shutdown.signum).name if shutdown.signum else "signal"
-                logger.info(f"{sig} received, shutting down")
-        finally:
-            if executor is not None:
-                executor.shutdown(timeout_sec=1.0)
-            if node is not None:
-                node.destroy_node()
-            context.try_shutdown()
+            node = factory(context)
+        except (ValueError, OSError, ParameterException) as exc:
+            logger.error(f"{exc}")
+            return EXIT_BAD_INPUT
+        if _stopped_early(shutdown, logger):
+            return EXIT_OK
+        executor = make_executor(context, name)
+        executor.add_node(node)
+        # everything allocated at start-up (modules, models, compiled kernels) is permanent: keep it out of
+        # the cyclic garbage collector's full collections, which otherwise stall the stream for tens of ms
+        gc.collect()
+        gc.freeze()
+        gc.set_threshold(50_000, 20, 20)  # the stream allocates few reference cycles: collect rarely
+        profile = _start_profile()
+        while not shutdown.event.is_set() and context.ok():
+            if done is not None and done(node):
+                break
+            executor.spin_once(timeout_sec=spin_period)
+        _stop_profile(profile, name)
+        _dump_trace(name)
+        if not shutdown.event.is_set() and finish is not None:
+            code = finish(node, shutdown.event)
+        elif shutdown.event.is_set():
+            logger.info(f"{shutdown.name} received, shutting down")
+    finally:
+        if executor is not None:
+            executor.shutdown(timeout_sec=1.0)
+        if node is not None:
+            node.destroy_node()
+        context.try_shutdown()
     return code
 
 

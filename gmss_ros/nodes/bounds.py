@@ -92,9 +92,7 @@ is ``final`` only when the segment holds every sample the player announced.
 from __future__ import annotations
 
 import array
-import functools
 import json
-import sys
 import time
 import warnings
 from collections import OrderedDict, deque
@@ -116,8 +114,7 @@ from gmss_ros.nodes._common import (
     NodeConfigError,
     block_publisher_qos,
     block_subscription_qos,
-    declare_parameter,
-    declare_string_array,
+    declare_parameters,
     latched_qos,
     run_node,
     take_queued,
@@ -139,8 +136,9 @@ from gmss_ros.nodes.coupling import (
     level_byte,
     load_models,
     params_file_dirs,
-    wants_help,
 )
+from gmss_ros.nodes._params import BOUNDS
+from gmss_ros.nodes._startup import ShutdownRequest, launch
 
 __all__ = [
     "SUMMARY_TOPIC",
@@ -153,6 +151,7 @@ __all__ = [
     "summary_rows",
     "BoundsNode",
     "main",
+    "run",
 ]
 
 SUMMARY_TOPIC = "/gmss/summary"
@@ -273,41 +272,19 @@ class BoundsNode(Node):
 
     def __init__(self, node_name: str = "bounds", *, args: Sequence[str] | None = None, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
+        prm = declare_parameters(self, BOUNDS)  # first: an unknown or bad parameter fails before any work
+        sc_file, lv_file, model_dir, dt = prm["spacecraft"], prm["launch_vehicle"], prm["model_dir"], prm["dt"]
+        tol, check_names, tunings = prm["time_tolerance"], prm["check_channel_names"], prm["tunings"]
+        method, weights, interface, payload = prm["method"], prm["weights"], prm["interface"], prm["payload"]
+        bound_rule, dofs, self._limit_g, rate = prm["bound_rule"], prm["dofs"], prm["design_limit_g"], prm["publish_rate"]
+        self._srs_q, self._srs_fmin, self._srs_fmax = prm["srs_q"], prm["srs_f_min"], prm["srs_f_max"]
+        self._srs_ppo, self._srs_inter = prm["srs_points_per_octave"], prm["srs_intersample"]
+        self._final_timeout, self._publish_latency = prm["final_timeout"], prm["publish_latency"]
         from gmss_ros.dynamics._kernels import warm_up
         from gmss_ros.dynamics.srs import warm_up as srs_warm_up
 
         warm_up()  # numba kernels loaded now, not on the first block
         srs_warm_up()
-        ro = {"read_only": True}
-        p = functools.partial(declare_parameter, self)
-        sc_file = p("spacecraft", "", "Spacecraft model YAML file", **ro)
-        lv_file = p("launch_vehicle", "", "Launch-vehicle model YAML file", **ro)
-        model_dir = p("model_dir", "", "Base directory of relative model paths", **ro)
-        dt = p("dt", 0.0, "Sample interval, s (0 = from /lv/event_info or the first block)",
-               min_value=0.0, max_value=_MAX, **ro)
-        tol = p("time_tolerance", 1e-3, "Allowed sample-time deviation, fraction of dt",
-                min_value=0.0, max_value=0.5, **ro)
-        check_names = p("check_channel_names", True, "Require the model's channel names", **ro)
-        tunings = p("tunings", [0.0, 0.05, -0.05], "Relative SC frequency shifts enveloped by the bounds", **ro)
-        method = p("method", "eq22", "GMSS pair bound (see gmss_ros.dynamics.bounds)", **ro)
-        weights = p("weights", "calibrated", "Modal weights W_sl (Eq. 25)", **ro)
-        interface = p("interface", "lv_alone", "Interface acceleration bound (Eq. 26/27)", **ro)
-        payload = p("payload", "unloaded", "LV-alone configuration: unloaded | interface_mass", **ro)
-        bound_rule = p("bound_rule", "eq31", "Design bound: eq31 | eq32 | max | min", **ro)
-        dofs = declare_string_array(self, "dofs", "Summary DOF labels (default every n<node>_d1..3)", **ro)
-        self._limit_g = p("design_limit_g", 0.0, "Design limit load, g (0 = none): a transient above it is ERROR",
-                          min_value=0.0, max_value=_MAX)
-        rate = p("publish_rate", 2.0, "Publication rate of the running results, Hz",
-                 min_value=0.01, max_value=1000.0, **ro)
-        self._srs_q = p("srs_q", 10.0, "SRS amplification factor Q", min_value=0.51, max_value=1000.0, **ro)
-        self._srs_fmin = p("srs_f_min", 2.0, "Lowest SRS frequency, Hz", min_value=1e-6, max_value=_MAX, **ro)
-        self._srs_fmax = p("srs_f_max", 500.0, "Highest SRS frequency, Hz", min_value=1e-6, max_value=_MAX, **ro)
-        self._srs_ppo = p("srs_points_per_octave", 6, "SRS frequencies per octave (0 = no envelope)",
-                          min_value=0, max_value=96, **ro)
-        self._srs_inter = p("srs_intersample", False, "Exact inter-sample SRS peaks (slower)", **ro)
-        self._final_timeout = p("final_timeout", 10.0, "Wait for missing samples after the end of the bag, s",
-                                min_value=0.0, max_value=_MAX)
-        self._publish_latency = p("publish_latency", False, "Publish /gmss/latency", **ro)
         if self._srs_ppo and self._srs_fmax <= self._srs_fmin:
             raise NodeConfigError(
                 f"parameter 'srs_f_max' ({self._srs_fmax} Hz) must exceed 'srs_f_min' ({self._srs_fmin} Hz)")
@@ -828,12 +805,13 @@ class BoundsNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Console entry point ``bounds`` (``ros2 run gmss_ros bounds --ros-args --params-file ...``)."""
-    argv = list(sys.argv if args is None else args)
-    if wants_help(argv):
-        print(__doc__)
-        return 0
-    return run_node(lambda ctx: BoundsNode(context=ctx, args=argv), name="bounds", args=argv)
+    """Console entry point ``bounds`` (``ros2 run gmss_ros bounds --ros-args --params-file ...``); ``--help``."""
+    return launch("bounds", args)
+
+
+def run(argv: list[str], shutdown: ShutdownRequest | None = None) -> int:
+    """Run the bounds process on the command line ``argv`` (after :func:`gmss_ros.nodes._startup.launch`)."""
+    return run_node(lambda ctx: BoundsNode(context=ctx, args=argv), name="bounds", args=argv, shutdown=shutdown)
 
 
 if __name__ == "__main__":

@@ -94,13 +94,15 @@ from gmss_ros.nodes._common import (
     NodeConfigError,
     block_publisher_qos,
     block_subscription_qos,
-    declare_parameter,
+    declare_parameters,
     latched_qos,
     publish_with_backpressure,
     run_node,
     take_queued,
     trace,
 )
+from gmss_ros.nodes._params import COUPLING
+from gmss_ros.nodes._startup import ShutdownRequest, launch, wants_help
 
 __all__ = [
     "ACCELERATION_TOPIC",
@@ -122,6 +124,7 @@ __all__ = [
     "event_info_dt",
     "CouplingNode",
     "main",
+    "run",
 ]
 
 ACCELERATION_TOPIC = "/sc/acceleration"
@@ -449,14 +452,6 @@ def event_info_dt(msg: String) -> float | None:
     return None
 
 
-def wants_help(argv: Sequence[str]) -> bool:
-    """True if ``-h``/``--help`` appears before ``--ros-args`` (rcl owns everything after it)."""
-    head = list(argv[1:])
-    if "--ros-args" in head:
-        head = head[: head.index("--ros-args")]
-    return any(a in ("-h", "--help") for a in head)
-
-
 # --------------------------------------------------------------------------- node
 
 
@@ -481,42 +476,14 @@ class CouplingNode(Node):
 
     def __init__(self, node_name: str = "coupling", *, args: Sequence[str] | None = None, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
+        prm = declare_parameters(self, COUPLING)  # first: an unknown or bad parameter fails before any work
+        sc_file, lv_file, model_dir, dt = prm["spacecraft"], prm["launch_vehicle"], prm["model_dir"], prm["dt"]
+        tol, check_names, period = prm["time_tolerance"], prm["check_channel_names"], prm["diagnostics_period"]
         from gmss_ros.dynamics import couple
         from gmss_ros.dynamics._kernels import warm_up
 
         warm_up()  # numba kernels loaded now, not on the first block
 
-        sc_file = declare_parameter(self, "spacecraft", "", "Spacecraft model YAML file", read_only=True)
-        lv_file = declare_parameter(self, "launch_vehicle", "", "Launch-vehicle model YAML file", read_only=True)
-        model_dir = declare_parameter(
-            self, "model_dir", "", "Base directory of relative model paths (default: the params file's)", read_only=True
-        )
-        dt = declare_parameter(
-            self,
-            "dt",
-            0.0,
-            "Sample interval of /lv/modal_force, s (0 = from /lv/event_info or the first block)",
-            read_only=True,
-            min_value=0.0,
-            max_value=_MAX,
-        )
-        tol = declare_parameter(
-            self,
-            "time_tolerance",
-            1e-3,
-            "Allowed sample-time deviation from t_prev + dt, as a fraction of dt",
-            read_only=True,
-            min_value=0.0,
-            max_value=0.5,
-        )
-        check_names = declare_parameter(
-            self, "check_channel_names", True, "Require the input channel names to equal the LV mode labels",
-            read_only=True,
-        )
-        period = declare_parameter(
-            self, "diagnostics_period", 1.0, "Period of the /diagnostics status, s",
-            read_only=True, min_value=0.01, max_value=3600.0,
-        )
         dirs = ([Path(model_dir)] if model_dir else []) + params_file_dirs(args)
         self.spacecraft, self.launch_vehicle = load_models(sc_file, lv_file, dirs)
         try:
@@ -702,12 +669,13 @@ class CouplingNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    """Console entry point ``coupling`` (``ros2 run gmss_ros coupling --ros-args --params-file ...``)."""
-    argv = list(sys.argv if args is None else args)
-    if wants_help(argv):
-        print(__doc__)
-        return 0
-    return run_node(lambda ctx: CouplingNode(context=ctx, args=argv), name="coupling", args=argv)
+    """Console entry point ``coupling`` (``ros2 run gmss_ros coupling --ros-args --params-file ...``); ``--help``."""
+    return launch("coupling", args)
+
+
+def run(argv: list[str], shutdown: ShutdownRequest | None = None) -> int:
+    """Run the coupling process on the command line ``argv`` (after :func:`gmss_ros.nodes._startup.launch`)."""
+    return run_node(lambda ctx: CouplingNode(context=ctx, args=argv), name="coupling", args=argv, shutdown=shutdown)
 
 
 if __name__ == "__main__":

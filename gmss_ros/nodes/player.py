@@ -109,16 +109,17 @@ from gmss_ros.nodes._common import (
     NodeConfigError,
     block_publisher_qos,
     clock_qos,
-    declare_parameter,
-    declare_string_array,
+    declare_parameters,
     latched_qos,
     publish_with_backpressure,
     run_node,
     trace,
     wait_all_acked,
 )
+from gmss_ros.nodes._params import PLAYER
+from gmss_ros.nodes._startup import ShutdownRequest, launch
 
-__all__ = ["EXAMPLE_BAG", "STATUS_TOPIC", "CLOCK_TOPIC", "default_bag_path", "Player", "main"]
+__all__ = ["EXAMPLE_BAG", "STATUS_TOPIC", "CLOCK_TOPIC", "default_bag_path", "Player", "main", "run"]
 
 #: Name of the example bag shipped in ``bags/`` (installed to ``share/gmss_ros/bags/``).
 EXAMPLE_BAG = "galileo_liftoff"
@@ -203,47 +204,10 @@ class Player(Node):
             raise
 
     def _setup(self, node_name: str) -> None:
-        bag_path = declare_parameter(
-            self, "bag", default_bag_path(), "Force bag to play: rosbag2 directory or .mcap file", read_only=True
-        )
-        self._rate = declare_parameter(
-            self,
-            "rate",
-            1.0,
-            "Playback speed factor (1 = real time); 0 = as fast as the subscribers take it",
-            min_value=0.0,
-            max_value=_MAX,
-        )
-        start_offset = declare_parameter(
-            self, "start_offset", 0.0, "Start this many s after the first sample", read_only=True, min_value=0.0, max_value=_MAX
-        )
-        duration = declare_parameter(
-            self, "duration", 0.0, "Play this many s of the bag (0 = to the end)", read_only=True, min_value=0.0, max_value=_MAX
-        )
-        self._loop = declare_parameter(self, "loop", False, "Restart at the end of the bag instead of exiting", read_only=True)
-        self._delay = declare_parameter(
-            self, "delay", 0.0, "Wait this many s (wall clock) before the first block", read_only=True, min_value=0.0, max_value=_MAX
-        )
-        publish_clock = declare_parameter(
-            self, "publish_clock", False, "Publish rosgraph_msgs/Clock on /clock (bag log time) for use_sim_time nodes", read_only=True
-        )
-        start_paused = declare_parameter(self, "start_paused", False, "Start paused (use ~/resume or ~/step)", read_only=True)
-        wait_for = declare_string_array(
-            self,
-            "wait_for_subscribers",
-            "Topics that must each have a matched subscription before playback starts; 'topic:N' = N subscriptions",
-            read_only=True,
-            constraints="entries 'topic' or 'topic:N' with N >= 1",
-        )
-        block_size = declare_parameter(
-            self,
-            "block_size",
-            0,
-            "Samples per published block (0 = the blocks recorded in the bag)",
-            read_only=True,
-            min_value=0,
-            max_value=10**9,
-        )
+        prm = declare_parameters(self, PLAYER)
+        bag_path, self._rate, start_offset, duration = prm["bag"], prm["rate"], prm["start_offset"], prm["duration"]
+        self._loop, self._delay, publish_clock = prm["loop"], prm["delay"], prm["publish_clock"]
+        start_paused, wait_for, block_size = prm["start_paused"], prm["wait_for_subscribers"], prm["block_size"]
         if not bag_path:
             raise NodeConfigError("parameter 'bag' is empty: give a force bag directory or .mcap file")
         self._wait_topics = _parse_wait_for(wait_for)
@@ -664,13 +628,19 @@ def _finish(node: Player, shutdown: threading.Event) -> int:
 
 
 def main(args: list[str] | None = None) -> int:
-    """Console entry point ``player`` (``ros2 run gmss_ros player --ros-args -p bag:=...``)."""
+    """Console entry point ``player`` (``ros2 run gmss_ros player --ros-args -p bag:=...``); ``--help`` for usage."""
+    return launch("player", args)
+
+
+def run(argv: list[str], shutdown: ShutdownRequest | None = None) -> int:
+    """Run the player process on the command line ``argv`` (after :func:`gmss_ros.nodes._startup.launch`)."""
     return run_node(
         lambda ctx: Player(context=ctx),
         name="player",
-        args=args,
+        args=argv,
         done=lambda node: node.finished.is_set(),
         finish=_finish,
+        shutdown=shutdown,
     )
 
 

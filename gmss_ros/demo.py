@@ -7,7 +7,7 @@ What it does
    :func:`gmss_ros.examples.galileo.write_example_bag`) and the parameters file
    (``--params``, default ``config/galileo.yaml``).
 2. Starts ``coupling`` and ``bounds`` as separate processes
-   (``python -m gmss_ros.nodes.<node> --ros-args --params-file <params>``), waits until
+   (``python -m gmss_ros.nodes <node> --ros-args --params-file <params>``), waits until
    their endpoints are discovered, then starts ``player`` on the bag.
 3. Records every output topic -- ``/sc/acceleration``, ``/sc/interface_force``,
    ``/sc/member_load``, ``/gmss/summary``, ``/gmss/bounds``, ``/gmss/envelope``,
@@ -20,23 +20,25 @@ What it does
    closes the recording and writes ``run.json`` (inputs, domain, exit codes, timing),
    ``summary.json`` (the rows) and ``table1.txt`` into the run directory.
 
-Isolation: the children get ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, a private
-``ROS_DOMAIN_ID`` (``--domain-id``; by default a free id in 60..99 leased with a lock
-file so concurrent demos/tests never share one) and ``ROS_LOG_DIR=<out>/log``.
+Isolation: the children get ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, ``ROS_LOG_DIR=<out>/log``
+and a ``ROS_DOMAIN_ID``: ``--domain-id``, else the exported ``ROS_DOMAIN_ID`` (so the
+user's own tools on that domain see the pipeline; 0..232, anything else is an error,
+exit 2), else a free id in 60..99 leased with an exclusively created lock file in a
+per-user directory (:mod:`gmss_ros._domains`) so concurrent demos never share one; the
+demo prints which id it uses and why.
 
-Exit code 0 when the final summary is complete and every node exited cleanly; 1
+Exit code 0 when the final summary is complete and every node exited cleanly; 2 for a
+bad ``--domain-id``/``ROS_DOMAIN_ID``; 1
 otherwise (a message says what went wrong; node logs are in ``<out>/logs``); 130
 after Ctrl-C (children stopped, recording closed).
 """
 from __future__ import annotations
 
 import argparse
-import fcntl
 import json
 import os
 import subprocess
 import sys
-import tempfile
 import time
 from datetime import datetime, timezone
 from pathlib import Path
@@ -48,7 +50,6 @@ _REPO = Path(__file__).resolve().parents[1]
 _EXAMPLE_BAG = "galileo_liftoff"
 _DEFAULT_PARAMS = "galileo.yaml"
 _DOMAIN_RANGE = (60, 99)
-_LOCK_DIR = Path(tempfile.gettempdir()) / "gmss_ros_domains"
 
 #: topic -> (message type, QoS kind) of everything the demo records.
 RECORDED_TOPICS: dict[str, tuple[str, str]] = {
@@ -85,8 +86,8 @@ def add_demo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPars
     parser.add_argument("--out", type=Path, default=None,
                         help="run directory (default: runs/<UTC timestamp> in the current directory)")
     parser.add_argument("--domain-id", type=int, default=None,
-                        help="ROS_DOMAIN_ID of the pipeline (default: a free id in "
-                             f"{_DOMAIN_RANGE[0]}..{_DOMAIN_RANGE[1]})")
+                        help="ROS_DOMAIN_ID of the pipeline (default: the exported ROS_DOMAIN_ID, else a free "
+                             f"id in {_DOMAIN_RANGE[0]}..{_DOMAIN_RANGE[1]})")
     parser.add_argument("--rate", type=float, default=0.0,
                         help="playback speed (1 = real time, 0 = as fast as the nodes go)")
     parser.add_argument("--publish-rate", type=float, default=2.0, help="bounds node publication rate, Hz")
@@ -97,34 +98,51 @@ def add_demo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPars
 # --------------------------------------------------------------------------- helpers
 
 
-class _DomainLease:
-    """Exclusive lease of a ROS domain id (``flock`` on a lock file), or a fixed id."""
+class DemoUsageError(DemoError):
+    """Bad input reported as one line (exit code 2)."""
 
-    def __init__(self, fixed: int | None) -> None:
-        self._fh = None
+
+class _DomainLease:
+    """The pipeline's ROS domain id: ``--domain-id``, else an exported ``ROS_DOMAIN_ID``, else a leased free id.
+
+    A free id is leased exclusively from :data:`_DOMAIN_RANGE` (:class:`gmss_ros._domains.DomainLease`: per-user
+    lock directory, exclusively created lock files), so concurrent demos never share one.
+    """
+
+    def __init__(self, fixed: int | None, environ: dict | None = None) -> None:
+        from gmss_ros._domains import DomainLease, validate_domain_id
+
+        self._lease = None
+        env = os.environ if environ is None else environ
         if fixed is not None:
-            if not 0 <= fixed <= 232:
-                raise DemoError(f"--domain-id {fixed}: must be in 0..232")
-            self.domain_id = fixed
-            return
-        _LOCK_DIR.mkdir(parents=True, exist_ok=True)
-        lo, hi = _DOMAIN_RANGE
-        for did in range(lo, hi + 1):
-            fh = open(_LOCK_DIR / f"{did}.lock", "w")  # noqa: SIM115 - held while leased
             try:
-                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                fh.close()
-                continue
-            self.domain_id, self._fh = did, fh
+                self.domain_id = validate_domain_id(fixed, "--domain-id")
+            except ValueError as exc:
+                raise DemoUsageError(str(exc)) from None
+            self.source = "--domain-id"
             return
-        raise DemoError(f"no free ROS domain id in {lo}..{hi}: pass --domain-id")
+        text = env.get("ROS_DOMAIN_ID", "").strip()
+        if text:
+            try:
+                self.domain_id = validate_domain_id(text)
+            except ValueError as exc:
+                raise DemoUsageError(f"{exc} (unset it to let the demo choose a free id)") from None
+            self.source = "exported ROS_DOMAIN_ID"
+            return
+        lo, hi = _DOMAIN_RANGE
+        try:
+            self._lease = DomainLease(lo, hi)
+        except RuntimeError:
+            raise DemoError(f"no free ROS domain id in {lo}..{hi}: pass --domain-id or export ROS_DOMAIN_ID") from None
+        except OSError as exc:
+            raise DemoError(f"cannot lease a ROS domain id: {exc}") from None
+        self.domain_id = self._lease.domain_id
+        self.source = f"ROS_DOMAIN_ID unset: free id chosen in {lo}..{hi}"
 
     def release(self) -> None:
-        if self._fh is not None:
-            fcntl.flock(self._fh, fcntl.LOCK_UN)
-            self._fh.close()
-            self._fh = None
+        if self._lease is not None:
+            self._lease.release()
+            self._lease = None
 
 
 def _find_params(path: Path | None) -> Path:
@@ -186,7 +204,8 @@ class _Child:
         self.name = name
         self.log_path = logs / f"{name}.log"
         self._fh = open(self.log_path, "w")  # noqa: SIM115 - closed in stop()
-        self.cmd = [sys.executable, "-m", f"gmss_ros.nodes.{module}", "--ros-args", *ros_args]
+        # python -m gmss_ros.nodes <node>: signal handlers before rclpy is imported (a stop during start-up is clean)
+        self.cmd = [sys.executable, "-m", "gmss_ros.nodes", module, "--ros-args", *ros_args]
         # own session: a Ctrl-C in the terminal reaches only the demo, which then stops each node once
         self.proc = subprocess.Popen(self.cmd, env=env, stdout=self._fh, stderr=subprocess.STDOUT,
                                      start_new_session=True)
@@ -309,7 +328,7 @@ def run_demo(args: argparse.Namespace) -> int:
         return _run(args)
     except DemoError as exc:
         print(f"gmss demo: error: {exc}", file=sys.stderr)
-        return 1
+        return 2 if isinstance(exc, DemoUsageError) else 1
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -325,7 +344,7 @@ def _run(args: argparse.Namespace) -> int:
     if not (args.rate >= 0.0):
         raise DemoError(f"--rate {args.rate}: must be >= 0")
 
-    lease = _DomainLease(args.domain_id)
+    lease = _DomainLease(args.domain_id)  # before anything is started: a bad exported id is a usage error
     env = dict(os.environ)
     env.update(ROS_DOMAIN_ID=str(lease.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_LOG_DIR=str(out / "log"), PYTHONUNBUFFERED="1")
@@ -341,8 +360,8 @@ def _run(args: argparse.Namespace) -> int:
     from gmss_ros.nodes._common import ShutdownRequest
 
     print(f"[demo] run directory {out}", flush=True)
-    print(f"[demo] bag {bag}{' (generated)' if generated else ''}, params {params}, ROS_DOMAIN_ID={lease.domain_id}",
-          flush=True)
+    print(f"[demo] bag {bag}{' (generated)' if generated else ''}, params {params}", flush=True)
+    print(f"[demo] ROS_DOMAIN_ID={lease.domain_id} ({lease.source})", flush=True)
     ctx = Context()
     rclpy.init(context=ctx, domain_id=lease.domain_id, signal_handler_options=SignalHandlerOptions.NO)
     node = Node("gmss_demo_recorder", context=ctx)

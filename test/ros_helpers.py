@@ -13,18 +13,16 @@ Isolation
 - ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` is forced on import (no multicast on
   the network) and ``ROS_LOG_DIR`` defaults to ``<repo>/log/ros``.
 - Every ``ros_env`` gets its own ``rclpy.Context`` and a ROS domain id leased
-  exclusively (``flock`` on ``$TMPDIR/gmss_ros_domains/<id>.lock``) from
-  ``[DOMAIN_MIN, DOMAIN_MAX]``, so concurrent pytest runs on the same machine
-  that use this helper never share a domain.  ``ros_env.subprocess_env()`` gives
+  exclusively from ``[DOMAIN_MIN, DOMAIN_MAX]`` with the same lock files as ``gmss
+  demo`` (:mod:`gmss_ros._domains`: per-user directory, exclusively created, flock-ed),
+  so concurrent pytest runs on the same machine never share a domain.  ``ros_env.subprocess_env()`` gives
   the environment for child processes joining that domain.
 - Teardown destroys every node created through (or registered with) the
   environment, shuts the executor and the context down and releases the lease.
 """
 from __future__ import annotations
 
-import fcntl
 import os
-import tempfile
 import threading
 import time
 from collections.abc import Callable, Iterator
@@ -48,13 +46,12 @@ from rclpy.qos import QoSProfile  # noqa: E402
 
 DOMAIN_MIN = 120
 DOMAIN_MAX = 229
-_LOCK_DIR = Path(tempfile.gettempdir()) / "gmss_ros_domains"
 _counter = 0
 _counter_lock = threading.Lock()
 
 
 class DomainLease:
-    """Exclusive lease of a ROS domain id, held until :meth:`release`.
+    """Exclusive lease of a ROS domain id, held until :meth:`release` (:class:`gmss_ros._domains.DomainLease`).
 
     Parameters
     ----------
@@ -64,33 +61,25 @@ class DomainLease:
 
     def __init__(self, domain_range: tuple[int, int] | None = None) -> None:
         global _counter
+        from gmss_ros._domains import DomainLease as _Lease
+
         lo, hi = domain_range if domain_range is not None else (DOMAIN_MIN, DOMAIN_MAX)
         if not (0 <= lo <= hi <= 232):
             raise ValueError(f"domain_range {domain_range} must satisfy 0 <= lo <= hi <= 232")
-        _LOCK_DIR.mkdir(parents=True, exist_ok=True)
-        span = hi - lo + 1
         with _counter_lock:
-            start = (os.getpid() * 7 + _counter) % span
+            start = (os.getpid() * 7 + _counter) % (hi - lo + 1)
             _counter += 1
-        for i in range(span):
-            did = lo + (start + i) % span
-            fh = open(_LOCK_DIR / f"{did}.lock", "w")  # noqa: SIM115 - kept open while leased
-            try:
-                fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            except OSError:
-                fh.close()
-                continue
-            self.domain_id = did
-            self._fh = fh
-            return
-        raise RuntimeError(f"no free ROS domain id in [{lo}, {hi}]")
+        try:
+            self._lease = _Lease(lo, hi, start=start)
+        except RuntimeError:
+            raise RuntimeError(f"no free ROS domain id in [{lo}, {hi}]") from None
+        self.domain_id = self._lease.domain_id
 
     def release(self) -> None:
         """Give the domain id back."""
-        if self._fh is not None:
-            fcntl.flock(self._fh, fcntl.LOCK_UN)
-            self._fh.close()
-            self._fh = None
+        if self._lease is not None:
+            self._lease.release()
+            self._lease = None
 
 
 @dataclass

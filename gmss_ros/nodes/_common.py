@@ -729,7 +729,7 @@ def run_node(
 def _stopped_early(shutdown: ShutdownRequest, logger) -> bool:
     """True (and logged) if a signal arrived during start-up."""
     if shutdown.event.is_set():
-        logger.info(f"{shutdown.name} received during start-up, shutting down")
+        logger.info(f"{shutdown.name} received, shutting down (during start-up)")
         return True
     return False
 

@@ -11,7 +11,6 @@ exceedance is claimed from a stream that is not the event's.
 """
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import sys
@@ -21,6 +20,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
+from std_msgs.msg import String
 
 from gmss_ros.dynamics import table1
 from gmss_ros.io.bag import read_force_bag, write_force_bag
@@ -85,6 +85,13 @@ class Stand:
         self.procs: list[Proc] = []
         self.summary = ros_env.collector("/gmss/summary", DiagnosticArray, latched_qos())
         self.diag = ros_env.collector("/diagnostics", DiagnosticArray, 100)
+        self.status = ros_env.collector("/player/status", String, latched_qos())
+
+    def under_way(self, bag_time: float, timeout: float = 40.0) -> None:
+        """Return once a player reports having published past ``bag_time`` (s)."""
+        ok = self.env.spin_until(lambda: any((s.get("bag_time") or 0.0) >= bag_time for s in self.status.json()),
+                                 timeout)
+        assert ok, self.status.json()[-3:]
 
     def start(self, name: str, args: list[str], exe: str | None = None) -> Proc:
         proc = Proc(self.tmp, name, exe or name.split("_")[0], args, self.env.subprocess_env())
@@ -187,7 +194,7 @@ def test_recipe_as_written_ends_final_and_equal_to_table1_every_time(stand, refe
 def test_all_three_started_at_once(stand, reference):
     """``coupling & bounds & player &``: the player waits for its subscribers, the run ends final."""
     ms, bag, ref = reference
-    coupling = stand.start("coupling", ["--params-file", str(PARAMS)])
+    stand.start("coupling", ["--params-file", str(PARAMS)])
     bounds = stand.start("bounds", ["--params-file", str(PARAMS)])
     player = stand.player()
     rows = stand.end_rows(60)
@@ -202,9 +209,8 @@ def test_all_three_started_at_once(stand, reference):
 def test_bounds_node_started_late_is_incomplete_at_once(stand):
     coupling = stand.start("coupling", ["--params-file", str(PARAMS)])
     assert coupling.wait_log("coupled ", 60)
-    player = stand.player()
-    assert player.wait_log("playing ", 30)
-    time.sleep(1.5)  # the event is under way
+    stand.player()
+    stand.under_way(1.0)  # the event is under way
     bounds = stand.start("bounds", ["--params-file", str(PARAMS)])
     rows = stand.end_rows(60, ("incomplete", "final", "partial"))
     assert rows is not None, bounds.log()
@@ -218,9 +224,8 @@ def test_bounds_node_started_late_is_incomplete_at_once(stand):
 
 def test_coupling_node_killed_and_restarted_mid_bag(stand):
     coupling, bounds = stand.nodes()
-    player = stand.player()
-    assert player.wait_log("playing ", 30)
-    time.sleep(1.5)
+    stand.player()
+    stand.under_way(1.5)
     coupling.p.kill()  # kill -9
     coupling.p.wait()
     again = stand.start("coupling_again", ["--params-file", str(PARAMS)], exe="coupling")
@@ -230,14 +235,14 @@ def test_coupling_node_killed_and_restarted_mid_bag(stand):
     assert rows is not None and rows[0]["state"] == "incomplete", rows and rows[0]
     assert "/sc/acceleration" in rows[0]["reason"], rows[0]
     _assert_no_claim(rows)
-    assert any("of the event not received" in e for e in stand.errors("coupling")), stand.errors()
+    assert stand.env.spin_until(lambda: any("of the event not received" in e for e in stand.errors("coupling")), 5), \
+        stand.errors()
 
 
 def test_player_killed_mid_bag_is_stalled(stand):
     coupling, bounds = stand.nodes(stall_timeout=2.0)
     player = stand.player()
-    assert player.wait_log("playing ", 30)
-    time.sleep(1.5)
+    stand.under_way(1.5)
     player.p.kill()
     rows = stand.end_rows(30, ("stalled",))
     assert rows is not None, bounds.log()[-3000:]
@@ -249,8 +254,7 @@ def test_player_killed_mid_bag_is_stalled(stand):
 def test_two_players_at_once_are_reported(stand):
     coupling, bounds = stand.nodes()
     first = stand.player("player_a")
-    assert first.wait_log("playing ", 30)
-    time.sleep(1.0)
+    stand.under_way(0.5)
     second = stand.player("player_b")
     rows = stand.end_rows(60, ("incomplete", "final", "partial"))
     assert rows is not None, bounds.log()[-3000:]
@@ -291,7 +295,7 @@ def test_partial_replay_is_never_final(stand, reference):
     _assert_no_claim(rows)
 
 
-def test_bounds_node_started_after_the_player_exited_says_no_data(stand, tmp_path):
+def test_bounds_node_started_after_the_player_exited_says_so(stand, tmp_path):
     ms = load_model_set(PARAMS)
     bag = read_force_bag(BAG)
     short = write_force_bag(tmp_path / "short", bag.times[:500], bag.modal_force[:500],
@@ -300,8 +304,8 @@ def test_bounds_node_started_after_the_player_exited_says_no_data(stand, tmp_pat
     assert coupling.wait_log("coupled ", 60)
     player = stand.player("player", short, 0.0)
     assert player.p.wait(30) == 0, player.log()
-    bounds = stand.start("bounds", ["--params-file", str(PARAMS), "-p", "final_timeout:=1.0"])
-    assert bounds.wait_log("no data received", 60), bounds.log()
-    assert any("no data received" in e and "started after the player" in e for e in stand.errors("bounds")), \
-        stand.errors()
-    assert stand.end_rows(0.5, ("final",)) is None
+    # the player's latched topics left with it: the late node can only say that it received nothing
+    bounds = stand.start("bounds", ["--params-file", str(PARAMS), "-p", "stall_timeout:=1.0"])
+    assert bounds.wait_log("no data received on /lv/modal_force", 60), bounds.log()
+    assert "finished before this node started" in bounds.log()
+    assert stand.end_rows(0.5, END_STATES + ("running",)) is None  # no summary, let alone an OK one

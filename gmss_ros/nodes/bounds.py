@@ -333,6 +333,9 @@ class BoundsNode(Node):
         self._invalid: list[str] = []  # why the current segment cannot give the event's loads
         self._stalled = False
         self._player_state: str | None = None  # state of the last /player/status
+        self._activity = time.monotonic()  # last block fed or 'playing' status (stall detection)
+        self._event_data = False  # a block of the current event was fed
+        self._silent_reported = False  # "no data received" said
         self._stall_reason = ""
         self._dirty = False
         self._last_progress = 0.0
@@ -556,7 +559,7 @@ class BoundsNode(Node):
         elif self._segment_start is not None:
             late = missing_start(info, self._segment_start, self._dt, self.force.checker.tolerance)
             if late > 0.0:  # blocks arrived before the announcement
-                self._taint(f"first {late:.6g} s of the event not received: the segment starts at "
+                self._taint(f"first {late:.6g} s of the event not received on {MODAL_FORCE_TOPIC}: the segment starts at "
                             f"t={self._segment_start:.9g} s, the event at t={info.first_time:.9g} s")
         if self._dt is None:
             self._ensure_dt(info.dt)
@@ -581,6 +584,7 @@ class BoundsNode(Node):
         self._announced = self._done_at = None
         self.final_state = None
         self._invalid, self._notes, self._stalled = [], [], False
+        self._activity, self._event_data = time.monotonic(), False
         self.resets += 1
         self._ensure_dt(self._dt)
         self._report(WARN, f"{EVENT_INFO_TOPIC}: new event {info.event_id} (dt={self._dt!r} s): monitor reset")
@@ -592,6 +596,8 @@ class BoundsNode(Node):
             self._report(ERROR, f"{STATUS_TOPIC}: not JSON: {msg.data[:80]!r}")
             return
         self._player_state = status.get("state") if isinstance(status.get("state"), str) else None
+        if self._player_state == "playing":
+            self._activity = time.monotonic()
         if status.get("state") == "done" and isinstance(status.get("total_samples"), int):
             if self._announced is None:
                 self._announced = int(status["total_samples"])
@@ -711,7 +717,8 @@ class BoundsNode(Node):
         n = v.times.shape[0]
         inp.fed += n
         inp.last_fed = float(v.times[-1])
-        self._last_progress = time.monotonic()
+        self._last_progress = self._activity = time.monotonic()
+        self._event_data = True
         self._dirty = True
         if self._pub_latency is not None:
             key = float(v.times[0])
@@ -910,20 +917,27 @@ class BoundsNode(Node):
             self.get_logger().info("\n" + tbl.format())
 
     def _check_stall(self) -> None:
-        """``stalled`` when data stopped before the end of the bag (player killed, network down)."""
+        """``stalled`` when data stopped before the end of the bag (player killed, network down);
+        a node that has received nothing at all says so too."""
         if self._stalled or self.final_state is not None or self._announced is not None:
             return
-        if self._last_progress == 0.0 or self._player_state == "paused":
+        now = time.monotonic()
+        if not self._event_data and self._player_state != "playing":
+            # nothing of this event yet, and no player says it is playing: waiting, not stalled
+            if not self._silent_reported and self.force.checker.blocks_in == 0 and now - self._activity > self._stall_timeout:
+                self._silent_reported = True
+                self._report(WARN, f"no data received on {MODAL_FORCE_TOPIC} for {now - self._activity:.0f} s (no player "
+                                   "running, or it finished before this node started: a late subscriber gets no blocks)")
             return
-        idle = time.monotonic() - self._last_progress
-        if idle <= self._stall_timeout:
+        if self._player_state == "paused" or now - self._activity <= self._stall_timeout:
             return
         m = self.monitor
         got = f"{m.n_force_samples} force / {m.n_response_samples} response samples" if m is not None else "no samples"
         of = f" of {self._event.n_samples}" if self._event is not None and self._event.n_samples else ""
         last = self.force.last_fed
-        self._stall_reason = (f"stalled: no data for {idle:.1f} s since t={last if last is not None else float('nan'):.9g} s "
-                              f"and no end of bag ({got}{of} received; player stopped or killed?)")
+        since = f" since t={last:.9g} s" if last is not None else ""
+        self._stall_reason = (f"stalled: no data for {now - self._activity:.1f} s{since} and no end of bag ({got}{of} "
+                              "received; player stopped or killed?)")
         self._stalled = True
         self._dirty = True
         self._report(ERROR, self._stall_reason)
@@ -933,7 +947,7 @@ class BoundsNode(Node):
         self._check_final()
         self._check_stall()
         level, self._worst = self._worst, OK
-        statuses = [self._inputs_status(level, PERIODIC_TEXT[level])]
+        statuses = [self._inputs_status(level, self._last_event if level > OK else PERIODIC_TEXT[OK])]
         if self.final_state is None and self._dirty:
             tbl = self._table()
             if tbl is not None:

@@ -547,8 +547,8 @@ class CouplingNode(Node):
         self._publish_diag(self._status(level, message))
 
     def _periodic(self) -> None:
-        level, self._worst = self._worst, OK
-        self._publish_diag(self._status(level, PERIODIC_TEXT[level]))
+        level, self._worst = self._worst, OK  # the worst since the last report, with the latest event's text
+        self._publish_diag(self._status(level, self._last_event if level > OK else PERIODIC_TEXT[OK]))
 
 
 def main(args: list[str] | None = None) -> int:

@@ -332,6 +332,7 @@ class CouplingNode(Node):
         self._segment_start: float | None = None  # first sample time of the current integration from rest
         self._publishers_seen = 0  # matched /lv/modal_force publishers at the last check
         self._rejected_at: float | None = None  # first time of blocks the integration rejected (overflow)
+        self._stream_error = ""  # why the responses of the current segment are not the event's ('' = they are)
         self.samples_out = 0
         self.blocks_out = 0
         self.resets = 0
@@ -366,6 +367,7 @@ class CouplingNode(Node):
             dt_changed = info.dt is not None and info.dt != self.checker.dt
             self.checker.start_event(info.dt if info.dt is not None else self.checker.dt)
             self._segment_start = None
+            self._stream_error = ""
             if dt_changed:
                 self._integ = None  # rebuilt below for the new sample interval
             elif self._integ is not None:
@@ -388,18 +390,22 @@ class CouplingNode(Node):
         """ERROR at once when an integration from rest starts after the event's first sample."""
         late = missing_start(self._event, t0, self.checker.dt, self.checker.tolerance)
         if late > 0.0:
-            self._report(
-                ERROR,
+            self._invalid(
                 f"first {late:.6g} s of the event not received on {MODAL_FORCE_TOPIC}: responses integrated from "
-                f"rest at t={t0:.9g} s are not the event's",
+                f"rest at t={t0:.9g} s are not the event's"
             )
+
+    def _invalid(self, reason: str) -> None:
+        """The responses being published are not the event's: ERROR now and in every periodic status."""
+        self._stream_error = reason
+        self._report(ERROR, reason)
 
     def _check_publishers(self) -> None:
         """ERROR when more than one publisher feeds /lv/modal_force (two players mix their streams)."""
         n = self._sub.get_publisher_count()
         if n > 1 and n != self._publishers_seen:
-            self._report(ERROR, f"{n} publishers on {MODAL_FORCE_TOPIC} (two players at once?): the blocks of "
-                                "different streams are mixed and the responses are not any event's")
+            self._invalid(f"{n} publishers on {MODAL_FORCE_TOPIC} (two players at once?): the blocks of "
+                          "different streams are mixed and the responses are not any event's")
         self._publishers_seen = n
 
     def _outputs(self, res, topics) -> dict:
@@ -454,15 +460,18 @@ class CouplingNode(Node):
             t0 = float(v.times[0])
             loop = v.kind == "restart" and missing_start(self._event, t0, self.checker.dt, self.checker.tolerance) == 0
             if loop or self._event is None:
+                self._stream_error = ""  # a new pass from the event's first sample
                 self._report(WARN, v.message + "; integrator reset to the initial conditions at this block")
             else:  # the responses from here on start from rest in the middle of the event
-                self._report(ERROR, v.message + f"; integrator reset: responses from t={t0:.9g} s are integrated "
-                                                "from rest, not the event's")
+                self._invalid(v.message + f"; integrator reset: responses from t={t0:.9g} s are integrated "
+                                          "from rest, not the event's")
         t0 = float(v.times[0])
         self._segment_start = t0
+        if v.kind == "first":
+            self._stream_error = ""
         if v.kind == "first" and self._rejected_at is not None:
-            self._report(ERROR, f"responses from t={t0:.9g} s are integrated from rest after the blocks rejected at "
-                                f"t={self._rejected_at:.9g} s: not the event's")
+            self._invalid(f"responses from t={t0:.9g} s are integrated from rest after the blocks rejected at "
+                          f"t={self._rejected_at:.9g} s: not the event's")
             self._rejected_at = None
         elif v.kind == "first":
             self._check_start(t0)
@@ -526,6 +535,7 @@ class CouplingNode(Node):
                 dt_s=c.dt,
                 last_time_s=c.last_time,
                 last_event=self._last_event,
+                stream_error=self._stream_error,
                 input_publishers=self._sub.get_publisher_count(),
             ),
         )
@@ -548,7 +558,10 @@ class CouplingNode(Node):
 
     def _periodic(self) -> None:
         level, self._worst = self._worst, OK  # the worst since the last report, with the latest event's text
-        self._publish_diag(self._status(level, self._last_event if level > OK else PERIODIC_TEXT[OK]))
+        message = self._last_event if level > OK else PERIODIC_TEXT[OK]
+        if self._stream_error:  # as long as the published responses are not the event's
+            level, message = ERROR, self._stream_error
+        self._publish_diag(self._status(level, message))
 
 
 def main(args: list[str] | None = None) -> int:

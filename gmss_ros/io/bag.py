@@ -38,7 +38,20 @@ time step is not uniform), ``block_size``, ``log_time_offset_ns``, ``topics``
 the user ``metadata`` (e.g. ``source``, ``description``).
 
 Bags are written atomically: into a hidden temporary directory next to the
-target, renamed into place only when complete, removed on any failure.
+target, renamed into place only when complete, removed on any failure.  ``overwrite``
+replaces only a directory that is a bag (``metadata.yaml`` and the files it names,
+:func:`check_replaceable_bag`), by an atomic exchange (Linux ``renameat2``).
+
+Integrity
+---------
+Every ``.mcap`` written here carries chunk, data-section and summary CRCs
+(:mod:`gmss_ros.io.mcap_crc`), so every byte is covered; :func:`read_force_bag`
+checks them all before decoding anything and rejects a mismatch with one line
+naming the file and the chunk's log-time range.  A bag written without CRCs (by
+another tool) is read, with :attr:`ForceBag.integrity_notice` saying it cannot be
+verified.  Validity of the event itself (uniform time base, a stored
+``sample_rate_hz`` consistent with the samples, units) is the one rule of
+:mod:`gmss_ros.io.force_bag_rules`.
 """
 from __future__ import annotations
 
@@ -54,7 +67,9 @@ from typing import Any
 
 import numpy as np
 
+from gmss_ros.io import force_bag_rules as rules
 from gmss_ros.io.blocks import BLOCK_MSGTYPE, deserialize_block, rosbags_typestore, serialize_block, validate_channels
+from gmss_ros.io.mcap_crc import McapIntegrityError, add_crcs, verify_mcap
 
 __all__ = [
     "MODAL_FORCE_TOPIC",
@@ -81,8 +96,9 @@ EVENT_INFO_FORMAT = "gmss_ros.event_info/1"
 CUSTOM_DATA_KEY = "gmss_ros.event_info"
 #: Samples per block when not given (0.1 s at 1 kHz).
 DEFAULT_BLOCK_SIZE = 100
-#: Relative tolerance on time-step variation for a record to count as uniformly sampled.
-UNIFORM_DT_RTOL = 1e-2
+#: Relative tolerance on time-step variation for a record to count as uniformly sampled (the one rule:
+#: :data:`gmss_ros.io.force_bag_rules.TIME_TOLERANCE`, also the nodes' ``time_tolerance``).
+UNIFORM_DT_RTOL = rules.TIME_TOLERANCE
 
 _RESERVED_KEYS = frozenset(
     {"format", "n_samples", "t_start_s", "t_end_s", "sample_rate_hz", "block_size", "log_time_offset_ns", "topics"}
@@ -162,6 +178,8 @@ class ForceBag:
     physical_channels: list[str] | None
     metadata: dict[str, Any]
     block_starts: np.ndarray = field(repr=False)
+    #: One line saying that the bag's MCAP has no CRCs (cannot be verified); ``None`` when every byte was verified.
+    integrity_notice: str | None = None
 
     @property
     def n_samples(self) -> int:
@@ -170,7 +188,7 @@ class ForceBag:
 
     @property
     def sample_rate(self) -> float | None:
-        """Sample rate in Hz, or ``None`` if the record is not uniformly sampled."""
+        """Sample rate in Hz (measured from the samples; :func:`read_force_bag` rejects non-uniform records)."""
         return self.metadata.get("sample_rate_hz")
 
     @property
@@ -264,17 +282,6 @@ class ForceBag:
 def default_channels(prefix: str, n: int) -> list[str]:
     """Return ``[f"{prefix}1", ..., f"{prefix}{n}"]``."""
     return [f"{prefix}{k + 1}" for k in range(n)]
-
-
-def _uniform_rate(times: np.ndarray, rtol: float = UNIFORM_DT_RTOL) -> float | None:
-    """``(n-1)/(t_end-t_start)`` (Hz) if every step is within ``rtol`` of the median step, else ``None``."""
-    if times.shape[0] < 2:
-        return None
-    dt = np.diff(times)
-    ref = float(np.median(dt))
-    if ref <= 0.0 or float(np.max(np.abs(dt - ref))) > rtol * ref:
-        return None
-    return (times.shape[0] - 1) / float(times[-1] - times[0])
 
 
 def _log_time_offset_ns(t0: float) -> int:
@@ -386,6 +393,8 @@ def write_force_bag(
     """
     from rosbags.rosbag2 import StoragePlugin, Writer
 
+    if os.fspath(path) == "" or not str(os.fspath(path)).strip():
+        raise ValueError("output bag path is empty: name the bag directory to create")
     path = Path(path)
     if path.suffix == ".mcap":
         raise ValueError(f"path {path} must name a bag directory (rosbag2 layout), not a .mcap file")
@@ -397,6 +406,7 @@ def write_force_bag(
         q.shape[1],
         name="modal_channels",
     )
+    event = rules.validate_force_event(t, mchan, source="times")
     f = None
     pchan = None
     if physical_force is not None:
@@ -428,7 +438,7 @@ def write_force_bag(
         "n_samples": int(n),
         "t_start_s": float(t[0]),
         "t_end_s": float(t[-1]),
-        "sample_rate_hz": _uniform_rate(t),
+        "sample_rate_hz": event.sample_rate_hz,
         "block_size": int(block_size),
         "log_time_offset_ns": offset,
         "topics": topics,
@@ -438,12 +448,15 @@ def write_force_bag(
     except (TypeError, ValueError) as exc:
         raise ValueError(f"metadata is not JSON-serializable: {exc}") from None
 
-    if path.exists() and not overwrite:
-        raise FileExistsError(f"{path} exists already (overwrite=True, or --overwrite on the command line, replaces it)")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent))
+    target = Path(os.path.abspath(path))  # the cwd may be (inside) the bag being replaced
+    if target.exists() or target.is_symlink():
+        if not overwrite:
+            raise FileExistsError(f"{path} exists already (overwrite=True, or --overwrite on the command line, replaces it)")
+        check_replaceable_bag(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".partial", dir=target.parent))
     try:
-        staged = tmp / path.name
+        staged = tmp / target.name
         ts = rosbags_typestore()
         block_qos = [_qos("VOLATILE", "KEEP_ALL", 0)]
         with Writer(staged, version=version, storage_plugin=StoragePlugin.MCAP) as writer:
@@ -469,20 +482,145 @@ def write_force_bag(
                 writer.write(c_modal, stamp, serialize_block(t[a:b], q[a:b], mchan, typestore=ts))
                 if c_force is not None:
                     writer.write(c_force, stamp, serialize_block(t[a:b], f[a:b], pchan, typestore=ts))
-        if path.exists():  # overwrite: swap the old bag out, the new one in
-            old = tmp / ".replaced"
-            os.rename(path, old)
-        os.rename(staged, path)
+        add_bag_crcs(staged)
+        _swap_into_place(staged, target)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return path
 
 
+def add_bag_crcs(bag_dir: str | os.PathLike) -> None:
+    """Write the MCAP CRCs (chunks, data section, summary) into every ``.mcap`` of a closed rosbag2 directory."""
+    for m in sorted(Path(bag_dir).glob("*.mcap")):
+        add_crcs(m)
+
+
+def check_replaceable_bag(path: str | os.PathLike) -> None:
+    """Raise unless ``path`` is a directory holding exactly a rosbag2 bag: ``metadata.yaml`` and the files it names.
+
+    This is what ``overwrite`` may delete; anything else (a plain file, a directory with other files) is refused.
+
+    Raises
+    ------
+    FileExistsError
+        One line naming ``path`` and what else it holds.
+    """
+    import yaml
+
+    p = Path(path)
+    refuse = f"{p} exists and is not a force bag, refusing to replace it"
+    if p.is_symlink() or not p.is_dir():
+        raise FileExistsError(f"{refuse}: it is {'a symbolic link' if p.is_symlink() else 'a file'} "
+                              "(overwrite replaces only a bag directory); choose another output path")
+    meta = p / "metadata.yaml"
+    try:
+        doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
+        files = doc["rosbag2_bagfile_information"]["relative_file_paths"]
+        if not (isinstance(files, list) and files and all(isinstance(x, str) and x and "/" not in x
+                                                               and x not in (".", "..") for x in files)):
+            raise TypeError
+    except (OSError, yaml.YAMLError, KeyError, TypeError, UnicodeDecodeError):
+        raise FileExistsError(f"{refuse}: no readable rosbag2 metadata.yaml naming its files; choose another "
+                              "output path or remove it yourself") from None
+    own = {"metadata.yaml", *files}
+    other = sorted(set(os.listdir(p)) - own)
+    if other:
+        shown = ", ".join(other[:5]) + (", ..." if len(other) > 5 else "")
+        raise FileExistsError(f"{refuse}: it holds {len(other)} file(s) its metadata.yaml does not name ({shown})")
+    for name in files:
+        fp = p / name
+        if fp.is_symlink() or fp.is_dir():
+            raise FileExistsError(f"{refuse}: {name} (named by its metadata.yaml) is not a plain file")
+
+
+def _rename_exchange(a: Path, b: Path) -> bool:
+    """Atomically swap two paths (Linux ``renameat2(RENAME_EXCHANGE)``); False if unsupported here."""
+    import ctypes
+    import errno
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        return False
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        fn = libc.renameat2
+    except (OSError, AttributeError):
+        return False
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    at_fdcwd, rename_exchange = -100, 2
+    if fn(at_fdcwd, os.fsencode(a), at_fdcwd, os.fsencode(b), rename_exchange) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def _swap_into_place(staged: Path, target: Path) -> None:
+    """Move the complete new bag ``staged`` to ``target``; an existing ``target`` is swapped out atomically
+    (it ends up at ``staged`` and is removed with the temporary directory)."""
+    if not (target.exists() or target.is_symlink()):
+        os.rename(staged, target)
+        return
+    if _rename_exchange(staged, target):
+        return
+    old = staged.parent / ".replaced"  # no atomic exchange here: two renames, rolled back on failure
+    os.rename(target, old)
+    try:
+        os.rename(staged, target)
+    except BaseException:
+        os.rename(old, target)
+        raise
+
+
 # --------------------------------------------------------------------------- reading
 
 
+def _metadata_files(path: Path, meta: Path) -> list[Path]:
+    """The ``.mcap`` files a rosbag2 ``metadata.yaml`` names, with a one-line error for unparsable YAML."""
+    import yaml
+
+    try:
+        doc = yaml.safe_load(meta.read_text(encoding="utf-8"))
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark is not None else "somewhere"
+        what = " ".join(str(exc.problem or exc.context or "invalid YAML").split())
+        raise BagError(f"{meta}: not valid YAML at {where}: {what}") from None
+    except (yaml.YAMLError, UnicodeDecodeError, OSError) as exc:
+        raise BagError(f"{meta}: cannot be read as YAML: {' '.join(str(exc).split())}") from None
+    info = doc.get("rosbag2_bagfile_information") if isinstance(doc, dict) else None
+    files = info.get("relative_file_paths") if isinstance(info, dict) else None
+    if not isinstance(files, list) or not files or not all(isinstance(x, str) and x for x in files):
+        raise BagError(f"{meta}: field 'rosbag2_bagfile_information.relative_file_paths' is missing or not a list "
+                       "of file names: not a rosbag2 metadata file")
+    return [path / x for x in files]
+
+
+def _verify_files(path: Path, files: list[Path]) -> str | None:
+    """Check every CRC of the bag's MCAP files; the one-line notice when some cannot be verified."""
+    notices = []
+    for m in files:
+        if not m.is_file():
+            raise BagError(f"{path}: incomplete bag: {m.name} (named by metadata.yaml) does not exist")
+        if m.suffix != ".mcap":
+            continue  # e.g. an sqlite3 bag: rosbags reads it, there is no MCAP checksum to verify
+        try:
+            integrity = verify_mcap(m)
+        except McapIntegrityError as exc:
+            raise BagError(str(exc)) from None
+        except OSError as exc:
+            raise BagError(f"{m}: cannot be read: {exc}") from None
+        if integrity.notice:
+            notices.append(integrity.notice)
+    return "; ".join(notices) if notices else None
+
+
 def _open_reader(path: Path):
-    """Open a rosbags Reader on ``path`` (directory or ``.mcap``) with errors naming the path."""
+    """Open a rosbags Reader on ``path`` (directory or ``.mcap``) with errors naming the path.
+
+    Returns the reader and the integrity notice (``None`` when every byte of the MCAP files was verified).
+    """
     from rosbags.rosbag2 import Reader
 
     if not path.exists():
@@ -497,16 +635,22 @@ def _open_reader(path: Path):
                     + (f" and {len(mcaps)} .mcap files" if mcaps else " and no .mcap file")
                 )
             target = mcaps[0]
+            files = mcaps
+        else:
+            files = _metadata_files(path, path / "metadata.yaml")
     elif path.suffix != ".mcap":
         raise BagError(f"{path} is not a bag: expected a rosbag2 directory or a .mcap file")
+    else:
+        files = [path]
+    notice = _verify_files(path, files)
     try:
         reader = Reader(target)
         reader.open()
     except FileNotFoundError as exc:
-        raise BagError(f"{path}: incomplete bag: {exc}") from None
+        raise BagError(f"{path}: incomplete bag: {' '.join(str(exc).split())}") from None
     except Exception as exc:  # ReaderError and assorted low-level errors on damaged files
-        raise BagError(f"{path}: corrupt or truncated bag/MCAP file: {exc}") from None
-    return reader
+        raise BagError(f"{path}: corrupt or truncated bag/MCAP file: {' '.join(str(exc).split())}") from None
+    return reader, notice
 
 
 def _stack_topic(path: Path, topic: str, records: list[tuple[int, bytes]], ts) -> tuple[np.ndarray, np.ndarray, list[str], np.ndarray, list[int]]:
@@ -582,7 +726,7 @@ def read_force_bag(path: str | os.PathLike) -> ForceBag:
     """
     path = Path(path)
     ts = rosbags_typestore()
-    reader = _open_reader(path)
+    reader, notice = _open_reader(path)
     try:
         conns = {c.topic: c for c in reader.connections}
         topics = sorted(conns)
@@ -603,7 +747,8 @@ def read_force_bag(path: str | os.PathLike) -> ForceBag:
             for conn, stamp, raw in reader.messages(connections=wanted):
                 records[conn.topic].append((stamp, bytes(raw)))
         except Exception as exc:
-            raise BagError(f"{path}: corrupt or truncated bag/MCAP file while reading messages: {exc}") from None
+            raise BagError(f"{path}: corrupt or truncated bag/MCAP file while reading messages: "
+                           f"{' '.join(str(exc).split())}") from None
         custom = getattr(reader.storage.metadata, "custom", None) or {}
     finally:
         try:
@@ -647,24 +792,43 @@ def read_force_bag(path: str | os.PathLike) -> ForceBag:
     derived_topics: dict[str, Any] = {MODAL_FORCE_TOPIC: {"channels": mchan, "units": "N"}}
     if f is not None:
         derived_topics[FORCE_TOPIC] = {"channels": pchan, "units": "N"}
-    meta: dict[str, Any] = {
-        "format": None,
+    claimed_rate = None
+    units: dict[str, Any] = {}
+    if stored is not None:
+        stored_topics = stored.get("topics") if isinstance(stored.get("topics"), dict) else {}
+        for topic, chans in ((MODAL_FORCE_TOPIC, mchan), (FORCE_TOPIC, pchan)):
+            entry = stored_topics.get(topic)
+            entry = entry if isinstance(entry, dict) else {}
+            claimed = entry.get("channels")
+            if claimed is not None and chans is not None and list(claimed) != chans:
+                raise BagError(f"{path}: {source} lists channels {claimed} for {topic} but its blocks carry {chans}")
+            if "units" in entry and chans is not None:
+                units[f"{topic} (in {source})"] = entry["units"]
+        claimed_rate = stored.get("sample_rate_hz")
+    # the one rule (gmss_ros.io.force_bag_rules): uniform time base, a stored rate that agrees with the samples, N
+    try:
+        event = rules.validate_force_event(
+            t, mchan, source=f"{path}: {MODAL_FORCE_TOPIC}", claimed_rate=claimed_rate, units=units or None,
+            hint="the pipeline needs a constant time step (remake the bag from a uniformly sampled record)",
+        )
+    except ValueError as exc:
+        raise BagError(str(exc)) from None
+    measured = {
         "n_samples": int(t.shape[0]),
         "t_start_s": float(t[0]),
         "t_end_s": float(t[-1]),
-        "sample_rate_hz": _uniform_rate(t),
+        "sample_rate_hz": event.sample_rate_hz,
         "block_size": int(np.max(np.diff(np.append(starts, t.shape[0])))),
         "log_time_offset_ns": int(stamps[0] - int(round(float(t[0]) * _NS_PER_S))),
         "topics": derived_topics,
     }
+    meta: dict[str, Any] = {"format": None}
     if stored is not None:
-        for topic, chans in ((MODAL_FORCE_TOPIC, mchan), (FORCE_TOPIC, pchan)):
-            claimed = (stored.get("topics") or {}).get(topic, {}).get("channels") if isinstance(stored.get("topics"), dict) else None
-            if claimed is not None and chans is not None and list(claimed) != chans:
-                raise BagError(f"{path}: {source} lists channels {claimed} for {topic} but its blocks carry {chans}")
         meta.update(stored)
-        # what the data say wins over what the header claims for the counts
-        meta["n_samples"] = int(t.shape[0])
+    # what the samples say wins over what the header claims (a contradicting claim was rejected above)
+    meta.update({k: v for k, v in measured.items() if k != "topics"})
+    if not isinstance(meta.get("topics"), dict):
+        meta["topics"] = derived_topics
     return ForceBag(
         path=path,
         times=t,
@@ -674,4 +838,5 @@ def read_force_bag(path: str | os.PathLike) -> ForceBag:
         physical_channels=pchan,
         metadata=meta,
         block_starts=starts,
+        integrity_notice=notice,
     )

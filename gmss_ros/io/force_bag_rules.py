@@ -1,0 +1,271 @@
+"""What a valid force event is: the one rule that make-bag, the bag reader, the player, ``gmss table1``/``report``
+and the nodes apply.
+
+A force event (the samples of ``/lv/modal_force``) is valid when
+
+1. **time base**: at least 2 samples, finite, strictly increasing, and uniform: with the measured rate
+   ``rate = (n - 1) / (t_end - t_start)`` and ``dt = 1 / rate``, every step satisfies
+   ``|t[k+1] - t[k] - dt| <= TIME_TOLERANCE * dt``.  This is exactly the check the coupling and bounds nodes
+   apply to every step inside and between blocks (``StreamChecker``, parameter ``time_tolerance``, whose default
+   is :data:`TIME_TOLERANCE`), with ``dt`` from ``/lv/event_info``'s ``sample_rate_hz`` -- the rate written here;
+2. **claimed rate**: a ``sample_rate_hz`` stored in the bag (header or ``/lv/event_info``) passes the same step
+   check with ``dt = 1 / sample_rate_hz`` (the nodes integrate with the claimed ``dt``): a claim that contradicts
+   the samples is rejected, never believed;
+3. **channels**: with a launch-vehicle model, one channel per LV mode, named like its mode labels in order (the
+   coupling node's ``check_channel_names``);
+4. **units**: N (modal forces in N, modal), time in s.
+
+Tolerance
+---------
+``TIME_TOLERANCE = 1e-3`` (fraction of ``dt``).  It is the nodes' long-standing default and what the offline
+analysis (:func:`gmss_ros.report.run_analysis`) requires.  Sample times printed with ``d`` decimals carry a
+rounding error of at most ``0.5e-d`` s each, so a step is off by at most ``1e-d`` s: printed times pass when
+``1e-d <= 1e-3 / rate``, i.e. ``d >= log10(1000 * rate)`` decimals (1 kHz: 6, 3-10 kHz: 7).  Float64 times
+``t0 + k / rate`` are off by ~1e-16 relative, far inside.  A larger tolerance would only serve timestamps that
+are not what the integrator assumes (it integrates exactly for one constant ``dt``).  Nothing is resampled
+here; :func:`uniform_grid_from_printed_times` snaps printed times to their grid only when asked explicitly.
+"""
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    "TIME_TOLERANCE",
+    "FORCE_UNIT",
+    "EventInfo",
+    "measure_rate",
+    "validate_force_event",
+    "check_claimed_rate",
+    "check_channels",
+    "event_info_dt",
+    "uniform_grid_from_printed_times",
+]
+
+#: Allowed deviation of a sample step from ``dt``, as a fraction of ``dt`` (module docstring: why 1e-3).
+TIME_TOLERANCE = 1e-3
+#: The only accepted unit of the force channels.
+FORCE_UNIT = "N"
+
+
+@dataclass(frozen=True)
+class EventInfo:
+    """A validated force event.
+
+    Attributes
+    ----------
+    n_samples : int
+    sample_rate_hz : float
+        Measured rate ``(n - 1) / (t_end - t_start)``, Hz.
+    dt : float
+        ``1 / sample_rate_hz``, s (the nodes' ``dt``).
+    max_step_deviation : float
+        Largest ``|step - dt| / dt`` (<= :data:`TIME_TOLERANCE`).
+    channels : list of str
+        Channel names.
+    """
+
+    n_samples: int
+    sample_rate_hz: float
+    dt: float
+    max_step_deviation: float
+    channels: list[str]
+
+
+def _max_dev(steps: np.ndarray, dt: float) -> tuple[float, int]:
+    """``max |steps - dt|`` (s) and its index, with the nodes' arithmetic."""
+    dev = np.abs(steps - dt)
+    k = int(np.argmax(dev))
+    return float(dev[k]), k
+
+
+def measure_rate(times: Any, *, source: str = "force record") -> tuple[float, float]:
+    """Measured ``(rate_hz, dt_s)`` of a strictly increasing record of >= 2 samples (no uniformity check).
+
+    Raises
+    ------
+    ValueError
+        Fewer than 2 samples, non-finite or not strictly increasing times.
+    """
+    t = np.asarray(times, dtype=np.float64)
+    if t.ndim != 1 or t.shape[0] < 2:
+        raise ValueError(f"{source}: needs at least 2 samples to define the sample rate, got {t.size}")
+    if not np.all(np.isfinite(t)):
+        i = int(np.argmax(~np.isfinite(t)))
+        raise ValueError(f"{source}: time of sample {i} is {t[i]} (must be finite)")
+    steps = np.diff(t)
+    if not np.all(steps > 0):
+        k = int(np.argmax(~(steps > 0))) + 1
+        raise ValueError(f"{source}: times must be strictly increasing: t[{k}]={float(t[k])!r} s <= "
+                         f"t[{k - 1}]={float(t[k - 1])!r} s")
+    rate = (t.shape[0] - 1) / float(t[-1] - t[0])
+    return rate, 1.0 / rate
+
+
+def _steps_ok(t: np.ndarray, dt: float, tolerance: float) -> tuple[bool, float, int]:
+    dev, k = _max_dev(np.diff(t), dt)
+    return dev <= tolerance * dt, dev, k
+
+
+def validate_force_event(
+    times: Any,
+    channels: Sequence[str],
+    lv: Any = None,
+    *,
+    source: str = "force record",
+    claimed_rate: Any = None,
+    units: Mapping[str, Any] | str | None = None,
+    tolerance: float = TIME_TOLERANCE,
+    hint: str = "",
+) -> EventInfo:
+    """Apply the rule of this module to one force event.
+
+    Parameters
+    ----------
+    times : array_like, shape (n,)
+        Sample times, s.
+    channels : sequence of str
+        Modal-force channel names.
+    lv : gmss_ros.dynamics.LaunchVehicle, optional
+        Check the channel count and names against its modes.
+    source : str
+        Named at the start of every error message (file, bag, topic).
+    claimed_rate : float, optional
+        A stored ``sample_rate_hz`` to check against the samples.
+    units : str or mapping, optional
+        The stored unit (or ``{name: unit}``) of the channels; must be ``"N"``.
+    tolerance : float
+        Fraction of ``dt`` (default :data:`TIME_TOLERANCE`).
+    hint : str
+        Appended to a time-base error (what the user can do).
+
+    Returns
+    -------
+    EventInfo
+
+    Raises
+    ------
+    ValueError
+        One line naming ``source`` and the first violated condition.
+    """
+    t = np.asarray(times, dtype=np.float64)
+    rate, dt = measure_rate(t, source=source)
+    ok, dev, k = _steps_ok(t, dt, tolerance)
+    if not ok:
+        step = float(t[k + 1] - t[k])
+        raise ValueError(
+            f"{source}: time step not uniform: step {k + 1} (t={float(t[k]):.9g} s to {float(t[k + 1]):.9g} s) is "
+            f"{step:.9g} s against dt={dt:.9g} s ({rate:.9g} Hz measured), a jitter of {100 * dev / dt:.3g} % of dt; "
+            f"the tolerance is {100 * tolerance:.3g} % of dt (the nodes' time_tolerance)" + (f"; {hint}" if hint else "")
+        )
+    if claimed_rate is not None:
+        check_claimed_rate(t, claimed_rate, source=source, tolerance=tolerance)
+    names = list(channels)
+    if units is not None:
+        items = units.items() if isinstance(units, Mapping) else [("channels", units)]
+        for name, u in items:
+            if u != FORCE_UNIT:
+                raise ValueError(f"{source}: {name} unit is {u!r}; force channels must be in {FORCE_UNIT!r} (SI only, "
+                                 "nothing is converted)")
+    if lv is not None:
+        check_channels(names, lv, source=source)
+    return EventInfo(int(t.shape[0]), rate, dt, dev / dt, names)
+
+
+def check_claimed_rate(times: Any, claimed_rate: Any, *, source: str = "force record",
+                       tolerance: float = TIME_TOLERANCE) -> float:
+    """Check a stored ``sample_rate_hz`` against the samples (the nodes integrate with ``1 / claimed``).
+
+    Returns
+    -------
+    float
+        The claimed rate (Hz).
+
+    Raises
+    ------
+    ValueError
+        Not a positive finite number, or some step deviates from ``1 / claimed`` by more than the tolerance.
+    """
+    if isinstance(claimed_rate, bool) or not isinstance(claimed_rate, (int, float)) \
+            or not math.isfinite(claimed_rate) or claimed_rate <= 0:
+        raise ValueError(f"{source}: stored sample_rate_hz {claimed_rate!r} is not a positive finite number")
+    t = np.asarray(times, dtype=np.float64)
+    rate, _ = measure_rate(t, source=source)
+    dt_c = 1.0 / float(claimed_rate)
+    ok, dev, k = _steps_ok(t, dt_c, tolerance)
+    if not ok:
+        raise ValueError(
+            f"{source}: stored sample_rate_hz {float(claimed_rate):.9g} contradicts the samples ({rate:.9g} Hz "
+            f"measured; step {k + 1} differs from 1/{float(claimed_rate):.9g} s by {100 * dev / dt_c:.3g} % > "
+            f"{100 * tolerance:.3g} %)"
+        )
+    return float(claimed_rate)
+
+
+def check_channels(channels: Sequence[str], lv: Any, *, source: str = "force record") -> None:
+    """One channel per LV mode, named like ``lv.mode_labels`` in order (when the model has labels).
+
+    Raises
+    ------
+    ValueError
+        Count or (first differing) name, naming both.
+    """
+    names = list(channels)
+    n = int(lv.n_modes)
+    lv_name = getattr(lv, "name", "the launch vehicle")
+    if len(names) != n:
+        raise ValueError(f"{source}: {len(names)} modal-force channel(s), but launch vehicle {lv_name} has {n} modes "
+                         "(one channel per LV mode, in the model's order)")
+    labels = list(getattr(lv, "mode_labels", None) or [])
+    if labels and names != labels:
+        k = next(i for i, (a, b) in enumerate(zip(names, labels)) if a != b)
+        raise ValueError(f"{source}: modal channel {k + 1} is named {names[k]!r}, launch vehicle {lv_name} names "
+                         f"mode {k + 1} {labels[k]!r} (channels must be the LV mode labels, in order)")
+
+
+def event_info_dt(text: str) -> float | None:
+    """Sample interval (s) of an ``/lv/event_info`` JSON text: ``1 / sample_rate_hz``, or ``None`` if absent/invalid.
+
+    The player publishes the rate that :func:`validate_force_event` measured and checked, so the nodes' ``dt`` is
+    the one the bag was validated with.
+    """
+    try:
+        rate = json.loads(text).get("sample_rate_hz")
+    except (ValueError, AttributeError, TypeError):
+        return None
+    if isinstance(rate, (int, float)) and not isinstance(rate, bool) and math.isfinite(rate) and rate > 0:
+        return 1.0 / float(rate)
+    return None
+
+
+def uniform_grid_from_printed_times(times: Any, decimals: int | None, *, source: str = "time column") -> np.ndarray:
+    """The uniform grid ``t0 + k * dt`` that times printed with ``decimals`` decimals are the rounding of.
+
+    Only for an explicit request (``gmss make-bag --uniform-time``): every time must lie within ``10**-decimals``
+    s of the grid (its own rounding, ``0.5e-d``, plus that of the two end points that define the grid).
+
+    Raises
+    ------
+    ValueError
+        Unknown precision, or a time farther from the grid than its rounding explains.
+    """
+    t = np.asarray(times, dtype=np.float64)
+    rate, dt = measure_rate(t, source=source)
+    if decimals is None:
+        raise ValueError(f"{source}: --uniform-time needs times printed in fixed-point decimals (a CSV time column "
+                         "without exponents), to know their rounding")
+    grid = t[0] + np.arange(t.shape[0], dtype=np.float64) * ((t[-1] - t[0]) / (t.shape[0] - 1))
+    grid[-1] = t[-1]
+    bound = 10.0 ** (-int(decimals)) + 4 * np.finfo(float).eps * max(abs(float(t[0])), abs(float(t[-1])))
+    off = np.abs(t - grid)
+    k = int(np.argmax(off))
+    if off[k] > bound:
+        raise ValueError(f"{source}: time {float(t[k])!r} s (sample {k + 1}) is {off[k]:.3g} s from the uniform grid at "
+                         f"{rate:.9g} Hz, more than the rounding of {decimals} decimals ({bound:.3g} s): the record is "
+                         "not uniformly sampled; resample it yourself")
+    return grid

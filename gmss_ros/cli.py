@@ -198,18 +198,16 @@ def load_inputs(args: argparse.Namespace, bag: str | Path | None = None) -> Inpu
             raise CLIError("the shipped example bag bags/galileo_liftoff is not installed: give --bag B")
     if bag is not None:
         b = _read_bag(Path(bag))
-        if b.sample_rate is None:
-            raise CLIError(f"{b.path}: samples are not uniformly spaced; the offline analysis needs a constant "
-                           "time step (resample, then 'gmss make-bag')")
-        if b.modal_force.shape[1] != lv.n_modes:
-            raise CLIError(f"{b.path}: {b.modal_force.shape[1]} modal-force channels, but launch vehicle "
-                           f"{lv.name} ({files.get('launch_vehicle', models)}) has {lv.n_modes} modes: the bag "
-                           "was made for other models (give them with --params or --sc/--lv)")
-        default_names = [f"mode_{k + 1}" for k in range(lv.n_modes)]
-        if lv.mode_labels and list(b.channels) not in (list(lv.mode_labels), default_names):
-            notes.append(f"modal channels of {_display(b.path)} ({', '.join(b.channels[:4])}, ...) differ from the "
-                         f"mode labels of {lv.name} ({', '.join(lv.mode_labels[:4])}, ...): are these the right "
-                         "models?")
+        if b.integrity_notice:
+            notes.append(b.integrity_notice)
+        # the one rule of a valid force event (gmss_ros.io.force_bag_rules), against these models' LV
+        from gmss_ros.io.force_bag_rules import validate_force_event
+
+        try:
+            validate_force_event(b.times, b.channels, lv, source=f"{b.path} (for {lv.name}, "
+                                 f"{files.get('launch_vehicle', models)})")
+        except ValueError as exc:
+            raise CLIError(f"{exc}: the bag was made for other models (give them with --params or --sc/--lv)") from None
         dur = float(b.times[-1] - b.times[0])
         src = f"{_display(b.path)} ({b.n_samples} samples, {dur:.6g} s at {b.sample_rate:.6g} Hz)"
         return Inputs(sc, lv, b.times, b.modal_force, list(b.channels), b.physical_force,
@@ -606,8 +604,9 @@ def _build_frequencies(p: argparse.ArgumentParser) -> None:
 # ============================================================== delegated commands
 _MAKE_BAG_EPILOG = """\
 examples:
-  gmss make-bag my_event --forces forces.csv --phi-force phi_J.npy   # physical F_J, time column first
-  gmss make-bag my_event --modal modal.npy --sample-rate 5000
+  gmss make-bag my_event --forces forces.csv --phi-force my_lv.yaml  # physical F_J, time column first
+  gmss make-bag my_event --forces forces.csv --phi-force phi_J.npy --lv my_lv.yaml   # bare matrix: labels from the LV
+  gmss make-bag my_event --modal modal.npy --sample-rate 5000 --lv my_lv.yaml
   gmss table1 --bag my_event --params my.yaml                        # then analyse it
 """
 

@@ -33,6 +33,24 @@ def _write_csv(path, rows, header=None, fmt="{!r}"):
     return path
 
 
+def _lv_model(tmp_path, phi, labels=None, name="lv"):
+    """A small launch-vehicle model file (YAML + npz) whose phi_force is ``phi`` (n_J, L); returns the YAML path."""
+    import yaml
+
+    n_j, n = phi.shape
+    rng = np.random.default_rng(n)
+    labels = labels or [f"M{k + 1}" for k in range(n)]
+    np.savez(tmp_path / f"{name}.npz", modal_mass=np.eye(n), omega=2 * np.pi * np.linspace(5, 50, n),
+             phi_interface=rng.normal(size=(3, n)), phi_force=phi)
+    doc = {"kind": "launch_vehicle", "format_version": 1, "name": name,
+           "units": {"length": "m", "mass": "kg", "force": "N", "time": "s", "angle": "rad"},
+           "representation": "modal", "matrices": f"{name}.npz", "damping": {"elastic": 0.01},
+           "modes": labels, "interface": ["n6_d1", "n6_d2", "n6_d3"],
+           "forcing": [f"n{200 + j}_d1" for j in range(n_j)]}
+    (tmp_path / f"{name}.yaml").write_text(yaml.safe_dump(doc))
+    return tmp_path / f"{name}.yaml"
+
+
 def _modal_by_hand(f, phi):
     """F_l = sum_J Phi_Jl F_J, sample by sample (independent of the matrix product in make_bag)."""
     out = np.zeros((f.shape[0], phi.shape[1]))
@@ -64,11 +82,22 @@ def test_forces_npy_with_sample_rate_and_phi_npy(tmp_path):
     phi = _phi(n_j=2, n_modes=5)
     np.save(tmp_path / "f.npy", f)
     np.save(tmp_path / "phi.npy", phi)
-    out = make_bag(tmp_path / "b", forces=tmp_path / "f.npy", phi_force=tmp_path / "phi.npy", sample_rate=400.0, t0=-0.1)
+    # a bare matrix names no modes: refused without an LV model, labels from the model with --lv
+    with pytest.raises(ValueError, match=r"phi\.npy: a bare matrix has no mode labels .* give --lv LV\.yaml"):
+        make_bag(tmp_path / "b", forces=tmp_path / "f.npy", phi_force=tmp_path / "phi.npy", sample_rate=400.0)
+    assert not (tmp_path / "b").exists()
+    lv = _lv_model(tmp_path, phi, labels=list("ABCDE"))
+    out = make_bag(tmp_path / "b", forces=tmp_path / "f.npy", phi_force=tmp_path / "phi.npy", sample_rate=400.0,
+                   t0=-0.1, lv=lv)
     bag = read_force_bag(out)
     np.testing.assert_allclose(bag.times, -0.1 + np.arange(100) / 400.0, rtol=0, atol=1e-15)
     np.testing.assert_allclose(bag.modal_force, _modal_by_hand(f, phi), rtol=1e-12, atol=1e-9)
-    assert bag.channels == [f"mode_{k}" for k in range(1, 6)] and bag.physical_channels == ["F_1", "F_2"]
+    assert bag.channels == list("ABCDE") and bag.physical_channels == ["F_1", "F_2"]
+    # a matrix with the wrong number of modes for the model is refused
+    np.save(tmp_path / "phi4.npy", phi[:, :4])
+    with pytest.raises(ValueError, match=r"phi4\.npy: 4 column\(s\) \(modes\), but launch vehicle lv .* 5 modes"):
+        make_bag(tmp_path / "b4", forces=tmp_path / "f.npy", phi_force=tmp_path / "phi4.npy", sample_rate=400.0, lv=lv)
+    assert not (tmp_path / "b4").exists()
 
 
 def test_phi_from_npz(tmp_path):
@@ -76,29 +105,108 @@ def test_phi_from_npz(tmp_path):
     phi = _phi(n_j=3, n_modes=2)
     np.savez(tmp_path / "lv.npz", phi_force=phi, omega=np.ones(2))
     np.save(tmp_path / "f.npy", f)
-    bag = read_force_bag(make_bag(tmp_path / "b", forces=tmp_path / "f.npy", phi_force=tmp_path / "lv.npz", sample_rate=FS))
+    lv = _lv_model(tmp_path, phi, name="model")
+    bag = read_force_bag(make_bag(tmp_path / "b", forces=tmp_path / "f.npy", phi_force=tmp_path / "lv.npz",
+                                  sample_rate=FS, lv=lv))
     np.testing.assert_allclose(bag.modal_force, f @ phi, rtol=1e-13)
+    assert bag.channels == ["M1", "M2"]
 
 
 def test_modal_csv_without_header_comments_and_blank_lines(tmp_path):
     t, q = _forces(n=40, n_j=2)
     body = "\n".join(f"{float(a)!r},{float(b)!r},{float(c)!r}" for a, b, c in np.column_stack([t, q]))
     (tmp_path / "q.csv").write_text("# modal forces, N\n\n" + body + "\n\n")
-    bag = read_force_bag(make_bag(tmp_path / "b", modal=tmp_path / "q.csv"))
+    with pytest.raises(ValueError, match=r"q\.csv: no header row naming the modal channels.*--lv LV\.yaml"):
+        make_bag(tmp_path / "b", modal=tmp_path / "q.csv")
+    lv = _lv_model(tmp_path, np.ones((1, 2)), labels=["R1", "N1"])
+    bag = read_force_bag(make_bag(tmp_path / "b", modal=tmp_path / "q.csv", lv=lv))
     np.testing.assert_array_equal(bag.times, t)
     np.testing.assert_array_equal(bag.modal_force, q)
-    assert bag.physical_force is None and bag.channels == ["mode_1", "mode_2"]
+    assert bag.physical_force is None and bag.channels == ["R1", "N1"]
+    # --modal with a channel count that does not fit the LV model is refused (10 channels for a 63-mode LV)
+    lv3 = _lv_model(tmp_path, np.ones((1, 3)), name="lv3")
+    with pytest.raises(ValueError, match=r"q\.csv: 2 modal-force channels, but launch vehicle lv3 has 3 modes"):
+        make_bag(tmp_path / "b3", modal=tmp_path / "q.csv", lv=lv3)
+    assert not (tmp_path / "b3").exists()
 
 
 def test_modal_npy_with_time_column_and_printed_times(tmp_path):
     t, q = _forces(n=64, n_j=3)
     np.save(tmp_path / "q.npy", np.column_stack([t, q]))
-    bag = read_force_bag(make_bag(tmp_path / "b", modal=tmp_path / "q.npy"))
+    lv = _lv_model(tmp_path, np.ones((1, 3)))
+    bag = read_force_bag(make_bag(tmp_path / "b", modal=tmp_path / "q.npy", lv=lv))
     np.testing.assert_array_equal(bag.modal_force, q)
-    # 3 kHz times printed with 6 decimals are uniform within the tolerance
-    t3 = np.round(np.arange(30) / 3000.0, 6)
-    _write_csv(tmp_path / "q3.csv", np.column_stack([t3, np.ones(30)]), ["time [s]", "m"], fmt="{:.6f}")
-    assert read_force_bag(make_bag(tmp_path / "b3", modal=tmp_path / "q3.csv")).sample_rate == pytest.approx(3000, rel=1e-4)
+
+
+def _stream_accepts(bag, channels):
+    """The coupling node's block check (StreamChecker, dt from /lv/event_info, default tolerance) on every block."""
+    from gmss_ros.io.blocks import encode_block
+    from gmss_ros.nodes.coupling import StreamChecker, event_info_dt
+    from std_msgs.msg import String
+    import json
+
+    chk = StreamChecker("/lv/modal_force", channels, event_info_dt(String(data=json.dumps(bag.metadata))))
+    kinds = [chk.check(encode_block(b.times, b.modal_force, bag.channels)) for b in bag.blocks()]
+    return [v.message for v in kinds if not v.accepted], [v.kind for v in kinds]
+
+
+@pytest.mark.parametrize("rate, decimals", [(3000.0, 6), (4096.0, 6), (7000.0, 6), (1500.0, 5)])
+def test_printed_times_beyond_the_tolerance_are_refused_or_snapped_on_request(tmp_path, rate, decimals, capsys):
+    """Times rounded to d decimals jitter by up to 1e-d s per step: beyond 1e-3 dt, refused with the measured
+    jitter and what to do; with --uniform-time, snapped to the grid, and then the nodes' check accepts every block."""
+    n = 700
+    rng = np.random.default_rng(int(rate))
+    exact = 0.25 + np.arange(n) / rate
+    t = np.round(exact, decimals)
+    q = rng.normal(size=(n, 2))
+    csv = tmp_path / "q.csv"
+    csv.write_text("time,R1,N1\n" + "".join(f"{a:.{decimals}f},{float(b)!r},{float(c)!r}\n" for a, b, c in zip(t, q[:, 0], q[:, 1])))
+    jitter = np.max(np.abs(np.diff(t) - (t[-1] - t[0]) / (n - 1))) * rate
+    assert jitter > 1e-3  # the case of the issue: beyond the nodes' tolerance
+    args = add_make_bag_arguments(argparse.ArgumentParser()).parse_args([str(tmp_path / "b"), "--modal", str(csv)])
+    assert run_make_bag(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "q.csv: line" in err and "jitter of" in err and "tolerance 1e-03" in err
+    assert "--uniform-time" in err and "--sample-rate" in err and not (tmp_path / "b").exists()
+    args = add_make_bag_arguments(argparse.ArgumentParser()).parse_args(
+        [str(tmp_path / "b"), "--modal", str(csv), "--uniform-time"])
+    assert run_make_bag(args) == 0
+    out = capsys.readouterr().out
+    assert "note:" in out and "--uniform-time" in out and "channel values unchanged" in out
+    bag = read_force_bag(tmp_path / "b")
+    np.testing.assert_array_equal(bag.modal_force, q)  # values untouched
+    np.testing.assert_allclose(bag.times, exact, rtol=0, atol=10.0 ** -decimals)  # the grid the times were printed from
+    assert bag.metadata["sample_rate_hz"] == pytest.approx(rate, rel=10.0 ** -decimals * rate / n * 4)
+    bad, kinds = _stream_accepts(bag, ["R1", "N1"])
+    assert bad == [] and kinds[0] == "first" and set(kinds[1:]) == {"continue"}
+
+
+@pytest.mark.parametrize("rate, decimals", [(1024.0, 7), (3000.0, 7), (5000.0, 6), (333.0, 6)])
+def test_printed_times_within_the_tolerance_are_accepted_as_they_are(tmp_path, rate, decimals):
+    """d >= log10(1000 rate) decimals (or exact decimal steps): within the rule, stored unchanged, nodes accept."""
+    n = 900
+    t = np.round(-0.5 + np.arange(n) / rate, decimals)
+    q = np.random.default_rng(7).normal(size=(n, 1))
+    (tmp_path / "q.csv").write_text("t,R1\n" + "".join(f"{a:.{decimals}f},{float(b)!r}\n" for a, b in zip(t, q[:, 0])))
+    bag = read_force_bag(make_bag(tmp_path / "b", modal=tmp_path / "q.csv", block_size=64))
+    np.testing.assert_array_equal(bag.times, t)
+    np.testing.assert_array_equal(bag.modal_force, q)
+    bad, kinds = _stream_accepts(bag, ["R1"])
+    assert bad == [] and kinds.count("first") == 1 and kinds.count("continue") == len(kinds) - 1
+
+
+def test_uniform_time_refuses_a_record_that_is_really_jittered(tmp_path):
+    n = 300
+    rng = np.random.default_rng(5)
+    t = np.arange(n) / 1000.0 + rng.uniform(-2e-6, 2e-6, n)  # 0.2 % real jitter, printed with 9 decimals
+    rows = [f"{a:.9f},1.0" for a in t]
+    (tmp_path / "q.csv").write_text("time,R1\n" + "\n".join(rows) + "\n")
+    with pytest.raises(ValueError, match=r"q\.csv: column 1: time .* from the uniform grid .* more than the rounding "
+                                         r"of 9 decimals"):
+        make_bag(tmp_path / "b", modal=tmp_path / "q.csv", uniform_time=True)
+    with pytest.raises(ValueError, match=r"q\.csv: line \d+, column 1 \('time'\): time step not uniform"):
+        make_bag(tmp_path / "b", modal=tmp_path / "q.csv")
+    assert not (tmp_path / "b").exists()
 
 
 def test_cli_arguments_and_exit_codes(tmp_path, capsys):
@@ -139,7 +247,7 @@ def _good_rows(n=10):
         ("time,a,b\n", r"no data rows \(only a header\)"),
         ("time,a,a\n0,1,2\n", r"line 1: duplicate column names"),
         ("time,a,b\n0,1,2\n0.01,1,2\n0.01,1,2\n", r"line 4, column 1 \('time'\): time 0.01 s is not greater than the previous"),
-        ("time,a,b\n0,1,2\n0.01,1,2\n0.02,1,2\n0.04,1,2\n0.05,1,2\n", r"line 5, column 1 \('time'\): non-uniform time step: 0.02 s"),
+        ("time,a,b\n0,1,2\n0.01,1,2\n0.02,1,2\n0.04,1,2\n0.05,1,2\n", r"line 5, column 1 \('time'\): time step not uniform: step 3 .* is 0.02 s against dt=0.0125 s"),
         ("time,a\n0,1\n", r"only one sample"),
         ("0.0\n0.1\n", r"1 column\(s\); without sample_rate column 1 must be the time"),
     ],

@@ -43,6 +43,7 @@ __all__ = [
     "validate_force_event",
     "check_claimed_rate",
     "check_channels",
+    "check_channel_count",
     "event_info_dt",
     "uniform_grid_from_printed_times",
 ]
@@ -216,16 +217,28 @@ def check_channels(channels: Sequence[str], lv: Any, *, source: str = "force rec
         Count or (first differing) name, naming both.
     """
     names = list(channels)
-    n = int(lv.n_modes)
+    check_channel_count(len(names), lv, source=source)
     lv_name = getattr(lv, "name", "the launch vehicle")
-    if len(names) != n:
-        raise ValueError(f"{source}: {len(names)} modal-force channel(s), but launch vehicle {lv_name} has {n} modes "
-                         "(one channel per LV mode, in the model's order)")
     labels = list(getattr(lv, "mode_labels", None) or [])
     if labels and names != labels:
         k = next(i for i, (a, b) in enumerate(zip(names, labels)) if a != b)
         raise ValueError(f"{source}: modal channel {k + 1} is named {names[k]!r}, launch vehicle {lv_name} names "
                          f"mode {k + 1} {labels[k]!r} (channels must be the LV mode labels, in order)")
+
+
+def check_channel_count(n_channels: int, lv: Any, *, source: str = "force record") -> None:
+    """One modal-force channel per LV mode.
+
+    Raises
+    ------
+    ValueError
+        Naming both counts.
+    """
+    n = int(lv.n_modes)
+    if int(n_channels) != n:
+        raise ValueError(f"{source}: {n_channels} modal-force channel{'' if n_channels == 1 else 's'}, but launch "
+                         f"vehicle {getattr(lv, 'name', '?')} has {n} modes (one channel per LV mode, in the model's "
+                         "order)")
 
 
 def event_info_dt(text: str) -> float | None:

@@ -15,11 +15,21 @@ lines starting with ``#`` are ignored; an optional first row of column names
 (header) is recognised by containing a non-numeric field.  ``.npy``: a 2-D
 (or 1-D = one column) numeric array, no pickles.
 
-Time base: if ``sample_rate`` is not given, column 0 is the time in s (it must be
-strictly increasing and uniformly spaced within 1 %, which tolerates timestamps printed with limited precision); otherwise every column is
-a channel and ``t = t0 + k / sample_rate``.  Channel names come from the header
-(default ``F_1..`` / ``mode_1..``); for ``forces`` the modal names come from a
-``phi_force`` CSV header (default ``mode_1..``).
+Time base: if ``sample_rate`` is not given, column 0 is the time in s; it must be
+strictly increasing and uniform by the one rule of :mod:`gmss_ros.io.force_bag_rules`
+(every step within ``TIME_TOLERANCE = 1e-3`` of ``dt``, the nodes' check), else the
+file is refused with the measured jitter and what to do.  Times printed with too few
+decimals (e.g. 6 decimals at 3 kHz: 0.2 % jitter) are snapped to their uniform grid
+only on request (``uniform_time=True``, ``--uniform-time``; logged and stored in the
+metadata).  Nothing is resampled.  With ``sample_rate`` every column is a channel
+and ``t = t0 + k / sample_rate``.
+
+Channel names: physical forces from the header (default ``F_1..``).  Modal channels
+must be the LV mode labels (the coupling node checks them): from a launch-vehicle
+model given as ``phi_force`` (``.yaml``) or as ``lv``, else from a header row (the
+``phi_force`` CSV header, or the ``modal`` file's); with a launch-vehicle model, the
+count and names are checked against it.  A bare matrix / headerless file without an
+LV model is refused (there is nothing to name the modes).
 
 Units: s, N (modal forces in N, modal).  Every validation error is a
 ``ValueError`` naming the file, line and column (1-based) and the problem;
@@ -41,7 +51,8 @@ from typing import Any
 
 import numpy as np
 
-from gmss_ros.io.bag import DEFAULT_BLOCK_SIZE, UNIFORM_DT_RTOL, default_channels, write_force_bag
+from gmss_ros.io import force_bag_rules as rules
+from gmss_ros.io.bag import DEFAULT_BLOCK_SIZE, default_channels, write_force_bag
 
 __all__ = ["Table", "load_table", "load_phi_force", "make_bag", "add_make_bag_arguments", "run_make_bag", "main"]
 
@@ -76,6 +87,8 @@ class Table:
     data: np.ndarray
     lines: np.ndarray
     row_word: str
+    #: Most decimals printed in column 1 (CSV in fixed-point notation), ``None`` if unknown (exponents, ``.npy``).
+    first_column_decimals: int | None = None
 
     def where(self, row: int, col: int | None = None) -> str:
         """Human-readable location ``"<file>: line L, column C ('name')"`` (1-based)."""
@@ -105,6 +118,7 @@ def _read_csv(path: Path) -> Table:
     lines: list[int] = []
     width: int | None = None
     width_line = 0
+    decimals: int | None = 0
     for lineno, fields in enumerate(csv.reader(io.StringIO(text)), start=1):
         if not fields or all(not f.strip() for f in fields):
             continue
@@ -138,11 +152,15 @@ def _read_csv(path: Path) -> Table:
             if not math.isfinite(x):
                 raise ValueError(f"{path}: line {lineno}, column {j + 1}{label}: value {f!r} is not finite")
             row.append(x)
+        if decimals is not None:
+            f0 = fields[0]
+            decimals = None if ("e" in f0.lower() or not f0.replace(".", "", 1).lstrip("+-").isdigit()) else \
+                max(decimals, len(f0.split(".", 1)[1]) if "." in f0 else 0)
         rows.append(row)
         lines.append(lineno)
     if not rows:
         raise ValueError(f"{path}: no data rows" + (" (only a header)" if names else " (file is empty)"))
-    return Table(path, names, np.asarray(rows, dtype=np.float64), np.asarray(lines, dtype=np.int64), "line")
+    return Table(path, names, np.asarray(rows, dtype=np.float64), np.asarray(lines, dtype=np.int64), "line", decimals)
 
 
 def _read_npy(path: Path) -> Table:
@@ -197,6 +215,12 @@ def load_table(path: str | os.PathLike) -> Table:
 
 
 def load_phi_force(path: str | os.PathLike) -> tuple[np.ndarray, list[str] | None]:
+    """``(phi_force, mode names or None)``; see :func:`_load_phi_force`."""
+    phi, names, _ = _load_phi_force(path)
+    return phi, names
+
+
+def _load_phi_force(path: str | os.PathLike) -> tuple[np.ndarray, list[str] | None, Any]:
     """Read LV mode shapes at the forcing DOFs ``Phi_Jl``, shape ``(n_J, L)``.
 
     Parameters
@@ -210,7 +234,9 @@ def load_phi_force(path: str | os.PathLike) -> tuple[np.ndarray, list[str] | Non
     -------
     phi_force : numpy.ndarray, shape (n_J, L)
     names : list of str or None
-        Modal channel names from a CSV header.
+        Modal channel names (LV model: its mode labels; CSV: the header).
+    lv : LaunchVehicle or None
+        The model, when ``path`` is a launch-vehicle file.
     """
     p = Path(path)
     if p.suffix.lower() in (".yaml", ".yml"):
@@ -219,7 +245,7 @@ def load_phi_force(path: str | os.PathLike) -> tuple[np.ndarray, list[str] | Non
         lv = load_launch_vehicle(p)
         if lv.phi_force is None:
             raise ValueError(f"{p}: the launch-vehicle model has no phi_force (mode shapes at the forcing DOFs)")
-        return np.asarray(lv.phi_force, dtype=np.float64), list(lv.mode_labels)
+        return np.asarray(lv.phi_force, dtype=np.float64), list(lv.mode_labels), lv
     if p.suffix.lower() == ".npz":
         if not p.is_file():
             raise FileNotFoundError(f"{p}: no such file")
@@ -237,12 +263,13 @@ def load_phi_force(path: str | os.PathLike) -> tuple[np.ndarray, list[str] | Non
         if not np.all(np.isfinite(phi)):
             i, j = (int(x) for x in np.argwhere(~np.isfinite(phi))[0])
             raise ValueError(f"{p}: phi_force[{i}, {j}] is {phi[i, j]} (must be finite)")
-        return phi, None
+        return phi, None, None
     tab = load_table(p)
-    return tab.data, tab.names
+    return tab.data, tab.names, None
 
 
-def _time_base(tab: Table, sample_rate: float | None, t0: float) -> tuple[np.ndarray, np.ndarray, list[str] | None]:
+def _time_base(tab: Table, sample_rate: float | None, t0: float, *, uniform_time: bool = False,
+               log: Any = None) -> tuple[np.ndarray, np.ndarray, list[str] | None]:
     """Split a table into (times, channel values, channel names) and validate the time base."""
     names = tab.names
     if sample_rate is not None:
@@ -255,6 +282,9 @@ def _time_base(tab: Table, sample_rate: float | None, t0: float) -> tuple[np.nda
             )
         if not math.isfinite(t0):
             raise ValueError(f"t0 must be finite, got {t0!r}")
+        if uniform_time:
+            raise ValueError("uniform_time (--uniform-time) applies to a time column; with sample_rate the times are "
+                             "uniform already")
         times = t0 + np.arange(tab.data.shape[0], dtype=np.float64) / float(sample_rate)
         return times, tab.data, names
     if tab.data.shape[1] < 2:
@@ -275,14 +305,29 @@ def _time_base(tab: Table, sample_rate: float | None, t0: float) -> tuple[np.nda
             f"{tab.where(k, 0)}: time {float(times[k])!r} s is not greater than the previous time {float(times[k - 1])!r} s "
             f"(times must be strictly increasing){hint}"
         )
-    ref = float(np.median(dt))
-    bad = np.flatnonzero(np.abs(dt - ref) > UNIFORM_DT_RTOL * ref)
-    if bad.size:
-        k = int(bad[0]) + 1
-        raise ValueError(
-            f"{tab.where(k, 0)}: non-uniform time step: {float(dt[k - 1])!r} s from the previous sample vs. the "
-            f"median step {ref!r} s (tolerance {UNIFORM_DT_RTOL:.0%}); resample the record to a uniform rate"
-        )
+    if uniform_time:
+        snapped = rules.uniform_grid_from_printed_times(times, tab.first_column_decimals, source=f"{tab.path}: column 1")
+        shift = float(np.max(np.abs(snapped - times)))
+        if log is not None:
+            log(f"{tab.path}: --uniform-time: the time column ({tab.first_column_decimals} decimals) taken as the "
+                f"uniform grid {snapped[0]:.9g} s + k / {(len(times) - 1) / (snapped[-1] - snapped[0]):.9g} Hz "
+                f"(largest shift {shift:.3g} s, within the printed rounding); channel values unchanged")
+        times = snapped
+    else:
+        try:
+            rate, dt_mean = rules.measure_rate(times, source=str(tab.path))
+            rules.validate_force_event(times, [], source=str(tab.path))
+        except ValueError as exc:
+            dev = np.abs(dt - dt_mean)
+            k = int(np.argmax(dev)) + 1
+            need = math.ceil(math.log10(rate / rules.TIME_TOLERANCE) - 1e-9)
+            what = str(exc).split(": ", 1)[1].split("; the tolerance")[0]
+            raise ValueError(
+                f"{tab.where(k, 0)}: {what}, more than the tolerance {rules.TIME_TOLERANCE:.0e} of dt (the nodes' "
+                f"time_tolerance): print the times with at least {need} decimals, or pass --uniform-time if "
+                "they are uniform times rounded in print, or drop the time column and give --sample-rate; nothing is "
+                "resampled"
+            ) from None
     return times, values, None if names is None else names[1:]
 
 
@@ -298,6 +343,9 @@ def make_bag(
     source: str | None = None,
     description: str | None = None,
     overwrite: bool = False,
+    lv: str | os.PathLike | None = None,
+    uniform_time: bool = False,
+    log: Any = None,
 ) -> Path:
     """Validate input files and write a force bag.
 
@@ -320,7 +368,14 @@ def make_bag(
     source, description : str, optional
         Stored in the event metadata (``source`` defaults to the input file name).
     overwrite : bool
-        Replace an existing bag.
+        Replace an existing bag (only a bag directory: see :func:`gmss_ros.io.bag.check_replaceable_bag`).
+    lv : path-like, optional
+        Launch-vehicle model file: the modal channels are named by (and checked against) its mode labels.
+    uniform_time : bool
+        Take a printed time column as the rounding of a uniform grid (refused if it is farther off than its
+        printed precision explains); logged through ``log`` and stored in the metadata.
+    log : callable, optional
+        ``log(str)`` for notes (the ``uniform_time`` snap).
 
     Returns
     -------
@@ -337,33 +392,70 @@ def make_bag(
     """
     if (forces is None) == (modal is None):
         raise ValueError("give exactly one of forces (physical F_J, with phi_force) or modal (modal forces F_l)")
+    if not str(os.fspath(output)).strip():
+        raise ValueError("output: the bag path is empty; name the bag directory to create")
     meta: dict[str, Any] = {"created_by": "gmss_ros.io.make_bag"}
+    lv_model = None
+    if lv is not None:
+        if phi_force is not None and Path(phi_force).suffix.lower() in (".yaml", ".yml"):
+            raise ValueError(f"give the launch-vehicle model once: --phi-force {phi_force} is a model file already "
+                             f"(drop --lv {lv})")
+        from gmss_ros.io.models import load_launch_vehicle
+
+        lv_model = load_launch_vehicle(lv)
+    bare = ("no mode labels to name the modal channels (the coupling node requires the LV model's labels): give "
+            "--lv LV.yaml, the launch-vehicle model")
     if forces is not None:
         if phi_force is None:
             raise ValueError("forces given without phi_force (needed to compute the modal forces F_l = Phi_lJ F_J)")
         tab = load_table(forces)
-        phi, modal_names = load_phi_force(phi_force)
-        times, f_j, names = _time_base(tab, sample_rate, t0)
+        phi, modal_names, phi_lv = _load_phi_force(phi_force)
+        if phi_lv is not None:
+            lv_model = phi_lv
+        times, f_j, names = _time_base(tab, sample_rate, t0, uniform_time=uniform_time, log=log)
         if phi.shape[0] != f_j.shape[1]:
             raise ValueError(
                 f"{tab.path}: {f_j.shape[1]} force channel(s) but {phi_force} has {phi.shape[0]} row(s) (n_J); "
                 f"phi_force must be (n_J, L) with one row per force channel"
             )
+        if lv_model is not None:
+            if phi.shape[1] != lv_model.n_modes:
+                raise ValueError(f"{phi_force}: {phi.shape[1]} column(s) (modes), but launch vehicle {lv_model.name} "
+                                 f"({lv}) has {lv_model.n_modes} modes")
+            if modal_names is None:
+                modal_names = list(lv_model.mode_labels)
+        if modal_names is None:
+            raise ValueError(f"{phi_force}: a bare matrix has {bare} the matrix belongs to, or that model file as "
+                             "--phi-force")
         q = f_j @ phi
         phys_names = names if names is not None else default_channels("F_", f_j.shape[1])
-        mod_names = modal_names if modal_names is not None else default_channels("mode_", q.shape[1])
+        mod_names = modal_names
         meta["input"] = {"forces": str(forces), "phi_force": str(phi_force)}
         meta["source"] = source if source is not None else Path(forces).name
         physical, phys = f_j, phys_names
+        where = str(phi_force)
     else:
         if phi_force is not None:
             raise ValueError("phi_force is only used with forces (modal forces are given directly)")
         tab = load_table(modal)
-        times, q, names = _time_base(tab, sample_rate, t0)
-        mod_names = names if names is not None else default_channels("mode_", q.shape[1])
+        times, q, names = _time_base(tab, sample_rate, t0, uniform_time=uniform_time, log=log)
+        if names is None and lv_model is not None:
+            rules.check_channel_count(q.shape[1], lv_model, source=str(tab.path))
+            names = list(lv_model.mode_labels)
+        if names is None:
+            raise ValueError(f"{tab.path}: no header row naming the modal channels, and {bare} of these modes (or a "
+                             "header row with its mode labels)")
+        mod_names = names
         meta["input"] = {"modal": str(modal)}
         meta["source"] = source if source is not None else Path(modal).name
         physical, phys = None, None
+        where = str(tab.path)
+    if lv is not None:
+        meta["input"]["launch_vehicle"] = str(lv)
+    if uniform_time:
+        meta["time_base"] = "time column snapped to its uniform grid (--uniform-time)"
+    # the one rule, with the LV model when there is one: count and names of the modal channels
+    rules.validate_force_event(times, mod_names, lv_model, source=where)
     if description is not None:
         meta["description"] = description
     return write_force_bag(
@@ -411,7 +503,12 @@ def add_make_bag_arguments(parser: argparse.ArgumentParser) -> argparse.Argument
     parser.add_argument("--block-size", type=int, default=DEFAULT_BLOCK_SIZE, metavar="N", help="samples per message")
     parser.add_argument("--source", help="event source description stored in the bag (default: input file name)")
     parser.add_argument("--description", help="free-text description stored in the bag")
-    parser.add_argument("--overwrite", action="store_true", help="replace an existing bag")
+    parser.add_argument("--lv", metavar="LV.yaml",
+                        help="launch-vehicle model: names the modal channels by its mode labels and checks their count")
+    parser.add_argument("--uniform-time", action="store_true",
+                        help="the time column holds uniform times rounded in print (e.g. 6 decimals at 3 kHz): take "
+                             "them as their uniform grid (checked against the printed precision, logged)")
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing bag (only a bag directory)")
     return parser
 
 
@@ -436,9 +533,12 @@ def run_make_bag(args: argparse.Namespace) -> int:
             source=args.source,
             description=args.description,
             overwrite=args.overwrite,
+            lv=getattr(args, "lv", None),
+            uniform_time=getattr(args, "uniform_time", False),
+            log=lambda m: print(f"gmss make-bag: note: {m}"),
         )
     except (ValueError, TypeError, OSError) as exc:
-        print(f"gmss make-bag: error: {exc}", file=sys.stderr)
+        print(f"gmss make-bag: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     from gmss_ros.io.bag import read_force_bag
 

@@ -249,7 +249,9 @@ class Player(Node):
         self._wait_topics = _parse_wait_for(wait_for)
 
         # Load and validate everything before creating any publisher: bad input publishes nothing.
-        self._bag: ForceBag = read_force_bag(bag_path)
+        self._bag: ForceBag = read_force_bag(bag_path)  # CRCs and the force-event rule checked here
+        if self._bag.integrity_notice:
+            self.get_logger().warning(self._bag.integrity_notice)
         try:
             self._blocks = list(
                 self._bag.blocks(start_offset=start_offset, duration=duration, block_size=block_size or None)

@@ -227,6 +227,7 @@ class _Recorder:
         from gmss_ros.nodes._common import block_subscription_qos, latched_qos
 
         ts = rosbags_typestore()
+        self.path = Path(path)
         self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.counts: dict[str, int] = {}
@@ -258,7 +259,10 @@ class _Recorder:
         return on_message
 
     def close(self) -> None:
+        from gmss_ros.io.bag import add_bag_crcs
+
         self.writer.close()
+        add_bag_crcs(self.path)  # chunk, data-section and summary CRCs, as in every bag the package writes
 
 
 def _msg_class(msgtype: str):

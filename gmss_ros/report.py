@@ -392,6 +392,16 @@ def read_run(run_dir: str | os.PathLike) -> RunRecord:
     if not record.exists():
         run.problems.append(f"{record}: recording not found")
         return run
+    from gmss_ros.io.mcap_crc import McapIntegrityError, verify_mcap
+
+    for m in sorted(record.glob("*.mcap")) if record.is_dir() else [record]:
+        try:
+            integrity = verify_mcap(m)
+        except (McapIntegrityError, OSError) as exc:  # a corrupt recording is not compared (its problem is listed)
+            run.problems.append(f"{' '.join(str(exc).split())} (recording not used)")
+            return run
+        if integrity.notice:
+            run.problems.append(integrity.notice)
     try:
         from rosbags.rosbag2 import Reader
 

@@ -125,8 +125,8 @@ def test_report_embedded_is_one_self_contained_file(analysis, tmp_path):
     assert srs.shape == (srs_frequencies().size, 1 + len(PAPER_LABELS))
 
 
-def write_record(path: Path, times, acc, channels, summary_rows=None) -> None:
-    """A minimal ``gmss demo`` recording: /sc/acceleration blocks (+ a /gmss/summary)."""
+def write_record(path: Path, times, acc, channels, summary_rows=None, crcs=True) -> None:
+    """A minimal ``gmss demo`` recording: /sc/acceleration blocks (+ a /gmss/summary), with CRCs like the demo's."""
     from rosbags.rosbag2 import StoragePlugin, Writer
 
     from gmss_ros.io.blocks import BLOCK_MSGTYPE, rosbags_typestore, serialize_block
@@ -148,6 +148,10 @@ def write_record(path: Path, times, acc, channels, summary_rows=None) -> None:
             msg = T[mt](header=T["std_msgs/msg/Header"](stamp=stamp, frame_id=""), status=status)
             cs = w.add_connection("/gmss/summary", mt, typestore=ts)
             w.write(cs, int(round(times[-1] * 1e9)), ts.serialize_cdr(msg, mt))
+    if crcs:
+        from gmss_ros.io.bag import add_bag_crcs
+
+        add_bag_crcs(path)
 
 
 def test_run_directory_is_compared_with_the_offline_analysis(analysis, tmp_path):
@@ -172,6 +176,26 @@ def test_run_directory_is_compared_with_the_offline_analysis(analysis, tmp_path)
         assert cmp[r["label"]]["run_transient_g"] == pytest.approx(r["transient_g"], rel=1e-12)
     page = write_report(analysis, tmp_path / "rep", run=run).read_text(encoding="utf-8")
     assert "ROS 2 run" in page and "more than 0.001 g (n2_d2)" in page
+
+
+def test_run_recording_crcs_checked(analysis, tmp_path):
+    """A recording without CRCs is used with a notice; one with a flipped bit is listed as corrupt and not used."""
+    sc = analysis.spacecraft
+    for name, crcs in (("plain", False), ("flipped", True)):
+        run_dir = tmp_path / name
+        run_dir.mkdir()
+        write_record(run_dir / "record", analysis.times, analysis.sc_acceleration, list(sc.labels), crcs=crcs)
+        (run_dir / "run.json").write_text(json.dumps({"bag": "b", "record": "record", "state": "final"}))
+    run = read_run(tmp_path / "plain")
+    assert run.acc_values.shape == analysis.sc_acceleration.shape
+    assert len(run.problems) == 1 and "integrity cannot be verified" in run.problems[0]
+    mcap = tmp_path / "flipped" / "record" / "record.mcap"
+    raw = bytearray(mcap.read_bytes())
+    raw[len(raw) // 2] ^= 0x10
+    mcap.write_bytes(bytes(raw))
+    run = read_run(tmp_path / "flipped")
+    assert run.acc_values is None
+    assert len(run.problems) == 1 and "fails its CRC" in run.problems[0] and "record.mcap" in run.problems[0]
 
     (run_dir / "run.json").write_text("{not json")
     with pytest.raises(ValueError, match="run.json: not valid JSON"):

@@ -66,6 +66,14 @@ __all__ = [
 
 #: Accepted unit of each quantity (SI only).
 SI_UNITS = {"length": "m", "mass": "kg", "force": "N", "time": "s", "angle": "rad"}
+#: Quantities whose unit a model file must declare (the units its matrices are in): spacecraft and launch
+#: vehicle matrices need mass (kg, kg m^2), length (m, N/m), force (N), time (s, rad/s) and angle (rad); an event
+#: needs time and force.
+REQUIRED_UNITS = {
+    "spacecraft": ("length", "mass", "force", "time", "angle"),
+    "launch_vehicle": ("length", "mass", "force", "time", "angle"),
+    "event": ("time", "force"),
+}
 #: Accepted units of member loads.
 MEMBER_UNITS = ("N", "N m")
 _LABEL = re.compile(r"^n(\d+)_d([1-6])$")
@@ -128,6 +136,11 @@ def read_model_yaml(path: str | Path, kind: str | None = None) -> tuple[Path, di
                 raise _err(p, f"units.{q}", f"unknown quantity (known: {', '.join(SI_UNITS)})")
             if u != SI_UNITS[q]:
                 raise _err(p, f"units.{q}", f"unknown or non-SI unit {u!r} (expected {SI_UNITS[q]!r})")
+        missing = [q for q in REQUIRED_UNITS.get(kind, ()) if q not in units]
+        if missing:
+            raise _err(p, f"units.{missing[0]}", f"not declared: a {kind} file must declare every unit its matrices "
+                       f"use, all SI ({', '.join(f'{q}: {SI_UNITS[q]}' for q in REQUIRED_UNITS[kind])}); "
+                       f"missing: {', '.join(missing)}")
     return p, data
 
 

@@ -110,6 +110,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
 
+from gmss_ros.io import force_bag_rules
 from gmss_ros.io.bag import EVENT_INFO_TOPIC, MODAL_FORCE_TOPIC
 from gmss_ros.io.blocks import encode_block
 from gmss_ros.nodes._common import (
@@ -285,7 +286,7 @@ class BoundsNode(Node):
         model_dir = p("model_dir", "", "Base directory of relative model paths", **ro)
         dt = p("dt", 0.0, "Sample interval, s (0 = from /lv/event_info or the first block)",
                min_value=0.0, max_value=_MAX, **ro)
-        tol = p("time_tolerance", 1e-3, "Allowed sample-time deviation, fraction of dt",
+        tol = p("time_tolerance", force_bag_rules.TIME_TOLERANCE, "Allowed sample-time deviation, fraction of dt",
                 min_value=0.0, max_value=0.5, **ro)
         check_names = p("check_channel_names", True, "Require the model's channel names", **ro)
         tunings = p("tunings", [0.0, 0.05, -0.05], "Relative SC frequency shifts enveloped by the bounds", **ro)

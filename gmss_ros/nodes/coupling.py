@@ -20,7 +20,7 @@ Parameters
 ``dt`` (double, s, read-only, default 0)
     Sample interval of ``/lv/modal_force``; 0 = take it from ``/lv/event_info``
     (``sample_rate_hz``) or, failing that, from the first block with >= 2 samples.
-``time_tolerance`` (double, fraction of ``dt``, default 1e-3)
+``time_tolerance`` (double, fraction of ``dt``, default 1e-3 = ``gmss_ros.io.force_bag_rules.TIME_TOLERANCE``)
     Allowed deviation of a sample time from the expected ``t_prev + dt``.
 ``check_channel_names`` (bool, read-only, default true)
     Require the input channel names to equal the LV model's mode labels (in order),
@@ -88,6 +88,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 
+from gmss_ros.io import force_bag_rules
 from gmss_ros.io.bag import EVENT_INFO_TOPIC, MODAL_FORCE_TOPIC
 from gmss_ros.io.blocks import cdr_label_bytes, decode_block, decode_block_cdr, encode_block_cdr, split_block_cdr
 from gmss_ros.nodes._common import (
@@ -202,7 +203,7 @@ class StreamChecker:
     topic: str
     channels: Sequence[str]
     dt: float | None = None
-    tolerance: float = 1e-3
+    tolerance: float = force_bag_rules.TIME_TOLERANCE
     check_names: bool = True
     last_time: float | None = field(default=None, init=False)
     blocks_in: int = field(default=0, init=False)
@@ -439,14 +440,8 @@ def key_values(**items: Any) -> list[KeyValue]:
 
 
 def event_info_dt(msg: String) -> float | None:
-    """Sample interval (s) from an ``/lv/event_info`` JSON message, or ``None``."""
-    try:
-        rate = json.loads(msg.data).get("sample_rate_hz")
-    except (ValueError, AttributeError):
-        return None
-    if isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0:
-        return 1.0 / float(rate)
-    return None
+    """Sample interval (s) from an ``/lv/event_info`` JSON message, or ``None`` (the force-event rule's reading)."""
+    return force_bag_rules.event_info_dt(getattr(msg, "data", None))
 
 
 def wants_help(argv: Sequence[str]) -> bool:
@@ -503,7 +498,7 @@ class CouplingNode(Node):
         tol = declare_parameter(
             self,
             "time_tolerance",
-            1e-3,
+            force_bag_rules.TIME_TOLERANCE,
             "Allowed sample-time deviation from t_prev + dt, as a fraction of dt",
             read_only=True,
             min_value=0.0,

@@ -521,6 +521,8 @@ def run_make_bag(args: argparse.Namespace) -> int:
         0 on success (summary on stdout); 2 on invalid input (one ``error:``
         line on stderr, no bag written).
     """
+    # absolute before writing: replacing a bag that contains the working directory leaves the cwd deleted
+    out_abs = os.path.abspath(args.output) if str(args.output).strip() else args.output
     try:
         path = make_bag(
             args.output,
@@ -542,7 +544,7 @@ def run_make_bag(args: argparse.Namespace) -> int:
         return 2
     from gmss_ros.io.bag import read_force_bag
 
-    bag = read_force_bag(path)
+    bag = read_force_bag(out_abs)
     rate = bag.sample_rate
     print(
         f"wrote {path}: {bag.n_samples} samples"

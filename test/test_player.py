@@ -234,6 +234,31 @@ def test_main_exit_code_2_with_one_error_line(tmp_path, capfd):
     assert "rate" in err and "Traceback" not in err
 
 
+def test_a_flipped_bit_stops_the_player_with_one_line(tmp_path, capfd):
+    """The issue: a flipped bit in a block changed one value to -7.7e307 and was played with rc 0."""
+    bag, t, modal, _ = _bag(tmp_path, n=600, block=20)
+    mcap = next(bag.glob("*.mcap"))
+    raw = bytearray(mcap.read_bytes())
+    k = raw.find(np.asarray(modal[300], dtype="<f8").tobytes())  # the bytes of sample 300 inside its chunk
+    assert k > 0
+    raw[k + 6] ^= 0x40
+    mcap.write_bytes(bytes(raw))
+    assert main(["player", "--ros-args", "-p", f"bag:={bag}", "-p", "rate:=0.0"]) == 2
+    err = capfd.readouterr().err
+    lines = [ln for ln in err.splitlines() if "ERROR" in ln]
+    assert len(lines) == 1 and "fails its CRC" in lines[0] and "log time" in lines[0] and "Traceback" not in err
+
+
+def test_bag_without_crcs_is_played_with_a_notice(ros_env, tmp_path, monkeypatch):
+    import gmss_ros.io.bag as bagmod
+
+    monkeypatch.setattr(bagmod, "add_bag_crcs", lambda d: None)  # written like another tool does
+    bag, t, _, _ = _bag(tmp_path, n=40, block=10, physical=False)
+    monkeypatch.undo()
+    player = _player(ros_env, bag, rate=0.0, start_paused=True)
+    assert "cannot be verified" in player.bag.integrity_notice
+
+
 def test_params_file_matches_declared_parameters(ros_env, tmp_path):
     params = yaml.safe_load((REPO / "config" / "player.yaml").read_text())["/**"]["ros__parameters"]
     bag, *_ = _bag(tmp_path, n=20)

@@ -403,8 +403,7 @@ def make_bag(
         from gmss_ros.io.models import load_launch_vehicle
 
         lv_model = load_launch_vehicle(lv)
-    bare = ("no mode labels to name the modal channels (the coupling node requires the LV model's labels): give "
-            "--lv LV.yaml, the launch-vehicle model")
+    why = "(the coupling node requires the LV model's mode labels): give --lv LV.yaml, the launch-vehicle model"
     if forces is not None:
         if phi_force is None:
             raise ValueError("forces given without phi_force (needed to compute the modal forces F_l = Phi_lJ F_J)")
@@ -425,8 +424,8 @@ def make_bag(
             if modal_names is None:
                 modal_names = list(lv_model.mode_labels)
         if modal_names is None:
-            raise ValueError(f"{phi_force}: a bare matrix has {bare} the matrix belongs to, or that model file as "
-                             "--phi-force")
+            raise ValueError(f"{phi_force}: a bare matrix has no mode labels to name the modal channels {why} the "
+                             "matrix belongs to, or that model file as --phi-force")
         q = f_j @ phi
         phys_names = names if names is not None else default_channels("F_", f_j.shape[1])
         mod_names = modal_names
@@ -443,8 +442,8 @@ def make_bag(
             rules.check_channel_count(q.shape[1], lv_model, source=str(tab.path))
             names = list(lv_model.mode_labels)
         if names is None:
-            raise ValueError(f"{tab.path}: no header row naming the modal channels, and {bare} of these modes (or a "
-                             "header row with its mode labels)")
+            raise ValueError(f"{tab.path}: no header row naming the modal channels {why} of these modes, or a "
+                             "header row with its mode labels")
         mod_names = names
         meta["input"] = {"modal": str(modal)}
         meta["source"] = source if source is not None else Path(modal).name

@@ -603,8 +603,9 @@ def _verify_files(path: Path, files: list[Path]) -> str | None:
     for m in files:
         if not m.is_file():
             raise BagError(f"{path}: incomplete bag: {m.name} (named by metadata.yaml) does not exist")
-        if m.suffix != ".mcap":
-            continue  # e.g. an sqlite3 bag: rosbags reads it, there is no MCAP checksum to verify
+        if m.suffix != ".mcap":  # e.g. an sqlite3 bag: rosbags reads it, but it has no checksums
+            notices.append(f"{m} is not MCAP storage (no checksums): its integrity cannot be verified")
+            continue
         try:
             integrity = verify_mcap(m)
         except McapIntegrityError as exc:

@@ -186,3 +186,6 @@ def test_gmss_demo_records_mcap_run_directory(ros_env, tmp_path):
     ref = table1(ms.spacecraft, lv, F, float(times[1] - times[0])).rows[0]
     assert vals["state"] == "final" and float(vals["bound_g"]) == pytest.approx(ref["bound_g"], rel=1e-9)
     assert list((out / "record").glob("*.mcap")) and (out / "record" / "metadata.yaml").is_file()
+    from gmss_ros.io.mcap_crc import verify_mcap
+
+    assert all(verify_mcap(m).verified for m in (out / "record").glob("*.mcap"))  # the recording has CRCs too

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from gmss_ros.io.blocks import cdr_label_bytes, decode_block, decode_block_cdr, split_block_cdr
+from gmss_ros.io.force_bag_rules import TIME_TOLERANCE
 
 __all__ = ["VALUE_LIMIT", "EventInfo", "Verdict", "StreamChecker", "missing_start"]
 
@@ -154,7 +155,7 @@ class StreamChecker:
     topic: str
     channels: Sequence[str]
     dt: float | None = None
-    tolerance: float = 1e-3
+    tolerance: float = TIME_TOLERANCE
     check_names: bool = True
     last_time: float | None = field(default=None, init=False)
     blocks_in: int = field(default=0, init=False)

@@ -181,3 +181,27 @@ def test_bounds_faults_reset_and_final_after_loop(ros_env, galileo):
     # the node is still alive and reporting after the faults
     n = len(diag)
     assert ros_env.spin_until(lambda: len(diag) > n, 2)
+
+
+def test_non_finite_rows_are_errors_and_invalid_streams_claim_no_exceedance(ros_env, galileo):
+    """Row levels: NaN/Inf is ERROR in any state (a NaN compares False: it must never read as OK); a stream
+    that is not the event's is WARN without an exceedance claim, even above the design limit."""
+    from types import SimpleNamespace
+
+    node = ros_env.add(BoundsNode(context=ros_env.context, parameter_overrides=_models(design_limit_g=2.0)))
+    node.monitor = SimpleNamespace(n_force_samples=10, n_response_samples=10)
+    base = {"node": 1, "dof": 1, "ratio": 1.0, "eq31_g": 1.0, "eq32_g": 1.0}
+    rows = [dict(base, label="a", transient_g=2.74e290, bound_g=float("nan")),
+            dict(base, label="b", transient_g=float("inf"), bound_g=3.0),
+            dict(base, label="c", transient_g=5.0, bound_g=3.0),  # above bound and design limit
+            dict(base, label="d", transient_g=1.0, bound_g=3.0)]
+    tbl = SimpleNamespace(rows=rows)
+    level = {st.values[2].value: st.level[0] for st in node._row_statuses(tbl, "final")}
+    assert level == {"a": 2, "b": 2, "c": 2, "d": 0}
+    node._invalid = ["first 0.34 s of the event not received on /lv/modal_force"]
+    out = node._row_statuses(tbl, "incomplete")
+    level = {st.values[2].value: st.level[0] for st in out}
+    assert level == {"a": 2, "b": 2, "c": 1, "d": 1}
+    for st in out[2:]:
+        assert "exceeds" not in st.message and "not a valid load (incomplete: first 0.34 s" in st.message
+        assert {kv.key: kv.value for kv in st.values}["reason"].startswith("first 0.34 s")

@@ -34,6 +34,9 @@ Parameters
     After the end-of-bag marker, publish the final summary marked ``incomplete`` when
     samples are still missing and none arrived for this long (superseded by a
     ``final`` one if they do arrive later).
+``stall_timeout`` (double, s, default 5)
+    Report ``stalled`` (ERROR) when data stop for this long before the end of the bag
+    (player killed, network down); a node that received nothing says so after this long.
 ``publish_latency`` (bool, default false)
     Publish ``/gmss/latency`` (see below).
 
@@ -49,10 +52,13 @@ Published topics
     ``hardware_id`` = spacecraft name, key-values ``node``, ``dof``, ``label``,
     ``transient_g``, ``bound_g``, ``ratio`` (bound/transient), ``eq31_g``, ``eq32_g``
     (floats written with ``repr``: exact), ``design_limit_g``, ``state``
-    (``running``, ``final`` or ``incomplete``), ``force_samples``,
+    (``running``, ``final``; ``incomplete``, ``partial``, ``stalled``: see "Completeness"),
+    ``reason`` (why the results are not the event's, empty otherwise), ``force_samples``,
     ``response_samples``, ``notes`` (library warnings, e.g. a record shorter than
-    one period of the lowest mode).  Level OK while transient <= bound, WARN when
-    the transient exceeds the bound, ERROR when it exceeds ``design_limit_g``.
+    one period of the lowest mode).  For a valid stream (``running``, ``final``): level OK
+    while transient <= bound, WARN when the transient exceeds the bound, ERROR when it
+    exceeds ``design_limit_g``; otherwise WARN with the reason and no exceedance claimed;
+    a non-finite transient or bound is ERROR in every state.
     Published at ``publish_rate`` while data arrive, and once with ``state = final``
     at the end of the bag (then not again until the stream restarts).
 ``/diagnostics`` (``DiagnosticArray``, RELIABLE, KEEP_LAST(100))
@@ -88,6 +94,19 @@ segment are discarded (counted).  A gap in ``/sc/acceleration`` alone is reporte
 and its samples are missing from the transient maxima.  Bad blocks (layout, channel
 count/names, NaN/Inf, spacing) are reported (ERROR) and skipped.  The final summary
 is ``final`` only when the segment holds every sample the player announced.
+
+Completeness
+------------
+``/lv/event_info`` names the event (id, first sample, samples per pass, partial replay).
+A segment that does not start at the event's first sample (start of the stream missed,
+a gap, a restart mid-event), a ``/sc/acceleration`` stream that joins late or has a gap
+(coupling node started or restarted mid-event: its responses start from rest), two
+publishers on ``/lv/modal_force``, or blocks the monitor rejected make the state
+``incomplete`` at once (ERROR on ``/diagnostics`` with the reason); at the end of the bag
+the summary is published as ``incomplete``, ``partial`` (a complete ``start_offset`` /
+``duration`` replay) or ``final``.  Silence for ``stall_timeout`` before the end of the
+bag is ``stalled``; an end of bag with nothing received is ``no_data``.  A new event
+(another ``event_id`` or sample interval) resets everything.
 """
 from __future__ import annotations
 
@@ -535,6 +554,8 @@ class BoundsNode(Node):
             return self.final_state
         if self._stalled:
             return "stalled"
+        if self._silent_reported and not self._event_data:
+            return "no_data"
         return "incomplete" if self._invalid else "running"
 
     def _reason(self) -> str:

@@ -894,7 +894,7 @@ class BoundsNode(Node):
         if self.final_state in ("final", "partial"):
             return
         complete = m.n_force_samples >= self._announced and m.n_response_samples >= self._announced
-        caught_up = m.n_response_samples >= m.n_force_samples > 0  # every received force has its response
+        caught_up = self._end_reached() if self._event_end() is not None else m.n_response_samples >= m.n_force_samples > 0
         idle = time.monotonic() - max(self._done_at or 0.0, self._last_progress)  # the harvest may have progressed
         timed_out = idle > self._final_timeout
         if self._invalid:
@@ -936,6 +936,19 @@ class BoundsNode(Node):
                     *statuses])
         if state == "final":
             self.get_logger().info("\n" + tbl.format())
+
+    def _event_end(self) -> float | None:
+        """Time of the event's last sample (s), when announced."""
+        ev = self._event
+        if ev is None or ev.first_time is None or ev.n_samples is None or ev.dt is None or ev.n_samples < 1:
+            return None
+        return ev.first_time + (ev.n_samples - 1) * ev.dt
+
+    def _end_reached(self) -> bool:
+        """Both inputs have been fed up to the event's last sample (an incomplete segment is then over)."""
+        end = self._event_end()
+        tol = self.force.checker.tolerance * (self._dt or 0.0)
+        return all(inp.last_fed is not None and inp.last_fed >= end - tol for inp in (self.force, self.response))
 
     def _check_stall(self) -> None:
         """``stalled`` when data stopped before the end of the bag (player killed, network down);

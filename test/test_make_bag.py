@@ -340,3 +340,17 @@ def test_phi_force_from_a_launch_vehicle_model_file(tmp_path):
     lv = load_launch_vehicle(lv_file)
     np.testing.assert_allclose(bag.modal_force, F_J[:n] @ lv.phi_force, rtol=1e-12, atol=1e-6)
     assert list(bag.channels) == list(lv.mode_labels)
+
+
+def test_uniform_time_recovers_the_rate_the_printed_times_round(tmp_path):
+    """3 kHz printed with 6 decimals: the rounded end points give 2999.999 Hz; the grid is k / 3000 Hz."""
+    from gmss_ros.io.force_bag_rules import uniform_grid_from_printed_times
+
+    t_true = np.arange(3000) / 3000.0
+    printed = np.array([float(f"{x:.6f}") for x in t_true])
+    grid = uniform_grid_from_printed_times(printed, 6)
+    np.testing.assert_allclose(grid, t_true, rtol=0, atol=4 * np.finfo(float).eps)
+    # a rate that no short decimal describes still gets the grid through the end points
+    t_odd = np.arange(500) / 2718.2818284
+    grid = uniform_grid_from_printed_times(np.round(t_odd, 7), 7)
+    assert np.max(np.abs(grid - t_odd)) <= 1e-7

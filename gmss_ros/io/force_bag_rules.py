@@ -272,9 +272,17 @@ def uniform_grid_from_printed_times(times: Any, decimals: int | None, *, source:
     if decimals is None:
         raise ValueError(f"{source}: --uniform-time needs times printed in fixed-point decimals (a CSV time column "
                          "without exponents), to know their rounding")
-    grid = t[0] + np.arange(t.shape[0], dtype=np.float64) * ((t[-1] - t[0]) / (t.shape[0] - 1))
-    grid[-1] = t[-1]
     bound = 10.0 ** (-int(decimals)) + 4 * np.finfo(float).eps * max(abs(float(t[0])), abs(float(t[-1])))
+    k_all = np.arange(t.shape[0], dtype=np.float64)
+    # the rate with the fewest significant digits that the printed times are the rounding of (3000 Hz, not the
+    # 2999.999 Hz that the rounded end points give), else the grid through the end points
+    for digits in range(1, 13):
+        nice = float(f"{rate:.{digits}g}")
+        grid = t[0] + k_all / nice
+        if abs(nice - rate) <= 1e-3 * rate and float(np.max(np.abs(t - grid))) <= bound:
+            return grid
+    grid = t[0] + k_all * ((t[-1] - t[0]) / (t.shape[0] - 1))
+    grid[-1] = t[-1]
     off = np.abs(t - grid)
     k = int(np.argmax(off))
     if off[k] > bound:

@@ -515,7 +515,8 @@ class BoundsNode(Node):
             new = True
         else:
             at_or_after = t0 >= start - tol
-            if v.kind == "first" or (at_or_after and (not inp.need_restart or v.kind == "restart")):
+            # (a stream's first block before the segment start is not joined: its samples precede the segment)
+            if at_or_after and (v.kind == "first" or not inp.need_restart or v.kind == "restart"):
                 inp.segment = self._segment
                 inp.need_restart = False
                 if t0 > start + tol:

@@ -1,4 +1,4 @@
-"""The integrator's hot loops: numba kernel and numpy fallback against a plain Python recursion."""
+"""The numba kernels (integrator, base-drive peaks, running peak of a product) against plain recursions and scipy."""
 import numpy as np
 import pytest
 
@@ -21,11 +21,8 @@ def _naive(a, c0, c1, Wr, xi0):
     return np.array(out), total
 
 
-@pytest.mark.parametrize("use_numba", [False, True])
 @pytest.mark.parametrize("c", [1, 2, 37, 700])
-def test_scan_store_matches_plain_recursion(use_numba, c):
-    if use_numba and not kn.HAVE_NUMBA:
-        pytest.fail("numba is pinned in requirements.txt and must be importable")
+def test_scan_store_matches_plain_recursion(c):
     rng = np.random.default_rng(c)
     m = 9
     a = np.exp((-0.05 + 1j) * rng.uniform(0.01, 0.5, m))
@@ -35,62 +32,51 @@ def test_scan_store_matches_plain_recursion(use_numba, c):
     Wr = rng.normal(size=(c + 1, 2 * m))
     xi0 = rng.normal(size=m) + 1j * rng.normal(size=m)
     X = np.empty((c, 2 * m))
-    total = kn.scan_store(a, c0, c1, Wr, xi0, X, use_numba=use_numba)
+    total = kn.scan_store(a, c0, c1, Wr, xi0, X)
     want, want_total = _naive(a, c0, c1, Wr, xi0)
     np.testing.assert_allclose(X[:, :m] + 1j * X[:, m:], want, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(total, want_total, rtol=1e-12, atol=1e-12)
 
 
-def test_linear_scan_any_block_size():
-    rng = np.random.default_rng(1)
-    m, n = 5, 1001
-    a = np.exp((-0.01 + 1j) * rng.uniform(0.01, 0.3, m))
-    g = rng.normal(size=(n, m)) + 1j * rng.normal(size=(n, m))
-    x0 = rng.normal(size=m) + 0j
-    want = [x0]
-    for k in range(n):
-        want.append(a * want[-1] + g[k])
-    want = np.array(want)
-    for block in (None, 1, 7, 64, 5000):
-        np.testing.assert_allclose(kn.linear_scan(a, g, x0, block=block), want, rtol=1e-11, atol=1e-11)
+def test_sdof_tracker_equals_scipy_lsim():
+    """Tracker peaks = scipy.signal.lsim (exact for input linear between samples), any blocking."""
+    from scipy import signal
 
-
-def test_sdof_tracker_numba_equals_numpy_path():
     from gmss_ros.dynamics.basedrive import SDOFPeakTracker
 
     rng = np.random.default_rng(3)
+    dt = 1e-3
     u = rng.normal(size=(3000, 4)).cumsum(axis=0) * 0.01
     w = 2 * np.pi * rng.uniform(2, 60, 10)
     z = rng.uniform(0.005, 0.05, 10)
     cols = rng.integers(0, 4, 10)
-    out = []
-    for use in (True, False):
-        tr = SDOFPeakTracker(1e-3, w, z, columns=cols, n_inputs=4, use_numba=use)
-        k = 0
-        while k < u.shape[0]:
-            m = int(rng.integers(1, 400))
-            tr.update(u[k:k + m])
-            k += m
-        out.append((tr.disp, tr.acc, tr.abs_acc))
-    for a, b in zip(*out):
-        np.testing.assert_allclose(a, b, rtol=1e-11)
+    tr = SDOFPeakTracker(dt, w, z, columns=cols, n_inputs=4)
+    k = 0
+    while k < u.shape[0]:
+        m = int(rng.integers(1, 400))
+        tr.update(u[k:k + m])
+        k += m
+    t = np.arange(u.shape[0]) * dt
+    for j in range(w.size):  # z'' + 2 zeta w z' + w^2 z = -u, from rest
+        sys = signal.StateSpace([[0.0, 1.0], [-w[j] ** 2, -2 * z[j] * w[j]]], [[0.0], [-1.0]], np.eye(2), np.zeros((2, 1)))
+        _, y, _ = signal.lsim(sys, u[:, cols[j]], t, interp=True)
+        zdd = -u[:, cols[j]] - 2 * z[j] * w[j] * y[:, 1] - w[j] ** 2 * y[:, 0]
+        np.testing.assert_allclose(tr.disp[j], np.abs(y[:, 0]).max(), rtol=1e-9)
+        np.testing.assert_allclose(tr.acc[j], np.abs(zdd).max(), rtol=1e-9)
+        np.testing.assert_allclose(tr.abs_acc[j], np.abs(zdd + u[:, cols[j]]).max(), rtol=1e-9)
 
 
-@pytest.mark.parametrize("use_numba", [False, True])
-def test_sdof_grid_equals_general_tracker(use_numba):
+def test_sdof_grid_equals_general_tracker():
     """Grid (every frequency by every input) = the general tracker on the flattened grid, any blocking."""
     from gmss_ros.dynamics.basedrive import SDOFPeakGrid, SDOFPeakTracker
 
-    if use_numba and not kn.HAVE_NUMBA:
-        pytest.fail("numba is pinned in requirements.txt and must be importable")
     rng = np.random.default_rng(11)
     G, L = 7, 5
     u = rng.normal(size=(2500, L)).cumsum(axis=0) * 0.01
     w = 2 * np.pi * rng.uniform(2, 80, G)
     z = rng.uniform(0.0, 0.05, G)
-    grid = SDOFPeakGrid(1e-3, w, z, L, use_numba=use_numba)
-    ref = SDOFPeakTracker(1e-3, np.repeat(w, L), np.repeat(z, L), columns=np.tile(np.arange(L), G), n_inputs=L,
-                          use_numba=False)
+    grid = SDOFPeakGrid(1e-3, w, z, L)
+    ref = SDOFPeakTracker(1e-3, np.repeat(w, L), np.repeat(z, L), columns=np.tile(np.arange(L), G), n_inputs=L)
     k = 0
     while k < u.shape[0]:
         m = int(rng.integers(1, 300))
@@ -106,8 +92,7 @@ def test_sdof_grid_equals_general_tracker(use_numba):
         grid.update(np.zeros((3, 4)))
 
 
-@pytest.mark.parametrize("use_numba", [False, True])
-def test_sdof_grid_active_mask(use_numba):
+def test_sdof_grid_active_mask():
     """Only active oscillators are integrated (same values as the full grid), the others report 0."""
     from gmss_ros.dynamics.basedrive import SDOFPeakGrid
 
@@ -119,8 +104,8 @@ def test_sdof_grid_active_mask(use_numba):
     active = rng.random((G, L)) < 0.5
     active[3] = active[1]  # two groups sharing a sub-grid
     active[5] = False  # a group with nothing to integrate
-    full = SDOFPeakGrid(1e-3, w, z, L, use_numba=False)
-    part = SDOFPeakGrid(1e-3, w, z, L, active=active, use_numba=use_numba)
+    full = SDOFPeakGrid(1e-3, w, z, L)
+    part = SDOFPeakGrid(1e-3, w, z, L, active=active)
     for k in range(0, u.shape[0], 250):
         full.update(u[k:k + 250])
         part.update(u[k:k + 250])
@@ -131,20 +116,17 @@ def test_sdof_grid_active_mask(use_numba):
         SDOFPeakGrid(1e-3, w, z, L, active=active[:, :5])
 
 
-@pytest.mark.parametrize("use_numba", [False, True])
-def test_absmax_product_is_running_peak_of_the_product(use_numba):
+def test_absmax_product_is_running_peak_of_the_product():
     """absmax_product = max over samples of |Y[k] @ RT|, accumulated over calls, by a plain loop."""
-    if use_numba and not kn.HAVE_NUMBA:
-        pytest.fail("numba is pinned in requirements.txt and must be importable")
     rng = np.random.default_rng(21)
     Y = rng.normal(size=(700, 9))
     RT = rng.normal(size=(9, 13))
     out = np.zeros(13)
     for k in range(0, 700, 233):
-        kn.absmax_product(Y[k:k + 233], RT, out, use_numba=use_numba)
+        kn.absmax_product(Y[k:k + 233], RT, out)
     ref = np.zeros(13)
     for row in Y:
         ref = np.maximum(ref, np.abs([sum(row[i] * RT[i, p] for i in range(9)) for p in range(13)]))
     np.testing.assert_allclose(out, ref, rtol=1e-13)
-    kn.absmax_product(np.zeros((0, 9)), RT, out, use_numba=use_numba)  # nothing to add
+    kn.absmax_product(np.zeros((0, 9)), RT, out)  # nothing to add
     np.testing.assert_allclose(out, ref, rtol=1e-13)

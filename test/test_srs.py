@@ -2,9 +2,9 @@
 
 Truth used: closed-form SDOF responses (step, ramp-step, half-sine, steady-state sine),
 scipy.integrate.solve_ivp at tight tolerance, and pyyeti.srs.srs (imported inside the
-tests: it changes numpy's print options).  These run with the default engine (numba when
-importable); the numba engine is also checked against the numpy engine (module switch
-``USE_NUMBA``) and against a long-double recursion.
+tests: it changes numpy's print options).  The numba kernels are also checked against a
+plain per-sample reference loop (every inter-sample interval evaluated, no screening) and
+against a long-double recursion.
 """
 from __future__ import annotations
 
@@ -19,7 +19,6 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.optimize import minimize_scalar
 
-from gmss_ros.dynamics import _srs_kernels
 from gmss_ros.dynamics.srs import SRSPeaks, SRSStream, srs, srs_coefficients
 
 #: run again by .ci/run with another CPU's arithmetic (see pytest.ini, marker `numerics`)
@@ -496,12 +495,41 @@ def test_many_candidates_with_intermediate_evaluation(monkeypatch):
     assert st.envelope[0, 0] == pytest.approx(out.abs[0], rel=1e-12)
 
 
-# ------------------------------------------------------------ numba engine vs numpy engine
-def _need_numba():
-    if os.environ.get("GMSS_NO_NUMBA"):
-        pytest.skip("GMSS_NO_NUMBA is set: the numba engine is disabled")
-    if not _srs_kernels.HAVE_NUMBA:
-        pytest.fail("numba is pinned in requirements.txt and must be importable")
+# ------------------------------------------------------------ kernels vs a plain reference loop
+def _reference_srs(x, sr, freq, Q, stype="absacce", rolloff="fir", intersample=True):
+    """Plain per-sample loop, the truth for the kernels: (abs, pos, neg), each (F, nch).
+
+    Pre-emphasis with zeros before the record and the odd reflection after it; complex
+    recursion eta_n = rho_n + beta1 a_n, rho_{n+1} = mu eta_n + beta0 a_n; with
+    ``intersample`` the exact extreme of EVERY sample interval (no candidate screening).
+    """
+    x = np.asarray(x, float)
+    n, nch = x.shape
+    freq = np.asarray(freq, float)
+    a = x
+    if rolloff == "fir":
+        xz = np.vstack([np.zeros((2, nch)), x])
+        ext = np.vstack([xz, 2 * x[-1] - xz[-2], 2 * x[-1] - xz[-3]])
+        a = 37 / 30 * ext[2:-2] + -23 / 180 * (ext[1:-3] + ext[3:-1]) + 1 / 90 * (ext[:-4] + ext[4:])
+    _, _, mu, b0, b1 = _srs_mod._modal(sr, freq, Q, stype)
+    rho = np.zeros((freq.size, nch), complex)
+    Y = np.empty((n, freq.size, nch))
+    for k in range(n):
+        eta = rho + b1[:, None] * a[k]
+        Y[k] = eta.real
+        rho = mu[:, None] * eta + b0[:, None] * a[k]
+    ymax, ymin = Y.max(axis=0), Y.min(axis=0)
+    if intersample and n > 1:
+        bank = _srs_mod._Bank(sr, freq, Q, stype)
+        shape = (n - 1, freq.size, nch)
+        f = np.broadcast_to(np.arange(freq.size)[None, :, None], shape).ravel()
+        a0, a1 = (np.broadcast_to(v[:, None, :], shape).ravel() for v in (a[:-1], a[1:]))
+        for sign in (1.0, -1.0):
+            v = _srs_mod._interval_max(bank, f, Y[:-1].ravel(), Y[1:].ravel(), a0, a1, np.full(f.size, sign))
+            v = v.reshape(shape).max(axis=0)
+            ymax, ymin = (np.maximum(ymax, v), ymin) if sign > 0 else (ymax, np.minimum(ymin, -v))
+    pos, neg = np.abs(ymax), np.abs(ymin)
+    return np.maximum(pos, neg), pos, neg
 
 
 def _stream(x, sr, freq, Q, sizes, reads=(), **kw):
@@ -520,25 +548,19 @@ def _stream(x, sr, freq, Q, sizes, reads=(), **kw):
 
 @pytest.mark.parametrize("rolloff,intersample", [("fir", False), ("none", False), ("fir", True), ("none", True)])
 @pytest.mark.parametrize("stype", ["absacce", "pvelo", "reldisp"])
-def test_numba_engine_equals_numpy_engine(monkeypatch, rolloff, intersample, stype):
-    """Same peaks (abs, pos, neg) to 1e-12 from both engines, batch and any block splitting, 3 channels."""
-    _need_numba()
+def test_kernels_equal_reference_loop(rolloff, intersample, stype):
+    """Same peaks (abs, pos, neg) to 1e-12 as the plain loop, batch and any block splitting, 3 channels."""
     rng = np.random.default_rng([7, len(rolloff), int(intersample), len(stype)])
     sr, Q = 1000.0, 12.0
     freq = np.geomspace(0.5, 450.0, 17)
     x = rng.standard_normal((2500, 3)) * [1.0, 30.0, 0.01]
     x[:, 2] += np.sin(2 * np.pi * 40.0 * np.arange(2500) / sr)  # a sine: long runs of near-peak cycles
     kw = dict(stype=stype, rolloff=rolloff, intersample=intersample)
-    monkeypatch.setattr(_srs_mod, "USE_NUMBA", False)
-    ref = srs(x, sr, freq, Q, peak="all", **kw)
-    ref_abs = srs(x, sr, freq, Q, **kw)
-    assert not SRSStream(sr, freq, Q, 3, **kw)._fast
-    monkeypatch.setattr(_srs_mod, "USE_NUMBA", True)
-    assert SRSStream(sr, freq, Q, 3, **kw)._fast
+    ref = _reference_srs(x, sr, freq, Q, **kw)
     got = srs(x, sr, freq, Q, peak="all", **kw)
     for g, r in zip(got, ref):
         np.testing.assert_allclose(g, r, rtol=1e-12, atol=0)
-    np.testing.assert_allclose(srs(x, sr, freq, Q, **kw), ref_abs, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(srs(x, sr, freq, Q, **kw), ref[0], rtol=1e-12, atol=0)
     sizes = [int(v) for v in rng.integers(1, 400, 40)]
     for blocks, reads in (([1, 1, 2, 100], ()), ([100], (3, 7, 20)), (sizes, range(0, 200, 3)), ([2500], ())):
         st = _stream(x, sr, freq, Q, blocks, reads, **kw)
@@ -549,7 +571,6 @@ def test_numba_engine_equals_numpy_engine(monkeypatch, rolloff, intersample, sty
 def test_numba_engine_long_record_against_extended_precision():
     """The kernel's recursion against a long-double one (independent truth): 1e-13 after 30000
     samples at f/sr down to 1e-4 (slowly decaying oscillators accumulate rounding)."""
-    _need_numba()
     rng = np.random.default_rng(21)
     sr, Q = 2000.0, 25.0
     freq = np.array([0.2, 1.0, 13.0, 170.0, 900.0])
@@ -571,16 +592,13 @@ def test_numba_engine_long_record_against_extended_precision():
     np.testing.assert_allclose(got.neg, np.abs(ymin).astype(float), rtol=1e-13, atol=0)
 
 
-def test_numba_engine_read_only_and_strided_blocks(monkeypatch):
-    """Blocks as decoded from messages (read-only) or column slices (strided): same result as the numpy engine."""
-    _need_numba()
+def test_kernels_read_only_and_strided_blocks():
+    """Blocks as decoded from messages (read-only) or column slices (strided): same result as the reference loop."""
     rng = np.random.default_rng(22)
     base = rng.standard_normal((1200, 5))
     freq = np.geomspace(2.0, 200.0, 9)
     for rolloff in ("fir", "none"):
-        monkeypatch.setattr(_srs_mod, "USE_NUMBA", False)
-        ref = srs(base[:, 1:4], 500.0, freq, 10.0, rolloff=rolloff, intersample=False)
-        monkeypatch.setattr(_srs_mod, "USE_NUMBA", True)
+        ref = _reference_srs(base[:, 1:4], 500.0, freq, 10.0, rolloff=rolloff, intersample=False)[0]
         st = SRSStream(500.0, freq, 10.0, 3, rolloff=rolloff, intersample=False)
         for i in range(0, 1200, 100):
             if i % 200:
@@ -626,24 +644,8 @@ def _python(code: str, **env) -> subprocess.CompletedProcess:
 def test_warm_up_loads_every_kernel_signature_of_the_node_case():
     """After warm_up(), streaming the bounds node's case (21 channels, 100-sample read-only blocks,
     with and without intersample) compiles nothing new (fresh process)."""
-    _need_numba()
     out = _python(_NODE_CASE)
     assert out.returncode == 0, out.stderr
     res = json.loads(out.stdout.strip().splitlines()[-1])
     assert res["before"] == res["after"]
     assert res["before"]["_run_peaks"] == 1 and res["before"]["_run_intersample"] == 1
-
-
-def test_gmss_no_numba_forces_numpy_engine():
-    code = (
-        "import sys, numpy as np\n"
-        "from gmss_ros.dynamics import _srs_kernels as k\n"
-        "from gmss_ros.dynamics.srs import SRSStream, warm_up\n"
-        "warm_up()\n"
-        "s = SRSStream(100.0, [5.0], 10.0)\n"
-        "s.update(np.ones(20))\n"
-        "print(k.HAVE_NUMBA, s._fast, 'numba' in sys.modules, float(s.envelope[0, 0]) > 0)\n"
-    )
-    out = _python(code, GMSS_NO_NUMBA="1")
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == ["False", "False", "False", "True"]

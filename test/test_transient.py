@@ -347,8 +347,7 @@ def test_classically_damped_system_uses_exact_uncoupled_modes(monkeypatch):
 
 
 @pytest.mark.parametrize("interleaved", [False, True])
-@pytest.mark.parametrize("use_numba", [True, False])
-def test_uncoupled_integrator_equals_physical_solution(use_numba, interleaved):
+def test_uncoupled_integrator_equals_physical_solution(interleaved):
     """The per-mode recursion of the LV alone (rigid block with full M_RR + elastic modes) is exact.
 
     Truth: the physical-coordinate van Loan solution (fe_models.solve_physical) of the same
@@ -373,7 +372,7 @@ def test_uncoupled_integrator_equals_physical_solution(use_numba, interleaved):
         perm = np.array([3, 0, 4, 5, 1, 6, 2, 7])
         mats = [A[np.ix_(perm, perm)] for A in mats]
         F = F[:, perm]
-    u = UncoupledIntegrator.of(*mats, np.eye(R + E), DT, use_numba=use_numba)
+    u = UncoupledIntegrator.of(*mats, np.eye(R + E), DT)
     assert u is not None and (u._el_slice is None) == interleaved
     out, k = [], 0
     while k < F.shape[0]:

@@ -1,160 +1,87 @@
-"""Hot loops of the exact integrator, compiled with numba when it is available.
+"""Hot loops of the exact integrator, the base-drive peaks and the bounds, compiled with numba.
 
 ``scan_store`` runs the per-mode recursion ξ_{k+1} = a ξ_k + c0 w_k + c1 w_{k+1}
 (w = G u, see :mod:`gmss_ros.dynamics.integrate`) and stores the real and imaginary
-parts of ξ side by side.  The numba kernel and the numpy fallback compute the same
-numbers up to round-off (a test runs both); set ``GMSS_NO_NUMBA=1`` to force the
-fallback.  numba is an optional accelerator, not a requirement.  The kernels release the GIL
-(``nogil``): the bounds node runs its force-side numerics in a worker thread.
+parts of ξ side by side; ``sdof_track`` and ``sdof_grid`` the same recursion for
+base-driven oscillators (:mod:`gmss_ros.dynamics.basedrive`), ``absmax_product`` the
+running peak of a linear map of a history (:mod:`gmss_ros.dynamics.bounds`).  The
+kernels release the GIL (``nogil``): the bounds node runs its force-side numerics in a
+worker thread.  ``test/test_kernels.py`` checks them against plain Python recursions.
 """
 from __future__ import annotations
 
-import math
-import os
-
+import numba
 import numpy as np
 
-try:  # pragma: no cover - exercised when numba is present
-    if os.environ.get("GMSS_NO_NUMBA"):
-        raise ImportError("disabled by GMSS_NO_NUMBA")
-    import numba
 
-    HAVE_NUMBA = True
-except ImportError:  # pragma: no cover
-    numba = None
-    HAVE_NUMBA = False
-
-
-def linear_scan(a: np.ndarray, g: np.ndarray, x0: np.ndarray, block: int | None = None) -> np.ndarray:
-    """Solve x_{k+1} = a ∘ x_k + g_k for all k at once (blocked, vectorised over modes).
-
-    Parameters
-    ----------
-    a : (m,) complex
-        Per-mode multipliers.
-    g : (N - 1, m) complex
-        Increments.
-    x0 : (m,) complex
-        Initial state.
-
-    Returns
-    -------
-    x : (N, m) complex, ``x[0] = x0``.
-    """
-    n_inc, m = g.shape
-    out = np.empty((n_inc + 1, m), dtype=complex)
-    out[0] = x0
-    if n_inc == 0:
-        return out
-    B = block or max(8, int(math.sqrt(n_inc)))
-    nb = -(-n_inc // B)
-    pad = nb * B - n_inc
-    G = np.concatenate([g, np.zeros((pad, m), dtype=complex)]) if pad else g
-    G = G.reshape(nb, B, m)
-    loc = np.empty_like(G)
-    loc[:, 0] = G[:, 0]
-    for j in range(1, B):
-        np.multiply(loc[:, j - 1], a, out=loc[:, j])
-        loc[:, j] += G[:, j]
-    powers = a[None, :] ** np.arange(1, B + 1)[:, None]  # a^(j+1), (B, m)
-    starts = np.empty((nb, m), dtype=complex)
-    s = np.asarray(x0, dtype=complex)
-    aB = powers[-1]
-    for b in range(nb):
-        starts[b] = s
-        s = aB * s + loc[b, -1]
-    full = powers[None, :, :] * starts[:, None, :] + loc
-    out[1:] = full.reshape(nb * B, m)[:n_inc]
-    return out
-
-
-def _scan_store_numpy(a, c0, c1, Wr, xi0, X):
-    m = a.shape[0]
-    w = Wr[:, :m] + 1j * Wr[:, m:]
-    g = c0 * w[:-1]
-    g += c1 * w[1:]
-    xi = linear_scan(a, g, xi0)
-    X[:, :m] = xi[1:].real
-    X[:, m:] = xi[1:].imag
-    return xi[:-1].sum(axis=0)
-
-
-if HAVE_NUMBA:  # pragma: no cover - compiled
-
-    @numba.njit(cache=True, nogil=True)
-    def _scan_store_numba(ar, ai, c0r, c0i, c1r, c1i, Wr, xr0, xi0, X, total):
-        # real arithmetic, modes contiguous in the inner loop (vectorised); time outer
-        c = X.shape[0]
-        m = ar.shape[0]
-        xr = xr0.copy()
-        xi = xi0.copy()
-        tr = np.zeros(m)
-        ti = np.zeros(m)
-        for k in range(c):
-            for j in range(m):
-                x_r = xr[j]
-                x_i = xi[j]
-                tr[j] += x_r
-                ti[j] += x_i
-                w0r = Wr[k, j]
-                w0i = Wr[k, m + j]
-                w1r = Wr[k + 1, j]
-                w1i = Wr[k + 1, m + j]
-                nr = ar[j] * x_r - ai[j] * x_i + (c0r[j] * w0r - c0i[j] * w0i) + (c1r[j] * w1r - c1i[j] * w1i)
-                ni = ar[j] * x_i + ai[j] * x_r + (c0r[j] * w0i + c0i[j] * w0r) + (c1r[j] * w1i + c1i[j] * w1r)
-                xr[j] = nr
-                xi[j] = ni
-                X[k, j] = nr
-                X[k, m + j] = ni
+@numba.njit(cache=True, nogil=True)
+def _scan_store_numba(ar, ai, c0r, c0i, c1r, c1i, Wr, xr0, xi0, X, total):
+    # real arithmetic, modes contiguous in the inner loop (vectorised); time outer
+    c = X.shape[0]
+    m = ar.shape[0]
+    xr = xr0.copy()
+    xi = xi0.copy()
+    tr = np.zeros(m)
+    ti = np.zeros(m)
+    for k in range(c):
         for j in range(m):
-            total[j] = tr[j] + 1j * ti[j]
+            x_r = xr[j]
+            x_i = xi[j]
+            tr[j] += x_r
+            ti[j] += x_i
+            w0r = Wr[k, j]
+            w0i = Wr[k, m + j]
+            w1r = Wr[k + 1, j]
+            w1i = Wr[k + 1, m + j]
+            nr = ar[j] * x_r - ai[j] * x_i + (c0r[j] * w0r - c0i[j] * w0i) + (c1r[j] * w1r - c1i[j] * w1i)
+            ni = ar[j] * x_i + ai[j] * x_r + (c0r[j] * w0i + c0i[j] * w0r) + (c1r[j] * w1i + c1i[j] * w1r)
+            xr[j] = nr
+            xi[j] = ni
+            X[k, j] = nr
+            X[k, m + j] = ni
+    for j in range(m):
+        total[j] = tr[j] + 1j * ti[j]
 
 
 def scan_store(a: np.ndarray, c0: np.ndarray, c1: np.ndarray, Wr: np.ndarray, xi0: np.ndarray,
-               X: np.ndarray, *, use_numba: bool | None = None) -> np.ndarray:
+               X: np.ndarray) -> np.ndarray:
     """Fill ``X`` (c, 2m) with [Re ξ_1..c | Im ξ_1..c]; return Σ_{k=0}^{c-1} ξ_k.
 
     ``Wr`` (c + 1, 2m) holds [Re w | Im w] for the previous sample and the c new ones.
     """
-    if use_numba is None:
-        use_numba = HAVE_NUMBA
-    if use_numba and HAVE_NUMBA:
-        xi0 = np.asarray(xi0, dtype=np.complex128)
-        total = np.empty(a.shape[0], dtype=np.complex128)
-        _scan_store_numba(a.real.copy(), a.imag.copy(), c0.real.copy(), c0.imag.copy(), c1.real.copy(),
-                          c1.imag.copy(), np.ascontiguousarray(Wr), xi0.real.copy(), xi0.imag.copy(), X, total)
-        return total
-    return _scan_store_numpy(a, c0, c1, Wr, xi0, X)
+    xi0 = np.asarray(xi0, dtype=np.complex128)
+    total = np.empty(a.shape[0], dtype=np.complex128)
+    _scan_store_numba(a.real.copy(), a.imag.copy(), c0.real.copy(), c0.imag.copy(), c1.real.copy(),
+                      c1.imag.copy(), np.ascontiguousarray(Wr), xi0.real.copy(), xi0.imag.copy(), X, total)
+    return total
 
 
-if HAVE_NUMBA:  # pragma: no cover - compiled
-
-    @numba.njit(cache=True, nogil=True)
-    def _sdof_track_numba(coef, cols, u, prev, xr, xi, dmax, amax, aamax):
-        # real arithmetic, oscillators in the inner loop; coef (8, m): a_r, a_i, c0_r, c0_i, c1_r, c1_i, k_r, k_i
-        # (x' = a x + c0 u_prev + c1 u, complex; z = 2 Re x, z̈ + ü = k_r Re x + k_i Im x); u (n, C_in) rows,
-        # oscillator j driven by column cols[j]
-        n = u.shape[0]
-        m = xr.shape[0]
-        ar, ai, c0r, c0i, c1r, c1i, kr, ki = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6], coef[7]
-        ub = np.empty(m)
-        for k in range(n):
-            for j in range(m):  # gather this sample's inputs first: the update loop below then vectorises
-                ub[j] = u[k, cols[j]]
-            for j in range(m):
-                u0 = prev[j]
-                u1 = ub[j]
-                x_r = xr[j]
-                x_i = xi[j]
-                nr = ar[j] * x_r - ai[j] * x_i + c0r[j] * u0 + c1r[j] * u1
-                ni = ar[j] * x_i + ai[j] * x_r + c0i[j] * u0 + c1i[j] * u1
-                xr[j] = nr
-                xi[j] = ni
-                prev[j] = u1
-                dmax[j] = max(dmax[j], abs(2.0 * nr))
-                a_abs = kr[j] * nr + ki[j] * ni
-                amax[j] = max(amax[j], abs(a_abs - u1))
-                aamax[j] = max(aamax[j], abs(a_abs))
+@numba.njit(cache=True, nogil=True)
+def _sdof_track_numba(coef, cols, u, prev, xr, xi, dmax, amax, aamax):
+    # real arithmetic, oscillators in the inner loop; coef (8, m): a_r, a_i, c0_r, c0_i, c1_r, c1_i, k_r, k_i
+    # (x' = a x + c0 u_prev + c1 u, complex; z = 2 Re x, z̈ + ü = k_r Re x + k_i Im x); u (n, C_in) rows,
+    # oscillator j driven by column cols[j]
+    n = u.shape[0]
+    m = xr.shape[0]
+    ar, ai, c0r, c0i, c1r, c1i, kr, ki = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6], coef[7]
+    ub = np.empty(m)
+    for k in range(n):
+        for j in range(m):  # gather this sample's inputs first: the update loop below then vectorises
+            ub[j] = u[k, cols[j]]
+        for j in range(m):
+            u0 = prev[j]
+            u1 = ub[j]
+            x_r = xr[j]
+            x_i = xi[j]
+            nr = ar[j] * x_r - ai[j] * x_i + c0r[j] * u0 + c1r[j] * u1
+            ni = ar[j] * x_i + ai[j] * x_r + c0i[j] * u0 + c1i[j] * u1
+            xr[j] = nr
+            xi[j] = ni
+            prev[j] = u1
+            dmax[j] = max(dmax[j], abs(2.0 * nr))
+            a_abs = kr[j] * nr + ki[j] * ni
+            amax[j] = max(amax[j], abs(a_abs - u1))
+            aamax[j] = max(aamax[j], abs(a_abs))
 
 
 def sdof_track_coefficients(a, c0, c1, lam_r, lam_i, w, z) -> np.ndarray:
@@ -164,116 +91,100 @@ def sdof_track_coefficients(a, c0, c1, lam_r, lam_i, w, z) -> np.ndarray:
     return np.ascontiguousarray(np.vstack([a.real, a.imag, c0.real, c0.imag, c1.real, c1.imag, k_r, k_i]))
 
 
-def sdof_track(coef, cols, u, prev, xr, xi, dmax, amax, aamax) -> bool:
+def sdof_track(coef, cols, u, prev, xr, xi, dmax, amax, aamax) -> None:
     """Advance base-driven oscillators over the samples ``u`` (n, C_in), updating state and maxima in place.
 
     ``coef`` from :func:`sdof_track_coefficients`, ``cols`` (m,) each oscillator's input
     column, ``prev`` (m,) its input at the previous sample, ``xr, xi`` (m,) the real and
     imaginary parts of the complex state; ``dmax, amax, aamax`` the running max |z|, |z̈|,
-    |z̈ + ü|.  Returns False when numba is not available (the caller then uses its numpy path).
+    |z̈ + ü|.
     """
-    if not HAVE_NUMBA:
-        return False
     _sdof_track_numba(coef, cols, np.ascontiguousarray(u), prev, xr, xi, dmax, amax, aamax)
-    return True
 
 
-if HAVE_NUMBA:  # pragma: no cover - compiled
-
-    @numba.njit(cache=True, nogil=True)
-    def _sdof_grid_numba(coef, U, xr, xi, dmax, amax):
-        # coef (G, 8): a_r, a_i, c0_r, c0_i, c1_r, c1_i, k_r, k_i; U (n + 1, L), row 0 = previous sample
-        n = U.shape[0] - 1
-        G, L = xr.shape
-        sr = np.empty(L)
-        si = np.empty(L)
-        dm = np.empty(L)
-        am = np.empty(L)
-        for g in range(G):  # group outer: its state stays in L1 over the whole block
-            a_r, a_i = coef[g, 0], coef[g, 1]
-            c0r, c0i, c1r, c1i = coef[g, 2], coef[g, 3], coef[g, 4], coef[g, 5]
-            k_r, k_i = coef[g, 6], coef[g, 7]
-            for j in range(L):
-                sr[j] = xr[g, j]
-                si[j] = xi[g, j]
-                dm[j] = dmax[g, j]
-                am[j] = amax[g, j]
-            for k in range(n):
-                for j in range(L):  # contiguous, independent: vectorised
-                    u0 = U[k, j]
-                    u1 = U[k + 1, j]
-                    x_r = sr[j]
-                    x_i = si[j]
-                    nr = a_r * x_r - a_i * x_i + c0r * u0 + c1r * u1
-                    ni = a_r * x_i + a_i * x_r + c0i * u0 + c1i * u1
-                    sr[j] = nr
-                    si[j] = ni
-                    dm[j] = max(dm[j], abs(nr))
-                    am[j] = max(am[j], abs(k_r * nr + k_i * ni - u1))
-            for j in range(L):
-                xr[g, j] = sr[j]
-                xi[g, j] = si[j]
-                dmax[g, j] = dm[j]
-                amax[g, j] = am[j]
+@numba.njit(cache=True, nogil=True)
+def _sdof_grid_numba(coef, U, xr, xi, dmax, amax):
+    # coef (G, 8): a_r, a_i, c0_r, c0_i, c1_r, c1_i, k_r, k_i; U (n + 1, L), row 0 = previous sample
+    n = U.shape[0] - 1
+    G, L = xr.shape
+    sr = np.empty(L)
+    si = np.empty(L)
+    dm = np.empty(L)
+    am = np.empty(L)
+    for g in range(G):  # group outer: its state stays in L1 over the whole block
+        a_r, a_i = coef[g, 0], coef[g, 1]
+        c0r, c0i, c1r, c1i = coef[g, 2], coef[g, 3], coef[g, 4], coef[g, 5]
+        k_r, k_i = coef[g, 6], coef[g, 7]
+        for j in range(L):
+            sr[j] = xr[g, j]
+            si[j] = xi[g, j]
+            dm[j] = dmax[g, j]
+            am[j] = amax[g, j]
+        for k in range(n):
+            for j in range(L):  # contiguous, independent: vectorised
+                u0 = U[k, j]
+                u1 = U[k + 1, j]
+                x_r = sr[j]
+                x_i = si[j]
+                nr = a_r * x_r - a_i * x_i + c0r * u0 + c1r * u1
+                ni = a_r * x_i + a_i * x_r + c0i * u0 + c1i * u1
+                sr[j] = nr
+                si[j] = ni
+                dm[j] = max(dm[j], abs(nr))
+                am[j] = max(am[j], abs(k_r * nr + k_i * ni - u1))
+        for j in range(L):
+            xr[g, j] = sr[j]
+            xi[g, j] = si[j]
+            dmax[g, j] = dm[j]
+            amax[g, j] = am[j]
 
 
-def sdof_grid(coef, U, xr, xi, dmax, amax) -> bool:
+def sdof_grid(coef, U, xr, xi, dmax, amax) -> None:
     """Advance a grid of base-driven oscillators (group g, input column j) over ``U[1:]``, in place.
 
     ``coef`` (G, 8) holds per group the recursion ``x' = a x + c0 u_prev + c1 u`` (complex
     a, c0, c1 as real/imag pairs) and the relative-acceleration map ``z̈ = k_r Re x + k_i Im x - u``;
     ``U`` (n + 1, L) the previous sample and the n new ones; ``xr, xi`` (G, L) the complex state,
     ``dmax`` (G, L) running max |Re x| (the displacement is 2 Re x), ``amax`` running max |z̈|.
-    Returns False when numba is not available (the caller then uses its numpy path).
     """
-    if not HAVE_NUMBA:
-        return False
     _sdof_grid_numba(coef, np.ascontiguousarray(U), xr, xi, dmax, amax)
-    return True
 
 
-if HAVE_NUMBA:  # pragma: no cover - compiled
-
-    @numba.njit(cache=True, nogil=True)
-    def _absmax_product_numba(Y, RT, out):
-        # out[p] = max(out[p], max_k |sum_i Y[k, i] RT[i, p]|): outputs contiguous in the inner loop (vectorised)
-        n, I = Y.shape
-        P = RT.shape[1]
-        acc = np.empty(P)
-        for k in range(n):
+@numba.njit(cache=True, nogil=True)
+def _absmax_product_numba(Y, RT, out):
+    # out[p] = max(out[p], max_k |sum_i Y[k, i] RT[i, p]|): outputs contiguous in the inner loop (vectorised)
+    n, I = Y.shape
+    P = RT.shape[1]
+    acc = np.empty(P)
+    for k in range(n):
+        for p in range(P):
+            acc[p] = 0.0
+        for i in range(I):
+            y = Y[k, i]
             for p in range(P):
-                acc[p] = 0.0
-            for i in range(I):
-                y = Y[k, i]
-                for p in range(P):
-                    acc[p] += y * RT[i, p]
-            for p in range(P):
-                a = abs(acc[p])
-                if a > out[p]:
-                    out[p] = a
+                acc[p] += y * RT[i, p]
+        for p in range(P):
+            a = abs(acc[p])
+            if a > out[p]:
+                out[p] = a
 
 
-def absmax_product(Y: np.ndarray, RT: np.ndarray, out: np.ndarray, *, use_numba: bool | None = None) -> None:
+def absmax_product(Y: np.ndarray, RT: np.ndarray, out: np.ndarray) -> None:
     """``out = max(out, max_k |Y[k] @ RT|)`` in place: the running peak of a linear map of a history.
 
-    ``Y`` (n, I) history, ``RT`` (I, P) map (transposed), ``out`` (P,).  The numba kernel
-    never forms the (n, P) product; the numpy fallback does.  Both sum the I terms in order.
+    ``Y`` (n, I) history, ``RT`` (I, P) map (transposed), ``out`` (P,).  The kernel never
+    forms the (n, P) product; it sums the I terms in order.
     """
     if Y.shape[0] == 0 or RT.shape[1] == 0:
         return
-    if (HAVE_NUMBA if use_numba is None else use_numba and HAVE_NUMBA):
-        _absmax_product_numba(np.ascontiguousarray(Y), np.ascontiguousarray(RT), out)
-        return
-    np.maximum(out, np.abs(Y @ RT).max(axis=0), out=out)
+    _absmax_product_numba(np.ascontiguousarray(Y), np.ascontiguousarray(RT), out)
 
 
 def warm_up() -> None:
     """Load (or compile) the numba kernels now, on tiny inputs, instead of on the first real block.
 
-    Nodes call this at start-up so that the first streamed block is not delayed by ~0.5 s of JIT/cache loading.
+    Nodes call this at start-up so that the first streamed block is not delayed by JIT/cache loading.
     """
-    if not HAVE_NUMBA:
-        return
     a = np.array([0.5 + 0.1j])
     z = np.zeros(1)
     X = np.empty((1, 2))

@@ -1,4 +1,4 @@
-"""Hot loops of the SRS (:mod:`gmss_ros.dynamics.srs`), compiled with numba when available.
+"""Hot loops of the SRS (:mod:`gmss_ros.dynamics.srs`), compiled with numba.
 
 The kernels run the exact per-sample recursion of the complex modal form of each
 oscillator (see the :mod:`gmss_ros.dynamics.srs` notes),
@@ -9,9 +9,7 @@ oscillator (see the :mod:`gmss_ros.dynamics.srs` notes),
 in real arithmetic, time outer and the (channel x frequency) oscillators inner, so that
 the inner loop over frequencies vectorises.  No ``fastmath``: every sample goes through
 the same floating-point operations whatever the split into calls (and into the
-two-sample passes), so a stream gives the same numbers as the batch.  They are the same
-filters as the blocked numpy engine of :mod:`gmss_ros.dynamics.srs` and agree with it
-to rounding.
+two-sample passes), so a stream gives the same numbers as the batch.
 
 * :func:`run_peaks` -- responses and running signed peaks (``intersample=False``);
 * :func:`run_intersample` -- the same over one chunk, storing its responses, then the
@@ -20,31 +18,19 @@ to rounding.
   numpy code of that module;
 * :func:`prefilter` -- the 5-tap pre-emphasis of ``rolloff="fir"``.
 
-numba is an optional accelerator: without it (or with ``GMSS_NO_NUMBA=1``)
-``HAVE_NUMBA`` is False, the functions here must not be called and
-:mod:`gmss_ros.dynamics.srs` uses its numpy engine.  State layout, shared with the numpy
-engine: ``rho`` (F, nch) complex carry (``mu eta[n-1] + beta0 a[n-1]``), ``y_prev``,
+State layout: ``rho`` (F, nch) complex carry (``mu eta[n-1] + beta0 a[n-1]``), ``y_prev``,
 ``ymax``, ``ymin`` (F, nch) float, all C-contiguous and updated in place; the
 coefficients ``coef`` (6, F) hold ``Re mu, Im mu, Re beta0, Im beta0, Re beta1,
 Im beta1``.
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 
-from ._kernels import HAVE_NUMBA, numba  # one switch for every kernel (GMSS_NO_NUMBA=1: numpy paths)
+__all__ = ["prefilter", "run_intersample", "run_peaks", "warm_up"]
 
-__all__ = ["HAVE_NUMBA", "prefilter", "run_intersample", "run_peaks", "warm_up"]
-
-
-def _passthrough(*args, **kwargs):  # pragma: no cover - numba absent
-    def deco(fn):
-        return fn
-
-    return deco
-
-
-_njit = numba.njit if HAVE_NUMBA else _passthrough
+_njit = numba.njit
 
 
 @_njit(cache=True, nogil=True)
@@ -281,7 +267,7 @@ def _run_intersample(x, coef, rho, y_prev, ymax, ymin, a_prev, has_prev, D, W, w
     cmax = np.empty((F, nch))
     cmin = np.empty((F, nch))
     _run_store(x, coef, rho, y_prev, ymax, ymin, cmax, cmin, Y)
-    # levels (as _collect of the numpy engine): the bound must reach the peaks so far,
+    # levels: the bound must reach the peaks so far,
     # less a relative 1e-13; an end sample must then be within the slack of that level
     amax = np.zeros(nch)
     for t in range(m):
@@ -355,7 +341,7 @@ def run_intersample(x: np.ndarray, coef: np.ndarray, rho: np.ndarray, y_prev: np
     when ``mp + D|mp| + W max(|a[n-1]|, |a[n]|) >= lev`` with ``mp = max(sign y[n-1],
     sign y[n])`` and ``lev`` the peak of ``sign y`` so far including the chunk (both
     signs' peak with ``want_abs``), less ``1e-13 |lev|`` -- the rigorous bound of the
-    :mod:`gmss_ros.dynamics.srs` notes, the test of its ``_collect``.  Only intervals
+    :mod:`gmss_ros.dynamics.srs` notes.  Only intervals
     next to a sample that can satisfy it are tested.  The interval from the sample
     before the chunk (``y_prev``, ``a_prev``) is included when ``has_prev``.
 
@@ -386,8 +372,7 @@ def run_intersample(x: np.ndarray, coef: np.ndarray, rho: np.ndarray, y_prev: np
 def prefilter(ext: np.ndarray, g0: float, g1: float, g2: float) -> np.ndarray:
     """Symmetric 5-tap FIR ``g2, g1, g0, g1, g2`` of ``ext`` (n + 4, nch) -> (n, nch).
 
-    The same floating-point operations, in the same order, as the numpy
-    ``_prefilter`` of :mod:`gmss_ros.dynamics.srs` (identical results).
+    ``g0 x[n] + g1 (x[n-1] + x[n+1]) + g2 (x[n-2] + x[n+2])``, in that order.
     """
     out = np.empty((ext.shape[0] - 4, ext.shape[1]))
     _prefilter(_c(ext), float(g0), float(g1), float(g2), out)
@@ -399,10 +384,8 @@ def warm_up() -> None:
 
     Called by :func:`gmss_ros.dynamics.srs.warm_up` (which also runs the streaming code
     paths; that is the one to call at start-up) so that the first streamed block is not
-    delayed by JIT compilation or cache loading.  No-op without numba.
+    delayed by JIT compilation or cache loading.
     """
-    if not HAVE_NUMBA:
-        return
     F, nch = 2, 1
     coef = np.zeros((6, F))
     rho = np.zeros((F, nch), dtype=np.complex128)

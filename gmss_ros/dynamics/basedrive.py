@@ -21,10 +21,8 @@ from __future__ import annotations
 import numpy as np
 
 from . import _checks as ck
-from ._kernels import HAVE_NUMBA, scan_store, sdof_grid, sdof_track, sdof_track_coefficients
+from ._kernels import sdof_grid, sdof_track, sdof_track_coefficients
 from .integrate import phi_functions
-
-CHUNK = 2048
 
 
 def _oscillators(omega, zeta) -> tuple[np.ndarray, np.ndarray]:
@@ -65,8 +63,7 @@ class SDOFPeakTracker:
     Feeding a record in blocks of any size gives the same maxima as one block.
     """
 
-    def __init__(self, dt: float, omega, zeta, *, columns=None, n_inputs: int | None = None,
-                 use_numba: bool = True) -> None:
+    def __init__(self, dt: float, omega, zeta, *, columns=None, n_inputs: int | None = None) -> None:
         self.dt = h = ck.positive_scalar(dt, "dt")
         w, z = _oscillators(omega, zeta)
         cols = np.arange(w.size) if columns is None else np.asarray(columns, dtype=np.intp)
@@ -76,17 +73,13 @@ class SDOFPeakTracker:
         if cols.size and (cols.min() < 0 or cols.max() >= self.n_inputs):
             raise ValueError(f"columns: index out of range for {self.n_inputs} input columns")
         self.columns = cols
-        self.use_numba = use_numba
         self.omega, self.zeta = w, z
         wd = w * np.sqrt(1.0 - z**2)
-        self._lam = lam = -z * w + 1j * wd
-        self._lam_r, self._lam_i = lam.real.copy(), lam.imag.copy()
+        lam = -z * w + 1j * wd
         p1, p2, _ = phi_functions(lam * h)
-        self._a = np.exp(lam * h)
         gain = -1.0 / (2j * wd)  # xi' = lam xi + gain * u, z = 2 Re xi
-        self._c0 = gain * h * (p1 - p2)
-        self._c1 = gain * h * p2
-        self._coef = sdof_track_coefficients(self._a, self._c0, self._c1, self._lam_r, self._lam_i, w, z)
+        self._coef = sdof_track_coefficients(np.exp(lam * h), gain * h * (p1 - p2), gain * h * p2,
+                                             lam.real.copy(), lam.imag.copy(), w, z)
         self.reset()
 
     def reset(self) -> None:
@@ -106,35 +99,15 @@ class SDOFPeakTracker:
         if u.shape[0] == 0:
             return
         cols = self.columns
-        m = self.omega.size
         start = 0
         if self._prev is None:
             # at t = 0 the oscillator is at rest: relative acceleration -u(0)
             self._prev = u[0, cols].astype(float)
             self.acc = np.maximum(self.acc, np.abs(self._prev))
             start = 1
-        w, z, lam = self.omega, self.zeta, self._lam
-        if start < u.shape[0] and self.use_numba and sdof_track(
-                self._coef, cols, u[start:], self._prev, self._xr, self._xim, self.disp, self.acc, self.abs_acc):
-            self.n_samples += u.shape[0]
-            return
-        for s0 in range(start, u.shape[0], CHUNK):
-            blk = u[s0:s0 + CHUNK][:, cols]
-            c = blk.shape[0]
-            Wr = np.zeros((c + 1, 2 * m))
-            Wr[0, :m] = self._prev
-            Wr[1:, :m] = blk
-            X = np.empty((c, 2 * m))
-            scan_store(self._a, self._c0, self._c1, Wr, self._xr + 1j * self._xim, X)
-            xr, xim = X[:, :m], X[:, m:]
-            zd = 2.0 * xr
-            zdot = 2.0 * (lam.real * xr - lam.imag * xim)  # gain is imaginary: no input term
-            zdd = -blk - 2.0 * z * w * zdot - w**2 * zd
-            self.disp = np.maximum(self.disp, np.abs(zd).max(axis=0))
-            self.acc = np.maximum(self.acc, np.abs(zdd).max(axis=0))
-            self.abs_acc = np.maximum(self.abs_acc, np.abs(zdd + blk).max(axis=0))
-            self._xr, self._xim = xr[-1].copy(), xim[-1].copy()
-            self._prev = blk[-1].copy()
+        if start < u.shape[0]:
+            sdof_track(self._coef, cols, u[start:], self._prev, self._xr, self._xim, self.disp, self.acc,
+                       self.abs_acc)
         self.n_samples += u.shape[0]
 
 
@@ -165,7 +138,7 @@ class SDOFPeakGrid:
         max |z| and max |z̈| (relative acceleration) over the samples so far.
     """
 
-    def __init__(self, dt: float, omega, zeta, n_inputs: int, *, active=None, use_numba: bool = True) -> None:
+    def __init__(self, dt: float, omega, zeta, n_inputs: int, *, active=None) -> None:
         self.dt = h = ck.positive_scalar(dt, "dt")
         w, z = _oscillators(omega, zeta)
         self.n_inputs = L = int(n_inputs)
@@ -196,30 +169,16 @@ class SDOFPeakGrid:
         #: columns of each sub-grid rounded up to a multiple of 4 (zero-input padding columns stay at rest):
         #: the kernel's inner loop then has no scalar remainder (measured 25 % faster on the Galileo grid)
         self._width = [-(-cj.size // 4) * 4 for _, cj, _ in self._parts]
-        # without numba: the general tracker's numpy path on the active oscillators
-        self._numpy = not (use_numba and HAVE_NUMBA)
-        self._fallback = None
-        if self._numpy:
-            gg, jj = np.nonzero(act)
-            self._flat = (gg, jj)
-            self._fallback = SDOFPeakTracker(dt, w[gg], z[gg], columns=jj, n_inputs=L, use_numba=False) \
-                if gg.size else None
         self.reset()
 
     def reset(self) -> None:
         """Back to rest, maxima cleared."""
         self._state = [tuple(np.zeros((gi.size, w)) for _ in range(4)) for (gi, _, _), w in zip(self._parts, self._width)]
         self._prev = None
-        if self._fallback is not None:
-            self._fallback.reset()
         self.n_samples = 0
 
     def _assemble(self, k: int, scale: float) -> np.ndarray:
         out = np.zeros(self.active.shape)
-        if self._numpy:
-            if self._fallback is not None:
-                out[self._flat] = self._fallback.disp if k == 2 else self._fallback.acc
-            return out
         for (gi, cj, _), st in zip(self._parts, self._state):
             out[np.ix_(gi, cj)] = scale * st[k][:, :cj.size]
         return out
@@ -238,11 +197,6 @@ class SDOFPeakGrid:
         """Feed base accelerations (n, L) sampled every dt."""
         u = _accel(accel, self.n_inputs)
         if u.shape[0] == 0:
-            return
-        if self._numpy:
-            if self._fallback is not None:
-                self._fallback.update(u)
-            self.n_samples += u.shape[0]
             return
         start = 0
         if self._prev is None:

@@ -19,110 +19,37 @@ Smallwood / ISO 18431-4 ramp-invariant model used by ``pyyeti.srs.srs`` and
 ``endaq``).  Each oscillator is written in complex modal form
 :math:`\\dot\\eta = p\\eta + k a(t)`, :math:`y = \\mathrm{Re}\\,\\eta`,
 :math:`p = -\\zeta\\omega + i\\omega\\sqrt{1-\\zeta^2}`, and propagated exactly over one
-sample interval :math:`h` (``_Bank``).  Its sampled impulse response is that of the ISO
-ramp-invariant recursion (the two filters agree to rounding), but the complex
-first-order form avoids the ill-conditioning of the direct-form coefficients at
-low :math:`f_n h`.
+sample interval :math:`h`: :math:`\\eta_n = \\rho_n + \\beta_1 a_n`,
+:math:`\\rho_{n+1} = \\mu\\eta_n + \\beta_0 a_n` (``_modal``; its sampled impulse response is
+that of the ISO recursion, but the complex first-order form avoids the
+ill-conditioning of the direct-form coefficients at low :math:`f_n h`).  The
+recursion runs in the numba kernels of :mod:`gmss_ros.dynamics._srs_kernels`; call
+:func:`warm_up` at start-up so that no block pays for loading them.
 
-Speed: two engines compute the same filters (to rounding: <= 1e-12 relative, checked by
-``test/test_srs.py``).
-
-* numba (default when numba is importable; :mod:`gmss_ros.dynamics._srs_kernels`): the
-  exact per-sample recursion :math:`\\eta_n = \\rho_n + \\beta_1 a_n`,
-  :math:`\\rho_{n+1} = \\mu\\eta_n + \\beta_0 a_n` in real arithmetic, time outer and the
-  (channel x frequency) oscillators inner (vectorised, two samples per pass over the
-  state, no ``fastmath``), tracking the signed peaks.  With ``intersample=True`` the
-  responses of a chunk of ``~2**17`` oscillator-samples are stored and screened for
-  candidate intervals (the bound below) in the same call.  ``GMSS_NO_NUMBA=1`` (numba
-  never imported) or :data:`USE_NUMBA` ``= False`` select the numpy engine; call
-  :func:`warm_up` at start-up to load the compiled kernels (~0.2 s from numba's
-  cache, ~5 s to compile after an edit of the kernels).
-* numpy (fallback): the time axis is cut into blocks of ``L = 16`` samples.  Within a
-  block the response is a lower-triangular Toeplitz matrix (zero-state part) plus a
-  rank-2 free response from the block-start carry; both are one small matrix per
-  frequency, applied to all blocks of a chunk by a batched BLAS product (kept small so
-  that OpenBLAS stays single-threaded: a multi-threaded GEMM stalls badly on a loaded
-  2-core machine).  The block-to-block carry is a first-order complex recurrence
-  solved by segmented scaled prefix sums.  Memory is bounded: ``~2**18 / n_freq``
-  samples are processed at a time.
-
-Measured (``bench/bench_srs.py``, 100,000 samples at 10 kHz, 200 frequencies, one
-channel, shared 2-core machine), numba engine: 13-14 ms for the ISO sampled SRS,
-7.5-8.1x ``pyyeti.srs.srs(rolloff='none', parallel='no')`` with the same numbers (to
-7e-10); 26-27 ms for the default exact-peak SRS, 8.6-9.2x ``pyyeti``'s default
-``rolloff='lanczos'`` (which is 90x less accurate on band-limited input, see below).
-Numpy engine: 54-61 ms and 79-86 ms (1.9x and 2.8-2.9x ``pyyeti``).  6 channels,
-default SRS: 0.15 s (numba), 0.71 s (numpy), 3.1 s for ``pyyeti``'s default.  The
-bounds node's stream (49 frequencies, 21 channels, 20001 samples at 5 kHz in
-100-sample blocks, 3 reads, ``intersample=False``): 17 ms with numba (0.8 ns per
-oscillator-sample), 131-154 ms with numpy; 62-65 ms and 0.56-0.62 s with
-``intersample=True``.
-
-Accuracy at few samples per cycle
----------------------------------
-Two effects make a sampled SRS wrong when :math:`sr/f_n` is small:
-
-* peak picking: the peak falls between samples (error up to
-  :math:`1-\\cos(\\pi f_n/sr)` for a sinusoidal response, 4.9 % at 10 points per cycle);
-* bias: the piecewise-linear model attenuates input content at frequency
-  :math:`f` by :math:`\\mathrm{sinc}^2(f/sr)` (3.2 % at 10 points per cycle).
+Two effects make a sampled SRS wrong when :math:`sr/f_n` is small: the peak falls
+between samples (up to :math:`1-\\cos(\\pi f_n/sr)` for a sinusoid), and the
+piecewise-linear model attenuates content at :math:`f` by :math:`\\mathrm{sinc}^2(f/sr)`.
 
 ``intersample=True`` (default) removes the first.  On a sample interval the model
-response is exactly :math:`y(\\tau) = \\mathrm{Re}(A_0 + A_1\\tau + \\alpha e^{p\\tau})`,
-so its maximum is found by safeguarded Newton iteration from a 9-point grid (to
-rounding).  Only intervals that can beat the current peak are evaluated: writing
+response is exactly :math:`y(\\tau) = \\mathrm{Re}(A_0 + A_1\\tau + \\alpha e^{p\\tau})`; its
+maximum is found by safeguarded Newton iteration from a 9-point grid.  Only intervals
+that can beat the current peak are evaluated: writing
 :math:`y(\\tau) = w_1 y_{n-1} + w_2 y_n + w_3 a_{n-1} + w_4 a_n` with
 :math:`w_1, w_2 \\ge 0`, an interval is skipped when
 :math:`m + D|m| + W\\max(|a_{n-1}|, |a_n|)` is below the peak, where
 :math:`m = \\max(y_{n-1}, y_n)`, :math:`D = \\sup|w_1 + w_2 - 1|` and
 :math:`W = \\sup(|w_3| + |w_4|)` -- a rigorous bound, so the result is the exact
-continuous-time peak of the modelled response (checked against
-``scipy.integrate.solve_ivp`` to 2e-13).  This is done per frequency: unlike
-``pyyeti``'s whole-record upsampling, a frequency's value does not depend on which
-other frequencies are requested.  Note that with broadband input the excursion
-between samples is not limited to :math:`1-\\cos(\\pi f_n/sr)`: the damping term feeds
-the input through, e.g. +3.8e-4 at :math:`sr/f_n = 1800` for white noise.
+continuous-time peak of the modelled response.  This is done per frequency: a
+frequency's value does not depend on which other frequencies are requested.
 
 ``rolloff="fir"`` (default) reduces the second: the samples are passed through the
 symmetric 5-tap pre-emphasis ``[1/90, -23/180, 37/30, -23/180, 1/90]`` whose response
 :math:`G(\\nu)` makes :math:`\\mathrm{sinc}^2(\\nu)G(\\nu) = 1 + O(\\nu^6)`; the ramp-invariant
-model is then applied to the filtered samples (the model input is the
-piecewise-linear interpolant of the filtered samples; the filter is independent of
-the frequencies requested).  It looks two samples ahead: samples before the record are
-zero (the ISO convention), after it they are the odd reflection about the last sample,
-so the last filtered sample equals the last input sample.  On pulses with slope
-discontinuities (a sampled half-sine) the pre-emphasis rings slightly: +3.7e-4 at
-10 points per cycle against the closed form, where ``rolloff="none"`` errs by
--8e-5.  ``rolloff="none"`` with ``intersample=False`` is the plain ISO sampled SRS of
-``pyyeti.srs.srs(..., rolloff='none')`` and ``endaq``.
-
-Measured residual error (``bench/bench_srs.py``, table "accuracy"): peak absolute
-acceleration for a unit sine at :math:`f_n` (60 cycles, Q = 10), relative to the exact
-steady-state amplitude :math:`Q\\sqrt{1+1/Q^2}`, worst of 16 random phases.
-"pyyeti" is ``pyyeti.srs.srs`` with its defaults (``rolloff='lanczos'``, ``ppc=12``:
-the whole record is upsampled when ``sr/max(freq) < 12``).
-
-=======  ===========  ===========  ============  =========  =======
-sr/f_n   ISO          none +       fir +         fir,       pyyeti
-         (sampled)    intersample  intersample   sampled    default
-=======  ===========  ===========  ============  =========  =======
-  3      -39.9 %      -31.6 %      -7.60 %       -18.9 %    -4.8 %
-  4      -37.8 %      -19.0 %      -1.95 %       -24.7 %    -5.4 %
-  5      -15.4 %      -12.5 %      -0.55 %       -3.8 %     -2.0 %
-  6      -20.0 %      -8.8 %       -0.21 %       -12.5 %    -5.6 %
-  8      -12.2 %      -5.0 %       -0.041 %      -7.5 %     -2.4 %
- 10      -6.5 %       -3.2 %       -0.011 %      -3.3 %     -1.7 %
- 12      -5.6 %       -2.3 %       -0.0040 %     -3.4 %     -5.6 %
- 16      -2.5 %       -1.3 %       -0.0008 %     -1.2 %     -2.5 %
- 20      -1.7 %       -0.82 %      -0.0002 %     -0.88 %    -1.7 %
- 50      -0.31 %      -0.13 %      -3e-7         -0.18 %    -0.31 %
-=======  ===========  ===========  ============  =========  =======
-
-The "none + intersample" column is the sinc^2 bias alone (the peak is exact); the
-default ("fir + intersample") leaves 0.04 % at 8 and 0.011 % at 10 points per cycle.
-On band-limited random input (content < sr/4) the default SRS is within 2.1e-4 of the
-band-limited truth (FFT-upsampled by 8) at every frequency up to sr/10, against
-1.9e-2 for ``pyyeti``'s default and 4.2e-2 for the ISO sampled SRS.
+model is then applied to the filtered samples.  Samples before the record are zero
+(the ISO convention), after it they are the odd reflection about the last sample.
+``rolloff="none"`` with ``intersample=False`` is the plain ISO sampled SRS of
+``pyyeti.srs.srs(..., rolloff='none')``.  Residual errors per points per cycle and
+speed: ``bench/RESULTS.md`` (measured by ``bench/bench_srs.py``).
 """
 from __future__ import annotations
 
@@ -135,11 +62,6 @@ from . import _srs_kernels as _sk
 
 __all__ = ["srs", "SRSStream", "SRSPeaks", "srs_coefficients", "warm_up"]
 
-#: Use the numba kernels of :mod:`gmss_ros.dynamics._srs_kernels` when numba is available
-#: (read when a stream is created).  Set to False to force the numpy engine; with
-#: ``GMSS_NO_NUMBA=1`` numba is never imported and this switch has no effect.
-USE_NUMBA = True
-
 _STYPES = ("absacce", "pvelo", "reldisp")
 _PEAKS = ("abs", "pos", "neg", "all")
 _ROLLOFFS = ("fir", "none")
@@ -148,15 +70,11 @@ _ROLLOFFS = ("fir", "none")
 # sinc^2(nu) * (g0 + 2 g1 cos(2 pi nu) + 2 g2 cos(4 pi nu)) = 1 + O(nu^6).
 _G0, _G1, _G2 = 37.0 / 30.0, -23.0 / 180.0, 1.0 / 90.0
 
-_L = 16  # block length of the blocked recurrence (samples)
-_CHUNK_ELEMS = 1 << 18  # bound on n_freq * chunk_length (memory of one chunk of responses)
-_SEG = 16  # blocks per segment of the block-carry scan
 _GRID = 8  # intervals of the inter-sample search grid
 _NEWTON = 3  # Newton iterations of the inter-sample search
 _BOUND_GRID = 64  # points used to bound the inter-sample weights
-_SMALL = 64  # chunks up to this many samples use _collect_small
 _MAX_PENDING = 200_000  # queued inter-sample candidates before an intermediate evaluation
-_KCHUNK_ELEMS = 1 << 17  # numba path, intersample: stored responses per chunk (1 MiB, cache-resident)
+_KCHUNK_ELEMS = 1 << 17  # intersample: stored responses per kernel chunk (1 MiB, cache-resident)
 
 
 class SRSPeaks(NamedTuple):
@@ -345,98 +263,29 @@ def srs_coefficients(sr: float, freq: Any, Q: float = 10.0, stype: str = "absacc
 
 
 class _Bank:
-    """Per-frequency constants of the blocked recurrence and of the inter-sample search.
+    """Per-frequency constants of the recursion and of the inter-sample search."""
 
-    Notation: ``e[m]`` is the complex modal response at sample m to a unit input sample
-    at 0 (``y = Re(eta)``; ``Re(e)`` is the ramp-invariant impulse response), ``mu`` the
-    one-sample pole, ``M = mu^L`` the one-block pole.  The carry ``rho_j`` is the part of
-    ``eta`` at the first sample of block j due to everything before the block, so that
-    ``eta[jL + i] = mu^i rho_j + sum_{k<=i} e[i-k] x[jL + k]`` and
-    ``rho_{j+1} = M rho_j + sum_k e[L-k] x[jL + k]``.
-    """
-
-    def __init__(self, sr: float, freq: np.ndarray, Q: float, stype: str, L: int = _L):
-        F = freq.size
-        self.n_freq = F
-        self.L = L
+    def __init__(self, sr: float, freq: np.ndarray, Q: float, stype: str):
+        self.n_freq = freq.size
         self.h = 1.0 / sr
         p, k, mu, beta0, beta1 = _modal(sr, freq, Q, stype)
         self.p, self.k, self.mu, self.beta0, self.beta1 = p, k, mu, beta0, beta1
-        z = p * self.h
-        self.z = z
-        m = np.arange(L + 1)
-        e = np.exp(z[:, None] * (m - 1)[None, :]) * (mu * beta1 + beta0)[:, None]
-        e[:, 0] = beta1
-        self.e = e
-        self._short: dict[int, tuple] = {}
-        self._work: dict[int, tuple] = {}
-        i = np.arange(L)
-        # Whole blocks: TO[f] = [T_f | Re mu^i | -Im mu^i], (L, L+2).
-        diff = i[:, None] - i[None, :]
-        T = np.where(diff[None, :, :] >= 0, e.real[:, np.clip(diff, 0, None)], 0.0)
-        pw = np.exp(z[:, None] * i[None, :])
-        self.TO = np.ascontiguousarray(np.concatenate([T, pw.real[:, :, None], -pw.imag[:, :, None]], axis=2))
-        # Segments of S blocks for the carry scan; |M^-S| <= e^300 keeps the scaled sums finite.
-        zb = z * L
-        sig_blk = float(np.max(-zb.real))
-        S = int(max(1, min(_SEG, 300.0 // max(sig_blk, 1e-300))))
-        self.seg = S
-        jj = np.arange(S)
-        self.seg_pos = np.exp(zb[None, :] * jj[:, None])  # M^jj, (S, F)
-        self.M_S = np.exp(zb * S)
-        self.tri = np.tril(np.ones((S + 1, S + 1)))  # exclusive prefix sums as one GEMM
-        self.M_pow = np.exp(zb[None, :] * np.arange(S + 1)[:, None])  # M^j, (S+1, F)
-        # Scaled carry increments: Gs[jj] (L, 2F) columns (Re, Im) of M^-(jj+1) e[L-k], k < L.
-        # Used as (nseg, L) @ (L, 2F) per jj: small BLAS calls (single-threaded).
-        g = e[:, L - i]  # (F, L)
-        scale = np.exp(-zb[None, :] * (jj + 1)[:, None])  # (S, F)
-        gsc = scale[:, :, None] * g[None, :, :]  # (S, F, L)
-        # (S, L, 2F) with (Re, Im) interleaved per frequency: the product views as complex.
-        self.Gs = np.ascontiguousarray(np.stack([gsc.real, gsc.imag], axis=3).transpose(0, 2, 1, 3).reshape(S, L, 2 * F))
+        self.z = z = p * self.h
         # inter-sample search grid, u = tau/h in [0, 1]
         self.grid_u = np.linspace(0.0, 1.0, _GRID + 1)
         self.grid_exp = np.exp(z[:, None] * self.grid_u[None, :])
         self.D, self.W = self._bounds()
-        # numba engine: one-step coefficients (Re mu, Im mu, Re beta0, Im beta0, Re beta1, Im beta1)
+        # kernel coefficients (Re mu, Im mu, Re beta0, Im beta0, Re beta1, Im beta1), (6, F)
         self.coef = np.ascontiguousarray(np.stack([mu.real, mu.imag, beta0.real, beta0.imag, beta1.real, beta1.imag]))
         self._kbuf: dict[tuple[int, int], np.ndarray] = {}
 
     def kernel_buffer(self, rows: int, nch: int) -> np.ndarray:
-        """Reusable (rows, nch * n_freq) buffer of stored responses for the numba engine."""
+        """Reusable (rows, nch * n_freq) buffer of stored responses for the kernels."""
         got = self._kbuf.get((rows, nch))
         if got is None:
             if len(self._kbuf) > 4:
                 self._kbuf.clear()
             got = self._kbuf[(rows, nch)] = np.empty((rows, nch * self.n_freq))
-        return got
-
-    def short_mats(self, r: int):
-        """(TO_r, G_r, mu^r) for one block of r < L samples, cached."""
-        got = self._short.get(r)
-        if got is None:
-            i = np.arange(r)
-            TO = np.ascontiguousarray(np.concatenate([self.TO[:, :r, :r], self.TO[:, :r, self.L :]], axis=2))
-            g = self.e[:, r - i]
-            G = np.ascontiguousarray(np.concatenate([g.real, g.imag], axis=0))  # (2F, r)
-            got = (TO, G, np.exp(self.z * r))
-            self._short[r] = got
-        return got
-
-    def work(self, nseg: int, nch: int):
-        """Reusable buffers (cs, starts, rhs, Y) for nseg segments of whole blocks, nch channels."""
-        got = self._work.get((nseg, nch))
-        if got is None:
-            F, L, S = self.n_freq, self.L, self.seg
-            nbp = nseg * S
-            got = (
-                np.empty((S + 1, nch * nseg, 2 * F)),
-                np.empty((nseg + 1, nch, F), dtype=complex),
-                np.empty((F, nch, L + 2, nbp)),
-                np.empty((F, nch, L, nbp)),
-            )
-            if len(self._work) > 4:
-                self._work.clear()
-            self._work[(nseg, nch)] = got
         return got
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -516,7 +365,7 @@ class _State:
         self.ymax = np.full((F, nch), -np.inf)
         self.ymin = np.full((F, nch), np.inf)
         self.n = 0
-        self.cand: list = []  # pending inter-sample candidates, see _collect
+        self.cand: list = []  # pending inter-sample candidates (kernel output), see _flush
         self.n_cand = 0
 
     def copy(self) -> "_State":
@@ -533,127 +382,13 @@ class _State:
         return new
 
 
-def _block_response(bank: _Bank, x: np.ndarray, rho: np.ndarray) -> tuple[np.ndarray, int, np.ndarray]:
-    """Responses to samples x (m, nch), and the outgoing carries (F, nch).
-
-    ``x`` holds either whole blocks (``m`` a multiple of ``L``) or one short block
-    (``m < L``).  Returns ``(Y, nb, rho_out)``: ``Y`` of shape (F, nch, r, nbp) with
-    sample ``j*r + i`` of channel c at ``Y[:, c, i, j]`` for blocks ``j < nb``
-    (r = block length; blocks ``j >= nb`` are padding).  ``Y`` may be a work buffer of
-    the bank, valid until the next call with the same shape.
-    """
-    F = bank.n_freq
-    m, nch = x.shape
-    L = bank.L
-    if m < L:
-        TO, G, mur = bank.short_mats(m)
-        g = G @ x  # (2F, nch)
-        rho_out = mur[:, None] * rho + (g[:F] + 1j * g[F:])
-        rhs = np.empty((F, nch, m + 2, 1))
-        rhs[:, :, :m, 0] = x.T
-        rhs[:, :, m, 0] = rho.real
-        rhs[:, :, m + 1, 0] = rho.imag
-        return np.matmul(TO[:, None], rhs), 1, rho_out
-    S = bank.seg
-    nb = m // L
-    if nb < S:
-        return _few_blocks(bank, x, nb, rho)
-    nseg = -(-nb // S)
-    nbp = nseg * S
-    if nbp != nb:
-        xp = np.zeros((nbp * L, nch))
-        xp[:m] = x
-    else:
-        xp = x
-    cs, starts, rhs, Y = bank.work(nseg, nch)
-    # cs[jj + 1, (c, k)] = M^-(jj+1) * (carry increment of block kS + jj of channel c)
-    xs = xp.reshape(nseg, S, L, nch).transpose(1, 3, 0, 2).reshape(S, nch * nseg, L)
-    np.matmul(xs, bank.Gs, out=cs[1:])
-    cs[0] = 0.0
-    if nseg * nch <= 2:  # exclusive prefix sums over jj: one small GEMM ...
-        flat = cs.reshape(S + 1, -1)
-        np.matmul(bank.tri, flat.copy(), out=flat)
-    else:  # ... or slab adds (np.cumsum along axis 0 is slow here)
-        for jj in range(1, S + 1):
-            cs[jj] += cs[jj - 1]
-    C = cs.view(complex).reshape(S + 1, nch, nseg, F)
-    # carries at segment starts: rho_{(k+1)S} = M^S (rho_{kS} + C[S, k])
-    starts[0] = rho.T
-    MS = bank.M_S
-    for k in range(nseg):
-        np.multiply(MS, starts[k] + C[S, :, k], out=starts[k + 1])
-    # carry at the start of block kS + jj: M^jj (rho_{kS} + C[jj, k])
-    Cb = C[:S]
-    Cb += starts[None, :nseg].transpose(0, 2, 1, 3)
-    Cb *= bank.seg_pos[:, None, None, :]
-    Ct = Cb.transpose(3, 1, 2, 0)  # (F, nch, nseg, S) in time order
-    rhs[:, :, :L, :] = np.ascontiguousarray(xp.reshape(nbp, L, nch).transpose(2, 1, 0))
-    rhs[:, :, L, :].reshape(F, nch, nseg, S)[...] = Ct.real
-    rhs[:, :, L + 1, :].reshape(F, nch, nseg, S)[...] = Ct.imag
-    np.matmul(bank.TO[:, None], rhs, out=Y)
-    rho_out = starts[nseg].T.copy() if nbp == nb else Ct[:, :, nb // S, nb % S].copy()
-    return Y, nb, rho_out
-
-
-def _few_blocks(bank: _Bank, x: np.ndarray, nb: int, rho: np.ndarray) -> tuple[np.ndarray, int, np.ndarray]:
-    """``_block_response`` for 1 <= nb < S whole blocks: one short segment, no padding."""
-    F, L = bank.n_freq, bank.L
-    nch = x.shape[1]
-    cs = np.empty((nb + 1, nch, 2 * F))
-    cs[0] = 0.0
-    xb = x.reshape(nb, L, nch)
-    np.matmul(xb.transpose(0, 2, 1), bank.Gs[:nb], out=cs[1:])
-    flat = cs.reshape(nb + 1, -1)
-    np.matmul(bank.tri[: nb + 1, : nb + 1], flat.copy(), out=flat)  # exclusive prefix sums
-    C = cs.view(complex)  # (nb+1, nch, F)
-    rho_out = (bank.M_pow[nb] * (rho.T + C[nb])).T
-    starts = bank.seg_pos[:nb, None, :] * (C[:nb] + rho.T[None])  # block-start carries (nb, nch, F)
-    rhs = np.empty((F, nch, L + 2, nb))
-    rhs[:, :, :L, :] = np.ascontiguousarray(xb.transpose(2, 1, 0))
-    st = starts.transpose(2, 1, 0)  # (F, nch, nb)
-    rhs[:, :, L, :] = st.real
-    rhs[:, :, L + 1, :] = st.imag
-    return np.matmul(bank.TO[:, None], rhs), nb, rho_out
-
-
-def _advance(bank: _Bank, a: np.ndarray, st: _State, want: str, intersample: bool, fast: bool = False) -> None:
+def _advance(bank: _Bank, a: np.ndarray, st: _State, want: str, intersample: bool) -> None:
     """Process filtered input samples a (m, nch) into state st (in place).
 
-    Inter-sample candidates stay queued in ``st`` (evaluated by :func:`_flush` when the
-    peaks are read, or when the queue exceeds ``_MAX_PENDING``).  ``fast`` selects the
-    numba engine (:func:`_advance_kernel`; any ``m``), else the blocked numpy engine.
-    """
-    if fast:
-        _advance_kernel(bank, a, st, want, intersample)
-        return
-    m_total, nch = a.shape
-    L, S = bank.L, bank.seg
-    # bounded memory: ~_CHUNK_ELEMS responses per chunk, up to 4x that for several
-    # channels (longer chunks amortise the per-chunk, per-channel candidate search)
-    chunk = L * S * max(1, round(_CHUNK_ELEMS * min(nch, 4) / (bank.n_freq * L * S * nch)))
-    start = 0
-    while start < m_total:
-        stop = min(m_total, start + chunk)
-        _advance_chunk(bank, np.ascontiguousarray(a[start:stop]), st, want, intersample)
-        _chunk_done(bank, st, a, start, stop, want)
-        start = stop
-
-
-def _chunk_done(bank: _Bank, st: _State, a: np.ndarray, start: int, stop: int, want: str) -> None:
-    """Account for input samples ``a[start:stop]`` processed into ``st``; flush a long candidate queue."""
-    st.a_prev = a[stop - 1].copy()
-    st.has_prev = True
-    st.n += stop - start
-    if st.n_cand > _MAX_PENDING:
-        _flush(bank, st, want)
-
-
-def _advance_kernel(bank: _Bank, a: np.ndarray, st: _State, want: str, intersample: bool) -> None:
-    """``_advance`` with the numba kernels: per-sample recursion, then (``intersample``)
-    the candidate intervals of each chunk of stored responses, queued in ``st``.
-
-    The candidates are those of :func:`_collect` (same rigorous bound, same levels: the
-    peaks including the chunk's samples), found by :func:`_srs_kernels.run_intersample`.
+    Per-sample recursion in the kernels; with ``intersample`` the candidate intervals of
+    each chunk of stored responses (:func:`_srs_kernels.run_intersample`, the rigorous
+    bound of the module notes) stay queued in ``st``, evaluated by :func:`_flush` when
+    the peaks are read or when the queue exceeds ``_MAX_PENDING``.
     """
     m_total, nch = a.shape
     if not intersample:
@@ -675,53 +410,13 @@ def _advance_kernel(bank: _Bank, a: np.ndarray, st: _State, want: str, intersamp
         start = stop
 
 
-def _advance_chunk(bank: _Bank, x: np.ndarray, st: _State, want: str, intersample: bool) -> None:
-    F = bank.n_freq
-    m, nch = x.shape
-    L = bank.L
-    pieces = []  # (Y (F, nch, r, nbp), number of valid blocks)
-    rho = st.rho
-    nfull = (m // L) * L
-    if nfull:
-        Y, nb, rho = _block_response(bank, x[:nfull], rho)
-        pieces.append((Y, nb))
-    if nfull < m:
-        Y, nb, rho = _block_response(bank, x[nfull:], rho)
-        pieces.append((Y, nb))
-    st.rho[...] = rho
-    cmax = np.full((F, nch), -np.inf)
-    cmin = np.full((F, nch), np.inf)
-    for Y, nb in pieces:
-        r = Y.shape[2]
-        flat = Y.reshape(F * nch, -1) if nb == Y.shape[3] else Y[:, :, :, :nb].reshape(F * nch, r * nb)
-        np.maximum(cmax, flat.max(axis=1).reshape(F, nch), out=cmax)
-        np.minimum(cmin, flat.min(axis=1).reshape(F, nch), out=cmin)
-    np.maximum(st.ymax, cmax, out=st.ymax)
-    np.minimum(st.ymin, cmin, out=st.ymin)
-    if intersample and (st.has_prev or m > 1):
-        for c in range(nch):
-            pc = [(Y[:, c], nb) for Y, nb in pieces]
-            xc = np.ascontiguousarray(x[:, c])
-            if m <= _SMALL:
-                _collect_small(bank, pc, xc, st, c, want)
-            else:
-                _collect(bank, pc, xc, st, c, cmax[:, c], cmin[:, c], want)
-    Y, nb = pieces[-1]
-    st.y_prev[...] = Y[:, :, -1, nb - 1]
-
-
-def _fetch(pieces: list, f: np.ndarray, n: np.ndarray) -> np.ndarray:
-    """Responses y[f, n] of the current chunk (n = sample index within the chunk)."""
-    out = np.empty(f.size)
-    off = 0
-    for Y, nb in pieces:
-        r = Y.shape[1]
-        cnt = r * nb
-        sel = (n >= off) & (n < off + cnt)
-        k = n[sel] - off
-        out[sel] = Y[f[sel], k % r, k // r]
-        off += cnt
-    return out
+def _chunk_done(bank: _Bank, st: _State, a: np.ndarray, start: int, stop: int, want: str) -> None:
+    """Account for input samples ``a[start:stop]`` processed into ``st``; flush a long candidate queue."""
+    st.a_prev = a[stop - 1].copy()
+    st.has_prev = True
+    st.n += stop - start
+    if st.n_cand > _MAX_PENDING:
+        _flush(bank, st, want)
 
 
 def _thresholds(ymax: np.ndarray, ymin: np.ndarray, want: str) -> tuple[np.ndarray, np.ndarray]:
@@ -730,111 +425,6 @@ def _thresholds(ymax: np.ndarray, ymin: np.ndarray, want: str) -> tuple[np.ndarr
         t = np.maximum(ymax, -ymin)
         return t, t
     return ymax, -ymin
-
-
-def _collect(bank: _Bank, pieces, x, st: _State, c: int, cmax, cmin, want: str) -> None:
-    """Queue the sample intervals whose exact inter-sample extreme may change a peak.
-
-    An interval n-1 -> n can hold a value of ``sign*y`` above ``level`` only if
-    ``m + D|m| + W max(|a[n-1]|, |a[n]|) >= level`` with ``m = max(sign*y[n-1], sign*y[n])``
-    (rigorous, see the module notes); hence one of its end samples has
-    ``sign*y >= level - D max|y| - W max|a|``.  Such samples are found on the rows that
-    can change at all, and the intervals on both sides of them are queued with their
-    bound.
-    """
-    has_prev = st.has_prev
-    if has_prev:
-        a_ext = np.concatenate(([st.a_prev[c]], x))
-        yp = st.y_prev[:, c]
-        cmax = np.maximum(cmax, yp)
-        cmin = np.minimum(cmin, yp)
-    else:
-        a_ext = x
-        yp = None
-    amax = float(np.max(np.abs(a_ext)))
-    cabs = np.maximum(np.abs(cmax), np.abs(cmin))
-    tp, tn = _thresholds(st.ymax[:, c], st.ymin[:, c], want)
-    tp = tp - (1e-13 * np.abs(tp) + 1e-300)
-    tn = tn - (1e-13 * np.abs(tn) + 1e-300)
-    slack = bank.D * cabs + bank.W * amax
-    rows = np.nonzero((cmax + slack >= tp) | (-cmin + slack >= tn))[0]
-    if rows.size == 0:
-        return
-    hi = (tp - slack)[rows]
-    lo = -(tn - slack)[rows]
-    fr, er = [], []  # candidate samples: frequency row, index in a_ext
-    base = 1 if has_prev else 0
-    if has_prev:
-        hit = (yp[rows] >= hi) | (yp[rows] <= lo)
-        fr.append(rows[hit])
-        er.append(np.zeros(int(hit.sum()), dtype=np.intp))
-    off = 0
-    for Y, nb in pieces:
-        r, nbp = Y.shape[1], Y.shape[2]
-        Yr = np.take(Y, rows, axis=0).reshape(rows.size, -1)  # (R, r*nbp), block-major
-        hit = Yr >= hi[:, None]
-        hit |= Yr <= lo[:, None]
-        flat = np.flatnonzero(hit)  # flatnonzero: much faster than nonzero on 2-D
-        ri, col = np.divmod(flat, r * nbp)
-        ii, jj = np.divmod(col, nbp)
-        valid = jj < nb
-        fr.append(rows[ri[valid]])
-        er.append(base + off + jj[valid] * r + ii[valid])
-        off += r * nb
-    f = np.concatenate(fr)
-    e = np.concatenate(er)
-    if f.size == 0:
-        return
-    # intervals q-1 -> q (q = right end in a_ext) on both sides of each sample
-    n_ext = a_ext.size
-    q = np.concatenate((e, e + 1))
-    f = np.concatenate((f, f))
-    ok = (q >= 1) & (q < n_ext)
-    key = np.unique(f[ok] * n_ext + q[ok])
-    f = key // n_ext
-    q = key % n_ext
-
-    def y_at(fi, ei):
-        out = _fetch(pieces, fi, ei - base)
-        if has_prev:
-            z0 = ei == 0
-            out[z0] = yp[fi[z0]]
-        return out
-
-    y0 = y_at(f, q - 1)
-    y1 = y_at(f, q)
-    a0 = a_ext[q - 1]
-    a1 = a_ext[q]
-    aw = bank.W[f] * np.maximum(np.abs(a0), np.abs(a1))
-    for sign, lev in ((1.0, tp), (-1.0, tn)):
-        mp = np.maximum(sign * y0, sign * y1)
-        bound = mp + bank.D[f] * np.abs(mp) + aw
-        k = bound >= lev[f]
-        if np.any(k):
-            st.cand.append((f[k], c, sign, y0[k], y1[k], a0[k], a1[k], bound[k]))
-            st.n_cand += int(k.sum())
-
-
-def _collect_small(bank: _Bank, pieces, x, st: _State, c: int, want: str) -> None:
-    """``_collect`` for short inputs (streaming): the bound of every interval, no selection."""
-    F = bank.n_freq
-    y = np.concatenate([Y[:, :, :nb].transpose(0, 2, 1).reshape(F, -1) for Y, nb in pieces], axis=1)
-    if st.has_prev:
-        y = np.concatenate((st.y_prev[:, c : c + 1], y), axis=1)
-        a_ext = np.concatenate((st.a_prev[c : c + 1], x))
-    else:
-        a_ext = x
-    aa = np.abs(a_ext)
-    aw = bank.W[:, None] * np.maximum(aa[:-1], aa[1:])[None, :]
-    tp, tn = _thresholds(st.ymax[:, c], st.ymin[:, c], want)
-    y0, y1 = y[:, :-1], y[:, 1:]
-    for sign, lev in ((1.0, tp), (-1.0, tn)):
-        mp = np.maximum(y0, y1) if sign > 0 else -np.minimum(y0, y1)
-        bound = mp + bank.D[:, None] * np.abs(mp) + aw
-        f, n = np.nonzero(bound >= (lev - (1e-13 * np.abs(lev) + 1e-300))[:, None])
-        if f.size:
-            st.cand.append((f, c, sign, y0[f, n], y1[f, n], a_ext[n], a_ext[n + 1], bound[f, n]))
-            st.n_cand += f.size
 
 
 def _flush(bank: _Bank, st: _State, want: str, also: _State | None = None) -> None:
@@ -852,11 +442,7 @@ def _flush(bank: _Bank, st: _State, want: str, also: _State | None = None) -> No
     if not cands:
         return
     nch = st.ymax.shape[1]
-    f = np.concatenate([q[0] for q in cands])
-    # channel and sign: one scalar per queue entry (numpy engine) or one per interval (numba)
-    cc = np.concatenate([np.full(q[0].size, q[1]) if np.ndim(q[1]) == 0 else q[1] for q in cands])
-    sg = np.concatenate([np.full(q[0].size, q[2]) if np.ndim(q[2]) == 0 else q[2] for q in cands])
-    y0, y1, a0, a1, bound = (np.concatenate([q[i] for q in cands]) for i in range(3, 8))
+    f, cc, sg, y0, y1, a0, a1, bound = (np.concatenate([q[i] for q in cands]) for i in range(8))
     # drop intervals that can no longer change a peak (the levels have risen since)
     ref = also if also is not None else st
     tp, tn = _thresholds(ref.ymax, ref.ymin, want)
@@ -901,11 +487,9 @@ def _peaks(st: _State, peak: str):
     return SRSPeaks(ab, pos, neg)
 
 
-def _prefilter(ext: np.ndarray, fast: bool = False) -> np.ndarray:
-    """5-tap pre-emphasis of ext (n+4, nch) -> (n, nch) at ext[2:-2] (``fast``: numba, same numbers)."""
-    if fast:
-        return _sk.prefilter(ext, _G0, _G1, _G2)
-    return _G0 * ext[2:-2] + _G1 * (ext[1:-3] + ext[3:-1]) + _G2 * (ext[:-4] + ext[4:])
+def _prefilter(ext: np.ndarray) -> np.ndarray:
+    """5-tap pre-emphasis of ext (n+4, nch) -> (n, nch) at ext[2:-2]."""
+    return _sk.prefilter(ext, _G0, _G1, _G2)
 
 
 # -------------------------------------------------------------------------- public
@@ -942,20 +526,10 @@ class SRSStream:
 
     Notes
     -----
-    With the numba engine every sample is committed on :meth:`update`; with the numpy
-    engine whole blocks of 16 model-input samples are, and the last < 16 are kept
-    pending.  The pending samples and, for ``"fir"``, the two reflected look-ahead
-    samples are processed provisionally, on a copy of the state, when a peak property
-    is read.  The exact inter-sample evaluation is also deferred to that read (one
-    vectorised call).  Measured with 200 frequencies (2-core machine, numba engine),
-    per :meth:`update` followed by a read of :attr:`envelope` (default options):
-    0.33-0.45 ms for blocks of 1-100 samples and 0.83 ms for 1000 samples (one
-    channel); 1.1-1.7 ms and 3.9-5.2 ms with 6 channels (mostly the exact inter-sample
-    evaluation of the candidates at each read; numpy engine: 0.7-0.9 ms, 2 ms,
-    3.1-4.5 ms, 15 ms).  Without reads, 1000-sample updates take 0.30 ms (1 channel).
-    With 21 channels, 49 frequencies and ``intersample=False`` (the bounds node), a
-    100-sample update takes ~85 us.
-    The properties return copies.  Not thread-safe (one stream per thread).
+    Every sample is committed on :meth:`update`.  For ``"fir"`` the two reflected
+    look-ahead samples are processed provisionally, on a copy of the state, when a peak
+    property is read; the exact inter-sample evaluation is also deferred to that read
+    (one vectorised call).  The properties return copies.  Not thread-safe (one stream per thread).
 
     Examples
     --------
@@ -992,7 +566,6 @@ class SRSStream:
             raise ValueError(f"intersample: must be True or False, got {intersample!r}")
         self._intersample = bool(intersample)
         self._bank = _Bank(self._sr, self._freq, self._Q, self._stype)
-        self._fast = bool(USE_NUMBA and _sk.HAVE_NUMBA)  # numba engine (see _advance_kernel)
         self._mode = "all"  # track both signed peaks; srs(peak="abs") uses "abs" (fewer candidates)
         self.reset()
 
@@ -1029,7 +602,6 @@ class SRSStream:
         self._state = _State(F, self._nch)
         self._view: _State | None = self._state
         self._raw = np.zeros((5, self._nch))  # last raw samples, zeros before the record
-        self._pend = np.zeros((0, self._nch))  # model input samples not yet committed (< L)
         self._n = 0
 
     def update(self, block: Any) -> None:
@@ -1044,7 +616,7 @@ class SRSStream:
         self._push(arr)
 
     def _push(self, arr: np.ndarray) -> None:
-        """Commit whole blocks of model input; keep the rest pending (see ``_current``)."""
+        """Commit the model input of a block (for "fir": all but the last two filtered samples)."""
         m = arr.shape[0]
         N = self._n
         if self._rolloff == "none":
@@ -1056,24 +628,20 @@ class SRSStream:
             hi = N + m - 2
             if hi > lo:
                 e0 = lo - (N - 4)
-                new = _prefilter(ext[e0 - 2 : e0 + (hi - lo) + 2], self._fast)
+                new = _prefilter(ext[e0 - 2 : e0 + (hi - lo) + 2])
             else:
                 new = ext[:0]
             self._raw = np.concatenate((self._raw, arr[-5:]), axis=0)[-5:]
-        pend = np.concatenate((self._pend, new), axis=0) if self._pend.shape[0] else new
-        L = 1 if self._fast else self._bank.L  # the numba engine commits every sample
-        k = (pend.shape[0] // L) * L
-        if k:
-            _advance(self._bank, pend[:k], self._state, self._mode, self._intersample, self._fast)
-        self._pend = pend[k:].copy()
+        if new.shape[0]:
+            _advance(self._bank, new, self._state, self._mode, self._intersample)
         self._n = N + m
         self._view = None  # provisional peaks are computed on demand
 
     def _current(self) -> _State:
-        """State including the pending samples and, for "fir", the reflected end."""
+        """State including, for "fir", the reflected end."""
         if self._view is not None:
             return self._view
-        tail = self._pend
+        tail = None
         if self._rolloff == "fir" and self._n > 0:
             Nn = self._n
             raw = self._raw  # samples Nn-5 .. Nn-1 (zeros before the record)
@@ -1082,30 +650,27 @@ class SRSStream:
             ext = np.concatenate((raw, refl), axis=0)  # samples Nn-5 .. Nn+1
             t_lo = max(Nn - 2, 0)
             e0 = t_lo - (Nn - 5)
-            tail = np.concatenate((tail, _prefilter(ext[e0 - 2 : e0 + (Nn - t_lo) + 2], self._fast)), axis=0)
-        if tail.shape[0] == 0:
+            tail = _prefilter(ext[e0 - 2 : e0 + (Nn - t_lo) + 2])
+        if tail is None:
             _flush(self._bank, self._state, self._mode)
             self._view = self._state
         else:
             view = self._state.copy()
             view.cand, view.n_cand = [], 0
-            _advance(self._bank, tail, view, self._mode, self._intersample, self._fast)
+            _advance(self._bank, tail, view, self._mode, self._intersample)
             _flush(self._bank, self._state, self._mode, also=view)
             self._view = view
         return self._view
 
 
 def warm_up() -> None:
-    """Load (or compile) the numba kernels of the SRS now, instead of on the first block.
+    """Load (or compile) the SRS kernels now, instead of on the first block.
 
     Runs :class:`SRSStream` (both ``rolloff`` options, with and without
     ``intersample``) on a few samples, so that every kernel is compiled or loaded
     from numba's on-disk cache with the argument types of real calls: later calls do
-    not compile again.  Nodes should call it at start-up.  No-op when numba is unavailable
-    (or :data:`USE_NUMBA` is False).
+    not compile again.  Nodes call it at start-up.
     """
-    if not (USE_NUMBA and _sk.HAVE_NUMBA):
-        return
     _sk.warm_up()
     x = np.array([[1.0, -1.0], [0.5, 0.25], [-0.5, 1.0]])
     for rolloff in _ROLLOFFS:
@@ -1174,8 +739,8 @@ def srs(
     Notes
     -----
     The result at each frequency depends only on that frequency (no whole-record
-    resampling).  Residual errors at few points per cycle are tabulated in the module
-    docstring (``gmss_ros.dynamics.srs``).  ``rolloff="none", intersample=False``
+    resampling).  Residual errors at few points per cycle are tabulated in
+    ``bench/RESULTS.md``.  ``rolloff="none", intersample=False``
     reproduces ``pyyeti.srs.srs(accel, sr, freq, Q, rolloff='none')`` to ~1e-9
     relative (``pyyeti``'s direct-form filter loses digits at low ``freq/sr``).
 

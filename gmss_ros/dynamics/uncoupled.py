@@ -22,9 +22,9 @@ for systems that are not of this form (then use the general integrator).
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 
-from ._kernels import HAVE_NUMBA, linear_scan, numba
 from .integrate import phi_functions
 
 
@@ -36,7 +36,7 @@ class UncoupledIntegrator:
     :class:`gmss_ros.dynamics.recovery.StreamingIntegrator`.
     """
 
-    def __init__(self, m, c, k, rigid, M_RR, dt: float, *, use_numba: bool = True) -> None:
+    def __init__(self, m, c, k, rigid, M_RR, dt: float) -> None:
         self.dt = h = float(dt)
         self.n = m.size
         self.rigid = np.flatnonzero(rigid)
@@ -61,14 +61,12 @@ class UncoupledIntegrator:
         lo, hi = (int(self.elastic[0]), int(self.elastic[-1]) + 1) if self.elastic.size else (0, 0)
         #: elastic DOFs as a slice when they are contiguous (no gather/scatter copies)
         self._el_slice = slice(lo, hi) if hi - lo == self.elastic.size else None
-        self._a, self._c0, self._c1, self._k = a, c0, c1, (k_r, k_i)
         self._Minv_RR = np.linalg.inv(M_RR) if self.rigid.size else np.zeros((0, 0))
-        self.use_numba = use_numba and HAVE_NUMBA
         self.reset()
 
     @classmethod
     def of(cls, mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, input_matrix: np.ndarray,
-           dt: float, **kwargs) -> "UncoupledIntegrator | None":
+           dt: float) -> "UncoupledIntegrator | None":
         """The integrator for ``M Q̈ + C Q̇ + K Q = B F`` if it is uncoupled with ``B = I``, else None.
 
         Uncoupled: M, C, K diagonal outside the rigid block (the DOFs with a zero stiffness
@@ -96,7 +94,7 @@ class UncoupledIntegrator:
         M_RR = M[np.ix_(rigid, rigid)]
         if rigid.any() and np.any(np.linalg.eigvalsh(M_RR) <= 0.0):
             return None
-        return cls(m, c, k, rigid, M_RR, dt, **kwargs)
+        return cls(m, c, k, rigid, M_RR, dt)
 
     def reset(self) -> None:
         """Back to rest: the next sample is the initial instant again."""
@@ -142,7 +140,7 @@ class UncoupledIntegrator:
                  Qdd_full=None) -> None:
         """Elastic modes: fill Q_out, Qdd_out (views into the result, or ``self._out`` when None).
 
-        With contiguous elastic columns the numba kernel reads ``F_full`` and writes
+        With contiguous elastic columns the kernel reads ``F_full`` and writes
         ``Q_full``/``Qdd_full`` (the whole (m, n) arrays) in place at the column offset,
         with no gather/scatter copies.
         """
@@ -157,19 +155,12 @@ class UncoupledIntegrator:
         else:
             prev, F_steps, Qs, Qdds = self._f_prev, F_e, Q_out, Qdd_out
         if F_steps.shape[0]:
-            if self.use_numba and F_full is not None:
+            if F_full is not None:
                 _uncoupled_numba(self._coef, np.ascontiguousarray(prev), F_full, 1 if first else 0,
                                  self._el_slice.start, self._xr, self._xi, Q_full, Qdd_full)
-            elif self.use_numba:  # gathered elastic columns: Q_out, Qdd_out are fresh contiguous arrays
+            else:  # gathered elastic columns: Q_out, Qdd_out are fresh contiguous arrays
                 _uncoupled_numba(self._coef, np.ascontiguousarray(prev), np.ascontiguousarray(F_steps), 0, 0,
                                  self._xr, self._xi, Qs, Qdds)
-            else:  # numpy path: blocked linear recursion
-                fp = np.vstack([prev[None, :], F_steps])
-                g = (self._c0 * self._inv_m) * fp[:-1] + (self._c1 * self._inv_m) * fp[1:]
-                xi = linear_scan(self._a, g, self._xr + 1j * self._xi)[1:]
-                Qs[...] = 2.0 * xi.real
-                Qdds[...] = F_steps * self._inv_m + self._k[0] * xi.real + self._k[1] * xi.imag
-                self._xr, self._xi = xi[-1].real.copy(), xi[-1].imag.copy()
         self._f_prev = F_e[-1].copy()
 
     def _rigid(self, F_R: np.ndarray, first: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -187,31 +178,27 @@ class UncoupledIntegrator:
         return q, a
 
 
-if HAVE_NUMBA:  # pragma: no cover - compiled
-
-    @numba.njit(cache=True, nogil=True)
-    def _uncoupled_numba(coef, f_prev, F, r0, c0, xr, xi, Q, Qdd):
-        # rows r0.. of F (force at the previous sample: f_prev, then row k - 1), elastic columns c0..c0+E of
-        # F, Q and Qdd; the state (xr, xi) and f_prev belong to the elastic columns
-        n = F.shape[0]
-        E = xr.shape[0]
-        a_r, a_i, c0r, c0i, c1r, c1i = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5]
-        k_r, k_i, im = coef[6], coef[7], coef[8]
-        for k in range(r0, n):
-            prev = f_prev if k == r0 else F[k - 1, c0:c0 + E]  # the force at the previous sample
-            Fk = F[k, c0:c0 + E]
-            Qk = Q[k, c0:c0 + E]
-            Qddk = Qdd[k, c0:c0 + E]
-            for j in range(E):  # independent modes: vectorised
-                u0 = prev[j]
-                u1 = Fk[j]
-                x_r = xr[j]
-                x_i = xi[j]
-                nr = a_r[j] * x_r - a_i[j] * x_i + c0r[j] * u0 + c1r[j] * u1
-                ni = a_r[j] * x_i + a_i[j] * x_r + c0i[j] * u0 + c1i[j] * u1
-                xr[j] = nr
-                xi[j] = ni
-                Qk[j] = 2.0 * nr
-                Qddk[j] = u1 * im[j] + k_r[j] * nr + k_i[j] * ni
-else:  # pragma: no cover
-    _uncoupled_numba = None
+@numba.njit(cache=True, nogil=True)
+def _uncoupled_numba(coef, f_prev, F, r0, c0, xr, xi, Q, Qdd):
+    # rows r0.. of F (force at the previous sample: f_prev, then row k - 1), elastic columns c0..c0+E of
+    # F, Q and Qdd; the state (xr, xi) and f_prev belong to the elastic columns
+    n = F.shape[0]
+    E = xr.shape[0]
+    a_r, a_i, c0r, c0i, c1r, c1i = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5]
+    k_r, k_i, im = coef[6], coef[7], coef[8]
+    for k in range(r0, n):
+        prev = f_prev if k == r0 else F[k - 1, c0:c0 + E]  # the force at the previous sample
+        Fk = F[k, c0:c0 + E]
+        Qk = Q[k, c0:c0 + E]
+        Qddk = Qdd[k, c0:c0 + E]
+        for j in range(E):  # independent modes: vectorised
+            u0 = prev[j]
+            u1 = Fk[j]
+            x_r = xr[j]
+            x_i = xi[j]
+            nr = a_r[j] * x_r - a_i[j] * x_i + c0r[j] * u0 + c1r[j] * u1
+            ni = a_r[j] * x_i + a_i[j] * x_r + c0i[j] * u0 + c1i[j] * u1
+            xr[j] = nr
+            xi[j] = ni
+            Qk[j] = 2.0 * nr
+            Qddk[j] = u1 * im[j] + k_r[j] * nr + k_i[j] * ni

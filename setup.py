@@ -22,7 +22,7 @@ setup(
         ("share/" + package_name + "/docs", glob("docs/*.md")),
     ],
     package_data={package_name: ["data/*"]},
-    install_requires=["setuptools", "numpy", "scipy", "pyyaml"],
+    install_requires=["setuptools", "numpy", "scipy", "pyyaml", "numba"],
     extras_require={"test": ["pytest", "pyyeti"]},
     zip_safe=False,
     maintainer="gmss_ros developers",

@@ -13,23 +13,20 @@ pyyeti-at-80-kHz value is printed as a cross-check.
 
 Second table ("accuracy"): worst error over 16 phases of the peak response to a unit
 sine at the natural frequency (60 cycles) relative to the exact steady-state amplitude
-Q sqrt(1 + 1/Q^2) -- the table in the ``gmss_ros.dynamics.srs`` docstring.
+Q sqrt(1 + 1/Q^2) -- the accuracy table of ``bench/RESULTS.md``.
 
 Third table ("streaming, 21 channels, 100-sample blocks"): the bounds node's use,
 ``SRSStream(5000, geomspace(2, 500, 49), 10, 21)`` fed 20001 samples of white noise in
-100-sample blocks with 3 envelope reads, for both engines (numba kernels and the
-numpy fallback, ``USE_NUMBA = False``) and both ``intersample`` settings; best of 3
+100-sample blocks with 3 envelope reads, both ``intersample`` settings; best of 3
 (``time.perf_counter``), stream construction not included.
 
-The speed table runs the default engine (numba when importable, see
-``gmss_ros.dynamics._srs_kernels``) and, for two lines, the numpy engine.
+Results and their history: ``bench/RESULTS.md``.
 
 Run: ``.venv/bin/python bench/bench_srs.py [--repeat N] [--quick]``.
 """
 from __future__ import annotations
 
 import argparse
-import importlib
 import os
 import sys
 import time
@@ -39,8 +36,6 @@ from scipy import signal
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from gmss_ros.dynamics.srs import SRSStream, srs, warm_up  # noqa: E402
-
-_srs_mod = importlib.import_module("gmss_ros.dynamics.srs")
 
 SR = 10_000.0
 N = 100_000
@@ -67,20 +62,6 @@ def _interleaved(fns: dict, repeat: int) -> tuple[dict, dict]:
     return best, out
 
 
-def _numpy_engine(fn):
-    """fn run with the numpy engine (module switch ``USE_NUMBA``)."""
-
-    def run():
-        saved = _srs_mod.USE_NUMBA
-        _srs_mod.USE_NUMBA = False
-        try:
-            return fn()
-        finally:
-            _srs_mod.USE_NUMBA = saved
-
-    return run
-
-
 def speed_table(repeat: int) -> None:
     import pyyeti.srs as ps
 
@@ -104,8 +85,6 @@ def speed_table(repeat: int) -> None:
             "ours default (fir + intersample)": lambda: srs(x, SR, FREQ, Q),
             "ours SRSStream, 1000-sample blocks": lambda: stream(1000),
             "ours SRSStream, 100-sample blocks": lambda: stream(100),
-            "ours ISO, numpy engine": _numpy_engine(lambda: srs(x, SR, FREQ, Q, rolloff="none", intersample=False)),
-            "ours default, numpy engine": _numpy_engine(lambda: srs(x, SR, FREQ, Q)),
         }
         best, out = _interleaved(fns, repeat)
         t_none = best["pyyeti rolloff='none'"]
@@ -153,35 +132,22 @@ def node_table(repeat: int = 3) -> None:
     x = np.random.default_rng(8).standard_normal((n, nch))
     print(f"\n=== streaming, {nch} channels, {block}-sample blocks: {n} samples at {sr:g} Hz, {freq.size} freqs "
           f"2-500 Hz, Q=10, 3 envelope reads (best of {repeat}) ===")
-    print(f"{'engine':>6s} {'intersample':>11s} {'total ms':>9s} {'us/update':>10s} {'ns/osc-step':>12s}")
-    out = {}
+    print(f"{'intersample':>11s} {'total ms':>9s} {'us/update':>10s} {'ns/osc-step':>12s}")
     for inter in (False, True):
-        for engine in ("numba", "numpy"):
-            if engine == "numba" and not (_srs_mod.USE_NUMBA and _srs_mod._sk.HAVE_NUMBA):
-                continue
 
-            def run():
-                st = SRSStream(sr, freq, 10.0, nch, intersample=inter)
-                t0 = time.perf_counter()
-                for k, i in enumerate(range(0, n, block)):
-                    st.update(x[i : i + block])
-                    if k % 67 == 66:
-                        _ = st.envelope
-                env = st.envelope
-                return time.perf_counter() - t0, env
+        def run():
+            st = SRSStream(sr, freq, 10.0, nch, intersample=inter)
+            t0 = time.perf_counter()
+            for k, i in enumerate(range(0, n, block)):
+                st.update(x[i : i + block])
+                if k % 67 == 66:
+                    _ = st.envelope
+            _ = st.envelope
+            return time.perf_counter() - t0
 
-            fn = run if engine == "numba" else _numpy_engine(run)
-            best = np.inf
-            for _ in range(repeat):
-                dt, env = fn()
-                best = min(best, dt)
-            out[engine, inter] = env
-            print(f"{engine:>6s} {str(inter):>11s} {best * 1e3:9.1f} {best / -(-n // block) * 1e6:10.0f} "
-                  f"{best / (n * nch * freq.size) * 1e9:12.2f}")
-    for inter in (False, True):
-        if ("numba", inter) in out:
-            d = np.max(np.abs(out["numba", inter] / out["numpy", inter] - 1))
-            print(f"  intersample={inter}: max rel. difference numba vs numpy engine {d:.1e}")
+        best = min(run() for _ in range(repeat))
+        print(f"{str(inter):>11s} {best * 1e3:9.1f} {best / -(-n // block) * 1e6:10.0f} "
+              f"{best / (n * nch * freq.size) * 1e9:12.2f}")
 
 
 def accuracy_table() -> None:
@@ -219,7 +185,7 @@ def main() -> None:
     print(f"load average at start: {os.getloadavg()[0]:.2f} (2 cores shared)")
     t0 = time.perf_counter()
     warm_up()
-    print(f"numba engine: {_srs_mod.USE_NUMBA and _srs_mod._sk.HAVE_NUMBA}; warm_up() {time.perf_counter() - t0:.2f} s")
+    print(f"warm_up() {time.perf_counter() - t0:.2f} s")
     node_table()
     speed_table(3 if args.quick else args.repeat)
     if not args.quick:

@@ -30,3 +30,19 @@ def test_importing_dynamics_does_not_load_rclpy():
     code = "import sys, gmss_ros.dynamics; print('rclpy' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "False"
+
+
+def test_public_api_is_the_documented_one():
+    """``gmss_ros.dynamics.__all__`` = the names of DEVELOPERS.md "Core API", each importable."""
+    import re
+
+    import gmss_ros.dynamics as dyn
+
+    text = (DYN.parents[1] / "DEVELOPERS.md").read_text()
+    core = text[text.index("## Core API"):]
+    core = core[:core.index("\n## ", 1)]
+    documented = set(re.findall(r"`([A-Za-z_][A-Za-z0-9_]*)[`(.]", core))
+    missing = [n for n in dyn.__all__ if n not in documented]
+    assert not missing, f"exported but not in DEVELOPERS.md Core API: {missing}"
+    for name in dyn.__all__:
+        assert getattr(dyn, name) is not None

@@ -1,93 +1,47 @@
-"""ROS-free structural-dynamics core of gmss_ros (numpy/scipy only).
+"""ROS-free structural-dynamics core of gmss_ros (numpy/scipy, numba kernels).
 
 Substructures (:class:`Spacecraft`, :class:`LaunchVehicle`), coupling and removal
 (:func:`couple`, Eqs. 10-13), exact streaming integration and data recovery
-(Eqs. 10, 11, 28, 30, 33).  Equation numbers refer to the GMSS paper in
-``shared/reference/gmss-indeterminate-interface.txt``.
+(Eqs. 10, 11, 28, 30, 33), the GMSS bounds (Eqs. 14-34: :func:`gmss_bounds`,
+:class:`GMSSMonitor`, :func:`table1`) and the shock response spectrum (:func:`srs`).
+Equation numbers refer to the GMSS paper in
+``shared/reference/gmss-indeterminate-interface.txt``.  The names below are the
+public API (README, DEVELOPERS.md "Core API"); the building blocks (mode pairs of
+:mod:`.gmss_pair`, base-drive peaks of :mod:`.basedrive`, ...) are imported from
+their modules.
 """
-from .basedrive import SDOFPeakTracker, sdof_peaks
-from .bounds import G0, GMSSBounds, LVAloneStatistics, bounds_from_statistics, gmss_bounds, relative_displacement_bound
+from .bounds import G0, GMSSBounds, LVAloneStatistics, gmss_bounds
 from .coupling import CoupledSystem, couple
-from .gmss_pair import (
-    MU_FLOOR,
-    CoupledRoots,
-    ExactPeak,
-    GmssBound,
-    PairParameters,
-    ResponseBounds,
-    coupled_roots,
-    gmss_spectra,
-    pair_matrices,
-    pair_state_matrix,
-    response_d1d2,
-    rigid_principal_axes,
-    exact_peak,
-    gmss_bound,
-    gmss_bound_eq23,
-    pair_parameters,
-    pair_parameters_from,
-    response_bounds,
-    response_eq16,
-    response_exact,
-)
 from .launch_vehicle import LaunchVehicle
-from .lv_alone import LVAloneResponse, initial_velocity, lv_alone_response
-from .modelcheck import ModelCheck, check_spacecraft
+from .lv_alone import LVAloneResponse, lv_alone_response
 from .monitor import GMSSMonitor
 from .recovery import StreamingIntegrator, TransientResult
-from .rigid import COMPONENTS, mass_properties, rigid_body_modes
 from .spacecraft import Spacecraft
-from .srs import SRSPeaks, SRSStream, srs, srs_coefficients
+from .srs import SRSPeaks, SRSStream, srs
 from .table1 import Table1, table1
 
+# not part of the API, still importable here for existing callers (tests, bench, examples)
+from .bounds import relative_displacement_bound  # noqa: F401  isort: skip
+from .lv_alone import initial_velocity  # noqa: F401  isort: skip
+from .rigid import rigid_body_modes  # noqa: F401  isort: skip
+
 __all__ = [
+    "CoupledSystem",
     "G0",
-    "GMSSMonitor",
-    "LVAloneStatistics",
-    "SDOFPeakTracker",
-    "bounds_from_statistics",
     "GMSSBounds",
+    "GMSSMonitor",
     "LVAloneResponse",
-    "ModelCheck",
-    "PairParameters",
-    "MU_FLOOR",
-    "CoupledRoots",
-    "ExactPeak",
-    "GmssBound",
-    "ResponseBounds",
-    "gmss_spectra",
-    "pair_matrices",
-    "pair_state_matrix",
-    "response_d1d2",
-    "rigid_principal_axes",
-    "Table1",
-    "check_spacecraft",
-    "coupled_roots",
-    "exact_peak",
-    "gmss_bound",
-    "gmss_bound_eq23",
-    "gmss_bounds",
-    "initial_velocity",
-    "lv_alone_response",
-    "pair_parameters",
-    "pair_parameters_from",
-    "relative_displacement_bound",
-    "response_bounds",
-    "response_eq16",
-    "response_exact",
-    "sdof_peaks",
-    "srs",
-    "srs_coefficients",
+    "LVAloneStatistics",
+    "LaunchVehicle",
     "SRSPeaks",
     "SRSStream",
-    "table1",
-    "COMPONENTS",
-    "CoupledSystem",
-    "LaunchVehicle",
     "Spacecraft",
     "StreamingIntegrator",
+    "Table1",
     "TransientResult",
     "couple",
-    "mass_properties",
-    "rigid_body_modes",
+    "gmss_bounds",
+    "lv_alone_response",
+    "srs",
+    "table1",
 ]

@@ -41,7 +41,7 @@ def test_public_api_is_the_documented_one():
     text = (DYN.parents[1] / "DEVELOPERS.md").read_text()
     core = text[text.index("## Core API"):]
     core = core[:core.index("\n## ", 1)]
-    documented = set(re.findall(r"`([A-Za-z_][A-Za-z0-9_]*)[`(.]", core))
+    documented = {w for span in re.findall(r"`([^`]+)`", core) for w in re.findall(r"[A-Za-z_]\w*", span)}
     missing = [n for n in dyn.__all__ if n not in documented]
     assert not missing, f"exported but not in DEVELOPERS.md Core API: {missing}"
     for name in dyn.__all__:

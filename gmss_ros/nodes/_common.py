@@ -68,7 +68,7 @@ from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 
-from gmss_ros.nodes._startup import NodeInfo, ParamSpec, ShutdownRequest, check_ros_args, override_names
+from gmss_ros.nodes._startup import NodeConfigError, NodeInfo, ParamSpec, ShutdownRequest, check_ros_args, override_names
 
 __all__ = [
     "EXIT_OK",
@@ -103,10 +103,6 @@ _ZERO = Duration(seconds=0)
 
 #: rclpy's exception type for failed rcl calls (e.g. ``publish`` timing out on a full KEEP_ALL writer).
 RCLError = _rclpy.RCLError
-
-
-class NodeConfigError(ValueError):
-    """Bad node input (parameters, files): reported as one log line, exit code 2."""
 
 
 # --------------------------------------------------------------------------- QoS

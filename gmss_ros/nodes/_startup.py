@@ -28,6 +28,7 @@ from dataclasses import dataclass
 from typing import Any
 
 __all__ = [
+    "NodeConfigError",
     "ShutdownRequest",
     "ParamSpec",
     "NodeInfo",
@@ -41,6 +42,10 @@ __all__ = [
 
 
 # --------------------------------------------------------------------------- signals
+
+
+class NodeConfigError(ValueError):
+    """Bad node input (parameters, files): reported as one log line, exit code 2."""
 
 
 class ShutdownRequest:

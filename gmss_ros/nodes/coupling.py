@@ -75,31 +75,29 @@ Run: ``coupling --ros-args --params-file config/galileo.yaml``.
 """
 from __future__ import annotations
 
-import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 
 from gmss_ros.io import force_bag_rules
-from gmss_ros.io.bag import EVENT_INFO_TOPIC, MODAL_FORCE_TOPIC
 from gmss_ros.io.blocks import encode_block_cdr
+from gmss_ros.nodes import topics
 from gmss_ros.nodes._common import (
     NodeConfigError,
-    block_publisher_qos,
-    block_subscription_qos,
     declare_parameters,
-    latched_qos,
     publish_with_backpressure,
     run_node,
     take_queued,
     trace,
 )
-from gmss_ros.nodes.stream import EventInfo, StreamChecker, Verdict, missing_start
+from gmss_ros.nodes.diagnostics import ERROR, OK, PERIODIC_TEXT, WARN, Reporter, key_values, level_byte
+from gmss_ros.nodes.models import load_models, params_file_dirs
+from gmss_ros.nodes.topics import EVENT_INFO as EVENT_INFO_TOPIC, MODAL_FORCE as MODAL_FORCE_TOPIC
+from gmss_ros.nodes.stream import EventInfo, ResponseValidity, StreamChecker, Verdict, missing_start
 from gmss_ros.nodes._params import COUPLING
 from gmss_ros.nodes._startup import ShutdownRequest, launch, wants_help
 
@@ -126,140 +124,14 @@ __all__ = [
     "run",
 ]
 
-ACCELERATION_TOPIC = "/sc/acceleration"
-INTERFACE_FORCE_TOPIC = "/sc/interface_force"
-MEMBER_LOAD_TOPIC = "/sc/member_load"
-DIAGNOSTICS_TOPIC = "/diagnostics"
-#: Diagnostic levels as ints (``DiagnosticStatus.level`` is a ``byte``: use :func:`level_byte`).
-OK = 0
-WARN = 1
-ERROR = 2
-_MAX = 1e9  # upper bound of open-ended double ranges
-#: History depth of the /diagnostics publisher (RELIABLE, VOLATILE): event bursts are not overwritten.
-DIAGNOSTICS_DEPTH = 100
-#: Message of the periodic status by its level (the worst event since the previous one).
-PERIODIC_TEXT = {
-    OK: "ok",
-    WARN: "stream discontinuity since the last report",
-    ERROR: "blocks rejected since the last report",
-}
+ACCELERATION_TOPIC = topics.ACCELERATION
+INTERFACE_FORCE_TOPIC = topics.INTERFACE_FORCE
+MEMBER_LOAD_TOPIC = topics.MEMBER_LOAD
+DIAGNOSTICS_TOPIC = topics.DIAGNOSTICS
+DIAGNOSTICS_DEPTH = topics.DIAGNOSTICS_DEPTH
 
 
-# --------------------------------------------------------------------------- models
-
-
-def params_file_dirs(args: Sequence[str] | None) -> list[Path]:
-    """Directories of the ``--params-file`` arguments inside ``--ros-args`` (last first).
-
-    Parameters
-    ----------
-    args : sequence of str or None
-        Command line (``sys.argv`` when ``None``).
-
-    Returns
-    -------
-    list of pathlib.Path
-    """
-    argv = list(sys.argv if args is None else args)
-    out: list[Path] = []
-    for i, a in enumerate(argv):
-        if a == "--params-file" and i + 1 < len(argv):
-            out.append(Path(argv[i + 1]).expanduser().resolve().parent)
-        elif a.startswith("--params-file="):
-            out.append(Path(a.split("=", 1)[1]).expanduser().resolve().parent)
-    return out[::-1]
-
-
-def _share_dir() -> Path | None:
-    """``share/gmss_ros`` of an installed (colcon) package, or ``None`` (no ament index / not installed)."""
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        return Path(get_package_share_directory("gmss_ros"))
-    except Exception:  # noqa: BLE001 - PackageNotFoundError, unset AMENT_PREFIX_PATH, missing module
-        return None
-
-
-def _resolve(name: str, value: str, base_dirs: Sequence[Path]) -> Path:
-    """Resolve a model path parameter (see the module docstring); errors name the parameter."""
-    from gmss_ros.io.models import resolve_model_path
-
-    if not value:
-        raise NodeConfigError(f"parameter '{name}' is empty: give the model YAML file (e.g. via --params-file)")
-    p = Path(value).expanduser()
-    if p.is_absolute():
-        return p
-    for d in base_dirs:
-        if (d / p).is_file():
-            return d / p
-    share = _share_dir()
-    if share is not None and (share / "config" / p).is_file():
-        return share / "config" / p
-    cand = resolve_model_path(p, base_dirs[0] if base_dirs else None)
-    if not cand.is_file():
-        tried = ", ".join(str(d / p) for d in base_dirs) or str(cand)
-        raise NodeConfigError(f"parameter '{name}': model file {value!r} not found (tried {tried})")
-    return cand
-
-
-def load_models(spacecraft: str, launch_vehicle: str, base_dirs: Sequence[Path] = ()):
-    """Load and cross-check the spacecraft and launch-vehicle models named by node parameters.
-
-    Parameters
-    ----------
-    spacecraft, launch_vehicle : str
-        Parameter values (paths to model YAML files).
-    base_dirs : sequence of Path
-        Directories tried for relative paths, in order.
-
-    Returns
-    -------
-    (Spacecraft, LaunchVehicle)
-
-    Raises
-    ------
-    NodeConfigError
-        Missing file, invalid model (the message names file and field), model-check
-        errors, or interface DOFs that differ between the two models.
-    """
-    from gmss_ros.io.models import launch_vehicle_interface_labels, load_launch_vehicle, load_spacecraft
-
-    sc_path = _resolve("spacecraft", spacecraft, base_dirs)
-    lv_path = _resolve("launch_vehicle", launch_vehicle, base_dirs)
-    try:
-        sc = load_spacecraft(sc_path)
-        lv = load_launch_vehicle(lv_path)
-        lv_iface = tuple(launch_vehicle_interface_labels(lv_path))
-    except ValueError as exc:
-        raise NodeConfigError(str(exc)) from None
-    if tuple(sc.interface_labels) != lv_iface:
-        raise NodeConfigError(
-            f"interface DOFs differ between {sc_path} {list(sc.interface_labels)} and {lv_path} {list(lv_iface)} "
-            "(same labels, same order required)"
-        )
-    report = sc.check()
-    if not report.ok:
-        raise NodeConfigError(f"{sc_path}: model check failed: {'; '.join(report.errors)}")
-    return sc, lv
-
-
-def level_byte(level: int) -> bytes:
-    """``DiagnosticStatus.level`` value (a 1-byte ``bytes``) of an int level."""
-    return bytes([int(level)])
-
-
-def key_values(**items: Any) -> list[KeyValue]:
-    """``KeyValue`` list; floats are written with ``repr`` (exact round trip)."""
-    out = []
-    for k, v in items.items():
-        if isinstance(v, float):
-            text = repr(v)
-        elif v is None:
-            text = ""
-        else:
-            text = str(v)
-        out.append(KeyValue(key=k, value=text))
-    return out
+# --------------------------------------------------------------------------- compatibility
 
 
 def event_info_dt(msg: String) -> float | None:
@@ -321,25 +193,18 @@ class CouplingNode(Node):
             check_names and bool(self.launch_vehicle.mode_labels),
         )
         self._integ = None
-        self._event: EventInfo | None = None  # the event announced on /lv/event_info
-        self._segment_start: float | None = None  # first sample time of the current integration from rest
-        self._publishers_seen = 0  # matched /lv/modal_force publishers at the last check
-        self._rejected_at: float | None = None  # first time of blocks the integration rejected (overflow)
-        self._stream_error = ""  # why the responses of the current segment are not the event's ('' = they are)
+        self.validity = ResponseValidity(MODAL_FORCE_TOPIC)  # are the published responses the event's?
         self.samples_out = 0
         self.blocks_out = 0
         self.resets = 0
-        self._worst = OK
-        self._last_event = ""
 
         # Everything validated: create the endpoints.
-        qos = block_publisher_qos()
-        self._pubs = {topic: self.create_publisher(Float64MultiArray, topic, qos) for topic in self._channels}
-        self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_DEPTH)
+        self._pubs = {t: self.create_publisher(Float64MultiArray, t, topics.qos(t)) for t in self._channels}
+        self.diag = Reporter(self, f"{self.get_name()}: {MODAL_FORCE_TOPIC}", sc.name, self._status_values)
         self._sub = self.create_subscription(
-            Float64MultiArray, MODAL_FORCE_TOPIC, self._on_block, block_subscription_qos(), raw=True)
-        self.create_subscription(String, EVENT_INFO_TOPIC, self._on_event_info, latched_qos())
-        self.create_timer(period, self._periodic)
+            Float64MultiArray, MODAL_FORCE_TOPIC, self._on_block, topics.qos(MODAL_FORCE_TOPIC), raw=True)
+        self.create_subscription(String, EVENT_INFO_TOPIC, self._on_event_info, topics.qos(EVENT_INFO_TOPIC))
+        self.diag.start(period, self._periodic)
         self.get_logger().info(
             f"coupled {sc.name} ({sc.n_modes} modes, {sc.n_out} outputs) to {self.launch_vehicle.name} "
             f"({self.launch_vehicle.n_modes} modes): {self.system.n_dof} DOF; publishing "
@@ -353,14 +218,13 @@ class CouplingNode(Node):
         if info is None:
             self._report(ERROR, f"{EVENT_INFO_TOPIC}: not a JSON object: {msg.data[:80]!r}")
             return
-        previous, self._event = self._event, info
+        previous, self.validity.event = self.validity.event, info
         new_event = previous is not None and (info.event_id != previous.event_id or info.dt != previous.dt)
         if new_event:
             # a new event: its first block starts a new stream, with its own sample interval
             dt_changed = info.dt is not None and info.dt != self.checker.dt
             self.checker.start_event(info.dt if info.dt is not None else self.checker.dt)
-            self._segment_start = None
-            self._stream_error = ""
+            self.validity.new_event()
             if dt_changed:
                 self._integ = None  # rebuilt below for the new sample interval
             elif self._integ is not None:
@@ -369,8 +233,9 @@ class CouplingNode(Node):
                                "stream and integrator restarted")
         elif info.dt is not None and self.checker.dt is None:
             self.checker.dt = info.dt
-        elif self._segment_start is not None:
-            self._check_start(self._segment_start)  # blocks arrived before the announcement
+        elif self.validity.segment_start is not None:  # blocks arrived before the announcement
+            self._events(self.validity.check_start(self.validity.segment_start, self.checker.dt,
+                                                   self.checker.tolerance))
         if self._integ is None and self.checker.dt is not None:
             # build the exact integrator now (eigen-decompositions, output maps), before the first block arrives
             try:
@@ -379,27 +244,10 @@ class CouplingNode(Node):
             except ValueError:
                 self._integ = None  # reported, with the block, by _on_block
 
-    def _check_start(self, t0: float) -> None:
-        """ERROR at once when an integration from rest starts after the event's first sample."""
-        late = missing_start(self._event, t0, self.checker.dt, self.checker.tolerance)
-        if late > 0.0:
-            self._invalid(
-                f"first {late:.6g} s of the event not received on {MODAL_FORCE_TOPIC}: responses integrated from "
-                f"rest at t={t0:.9g} s are not the event's"
-            )
-
-    def _invalid(self, reason: str) -> None:
-        """The responses being published are not the event's: ERROR now and in every periodic status."""
-        self._stream_error = reason
-        self._report(ERROR, reason)
-
-    def _check_publishers(self) -> None:
-        """ERROR when more than one publisher feeds /lv/modal_force (two players mix their streams)."""
-        n = self._sub.get_publisher_count()
-        if n > 1 and n != self._publishers_seen:
-            self._invalid(f"{n} publishers on {MODAL_FORCE_TOPIC} (two players at once?): the blocks of "
-                          "different streams are mixed and the responses are not any event's")
-        self._publishers_seen = n
+    def _events(self, events: list[tuple[str, str]]) -> None:
+        """Report the stream events of :class:`~gmss_ros.nodes.stream.ResponseValidity`."""
+        for level, text in events:
+            self._report(ERROR if level == "error" else WARN, text)
 
     def _outputs(self, res, topics) -> dict:
         """The coupled outputs of one integrated block for the given topics (Eqs. 30, 11, 33)."""
@@ -423,7 +271,7 @@ class CouplingNode(Node):
         batch: list[Verdict] = []
         msgs = [msg, *(item[0] for item in take_queued(self._sub))]
         trace("cb %d", len(msgs))
-        self._check_publishers()
+        self._events(self.validity.publishers(self._sub.get_publisher_count()))
         for m in msgs:
             v = self.checker.check(m)
             if not v.accepted:
@@ -447,27 +295,14 @@ class CouplingNode(Node):
                 self.checker.forget()
                 self._report(ERROR, f"cannot integrate with dt={self.checker.dt!r} s ({exc}); block skipped")
                 return False
-        elif v.kind in ("gap", "restart"):
-            self._integ.reset()
-            self.resets += 1
-            t0 = float(v.times[0])
-            loop = v.kind == "restart" and missing_start(self._event, t0, self.checker.dt, self.checker.tolerance) == 0
-            if loop or self._event is None:
-                self._stream_error = ""  # a new pass from the event's first sample
-                self._report(WARN, v.message + "; integrator reset to the initial conditions at this block")
-            else:  # the responses from here on start from rest in the middle of the event
-                self._invalid(v.message + f"; integrator reset: responses from t={t0:.9g} s are integrated "
-                                          "from rest, not the event's")
-        t0 = float(v.times[0])
-        self._segment_start = t0
-        if v.kind == "first":
-            self._stream_error = ""
-        if v.kind == "first" and self._rejected_at is not None:
-            self._invalid(f"responses from t={t0:.9g} s are integrated from rest after the blocks rejected at "
-                          f"t={self._rejected_at:.9g} s: not the event's")
-            self._rejected_at = None
-        elif v.kind == "first":
-            self._check_start(t0)
+            reset = False
+        else:
+            reset = v.kind in ("gap", "restart")
+            if reset:
+                self._integ.reset()
+                self.resets += 1
+        self._events(self.validity.begin_segment(v.kind, float(v.times[0]), v.message, reset, self.checker.dt,
+                                                 self.checker.tolerance))
         return True
 
     def _integrate(self, batch: list[Verdict]) -> None:
@@ -496,9 +331,9 @@ class CouplingNode(Node):
         except ValueError as exc:  # should not happen after the checks; never publish half a result
             self._integ.reset()
             self.checker.forget()
-            self._rejected_at = float(batch[0].times[0])
+            self.validity.rejected_at = float(batch[0].times[0])
             self._report(ERROR, f"{MODAL_FORCE_TOPIC}: integration failed ({exc}); {len(batch)} block(s) from "
-                                f"t={self._rejected_at:.9g} s skipped, integrator reset")
+                                f"t={self.validity.rejected_at:.9g} s skipped, integrator reset")
             return
         trace("encoded")
         for block_msgs, v in zip(msgs, batch):
@@ -509,52 +344,33 @@ class CouplingNode(Node):
 
     # ------------------------------------------------------------------ diagnostics
 
-    def _status(self, level: int, message: str) -> DiagnosticStatus:
+    def _status_values(self) -> dict:
         c = self.checker
-        return DiagnosticStatus(
-            level=level_byte(level),
-            name=f"{self.get_name()}: {MODAL_FORCE_TOPIC}",
-            message=message,
-            hardware_id=self.spacecraft.name,
-            values=key_values(
-                blocks_in=c.blocks_in,
-                samples_in=c.samples_in,
-                blocks_out=self.blocks_out,
-                samples_out=self.samples_out,
-                blocks_skipped=c.blocks_bad,
-                gaps=c.gaps,
-                restarts=c.restarts,
-                resets=self.resets,
-                dt_s=c.dt,
-                last_time_s=c.last_time,
-                last_event=self._last_event,
-                stream_error=self._stream_error,
-                input_publishers=self._sub.get_publisher_count(),
-            ),
+        return dict(
+            blocks_in=c.blocks_in,
+            samples_in=c.samples_in,
+            blocks_out=self.blocks_out,
+            samples_out=self.samples_out,
+            blocks_skipped=c.blocks_bad,
+            gaps=c.gaps,
+            restarts=c.restarts,
+            resets=self.resets,
+            dt_s=c.dt,
+            last_time_s=c.last_time,
+            last_event=self.diag.last_event,
+            stream_error=self.validity.error,
+            input_publishers=self._sub.get_publisher_count(),
         )
 
-    def _publish_diag(self, status: DiagnosticStatus) -> None:
-        arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status = [status]
-        self._pub_diag.publish(arr)
-
-    def _report(self, level: int, message: str) -> None:
+    def _report(self, level: bytes, message: str) -> None:
         """Publish a stream event now (and log it); remembered for the next periodic status."""
-        self._worst = max(self._worst, level)
-        self._last_event = message
-        if level == ERROR:  # one call site per severity (rclpy logger contexts are per call site)
-            self.get_logger().error(message)
-        else:
-            self.get_logger().warning(message)
-        self._publish_diag(self._status(level, message))
+        self.diag.event(level, message)
 
     def _periodic(self) -> None:
-        level, self._worst = self._worst, OK  # the worst since the last report, with the latest event's text
-        message = self._last_event if level > OK else PERIODIC_TEXT[OK]
-        if self._stream_error:  # as long as the published responses are not the event's
-            level, message = ERROR, self._stream_error
-        self._publish_diag(self._status(level, message))
+        level, message = self.diag.periodic()  # the worst since the last report, with the latest event's text
+        if self.validity.error:  # as long as the published responses are not the event's
+            level, message = ERROR, self.validity.error
+        self.diag.publish([self.diag.status(level, message)])
 
 
 def main(args: list[str] | None = None) -> int:

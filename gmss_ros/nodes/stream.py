@@ -19,7 +19,7 @@ import numpy as np
 from gmss_ros.io.blocks import cdr_label_bytes, decode_block, decode_block_cdr, split_block_cdr
 from gmss_ros.io.force_bag_rules import TIME_TOLERANCE
 
-__all__ = ["VALUE_LIMIT", "EventInfo", "Verdict", "StreamChecker", "missing_start"]
+__all__ = ["VALUE_LIMIT", "EventInfo", "Verdict", "StreamChecker", "missing_start", "ResponseValidity"]
 
 #: Largest |value| a block may carry (N, N modal, m/s^2).  No physical load comes near it, and the
 #: coupled integration and the bounds (squares, sums over a few thousand modes) stay far from the
@@ -290,3 +290,76 @@ class StreamChecker:
             times,
             values,
         )
+
+
+class ResponseValidity:
+    """Whether the responses the coupling node publishes are the announced event's (ROS-free).
+
+    The responses of an integration from rest are the event's only when it starts at the event's
+    first sample (or at a new pass after a loop), from one publisher, with no block rejected in
+    between.  The methods return the ``(level, text)`` events the node reports (``level`` ``"warn"``
+    or ``"error"``); :attr:`error` is the reason the current responses are not the event's (``""``:
+    they are), reported as ERROR in every periodic status while it stands.
+
+    Parameters
+    ----------
+    topic : str
+        The input topic, named in the messages.
+    """
+
+    def __init__(self, topic: str) -> None:
+        self.topic = topic
+        self.event: EventInfo | None = None  # the event announced on /lv/event_info
+        self.segment_start: float | None = None  # first sample time of the current integration from rest
+        self.publishers_seen = 0  # matched input publishers at the last check
+        self.rejected_at: float | None = None  # first time of blocks the integration rejected
+        self.error = ""
+
+    def _invalid(self, reason: str) -> tuple[str, str]:
+        self.error = reason
+        return "error", reason
+
+    def new_event(self) -> None:
+        """A new event: its first block starts a new stream."""
+        self.segment_start = None
+        self.error = ""
+
+    def check_start(self, t0: float, dt: float | None, tolerance: float) -> list[tuple[str, str]]:
+        """An integration from rest at ``t0`` after the event's first sample is not the event's."""
+        late = missing_start(self.event, t0, dt, tolerance)
+        if late > 0.0:
+            return [self._invalid(f"first {late:.6g} s of the event not received on {self.topic}: responses "
+                                  f"integrated from rest at t={t0:.9g} s are not the event's")]
+        return []
+
+    def publishers(self, n: int) -> list[tuple[str, str]]:
+        """More than one publisher on the input: two players mix their streams."""
+        out = []
+        if n > 1 and n != self.publishers_seen:
+            out.append(self._invalid(f"{n} publishers on {self.topic} (two players at once?): the blocks of "
+                                     "different streams are mixed and the responses are not any event's"))
+        self.publishers_seen = n
+        return out
+
+    def begin_segment(self, kind: str, t0: float, message: str, reset: bool, dt: float | None,
+                      tolerance: float) -> list[tuple[str, str]]:
+        """An integration from rest starts at ``t0`` (block ``kind``; ``reset``: after a gap/restart)."""
+        out = []
+        if reset:
+            loop = kind == "restart" and missing_start(self.event, t0, dt, tolerance) == 0
+            if loop or self.event is None:
+                self.error = ""  # a new pass from the event's first sample
+                out.append(("warn", message + "; integrator reset to the initial conditions at this block"))
+            else:  # the responses from here on start from rest in the middle of the event
+                out.append(self._invalid(message + f"; integrator reset: responses from t={t0:.9g} s are "
+                                                   "integrated from rest, not the event's"))
+        self.segment_start = t0
+        if kind == "first":
+            self.error = ""
+            if self.rejected_at is not None:
+                out.append(self._invalid(f"responses from t={t0:.9g} s are integrated from rest after the blocks "
+                                         f"rejected at t={self.rejected_at:.9g} s: not the event's"))
+                self.rejected_at = None
+            else:
+                out += self.check_start(t0, dt, tolerance)
+        return out

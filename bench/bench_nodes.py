@@ -10,7 +10,8 @@ Two runs on the example bag (``bags/galileo_liftoff``, 4 s at 5 kHz, 201 blocks)
   ``/sc/acceleration`` = samples in the final summary.
 * ``rate 1`` (real time): delay from a block's publication by the player (DDS source
   timestamp) to the end of the bounds node's update for that block (both monitor
-  updates), from ``/gmss/latency`` (``publish_latency:=true``): p50 / p99 / max; and
+  updates), from the bounds node's trace points (``GMSS_TRACE``, ``fed F|R <t0>``, monotonic
+  time converted to the wall clock of the source timestamps): p50 / p99 / max; and
   the coupling stage alone (publication -> ``/sc/acceleration`` received by the bench).
 
 Usage::
@@ -24,7 +25,9 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -48,8 +51,8 @@ from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 
 from gmss_ros.demo import _Child, _DomainLease, resume  # noqa: E402
 from gmss_ros.io.bag import read_force_bag  # noqa: E402
-from gmss_ros.nodes._common import block_subscription_qos, latched_qos  # noqa: E402
 from gmss_ros.nodes.bounds import summary_rows  # noqa: E402
+from gmss_ros.nodes.topics import block_qos, latched_qos  # noqa: E402
 
 PARAMS = ROOT / "config" / "galileo.yaml"
 
@@ -112,13 +115,14 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     acc_n, acc_last = [0], [None]
-    lat_t, lat = [], []
     summary, diag = [None], {}
 
     src, coup_lat = {}, []
+    force_src = {}  # first sample time of a /lv/modal_force block -> its DDS source timestamp (ns, wall clock)
 
     def on_force(msg, info):
-        src[float(np.frombuffer(msg.data, count=1)[0])] = info["source_timestamp"]
+        key = float(np.frombuffer(msg.data, count=1)[0])
+        src[key] = force_src[key] = info["source_timestamp"]
 
     def on_acc(msg):
         now = time.time_ns()
@@ -128,26 +132,21 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         if ts:
             coup_lat.append((now - ts) * 1e-9)
 
-    def on_lat(msg):
-        d = np.frombuffer(msg.data)
-        lat_t.append(d[0])
-        lat.append(d[1])
-
     def on_diag(msg):
         for st in msg.status:
             diag[st.name] = {kv.key: kv.value for kv in st.values}
 
     observe = rate > 0.0
     if observe:  # at rate 0 the bench only watches the summary: no extra subscriber loads the 2 cores
-        node.create_subscription(Float64MultiArray, "/lv/modal_force", on_force, block_subscription_qos())
-        node.create_subscription(Float64MultiArray, "/sc/acceleration", on_acc, block_subscription_qos())
-        node.create_subscription(Float64MultiArray, "/gmss/latency", on_lat, block_subscription_qos())
+        node.create_subscription(Float64MultiArray, "/lv/modal_force", on_force, block_qos())
+        node.create_subscription(Float64MultiArray, "/sc/acceleration", on_acc, block_qos())
     node.create_subscription(DiagnosticArray, "/gmss/summary", lambda m: summary.__setitem__(0, m), latched_qos())
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
     status = [None]
     node.create_subscription(String, "/player/status", lambda m: status.__setitem__(0, json.loads(m.data)),
                              latched_qos())
     children = []
+    trace_dir = Path(tempfile.mkdtemp(prefix="bench_trace_")) if observe else None
 
     def spin_until(pred, t):
         end = time.monotonic() + t
@@ -161,8 +160,9 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         p = ["--params-file", str(PARAMS)]
         tag = f"rate{rate:g}"
         children.append(_Child(f"coupling_{tag}", "coupling", p, env, logs))
-        bounds_args = [*p, "-p", f"publish_latency:={'true' if observe else 'false'}", "-p", "final_timeout:=60.0"]
-        children.append(_Child(f"bounds_{tag}", "bounds", bounds_args, env, logs))
+        bounds_args = [*p, "-p", "final_timeout:=60.0"]
+        bounds_env = dict(env, GMSS_TRACE=str(trace_dir)) if observe else env  # latency from its trace points
+        children.append(_Child(f"bounds_{tag}", "bounds", bounds_args, bounds_env, logs))
         player_args = ["-p", f"bag:={bag}", "-p", f"rate:={rate}", "-p", f"duration:={duration}",
                        "-p", "start_paused:=true", "-p", f"block_size:={block_size}",
                        "-p", "wait_for_subscribers:=['/lv/modal_force:2']"]
@@ -243,6 +243,12 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
                        3.0)
             acc_n[0] = int(diag.get("coupling: /lv/modal_force", {}).get("samples_out", -1))
         spin_until(lambda: False, 0.3)
+        lat = []
+        if observe:  # the bounds node writes its trace points at exit
+            bounds = next(ch for ch in children if ch.name.startswith("bounds"))
+            bounds.stop()
+            lat = _trace_latency(trace_dir, force_src)
+            shutil.rmtree(trace_dir, ignore_errors=True)
         return {
             "rate": rate,
             "wall_s": wall,
@@ -267,6 +273,26 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         node.destroy_node()
         ctx.try_shutdown()
         lease.release()
+
+
+def _trace_latency(trace_dir: Path, force_src: dict) -> list[float]:
+    """Per block fed on both inputs: wall time (s) from the force block's source timestamp to the later of its two
+    ``fed F|R <t0>`` trace points of the bounds node (monotonic, converted with this process's clock offset)."""
+    offset = time.time() - time.monotonic()  # CLOCK_REALTIME - CLOCK_MONOTONIC, the same in every process
+    done: dict[str, dict[float, float]] = {"F": {}, "R": {}}
+    for f in trace_dir.glob("bounds.*.trace"):
+        for line in f.read_text().splitlines():
+            t, _, _, what = line.split(" ", 3)
+            if what.startswith("fed "):
+                _, side, key = what.split()
+                done[side][float(key)] = float(t)
+    out = []
+    for key, t_force in done["F"].items():
+        t_resp = done["R"].get(key)
+        ts = force_src.get(key)
+        if t_resp is not None and ts:
+            out.append(max(t_force, t_resp) + offset - ts * 1e-9)
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -44,6 +44,8 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from gmss_ros.nodes import topics as _topics
+
 __all__ = ["RECORDED_TOPICS", "add_demo_arguments", "run_demo"]
 
 _REPO = Path(__file__).resolve().parents[1]
@@ -51,17 +53,11 @@ _EXAMPLE_BAG = "galileo_liftoff"
 _DEFAULT_PARAMS = "galileo.yaml"
 _DOMAIN_RANGE = (60, 99)
 
-#: topic -> (message type, QoS kind) of everything the demo records.
+#: topic -> (message type, QoS kind) of everything the demo records (:mod:`gmss_ros.nodes.topics`).
 RECORDED_TOPICS: dict[str, tuple[str, str]] = {
-    "/sc/acceleration": ("std_msgs/msg/Float64MultiArray", "block"),
-    "/sc/interface_force": ("std_msgs/msg/Float64MultiArray", "block"),
-    "/sc/member_load": ("std_msgs/msg/Float64MultiArray", "block"),
-    "/gmss/summary": ("diagnostic_msgs/msg/DiagnosticArray", "latched"),
-    "/gmss/bounds": ("std_msgs/msg/Float64MultiArray", "latched"),
-    "/gmss/envelope": ("std_msgs/msg/Float64MultiArray", "latched"),
-    "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", "reliable"),
-    "/player/status": ("std_msgs/msg/String", "latched"),
-    "/lv/event_info": ("std_msgs/msg/String", "latched"),
+    name: (_topics.TOPICS[name].msgtype, _topics.TOPICS[name].kind) for name in (
+        _topics.ACCELERATION, _topics.INTERFACE_FORCE, _topics.MEMBER_LOAD, _topics.SUMMARY, _topics.BOUNDS,
+        _topics.ENVELOPE, _topics.DIAGNOSTICS, _topics.STATUS, _topics.EVENT_INFO)
 }
 
 
@@ -243,8 +239,6 @@ class _Recorder:
         from rosbags.rosbag2 import StoragePlugin, Writer
 
         from gmss_ros.io.blocks import rosbags_typestore
-        from gmss_ros.nodes._common import block_subscription_qos, latched_qos
-
         ts = rosbags_typestore()
         self.path = Path(path)
         self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
@@ -256,7 +250,7 @@ class _Recorder:
         for topic, (msgtype, kind) in RECORDED_TOPICS.items():
             conn = self.writer.add_connection(topic, msgtype, typestore=ts, offered_qos_profiles=[_qos(kind)])
             msg_cls = _msg_class(msgtype)
-            qos = block_subscription_qos() if kind == "block" else latched_qos() if kind == "latched" else 100
+            qos = _topics.qos(kind)
             self.counts[topic] = 0
             self.subscriptions[topic] = node.create_subscription(
                 msg_cls, topic, self._callback(topic, conn, msg_cls), qos, raw=True
@@ -269,9 +263,9 @@ class _Recorder:
             stamp = int(info.get("received_timestamp") or time.time_ns())
             self.writer.write(conn, stamp, bytes(raw))
             self.counts[topic] += 1
-            if topic == "/gmss/summary":
+            if topic == _topics.SUMMARY:
                 self.summary = deserialize_message(raw, msg_cls)
-            elif topic == "/diagnostics":
+            elif topic == _topics.DIAGNOSTICS:
                 for st in deserialize_message(raw, msg_cls).status:
                     self.diagnostics[st.name] = {kv.key: kv.value for kv in st.values}
 
@@ -430,7 +424,7 @@ def resume(node, executor, spin_until, called: list | None = None, client=None) 
 
     from std_msgs.msg import String
 
-    from gmss_ros.nodes._common import latched_qos
+    from gmss_ros.nodes.topics import latched_qos
 
     # The player's latched status confirms the resume too: a service response can be lost when the
     # server's response writer has not yet matched the new client (a DDS discovery race).
@@ -442,10 +436,10 @@ def resume(node, executor, spin_until, called: list | None = None, client=None) 
         except ValueError:
             pass
 
-    sub = node.create_subscription(String, "/player/status", on_status, latched_qos())
+    sub = node.create_subscription(String, _topics.STATUS, on_status, latched_qos())
     own = client is None
     if own:
-        client = node.create_client(Trigger, "/player/resume")
+        client = node.create_client(Trigger, _topics.RESUME)
     try:
         if not spin_until(client.service_is_ready, 30.0):
             raise DemoError("service /player/resume not available")
@@ -456,9 +450,9 @@ def resume(node, executor, spin_until, called: list | None = None, client=None) 
             if spin_until(lambda: future.done() or state.get("state") in ("playing", "done"), 5.0):
                 break
         else:
-            raise DemoError("/player/resume: no response and no change of /player/status")
+            raise DemoError(f"{_topics.RESUME}: no response and no change of {_topics.STATUS}")
         if future.done() and not future.result().success and state.get("state") not in ("playing", "done"):
-            raise DemoError(f"/player/resume failed: {future.result().message}")
+            raise DemoError(f"{_topics.RESUME} failed: {future.result().message}")
     finally:
         if own:
             node.destroy_client(client)
@@ -485,9 +479,9 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     children.append(_Child("coupling", "coupling", p, env, logs))
     children.append(_Child("bounds", "bounds", [*p, "-p", f"publish_rate:={args.publish_rate}"], env, logs))
     ready = spin_until(
-        lambda: node.count_subscribers("/lv/modal_force") >= 2
-        and recorder.subscriptions["/sc/acceleration"].get_publisher_count() >= 1
-        and recorder.subscriptions["/gmss/summary"].get_publisher_count() >= 1,
+        lambda: node.count_subscribers(_topics.MODAL_FORCE) >= 2
+        and recorder.subscriptions[_topics.ACCELERATION].get_publisher_count() >= 1
+        and recorder.subscriptions[_topics.SUMMARY].get_publisher_count() >= 1,
         60.0,
     )
     if shutdown.event.is_set():
@@ -503,7 +497,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
         d = recorder.diagnostics
         c, b = d.get("coupling: /lv/modal_force", {}), d.get("bounds: inputs", {})
         return (
-            all(recorder.subscriptions[t].get_publisher_count() >= 1 for t in ("/player/status", "/lv/event_info"))
+            all(recorder.subscriptions[t].get_publisher_count() >= 1 for t in (_topics.STATUS, _topics.EVENT_INFO))
             and int(c.get("input_publishers") or 0) >= 1
             and all(int(b.get(f"{k}_publishers") or 0) >= 1 for k in ("force", "response", "status"))
         )
@@ -530,7 +524,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
             raise DemoError(f"player exited with code {player.returncode}:\n{player.tail()}")
         if time.monotonic() - last_print > 2.0:
             last_print = time.monotonic()
-            n = recorder.counts["/sc/acceleration"]
+            n = recorder.counts[_topics.ACCELERATION]
             print(f"[demo] {n} response blocks so far", flush=True)
         return False
 

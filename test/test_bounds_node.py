@@ -198,7 +198,7 @@ def test_non_finite_rows_are_errors_and_invalid_streams_claim_no_exceedance(ros_
     tbl = SimpleNamespace(rows=rows)
     level = {st.values[2].value: st.level[0] for st in node._row_statuses(tbl, "final")}
     assert level == {"a": 2, "b": 2, "c": 2, "d": 0}
-    node._invalid = ["first 0.34 s of the event not received on /lv/modal_force"]
+    node.events.invalid = ["first 0.34 s of the event not received on /lv/modal_force"]
     out = node._row_statuses(tbl, "incomplete")
     level = {st.values[2].value: st.level[0] for st in out}
     assert level == {"a": 2, "b": 2, "c": 1, "d": 1}

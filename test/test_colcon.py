@@ -77,12 +77,12 @@ def test_colcon_install_layout_and_help(install, monkeypatch, tmp_path):
     r = subprocess.run([sys.executable, "-c", "import gmss_ros.nodes.coupling as m; print(m.__file__)"],
                        env=env, cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert Path(r.stdout.strip()).is_relative_to(install), r.stdout + r.stderr
-    # the Fast DDS profiles the node processes load are installed with the package
-    r = subprocess.run([sys.executable, "-c", "from gmss_ros.nodes._common import fastdds_profile as f; "
-                        "print(f({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})); print(f({'GMSS_FASTDDS_PROFILE': 'network'}))"],
+    # the Fast DDS profile the node processes load is installed with the package
+    r = subprocess.run([sys.executable, "-c", "from gmss_ros.nodes.runtime import fastdds_profile as f; "
+                        "print(f({'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'}))"],
                        env=env, cwd=tmp_path, capture_output=True, text=True, timeout=60)
     paths = [Path(x) for x in r.stdout.split()]
-    assert [p.name for p in paths] == ["fastdds_localhost.xml", "fastdds_network.xml"], r.stdout + r.stderr
+    assert [p.name for p in paths] == ["fastdds_localhost.xml"], r.stdout + r.stderr
     assert all(p.is_file() and p.is_relative_to(install) for p in paths), paths
 
 

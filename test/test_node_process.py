@@ -1,12 +1,14 @@
-"""Process-level runtime settings of the node executables (gmss_ros.nodes._common).
+"""Process-level runtime settings of the node executables (gmss_ros.nodes.runtime).
 
 * ``keep_heap``: glibc keeps freed block-sized arrays in the heap, so a stream of
   blocks does not first-touch fresh pages every block (minor page faults counted by
   the kernel, in a child process with and without it).
 * ``fastdds_profile``: which Fast DDS profile a node process loads for which
-  environment, the two shipped XML files, and a started ``coupling`` process really
+  environment, the shipped XML file, and a started ``coupling`` process really
   mapping the enlarged (8 MB) shared-memory segment, or only the 512 kB default with
-  ``GMSS_FASTDDS_PROFILE=0``.
+  the user's own profile.
+* importing ``gmss_ros.nodes`` changes no environment variable; a node process runs
+  single-threaded BLAS.
 """
 import os
 import signal
@@ -18,7 +20,7 @@ from pathlib import Path
 
 import pytest
 
-from gmss_ros.nodes._common import fastdds_profile
+from gmss_ros.nodes.runtime import fastdds_profile
 from ros_helpers import REPO
 
 PARAMS = REPO / "config" / "galileo.yaml"
@@ -27,10 +29,11 @@ NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
 
 _FAULTS = r"""
 import resource, sys
-import gmss_ros.nodes  # single-threaded BLAS, as in a node process
+from gmss_ros.nodes.runtime import limit_blas_threads
+limit_blas_threads()  # single-threaded BLAS, as in a node process
 import numpy as np
 if sys.argv[1] == "1":
-    from gmss_ros.nodes._common import keep_heap
+    from gmss_ros.nodes.runtime import keep_heap
     assert keep_heap()
 from gmss_ros.dynamics.coupling import couple
 from gmss_ros.io.models import load_model_set
@@ -67,18 +70,15 @@ def test_fastdds_profile_selection():
     local = fastdds_profile({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
     assert local == DATA / "fastdds_localhost.xml"
     assert fastdds_profile({"ROS_AUTOMATIC_DISCOVERY_RANGE": "localhost "}) == local
-    for rng in ("", "SUBNET", "SYSTEM_DEFAULT"):  # other ranges: Fast DDS defaults unless opted in
+    for rng in ("", "SUBNET", "SYSTEM_DEFAULT"):  # other ranges: Fast DDS defaults (the former opt-in is gone)
         assert fastdds_profile({"ROS_AUTOMATIC_DISCOVERY_RANGE": rng}) is None
-        assert fastdds_profile({"ROS_AUTOMATIC_DISCOVERY_RANGE": rng, "GMSS_FASTDDS_PROFILE": "network"}) == \
-            DATA / "fastdds_network.xml"
-    assert fastdds_profile({"GMSS_FASTDDS_PROFILE": "network"}) == DATA / "fastdds_network.xml"
+        assert fastdds_profile({"ROS_AUTOMATIC_DISCOVERY_RANGE": rng, "GMSS_FASTDDS_PROFILE": "network"}) is None
     assert fastdds_profile({"RMW_IMPLEMENTATION": "rmw_fastrtps_dynamic_cpp",
                             "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}) == local
-    # the user's own profile, another RMW, or the opt-out: DDS left as configured
+    # the user's own profile or another RMW: DDS left as configured
     assert fastdds_profile({"FASTRTPS_DEFAULT_PROFILES_FILE": "/etc/mine.xml",
                             "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}) is None
     assert fastdds_profile({"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}) is None
-    assert fastdds_profile({"GMSS_FASTDDS_PROFILE": "0", "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}) is None
 
 
 def _transports(path: Path) -> dict:
@@ -97,9 +97,7 @@ def test_shipped_profiles():
     loc = _transports(DATA / "fastdds_localhost.xml")
     assert loc["used"] == ["gmss_shm"] and loc["builtin"] == "false"
     assert loc["descriptors"]["gmss_shm"] == ("SHM", 8 << 20)  # rmw_fastrtps adds the loopback UDPv4 itself
-    net = _transports(DATA / "fastdds_network.xml")
-    assert net["used"] == ["gmss_shm", "gmss_udpv4"] and net["builtin"] == "false"
-    assert net["descriptors"] == {"gmss_shm": ("SHM", 8 << 20), "gmss_udpv4": ("UDPv4", None)}
+    assert sorted(p.name for p in DATA.glob("fastdds_*.xml")) == ["fastdds_localhost.xml"]
 
 
 def _shm_segments_kb(pid: int) -> list[int]:
@@ -139,17 +137,20 @@ def _segments_of_started_node(tmp_path: Path, env: dict) -> list[int]:
 def test_node_process_maps_the_enlarged_shm_segment(ros_env, tmp_path):
     env = ros_env.subprocess_env()
     env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
-    env.pop("GMSS_FASTDDS_PROFILE", None)
     segs = _segments_of_started_node(tmp_path, env)
     assert any(8 << 10 <= kb <= 9 << 10 for kb in segs), segs
-    env["GMSS_FASTDDS_PROFILE"] = "0"
+    mine = tmp_path / "mine.xml"  # the user's own profile (Fast DDS defaults otherwise) wins
+    mine.write_text('<?xml version="1.0" encoding="UTF-8" ?>\n<profiles xmlns="http://www.eprosima.com/XMLSchemas/'
+                    'fastRTPS_Profiles">\n  <participant profile_name="mine" is_default_profile="true">\n'
+                    '    <rtps><name>mine</name></rtps>\n  </participant>\n</profiles>\n')
+    env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(mine)
     segs = _segments_of_started_node(tmp_path, env)
     assert segs and all(kb < 1024 for kb in segs), segs
 
 
 _RUN_NODE = r"""
 import os, sys
-from gmss_ros.nodes._common import run_node
+from gmss_ros.nodes.runtime import run_node
 seen = {}
 def factory(ctx):
     seen["switch"] = sys.getswitchinterval()
@@ -161,9 +162,9 @@ print(rc, seen["switch"], seen["profile"])
 
 
 def test_run_node_sets_the_process_runtime_before_the_node_exists(ros_env):
-    """GIL switch interval (1 ms, overridable) and the Fast DDS profile are in place when the factory runs."""
+    """GIL switch interval (1 ms) and the Fast DDS profile are in place when the factory runs."""
     env = dict(ros_env.subprocess_env(), PYTHONPATH=str(REPO))
-    for k in ("FASTRTPS_DEFAULT_PROFILES_FILE", "GMSS_FASTDDS_PROFILE", "GMSS_SWITCH_INTERVAL"):
+    for k in ("FASTRTPS_DEFAULT_PROFILES_FILE", "GMSS_SWITCH_INTERVAL"):
         env.pop(k, None)
     out = subprocess.run([sys.executable, "-c", _RUN_NODE], env=env, capture_output=True, text=True, timeout=60)
     rc, switch, profile = out.stdout.split()
@@ -171,9 +172,18 @@ def test_run_node_sets_the_process_runtime_before_the_node_exists(ros_env):
     env.update(GMSS_SWITCH_INTERVAL="0.005", FASTRTPS_DEFAULT_PROFILES_FILE="/nonexistent/mine.xml")
     out = subprocess.run([sys.executable, "-c", _RUN_NODE], env=env, capture_output=True, text=True, timeout=60)
     rc, switch, profile = out.stdout.split()
-    assert float(switch) == pytest.approx(0.005) and profile == "/nonexistent/mine.xml"  # the user's own wins
-    env["GMSS_SWITCH_INTERVAL"] = "fast"  # a bad value: logged, the default used, the node still starts
-    out = subprocess.run([sys.executable, "-c", _RUN_NODE], env=env, capture_output=True, text=True, timeout=60)
-    rc, switch, _ = out.stdout.split()
-    assert rc == "2" and float(switch) == pytest.approx(0.001)
-    assert "GMSS_SWITCH_INTERVAL='fast'" in out.stderr + out.stdout
+    # the former GMSS_SWITCH_INTERVAL knob is gone; the user's own profile wins
+    assert rc == "2" and float(switch) == pytest.approx(0.001) and profile == "/nonexistent/mine.xml"
+
+
+def test_importing_the_nodes_package_changes_no_environment_and_a_node_process_has_single_threaded_blas(ros_env):
+    code = ("import os; before = dict(os.environ); import gmss_ros.nodes, gmss_ros.nodes.topics; "
+            "assert dict(os.environ) == before, set(os.environ) ^ set(before); "
+            "from gmss_ros.nodes._startup import launch; import gmss_ros.nodes.coupling as c; "
+            "c.run = lambda argv, shutdown: print(os.environ.get('OPENBLAS_NUM_THREADS')) or 0; "
+            "raise SystemExit(launch('coupling', ['coupling']))")
+    env = dict(ros_env.subprocess_env(), PYTHONPATH=str(REPO))
+    for k in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        env.pop(k, None)
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0 and out.stdout.split() == ["1"], out.stdout + out.stderr

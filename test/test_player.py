@@ -76,8 +76,11 @@ def test_rate0_delivers_every_sample_once_and_latches_end_marker(ros_env, tmp_pa
     assert json.loads(info.last().data)["topics"][MODAL]["channels"] == chans
 
 
-def test_rate10_follows_schedule_without_drift(ros_env, tmp_path):
+def test_rate10_follows_schedule_without_drift(ros_env, tmp_path, monkeypatch):
     # 4 s of bag at rate 10 -> 0.4 s: 40 blocks every 10 ms
+    from gmss_ros.nodes import runtime
+
+    monkeypatch.setattr(runtime, "_TRACE", [])  # the trace hook (GMSS_TRACE) records each publication
     bag, t, q, _ = _bag(tmp_path, n=400, fs=100.0, block=10, physical=False)
     cm = ros_env.collector(MODAL)
     clock = ros_env.collector("/clock", Clock)
@@ -85,7 +88,8 @@ def test_rate10_follows_schedule_without_drift(ros_env, tmp_path):
     assert ros_env.spin_until(lambda: player.finished.is_set() and len(cm) == 40, 10)
     np.testing.assert_array_equal(cm.stacked()[1], q)
 
-    log = list(player.schedule_log)
+    # (block index, due, published): trace point "pub <k> due <due>" recorded just after the publication
+    log = [(int(w.split()[1]), float(w.split()[3]), t_) for t_, _, _, w in runtime._TRACE if w.startswith("pub ")]
     assert [k for k, _, _ in log] == list(range(40))
     due = np.array([d for _, d, _ in log])
     pub = np.array([p for _, _, p in log])

@@ -1,19 +1,15 @@
-"""Helpers shared by the gmss_ros nodes (player, coupling, bounds).
+"""Helpers shared by the gmss_ros nodes (player, coupling, bounds): parameters, publishing, taking messages.
 
-QoS profiles
-------------
-Block topics (``/lv/*``, ``/sc/*``) carry every sample exactly once, so both ends
-are RELIABLE + VOLATILE + KEEP_ALL (:func:`block_publisher_qos`,
-:func:`block_subscription_qos`):
+QoS profiles are in :mod:`gmss_ros.nodes.topics` (re-exported here: :func:`block_publisher_qos`,
+:func:`block_subscription_qos`, :func:`latched_qos`, :func:`clock_qos`); process set-up and
+:func:`run_node` in :mod:`gmss_ros.nodes.runtime` (re-exported here).
 
-- the publisher never overwrites an unacknowledged block (KEEP_ALL) and keeps a
-  bounded number of unacknowledged blocks in flight (:class:`AckWindow`), so a
-  subscriber that does not keep up throttles the producer instead of losing
-  data; should the DDS writer's KEEP_ALL limit still be hit, ``publish`` times
-  out without storing the block and :func:`publish_with_backpressure` retries it;
-- the subscription never overwrites a block its callback has not taken yet
-  (a KEEP_LAST(d) subscription would lose blocks whenever its callback falls more
-  than ``d`` blocks behind: DDS acknowledges *receipt*, not processing).
+Publishing
+----------
+Block topics are RELIABLE + VOLATILE + KEEP_ALL at both ends.  The publisher keeps a bounded
+number of unacknowledged blocks in flight (:class:`AckWindow`), so a subscriber that does not keep
+up throttles the producer instead of losing data; should the DDS writer's KEEP_ALL limit still be
+hit, ``publish`` times out without storing the block and :func:`publish_with_backpressure` retries it.
 
 GIL caveat (measured with rclpy 7.1.6): ``Publisher.wait_for_all_acked(timeout)``
 and a ``publish`` blocked on a full KEEP_ALL writer hold the GIL, starving every
@@ -21,60 +17,52 @@ other Python thread of the process (an in-process subscriber's executor stops
 taking messages); use :func:`wait_all_acked` / :class:`AckWindow`, which only
 make non-blocking checks and sleep in between.
 
-Status/metadata topics are latched: RELIABLE + TRANSIENT_LOCAL + KEEP_LAST(1)
-(:func:`latched_qos`), so a late subscriber gets the last value.
-
 Parameters
 ----------
 :func:`declare_parameters` declares a node's whole table (:mod:`gmss_ros.nodes._params`)
 with full ``ParameterDescriptor`` s (description, range, read_only) and rejects an
 override the node does not declare (:func:`check_overrides`);
 :func:`declare_parameter` / :func:`declare_string_array` declare one parameter.
-
-Process lifetime
-----------------
-:func:`run_node` is the ``main()`` body of every node (called by
-:func:`gmss_ros.nodes._startup.launch`, which installs the SIGINT/SIGTERM handlers
-and answers ``--help`` before rclpy is imported): it checks the ``--params-file``
-files and ``-p`` rules (one line and exit code 2 instead of rcl's ``RCLError``),
-creates a private ``rclpy.Context``, spins until the node reports it is done or a
-signal arrives (a signal during start-up: exit 0 once the current step is done), then
-destroys the node and shuts the context down.  Construction errors caused by bad
-input (``ValueError``, ``OSError``, invalid or unknown parameter overrides) are logged
-as one ``ERROR`` line and give exit code 2.
 """
 from __future__ import annotations
 
 import difflib
-import gc
 import inspect
-import os
-import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
-from pathlib import Path
 from typing import Any
 
-import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.context import Context
 from rclpy.duration import Duration
-from rclpy.exceptions import InvalidHandle, ParameterException, ParameterUninitializedException
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.exceptions import InvalidHandle, ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 
-from gmss_ros.nodes._startup import NodeConfigError, NodeInfo, ParamSpec, ShutdownRequest, check_ros_args, override_names
+from gmss_ros.nodes import runtime
+from gmss_ros.nodes._startup import NodeConfigError, NodeInfo, ParamSpec, ShutdownRequest, override_names
+from gmss_ros.nodes.runtime import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILURE,
+    EXIT_OK,
+    RCLError,
+    fastdds_profile,
+    keep_heap,
+    make_executor,
+    run_node,
+    trace,
+    use_fastdds_profile,
+)
+from gmss_ros.nodes.topics import block_qos, clock_qos, latched_qos
 
 __all__ = [
     "EXIT_OK",
     "EXIT_FAILURE",
     "EXIT_BAD_INPUT",
+    "RCLError",
     "NodeConfigError",
+    "ParamSpec",
     "block_publisher_qos",
     "block_subscription_qos",
     "latched_qos",
@@ -87,60 +75,22 @@ __all__ = [
     "wait_all_acked",
     "AckWindow",
     "publish_with_backpressure",
+    "with_message_info",
+    "take_queued",
     "ShutdownRequest",
     "run_node",
+    "make_executor",
     "keep_heap",
     "fastdds_profile",
     "use_fastdds_profile",
     "trace",
 ]
 
-EXIT_OK = 0
-EXIT_FAILURE = 1
-EXIT_BAD_INPUT = 2
-
 _ZERO = Duration(seconds=0)
 
-#: rclpy's exception type for failed rcl calls (e.g. ``publish`` timing out on a full KEEP_ALL writer).
-RCLError = _rclpy.RCLError
+# --------------------------------------------------------------------------- QoS (gmss_ros.nodes.topics)
 
-
-# --------------------------------------------------------------------------- QoS
-
-
-def block_publisher_qos() -> QoSProfile:
-    """RELIABLE, VOLATILE, KEEP_ALL: the profile for publishing sample blocks."""
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_ALL,
-        depth=0,
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.VOLATILE,
-    )
-
-
-def block_subscription_qos() -> QoSProfile:
-    """RELIABLE, VOLATILE, KEEP_ALL: subscribe to sample blocks without ever losing one."""
-    return block_publisher_qos()
-
-
-def latched_qos(depth: int = 1) -> QoSProfile:
-    """RELIABLE, TRANSIENT_LOCAL, KEEP_LAST(depth): late subscribers get the last ``depth`` messages."""
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=depth,
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL,
-    )
-
-
-def clock_qos() -> QoSProfile:
-    """RELIABLE, VOLATILE, KEEP_LAST(1) for ``/clock`` (matches reliable and best-effort time sources)."""
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=1,
-        reliability=ReliabilityPolicy.RELIABLE,
-        durability=DurabilityPolicy.VOLATILE,
-    )
+block_publisher_qos = block_subscription_qos = block_qos
 
 
 # --------------------------------------------------------------------------- parameters
@@ -227,11 +177,6 @@ def declare_string_array(
     return [str(v) for v in (value or []) if str(v)]
 
 
-#: The command line of the node process (set by :func:`run_node`): tells a ``/**`` file section (shared by the
-#: package's nodes) from ``-p`` rules and sections naming this node; ``None`` for nodes created in-process.
-_PROCESS_ARGV: list[str] | None = None
-
-
 def declare_parameters(node: Node, info: NodeInfo) -> dict[str, Any]:
     """Declare every parameter of a node's table, reject unknown overrides, return ``{name: value}``.
 
@@ -293,7 +238,7 @@ def check_overrides(node: Node, info: NodeInfo, argv: Sequence[str] | None = Non
     unknown = [n for n in overrides if n not in own]
     if not unknown:
         return
-    argv = _PROCESS_ARGV if argv is None else argv
+    argv = runtime.PROCESS_ARGV if argv is None else argv
     package = known_names()
     if argv is None:
         shared, direct = set(package), set()
@@ -488,7 +433,7 @@ def publish_with_backpressure(
                 time.sleep(retry_wait)
 
 
-# --------------------------------------------------------------------------- process lifetime
+# --------------------------------------------------------------------------- taking messages
 
 
 def with_message_info(callback: Callable[[Any, Any], None]) -> Callable[..., None]:
@@ -533,281 +478,3 @@ def take_queued(subscription, limit: int = DRAIN_LIMIT) -> list[tuple[Any, Any]]
     except InvalidHandle:  # destroyed meanwhile (shutting down)
         pass
     return out
-
-
-def make_executor(context: Context, name: str = ""):
-    """The executor of a node process: rclpy's EventsExecutor unless ``GMSS_EXECUTOR=single``.
-
-    ``GMSS_EXECUTOR_<NAME>`` (e.g. ``GMSS_EXECUTOR_PLAYER``) overrides it for one node.
-
-    The EventsExecutor (``rclpy.experimental``, C++ event queue) costs about 50-70 µs per
-    received block against 170-200 µs for the SingleThreadedExecutor (measured on the
-    2-core test machine).  Either runs the same callbacks; nodes tested in-process with a
-    SingleThreadedExecutor behave the same.
-    """
-    choice = os.environ.get(f"GMSS_EXECUTOR_{name.upper()}", os.environ.get("GMSS_EXECUTOR", "events"))
-    if choice.lower() != "single":
-        try:
-            from rclpy.experimental.events_executor import EventsExecutor
-        except ImportError:  # older rclpy: fall back
-            pass
-        else:
-            return EventsExecutor(context=context)
-    return SingleThreadedExecutor(context=context)
-
-
-def _start_profile():
-    """Developer aid: with ``GMSS_PROFILE_DIR`` set, profile the spin loop (cProfile)."""
-    if not os.environ.get("GMSS_PROFILE_DIR"):
-        return None
-    import cProfile
-
-    prof = cProfile.Profile()
-    prof.enable()
-    return prof
-
-
-def _stop_profile(prof, name: str) -> None:
-    if prof is None:
-        return
-    prof.disable()
-    out = Path(os.environ["GMSS_PROFILE_DIR"])
-    out.mkdir(parents=True, exist_ok=True)
-    prof.dump_stats(str(out / f"{name}.prof"))
-
-
-#: GIL switch interval of node processes, s (``GMSS_SWITCH_INTERVAL`` overrides)
-SWITCH_INTERVAL = 0.001
-
-#: glibc mallopt parameters (malloc.h): block arrays come from the heap and stay there
-_M_TRIM_THRESHOLD, _M_TOP_PAD, _M_MMAP_THRESHOLD = -1, -2, -3
-
-
-_PROFILE_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"
-
-
-def fastdds_profile(environ: dict | None = None) -> Path | None:
-    """The gmss_ros Fast DDS profile a node process should load, or ``None`` to leave DDS as configured.
-
-    * ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``: ``gmss_ros/data/fastdds_localhost.xml``
-      (rmw_fastrtps adds its loopback transports itself);
-    * any other range: ``None`` (Fast DDS defaults), unless ``GMSS_FASTDDS_PROFILE=network``
-      opts in to ``fastdds_network.xml`` (shared memory + UDPv4, like Fast DDS's built-in
-      transports; not exercised by the tests, which may not use multicast discovery);
-    * ``None`` whatever the range when ``FASTRTPS_DEFAULT_PROFILES_FILE`` is already set,
-      another RMW than Fast DDS is selected, or ``GMSS_FASTDDS_PROFILE=0``.
-
-    Both profiles only enlarge the shared-memory segment (512 kB -> 8 MB): see the
-    comment in the XML files.
-    """
-    env = os.environ if environ is None else environ
-    choice = env.get("GMSS_FASTDDS_PROFILE", "auto").strip().lower()
-    if env.get(_PROFILE_ENV) or choice == "0":
-        return None
-    if env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp") not in ("", "rmw_fastrtps_cpp", "rmw_fastrtps_dynamic_cpp"):
-        return None
-    if env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip().upper() == "LOCALHOST":
-        name = "fastdds_localhost.xml"
-    elif choice == "network":
-        name = "fastdds_network.xml"
-    else:
-        return None
-    path = Path(__file__).resolve().parents[1] / "data" / name
-    return path if path.is_file() else None
-
-
-def use_fastdds_profile() -> Path | None:
-    """Point this process's Fast DDS at :func:`fastdds_profile` (before ``rclpy.init``); return it."""
-    path = fastdds_profile()
-    if path is not None:
-        os.environ[_PROFILE_ENV] = str(path)
-    return path
-
-
-def _switch_interval(logger=None) -> float:
-    """``GMSS_SWITCH_INTERVAL`` (s, > 0) if set and valid, else :data:`SWITCH_INTERVAL` (a bad value is logged)."""
-    text = os.environ.get("GMSS_SWITCH_INTERVAL")
-    if text is None:
-        return SWITCH_INTERVAL
-    try:
-        value = float(text)
-        if not (0.0 < value <= 1.0):
-            raise ValueError
-    except ValueError:
-        if logger is not None:
-            logger.warning(f"GMSS_SWITCH_INTERVAL={text!r} is not a number of seconds in (0, 1]; using "
-                           f"{SWITCH_INTERVAL:g} s")
-        return SWITCH_INTERVAL
-    return value
-
-
-def keep_heap(mmap_threshold: int = 32 << 20, trim_threshold: int = 256 << 20) -> bool:
-    """Keep freed block-sized arrays in the process heap instead of returning them to the kernel.
-
-    numpy allocates each block's arrays afresh (hundreds of kB to a few MB).  With
-    glibc's defaults those come from ``mmap`` or from a heap top that is trimmed after
-    use, so every block first-touches new pages: ~14 000 page faults per 4-s event in
-    the coupling node, measured with ``perf stat``.  Raising the mmap and trim
-    thresholds makes the allocator reuse the same memory (faults down ~5x).  The
-    process then keeps its peak heap.  This is a no-op (returns ``False``) off glibc or
-    when ``GMSS_KEEP_HEAP=0``.
-    """
-    if os.environ.get("GMSS_KEEP_HEAP", "1") == "0" or not sys.platform.startswith("linux"):
-        return False
-    try:
-        import ctypes
-
-        libc = ctypes.CDLL("libc.so.6")
-        mallopt = libc.mallopt
-    except (OSError, AttributeError):
-        return False
-    ok = mallopt(_M_MMAP_THRESHOLD, int(mmap_threshold)) == 1
-    ok &= mallopt(_M_TRIM_THRESHOLD, int(trim_threshold)) == 1
-    ok &= mallopt(_M_TOP_PAD, 16 << 20) == 1
-    return bool(ok)
-
-
-def run_node(
-    factory: Callable[[Context], Node],
-    *,
-    name: str,
-    args: Sequence[str] | None = None,
-    done: Callable[[Node], bool] | None = None,
-    finish: Callable[[Node, threading.Event], int] | None = None,
-    spin_period: float = 0.1,
-    shutdown: ShutdownRequest | None = None,
-) -> int:
-    """Run a node as a process: init, spin, clean shutdown; return the exit code.
-
-    Parameters
-    ----------
-    factory : callable
-        ``factory(context) -> Node``; raise ``ValueError``/``OSError`` (or let
-        rclpy raise a ``ParameterException``) for bad input.
-    name : str
-        Logger name used for the start-up error line.
-    args : sequence of str, optional
-        Command line (default ``sys.argv``), ``--ros-args`` are parsed by rcl.
-    done : callable, optional
-        ``done(node) -> bool``; spinning stops when it returns true (e.g. the
-        player reached the end of its bag).  Default: spin until a signal.
-    finish : callable, optional
-        ``finish(node, shutdown_event) -> int`` called after spinning ends
-        normally (not for a signal), returns the exit code (default 0); it should
-        return early when ``shutdown_event`` gets set (SIGINT/SIGTERM).
-    spin_period : float
-        ``spin_once`` timeout in s; bounds the latency of reacting to a signal.
-    shutdown : ShutdownRequest, optional
-        Handlers already installed by the caller (:func:`gmss_ros.nodes._startup.launch`
-        installs them before the node's modules are imported); default: installed here.
-
-    Returns
-    -------
-    int
-        0 on success or after SIGINT/SIGTERM (also one arriving during start-up), 2 on bad
-        input (a bad ``--params-file`` or ``-p`` rule: one line on stderr), 1 on an
-        unexpected error.
-    """
-    global _PROCESS_ARGV
-    own_handlers = shutdown is None
-    if shutdown is None:
-        shutdown = ShutdownRequest().install()
-    try:
-        argv = list(sys.argv if args is None else args)
-        problem = check_ros_args(argv)
-        if problem is not None:
-            print(f"{name}: {problem}", file=sys.stderr, flush=True)
-            return EXIT_BAD_INPUT
-        _PROCESS_ARGV = argv
-        return _run_node(factory, name, argv, done, finish, spin_period, shutdown)
-    finally:
-        _PROCESS_ARGV = None
-        if own_handlers:
-            shutdown.restore()
-
-
-def _stopped_early(shutdown: ShutdownRequest, logger) -> bool:
-    """True (and logged) if a signal arrived during start-up."""
-    if shutdown.event.is_set():
-        logger.info(f"{shutdown.name} received, shutting down (during start-up)")
-        return True
-    return False
-
-
-def _run_node(factory, name, argv, done, finish, spin_period, shutdown) -> int:
-    """:func:`run_node` once the handlers are in place and the command line was checked."""
-    logger = rclpy.logging.get_logger(name)
-    keep_heap()
-    # the bounds node's worker and executor threads and the player's playback thread hand the GIL over 5x more
-    # often than CPython's 5 ms default: a thread back from a GIL-free kernel or DDS call waits less (measured
-    # +15-20 % pipeline throughput at rate 0)
-    sys.setswitchinterval(_switch_interval(logger))
-    use_fastdds_profile()  # before rclpy.init: Fast DDS reads it when the participant is created
-    if _stopped_early(shutdown, logger):
-        return EXIT_OK
-    context = Context()
-    code = EXIT_OK
-    try:
-        rclpy.init(args=argv, context=context, signal_handler_options=SignalHandlerOptions.NO)
-    except RCLError as exc:  # what check_ros_args does not foresee: one line, no traceback
-        print(f"{name}: cannot initialise ROS: {str(exc).splitlines()[0]}", file=sys.stderr, flush=True)
-        return EXIT_BAD_INPUT
-    node = None
-    executor = None
-    try:
-        if _stopped_early(shutdown, logger):
-            return EXIT_OK
-        try:
-            node = factory(context)
-        except (ValueError, OSError, ParameterException) as exc:
-            logger.error(f"{exc}")
-            return EXIT_BAD_INPUT
-        if _stopped_early(shutdown, logger):
-            return EXIT_OK
-        executor = make_executor(context, name)
-        executor.add_node(node)
-        # everything allocated at start-up (modules, models, compiled kernels) is permanent: keep it out of
-        # the cyclic garbage collector's full collections, which otherwise stall the stream for tens of ms
-        gc.collect()
-        gc.freeze()
-        gc.set_threshold(50_000, 20, 20)  # the stream allocates few reference cycles: collect rarely
-        profile = _start_profile()
-        while not shutdown.event.is_set() and context.ok():
-            if done is not None and done(node):
-                break
-            executor.spin_once(timeout_sec=spin_period)
-        _stop_profile(profile, name)
-        _dump_trace(name)
-        if not shutdown.event.is_set() and finish is not None:
-            code = finish(node, shutdown.event)
-        elif shutdown.event.is_set():
-            logger.info(f"{shutdown.name} received, shutting down")
-    finally:
-        if executor is not None:
-            executor.shutdown(timeout_sec=1.0)
-        if node is not None:
-            node.destroy_node()
-        context.try_shutdown()
-    return code
-
-
-_TRACE: list | None = [] if os.environ.get("GMSS_TRACE") else None
-
-
-def trace(what: str, *args: Any) -> None:
-    """Developer aid: with ``GMSS_TRACE=<dir>``, record (CLOCK_MONOTONIC, thread, thread CPU, what) for a timeline.
-
-    ``what % args`` is formatted only when tracing is on (the call sits on per-block paths).
-    """
-    if _TRACE is not None:
-        _TRACE.append((time.monotonic(), threading.get_ident(), time.thread_time(), what % args if args else what))
-
-
-def _dump_trace(name: str) -> None:
-    if not _TRACE:
-        return
-    out = Path(os.environ["GMSS_TRACE"])
-    out.mkdir(parents=True, exist_ok=True)
-    with open(out / f"{name}.{os.getpid()}.trace", "w") as fh:
-        for t, tid, cpu, what in _TRACE:
-            fh.write(f"{t:.6f} {tid} {cpu:.6f} {what}\n")

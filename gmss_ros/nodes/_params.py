@@ -103,7 +103,6 @@ BOUNDS = NodeInfo(
         ("pub", "/gmss/summary", "DiagnosticArray", "Table 1, one status per DOF; latched"),
         ("pub", "/gmss/bounds", "Float64MultiArray", "transient, Eq. 31, Eq. 32 per output DOF, m/s^2; latched"),
         ("pub", "/gmss/envelope", "Float64MultiArray", "running SRS envelopes, m/s^2; latched"),
-        ("pub", "/gmss/latency", "Float64MultiArray", "per-block latency, with publish_latency"),
         ("pub", "/diagnostics", "DiagnosticArray", "the summary and stream health"),
     ),
     parameters=(
@@ -132,7 +131,6 @@ BOUNDS = NodeInfo(
                   read_only=False, min_value=0.0, max_value=_MAX),
         ParamSpec("stall_timeout", 5.0, "Report 'stalled' after this many s without data before the end of the bag "
                   "(player stopped or killed)", read_only=False, min_value=0.1, max_value=_MAX),
-        ParamSpec("publish_latency", False, "Publish /gmss/latency"),
     ),
     example="bounds --ros-args --params-file config/galileo.yaml -p design_limit_g:=3.0",
 )

@@ -386,7 +386,7 @@ def launch(node: str, args: Sequence[str] | None = None) -> int:
     Returns
     -------
     int
-        The exit code (see :func:`gmss_ros.nodes._common.run_node`).
+        The exit code (see :func:`gmss_ros.nodes.runtime.run_node`).
     """
     shutdown = ShutdownRequest().install()
     try:
@@ -396,6 +396,9 @@ def launch(node: str, args: Sequence[str] | None = None) -> int:
 
             print(format_help(NODES[node]))
             return 0
+        from gmss_ros.nodes.runtime import limit_blas_threads  # standard library only
+
+        limit_blas_threads()  # before numpy is imported with the node's modules
         module = importlib.import_module(f"gmss_ros.nodes.{node}")
         if shutdown.event.is_set():
             return 0

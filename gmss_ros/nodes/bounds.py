@@ -37,8 +37,6 @@ Parameters
 ``stall_timeout`` (double, s, default 5)
     Report ``stalled`` (ERROR) when data stop for this long before the end of the bag
     (player killed, network down); a node that received nothing says so after this long.
-``publish_latency`` (bool, default false)
-    Publish ``/gmss/latency`` (see below).
 
 Subscribed topics
 -----------------
@@ -78,10 +76,6 @@ Published topics
     (the ``sc.labels``), ``size=stride=C+1``; ``data`` row-major (F, C+1): column 0 the
     oscillator natural frequency (Hz), columns 1..C the maximax absolute-acceleration
     SRS (m/s^2, Q = ``srs_q``) of each output DOF.
-``/gmss/latency`` (block, RELIABLE + KEEP_ALL, only with ``publish_latency``)
-    One sample per block fed on both inputs: column 0 the block's first sample time
-    (s), channel ``latency_s``: wall time from the ``/lv/modal_force`` block's DDS
-    source timestamp to the end of the later of its two monitor updates.
 
 Stream segments
 ---------------
@@ -106,18 +100,17 @@ publishers on ``/lv/modal_force``, or blocks the monitor rejected make the state
 the summary is published as ``incomplete``, ``partial`` (a complete ``start_offset`` /
 ``duration`` replay) or ``final``.  Silence for ``stall_timeout`` before the end of the
 bag is ``stalled``; an end of bag with nothing received is ``no_data``.  A new event
-(another ``event_id`` or sample interval) resets everything.
+(another ``event_id`` or sample interval) resets everything.  The state machine is
+:class:`gmss_ros.nodes.bounds_state.BoundsState` (ROS-free); this module wires it.
 """
 from __future__ import annotations
 
-import array
 import json
 import time
 import warnings
-from collections import OrderedDict, deque
+from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -125,43 +118,25 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension, String
+from std_msgs.msg import Float64MultiArray, String
 
-from gmss_ros.io.bag import EVENT_INFO_TOPIC, MODAL_FORCE_TOPIC
 from gmss_ros.io.blocks import encode_block
-from gmss_ros.nodes._common import (
-    NodeConfigError,
-    block_publisher_qos,
-    block_subscription_qos,
-    declare_parameters,
-    latched_qos,
-    run_node,
-    take_queued,
-    trace,
-    with_message_info,
-)
-from gmss_ros.nodes.coupling import (
-    ACCELERATION_TOPIC,
-    DIAGNOSTICS_DEPTH,
-    DIAGNOSTICS_TOPIC,
-    ERROR,
-    OK,
-    PERIODIC_TEXT,
-    WARN,
-    key_values,
-    level_byte,
-    load_models,
-    params_file_dirs,
-)
-from gmss_ros.nodes.stream import EventInfo, StreamChecker, Verdict, missing_start
+from gmss_ros.nodes import topics
+from gmss_ros.nodes._common import NodeConfigError, declare_parameters, run_node, take_queued, trace, with_message_info
 from gmss_ros.nodes._params import BOUNDS
 from gmss_ros.nodes._startup import ShutdownRequest, launch
+from gmss_ros.nodes.bounds_state import BoundsState, Input, row_verdict
+from gmss_ros.nodes.diagnostics import ERROR, OK, WARN, Reporter, key_values
+from gmss_ros.nodes.messages import decode_envelope, encode_envelope, summary_rows
+from gmss_ros.nodes.models import load_models, params_file_dirs
+from gmss_ros.nodes.stream import EventInfo, StreamChecker, Verdict
+from gmss_ros.nodes.topics import ACCELERATION as ACCELERATION_TOPIC, EVENT_INFO as EVENT_INFO_TOPIC
+from gmss_ros.nodes.topics import MODAL_FORCE as MODAL_FORCE_TOPIC
 
 __all__ = [
     "SUMMARY_TOPIC",
     "BOUNDS_TOPIC",
     "ENVELOPE_TOPIC",
-    "LATENCY_TOPIC",
     "STATUS_TOPIC",
     "encode_envelope",
     "decode_envelope",
@@ -171,79 +146,11 @@ __all__ = [
     "run",
 ]
 
-SUMMARY_TOPIC = "/gmss/summary"
-BOUNDS_TOPIC = "/gmss/bounds"
-ENVELOPE_TOPIC = "/gmss/envelope"
-LATENCY_TOPIC = "/gmss/latency"
-STATUS_TOPIC = "/player/status"
-_MAX = 1e9
-
-
-# --------------------------------------------------------------------------- message layouts
-
-
-def encode_envelope(freq: np.ndarray, envelope: np.ndarray, channels: Sequence[str]) -> Float64MultiArray:
-    """Build the ``/gmss/envelope`` message (layout in the module docstring).
-
-    Parameters
-    ----------
-    freq : (F,) array_like
-        Natural frequencies, Hz.
-    envelope : (F, C) array_like
-        SRS values, m/s^2.
-    channels : sequence of str
-        The C channel names.
-    """
-    f = np.asarray(freq, dtype=np.float64)
-    env = np.asarray(envelope, dtype=np.float64)
-    if env.shape != (f.shape[0], len(channels)):
-        raise ValueError(f"envelope: expected shape ({f.shape[0]}, {len(channels)}), got {env.shape}")
-    mat = np.empty((f.shape[0], env.shape[1] + 1))
-    mat[:, 0] = f
-    mat[:, 1:] = env
-    width = mat.shape[1]
-    msg = Float64MultiArray()
-    msg.layout.dim = [
-        MultiArrayDimension(label="frequency", size=f.shape[0], stride=f.shape[0] * width),
-        MultiArrayDimension(label=",".join(["frequency_hz", *channels]), size=width, stride=width),
-    ]
-    msg.data = array.array("d", mat.tobytes())
-    return msg
-
-
-def decode_envelope(msg: Any) -> tuple[np.ndarray, np.ndarray, list[str]]:
-    """Parse a ``/gmss/envelope`` message into ``(freq (F,), envelope (F, C), channels)``.
-
-    Raises
-    ------
-    ValueError
-        The layout is not the envelope layout.
-    """
-    dims = list(msg.layout.dim)
-    if len(dims) != 2 or dims[0].label != "frequency" or not dims[1].label.startswith("frequency_hz"):
-        raise ValueError("not a /gmss/envelope message: layout.dim must be ['frequency', 'frequency_hz,<channels>']")
-    names = dims[1].label.split(",")[1:]
-    n, width = int(dims[0].size), int(dims[1].size)
-    if width != len(names) + 1:
-        raise ValueError(f"layout.dim[1].size is {width} but its label names {len(names) + 1} columns")
-    data = np.asarray(msg.data, dtype=np.float64)
-    if data.size != n * width:
-        raise ValueError(f"data has {data.size} elements, layout says {n} x {width}")
-    mat = data.reshape(n, width)
-    return mat[:, 0].copy(), mat[:, 1:].copy(), names
-
-
-def summary_rows(msg: DiagnosticArray) -> list[dict[str, str]]:
-    """Key-values of every status of a ``/gmss/summary`` message, as dicts of strings (plus ``level``,
-    ``name`` and ``message``)."""
-    out = []
-    for st in msg.status:
-        row = {kv.key: kv.value for kv in st.values}
-        row["level"] = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
-        row["name"] = st.name
-        row["message"] = st.message
-        out.append(row)
-    return out
+SUMMARY_TOPIC = topics.SUMMARY
+BOUNDS_TOPIC = topics.BOUNDS
+ENVELOPE_TOPIC = topics.ENVELOPE
+STATUS_TOPIC = topics.STATUS
+_LEVEL = {"ok": OK, "warn": WARN, "error": ERROR}
 
 
 # --------------------------------------------------------------------------- node
@@ -256,19 +163,6 @@ def _stacked(batch: list) -> np.ndarray:
 
 #: Period (s) of the check for force batches the worker thread finished.
 HARVEST_PERIOD = 0.002
-
-
-@dataclass
-class _Input:
-    """Book-keeping of one input stream."""
-
-    checker: StreamChecker
-    segment: int = 0  # segment the stream is in (0: none)
-    need_restart: bool = False  # must go back in time to join the current segment
-    discarded: int = 0  # samples of an old segment, dropped
-    fed: int = 0  # samples fed to the monitor (all segments)
-    last_fed: float | None = None
-    done_times: dict = field(default_factory=dict)
 
 
 class BoundsNode(Node):
@@ -292,97 +186,73 @@ class BoundsNode(Node):
     def __init__(self, node_name: str = "bounds", *, args: Sequence[str] | None = None, **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         prm = declare_parameters(self, BOUNDS)  # first: an unknown or bad parameter fails before any work
-        sc_file, lv_file, model_dir, dt = prm["spacecraft"], prm["launch_vehicle"], prm["model_dir"], prm["dt"]
-        tol, check_names, tunings = prm["time_tolerance"], prm["check_channel_names"], prm["tunings"]
-        method, weights, interface, payload = prm["method"], prm["weights"], prm["interface"], prm["payload"]
-        bound_rule, dofs, self._limit_g, rate = prm["bound_rule"], prm["dofs"], prm["design_limit_g"], prm["publish_rate"]
-        self._srs_q, self._srs_fmin, self._srs_fmax = prm["srs_q"], prm["srs_f_min"], prm["srs_f_max"]
-        self._srs_ppo, self._srs_inter = prm["srs_points_per_octave"], prm["srs_intersample"]
-        self._final_timeout, self._publish_latency = prm["final_timeout"], prm["publish_latency"]
-        self._stall_timeout = prm["stall_timeout"]
+        self._limit_g = prm["design_limit_g"]
+        self._srs = {k: prm[f"srs_{k}"] for k in ("q", "f_min", "f_max", "points_per_octave", "intersample")}
         from gmss_ros.dynamics._kernels import warm_up
         from gmss_ros.dynamics.srs import warm_up as srs_warm_up
 
         warm_up()  # numba kernels loaded now, not on the first block
         srs_warm_up()
-        if self._srs_ppo and self._srs_fmax <= self._srs_fmin:
-            raise NodeConfigError(
-                f"parameter 'srs_f_max' ({self._srs_fmax} Hz) must exceed 'srs_f_min' ({self._srs_fmin} Hz)")
+        if self._srs["points_per_octave"] and self._srs["f_max"] <= self._srs["f_min"]:
+            raise NodeConfigError(f"parameter 'srs_f_max' ({self._srs['f_max']} Hz) must exceed 'srs_f_min' "
+                                  f"({self._srs['f_min']} Hz)")
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
-        dirs = ([Path(model_dir)] if model_dir else []) + params_file_dirs(args)
-        self.spacecraft, self.launch_vehicle = load_models(sc_file, lv_file, dirs)
+        dirs = ([Path(prm["model_dir"])] if prm["model_dir"] else []) + params_file_dirs(args)
+        self.spacecraft, self.launch_vehicle = load_models(prm["spacecraft"], prm["launch_vehicle"], dirs)
         self._options = dict(
-            tunings=tuple(float(t) for t in tunings), method=method, weights=weights, interface=interface,
-            payload=payload, dofs=list(dofs) or None, bound_rule=bound_rule,
+            tunings=tuple(float(t) for t in prm["tunings"]), method=prm["method"], weights=prm["weights"],
+            interface=prm["interface"], payload=prm["payload"], dofs=list(prm["dofs"]) or None,
+            bound_rule=prm["bound_rule"],
         )
         self._notes: list[str] = []
+        dt = prm["dt"] if prm["dt"] > 0.0 else None
         self.monitor = None
-        # Validate the GMSS options now (bad options: exit 2, nothing published).
-        self._build_monitor(dt if dt > 0.0 else 1e-3)
-        if not dt > 0.0:
+        self._build_monitor(dt or 1e-3)  # validate the GMSS options now (bad options: exit 2, nothing published)
+        if dt is None:
             self.monitor = None  # rebuilt once the sample interval is known
-        self._dt = dt if dt > 0.0 else None
+        self.srs = None
 
         lv, sc = self.launch_vehicle, self.spacecraft
-        names = check_names and bool(lv.mode_labels)
+        tol, check_names = prm["time_tolerance"], prm["check_channel_names"]
         modes = list(lv.mode_labels or [f"mode_{k + 1}" for k in range(lv.n_modes)])
-        self.force = _Input(StreamChecker(MODAL_FORCE_TOPIC, modes, self._dt, tol, names))
-        self.response = _Input(StreamChecker(ACCELERATION_TOPIC, list(sc.labels), self._dt, tol, check_names))
-        self.srs = None
+        self.force = Input(StreamChecker(MODAL_FORCE_TOPIC, modes, dt, tol, check_names and bool(lv.mode_labels)))
+        self.response = Input(StreamChecker(ACCELERATION_TOPIC, list(sc.labels), dt, tol, check_names))
+        self.events = BoundsState(self.force, self.response, report=self._report_level, counts=self._counts,
+                                  wait_worker=lambda: self._harvest(wait=True), final_timeout=prm["final_timeout"],
+                                  stall_timeout=prm["stall_timeout"])
+        self.events.dt = dt
         self._pending: list[list] = [[], []]  # accepted, not yet fed (force, response) blocks of a callback
         # force-side numerics (LV-alone analysis, Eq. 25 base-drive peaks) run in a worker thread, in order,
         # overlapping the response side (transient maxima, SRS) and the message handling of this thread
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="bounds_force")
         self._inflight: deque = deque()  # (future, batch) in submission order
-        self._harvesting = False
         # finished worker batches are accounted for at the next callback or by this timer, running only while
         # batches are in flight (rclpy 7.1's EventsExecutor has no guard conditions)
         self._harvest_timer = self.create_timer(HARVEST_PERIOD, self._harvest_tick)
         self._harvest_timer.cancel()
-        self._segment = 0
-        self._segment_start: float | None = None
-        self.resets = 0
-        self._worst = OK
-        self._last_event = ""
-        self._announced: int | None = None
-        self._done_at: float | None = None
-        self.final_state: str | None = None  # "final"/"partial"/"incomplete"/"no_data" once published (segment)
-        self._event: EventInfo | None = None  # the event announced on /lv/event_info
-        self._invalid: list[str] = []  # why the current segment cannot give the event's loads
-        self._stalled = False
-        self._player_state: str | None = None  # state of the last /player/status
-        self._activity = time.monotonic()  # last block fed or 'playing' status (stall detection)
-        self._event_data = False  # a block of the current event was fed
-        self._silent_reported = False  # "no data received" said
-        self._stall_reason = ""
-        self._dirty = False
-        self._last_progress = 0.0
-        self._latency_src: OrderedDict = OrderedDict()
 
-        self._pub_summary = self.create_publisher(DiagnosticArray, SUMMARY_TOPIC, latched_qos())
-        self._pub_diag = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, DIAGNOSTICS_DEPTH)
-        self._pub_bounds = self.create_publisher(Float64MultiArray, BOUNDS_TOPIC, latched_qos())
+        self._pub_summary = self.create_publisher(DiagnosticArray, SUMMARY_TOPIC, topics.qos(SUMMARY_TOPIC))
+        self.diag = Reporter(self, f"{self.get_name()}: inputs", sc.name, self._inputs_values)
+        self._pub_bounds = self.create_publisher(Float64MultiArray, BOUNDS_TOPIC, topics.qos(BOUNDS_TOPIC))
         self._pub_env = None
-        if self._srs_ppo:
-            self._pub_env = self.create_publisher(Float64MultiArray, ENVELOPE_TOPIC, latched_qos())
-        self._pub_latency = None
-        if self._publish_latency:
-            self._pub_latency = self.create_publisher(Float64MultiArray, LATENCY_TOPIC, block_publisher_qos())
+        if self._srs["points_per_octave"]:
+            self._pub_env = self.create_publisher(Float64MultiArray, ENVELOPE_TOPIC, topics.qos(ENVELOPE_TOPIC))
+        block = topics.qos(MODAL_FORCE_TOPIC)
         self._subs = {
             "force": self.create_subscription(
-                Float64MultiArray, MODAL_FORCE_TOPIC, with_message_info(self._on_force), block_subscription_qos(),
-                raw=True),
+                Float64MultiArray, MODAL_FORCE_TOPIC, with_message_info(self._on_force), block, raw=True),
             "response": self.create_subscription(
-                Float64MultiArray, ACCELERATION_TOPIC, with_message_info(self._on_response), block_subscription_qos(),
-                raw=True),
-            "status": self.create_subscription(String, STATUS_TOPIC, self._on_status, latched_qos()),
+                Float64MultiArray, ACCELERATION_TOPIC, with_message_info(self._on_response), block, raw=True),
+            "status": self.create_subscription(String, STATUS_TOPIC, self._on_status, topics.qos(STATUS_TOPIC)),
         }
-        self.create_subscription(String, EVENT_INFO_TOPIC, self._on_event_info, latched_qos())
-        self.create_timer(1.0 / rate, self._periodic)
+        self.create_subscription(String, EVENT_INFO_TOPIC, self._on_event_info, topics.qos(EVENT_INFO_TOPIC))
+        self.diag.start(1.0 / prm["publish_rate"], self._periodic)
+        o = self._options
         self.get_logger().info(
             f"GMSS bounds of {sc.name} on {lv.name}: {len(self._summary_dofs())} summary DOFs, tunings "
-            f"{list(self._options['tunings'])}, {method}/{weights}/{interface}/{payload}, design bound {bound_rule}"
+            f"{list(o['tunings'])}, {o['method']}/{o['weights']}/{o['interface']}/{o['payload']}, design bound "
+            f"{o['bound_rule']}"
         )
 
     def destroy_node(self) -> None:
@@ -391,15 +261,31 @@ class BoundsNode(Node):
         super().destroy_node()
 
     def _on_set_parameters(self, params) -> SetParametersResult:
-        """Run-time changes of ``design_limit_g`` and ``final_timeout`` (the others are read-only)."""
+        """Run-time changes of ``design_limit_g``, ``final_timeout`` and ``stall_timeout`` (the others are
+        read-only)."""
         for prm in params:
             if prm.name == "design_limit_g":
                 self._limit_g = float(prm.value)
             elif prm.name == "final_timeout":
-                self._final_timeout = float(prm.value)
+                self.events.final_timeout = float(prm.value)
             elif prm.name == "stall_timeout":
-                self._stall_timeout = float(prm.value)
+                self.events.stall_timeout = float(prm.value)
         return SetParametersResult(successful=True)
+
+    @property
+    def state(self) -> str:
+        """``running``, ``incomplete``, ``stalled``, ``no_data`` or the published end state (``final``, ...)."""
+        return self.events.state
+
+    @property
+    def final_state(self) -> str | None:
+        """The published end state of the current segment, or ``None``."""
+        return self.events.final_state
+
+    @property
+    def resets(self) -> int:
+        """Monitor resets so far (new segments and new events)."""
+        return self.events.resets
 
     # ------------------------------------------------------------------ library calls
 
@@ -430,185 +316,90 @@ class BoundsNode(Node):
 
         return [self.spacecraft.labels[k] for k in select_dofs(self.spacecraft, self._options["dofs"])]
 
+    def _counts(self) -> tuple[int, int, bool] | None:
+        m = self.monitor
+        return None if m is None else (m.n_force_samples, m.n_response_samples, bool(self._inflight))
+
     def _ensure_dt(self, dt: float | None) -> bool:
         """Make sure the monitor and the SRS exist once the sample interval is known."""
         if dt is None:
             return False
-        if self._dt is None:
-            self._dt = dt
+        if self.events.dt is None:
+            self.events.dt = dt
+        dt = self.events.dt
         for inp in (self.force, self.response):
             if inp.checker.dt is None:
-                inp.checker.dt = self._dt
+                inp.checker.dt = dt
         if self.monitor is None:
             try:
-                self._build_monitor(self._dt)
+                self._build_monitor(dt)
             except NodeConfigError as exc:
-                self._report(ERROR, f"cannot set up the GMSS monitor for dt={self._dt!r} s: {exc}; block skipped")
+                self._report(ERROR, f"cannot set up the GMSS monitor for dt={dt!r} s: {exc}; block skipped")
                 return False
-        if self.srs is None and self._srs_ppo:
-            from gmss_ros.dynamics.srs import SRSStream
-
-            sr = 1.0 / self._dt
-            fmax = min(self._srs_fmax, 0.45 * sr)
-            try:
-                if fmax <= self._srs_fmin:
-                    raise ValueError(f"srs_f_min {self._srs_fmin} Hz is not below 0.45 x the sample rate {sr:.6g} Hz")
-                n = max(2, int(round(self._srs_ppo * np.log2(fmax / self._srs_fmin))) + 1)
-                self.srs = SRSStream(sr, np.geomspace(self._srs_fmin, fmax, n), self._srs_q, self.spacecraft.n_out,
-                                     intersample=self._srs_inter)
-            except ValueError as exc:
-                self._srs_ppo = 0
-                self._report(ERROR, f"SRS envelope disabled: {exc}")
-            else:
-                if fmax < self._srs_fmax:
-                    self.get_logger().warning(
-                        f"srs_f_max {self._srs_fmax} Hz lowered to {fmax:.6g} Hz (0.45 x sample rate)")
+        if self.srs is None and self._srs["points_per_octave"]:
+            self._build_srs(dt)
         return True
 
-    # ------------------------------------------------------------------ stream segments
+    def _build_srs(self, dt: float) -> None:
+        from gmss_ros.dynamics.srs import SRSStream
 
-    def _new_segment(self, t0: float, inp: _Input, other: _Input) -> None:
-        self._flush()  # accepted blocks of the ending segment are fed before the reset
-        self._harvest(wait=True)
-        tol = inp.checker.tolerance * (self._dt or 0.0)
-        had = self._segment > 0
-        self._segment += 1
-        self._segment_start = t0
-        inp.segment = self._segment
-        inp.need_restart = False
-        other.need_restart = other.checker.last_time is not None and other.checker.last_time >= t0 - tol
-        if had:
-            self.monitor.reset()
-            if self.srs is not None:
-                self.srs.reset()
-            self.resets += 1
-        self._notes = []
-        self.final_state = None
-        self._invalid = []
-        self._stalled = False
-        self._latency_src.clear()
-        self.force.done_times.clear()
-        self.response.done_times.clear()
-
-    def _place(self, inp: _Input, other: _Input, v: Verdict) -> bool:
-        """Decide whether an accepted block is fed to the monitor (see "Stream segments").
-
-        A new segment (monitor reset) starts only at the first block ever, at a
-        discontinuity of a stream that is in the current segment (except a gap of
-        ``/sc/acceleration``: reported, fed), or when a stream outside the current
-        segment goes back to before its start.  A stream outside the current segment
-        joins it at the first block at or after the segment start (after a loop: its
-        own restart); its earlier blocks are discarded.
-        """
-        t0 = float(v.times[0])
-        tol = inp.checker.tolerance * (self._dt or 0.0)
-        start = self._segment_start
-        if start is None:
-            new = True
-        elif inp.segment == self._segment:
-            if v.kind == "continue":
-                return True
-            if inp is self.response and v.kind == "gap":
-                self._taint(v.message + "; these samples are missing from the transient maxima, and responses "
-                                        "after a gap are integrated from rest (coupling node restarted?)")
-                return True
-            new = True
+        q, fmin, fmax0, ppo = (self._srs[k] for k in ("q", "f_min", "f_max", "points_per_octave"))
+        sr = 1.0 / dt
+        fmax = min(fmax0, 0.45 * sr)
+        try:
+            if fmax <= fmin:
+                raise ValueError(f"srs_f_min {fmin} Hz is not below 0.45 x the sample rate {sr:.6g} Hz")
+            n = max(2, int(round(ppo * np.log2(fmax / fmin))) + 1)
+            self.srs = SRSStream(sr, np.geomspace(fmin, fmax, n), q, self.spacecraft.n_out,
+                                 intersample=self._srs["intersample"])
+        except ValueError as exc:
+            self._srs["points_per_octave"] = 0
+            self._report(ERROR, f"SRS envelope disabled: {exc}")
         else:
-            at_or_after = t0 >= start - tol
-            if v.kind == "first" or (at_or_after and (not inp.need_restart or v.kind == "restart")):
-                inp.segment = self._segment
-                inp.need_restart = False
-                if t0 > start + tol:
-                    self._taint(
-                        f"first {t0 - start:.6g} s of {inp.checker.topic} missing (its stream starts at "
-                        f"t={t0:.9g} s, the segment at t={start:.9g} s): the coupling node started or restarted "
-                        "mid-event, its responses are integrated from rest")
-                return True
-            new = v.kind == "restart"
-            if not new:
-                inp.discarded += v.times.shape[0]
-                return False
-        was = self._segment
-        self._new_segment(t0, inp, other)
-        late = missing_start(self._event, t0, self._dt, inp.checker.tolerance)
-        if late > 0.0:
-            what = (f"first {late:.6g} s of the event not received on {inp.checker.topic}" if v.kind == "first"
-                    else v.message)
-            self._taint(f"{what}: the segment from t={t0:.9g} s does not start at the event's first sample "
-                        f"(t={self._event.first_time:.9g} s)")
-        elif was:
-            self._report(WARN, v.message + f"; monitor reset, new segment from t={t0:.9g} s")
-        return True
+            if fmax < fmax0:
+                self.get_logger().warning(f"srs_f_max {fmax0} Hz lowered to {fmax:.6g} Hz (0.45 x sample rate)")
 
-    def _taint(self, reason: str) -> None:
-        """The current segment cannot give the event's loads: say why at once (ERROR), remember it."""
-        if reason not in self._invalid:
-            self._invalid.append(reason)
-            self._dirty = True
-            self._report(ERROR, reason + " [summary incomplete]")
-
-    @property
-    def state(self) -> str:
-        """``running``, ``incomplete``, ``stalled``, or the published end state (``final``, ``partial``, ...)."""
-        if self.final_state is not None:
-            return self.final_state
-        if self._stalled:
-            return "stalled"
-        if self._silent_reported and not self._event_data:
-            return "no_data"
-        return "incomplete" if self._invalid else "running"
-
-    def _reason(self) -> str:
-        """Why the current results are not the event's final loads ('' when they may be)."""
-        out = list(self._invalid)
-        if self._stalled:
-            out.append(self._stall_reason)
-        if self._event is not None and self._event.partial and self.final_state == "partial":
-            out.append(self._event.partial)
-        return "; ".join(out)
+    def _reset_monitor(self) -> None:
+        self.monitor.reset()
+        if self.srs is not None:
+            self.srs.reset()
 
     # ------------------------------------------------------------------ callbacks
+
+    def _settle(self) -> None:
+        """Before any reset: feed the accepted blocks, wait for the worker, publish a summary now due."""
+        fed = self.force.fed + self.response.fed
+        self._flush()
+        self._harvest(wait=True)
+        if self.force.fed + self.response.fed != fed:
+            self._poll()
 
     def _on_event_info(self, msg: String) -> None:
         info = EventInfo.from_json(msg.data)
         if info is None:
             self._report(ERROR, f"{EVENT_INFO_TOPIC}: not a JSON object: {msg.data[:80]!r}")
             return
-        previous, self._event = self._event, info
-        if previous is not None and (info.event_id != previous.event_id or info.dt != previous.dt):
+        if self.events.event_info(info):
             self._new_event(info)
-        elif self._segment_start is not None:
-            late = missing_start(info, self._segment_start, self._dt, self.force.checker.tolerance)
-            if late > 0.0:  # blocks arrived before the announcement
-                self._taint(f"first {late:.6g} s of the event not received on {MODAL_FORCE_TOPIC}: the segment starts at "
-                            f"t={self._segment_start:.9g} s, the event at t={info.first_time:.9g} s")
-        if self._dt is None:
+        if self.events.dt is None:
             self._ensure_dt(info.dt)
 
     def _new_event(self, info: EventInfo) -> None:
         """A new ``/lv/event_info`` (another event id or sample interval): start from scratch."""
-        self._flush()
-        self._harvest(wait=True)
-        dt_changed = info.dt is not None and info.dt != self._dt
+        self._settle()
+        dt_changed = info.dt is not None and info.dt != self.events.dt
         for inp in (self.force, self.response):
             inp.checker.start_event(info.dt if dt_changed else inp.checker.dt)
-            inp.segment, inp.need_restart = 0, False
         if dt_changed:
-            self._dt = info.dt
+            self.events.dt = info.dt
             self.monitor = None  # rebuilt (and the SRS) for the new sample interval by _ensure_dt
             self.srs = None
         elif self.monitor is not None:
-            self.monitor.reset()
-            if self.srs is not None:
-                self.srs.reset()
-        self._segment_start = None
-        self._announced = self._done_at = None
-        self.final_state = None
-        self._invalid, self._notes, self._stalled = [], [], False
-        self._activity, self._event_data = time.monotonic(), False
-        self.resets += 1
-        self._ensure_dt(self._dt)
-        self._report(WARN, f"{EVENT_INFO_TOPIC}: new event {info.event_id} (dt={self._dt!r} s): monitor reset")
+            self._reset_monitor()
+        self.events.new_event()
+        self._notes = []
+        self._ensure_dt(self.events.dt)
+        self._report(WARN, f"{EVENT_INFO_TOPIC}: new event {info.event_id} (dt={self.events.dt!r} s): monitor reset")
 
     def _on_status(self, msg: String) -> None:
         try:
@@ -616,18 +407,9 @@ class BoundsNode(Node):
         except ValueError:
             self._report(ERROR, f"{STATUS_TOPIC}: not JSON: {msg.data[:80]!r}")
             return
-        self._player_state = status.get("state") if isinstance(status.get("state"), str) else None
-        if self._player_state == "playing":
-            self._activity = time.monotonic()
-        if status.get("state") == "done" and isinstance(status.get("total_samples"), int):
-            if self._announced is None:
-                self._announced = int(status["total_samples"])
-                self._done_at = time.monotonic()
-                self.get_logger().info(f"end of bag announced: {self._announced} samples")
-                self._check_final()
-        elif status.get("event") in ("waiting", "start"):
-            self._announced = None
-            self._done_at = None
+        if self.events.player_status(status):
+            self.get_logger().info(f"end of bag announced: {self.events.announced} samples")
+            self._poll()
 
     def _on_force(self, msg: Float64MultiArray | bytes, info: Any) -> None:
         self._on_blocks(self.force, msg, info)
@@ -635,12 +417,7 @@ class BoundsNode(Node):
     def _on_response(self, msg: Float64MultiArray | bytes, info: Any) -> None:
         self._on_blocks(self.response, msg, info)
 
-    def _feed_response(self, values: np.ndarray) -> None:
-        self._quiet(self.monitor.update_response, values)
-        if self.srs is not None:
-            self._quiet(self.srs.update, values)
-
-    def _on_blocks(self, inp: _Input, msg: Any, info: Any) -> None:
+    def _on_blocks(self, inp: Input, msg: Any, info: Any) -> None:
         """The block that triggered the callback and every block already queued on both inputs.
 
         Blocks are checked and placed (see "Stream segments") one by one in their order of
@@ -652,30 +429,42 @@ class BoundsNode(Node):
         """
         trace("cb start")
         self._harvest()
-        if self._stalled:  # data again after a silence: the stream shows the gap (if any) by itself
-            self._stalled = False
-            self._report(WARN, "data received again after the stall")
+        self.events.data_again()
         n_pub = self._subs["force"].get_publisher_count()
-        if n_pub > 1:  # (remembered once per segment: _taint keeps each reason once)
-            self._taint(f"{n_pub} publishers on {MODAL_FORCE_TOPIC} (two players at once?): the blocks of different "
-                        "streams are mixed")
+        if n_pub > 1:  # (remembered once per segment: taint keeps each reason once)
+            self.events.taint(f"{n_pub} publishers on {MODAL_FORCE_TOPIC} (two players at once?): the blocks of "
+                              "different streams are mixed")
         items = [(inp, msg, info)]
         items += [(self.force, m, i) for m, i in take_queued(self._subs["force"])]
         items += [(self.response, m, i) for m, i in take_queued(self._subs["response"])]
         if len(items) > 1:
             items.sort(key=lambda it: it[2].get("received_timestamp", 0) if isinstance(it[2], dict) else 0)
         for which, m, i in items:
-            other = self.response if which is self.force else self.force
             v = which.checker.check(m)
             if not v.accepted:
                 self._report(ERROR, v.message + " (skipped)")
                 continue
-            if not self._ensure_dt(which.checker.dt) or not self._place(which, other, v):
+            if not self._ensure_dt(which.checker.dt) or not self._place(which, v):
                 continue
             self._pending[which is self.response].append((v, i))
         trace("cb checked %d F%d R%d", len(items), len(self._pending[0]), len(self._pending[1]))
         self._flush()
+        self._poll()
         trace("cb end")
+
+    def _place(self, inp: Input, v: Verdict) -> bool:
+        """Whether an accepted block is fed (:meth:`BoundsState.place`); a new segment resets the monitor."""
+        where = self.events.place(inp, v)
+        if where == "new":
+            self._settle()  # accepted blocks of the ending segment are fed before the reset
+            was = self.events.segment
+            if self.events.new_segment(inp, v):
+                self._reset_monitor()
+            self._notes = []
+            self.events.segment_started(inp, v, was)
+        return where != "discard"
+
+    # ------------------------------------------------------------------ feeding the monitor
 
     def _force_job(self, values: np.ndarray) -> None:
         """Worker thread: feed a force batch to the monitor."""
@@ -684,33 +473,27 @@ class BoundsNode(Node):
         trace("job end")
 
     def _harvest_tick(self) -> None:
-        self._harvest()
+        if self._harvest():
+            self._poll()
         if not self._inflight:
             self._harvest_timer.cancel()
 
-    def _harvest(self, wait: bool = False) -> None:
-        """Account for the force batches the worker finished (all of them with ``wait``), in order."""
-        if self._harvesting or not self._inflight:
-            return
-        self._harvesting = True  # _fed's completion check runs once, after the loop
+    def _harvest(self, wait: bool = False) -> int:
+        """Account for the force batches the worker finished (all of them with ``wait``), in order; return how
+        many."""
         done = 0
-        try:
-            while self._inflight and (wait or self._inflight[0][0].done()):
-                fut, batch = self._inflight.popleft()
-                exc = fut.exception()
-                if exc is not None:
-                    if not isinstance(exc, ValueError):
-                        raise exc
-                    self._taint(f"{MODAL_FORCE_TOPIC}: monitor rejected {len(batch)} block(s) from "
-                                f"t={float(batch[0][0].times[0]):.9g} s ({exc}); skipped")
-                    continue
-                for v, info in batch:
-                    self._fed(self.force, v, info)
-                done += 1
-        finally:
-            self._harvesting = False
-        if done:
-            self._check_final()
+        while self._inflight and (wait or self._inflight[0][0].done()):
+            fut, batch = self._inflight.popleft()
+            exc = fut.exception()
+            if exc is not None:
+                if not isinstance(exc, ValueError):
+                    raise exc
+                self.events.taint(f"{MODAL_FORCE_TOPIC}: monitor rejected {len(batch)} block(s) from "
+                                  f"t={float(batch[0][0].times[0]):.9g} s ({exc}); skipped")
+                continue
+            self._fed(self.force, batch)
+            done += 1
+        return done
 
     def _flush(self) -> None:
         """Feed the pending accepted blocks of both inputs to the monitor (one batch per input).
@@ -725,40 +508,47 @@ class BoundsNode(Node):
             if self._harvest_timer.is_canceled():
                 self._harvest_timer.reset()
         if response:
+            values = _stacked(response)
             try:
-                self._feed_response(_stacked(response))
+                self._quiet(self.monitor.update_response, values)
+                if self.srs is not None:
+                    self._quiet(self.srs.update, values)
             except ValueError as exc:
-                self._taint(f"{ACCELERATION_TOPIC}: monitor rejected {len(response)} block(s) from "
-                            f"t={float(response[0][0].times[0]):.9g} s ({exc}); skipped")
+                self.events.taint(f"{ACCELERATION_TOPIC}: monitor rejected {len(response)} block(s) from "
+                                  f"t={float(response[0][0].times[0]):.9g} s ({exc}); skipped")
                 return
-            for v, info in response:
-                self._fed(self.response, v, info)
+            self._fed(self.response, response)
 
-    def _fed(self, inp: _Input, v: Verdict, info: Any) -> None:
-        n = v.times.shape[0]
-        inp.fed += n
-        inp.last_fed = float(v.times[-1])
-        self._last_progress = self._activity = time.monotonic()
-        self._event_data = True
-        self._dirty = True
-        if self._pub_latency is not None:
-            key = float(v.times[0])
-            if info is not None:
-                self._latency_src[key] = info.get("source_timestamp") if isinstance(info, dict) else None
-                while len(self._latency_src) > 100000:
-                    self._latency_src.popitem(last=False)
-            other = self.response if inp is self.force else self.force
-            inp.done_times[key] = True
-            if key in other.done_times:
-                other.done_times.pop(key)
-                inp.done_times.pop(key)
-                src = self._latency_src.pop(key, None)
-                if src:
-                    lat = (time.time_ns() - int(src)) * 1e-9
-                    self._pub_latency.publish(encode_block([key], [[lat]], ["latency_s"]))
-        self._check_final()
+    def _fed(self, inp: Input, batch: list) -> None:
+        for v, _ in batch:
+            self.events.fed(inp, v.times.shape[0], float(v.times[-1]))
+            trace("fed %s %r", "F" if inp is self.force else "R", float(v.times[0]))
 
     # ------------------------------------------------------------------ outputs
+
+    def _poll(self, *, stall: bool = False) -> None:
+        """Publish the end-of-bag summary when :meth:`BoundsState.poll` says it is due."""
+        state = self.events.poll(stall=stall)
+        if state is None:
+            return
+        trace("final start")
+        tbl = self._table()
+        msg = self.events.published(state if tbl is not None else None)
+        if tbl is None:
+            return
+        trace("table")
+        statuses = self._row_statuses(tbl, state)
+        self.diag.publish(statuses, self._pub_summary)
+        trace("final published")
+        self._publish_running(tbl)
+        if state == "final":
+            self.get_logger().info(msg)
+        else:
+            self.get_logger().warning(msg)
+        level = OK if state == "final" else ERROR if state == "incomplete" else WARN
+        self.diag.publish([self.diag.status(level, msg), *statuses])
+        if state == "final":
+            self.get_logger().info("\n" + tbl.format())
 
     def _table(self):
         self._harvest(wait=True)  # every submitted force batch is in the statistics
@@ -768,93 +558,51 @@ class BoundsNode(Node):
         return self._quiet(m.table)
 
     def _row_statuses(self, tbl, state: str) -> list[DiagnosticStatus]:
-        out = []
         limit = self._limit_g
         notes = "; ".join(self._notes)
-        trusted = state in ("running", "final")  # a valid stream so far, or the whole event
-        reason = self._reason()
+        reason = self.events.reason()
+        out = []
         for r in tbl.rows:
             tr, bd = r["transient_g"], r["bound_g"]
-            if not (np.isfinite(tr) and np.isfinite(bd)):
-                level, text = ERROR, f"not a valid result: transient {tr:.4g} g, bound {bd:.4g} g (non-finite)"
-            elif not trusted:  # no exceedance is claimed (nor an OK given) from a stream that is not the event's
-                level, text = WARN, f"not a valid load ({state}: {reason}); so far transient {tr:.4g} g, bound {bd:.4g} g"
-            elif limit > 0.0 and tr > limit:
-                level, text = ERROR, f"transient {tr:.4g} g exceeds the design limit {limit:.4g} g"
-            elif tr > bd:
-                level, text = WARN, f"transient {tr:.4g} g exceeds the GMSS bound {bd:.4g} g"
-            else:
-                level, text = OK, f"transient {tr:.4g} g <= bound {bd:.4g} g (ratio {r['ratio']:.3g})"
-            out.append(
-                DiagnosticStatus(
-                    level=level_byte(level),
-                    name=f"{self.get_name()}: {r['label']}",
-                    message=f"{text} [{state}]",
-                    hardware_id=self.spacecraft.name,
-                    values=key_values(
-                        node=r["node"],
-                        dof=r["dof"],
-                        label=r["label"],
-                        transient_g=float(tr),
-                        bound_g=float(bd),
-                        ratio=float(r["ratio"]),
-                        eq31_g=float(r["eq31_g"]),
-                        eq32_g=float(r["eq32_g"]),
-                        design_limit_g=float(limit),
-                        state=state,
-                        reason=reason,
-                        force_samples=self.monitor.n_force_samples,
-                        response_samples=self.monitor.n_response_samples,
-                        notes=notes,
-                    ),
-                )
-            )
+            level, text = row_verdict(tr, bd, r["ratio"], state, reason, limit)
+            values = key_values(
+                node=r["node"], dof=r["dof"], label=r["label"], transient_g=float(tr), bound_g=float(bd),
+                ratio=float(r["ratio"]), eq31_g=float(r["eq31_g"]), eq32_g=float(r["eq32_g"]),
+                design_limit_g=float(limit), state=state, reason=reason,
+                force_samples=self.monitor.n_force_samples, response_samples=self.monitor.n_response_samples,
+                notes=notes)
+            out.append(DiagnosticStatus(level=_LEVEL[level], name=f"{self.get_name()}: {r['label']}",
+                                        message=f"{text} [{state}]", hardware_id=self.spacecraft.name, values=values))
         return out
 
-    def _inputs_status(self, level: int, message: str) -> DiagnosticStatus:
-        f, r = self.force, self.response
-        return DiagnosticStatus(
-            level=level_byte(level),
-            name=f"{self.get_name()}: inputs",
-            message=message,
-            hardware_id=self.spacecraft.name,
-            values=key_values(
-                force_blocks=f.checker.blocks_in,
-                force_samples=f.checker.samples_in,
-                force_blocks_skipped=f.checker.blocks_bad,
-                force_discarded=f.discarded,
-                response_blocks=r.checker.blocks_in,
-                response_samples=r.checker.samples_in,
-                response_blocks_skipped=r.checker.blocks_bad,
-                response_discarded=r.discarded,
-                monitor_force_samples=self.monitor.n_force_samples if self.monitor else 0,
-                monitor_response_samples=self.monitor.n_response_samples if self.monitor else 0,
-                segment_start_s=self._segment_start,
-                resets=self.resets,
-                announced_samples=self._announced,
-                state=self.state,
-                reason=self._reason(),
-                dt_s=self._dt,
-                last_event=self._last_event,
-                **{f"{k}_publishers": sub.get_publisher_count() for k, sub in self._subs.items()},
-            ),
+    def _inputs_values(self) -> dict:
+        f, r, ev, m = self.force, self.response, self.events, self.monitor
+        return dict(
+            force_blocks=f.checker.blocks_in,
+            force_samples=f.checker.samples_in,
+            force_blocks_skipped=f.checker.blocks_bad,
+            force_discarded=f.discarded,
+            response_blocks=r.checker.blocks_in,
+            response_samples=r.checker.samples_in,
+            response_blocks_skipped=r.checker.blocks_bad,
+            response_discarded=r.discarded,
+            monitor_force_samples=m.n_force_samples if m else 0,
+            monitor_response_samples=m.n_response_samples if m else 0,
+            segment_start_s=ev.segment_start,
+            resets=ev.resets,
+            announced_samples=ev.announced,
+            state=ev.state,
+            reason=ev.reason(),
+            dt_s=ev.dt,
+            last_event=self.diag.last_event,
+            **{f"{k}_publishers": sub.get_publisher_count() for k, sub in self._subs.items()},
         )
 
-    def _diag(self, statuses: list[DiagnosticStatus], publisher=None) -> DiagnosticArray:
-        arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status = statuses
-        (publisher or self._pub_diag).publish(arr)
-        return arr
+    def _report(self, level: bytes, message: str) -> None:
+        self.diag.event(level, message)
 
-    def _report(self, level: int, message: str) -> None:
-        self._worst = max(self._worst, level)
-        self._last_event = message
-        if level == ERROR:  # one call site per severity (rclpy logger contexts are per call site)
-            self.get_logger().error(message)
-        else:
-            self.get_logger().warning(message)
-        self._diag([self._inputs_status(level, message)])
+    def _report_level(self, level: str, message: str) -> None:
+        self.diag.event(_LEVEL[level], message)
 
     def _publish_running(self, tbl) -> None:
         b = tbl.bounds
@@ -865,123 +613,24 @@ class BoundsNode(Node):
         if self._pub_env is not None and self.srs is not None and self.srs.n_samples:
             self._pub_env.publish(encode_envelope(self.srs.freq, self.srs.envelope, self.spacecraft.labels))
 
-    def _check_final(self) -> None:
-        """Publish the end-of-bag summary once every announced sample is in (or the timeout passed).
-
-        The state is ``final`` only for a segment that starts at the event's first sample, has
-        every announced sample on both inputs and nothing that invalidates it; ``partial`` for a
-        complete deliberate partial replay; ``incomplete`` (with the reason) otherwise, and
-        ``no_data`` when nothing arrived at all.
-        """
-        if self._harvesting:
-            return  # called again when the harvest is complete
-        if self._announced is None or self.final_state in ("final", "partial"):
-            return
-        idle = time.monotonic() - max(self._done_at or 0.0, self._last_progress)
-        timed_out = idle > self._final_timeout
-        m = self.monitor
-        if m is None or (m.n_force_samples == 0 and m.n_response_samples == 0 and not self._inflight):
-            if timed_out and self.final_state != "no_data":
-                self.final_state = "no_data"
-                self._report(ERROR, f"end of bag announced ({self._announced} samples) but no data received on "
-                                    f"{MODAL_FORCE_TOPIC} / {ACCELERATION_TOPIC} within {self._final_timeout:g} s "
-                                    "(was this node started after the player?)")
-            return
-        waiting = self.final_state == "incomplete" or not timed_out
-        if waiting and not self._invalid and m.n_response_samples < self._announced:
-            return  # responses still to come: do not wait for the force worker now (it keeps running meanwhile)
-        self._harvest(wait=True)  # every submitted force batch counted (this may publish the final itself)
-        if self.final_state in ("final", "partial"):
-            return
-        complete = m.n_force_samples >= self._announced and m.n_response_samples >= self._announced
-        caught_up = m.n_response_samples >= m.n_force_samples > 0  # every received force has its response
-        idle = time.monotonic() - max(self._done_at or 0.0, self._last_progress)  # the harvest may have progressed
-        timed_out = idle > self._final_timeout
-        if self._invalid:
-            if self.final_state == "incomplete" or not (caught_up or complete or timed_out):
-                return
-            state = "incomplete"
-        elif complete:
-            state = "partial" if self._event is not None and self._event.partial else "final"
-        elif self.final_state == "incomplete" or not timed_out:
-            return
-        else:
-            state = "incomplete"
-            self._invalid.append(f"{m.n_force_samples} force / {m.n_response_samples} response samples of "
-                                 f"{self._announced} announced arrived within {self._final_timeout:g} s")
-        trace("final start")
-        tbl = self._table()
-        if tbl is None:
-            self.final_state = "no_data"
-            self._report(ERROR, f"end of bag: no data received on {MODAL_FORCE_TOPIC} and/or {ACCELERATION_TOPIC}")
-            return
-        trace("table")
-        self.final_state = state
-        statuses = self._row_statuses(tbl, state)
-        self._diag(statuses, self._pub_summary)
-        trace("final published")
-        self._publish_running(tbl)
-        self._dirty = False
-        msg = (
-            f"{state} summary: {m.n_force_samples} force / {m.n_response_samples} response samples"
-            f" of {self._announced} announced"
-        )
-        if state != "final":
-            msg += f" ({self._reason()})"
-        if state == "final":
-            self.get_logger().info(msg)
-        else:
-            self.get_logger().warning(msg)
-        self._diag([self._inputs_status(OK if state == "final" else ERROR if state == "incomplete" else WARN, msg),
-                    *statuses])
-        if state == "final":
-            self.get_logger().info("\n" + tbl.format())
-
-    def _check_stall(self) -> None:
-        """``stalled`` when data stopped before the end of the bag (player killed, network down);
-        a node that has received nothing at all says so too."""
-        if self._stalled or self.final_state is not None or self._announced is not None:
-            return
-        now = time.monotonic()
-        if not self._event_data and self._player_state != "playing":
-            # nothing of this event yet, and no player says it is playing: waiting, not stalled
-            if not self._silent_reported and self.force.checker.blocks_in == 0 and now - self._activity > self._stall_timeout:
-                self._silent_reported = True
-                self._report(WARN, f"no data received on {MODAL_FORCE_TOPIC} for {now - self._activity:.0f} s (no player "
-                                   "running, or it finished before this node started: a late subscriber gets no blocks)")
-            return
-        if self._player_state == "paused" or now - self._activity <= self._stall_timeout:
-            return
-        m = self.monitor
-        got = f"{m.n_force_samples} force / {m.n_response_samples} response samples" if m is not None else "no samples"
-        of = f" of {self._event.n_samples}" if self._event is not None and self._event.n_samples else ""
-        last = self.force.last_fed
-        since = f" since t={last:.9g} s" if last is not None else ""
-        self._stall_reason = (f"stalled: no data for {now - self._activity:.1f} s{since} and no end of bag ({got}{of} "
-                              "received; player stopped or killed?)")
-        self._stalled = True
-        self._dirty = True
-        self._report(ERROR, self._stall_reason)
-
     def _periodic(self) -> None:
         self._harvest(wait=True)  # consistent statistics; a final summary due now is published first
-        self._check_final()
-        self._check_stall()
-        level, self._worst = self._worst, OK
-        statuses = [self._inputs_status(level, self._last_event if level > OK else PERIODIC_TEXT[OK])]
-        if self.final_state is None and self._dirty:
+        self._poll(stall=True)
+        level, message = self.diag.periodic()
+        statuses = [self.diag.status(level, message)]
+        if self.events.final_state is None and self.events.dirty:
             tbl = self._table()
             if tbl is not None:
-                rows = self._row_statuses(tbl, self.state)
-                self._diag(rows, self._pub_summary)
+                rows = self._row_statuses(tbl, self.events.state)
+                self.diag.publish(rows, self._pub_summary)
                 self._publish_running(tbl)
                 statuses += rows
-                self._dirty = False
-        elif self.final_state is not None:
+                self.events.dirty = False
+        elif self.events.final_state is not None:
             tbl = self._table()
             if tbl is not None:
-                statuses += self._row_statuses(tbl, self.final_state)
-        self._diag(statuses)
+                statuses += self._row_statuses(tbl, self.events.final_state)
+        self.diag.publish(statuses)
 
 
 def main(args: list[str] | None = None) -> int:

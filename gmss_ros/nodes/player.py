@@ -56,7 +56,7 @@ player waits (GIL released) until every subscription acknowledged everything.
 A subscriber that cannot keep up therefore slows playback down instead of losing
 blocks; if the DDS writer limit is hit anyway, ``publish`` times out without
 storing the block and the same block is retried.  Subscribers that need every sample must use
-RELIABLE + KEEP_ALL too (:func:`gmss_ros.nodes._common.block_subscription_qos`):
+RELIABLE + KEEP_ALL too (:func:`gmss_ros.nodes.topics.block_qos`):
 DDS acknowledges receipt into the reader cache, not processing, and a KEEP_LAST
 cache would overwrite blocks its callback has not taken yet.  Subscriptions
 that match after a block was published do not get it (VOLATILE): list the
@@ -103,7 +103,6 @@ import math
 import threading
 import time
 import uuid
-from collections import deque
 from pathlib import Path
 from typing import Any
 
@@ -114,22 +113,22 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
-from gmss_ros.io.bag import EVENT_INFO_TOPIC, FORCE_TOPIC, MODAL_FORCE_TOPIC, ForceBag, read_force_bag
+from gmss_ros.io.bag import ForceBag, read_force_bag
 from gmss_ros.io.blocks import encode_block_cdr
+from gmss_ros.nodes import topics
 from gmss_ros.nodes._common import (
     EXIT_FAILURE,
     EXIT_OK,
     AckWindow,
     NodeConfigError,
-    block_publisher_qos,
-    clock_qos,
     declare_parameters,
-    latched_qos,
     publish_with_backpressure,
     run_node,
     trace,
     wait_all_acked,
 )
+from gmss_ros.nodes.topics import EVENT_INFO as EVENT_INFO_TOPIC, FORCE as FORCE_TOPIC
+from gmss_ros.nodes.topics import MODAL_FORCE as MODAL_FORCE_TOPIC
 from gmss_ros.nodes._params import PLAYER
 from gmss_ros.nodes._startup import ShutdownRequest, launch
 
@@ -137,8 +136,8 @@ __all__ = ["EXAMPLE_BAG", "STATUS_TOPIC", "CLOCK_TOPIC", "EXIT_NO_SUBSCRIBER", "
 
 #: Name of the example bag shipped in ``bags/`` (installed to ``share/gmss_ros/bags/``).
 EXAMPLE_BAG = "galileo_liftoff"
-STATUS_TOPIC = "/player/status"
-CLOCK_TOPIC = "/clock"
+STATUS_TOPIC = topics.STATUS
+CLOCK_TOPIC = topics.CLOCK
 #: Minimum interval between two "progress" status messages (s).
 STATUS_PERIOD = 0.1
 #: How long the player waits for acknowledgements of its last messages before exiting (s).
@@ -214,9 +213,6 @@ class Player(Node):
     exit_code : int
         0 after a normal end or stop, 1 if the playback thread failed, 3
         (:data:`EXIT_NO_SUBSCRIBER`) if the required subscribers did not appear.
-    schedule_log : collections.deque of (int, float, float)
-        ``(block index, due, published)`` monotonic times (s) of the last 10000
-        scheduled publications (``rate > 0`` only).
     """
 
     def __init__(self, node_name: str = "player", **kwargs: Any) -> None:
@@ -251,12 +247,13 @@ class Player(Node):
         self._total_samples = sum(b.n_samples for b in self._blocks)
         self._has_force = self._bag.physical_force is not None
 
-        qos = block_publisher_qos()
-        self._pub_modal = self.create_publisher(Float64MultiArray, MODAL_FORCE_TOPIC, qos)
-        self._pub_force = self.create_publisher(Float64MultiArray, FORCE_TOPIC, qos) if self._has_force else None
-        self._pub_status = self.create_publisher(String, STATUS_TOPIC, latched_qos())
-        self._pub_info = self.create_publisher(String, EVENT_INFO_TOPIC, latched_qos())
-        self._pub_clock = self.create_publisher(Clock, CLOCK_TOPIC, clock_qos()) if publish_clock else None
+        qos = topics.qos
+        self._pub_modal = self.create_publisher(Float64MultiArray, MODAL_FORCE_TOPIC, qos(MODAL_FORCE_TOPIC))
+        self._pub_force = (self.create_publisher(Float64MultiArray, FORCE_TOPIC, qos(FORCE_TOPIC))
+                           if self._has_force else None)
+        self._pub_status = self.create_publisher(String, STATUS_TOPIC, qos(STATUS_TOPIC))
+        self._pub_info = self.create_publisher(String, EVENT_INFO_TOPIC, qos(EVENT_INFO_TOPIC))
+        self._pub_clock = self.create_publisher(Clock, CLOCK_TOPIC, qos(CLOCK_TOPIC)) if publish_clock else None
         self._window = AckWindow([self._pub_modal, self._pub_force])
         self._own_publishers = {
             p.topic_name: p for p in (self._pub_modal, self._pub_force, self._pub_status, self._pub_info, self._pub_clock) if p
@@ -284,7 +281,6 @@ class Player(Node):
         self._resync = False
         self._last_status = 0.0
         self._max_lateness = 0.0
-        self.schedule_log: deque[tuple[int, float, float]] = deque(maxlen=10000)
 
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_service(Trigger, "~/pause", self._srv_pause)
@@ -671,7 +667,7 @@ class Player(Node):
                 if not self._publish_block(k):
                     break
                 published = time.monotonic()
-                trace("pub %d", k)
+                trace("pub %d due %r", k, due)  # the bench hook (monotonic s; due None at rate 0)
                 blk = self._blocks[k]
                 with self._cv:
                     self._blocks_published += 1
@@ -680,7 +676,6 @@ class Player(Node):
                     self._bag_time = float(blk.times[-1])
                     if due is not None:
                         self._max_lateness = max(self._max_lateness, published - due)
-                        self.schedule_log.append((k, due, published))
                     self._cv.notify_all()
                 if stepping:
                     self._publish_status("step")

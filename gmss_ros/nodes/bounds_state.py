@@ -1,0 +1,353 @@
+"""The bounds node's event state, free of ROS: segments, taint reasons, completeness, end of bag.
+
+:class:`BoundsState` decides, block by block, whether an accepted block joins the current
+*segment* of contiguous data (:meth:`BoundsState.place`), why the segment cannot give the
+event's loads (:meth:`BoundsState.taint`), and, from one entry point :meth:`BoundsState.poll`,
+when the end-of-bag summary is due and in which state: ``running``, ``incomplete``,
+``partial``, ``stalled``, ``final`` or ``no_data`` (see the ``bounds`` node's docstring,
+"Stream segments" and "Completeness").  The node wires it to topics, the monitor and the worker
+thread through four plain callables: ``report(level, text)`` (``level`` ``"warn"`` or
+``"error"``), ``counts()`` (monitor force and response samples and whether force batches are
+in flight, or ``None`` without a monitor), ``wait_worker()`` (count every force batch
+submitted) and ``clock()`` (monotonic seconds).  Nothing here imports rclpy.
+"""
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Literal
+
+from gmss_ros.nodes.stream import EventInfo, StreamChecker, Verdict, missing_start
+from gmss_ros.nodes.topics import ACCELERATION, MODAL_FORCE
+
+__all__ = ["Input", "BoundsState", "row_verdict", "Placement"]
+
+Level = Literal["ok", "warn", "error"]
+Placement = Literal["feed", "discard", "new"]
+
+
+@dataclass
+class Input:
+    """Book-keeping of one input stream."""
+
+    checker: StreamChecker
+    segment: int = 0  # segment the stream is in (0: none)
+    need_restart: bool = False  # must go back in time to join the current segment
+    discarded: int = 0  # samples of an old segment, dropped
+    fed: int = 0  # samples fed to the monitor (all segments)
+    last_fed: float | None = None
+
+
+def row_verdict(transient: float, bound: float, ratio: float, state: str, reason: str,
+                limit: float) -> tuple[Level, str]:
+    """Level and text of one summary row (module docstring of the bounds node, ``/gmss/summary``).
+
+    A non-finite transient or bound is an error in every state; a stream that is not the event's
+    (``state`` other than ``running``/``final``) is a warning without an exceedance claim.
+    """
+    tr, bd = transient, bound
+    if not (math.isfinite(tr) and math.isfinite(bd)):
+        return "error", f"not a valid result: transient {tr:.4g} g, bound {bd:.4g} g (non-finite)"
+    if state not in ("running", "final"):  # no exceedance is claimed (nor an OK given) from a stream not the event's
+        return "warn", f"not a valid load ({state}: {reason}); so far transient {tr:.4g} g, bound {bd:.4g} g"
+    if limit > 0.0 and tr > limit:
+        return "error", f"transient {tr:.4g} g exceeds the design limit {limit:.4g} g"
+    if tr > bd:
+        return "warn", f"transient {tr:.4g} g exceeds the GMSS bound {bd:.4g} g"
+    return "ok", f"transient {tr:.4g} g <= bound {bd:.4g} g (ratio {ratio:.3g})"
+
+
+class BoundsState:
+    """Segments and completeness of the bounds node's event (module docstring).
+
+    Parameters
+    ----------
+    force, response : Input
+        The ``/lv/modal_force`` and ``/sc/acceleration`` streams.
+    report : callable
+        ``report(level, text)``: a stream event (``"warn"``/``"error"``), published at once.
+    counts : callable
+        ``counts() -> (force_samples, response_samples, in_flight)`` of the monitor, or ``None``.
+    wait_worker : callable
+        Make every submitted force batch count (blocks until the worker is done).
+    final_timeout, stall_timeout : float
+        s (module docstring of the bounds node).
+    clock : callable
+        Monotonic time, s.
+    """
+
+    def __init__(self, force: Input, response: Input, *, report: Callable[[str, str], None],
+                 counts: Callable[[], tuple[int, int, bool] | None], wait_worker: Callable[[], None],
+                 final_timeout: float, stall_timeout: float, clock: Callable[[], float] = time.monotonic) -> None:
+        self.force, self.response = force, response
+        self.report, self.counts, self.wait_worker, self.clock = report, counts, wait_worker, clock
+        self.final_timeout, self.stall_timeout = final_timeout, stall_timeout
+        self.dt: float | None = None
+        self.segment = 0
+        self.segment_start: float | None = None
+        self.resets = 0
+        self.announced: int | None = None  # samples of the end of bag announced by the player
+        self.done_at: float | None = None
+        self.final_state: str | None = None  # "final"/"partial"/"incomplete"/"no_data" once published (segment)
+        self.event: EventInfo | None = None  # the event announced on /lv/event_info
+        self.invalid: list[str] = []  # why the current segment cannot give the event's loads
+        self.stalled = False
+        self.stall_reason = ""
+        self.player_state: str | None = None  # state of the last /player/status
+        self.activity = clock()  # last block fed or 'playing' status (stall detection)
+        self.event_data = False  # a block of the current event was fed
+        self.silent_reported = False  # "no data received" said
+        self.dirty = False  # results changed since the last periodic publication
+        self.last_progress = 0.0
+
+    # ------------------------------------------------------------------ state
+
+    @property
+    def state(self) -> str:
+        """``running``, ``incomplete``, ``stalled``, ``no_data`` or the published end state."""
+        if self.final_state is not None:
+            return self.final_state
+        if self.stalled:
+            return "stalled"
+        if self.silent_reported and not self.event_data:
+            return "no_data"
+        return "incomplete" if self.invalid else "running"
+
+    def reason(self) -> str:
+        """Why the current results are not the event's final loads ('' when they may be)."""
+        out = list(self.invalid)
+        if self.stalled:
+            out.append(self.stall_reason)
+        if self.event is not None and self.event.partial and self.final_state == "partial":
+            out.append(self.event.partial)
+        return "; ".join(out)
+
+    def taint(self, reason: str) -> None:
+        """The current segment cannot give the event's loads: say why at once (error), remember it."""
+        if reason not in self.invalid:
+            self.invalid.append(reason)
+            self.dirty = True
+            self.report("error", reason + " [summary incomplete]")
+
+    # ------------------------------------------------------------------ segments
+
+    def place(self, inp: Input, v: Verdict) -> Placement:
+        """Whether an accepted block is fed (``"feed"``), dropped (``"discard"``) or starts a new segment
+        (``"new"``: the caller feeds what it holds, then calls :meth:`new_segment`).
+
+        A new segment starts only at the first block ever, at a discontinuity of a stream that
+        is in the current segment (except a gap of ``/sc/acceleration``: reported, fed), or when
+        a stream outside the current segment goes back to before its start.  A stream outside
+        the current segment joins it at the first block at or after the segment start (after a
+        loop: its own restart); its earlier blocks are discarded.
+        """
+        t0 = float(v.times[0])
+        tol = inp.checker.tolerance * (self.dt or 0.0)
+        start = self.segment_start
+        if start is None:
+            return "new"
+        if inp.segment == self.segment:
+            if v.kind == "continue":
+                return "feed"
+            if inp is self.response and v.kind == "gap":
+                self.taint(v.message + "; these samples are missing from the transient maxima, and responses "
+                                       "after a gap are integrated from rest (coupling node restarted?)")
+                return "feed"
+            return "new"
+        at_or_after = t0 >= start - tol
+        if v.kind == "first" or (at_or_after and (not inp.need_restart or v.kind == "restart")):
+            inp.segment = self.segment
+            inp.need_restart = False
+            if t0 > start + tol:
+                self.taint(f"first {t0 - start:.6g} s of {inp.checker.topic} missing (its stream starts at "
+                           f"t={t0:.9g} s, the segment at t={start:.9g} s): the coupling node started or restarted "
+                           "mid-event, its responses are integrated from rest")
+            return "feed"
+        if v.kind == "restart":
+            return "new"
+        inp.discarded += v.times.shape[0]
+        return "discard"
+
+    def new_segment(self, inp: Input, v: Verdict) -> bool:
+        """Start a segment at ``v`` (after :meth:`place` said ``"new"``); return whether the monitor must be
+        reset (a segment existed).  Call :meth:`segment_started` after the reset."""
+        other = self.response if inp is self.force else self.force
+        t0 = float(v.times[0])
+        tol = inp.checker.tolerance * (self.dt or 0.0)
+        had = self.segment > 0
+        self.segment += 1
+        self.segment_start = t0
+        inp.segment = self.segment
+        inp.need_restart = False
+        other.need_restart = other.checker.last_time is not None and other.checker.last_time >= t0 - tol
+        if had:
+            self.resets += 1
+        self.final_state = None
+        self.invalid = []
+        self.stalled = False
+        return had
+
+    def segment_started(self, inp: Input, v: Verdict, was: int) -> None:
+        """Report a new segment (``was``: the segment number before it): tainted when it does not start at the
+        event's first sample, a warning for a monitor reset."""
+        t0 = float(v.times[0])
+        late = missing_start(self.event, t0, self.dt, inp.checker.tolerance)
+        if late > 0.0:
+            what = (f"first {late:.6g} s of the event not received on {inp.checker.topic}" if v.kind == "first"
+                    else v.message)
+            self.taint(f"{what}: the segment from t={t0:.9g} s does not start at the event's first sample "
+                       f"(t={self.event.first_time:.9g} s)")
+        elif was:
+            self.report("warn", v.message + f"; monitor reset, new segment from t={t0:.9g} s")
+
+    def fed(self, inp: Input, n: int, last_time: float) -> None:
+        """``n`` samples of ``inp`` up to ``last_time`` (s) are in the monitor."""
+        inp.fed += n
+        inp.last_fed = last_time
+        self.last_progress = self.activity = self.clock()
+        self.event_data = True
+        self.dirty = True
+
+    # ------------------------------------------------------------------ event and player
+
+    def event_info(self, info: EventInfo) -> bool:
+        """A ``/lv/event_info``; return ``True`` for a new event (another id or sample interval): the caller
+        feeds what it holds, resets its streams and the monitor, then calls :meth:`new_event`."""
+        previous, self.event = self.event, info
+        if previous is not None and (info.event_id != previous.event_id or info.dt != previous.dt):
+            return True
+        if self.segment_start is not None:
+            late = missing_start(info, self.segment_start, self.dt, self.force.checker.tolerance)
+            if late > 0.0:  # blocks arrived before the announcement
+                self.taint(f"first {late:.6g} s of the event not received on {MODAL_FORCE}: the segment starts at "
+                           f"t={self.segment_start:.9g} s, the event at t={info.first_time:.9g} s")
+        return False
+
+    def new_event(self) -> None:
+        """Forget the previous event (after :meth:`event_info` returned ``True``)."""
+        for inp in (self.force, self.response):
+            inp.segment, inp.need_restart = 0, False
+        self.segment_start = None
+        self.announced = self.done_at = None
+        self.final_state = None
+        self.invalid, self.stalled = [], False
+        self.activity, self.event_data = self.clock(), False
+        self.resets += 1
+
+    def player_status(self, status: dict) -> bool:
+        """A ``/player/status`` (parsed JSON); return ``True`` when it announces the end of the bag."""
+        self.player_state = status.get("state") if isinstance(status.get("state"), str) else None
+        if self.player_state == "playing":
+            self.activity = self.clock()
+        if status.get("state") == "done" and isinstance(status.get("total_samples"), int):
+            if self.announced is None:
+                self.announced = int(status["total_samples"])
+                self.done_at = self.clock()
+                return True
+        elif status.get("event") in ("waiting", "start"):
+            self.announced = None
+            self.done_at = None
+        return False
+
+    def data_again(self) -> None:
+        """A block arrived: a stall is over (the stream shows the gap, if any, by itself)."""
+        if self.stalled:
+            self.stalled = False
+            self.report("warn", "data received again after the stall")
+
+    # ------------------------------------------------------------------ poll
+
+    def _timed_out(self) -> bool:
+        return self.clock() - max(self.done_at or 0.0, self.last_progress) > self.final_timeout
+
+    def poll(self, *, stall: bool = False) -> str | None:
+        """The one entry point of the end-of-bag logic: the state of the summary due now, or ``None``.
+
+        Due once the announced samples are all in (``final``, or ``partial`` for a complete partial
+        replay; ``incomplete`` for a tainted segment once its responses caught up), or
+        ``final_timeout`` s after the last progress (``incomplete``); the caller publishes it and
+        calls :meth:`published`.  The worker is waited for only once every announced response
+        sample is in (waiting on every block serialises the two threads).  ``no_data`` (nothing
+        received) is reported here.  With ``stall``, silence before the end of the bag is
+        reported as ``stalled`` (:meth:`check_stall`).
+        """
+        due = self._final_due()
+        if stall:
+            self.check_stall()
+        return due
+
+    def _final_due(self) -> str | None:
+        if self.announced is None or self.final_state in ("final", "partial"):
+            return None
+        counts = self.counts()
+        timed_out = self._timed_out()
+        if counts is None or (counts[0] == 0 and counts[1] == 0 and not counts[2]):
+            if timed_out and self.final_state != "no_data":
+                self.final_state = "no_data"
+                self.report("error", f"end of bag announced ({self.announced} samples) but no data received on "
+                                     f"{MODAL_FORCE} / {ACCELERATION} within {self.final_timeout:g} s "
+                                     "(was this node started after the player?)")
+            return None
+        waiting = self.final_state == "incomplete" or not timed_out
+        if waiting and not self.invalid and counts[1] < self.announced:
+            return None  # responses still to come: do not wait for the force worker now (it keeps running)
+        self.wait_worker()  # every submitted force batch counted
+        nf, nr, _ = self.counts()
+        complete = nf >= self.announced and nr >= self.announced
+        caught_up = nr >= nf > 0  # every received force has its response
+        timed_out = self._timed_out()  # the worker may have progressed
+        if self.invalid:
+            if self.final_state == "incomplete" or not (caught_up or complete or timed_out):
+                return None
+            return "incomplete"
+        if complete:
+            return "partial" if self.event is not None and self.event.partial else "final"
+        if self.final_state == "incomplete" or not timed_out:
+            return None
+        self.invalid.append(f"{nf} force / {nr} response samples of {self.announced} announced arrived within "
+                            f"{self.final_timeout:g} s")
+        return "incomplete"
+
+    def published(self, state: str | None) -> str:
+        """The summary in ``state`` was published (``None``: there was no table: ``no_data``); return the text
+        to log and report."""
+        if state is None:
+            self.final_state = "no_data"
+            text = f"end of bag: no data received on {MODAL_FORCE} and/or {ACCELERATION}"
+            self.report("error", text)
+            return text
+        self.final_state = state
+        self.dirty = False
+        nf, nr, _ = self.counts()
+        text = f"{state} summary: {nf} force / {nr} response samples of {self.announced} announced"
+        return text if state == "final" else text + f" ({self.reason()})"
+
+    def check_stall(self) -> None:
+        """``stalled`` when data stopped before the end of the bag (player killed, network down); a node that
+        has received nothing at all says so too."""
+        if self.stalled or self.final_state is not None or self.announced is not None:
+            return
+        now = self.clock()
+        if not self.event_data and self.player_state != "playing":
+            # nothing of this event yet, and no player says it is playing: waiting, not stalled
+            if (not self.silent_reported and self.force.checker.blocks_in == 0
+                    and now - self.activity > self.stall_timeout):
+                self.silent_reported = True
+                self.report("warn", f"no data received on {MODAL_FORCE} for {now - self.activity:.0f} s (no player "
+                                    "running, or it finished before this node started: a late subscriber gets no "
+                                    "blocks)")
+            return
+        if self.player_state == "paused" or now - self.activity <= self.stall_timeout:
+            return
+        counts = self.counts()
+        got = f"{counts[0]} force / {counts[1]} response samples" if counts is not None else "no samples"
+        of = f" of {self.event.n_samples}" if self.event is not None and self.event.n_samples else ""
+        last = self.force.last_fed
+        since = f" since t={last:.9g} s" if last is not None else ""
+        self.stall_reason = (f"stalled: no data for {now - self.activity:.1f} s{since} and no end of bag ({got}{of} "
+                             "received; player stopped or killed?)")
+        self.stalled = True
+        self.dirty = True
+        self.report("error", self.stall_reason)

@@ -1,0 +1,216 @@
+"""The bounds node's event state machine (``gmss_ros.nodes.bounds_state``) with plain pytest, no rclpy.
+
+Blocks are real serialized blocks checked by :class:`StreamChecker`; the monitor is a pair of sample
+counters, the worker thread a list of force batches that count only once ``wait_worker`` is called,
+and the clock a number the test advances.  Each test drives the state as the node does (place, feed,
+poll) and checks the state, the reason and the reports against what the node's docstring promises.
+"""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from gmss_ros.io.blocks import encode_block_cdr
+from gmss_ros.nodes.bounds_state import BoundsState, Input, row_verdict
+from gmss_ros.nodes.stream import EventInfo, StreamChecker
+
+DT = 1e-3
+N_BLOCK = 10
+
+
+class Sim:
+    """The node around the state: counters for the monitor, a worker queue, a clock."""
+
+    def __init__(self, final_timeout=10.0, stall_timeout=5.0):
+        self.now = 100.0
+        self.nf = self.nr = 0
+        self.inflight = []  # force samples submitted, not yet counted
+        self.reports = []
+        self.waits = 0
+        self.force = Input(StreamChecker("/lv/modal_force", ["m1", "m2"], DT))
+        self.response = Input(StreamChecker("/sc/acceleration", ["a1"], DT))
+        self.state = BoundsState(self.force, self.response, report=lambda lv, t: self.reports.append((lv, t)),
+                                 counts=lambda: (self.nf, self.nr, bool(self.inflight)),
+                                 wait_worker=self.wait_worker, final_timeout=final_timeout,
+                                 stall_timeout=stall_timeout, clock=lambda: self.now)
+        self.state.dt = DT
+
+    def wait_worker(self):
+        self.waits += 1
+        self.harvest()
+
+    def harvest(self):
+        """The worker finished every batch submitted so far (the node counts them at its next callback)."""
+        for n, t in self.inflight:
+            self.nf += n
+            self.state.fed(self.force, n, t)
+        self.inflight = []
+
+    def block(self, inp, k0, n=N_BLOCK, worker_done=True):
+        """Check the block of samples k0..k0+n-1 on ``inp`` and place it; feed it when placed (``worker_done``:
+        the force batches submitted so far are finished and counted first, as at a node callback)."""
+        if worker_done:
+            self.harvest()
+        times = np.arange(k0, k0 + n) * DT
+        width = len(inp.checker.channels)
+        v = inp.checker.check(encode_block_cdr(times, np.ones((n, width)), list(inp.checker.channels)))
+        assert v.accepted, v.message
+        where = self.state.place(inp, v)
+        if where == "new":
+            self.wait_worker()
+            was = self.state.segment
+            if self.state.new_segment(inp, v):
+                self.nf = self.nr = 0  # monitor reset
+            self.state.segment_started(inp, v, was)
+        if where == "discard":
+            return where
+        if inp is self.force:
+            self.inflight.append((n, float(times[-1])))
+        else:
+            self.nr += n
+            self.state.fed(inp, n, float(times[-1]))
+        return where
+
+    def play(self, k0, k1, inputs=None):
+        for k in range(k0, k1, N_BLOCK):
+            for inp in inputs or (self.force, self.response):
+                self.block(inp, k)
+
+    def announce(self, total):
+        return self.state.player_status({"state": "done", "total_samples": total})
+
+
+def test_whole_event_is_final_once_every_sample_is_in_and_the_worker_is_waited_for_only_then():
+    s = Sim()
+    s.state.event_info(EventInfo(event_id="e1", dt=DT, first_time=0.0, n_samples=100))
+    s.play(0, 90)
+    assert s.announce(100)
+    s.waits = 0
+    assert s.state.poll() is None and s.waits == 0  # responses still to come: the worker keeps running
+    s.block(s.force, 90)
+    assert s.state.poll() is None and s.waits == 0
+    s.block(s.response, 90, worker_done=False)
+    assert s.inflight and s.nf == 90  # the last force batch is still with the worker
+    assert s.state.poll() == "final" and s.waits == 1 and s.nf == 100
+    assert s.state.published("final") == "final summary: 100 force / 100 response samples of 100 announced"
+    assert s.state.state == "final" and s.state.reason() == "" and s.reports == []
+    assert s.state.poll() is None  # published once
+
+
+def test_partial_replay_is_partial_with_its_reason():
+    s = Sim()
+    s.state.event_info(EventInfo(event_id="e1", dt=DT, first_time=0.0, n_samples=50, partial="duration 0.05 s"))
+    s.play(0, 50)
+    s.announce(50)
+    assert s.state.poll() == "partial"
+    s.state.published("partial")
+    assert s.state.state == "partial" and s.state.reason() == "duration 0.05 s"
+
+
+def test_a_segment_starting_mid_event_is_incomplete_at_once_and_published_once_caught_up():
+    s = Sim()
+    s.state.event_info(EventInfo(event_id="e1", dt=DT, first_time=0.0, n_samples=100))
+    s.play(30, 60)
+    assert s.state.state == "incomplete"
+    assert [lv for lv, _ in s.reports] == ["error"]
+    assert "first 0.03 s of the event not received on /lv/modal_force" in s.reports[0][1]
+    s.announce(100)
+    assert s.state.poll() == "incomplete"  # tainted: due once every received force has its response
+    assert "does not start at the event's first sample" in s.state.published("incomplete")
+
+
+def test_missing_samples_time_out_as_incomplete_with_the_counts():
+    s = Sim(final_timeout=2.0)
+    s.state.event_info(EventInfo(event_id="e1", dt=DT, first_time=0.0, n_samples=100))
+    s.play(0, 80)
+    s.announce(100)
+    assert s.state.poll() is None
+    s.now += 1.9
+    assert s.state.poll() is None
+    s.now += 0.2
+    assert s.state.poll() == "incomplete"
+    assert "80 force / 80 response samples of 100 announced arrived within 2 s" in s.state.reason()
+
+
+def test_end_of_bag_with_nothing_received_is_no_data_after_the_timeout():
+    s = Sim(final_timeout=1.0)
+    s.announce(100)
+    assert s.state.poll() is None and s.state.final_state is None
+    s.now += 1.5
+    assert s.state.poll() is None
+    assert s.state.state == "no_data" and s.reports[-1][0] == "error"
+    assert "no data received" in s.reports[-1][1]
+    s.now += 5.0
+    s.state.poll()
+    assert len(s.reports) == 1  # said once
+
+
+def test_silence_before_the_end_of_bag_is_stalled_and_data_again_clears_it():
+    s = Sim(stall_timeout=5.0)
+    s.state.player_status({"state": "playing"})
+    s.play(0, 50)
+    s.now += 4.0
+    s.state.poll(stall=True)
+    assert s.state.state == "running"
+    s.now += 2.0
+    s.state.poll(stall=True)
+    assert s.state.state == "stalled" and "stalled: no data for 6.0 s since t=0.049 s" in s.state.reason()
+    s.state.data_again()
+    assert s.state.state == "running" and s.reports[-1] == ("warn", "data received again after the stall")
+
+
+def test_a_node_that_gets_nothing_says_so_once_and_is_no_data():
+    s = Sim(stall_timeout=5.0)
+    s.now += 6.0
+    s.state.poll(stall=True)
+    s.state.poll(stall=True)
+    assert s.state.state == "no_data" and len(s.reports) == 1 and s.reports[0][0] == "warn"
+
+
+def test_a_loop_starts_a_new_segment_and_the_other_input_joins_at_its_own_restart():
+    s = Sim()
+    s.state.event_info(EventInfo(event_id="e1", dt=DT, first_time=0.0, n_samples=40))
+    s.play(0, 40)
+    assert s.block(s.force, 0) == "new" and s.state.segment == 2 and s.state.resets == 1
+    assert s.reports[-1][0] == "warn" and "monitor reset, new segment from t=0 s" in s.reports[-1][1]
+    assert s.nr == 0 and s.force.fed == 40 and s.inflight and s.response.need_restart
+    # the response stream's old pass is discarded until it, too, goes back in time
+    assert s.block(s.response, 40) == "discard" and s.response.discarded == N_BLOCK
+    assert s.block(s.response, 0) == "feed" and s.state.state == "running"
+
+
+def test_a_gap_in_the_responses_taints_the_segment_and_is_fed():
+    s = Sim()
+    s.play(0, 20)
+    assert s.block(s.response, 30) == "feed"
+    assert s.state.state == "incomplete" and "missing from the transient maxima" in s.state.reason()
+
+
+def test_a_new_event_forgets_the_previous_one():
+    s = Sim()
+    s.state.event_info(EventInfo(event_id="e1", dt=DT, first_time=0.0, n_samples=100))
+    s.play(30, 40)
+    assert s.state.state == "incomplete"
+    assert s.state.event_info(EventInfo(event_id="e2", dt=DT, first_time=0.0, n_samples=100))
+    s.state.new_event()
+    assert s.state.state == "running" and s.state.segment_start is None and s.state.announced is None
+
+
+@pytest.mark.parametrize("tr,bd,state,level", [
+    (float("nan"), 1.0, "final", "error"), (1.0, float("inf"), "running", "error"),
+    (5.0, 3.0, "final", "error"), (2.5, 2.0, "final", "warn"), (1.0, 2.0, "final", "ok"),
+    (5.0, 3.0, "incomplete", "warn"), (1.0, 3.0, "stalled", "warn"), (float("nan"), 3.0, "incomplete", "error"),
+])
+def test_row_verdict_levels(tr, bd, state, level):
+    lv, text = row_verdict(tr, bd, bd / tr, state, "why", limit=4.0)
+    assert lv == level
+    if state not in ("running", "final") and level == "warn":
+        assert "exceeds" not in text and f"not a valid load ({state}: why)" in text
+
+
+def test_the_state_modules_import_without_rclpy():
+    code = ("import sys, gmss_ros.nodes.bounds_state, gmss_ros.nodes.stream, gmss_ros.nodes.topics, "
+            "gmss_ros.nodes.models; bad = [m for m in sys.modules if m.startswith('rclpy')]; "
+            "assert not bad, bad")
+    subprocess.run([sys.executable, "-c", code], check=True)

@@ -215,8 +215,10 @@ def test_bounds_node_started_late_is_incomplete_at_once(stand):
     rows = stand.end_rows(60, ("incomplete", "final", "partial"))
     assert rows is not None, bounds.log()
     assert rows[0]["state"] == "incomplete", rows[0]
-    assert "of the event not received on /lv/modal_force" in rows[0]["reason"], rows[0]
     _assert_no_claim(rows)
+    # the reason names the missing start of the force stream (whichever input this node matched first)
+    assert ("of the event not received on /lv/modal_force" in rows[0]["reason"]
+            or "of /lv/modal_force missing" in rows[0]["reason"]), rows[0]
     # said at once on /diagnostics, not only at the end
     errs = stand.errors("bounds: inputs")
     assert any("of the event not received" in e for e in errs), errs

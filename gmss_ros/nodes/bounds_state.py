@@ -162,9 +162,11 @@ class BoundsState:
             inp.segment = self.segment
             inp.need_restart = False
             if t0 > start + tol:
+                why = ("the coupling node started or restarted mid-event, its responses are integrated from rest"
+                       if inp is self.response else
+                       "the player's blocks before this node matched it were not received")
                 self.taint(f"first {t0 - start:.6g} s of {inp.checker.topic} missing (its stream starts at "
-                           f"t={t0:.9g} s, the segment at t={start:.9g} s): the coupling node started or restarted "
-                           "mid-event, its responses are integrated from rest")
+                           f"t={t0:.9g} s, the segment at t={start:.9g} s): {why}")
             return "feed"
         if v.kind == "restart":
             return "new"

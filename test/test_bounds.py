@@ -367,3 +367,75 @@ def _check_interface_parts(sc, lv, F, dt):
     if C is not None:
         ref = np.abs(resp.Q @ (C @ phi_ai @ phi_il).T).max(axis=0)
         np.testing.assert_allclose(stats.disp_parts["member"], ref, rtol=1e-10, atol=1e-14 * ref.max())
+
+
+# ------------------------------------------------------------------ options: typed, validated once
+@pytest.mark.parametrize("field, bad", [("method", "eq99"), ("weights", "magic"), ("interface", "eq26"),
+                                        ("payload", "heavy"), ("bound_rule", "eq30"), ("tunings", (0.0, -1.0)),
+                                        ("tunings", ()), ("coupling_tol", 1.5)])
+def test_every_bad_option_is_one_value_error_naming_its_field(models, field, bad):
+    """BoundOptions rejects the value when made; the keyword shims (monitor, table1) say the same."""
+    import dataclasses
+
+    from gmss_ros.dynamics.options import BoundOptions
+
+    lv, sc = models
+    with pytest.raises(ValueError, match=f"^{field}: ") as info:
+        BoundOptions(**{field: bad})
+    with pytest.raises(ValueError, match=f"^{field}: ") as via_monitor:
+        GMSSMonitor(sc, lv, DT, **{field: bad})
+    assert str(via_monitor.value) == str(info.value)
+    with pytest.raises(ValueError, match=f"^{field}: "):
+        table1(sc, lv, np.zeros((4, lv.n_modes)), DT, **{field: bad})
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        BoundOptions().method = "eq23"
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered in sqrt")  # Eq. 27 on rigid modes, not used there
+def test_options_dispatch_to_one_function_per_choice_and_keywords_override(models, event):
+    """Every Literal choice has its function; BoundOptions and the keyword arguments are the same call."""
+    from gmss_ros.dynamics import bounds as gb
+    from gmss_ros.dynamics import monitor as gm
+    from gmss_ros.dynamics.options import (BOUND_RULES, INTERFACES, METHODS, WEIGHTS, BoundOptions)
+
+    assert set(gb.PAIR_BOUNDS) == set(METHODS) == {"eq22", "eq23", "exact"}
+    assert set(gb.WEIGHTS) == set(WEIGHTS) and set(gb.INTERFACE_PARTS) == set(INTERFACES)
+    assert set(gm.DESIGN_BOUNDS) == set(BOUND_RULES)
+    opts = BoundOptions(tunings=[0.0, 0.02], method="eq23", weights="uniform", interface="eq27", bound_rule="max")
+    assert opts.tunings == (0.0, 0.02) and isinstance(opts.tunings[0], float)
+    assert BoundOptions.from_keywords(opts, method=None, weights="calibrated") == BoundOptions(
+        tunings=(0.0, 0.02), method="eq23", interface="eq27", bound_rule="max")
+    with pytest.raises(TypeError, match="frobnicate"):
+        BoundOptions.from_keywords(opts, frobnicate=1)
+    lv, sc = models
+    _, F_l = event
+    a = table1(sc, lv, F_l[:400], DT, options=opts)
+    b = table1(sc, lv, F_l[:400], DT, tunings=[0.0, 0.02], method="eq23", weights="uniform", interface="eq27",
+               bound_rule="max")
+    assert a.to_data() == b.to_data() and a.meta == b.meta
+    assert a.meta["method"] == "eq23" and a.bounds.weights == "uniform" and a.bounds.interface == "eq27"
+    # max of the two equations, per DOF: the design column follows bound_rule
+    for r in a.rows:
+        assert r["bound_g"] == max(r["eq31_g"], r["eq32_g"])
+    mon = GMSSMonitor(sc, lv, DT, options=opts)
+    with pytest.raises(ValueError, match="tunings"):  # the statistics were made for other tunings
+        gb.bounds_from_statistics(mon.stats, BoundOptions())
+
+
+def test_offline_driver_blocks_equal_one_block(models, event):
+    """run_record in blocks of any size gives the rows of one block (to round-off) and the full history."""
+    from gmss_ros.dynamics.monitor import run_record
+
+    lv, sc = models
+    _, F_l = event
+    one = run_record(sc, lv, F_l, DT, keep_history=True)
+    seen = []
+    many = run_record(sc, lv, F_l, DT, block_size=137, keep_history=True, progress=seen.append)
+    assert sum(seen) == F_l.shape[0] and seen[0] == 137
+    np.testing.assert_allclose(many.sc_acceleration, one.sc_acceleration, rtol=0,
+                               atol=1e-10 * np.abs(one.sc_acceleration).max())
+    for r1, r2 in zip(many.table.rows, one.table.rows):
+        for key in ("transient_g", "bound_g", "eq31_g", "eq32_g"):
+            assert r1[key] == pytest.approx(r2[key], rel=1e-10)
+    # the transient column is the peak of the history it returns
+    np.testing.assert_array_equal(one.table.transient_peak, np.abs(one.sc_acceleration).max(axis=0))

@@ -78,3 +78,31 @@ def test_eq31_and_eq32_both_reported_and_rows_serialisable(table):
         assert r["bound_g"] == pytest.approx(r["eq31_g"])
     peak = table.transient_peak / G0
     assert peak.shape == (21,)
+
+
+def test_rows_are_typed_mappings_and_round_trip_through_key_values(table):
+    """A Row reads like the dict rows did (same keys, same order) and its KeyValue texts give it back exactly."""
+    from gmss_ros.dynamics.monitor import Row
+
+    keys = ["node", "dof", "label", "transient_g", "bound_g", "ratio", "eq31_g", "eq32_g"]
+    for r, d in zip(table.rows, table.to_data()):
+        assert isinstance(r, Row) and list(r) == keys and list(d) == keys
+        assert r == d and r["bound_g"] == r.bound_g and r.get("nope") is None and "ratio" in r
+        assert r.ratio == r.bound_g / r.transient_g
+        kv = r.to_key_values()
+        assert [k for k, _ in kv] == keys and all(isinstance(v, str) for _, v in kv)
+        back = Row.from_key_values(kv + [("state", "final")])  # extra keys (the node's) are ignored
+        assert back == r and back.node == r.node and type(back.node) is int
+        assert Row.from_key_values(dict(kv)) == r
+    # labels that are not n<node>_d<dof>: node and dof are None, written as empty texts
+    odd = Row(node=None, dof=None, label="tip", transient_g=0.5, bound_g=0.75, ratio=1.5, eq31_g=0.75, eq32_g=0.6)
+    assert dict(odd.to_key_values())["node"] == ""
+    assert Row.from_key_values(odd.to_key_values()) == odd
+    with pytest.raises(ValueError, match="bound_g"):
+        Row.from_key_values([(k, v) for k, v in odd.to_key_values() if k != "bound_g"])
+    with pytest.raises(ValueError, match="key values"):
+        Row.from_key_values({**dict(odd.to_key_values()), "ratio": "1.5 g"})
+    # the table still formats plain dict rows (rows read back from a ROS summary)
+    from gmss_ros.dynamics.table1 import Table1
+
+    assert Table1(rows=table.to_data(), bounds=None, transient_peak=None).format() == table.format()

@@ -55,10 +55,9 @@ Accelerations m/s², displacements m, loads N; ``G0`` converts to g.
 """
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -67,12 +66,11 @@ from .basedrive import SDOFPeakGrid, SDOFPeakTracker
 from ._kernels import absmax_product
 from .launch_vehicle import LaunchVehicle
 from .lv_alone import LVAloneResponse, initial_velocity
+from .options import METHODS, BoundOptions, check_coupling_tol, check_tunings  # noqa: F401 (METHODS re-exported)
 from .spacecraft import Spacecraft
 
 #: Standard gravity, m/s² (for results in g).
 G0 = 9.80665
-
-METHODS = ("eq22", "eq23", "exact")
 
 
 def _rss(x: np.ndarray, axis: int) -> np.ndarray:
@@ -161,22 +159,6 @@ def _stack_maps(maps: dict, n: int) -> tuple:
     return np.ascontiguousarray((np.vstack(rows) if rows else np.zeros((0, n))).T), slices
 
 
-def _check_options(tunings, method, weights, interface) -> np.ndarray:
-    if method not in METHODS:
-        raise ValueError(f"method: must be one of {METHODS}, got {method!r}")
-    if weights not in ("calibrated", "uniform"):
-        raise ValueError(f"weights: must be 'calibrated' or 'uniform', got {weights!r}")
-    if interface not in ("lv_alone", "eq27"):
-        raise ValueError(f"interface: must be 'lv_alone' or 'eq27', got {interface!r}")
-    tun = np.atleast_1d(np.asarray(tunings, dtype=float))
-    if tun.ndim != 1 or tun.size == 0 or not np.all(np.isfinite(tun)):
-        raise ValueError("tunings: expected a non-empty list of finite relative frequency shifts")
-    if np.any(1.0 + tun <= 0):
-        bad = tun[1.0 + tun <= 0][0]
-        raise ValueError(f"tunings: shift {bad:g} makes spacecraft frequencies non-positive (need > -1)")
-    return tun
-
-
 class LVAloneStatistics:
     """Running statistics of the LV-alone response that the GMSS bounds need.
 
@@ -209,7 +191,7 @@ class LVAloneStatistics:
 
     def __init__(self, sc: Spacecraft, lv: LaunchVehicle, dt: float, tunings: Sequence[float] = (0.0, 0.05, -0.05),
                  *, interface_rows: Any = None, coupling_tol: float = 1e-7) -> None:
-        self.tunings = _check_options(tunings, "eq22", "calibrated", "lv_alone")
+        self.tunings = check_tunings(tunings)
         phi_il = lv.phi_interface if interface_rows is None else lv.phi_interface[np.asarray(interface_rows)]
         if phi_il.shape[0] != sc.n_interface:
             raise ValueError(f"phi_interface: {phi_il.shape[0]} interface rows for a spacecraft with "
@@ -217,10 +199,7 @@ class LVAloneStatistics:
         self.sc, self.lv, self.dt, self.phi_il = sc, lv, float(dt), phi_il
         S, L = sc.n_modes, lv.n_modes
         self.a_sl = sc.m_is.T @ phi_il  # (S, L) participation of LV mode l in SC mode s
-        tol = float(coupling_tol)
-        if not (math.isfinite(tol) and 0.0 <= tol < 1.0):
-            raise ValueError(f"coupling_tol: must be in [0, 1), got {coupling_tol!r}")
-        self.coupling_tol = tol
+        self.coupling_tol = tol = check_coupling_tol(coupling_tol)
         #: (S, L) pairs uncoupled through the interface (P_sℓ = 0, not integrated)
         self.uncoupled = np.abs(self.a_sl) <= tol * (np.abs(sc.m_is.T) @ np.abs(phi_il))
         T = self.tunings.size
@@ -305,9 +284,9 @@ class LVAloneStatistics:
 
 
 def gmss_bounds(sc: Spacecraft, lv: LaunchVehicle, lv_alone: LVAloneResponse, *,
-                tunings: Sequence[float] = (0.0, 0.05, -0.05), method: str = "eq22",
-                weights: str = "calibrated", interface: str = "lv_alone",
-                interface_rows: Any = None, coupling_tol: float = 1e-7) -> GMSSBounds:
+                options: BoundOptions | None = None, tunings: Sequence[float] | None = None,
+                method: str | None = None, weights: str | None = None, interface: str | None = None,
+                interface_rows: Any = None, coupling_tol: float | None = None) -> GMSSBounds:
     """GMSS bounds of spacecraft modal, interface and physical responses (Eqs. 22-34).
 
     Parameters
@@ -316,6 +295,9 @@ def gmss_bounds(sc: Spacecraft, lv: LaunchVehicle, lv_alone: LVAloneResponse, *,
     lv : LaunchVehicle
     lv_alone : LVAloneResponse
         LV-alone analysis under the same modal forces.
+    options : BoundOptions, optional
+        Every option at once; the keywords below replace its fields (default
+        :class:`BoundOptions()`).
     tunings : sequence of float
         Relative SC frequency shifts (each > -1).
     method : {"eq22", "eq23", "exact"}
@@ -329,130 +311,205 @@ def gmss_bounds(sc: Spacecraft, lv: LaunchVehicle, lv_alone: LVAloneResponse, *,
     coupling_tol : float
         Pairs uncoupled through the interface (see :class:`LVAloneStatistics`).
     """
-    _check_options(tunings, method, weights, interface)
+    opts = BoundOptions.from_keywords(options, tunings=tunings, method=method, weights=weights, interface=interface,
+                                      coupling_tol=coupling_tol)
     L = lv.n_modes
     if lv_alone.Qdd.shape[1] != L:
         raise ValueError(f"lv_alone: has {lv_alone.Qdd.shape[1]} modes, the launch vehicle {L}")
-    stats = LVAloneStatistics(sc, lv, lv_alone.dt, tunings, interface_rows=interface_rows,
-                              coupling_tol=coupling_tol)
+    stats = LVAloneStatistics(sc, lv, lv_alone.dt, opts.tunings, interface_rows=interface_rows,
+                              coupling_tol=opts.coupling_tol)
     stats.update(lv_alone.Q, lv_alone.Qdd)
-    return bounds_from_statistics(stats, method=method, weights=weights, interface=interface)
+    return bounds_from_statistics(stats, opts)
 
 
-def bounds_from_statistics(stats: LVAloneStatistics, *, method: str = "eq22", weights: str = "calibrated",
-                           interface: str = "lv_alone") -> GMSSBounds:
-    """GMSS bounds from running LV-alone statistics (see :func:`gmss_bounds`)."""
+# ------------------------------------------------------------------ pair bounds (method)
+def _pair_closed_form(fn: Callable) -> Callable:
+    """Pair bounds of ``fn`` (Eq. 22 or 23), with impedance and without (μ_sℓ → 0, scaled by q_per_X)."""
+    def pair(pp: gp.PairParameters, pp0: gp.PairParameters, v0X: np.ndarray) -> tuple:
+        b = fn(pp, v0X)
+        b0 = fn(pp0, v0X)
+        return b.Q_sl, b.Qdd_sl, pp.q_per_X * b0.X_s, pp.q_per_X * b0.Xdd_s
+    return pair
+
+
+def _pair_exact(pp: gp.PairParameters, pp0: gp.PairParameters, v0X: np.ndarray) -> tuple:
+    """Exact peaks of the pair response (Eq. 16), with impedance and without."""
+    qf = pp.q_per_X
+    return (gp.exact_peak(pp, v_0l=v0X, quantity="X_s").q_value,
+            gp.exact_peak(pp, v_0l=v0X, quantity="Xdd_s").q_value,
+            qf * gp.exact_peak(pp0, v_0l=v0X, quantity="X_s").value,
+            qf * gp.exact_peak(pp0, v_0l=v0X, quantity="Xdd_s").value)
+
+
+#: method -> f(pp, pp0, v0X) -> (Q_sl, Qdd_sl, Q_0sl, Qdd_0sl) on the elastic LV modes, (S, N) each.
+PAIR_BOUNDS: dict = {"eq22": _pair_closed_form(gp.gmss_bound), "eq23": _pair_closed_form(gp.gmss_bound_eq23),
+                     "exact": _pair_exact}
+
+
+def _elastic_pair_bounds(stats: "LVAloneStatistics", ws: np.ndarray, v0: np.ndarray, method: str) -> tuple:
+    """(Q_sℓ, Q̈_sℓ, Q_0sℓ, Q̈_0sℓ) of the elastic LV modes at SC frequencies ``ws`` (Eqs. 14-23), (S, N) each."""
+    sc, lv, el = stats.sc, stats.lv, ~stats.lv.rigid
+    if not el.any():
+        z = np.zeros((sc.n_modes, 0))
+        return z, z.copy(), z.copy(), z.copy()
+    pp = gp.pair_parameters(sc.m_ii_res, sc.m_is, sc.k_ii, sc.c_ii, ws, sc.zeta_s,
+                            lv.modal_mass[np.ix_(el, el)], lv.omega[el], lv.zeta[el], stats.phi_il[:, el])
+    v0X = pp.M_sl * v0[el][None, :]
+    pp0 = pp._replace(mu_sl=np.zeros_like(pp.mu_sl))
+    return PAIR_BOUNDS[method](pp, pp0, v0X)
+
+
+# ------------------------------------------------------------------ combination (weights, Eqs. 24-25)
+def _weights_calibrated(pair0_e: np.ndarray, P_single: np.ndarray, P_total: np.ndarray, el: np.ndarray,
+                        rg: np.ndarray) -> np.ndarray:
+    """W_sℓ = c_s r_sℓ, r_sℓ = P_sℓ / Q_0sℓ, c_s = P_s / ‖P_sℓ‖^ℓ (rigid columns: c_s), (S, L)."""
+    w = np.zeros(P_single.shape)
+    c_s = _safe_div(P_total, _rss(P_single, axis=1))
+    w[:, el] = c_s[:, None] * _safe_div(P_single[:, el], pair0_e)
+    w[:, rg] = c_s[:, None]
+    return w
+
+
+def _weights_uniform(pair0_e: np.ndarray, P_single: np.ndarray, P_total: np.ndarray, el: np.ndarray,
+                     rg: np.ndarray) -> np.ndarray:
+    """One W_s per SC mode solving Eq. 25 with the zero-impedance pair bounds, (S, L)."""
+    w = np.zeros(P_single.shape)
+    denom = np.sqrt(np.sum(pair0_e**2, axis=1) + np.sum(P_single[:, rg] ** 2, axis=1))
+    w[:] = _safe_div(P_total, denom)[:, None]
+    return w
+
+
+#: weights -> f(Q_0sl elastic, P_sl, P_s, elastic mask, rigid mask) -> W_sl (S, L).
+WEIGHTS: dict = {"calibrated": _weights_calibrated, "uniform": _weights_uniform}
+
+
+def _combine(pair_e: np.ndarray, pair0_e: np.ndarray, P_single: np.ndarray, P_total: np.ndarray,
+             stats: "LVAloneStatistics", weights: str) -> tuple:
+    """Eq. 24 with the Eq. 25 weights: (‖W_sℓ Q_sℓ‖^ℓ (S,), W_sℓ (S, L)); rigid columns use P_sℓ."""
+    el, rg = ~stats.lv.rigid, stats.lv.rigid
+    w = WEIGHTS[weights](pair0_e, P_single, P_total, el, rg)
+    terms = np.zeros(P_single.shape)
+    terms[:, el] = w[:, el] * pair_e
+    terms[:, rg] = w[:, rg] * P_single[:, rg]
+    w[stats.uncoupled] = 0.0  # no participation: no weight (their terms are 0 anyway)
+    return _rss(terms, axis=1), w
+
+
+def _modal_bounds(stats: "LVAloneStatistics", tun: np.ndarray, v0: np.ndarray, opts: BoundOptions) -> dict:
+    """Per tuning: W_sℓ, Q_sℓ, Q_0sℓ, P_sℓ (T, S, L) and P_s, Q_s, Q̈_s (T, S) (Eqs. 22-25)."""
+    sc, lv = stats.sc, stats.lv
+    S, L, T = sc.n_modes, lv.n_modes, tun.size
+    el, rg = ~lv.rigid, lv.rigid
+    out = {k: np.zeros((T, S, L)) for k in ("W_sl", "Q_sl", "Q_0sl", "P_sl")}
+    out.update({k: np.zeros((T, S)) for k in ("P_s", "Q_s", "Qdd_s")})
+    if S == 0:
+        return out
+    for t, tau in enumerate(tun):
+        P_d, P_a, Ps_d, Ps_a = stats.base_drive(t)
+        Qe, Qdde, Q0e, Qdd0e = _elastic_pair_bounds(stats, sc.omega_s * (1.0 + tau), v0, opts.method)
+        out["Q_s"][t], out["W_sl"][t] = _combine(Qe, Q0e, P_d, Ps_d, stats, opts.weights)
+        out["Qdd_s"][t], _ = _combine(Qdde, Qdd0e, P_a, Ps_a, stats, opts.weights)
+        out["Q_sl"][t][:, el], out["Q_sl"][t][:, rg] = Qe, P_d[:, rg]
+        out["Q_0sl"][t][:, el], out["Q_0sl"][t][:, rg] = Q0e, P_d[:, rg]
+        out["P_sl"][t] = P_d
+        out["P_s"][t] = Ps_d
+    return out
+
+
+# ------------------------------------------------------------------ interface part (Eqs. 26-27)
+def _interface_lv_alone(stats: "LVAloneStatistics", v0: np.ndarray) -> tuple:
+    """(Q̈_i, Eq.-31 part, Eq.-32 part): running maxima of the LV-alone histories, all LV modes in phase."""
+    parts = stats.acc_parts
+    return parts["q_i"], parts["eq31"], parts["eq32"]
+
+
+def _interface_eq27(stats: "LVAloneStatistics", v0: np.ndarray) -> tuple:
+    """(Q̈_i, Eq.-31 part, Eq.-32 part) of the paper's literal Eq. 27, rss over ℓ and i."""
     sc, lv, phi_il = stats.sc, stats.lv, stats.phi_il
-    tun = _check_options(stats.tunings, method, weights, interface)
-    L = lv.n_modes
-    S = sc.n_modes
-    T = tun.size
+    k_ll = np.diag(phi_il.T @ sc.k_ii @ phi_il) / np.diag(lv.modal_mass)
+    Qdd_l = np.where(lv.rigid, stats.Qdd_max, v0 * np.sqrt(lv.omega**2 + k_ll))
+    Qdd_i = _rss(np.abs(phi_il) * Qdd_l[None, :], axis=1)
+    A_i31 = _rss(np.abs(sc.phi_ai) * Qdd_i[None, :], axis=1)
+    A_i32 = _rss(np.abs(sc.phi_ai - sc.phi_as @ sc.m_is.T) * Qdd_i[None, :], axis=1)
+    return Qdd_i, A_i31, A_i32
+
+
+#: interface -> f(stats, v_0l) -> (Q̈_i (Ī,), Eq.-31 part (n_out,), Eq.-32 part (n_out,)).
+INTERFACE_PARTS: dict = {"lv_alone": _interface_lv_alone, "eq27": _interface_eq27}
+
+
+# ------------------------------------------------------------------ physical bounds (Eqs. 31-34)
+def _acceleration_bounds(sc: Spacecraft, ws_t: np.ndarray, Qs: np.ndarray, Qdds: np.ndarray, A_i31: np.ndarray,
+                         A_i32: np.ndarray) -> tuple:
+    """Eq. 31 and Eq. 32 per tuning, (T, n_out) each, m/s²."""
+    A31 = _rss(np.abs(sc.phi_as)[None, :, :] * Qdds[:, None, :], axis=2) + A_i31[None, :]
+    A32 = _rss(np.abs(sc.phi_as)[None, :, :] * (ws_t**2 * Qs)[:, None, :], axis=2) + A_i32[None, :]
+    return A31, A32
+
+
+def _member_bounds(stats: "LVAloneStatistics", ws_t: np.ndarray, Qs: np.ndarray, Qdds: np.ndarray) -> tuple:
+    """Eq. 33 and Eq. 34 per tuning, (T, n_members) each, N; (None, None) without members."""
+    sc = stats.sc
+    if sc.member_coefficients is None:
+        return None, None
+    C, phi_as = sc.member_coefficients, sc.phi_as
+    part_disp = stats.disp_parts["member"]
+    F33 = _rss(np.abs(C @ phi_as)[None, :, :] * Qs[:, None, :], axis=2) + part_disp[None, :]
+    F34 = np.zeros_like(F33)
+    for t in range(ws_t.shape[0]):
+        inv_w2 = 1.0 / ws_t[t] ** 2
+        part_acc = stats.acc_parts[f"member_acc_{t}"]
+        F34[t] = _rss(np.abs(C @ phi_as * inv_w2[None, :]) * Qdds[t][None, :], axis=1) + part_acc + part_disp
+    return F33, F34
+
+
+def _warn_if_short(stats: "LVAloneStatistics", tun: np.ndarray) -> None:
+    """RuntimeWarning when the record is shorter than one period of the lowest LV or SC mode."""
+    sc, lv = stats.sc, stats.lv
     el = ~lv.rigid
-    rg = lv.rigid
-    v0 = initial_velocity(lv, stats.Q_max)
     duration = stats.n_samples * stats.dt
     f_low = []
     if el.any():
         f_low.append(float(lv.omega[el].min()) / (2 * np.pi))
-    if S:
+    if sc.n_modes:
         f_low.append(float(sc.omega_s.min() * (1 + tun.min())) / (2 * np.pi))
     if f_low and duration * min(f_low) < 1.0:
         warnings.warn(
             f"force history: {duration:.3g} s is shorter than one period of the lowest mode "
             f"({min(f_low):.3g} Hz); v_0l and the base-drive peaks may be underestimated",
-            RuntimeWarning, stacklevel=2)
+            RuntimeWarning, stacklevel=3)
 
-    W = np.zeros((T, S, L))
-    Qsl = np.zeros((T, S, L))
-    Q0sl = np.zeros((T, S, L))
-    Psl = np.zeros((T, S, L))
-    Ps = np.zeros((T, S))
-    Qs = np.zeros((T, S))
-    Qdds = np.zeros((T, S))
-    for t, tau in enumerate(tun):
-        ws = sc.omega_s * (1.0 + tau)
-        if S == 0:
-            continue
-        P_d, P_a, Ps_d, Ps_a = stats.base_drive(t)
-        # pair bounds on elastic LV modes, with and without impedance
-        Qe = np.zeros((S, int(el.sum())))
-        Qdde = np.zeros_like(Qe)
-        Q0e = np.zeros_like(Qe)
-        Qdd0e = np.zeros_like(Qe)
-        if el.any():
-            pp = gp.pair_parameters(sc.m_ii_res, sc.m_is, sc.k_ii, sc.c_ii, ws, sc.zeta_s,
-                                    lv.modal_mass[np.ix_(el, el)], lv.omega[el], lv.zeta[el], phi_il[:, el])
-            v0X = pp.M_sl * v0[el][None, :]
-            pp0 = pp._replace(mu_sl=np.zeros_like(pp.mu_sl))
-            qf = pp.q_per_X
-            if method == "exact":
-                Qe = gp.exact_peak(pp, v_0l=v0X, quantity="X_s").q_value
-                Qdde = gp.exact_peak(pp, v_0l=v0X, quantity="Xdd_s").q_value
-                Q0e = qf * gp.exact_peak(pp0, v_0l=v0X, quantity="X_s").value
-                Qdd0e = qf * gp.exact_peak(pp0, v_0l=v0X, quantity="Xdd_s").value
-            else:
-                fn = gp.gmss_bound if method == "eq22" else gp.gmss_bound_eq23
-                b = fn(pp, v0X)
-                b0 = fn(pp0, v0X)
-                Qe, Qdde = b.Q_sl, b.Qdd_sl
-                Q0e, Qdd0e = qf * b0.X_s, qf * b0.Xdd_s
 
-        # combination (Eq. 24) with Eq. 25 weights
-        def combine(pair_e, pair0_e, P_single, P_total):
-            terms = np.zeros((S, L))
-            w = np.zeros((S, L))
-            if weights == "calibrated":
-                c_s = _safe_div(P_total, _rss(P_single, axis=1))
-                w[:, el] = c_s[:, None] * _safe_div(P_single[:, el], pair0_e)
-                w[:, rg] = c_s[:, None]
-                terms[:, el] = w[:, el] * pair_e
-                terms[:, rg] = w[:, rg] * P_single[:, rg]
-            else:
-                denom = np.sqrt(np.sum(pair0_e**2, axis=1) + np.sum(P_single[:, rg] ** 2, axis=1))
-                W_s = _safe_div(P_total, denom)
-                w[:] = W_s[:, None]
-                terms[:, el] = W_s[:, None] * pair_e
-                terms[:, rg] = W_s[:, None] * P_single[:, rg]
-            w[stats.uncoupled] = 0.0  # no participation: no weight (their terms are 0 anyway)
-            return _rss(terms, axis=1), w
+def bounds_from_statistics(stats: LVAloneStatistics, options: BoundOptions | None = None, *,
+                           method: str | None = None, weights: str | None = None,
+                           interface: str | None = None) -> GMSSBounds:
+    """GMSS bounds from running LV-alone statistics (see :func:`gmss_bounds`).
 
-        Qs[t], W[t] = combine(Qe, Q0e, P_d, Ps_d)
-        Qdds[t], _ = combine(Qdde, Qdd0e, P_a, Ps_a)
-        Qsl[t][:, el], Qsl[t][:, rg] = Qe, P_d[:, rg]
-        Q0sl[t][:, el], Q0sl[t][:, rg] = Q0e, P_d[:, rg]
-        Psl[t] = P_d
-        Ps[t] = Ps_d
-
-    # interface-mode parts (tuning independent)
-    phi_ai, phi_as = sc.phi_ai, sc.phi_as
-    if interface == "lv_alone":
-        Qdd_i = stats.acc_parts["q_i"]
-        A_i31 = stats.acc_parts["eq31"]
-        A_i32 = stats.acc_parts["eq32"]
-    else:
-        k_ll = np.diag(phi_il.T @ sc.k_ii @ phi_il) / np.diag(lv.modal_mass)
-        Qdd_l = np.where(rg, stats.Qdd_max, v0 * np.sqrt(lv.omega**2 + k_ll))
-        Qdd_i = _rss(np.abs(phi_il) * Qdd_l[None, :], axis=1)
-        A_i31 = _rss(np.abs(phi_ai) * Qdd_i[None, :], axis=1)
-        A_i32 = _rss(np.abs(phi_ai - phi_as @ sc.m_is.T) * Qdd_i[None, :], axis=1)
+    Parameters
+    ----------
+    stats : LVAloneStatistics
+        Its tunings are those of the bounds (``options.tunings``, if given, must equal them).
+    options : BoundOptions, optional
+        ``method``, ``weights`` and ``interface`` are used; the keywords replace them.
+    """
+    tun = stats.tunings
+    opts = BoundOptions.from_keywords(options, tunings=None if options is not None else tuple(tun),
+                                      method=method, weights=weights, interface=interface)
+    if not np.array_equal(np.asarray(opts.tunings), tun):
+        raise ValueError(f"options: tunings {list(opts.tunings)} differ from those of the statistics {list(tun)}")
+    sc, lv = stats.sc, stats.lv
+    _warn_if_short(stats, tun)
+    v0 = initial_velocity(lv, stats.Q_max)
+    m = _modal_bounds(stats, tun, v0, opts)
+    Qdd_i, A_i31, A_i32 = INTERFACE_PARTS[opts.interface](stats, v0)
     ws_t = sc.omega_s[None, :] * (1.0 + tun[:, None])  # (T, S)
-    A31 = _rss(np.abs(phi_as)[None, :, :] * Qdds[:, None, :], axis=2) + A_i31[None, :]
-    A32 = _rss(np.abs(phi_as)[None, :, :] * (ws_t**2 * Qs)[:, None, :], axis=2) + A_i32[None, :]
-    F33 = F34 = None
-    if sc.member_coefficients is not None:
-        C = sc.member_coefficients
-        part_disp = stats.disp_parts["member"]
-        F33 = _rss(np.abs(C @ phi_as)[None, :, :] * Qs[:, None, :], axis=2) + part_disp[None, :]
-        F34 = np.zeros_like(F33)
-        for t in range(T):
-            inv_w2 = 1.0 / ws_t[t] ** 2
-            part_acc = stats.acc_parts[f"member_acc_{t}"]
-            F34[t] = _rss(np.abs(C @ phi_as * inv_w2[None, :]) * Qdds[t][None, :], axis=1) + part_acc + part_disp
+    A31, A32 = _acceleration_bounds(sc, ws_t, m["Q_s"], m["Qdd_s"], A_i31, A_i32)
+    F33, F34 = _member_bounds(stats, ws_t, m["Q_s"], m["Qdd_s"])
     return GMSSBounds(
-        tunings=tun, labels=sc.labels, method=method, weights=weights, interface=interface, v_0l=v0,
-        W_sl=W, Q_sl=Qsl, Q_0sl=Q0sl, P_sl=Psl, P_s=Ps, Q_s=Qs, Qdd_s=Qdds, Qdd_i=Qdd_i,
-        A_eq31=A31, A_eq32=A32, A_interface=A_i31, F_eq33=F33, F_eq34=F34, member_labels=sc.member_labels,
-        uncoupled=stats.uncoupled.copy(),
+        tunings=tun, labels=sc.labels, method=opts.method, weights=opts.weights, interface=opts.interface, v_0l=v0,
+        W_sl=m["W_sl"], Q_sl=m["Q_sl"], Q_0sl=m["Q_0sl"], P_sl=m["P_sl"], P_s=m["P_s"], Q_s=m["Q_s"],
+        Qdd_s=m["Qdd_s"], Qdd_i=Qdd_i, A_eq31=A31, A_eq32=A32, A_interface=A_i31, F_eq33=F33, F_eq34=F34,
+        member_labels=sc.member_labels, uncoupled=stats.uncoupled.copy(),
     )
 
 

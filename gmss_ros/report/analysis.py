@@ -1,0 +1,269 @@
+"""Offline GMSS analysis of a force record (``gmss table1``, ``gmss report``).
+
+:func:`run_analysis` streams a force record (LV modal forces, N, uniform time step)
+block by block through the coupled spacecraft/launch-vehicle transient (Eq. 12, data
+recovery Eq. 30) and the streaming GMSS monitor (LV-alone analysis, Eqs. 14-31/32),
+with the offline driver :func:`gmss_ros.dynamics.monitor.run_record` that
+:func:`gmss_ros.dynamics.table1` also uses, and returns the Table-1 comparison
+together with the spacecraft acceleration histories.
+
+Units: SI (N, m/s², s, Hz); the rows are in g (:data:`gmss_ros.dynamics.G0`).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from gmss_ros.dynamics.options import BoundOptions
+
+#: Output DOFs of the paper's Table 1 (nodes 1-3, DOFs 1-3), in its row order.
+PAPER_LABELS: tuple = tuple(f"n{n}_d{d}" for n in (1, 2, 3) for d in (1, 2, 3))
+
+#: The paper's Table 1 (g): label -> (transient, shock spectra).  For reference only: the
+#: shipped Galileo example is a re-creation, not the paper's model, so its numbers differ.
+PAPER_TABLE1: dict = dict(zip(PAPER_LABELS, zip(
+    (1.80, 0.33, 0.33, 1.78, 0.21, 0.25, 1.83, 0.39, 0.43),
+    (2.30, 1.03, 1.02, 1.93, 0.70, 1.29, 2.89, 0.74, 1.26))))
+
+#: Default samples per block of the offline stream (fastest measured on the Galileo example).
+DEFAULT_BLOCK = 1000
+
+
+@dataclass
+class Analysis:
+    """Result of :func:`run_analysis`: inputs, coupled response and the Table-1 comparison.
+
+    Attributes
+    ----------
+    spacecraft, launch_vehicle : Spacecraft, LaunchVehicle
+    times : (n,) ndarray
+        Sample times, s (uniform step ``dt``).
+    modal_force : (n, L) ndarray
+        LV modal forces F_ℓ, N.
+    modal_channels : list of str
+        L names of the modal-force columns.
+    physical_force : (n, n_J) ndarray or None
+        Physical forces F_J, N, when known.
+    physical_channels : list of str or None
+    sc_acceleration : (n, n_out) ndarray or None
+        Coupled absolute accelerations at every spacecraft output DOF (Eq. 30), m/s²,
+        columns in ``spacecraft.labels`` order (None with ``keep_history=False``).
+    table : Table1
+        Transient peaks beside the GMSS bounds (:class:`gmss_ros.dynamics.Table1`).
+    coupled_hz : (n_dof,) ndarray
+        Coupled-system natural frequencies, Hz, ascending.
+    source : str
+        Where the forces came from (bag path or event file), for titles and reports.
+    model_files : dict
+        Model role -> file path (as given), for the report.
+    warnings : list of str
+        Warnings raised by the analysis (e.g. a record shorter than the lowest LV period).
+    """
+
+    spacecraft: Any
+    launch_vehicle: Any
+    times: np.ndarray
+    modal_force: np.ndarray
+    modal_channels: list
+    physical_force: np.ndarray | None
+    physical_channels: list | None
+    sc_acceleration: np.ndarray | None
+    table: Any
+    coupled_hz: np.ndarray
+    source: str = ""
+    model_files: dict = field(default_factory=dict)
+    warnings: list = field(default_factory=list)
+
+    @property
+    def dt(self) -> float:
+        """Sample interval, s."""
+        return float(self.table.meta["dt"])
+
+    @property
+    def sample_rate(self) -> float:
+        """Sample rate, Hz."""
+        return 1.0 / self.dt
+
+    @property
+    def dof_indices(self) -> list:
+        """Output-DOF indices (columns of :attr:`sc_acceleration`) of the table rows."""
+        return [self.spacecraft.labels.index(r["label"]) for r in self.table.rows]
+
+
+def resolve_dofs(sc: Any, dofs: Any = "paper") -> Any:
+    """Output DOFs for the comparison.
+
+    Parameters
+    ----------
+    sc : Spacecraft
+    dofs : "paper", "all", sequence of str, or None
+        ``"paper"``: nodes 1-3, DOFs 1-3 (the paper's Table 1) when the model has those
+        labels, otherwise every ``n<node>_d<1..3>``; ``"all"`` or None: every
+        ``n<node>_d<1..3>`` label; a sequence: those labels.
+
+    Returns
+    -------
+    list of str or None
+        Labels, or None for the :func:`gmss_ros.dynamics.table1` default.
+
+    Raises
+    ------
+    ValueError
+        A label the spacecraft does not have.
+    """
+    if dofs is None or (isinstance(dofs, str) and dofs == "all"):
+        return None
+    if isinstance(dofs, str) and dofs == "paper":
+        return list(PAPER_LABELS) if all(lab in sc.labels for lab in PAPER_LABELS) else None
+    if isinstance(dofs, str):
+        dofs = [d.strip() for d in dofs.split(",") if d.strip()]
+    out = []
+    for d in dofs:
+        if d not in sc.labels:
+            shown = ", ".join(sc.labels[:12]) + (", ..." if len(sc.labels) > 12 else "")
+            raise ValueError(f"dofs: spacecraft {sc.name} has no output DOF {d!r} (it has {shown})")
+        out.append(d)
+    if not out:
+        raise ValueError("dofs: empty list of output DOFs")
+    return out
+
+
+def _uniform_dt(times: np.ndarray, source: str) -> float:
+    if times.ndim != 1 or times.size < 2:
+        raise ValueError(f"{source}: needs at least 2 samples, got {times.size}")
+    dt = float(times[-1] - times[0]) / (times.size - 1)
+    steps = np.diff(times)
+    if not dt > 0 or np.max(np.abs(steps - dt)) > 1e-3 * dt:
+        k = int(np.argmax(np.abs(steps - dt)))
+        raise ValueError(f"{source}: times are not uniformly sampled (step {k + 1} is {steps[k]:.6g} s, mean "
+                         f"{dt:.6g} s); the analysis needs a constant time step: resample the record")
+    return dt
+
+
+def run_analysis(sc: Any, lv: Any, times: Any, modal_force: Any, *, modal_channels: Sequence[str] | None = None,
+                 physical_force: Any = None, physical_channels: Sequence[str] | None = None,
+                 dofs: Any = "paper", options: BoundOptions | None = None, tunings: Sequence[float] | None = None,
+                 method: str | None = None, bound_rule: str | None = None, keep_history: bool = True,
+                 block_size: int = DEFAULT_BLOCK,
+                 progress: Callable[[int], None] | None = None, source: str = "forces",
+                 model_files: Mapping[str, str] | None = None) -> Analysis:
+    """Coupled transient and GMSS bounds of one force record, streamed block by block.
+
+    The offline driver :func:`gmss_ros.dynamics.monitor.run_record` in blocks of
+    ``block_size`` samples: the same :class:`gmss_ros.dynamics.GMSSMonitor` as the
+    bounds node, with the coupled response from the streaming integrator of
+    ``couple(lv, sc)``; the rows equal :func:`gmss_ros.dynamics.table1` on the whole
+    record (to round-off).
+
+    Parameters
+    ----------
+    sc, lv : Spacecraft, LaunchVehicle
+    times : (n,) array_like
+        Sample times, s, uniform step.
+    modal_force : (n, L) array_like
+        LV modal forces F_ℓ, N; L = ``lv.n_modes``.
+    modal_channels : sequence of str, optional
+        Names of the L columns (default the LV mode labels).
+    physical_force : (n, n_J) array_like, optional
+        Physical forces F_J, N (plotted in the report only).
+    physical_channels : sequence of str, optional
+    dofs : see :func:`resolve_dofs`
+    options : BoundOptions, optional
+        Every GMSS option at once (default :class:`BoundOptions()`).
+    tunings, method, bound_rule
+        Replace those fields of ``options`` (see :func:`gmss_ros.dynamics.table1`).
+    keep_history : bool
+        Keep the acceleration histories (needed by :func:`write_report`).
+    block_size : int
+        Samples per streamed block.
+    progress : callable, optional
+        Called with the number of samples of each block once it is done.
+    source : str
+        Name of the record, used in error messages and titles.
+    model_files : mapping, optional
+        Model role -> path, stored for the report.
+
+    Returns
+    -------
+    Analysis
+
+    Raises
+    ------
+    ValueError
+        Shapes that do not match the models, non-uniform or non-finite samples, bad
+        options (method, tunings, dofs).
+    """
+    t = np.asarray(times, dtype=float)
+    F = np.asarray(modal_force, dtype=float)
+    if F.ndim != 2 or F.shape[0] != t.shape[0]:
+        raise ValueError(f"{source}: modal forces have shape {F.shape}, expected ({t.shape[0]}, L)")
+    if F.shape[1] != lv.n_modes:
+        raise ValueError(f"{source}: {F.shape[1]} modal-force channels but launch vehicle {lv.name} has "
+                         f"{lv.n_modes} modes (the record was made for other models: give them with "
+                         "--params or --sc/--lv)")
+    if not np.all(np.isfinite(F)):
+        raise ValueError(f"{source}: modal forces contain NaN or Inf")
+    dt = _uniform_dt(t, source)
+    from gmss_ros.dynamics.monitor import run_record
+    from gmss_ros.dynamics.options import BoundOptions
+
+    labels = resolve_dofs(sc, dofs)
+    opts = BoundOptions.from_keywords(options, tunings=tunings, method=method, bound_rule=bound_rule)
+    run = run_record(sc, lv, F, dt, opts, dofs=labels, t0=float(t[0]), block_size=int(block_size),
+                     keep_history=keep_history, progress=progress)
+    table = run.table
+    table.meta["t_start_s"] = float(t[0])
+    table.meta["duration_s"] = float(t[-1] - t[0])
+    phys = None if physical_force is None else np.asarray(physical_force, dtype=float)
+    mch = list(modal_channels) if modal_channels is not None else (
+        list(lv.mode_labels) if lv.mode_labels else [f"mode_{k + 1}" for k in range(lv.n_modes)])
+    return Analysis(
+        spacecraft=sc, launch_vehicle=lv, times=t, modal_force=F, modal_channels=mch,
+        physical_force=phys, physical_channels=None if physical_channels is None else list(physical_channels),
+        sc_acceleration=run.sc_acceleration, table=table,
+        coupled_hz=np.sort(run.system.frequencies_hz()), source=source, model_files=dict(model_files or {}),
+        warnings=run.notes)
+
+
+def srs_frequencies(f_lo: float = 5.0, f_hi: float = 500.0, per_octave: int = 6) -> np.ndarray:
+    """Natural frequencies ``f_lo * 2**(k/per_octave)`` up to ``f_hi`` (``f_hi`` included), Hz."""
+    k = np.arange(int(math.floor(per_octave * math.log2(f_hi / f_lo) + 1e-9)) + 1)
+    f = f_lo * 2.0 ** (k / per_octave)
+    if f[-1] < f_hi * (1 - 1e-9):
+        f = np.append(f, f_hi)
+    return f
+
+
+def srs_envelopes(analysis: Analysis, freq: Any = None, Q: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
+    """Maximax absolute-acceleration SRS of the table's output DOFs.
+
+    Parameters
+    ----------
+    analysis : Analysis
+        With acceleration histories.
+    freq : array_like, optional
+        Hz; default 1/6-octave 5-500 Hz (capped below half the sample rate).
+    Q : float
+        Amplification (zeta = 1/(2Q)).
+
+    Returns
+    -------
+    freq : (F,) ndarray
+        Hz.
+    srs : (F, n_rows) ndarray
+        m/s², columns in the order of ``analysis.table.rows``.
+    """
+    from gmss_ros.dynamics.srs import srs
+
+    if analysis.sc_acceleration is None:
+        raise ValueError("analysis: no acceleration histories (run_analysis(keep_history=True))")
+    f = srs_frequencies() if freq is None else np.asarray(freq, dtype=float)
+    f = f[f < 0.5 * analysis.sample_rate * (1 - 1e-9)]
+    acc = analysis.sc_acceleration[:, analysis.dof_indices]
+    return f, np.asarray(srs(acc, analysis.sample_rate, f, Q))
+
+

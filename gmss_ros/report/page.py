@@ -1,0 +1,299 @@
+"""The self-contained ``index.html`` of ``gmss report`` (figures linked or embedded, no network)."""
+from __future__ import annotations
+
+import base64
+import datetime as _dt
+import html
+import math
+import os
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+import numpy as np
+
+from .analysis import PAPER_TABLE1, Analysis
+from .plots import plot_accelerations, plot_forces, plot_srs, plot_table1
+from .runs import RunRecord, compare_run
+
+#: Steps of :func:`write_report` reported to its ``progress`` callback (4 figures, the page).
+REPORT_STEPS = 5
+
+_CSS = """
+body{font-family:system-ui,-apple-system,"Segoe UI",Helvetica,Arial,sans-serif;margin:1.5em auto;max-width:1180px;
+color:#222;padding:0 1em;line-height:1.4}
+h1{font-size:1.5em;margin-bottom:.2em}
+h2{font-size:1.2em;border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:1.6em}
+table{border-collapse:collapse;margin:.5em 0;font-size:.92em}
+td,th{border:1px solid #ccc;padding:.2em .6em;text-align:right}
+th{background:#f2f2f2}td.l,th.l{text-align:left}.ok{color:#176b1d;font-weight:600}.bad{color:#b00020;font-weight:600}
+.meta td{text-align:left}img{max-width:100%;border:1px solid #ddd;margin:.3em 0}pre{background:#f7f7f7;padding:.6em;
+overflow-x:auto;font-size:.85em}.note{color:#555;font-size:.9em}.warn{background:#fff4e5;border-left:4px solid #f0a030;
+padding:.4em .8em}.cols{columns:4 12em;font-size:.9em}
+"""
+
+
+def _esc(x: Any) -> str:
+    return html.escape(str(x))
+
+
+def _img(path: Path, out_dir: Path, alt: str, embed: bool) -> str:
+    if embed:
+        data = base64.b64encode(path.read_bytes()).decode("ascii")
+        src = f"data:image/png;base64,{data}"
+    else:
+        src = os.path.relpath(path, out_dir).replace(os.sep, "/")
+    return f'<img src="{_esc(src)}" alt="{_esc(alt)}">'
+
+
+def _table1_html(a: Analysis) -> str:
+    out = ['<table><tr><th>Node</th><th>DOF</th><th>Transient [g]</th><th>GMSS bound [g]</th><th>Ratio</th>'
+           '<th>Eq. 31 [g]</th><th>Eq. 32 [g]</th><th>Paper transient [g]</th><th>Paper shock spectra [g]</th></tr>']
+    last = object()
+    for r in a.table.rows:
+        node = "" if r["node"] == last else (r["node"] if r["node"] is not None else r["label"])
+        last = r["node"]
+        p = PAPER_TABLE1.get(r["label"])
+        cls = "ok" if r["bound_g"] >= r["transient_g"] else "bad"
+        out.append(
+            f"<tr><td>{_esc(node)}</td><td>{_esc(r['dof'] if r['dof'] is not None else '')}</td>"
+            f"<td>{r['transient_g']:.2f}</td><td>{r['bound_g']:.2f}</td><td class='{cls}'>{r['ratio']:.2f}</td>"
+            f"<td>{r['eq31_g']:.2f}</td><td>{r['eq32_g']:.2f}</td>"
+            f"<td>{'' if p is None else f'{p[0]:.2f}'}</td><td>{'' if p is None else f'{p[1]:.2f}'}</td></tr>")
+    out.append("</table>")
+    return "\n".join(out)
+
+
+def _modes_html(a: Analysis) -> str:
+    lv, sc = a.launch_vehicle, a.spacecraft
+    f = a.coupled_hz
+    n_rigid = int(np.sum(f < 1e-3))
+    el_hz = np.sort(lv.omega[~lv.rigid]) / (2 * np.pi)
+    el_txt = f", elastic {el_hz[0]:.3f} to {el_hz[-1]:.1f} Hz" if el_hz.size else ""
+    rows = []
+    for k, v in enumerate(f):
+        rows.append(f"<tr><td>{k + 1}</td><td>{'rigid' if v < 1e-3 else f'{v:.3f}'}</td></tr>")
+    head = ("<p>Coupled free-free system (Eq. 12): "
+            f"{f.size} modes = {lv.n_modes} LV modes + {sc.n_modes} SC fixed-interface modes; "
+            f"{n_rigid} rigid-body modes (below 1 mHz); elastic {f[n_rigid]:.3f} to {f[-1]:.1f} Hz. "
+            f"LV alone: {int(lv.rigid.sum())} rigid + {el_hz.size} elastic modes{el_txt}. "
+            f"SC fixed-interface modes: {', '.join(f'{x:.2f}' for x in sc.frequencies_hz)} Hz.</p>"
+            if f.size > n_rigid else "<p>Coupled system: rigid-body modes only.</p>")
+    return (head + "<div class='cols'><table><tr><th>Mode</th><th>f [Hz]</th></tr>" + "".join(rows)
+            + "</table></div>")
+
+
+def _model_html(a: Analysis) -> str:
+    sc, lv = a.spacecraft, a.launch_vehicle
+    chk = sc.check()
+    mass = f"{chk.total_mass:.6g} kg" if chk.total_mass is not None else "n/a (no interface geometry)"
+    z = np.asarray(sc.zeta_s, dtype=float)
+    zeta = (f"{z.min():.3g}" if z.size and np.ptp(z) == 0 else f"{z.min():.3g}-{z.max():.3g}") if z.size else "n/a"
+    items = [
+        ("Spacecraft", f"{sc.name}: {sc.n_out} output DOFs, {sc.n_interface} interface DOFs "
+                       f"({', '.join(sc.interface_labels)}), {sc.n_modes} fixed-interface modes "
+                       f"{sc.frequencies_hz.min():.2f}-{sc.frequencies_hz.max():.1f} Hz, damping zeta_s {zeta}, "
+                       f"total mass {mass}"
+         if sc.n_modes else f"{sc.name}: {sc.n_out} output DOFs, {sc.n_interface} interface DOFs, no modes"),
+        ("Launch vehicle", f"{lv.name}: {lv.n_modes} modes ({int(lv.rigid.sum())} rigid), forcing DOFs "
+                           f"{', '.join(lv.force_labels) if lv.force_labels else 'n/a'}"),
+    ]
+    names = {"parameters": "Parameters file", "spacecraft": "Spacecraft file", "launch_vehicle": "Launch-vehicle file",
+             "event": "Event file", "force_bag": "Force bag"}
+    items += [(names.get(k, k.replace("_", " ")), v) for k, v in a.model_files.items()]
+    body = "".join(f"<tr><th class='l'>{_esc(k)}</th><td>{_esc(v)}</td></tr>" for k, v in items)
+    return (f"<table class='meta'>{body}</table><p>Model check "
+            f"(<code>gmss check-model</code>): <span class='{'ok' if chk.ok else 'bad'}'>"
+            f"{'OK' if chk.ok else 'FAILED'}</span></p><pre>{_esc(str(chk))}</pre>")
+
+
+def _fmt(v: Any, spec: str = ".3f") -> str:
+    return "" if v is None or (isinstance(v, float) and not math.isfinite(v)) else format(v, spec)
+
+
+def _run_html(a: Analysis, run: RunRecord) -> str:
+    info = run.info
+    rows = compare_run(a, run)
+    state = info.get("state", "?")
+    err = info.get("error")
+    exits = ", ".join(f"{k} {v}" for k, v in (info.get("exit_codes") or {}).items())
+    head = [f"<p>Run directory <code>{_esc(run.path)}</code>: state <b>{_esc(state)}</b>"
+            + (f", error: {_esc(err)}" if err else "") + (f"; node exit codes: {_esc(exits)}" if exits else "")
+            + (f"; wall time {_esc(info['wall_time_s'])} s" if "wall_time_s" in info else "") + ".</p>"]
+    head += [f"<p class='warn'>{_esc(pr)}</p>" for pr in run.problems]
+    diffs = [r["max_diff_g"] for r in rows if r["max_diff_g"] is not None]
+    dt_, db_ = [], []
+    for r in rows:
+        if r["run_transient_g"] is not None:
+            dt_.append(abs(r["run_transient_g"] - r["offline_transient_g"]))
+        if r["run_bound_g"] is not None:
+            db_.append(abs(r["run_bound_g"] - r["offline_bound_g"]))
+    if diffs or dt_:
+        agree = max(diffs + dt_ + db_)
+        cls = "ok" if agree < 5e-3 else "bad"
+        head.append(f"<p class='{cls}'>ROS pipeline vs offline analysis of the same bag: largest difference "
+                    f"{agree:.2g} g (recorded accelerations, final transient peaks and bounds).</p>")
+    body = ["<table><tr><th class='l'>DOF</th><th>Offline transient [g]</th><th>ROS transient [g]</th>"
+            "<th>Offline bound [g]</th><th>ROS bound [g]</th><th>Recorded peak [g]</th>"
+            "<th>max |recorded - offline| [g]</th><th>Samples recorded</th></tr>"]
+    for r in rows:
+        cov = "" if r["coverage"] is None else f"{100 * r['coverage']:.1f} %"
+        body.append(
+            f"<tr><td class='l'>{_esc(r['label'])}</td><td>{_fmt(r['offline_transient_g'])}</td>"
+            f"<td>{_fmt(r['run_transient_g'])}</td><td>{_fmt(r['offline_bound_g'])}</td>"
+            f"<td>{_fmt(r['run_bound_g'])}</td><td>{_fmt(r['recorded_peak_g'])}</td>"
+            f"<td>{_fmt(r['max_diff_g'], '.2e')}</td>"
+            f"<td>{cov}</td></tr>")
+    body.append("</table>")
+    return "\n".join(head + body)
+
+
+def write_report(analysis: Analysis, out_dir: str | os.PathLike, *, title: str | None = None, embed: bool = False,
+                 Q: float = 10.0, command: str | None = None, extra: Mapping[str, str] | None = None,
+                 run: RunRecord | None = None, progress: Callable[[int], None] | None = None) -> Path:
+    """Write ``index.html`` and its PNG figures into ``out_dir``.
+
+    Parameters
+    ----------
+    analysis : Analysis
+        From :func:`run_analysis` with ``keep_history=True``.
+    out_dir : path-like
+        Created if needed; existing report files in it are overwritten.
+    title : str, optional
+        Page title (default from the spacecraft and the source).
+    embed : bool
+        Embed the PNGs in the HTML as base64 (one portable file) instead of linking them
+        relatively (the PNGs are written in both cases).
+    Q : float
+        Amplification of the SRS.
+    command : str, optional
+        Command line that reproduces the report (shown in it).
+    extra : mapping, optional
+        More "label -> text" rows for the run information table.
+    run : RunRecord, optional
+        A ``gmss demo`` run of the same bag (:func:`read_run`): its recorded
+        accelerations are overlaid and its final summary compared with the offline rows.
+    progress : callable, optional
+        Called with 1 after each of the :data:`REPORT_STEPS` steps (figures, page).
+
+    Returns
+    -------
+    Path
+        The ``index.html`` written.
+
+    Notes
+    -----
+    Also writes ``table1.json`` (the rows, as ``gmss table1 --json``), ``table1.txt``
+    (as ``gmss table1``) and ``srs.csv`` (frequency and SRS per output DOF, g).
+    Everything is local: the page needs no network to be viewed.
+    """
+    from gmss_ros.dynamics import G0
+
+    a = analysis
+    if a.sc_acceleration is None:
+        raise ValueError("analysis: no acceleration histories (run_analysis(keep_history=True))")
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"{out}: exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    cmp_rows = compare_run(a, run) if run is not None else []
+    overlay = [r["label"] for r in cmp_rows if r["max_diff_g"] is not None and r["max_diff_g"] > 1e-3]
+    step = progress or (lambda n: None)
+    figs = {"table1": plot_table1(a, out / "table1.png")}
+    step(1)
+    figs["accelerations"] = plot_accelerations(a, out / "accelerations.png", run=run, overlay=overlay)
+    step(1)
+    try:
+        figs["srs"], f_srs, S = plot_srs(a, out / "srs.png", Q=Q)
+    except ModuleNotFoundError as exc:  # gmss_ros.dynamics.srs not in this checkout yet
+        if exc.name != "gmss_ros.dynamics.srs":
+            raise
+        f_srs = S = None
+    step(1)
+    figs["forces"] = plot_forces(a, out / "forces.png")
+    step(1)
+    (out / "table1.json").write_text(a.table.to_json(indent=1) + "\n", encoding="utf-8")
+    (out / "table1.txt").write_text(a.table.format() + "\n", encoding="utf-8")
+    hdr = "frequency_hz," + ",".join(r["label"] for r in a.table.rows)
+    if S is not None:
+        np.savetxt(out / "srs.csv", np.column_stack([f_srs, S / G0]), delimiter=",", header=hdr, comments="",
+                   fmt="%.6g")
+
+    rows = a.table.rows
+    ratios = [r["ratio"] for r in rows]
+    n_ok = sum(r["bound_g"] >= r["transient_g"] for r in rows)
+    verdict = (f"<p class='ok'>GMSS bound &ge; coupled transient at all {len(rows)} output DOFs "
+               f"(bound/transient {min(ratios):.2f} to {max(ratios):.2f}).</p>" if n_ok == len(rows) else
+               f"<p class='bad'>GMSS bound below the coupled transient at {len(rows) - n_ok} of {len(rows)} "
+               f"output DOFs (min ratio {min(ratios):.2f}): see the table.</p>")
+    meta = a.table.meta
+    tun = ", ".join(f"{100 * x:+g} %" if x else "0" for x in meta.get("tunings", []))
+    info = [
+        ("Force record", a.source),
+        ("Samples", f"{a.times.size} at {a.sample_rate:.6g} Hz, t = {a.times[0]:.6g} to {a.times[-1]:.6g} s"),
+        ("Bound options", f"method {meta.get('method')}, tunings {tun}, design column {a.table.bound_rule}, "
+                          f"weights {meta.get('weights')}, interface part {meta.get('interface')}, "
+                          f"LV-alone {meta.get('payload')}"),
+        ("Generated", _dt.datetime.now().astimezone().strftime("%Y-%m-%d %H:%M:%S %Z")),
+    ]
+    if command:
+        info.append(("Reproduce with", command))
+    info += list((extra or {}).items())
+    info_html = "".join(f"<tr><th class='l'>{_esc(k)}</th><td>{_esc(v)}</td></tr>" for k, v in info)
+    warn_html = "".join(f"<p class='warn'>Warning: {_esc(w)}</p>" for w in a.warnings)
+    title = title or f"GMSS loads report: {a.spacecraft.name} on {a.launch_vehicle.name}"
+    img = {k: _img(p, out, k, embed) for k, p in figs.items()}
+    run_html = run_note = ""
+    if run is not None:
+        run_html = "<h2>1b. ROS 2 run (gmss demo) vs offline analysis</h2>\n" + _run_html(a, run)
+        if overlay:
+            run_note = ("Dotted orange: the accelerations recorded from the ROS 2 pipeline where they differ from the "
+                        f"offline ones by more than 0.001 g ({', '.join(overlay)}).")
+        elif run.acc_times is not None:
+            run_note = ("The accelerations recorded from the ROS 2 pipeline agree with these curves within 0.001 g at "
+                        "every DOF (section 1b), so they are not drawn separately.")
+    if S is not None:
+        srs_html = (f'<p class="note">Maximax absolute-acceleration SRS of the coupled SC accelerations, Q = {Q:g}, '
+                    f"1/6-octave frequencies {f_srs[0]:g}-{f_srs[-1]:g} Hz. "
+                    f'Data: <a href="srs.csv">srs.csv</a>.</p>\n{img["srs"]}')
+    else:
+        srs_html = "<p class='warn'>SRS not available: gmss_ros.dynamics.srs is not part of this installation.</p>"
+    page = f"""<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{_esc(title)}</title>
+<meta name="viewport" content="width=device-width, initial-scale=1"><style>{_CSS}</style></head>
+<body>
+<h1>{_esc(title)}</h1>
+<p class="note">Generalized modal shock spectra (GMSS) bounds of the spacecraft accelerations beside the exact
+coupled transient (equation numbers of the GMSS paper, J. Spacecraft 1984).</p>
+<table class="meta">{info_html}</table>
+{warn_html}
+<h2>1. Table 1: transient vs GMSS bound</h2>
+{verdict}
+{_table1_html(a)}
+<p class="note">Transient: peak |acceleration| of the coupled SC/LV transient (Eq. 12, all modes, Eq. 30).
+GMSS bound: envelope over the tunings of {_esc(a.table.bound_rule)} (Eq. 31 and Eq. 32 shown too). Ratio = bound /
+transient. The paper's columns are its Table 1, for reference: the shipped example re-creates the paper's Galileo
+model and forcing, it is not the same model, so the numbers are expected to differ.
+Data: <a href="table1.json">table1.json</a>, <a href="table1.txt">table1.txt</a>.</p>
+{img['table1']}
+{run_html}
+<h2>2. Spacecraft accelerations vs GMSS bounds</h2>
+<p class="note">Coupled transient (blue) with the GMSS bound as &plusmn;bound (red dashed); the dot marks the peak.
+{run_note}</p>
+{img['accelerations']}
+<h2>3. Shock response spectra</h2>
+{srs_html}
+<h2>4. Force histories</h2>
+{img['forces']}
+<h2>5. Coupled modes</h2>
+{_modes_html(a)}
+<h2>6. Models</h2>
+{_model_html(a)}
+<p class="note">Written by gmss_ros (<code>gmss report</code>). All figures are local files; no network needed.</p>
+</body></html>
+"""
+    index = out / "index.html"
+    tmp = out / ".index.html.tmp"
+    tmp.write_text(page, encoding="utf-8")
+    os.replace(tmp, index)
+    step(1)
+    return index

@@ -27,12 +27,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from gmss_ros._paths import SOURCE_ROOT, shipped_bag
+
 __all__ = ["main", "build_parser", "CLIError"]
 
 PROG = "gmss"
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
-_PKG_ROOT = Path(__file__).resolve().parents[1]  # source checkout root (holds config/, bags/)
-_SHIPPED_BAG = "galileo_liftoff"
 _DEFAULT_PARAMS = "galileo.yaml"
 
 
@@ -64,35 +64,13 @@ class _Formatter(argparse.RawDescriptionHelpFormatter):
 
 
 # ============================================================== locating files
-def _share_dirs() -> list[Path]:
-    """Candidate roots of the package data: source checkout, venv/prefix share, ament prefixes."""
-    roots = [_PKG_ROOT, Path(sys.prefix) / "share" / "gmss_ros"]
-    for pre in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
-        if pre:
-            roots.append(Path(pre) / "share" / "gmss_ros")
-    return roots
-
-
-def shipped_bag() -> Path | None:
-    """The shipped example force bag ``bags/galileo_liftoff`` (source tree or installed), or None."""
-    for root in _share_dirs():
-        for cand in (root / "bags" / _SHIPPED_BAG, root / "bags" / f"{_SHIPPED_BAG}.mcap",
-                     root / "bags" / _SHIPPED_BAG / f"{_SHIPPED_BAG}.mcap"):
-            if cand.exists():
-                return cand
-    return None
-
-
 def default_params() -> Path:
-    """``config/galileo.yaml`` of the source tree or the installed share directory."""
+    """``config/galileo.yaml`` of the source tree or an installed share directory."""
     from gmss_ros.io.models import resolve_model_path
 
     p = resolve_model_path(_DEFAULT_PARAMS)
     if p.is_file():
         return p
-    for root in _share_dirs():
-        if (root / "config" / _DEFAULT_PARAMS).is_file():
-            return root / "config" / _DEFAULT_PARAMS
     raise CLIError(f"{p}: default parameters file not found (give --params or --sc/--lv)")
 
 
@@ -155,10 +133,10 @@ def _load_models(args: argparse.Namespace) -> tuple[Any, Any, Any, dict, str, bo
         lp = _existing_file(lv_path, "launch-vehicle model file", "a YAML file with kind: launch_vehicle")
         sc = mio.load_spacecraft(sp)
         lv = mio.load_launch_vehicle(lp)
-        lv_if = mio.launch_vehicle_interface_labels(lp)
-        if tuple(sc.interface_labels) != tuple(lv_if):
-            raise CLIError(f"{lp}: interface DOFs {list(lv_if)} differ from those of {sp} "
-                           f"{list(sc.interface_labels)} (same labels, same order required)")
+        try:
+            mio.check_interfaces(sc, lv, sc_source=_display(sp), lv_source=_display(lp))
+        except ValueError as exc:
+            raise CLIError(str(exc)) from None
         files = {"spacecraft": _display(sp), "launch_vehicle": _display(lp)}
         return sc, lv, None, files, f"{_display(sp)} + {_display(lp)}", True
     explicit = bool(params)
@@ -290,6 +268,8 @@ def _add_models(p: argparse.ArgumentParser, *, bag: bool) -> None:
 
 def _add_gmss(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("GMSS options")
+    # the choices of gmss_ros.dynamics.options.BoundOptions, written out: importing gmss_ros.dynamics would make
+    # --help take seconds (test_cli checks that they agree)
     g.add_argument("--method", choices=("eq22", "eq23", "exact"), default="eq22",
                    help="pair bound: Eqs. 20-22, closed form Eq. 23, or the exact peak of Eq. 16")
     g.add_argument("--tunings", type=_tunings, default="0,0.05,-0.05", metavar="T1,T2,...",
@@ -326,16 +306,24 @@ class _Progress:
             self.bar.close()
 
 
+def bound_options(args: argparse.Namespace) -> Any:
+    """The :class:`~gmss_ros.dynamics.options.BoundOptions` of the GMSS options (``--method``, ``--tunings``, ``--bound``)."""
+    from gmss_ros.dynamics.options import BoundOptions
+
+    return BoundOptions(tunings=tuple(args.tunings), method=args.method, bound_rule=args.bound_rule)
+
+
 def _analyse(args: argparse.Namespace, inp: Inputs, cmd: str, keep_history: bool) -> Any:
     from gmss_ros.report import run_analysis
 
+    opts = bound_options(args)
     n = int(len(inp.times))
     prog = _Progress(n, f"gmss {cmd}", args.quiet)
     try:
         a = run_analysis(inp.sc, inp.lv, inp.times, inp.modal_force, modal_channels=inp.modal_channels,
                          physical_force=inp.physical_force, physical_channels=inp.physical_channels,
-                         dofs=args.dofs, tunings=args.tunings, method=args.method, bound_rule=args.bound_rule,
-                         keep_history=keep_history, progress=prog, source=inp.source, model_files=inp.model_files)
+                         dofs=args.dofs, options=opts, keep_history=keep_history, progress=prog, source=inp.source,
+                         model_files=inp.model_files)
     finally:
         prog.close()
     for w in [*inp.notes, *a.warnings]:
@@ -454,7 +442,7 @@ def _run_dir_bag(run: Any) -> Path:
     bag = run.info.get("bag")
     if not isinstance(bag, str) or not bag:
         raise CLIError(f"{info_path}: missing field 'bag' (the input force bag of the run)")
-    cands = [Path(bag)] if Path(bag).is_absolute() else [run.path / bag, Path(bag), _PKG_ROOT / bag]
+    cands = [Path(bag)] if Path(bag).is_absolute() else [run.path / bag, Path(bag), SOURCE_ROOT / bag]
     for c in cands:
         if c.exists():
             return c

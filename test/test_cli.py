@@ -95,6 +95,36 @@ def test_python_m_entry_point_and_version():
     assert proc.returncode == 0 and "--tunings" in proc.stdout
 
 
+def test_gmss_option_choices_are_those_of_bound_options():
+    """--method/--bound list exactly the Literal choices of BoundOptions, and build one."""
+    from gmss_ros.cli import bound_options, build_parser
+    from gmss_ros.dynamics.options import BOUND_RULES, METHODS, BoundOptions
+
+    parser = build_parser("table1")
+    sub = next(a for a in parser._actions if a.dest == "command").choices["table1"]
+    acts = {a.dest: a for a in sub._actions}
+    assert tuple(acts["method"].choices) == METHODS and tuple(acts["bound_rule"].choices) == BOUND_RULES
+    args = parser.parse_args(["table1", "--method", "exact", "--tunings=-0.1,0", "--bound", "min"])
+    assert bound_options(args) == BoundOptions(tunings=(-0.1, 0.0), method="exact", bound_rule="min")
+    assert bound_options(parser.parse_args(["table1"])) == BoundOptions()
+
+
+def test_sc_and_lv_files_with_other_interface_order_are_refused(tmp_path, capsys):
+    """The one interface check: --sc/--lv whose interface labels differ in order fail naming both files."""
+    from gmss_ros.cli import main
+
+    for name in ("galileo_lv.yaml", "galileo_lv.npz"):
+        shutil.copy(CONFIG / name, tmp_path / name)
+    lv_file = tmp_path / "galileo_lv.yaml"
+    data = yaml.safe_load(lv_file.read_text(encoding="utf-8"))
+    data["interface"] = data["interface"][3:] + data["interface"][:3]
+    lv_file.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    code = main(["frequencies", "--sc", str(CONFIG / "galileo_sc.yaml"), "--lv", str(lv_file)])
+    err = capsys.readouterr().err
+    assert code == 1 and err.startswith("gmss frequencies: error: interface DOFs differ between"), err
+    assert "galileo_sc.yaml" in err and str(lv_file.name) in err and "same order required" in err
+
+
 def test_no_command_is_a_usage_error():
     proc = gmss()
     assert proc.returncode == 2

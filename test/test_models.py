@@ -347,3 +347,53 @@ def test_model_set_errors(cfg):
     # not a parameters file / no such node section
     _raises(lambda: models.load_model_set(cfg / "galileo_sc.yaml"), "galileo_sc.yaml", "ros__parameters")
     _raises(lambda: models.load_model_set(params, node="bounds"), "galileo.yaml", "bounds")
+
+
+# ------------------------------------------------------------------ interface labels, one check
+def test_launch_vehicle_carries_its_interface_labels_and_one_check_compares_them(cfg):
+    """The LV file's ``interface`` list is on the loaded model; check_interfaces compares it with the SC's."""
+    meta = yaml.safe_load((CONFIG / "galileo_lv.yaml").read_text(encoding="utf-8"))
+    lv = models.load_launch_vehicle(CONFIG / "galileo_lv.yaml")
+    sc = models.load_spacecraft(CONFIG / "galileo_sc.yaml")
+    assert lv.interface_labels == tuple(meta["interface"])
+    assert lv.interface_labels == models.launch_vehicle_interface_labels(CONFIG / "galileo_lv.yaml")
+    assert models.check_interfaces(sc, lv) == tuple(meta["interface"])
+    # the same labels in another order: rows of phi_interface would be taken for the wrong DOFs
+    _edit_yaml(cfg / "galileo_lv.yaml", lambda d: d.update(interface=d["interface"][3:] + d["interface"][:3]))
+    lv_perm = models.load_launch_vehicle(cfg / "galileo_lv.yaml")
+    _raises(lambda: models.check_interfaces(sc, lv_perm, where="P", sc_source="S.yaml", lv_source="L.yaml"),
+            "P: interface DOFs differ between S.yaml", "and L.yaml", meta["interface"][3], "same order required")
+    # an LV built without labels is checked by its number of interface rows only
+    bare = LaunchVehicle(lv.modal_mass, lv.omega, lv.zeta, lv.phi_interface)
+    assert bare.interface_labels == ()
+    assert models.check_interfaces(sc, bare) == sc.interface_labels
+    short = LaunchVehicle(lv.modal_mass, lv.omega, lv.zeta, lv.phi_interface[:6])
+    _raises(lambda: models.check_interfaces(sc, short), "interface DOFs differ", "6 unlabelled rows")
+    _raises(lambda: LaunchVehicle(lv.modal_mass, lv.omega, lv.zeta, lv.phi_interface, interface_labels=["n6_d1"]),
+            "interface_labels", "expected 9")
+
+
+# ------------------------------------------------------------------ package data, one lookup
+def test_package_data_lookup_source_tree_then_installed_prefixes(tmp_path, monkeypatch):
+    from gmss_ros import _paths
+
+    monkeypatch.setattr(_paths.sys, "prefix", str(tmp_path / "no_prefix"))  # an installed copy must not interfere
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    assert _paths.find_data("config", "galileo.yaml", kind="file") == CONFIG / "galileo.yaml"
+    assert _paths.find_data("config", kind="file") is None  # a directory is not a file
+    assert _paths.shipped_bag() == CONFIG.parent / "bags" / "galileo_liftoff"
+    # an ament/colcon prefix: <prefix>/share/gmss_ros/config is searched after the source tree
+    prefix = tmp_path / "install"
+    share_cfg = prefix / "share" / "gmss_ros" / "config"
+    share_cfg.mkdir(parents=True)
+    (share_cfg / "only_installed.yaml").write_text("x: 1\n", encoding="utf-8")
+    (share_cfg / "galileo.yaml").write_text("x: 1\n", encoding="utf-8")
+    monkeypatch.setenv("AMENT_PREFIX_PATH", str(prefix))
+    assert _paths.share_dirs()[0] == CONFIG.parent
+    assert _paths.share_dirs()[-1] == prefix / "share" / "gmss_ros"
+    assert _paths.share_dirs(installed_first=True)[-1] == CONFIG.parent
+    assert models.resolve_model_path("only_installed.yaml") == share_cfg / "only_installed.yaml"
+    assert models.resolve_model_path("galileo.yaml") == CONFIG / "galileo.yaml"  # source tree first
+    assert _paths.find_data("config", "galileo.yaml", installed_first=True) == share_cfg / "galileo.yaml"
+    # not found anywhere: the first candidate, so that the error names it
+    assert models.resolve_model_path("nope.yaml", base_dir=tmp_path) == tmp_path / "nope.yaml"

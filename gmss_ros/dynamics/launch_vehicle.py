@@ -41,6 +41,10 @@ class LaunchVehicle:
         Φ_Jℓ: mode shapes at the forcing DOFs J (for ``modal_force_from``).
     mode_labels, force_labels : sequence of str, optional
         Names of the modes and of the forcing DOFs.
+    interface_labels : sequence of str, optional
+        Names of the Ī interface DOFs (rows of ``phi_interface``), e.g. ``"n6_d1"``;
+        default none (unknown).  Model files set them
+        (:func:`gmss_ros.io.models.load_launch_vehicle`).
     """
 
     modal_mass: np.ndarray
@@ -51,10 +55,12 @@ class LaunchVehicle:
     mode_labels: tuple = ()
     force_labels: tuple = ()
     name: str = "launch_vehicle"
+    interface_labels: tuple = ()
 
     def __init__(self, modal_mass: Any, omega: Any, zeta: Any, phi_interface: Any, *, phi_force: Any = None,
                  mode_labels: Sequence[str] | None = None, force_labels: Sequence[str] | None = None,
-                 name: str = "launch_vehicle", _check_structure: bool = True) -> None:
+                 name: str = "launch_vehicle", interface_labels: Sequence[str] | None = None,
+                 _check_structure: bool = True) -> None:
         w = ck.vector(omega, "omega")
         n = w.shape[0]
         if n == 0:
@@ -102,6 +108,10 @@ class LaunchVehicle:
             flabels = tuple(force_labels) if force_labels is not None else tuple(f"J{k + 1}" for k in range(phi_j.shape[0]))
             if len(flabels) != phi_j.shape[0]:
                 raise ValueError(f"force_labels: expected {phi_j.shape[0]} names, got {len(flabels)}")
+        ilabels = () if interface_labels is None else tuple(str(x) for x in interface_labels)
+        if ilabels and len(ilabels) != phi_i.shape[0]:
+            raise ValueError(f"interface_labels: expected {phi_i.shape[0]} names (rows of phi_interface), "
+                             f"got {len(ilabels)}")
         object.__setattr__(self, "modal_mass", M)
         object.__setattr__(self, "omega", w)
         object.__setattr__(self, "zeta", np.where(rigid, 0.0, z))
@@ -110,6 +120,7 @@ class LaunchVehicle:
         object.__setattr__(self, "mode_labels", labels)
         object.__setattr__(self, "force_labels", flabels)
         object.__setattr__(self, "name", name)
+        object.__setattr__(self, "interface_labels", ilabels)
 
     @property
     def n_modes(self) -> int:

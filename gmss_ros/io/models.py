@@ -55,6 +55,7 @@ import numpy as np
 __all__ = [
     "SI_UNITS",
     "ModelSet",
+    "check_interfaces",
     "load_event",
     "load_launch_vehicle",
     "load_model_set",
@@ -404,8 +405,9 @@ def load_launch_vehicle(path: str | Path):
     Returns
     -------
     gmss_ros.dynamics.LaunchVehicle
-        ``mode_labels`` from ``modes``, ``force_labels`` from ``forcing``.  The
-        interface labels are in :func:`load_model_set`'s result and checked there.
+        ``mode_labels`` from ``modes``, ``force_labels`` from ``forcing``,
+        ``interface_labels`` from ``interface`` (check them against a spacecraft
+        with :func:`check_interfaces`).
 
     Raises
     ------
@@ -444,7 +446,7 @@ def load_launch_vehicle(path: str | Path):
             raise _err(p, "damping.rigid", "rigid-body modes carry no damping (Eq. 8): must be 0")
     try:
         return LaunchVehicle(modal_mass, omega, zeta, phi_i, phi_force=phi_j, mode_labels=modes,
-                             force_labels=forcing, name=str(data.get("name", p.stem)))
+                             force_labels=forcing, interface_labels=iface, name=str(data.get("name", p.stem)))
     except (ValueError, TypeError) as exc:
         raise _wrap(p, exc) from None
 
@@ -453,6 +455,45 @@ def launch_vehicle_interface_labels(path: str | Path) -> tuple[str, ...]:
     """The interface DOF labels (rows of ``phi_interface``) of a launch-vehicle file."""
     p, data = read_model_yaml(path, "launch_vehicle")
     return _labels(p, data, "interface")
+
+
+def check_interfaces(sc: Any, lv: Any, *, where: str | Path | None = None, sc_source: str | Path | None = None,
+                     lv_source: str | Path | None = None) -> tuple[str, ...]:
+    """Check that a spacecraft and a launch vehicle share their interface DOFs (same labels, same order).
+
+    The rows of ``lv.phi_interface`` (Φ_iℓ, Eq. 10) are taken in the spacecraft's
+    interface order, so the labels must match one to one.
+
+    Parameters
+    ----------
+    sc : Spacecraft
+    lv : LaunchVehicle
+        With ``interface_labels`` (as :func:`load_launch_vehicle` sets them); without
+        labels only the number of interface DOFs is checked.
+    where : str or Path, optional
+        Prefix of the message (e.g. the parameters file).
+    sc_source, lv_source : str or Path, optional
+        Names of the models in the message (default their ``name``).
+
+    Returns
+    -------
+    tuple of str
+        The interface labels.
+
+    Raises
+    ------
+    ValueError
+        ``[<where>: ]interface DOFs differ between <sc> [...] and <lv> [...] (same labels, same order required)``.
+    """
+    sc_if = tuple(sc.interface_labels)
+    lv_if = tuple(getattr(lv, "interface_labels", ()) or ())
+    same = sc_if == lv_if if lv_if else lv.phi_interface.shape[0] == sc.n_interface
+    if not same:
+        shown = list(lv_if) if lv_if else f"({lv.phi_interface.shape[0]} unlabelled rows)"
+        head = f"{where}: " if where is not None else ""
+        raise ValueError(f"{head}interface DOFs differ between {sc_source or sc.name} {list(sc_if)} and "
+                         f"{lv_source or lv.name} {shown} (same labels, same order required)")
+    return sc_if
 
 
 # ============================================================== event
@@ -557,11 +598,12 @@ def resolve_model_path(value: str | Path, base_dir: str | Path | None = None) ->
     """Resolve a model path from a parameter value.
 
     Absolute paths are returned as they are; a relative path is tried against
-    ``base_dir`` (the parameters file's directory), then the source tree's
-    ``config/`` and the installed ``share/gmss_ros/config``; the first existing file
-    wins (else the ``base_dir`` candidate, so that the error names it).
+    ``base_dir`` (the parameters file's directory), then ``config/`` under every
+    package-data root (:func:`gmss_ros._paths.share_dirs`: the source tree, the
+    installed ``share/gmss_ros``); the first existing file wins (else the first
+    candidate, so that the error names it).
     """
-    import sys
+    from gmss_ros._paths import share_dirs
 
     v = Path(value)
     if v.is_absolute():
@@ -569,8 +611,7 @@ def resolve_model_path(value: str | Path, base_dir: str | Path | None = None) ->
     candidates = []
     if base_dir is not None:
         candidates.append(Path(base_dir) / v)
-    candidates.append(Path(__file__).resolve().parents[2] / "config" / v)
-    candidates.append(Path(sys.prefix) / "share" / "gmss_ros" / "config" / v)
+    candidates += [root / "config" / v for root in share_dirs()]
     for c in candidates:
         if c.is_file():
             return c
@@ -605,11 +646,8 @@ def load_model_set(path: str | Path, node: str | None = None) -> ModelSet:
         files[key] = resolve_model_path(params[key], p.parent)
     sc = load_spacecraft(files["spacecraft"])
     lv = load_launch_vehicle(files["launch_vehicle"])
-    lv_if = launch_vehicle_interface_labels(files["launch_vehicle"])
-    if tuple(sc.interface_labels) != tuple(lv_if):
-        raise ValueError(
-            f"{p}: interface DOFs differ between {files['spacecraft'].name} {list(sc.interface_labels)} and "
-            f"{files['launch_vehicle'].name} {list(lv_if)} (same labels, same order required)")
+    lv_if = check_interfaces(sc, lv, where=p, sc_source=files["spacecraft"].name,
+                             lv_source=files["launch_vehicle"].name)
     event = None
     if "event" in files:
         event = load_event(files["event"])

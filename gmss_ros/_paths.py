@@ -1,0 +1,71 @@
+"""Where the package data is: ``config/`` (models) and ``bags/`` (the example bag).
+
+One lookup for the source checkout (``config/``, ``bags/`` beside the ``gmss_ros``
+package), the venv/prefix install (``<sys.prefix>/share/gmss_ros``) and colcon/ament
+installs (``<prefix>/share/gmss_ros`` for every prefix in ``AMENT_PREFIX_PATH``).
+Standard library only.
+"""
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+__all__ = ["EXAMPLE_BAG", "SOURCE_ROOT", "find_data", "share_dirs", "shipped_bag"]
+
+#: Root of the source checkout (holds ``config/`` and ``bags/``).
+SOURCE_ROOT = Path(__file__).resolve().parents[1]
+#: Name of the shipped example force bag in ``bags/``.
+EXAMPLE_BAG = "galileo_liftoff"
+
+
+def share_dirs(*, installed_first: bool = False) -> list[Path]:
+    """Candidate roots of the package data, in lookup order.
+
+    Parameters
+    ----------
+    installed_first : bool
+        Put the installed share directories before the source checkout (default:
+        the source checkout first).
+
+    Returns
+    -------
+    list of Path
+        The source checkout, ``<sys.prefix>/share/gmss_ros``, then
+        ``<prefix>/share/gmss_ros`` for each ``AMENT_PREFIX_PATH`` entry.
+    """
+    installed = [Path(sys.prefix) / "share" / "gmss_ros"]
+    for pre in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if pre:
+            installed.append(Path(pre) / "share" / "gmss_ros")
+    return [*installed, SOURCE_ROOT] if installed_first else [SOURCE_ROOT, *installed]
+
+
+def find_data(*parts: str, installed_first: bool = False, kind: str = "any") -> Path | None:
+    """The first ``root / parts`` that exists under :func:`share_dirs`, or None.
+
+    Parameters
+    ----------
+    *parts : str
+        Path below a data root, e.g. ``"config", "galileo.yaml"``.
+    installed_first : bool
+        See :func:`share_dirs`.
+    kind : {"any", "file", "dir"}
+        What must exist.
+    """
+    test = {"any": Path.exists, "file": Path.is_file, "dir": Path.is_dir}[kind]
+    for root in share_dirs(installed_first=installed_first):
+        cand = root.joinpath(*parts)
+        if test(cand):
+            return cand
+    return None
+
+
+def shipped_bag(*, installed_first: bool = False) -> Path | None:
+    """The shipped example force bag ``bags/galileo_liftoff`` (a directory or ``.mcap``), or None."""
+    for root in share_dirs(installed_first=installed_first):
+        bags = root / "bags"
+        for cand in (bags / EXAMPLE_BAG, bags / f"{EXAMPLE_BAG}.mcap", bags / EXAMPLE_BAG / f"{EXAMPLE_BAG}.mcap"):
+            if cand.exists():
+                return cand
+    return None

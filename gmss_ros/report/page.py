@@ -7,7 +7,7 @@ import html
 import math
 import os
 from pathlib import Path
-from typing import Any, Callable, Mapping
+from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -186,8 +186,6 @@ def write_report(analysis: Analysis, out_dir: str | os.PathLike, *, title: str |
     (as ``gmss table1``) and ``srs.csv`` (frequency and SRS per output DOF, g).
     Everything is local: the page needs no network to be viewed.
     """
-    from gmss_ros.dynamics import G0
-
     a = analysis
     if a.sc_acceleration is None:
         raise ValueError("analysis: no acceleration histories (run_analysis(keep_history=True))")
@@ -198,6 +196,28 @@ def write_report(analysis: Analysis, out_dir: str | os.PathLike, *, title: str |
     cmp_rows = compare_run(a, run) if run is not None else []
     overlay = [r["label"] for r in cmp_rows if r["max_diff_g"] is not None and r["max_diff_g"] > 1e-3]
     step = progress or (lambda n: None)
+    figs, f_srs, S = _figures(a, out, run, overlay, Q, step)
+    _write_data(a, out, f_srs, S)
+    title = title or f"GMSS loads report: {a.spacecraft.name} on {a.launch_vehicle.name}"
+    img = {k: _img(p, out, k, embed) for k, p in figs.items()}
+    run_html, run_note = _run_section(a, run, overlay)
+    page = _PAGE.format(
+        title=_esc(title), css=_CSS, info=_info_html(a, command, extra),
+        warnings="".join(f"<p class='warn'>Warning: {_esc(w)}</p>" for w in a.warnings),
+        verdict=_verdict_html(a.table.rows), table1=_table1_html(a), bound_rule=_esc(a.table.bound_rule),
+        img_table1=img["table1"], run=run_html, run_note=run_note, img_accelerations=img["accelerations"],
+        srs=_srs_html(f_srs, S, Q, img), img_forces=img["forces"], modes=_modes_html(a), model=_model_html(a))
+    index = out / "index.html"
+    tmp = out / ".index.html.tmp"
+    tmp.write_text(page, encoding="utf-8")
+    os.replace(tmp, index)
+    step(1)
+    return index
+
+
+def _figures(a: Analysis, out: Path, run: RunRecord | None, overlay: Sequence[str], Q: float,
+             step: Callable[[int], None]) -> tuple[dict, Any, Any]:
+    """The four PNG figures (``step(1)`` after each): name -> path, and the SRS (f, S) or (None, None)."""
     figs = {"table1": plot_table1(a, out / "table1.png")}
     step(1)
     figs["accelerations"] = plot_accelerations(a, out / "accelerations.png", run=run, overlay=overlay)
@@ -211,6 +231,13 @@ def write_report(analysis: Analysis, out_dir: str | os.PathLike, *, title: str |
     step(1)
     figs["forces"] = plot_forces(a, out / "forces.png")
     step(1)
+    return figs, f_srs, S
+
+
+def _write_data(a: Analysis, out: Path, f_srs: Any, S: Any) -> None:
+    """``table1.json`` (as ``gmss table1 --json``), ``table1.txt`` and ``srs.csv`` (g)."""
+    from gmss_ros.dynamics import G0
+
     (out / "table1.json").write_text(a.table.to_json(indent=1) + "\n", encoding="utf-8")
     (out / "table1.txt").write_text(a.table.format() + "\n", encoding="utf-8")
     hdr = "frequency_hz," + ",".join(r["label"] for r in a.table.rows)
@@ -218,13 +245,19 @@ def write_report(analysis: Analysis, out_dir: str | os.PathLike, *, title: str |
         np.savetxt(out / "srs.csv", np.column_stack([f_srs, S / G0]), delimiter=",", header=hdr, comments="",
                    fmt="%.6g")
 
-    rows = a.table.rows
+
+def _verdict_html(rows: Sequence[Mapping]) -> str:
+    """One line: is every bound at least its transient?"""
     ratios = [r["ratio"] for r in rows]
     n_ok = sum(r["bound_g"] >= r["transient_g"] for r in rows)
-    verdict = (f"<p class='ok'>GMSS bound &ge; coupled transient at all {len(rows)} output DOFs "
-               f"(bound/transient {min(ratios):.2f} to {max(ratios):.2f}).</p>" if n_ok == len(rows) else
-               f"<p class='bad'>GMSS bound below the coupled transient at {len(rows) - n_ok} of {len(rows)} "
-               f"output DOFs (min ratio {min(ratios):.2f}): see the table.</p>")
+    return (f"<p class='ok'>GMSS bound &ge; coupled transient at all {len(rows)} output DOFs "
+            f"(bound/transient {min(ratios):.2f} to {max(ratios):.2f}).</p>" if n_ok == len(rows) else
+            f"<p class='bad'>GMSS bound below the coupled transient at {len(rows) - n_ok} of {len(rows)} "
+            f"output DOFs (min ratio {min(ratios):.2f}): see the table.</p>")
+
+
+def _info_html(a: Analysis, command: str | None, extra: Mapping[str, str] | None) -> str:
+    """Rows of the run-information table (record, samples, options, date, command, extras)."""
     meta = a.table.meta
     tun = ", ".join(f"{100 * x:+g} %" if x else "0" for x in meta.get("tunings", []))
     info = [
@@ -238,62 +271,65 @@ def write_report(analysis: Analysis, out_dir: str | os.PathLike, *, title: str |
     if command:
         info.append(("Reproduce with", command))
     info += list((extra or {}).items())
-    info_html = "".join(f"<tr><th class='l'>{_esc(k)}</th><td>{_esc(v)}</td></tr>" for k, v in info)
-    warn_html = "".join(f"<p class='warn'>Warning: {_esc(w)}</p>" for w in a.warnings)
-    title = title or f"GMSS loads report: {a.spacecraft.name} on {a.launch_vehicle.name}"
-    img = {k: _img(p, out, k, embed) for k, p in figs.items()}
-    run_html = run_note = ""
-    if run is not None:
-        run_html = "<h2>1b. ROS 2 run (gmss demo) vs offline analysis</h2>\n" + _run_html(a, run)
-        if overlay:
-            run_note = ("Dotted orange: the accelerations recorded from the ROS 2 pipeline where they differ from the "
-                        f"offline ones by more than 0.001 g ({', '.join(overlay)}).")
-        elif run.acc_times is not None:
-            run_note = ("The accelerations recorded from the ROS 2 pipeline agree with these curves within 0.001 g at "
-                        "every DOF (section 1b), so they are not drawn separately.")
-    if S is not None:
-        srs_html = (f'<p class="note">Maximax absolute-acceleration SRS of the coupled SC accelerations, Q = {Q:g}, '
-                    f"1/6-octave frequencies {f_srs[0]:g}-{f_srs[-1]:g} Hz. "
-                    f'Data: <a href="srs.csv">srs.csv</a>.</p>\n{img["srs"]}')
-    else:
-        srs_html = "<p class='warn'>SRS not available: gmss_ros.dynamics.srs is not part of this installation.</p>"
-    page = f"""<!DOCTYPE html>
-<html lang="en"><head><meta charset="utf-8"><title>{_esc(title)}</title>
-<meta name="viewport" content="width=device-width, initial-scale=1"><style>{_CSS}</style></head>
+    return "".join(f"<tr><th class='l'>{_esc(k)}</th><td>{_esc(v)}</td></tr>" for k, v in info)
+
+
+def _run_section(a: Analysis, run: RunRecord | None, overlay: Sequence[str]) -> tuple[str, str]:
+    """Section 1b (a ``gmss demo`` run beside the offline rows) and the note under the accelerations."""
+    if run is None:
+        return "", ""
+    run_html = "<h2>1b. ROS 2 run (gmss demo) vs offline analysis</h2>\n" + _run_html(a, run)
+    run_note = ""
+    if overlay:
+        run_note = ("Dotted orange: the accelerations recorded from the ROS 2 pipeline where they differ from the "
+                    f"offline ones by more than 0.001 g ({', '.join(overlay)}).")
+    elif run.acc_times is not None:
+        run_note = ("The accelerations recorded from the ROS 2 pipeline agree with these curves within 0.001 g at "
+                    "every DOF (section 1b), so they are not drawn separately.")
+    return run_html, run_note
+
+
+def _srs_html(f_srs: Any, S: Any, Q: float, img: Mapping[str, str]) -> str:
+    """Section 3: the SRS figure and its note, or why it is missing."""
+    if S is None:
+        return "<p class='warn'>SRS not available: gmss_ros.dynamics.srs is not part of this installation.</p>"
+    return (f'<p class="note">Maximax absolute-acceleration SRS of the coupled SC accelerations, Q = {Q:g}, '
+            f"1/6-octave frequencies {f_srs[0]:g}-{f_srs[-1]:g} Hz. "
+            f'Data: <a href="srs.csv">srs.csv</a>.</p>\n{img["srs"]}')
+
+
+#: The page; every field is filled by :func:`write_report` (already escaped where it is text).
+_PAGE = """<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>{title}</title>
+<meta name="viewport" content="width=device-width, initial-scale=1"><style>{css}</style></head>
 <body>
-<h1>{_esc(title)}</h1>
+<h1>{title}</h1>
 <p class="note">Generalized modal shock spectra (GMSS) bounds of the spacecraft accelerations beside the exact
 coupled transient (equation numbers of the GMSS paper, J. Spacecraft 1984).</p>
-<table class="meta">{info_html}</table>
-{warn_html}
+<table class="meta">{info}</table>
+{warnings}
 <h2>1. Table 1: transient vs GMSS bound</h2>
 {verdict}
-{_table1_html(a)}
+{table1}
 <p class="note">Transient: peak |acceleration| of the coupled SC/LV transient (Eq. 12, all modes, Eq. 30).
-GMSS bound: envelope over the tunings of {_esc(a.table.bound_rule)} (Eq. 31 and Eq. 32 shown too). Ratio = bound /
+GMSS bound: envelope over the tunings of {bound_rule} (Eq. 31 and Eq. 32 shown too). Ratio = bound /
 transient. The paper's columns are its Table 1, for reference: the shipped example re-creates the paper's Galileo
 model and forcing, it is not the same model, so the numbers are expected to differ.
 Data: <a href="table1.json">table1.json</a>, <a href="table1.txt">table1.txt</a>.</p>
-{img['table1']}
-{run_html}
+{img_table1}
+{run}
 <h2>2. Spacecraft accelerations vs GMSS bounds</h2>
 <p class="note">Coupled transient (blue) with the GMSS bound as &plusmn;bound (red dashed); the dot marks the peak.
 {run_note}</p>
-{img['accelerations']}
+{img_accelerations}
 <h2>3. Shock response spectra</h2>
-{srs_html}
+{srs}
 <h2>4. Force histories</h2>
-{img['forces']}
+{img_forces}
 <h2>5. Coupled modes</h2>
-{_modes_html(a)}
+{modes}
 <h2>6. Models</h2>
-{_model_html(a)}
+{model}
 <p class="note">Written by gmss_ros (<code>gmss report</code>). All figures are local files; no network needed.</p>
 </body></html>
 """
-    index = out / "index.html"
-    tmp = out / ".index.html.tmp"
-    tmp.write_text(page, encoding="utf-8")
-    os.replace(tmp, index)
-    step(1)
-    return index

@@ -35,6 +35,7 @@ import numpy as np
 from . import _checks as ck
 from .coupling import couple
 from .launch_vehicle import LaunchVehicle
+from .options import Payload, check_choice
 from .spacecraft import Spacecraft
 from .uncoupled import UncoupledIntegrator
 
@@ -75,7 +76,7 @@ class LVAloneResponse:
 
 
 def lv_alone_response(lv: LaunchVehicle, modal_force: np.ndarray, dt: float, *,
-                      payload: str = "unloaded", spacecraft: Spacecraft | None = None) -> LVAloneResponse:
+                      payload: Payload = "unloaded", spacecraft: Spacecraft | None = None) -> LVAloneResponse:
     """Transient of the launch vehicle alone under its modal forces (exact, first-order hold).
 
     Parameters
@@ -94,15 +95,13 @@ def lv_alone_response(lv: LaunchVehicle, modal_force: np.ndarray, dt: float, *,
     return LVAloneResponse(time=float(dt) * np.arange(Q.shape[0]), dt=float(dt), Q=Q, Qdd=Qdd, payload=payload)
 
 
-def lv_alone_system(lv: LaunchVehicle, payload: str = "unloaded", spacecraft: Spacecraft | None = None):
+def lv_alone_system(lv: LaunchVehicle, payload: Payload = "unloaded", spacecraft: Spacecraft | None = None):
     """The system of the LV-alone analysis: the LV unloaded, or with the spacecraft condensed to its interface."""
-    if payload == "unloaded":
+    if check_choice("payload", payload) == "unloaded":
         return couple(lv)
-    if payload == "interface_mass":
-        if spacecraft is None:
-            raise ValueError("spacecraft: required for payload='interface_mass'")
-        return couple(lv, spacecraft.truncated(0))
-    raise ValueError(f"payload: must be 'unloaded' or 'interface_mass', got {payload!r}")
+    if spacecraft is None:
+        raise ValueError("spacecraft: required for payload='interface_mass'")
+    return couple(lv, spacecraft.truncated(0))
 
 
 class LVAloneIntegrator:
@@ -114,7 +113,7 @@ class LVAloneIntegrator:
     give the same exact first-order-hold solution.
     """
 
-    def __init__(self, lv: LaunchVehicle, dt: float, *, payload: str = "unloaded",
+    def __init__(self, lv: LaunchVehicle, dt: float, *, payload: Payload = "unloaded",
                  spacecraft: Spacecraft | None = None) -> None:
         system = lv_alone_system(lv, payload, spacecraft)
         self.n_modes = lv.n_modes

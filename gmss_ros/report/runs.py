@@ -102,6 +102,13 @@ def read_run(run_dir: str | os.PathLike) -> RunRecord:
     if not record.exists():
         run.problems.append(f"{record}: recording not found")
         return run
+    if _recording_intact(run, record):
+        _read_recording(run, record)
+    return run
+
+
+def _recording_intact(run: RunRecord, record: Path) -> bool:
+    """Check every MCAP file's CRCs and structure; a corrupt one is listed in ``run.problems`` (False)."""
     from gmss_ros.io.mcap_crc import McapIntegrityError, verify_mcap
 
     for m in sorted(record.glob("*.mcap")) if record.is_dir() else [record]:
@@ -109,9 +116,14 @@ def read_run(run_dir: str | os.PathLike) -> RunRecord:
             integrity = verify_mcap(m)
         except (McapIntegrityError, OSError) as exc:  # a corrupt recording is not compared (its problem is listed)
             run.problems.append(f"{' '.join(str(exc).split())} (recording not used)")
-            return run
+            return False
         if integrity.notice:
             run.problems.append(integrity.notice)
+    return True
+
+
+def _read_recording(run: RunRecord, record: Path) -> None:
+    """The ``/sc/acceleration`` samples (time order) and the last ``/gmss/summary`` of a recording, into ``run``."""
     try:
         from rosbags.rosbag2 import Reader
 
@@ -141,7 +153,6 @@ def read_run(run_dir: str | os.PathLike) -> RunRecord:
             run.summary = _summary_from_status(last_summary)
     except Exception as exc:  # noqa: BLE001 - a damaged recording must not stop the offline report
         run.problems.append(f"{record}: cannot read the recording ({type(exc).__name__}: {exc})")
-    return run
 
 
 def compare_run(a: Analysis, run: RunRecord) -> list:

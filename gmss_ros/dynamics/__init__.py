@@ -33,7 +33,8 @@ from .gmss_pair import (
 from .launch_vehicle import LaunchVehicle
 from .lv_alone import LVAloneResponse, initial_velocity, lv_alone_response
 from .modelcheck import ModelCheck, check_spacecraft
-from .monitor import GMSSMonitor
+from .monitor import GMSSMonitor, Row, run_record
+from .options import BoundOptions
 from .recovery import StreamingIntegrator, TransientResult
 from .rigid import COMPONENTS, mass_properties, rigid_body_modes
 from .spacecraft import Spacecraft
@@ -43,6 +44,9 @@ from .table1 import Table1, table1
 __all__ = [
     "G0",
     "GMSSMonitor",
+    "BoundOptions",
+    "Row",
+    "run_record",
     "LVAloneStatistics",
     "SDOFPeakTracker",
     "bounds_from_statistics",

@@ -14,7 +14,8 @@ from .bounds import G0, GMSSBounds, LVAloneStatistics, gmss_bounds
 from .coupling import CoupledSystem, couple
 from .launch_vehicle import LaunchVehicle
 from .lv_alone import LVAloneResponse, lv_alone_response
-from .monitor import GMSSMonitor
+from .monitor import GMSSMonitor, Row, run_record
+from .options import BoundOptions
 from .recovery import StreamingIntegrator, TransientResult
 from .spacecraft import Spacecraft
 from .srs import SRSPeaks, SRSStream, srs
@@ -28,6 +29,9 @@ from .rigid import rigid_body_modes  # noqa: F401  isort: skip
 __all__ = [
     "CoupledSystem",
     "G0",
+    "BoundOptions",
+    "Row",
+    "run_record",
     "GMSSBounds",
     "GMSSMonitor",
     "LVAloneResponse",

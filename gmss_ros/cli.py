@@ -32,14 +32,16 @@ from gmss_ros._paths import SOURCE_ROOT, shipped_bag
 __all__ = ["main", "build_parser", "CLIError"]
 
 PROG = "gmss"
+#: 0 ok; 1 a model check that FAILED (the check ran); 2 bad input: usage, or a file/field that is missing or wrong
 EXIT_OK, EXIT_FAILURE, EXIT_USAGE = 0, 1, 2
+EXIT_BAD_INPUT = EXIT_USAGE
 _DEFAULT_PARAMS = "galileo.yaml"
 
 
 class CLIError(Exception):
     """A failure reported as one ``gmss <cmd>: error: ...`` line with exit ``code``."""
 
-    def __init__(self, message: str, code: int = EXIT_FAILURE) -> None:
+    def __init__(self, message: str, code: int = EXIT_BAD_INPUT) -> None:
         super().__init__(message)
         self.code = code
 
@@ -736,7 +738,7 @@ def _find_command(argv: Sequence[str]) -> str | None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run ``gmss``; returns the exit status (0 ok, 1 failure, 2 usage error).
+    """Run ``gmss``; returns the exit status (0 ok, 1 a model check that failed or an internal error, 2 bad input).
 
     Parameters
     ----------
@@ -775,11 +777,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         except OSError:
             pass
         return EXIT_OK
-    except (ValueError, TypeError, OSError) as exc:
+    except (ValueError, TypeError, OSError) as exc:  # bad input: a file or field that is missing or wrong
         if debug:
             raise
         print(f"{label}: error: {_one_line(exc)}", file=sys.stderr)
-        return EXIT_FAILURE
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print(f"{label}: interrupted", file=sys.stderr)
         return 130

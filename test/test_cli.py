@@ -121,7 +121,7 @@ def test_sc_and_lv_files_with_other_interface_order_are_refused(tmp_path, capsys
     lv_file.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
     code = main(["frequencies", "--sc", str(CONFIG / "galileo_sc.yaml"), "--lv", str(lv_file)])
     err = capsys.readouterr().err
-    assert code == 1 and err.startswith("gmss frequencies: error: interface DOFs differ between"), err
+    assert code == 2 and err.startswith("gmss frequencies: error: interface DOFs differ between"), err
     assert "galileo_sc.yaml" in err and str(lv_file.name) in err and "same order required" in err
 
 
@@ -287,25 +287,25 @@ def test_bad_input_gives_one_line_error(case, tmp_path, sc_missing_field, foreig
     corrupt = tmp_path / "corrupt"
     corrupt.mkdir()
     (corrupt / "corrupt.mcap").write_bytes(b"\x89MCAP0\r\nnot really an mcap file")
-    cases = {  # args, exit code, text the message must contain
-        "missing_bag": (["table1", "--bag", tmp_path / "nope"], 1, ["nope", "bag not found"]),
-        "missing_params": (["table1", "--params", tmp_path / "nope.yaml"], 1, ["nope.yaml", "not found"]),
-        "missing_sc_field_check": (["check-model", sc_missing_field], 1, ["sc.yaml", "interface"]),
-        "missing_sc_field_table1": (["table1", "--sc", sc_missing_field, "--lv", CONFIG / "galileo_lv.yaml"], 1,
+    cases = {  # args, exit code (2: bad input, usage or file), text the message must contain
+        "missing_bag": (["table1", "--bag", tmp_path / "nope"], 2, ["nope", "bag not found"]),
+        "missing_params": (["table1", "--params", tmp_path / "nope.yaml"], 2, ["nope.yaml", "not found"]),
+        "missing_sc_field_check": (["check-model", sc_missing_field], 2, ["sc.yaml", "interface"]),
+        "missing_sc_field_table1": (["table1", "--sc", sc_missing_field, "--lv", CONFIG / "galileo_lv.yaml"], 2,
                                     ["sc.yaml", "interface"]),
         "tunings": (["table1", "--tunings", "-1.5"], 2, ["--tunings", "-1.5", "> -1"]),
         "tunings_text": (["table1", "--tunings", "0,five"], 2, ["--tunings", "five"]),
         "method": (["table1", "--method", "eq99"], 2, ["--method", "eq99", "eq22"]),
         "sc_without_lv": (["table1", "--sc", CONFIG / "galileo_sc.yaml"], 2, ["--sc and --lv"]),
         "params_and_sc": (["frequencies", "--params", CONFIG / "galileo.yaml", "--sc", "x.yaml"], 2, ["--params"]),
-        "foreign_bag": (["table1", "--bag", foreign_bag], 1, ["five", "5 modal-force channels", "63 modes"]),
-        "corrupt_bag": (["table1", "--bag", corrupt], 1, ["corrupt"]),
-        "lv_in_check_model": (["check-model", CONFIG / "galileo_lv.yaml"], 1, ["galileo_lv.yaml", "kind"]),
-        "report_missing_input": (["report", tmp_path / "nope", "-o", tmp_path / "out"], 1, ["nope", "not found"]),
+        "foreign_bag": (["table1", "--bag", foreign_bag], 2, ["five", "5 modal-force channels", "63 modes"]),
+        "corrupt_bag": (["table1", "--bag", corrupt], 2, ["corrupt"]),
+        "lv_in_check_model": (["check-model", CONFIG / "galileo_lv.yaml"], 2, ["galileo_lv.yaml", "kind"]),
+        "report_missing_input": (["report", tmp_path / "nope", "-o", tmp_path / "out"], 2, ["nope", "not found"]),
         "report_without_output": (["report"], 2, ["-o/--output"]),
-        "run_without_bag": (["report", run_no_bag, "-o", tmp_path / "out"], 1, ["run.json", "'bag'"]),
+        "run_without_bag": (["report", run_no_bag, "-o", tmp_path / "out"], 2, ["run.json", "'bag'"]),
         "unknown_option": (["table1", "--frobnicate"], 2, ["--frobnicate"]),
-        "unknown_dof": (["table1", "--bag", short["bag"], "--dofs", "n9_d9"], 1, ["n9_d9", "galileo_sc"]),
+        "unknown_dof": (["table1", "--bag", short["bag"], "--dofs", "n9_d9"], 2, ["n9_d9", "galileo_sc"]),
     }
     args, code, needles = cases[case]
     if case in SUBPROCESS_CASES:

@@ -114,7 +114,7 @@ def test_table1_and_coupling_reject_default_mode_names_alike(tmp_path, galileo, 
     bag = write_force_bag(tmp_path / "m", np.arange(N) / 5000.0, f @ lv.phi_force)
     code = gmss_main(["table1", "--bag", str(bag)])
     err = capsys.readouterr().err
-    assert code == 1 and err.count("\n") == 1
+    assert code == 2 and err.count("\n") == 1
     assert "modal channel 1 is named 'mode_1'" in err and "'R1'" in err
     chk = StreamChecker("/lv/modal_force", list(lv.mode_labels), 1 / 5000.0)
     b = next(read_force_bag(bag).blocks())

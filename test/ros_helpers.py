@@ -264,3 +264,15 @@ def ros_env() -> Iterator[RosEnv]:
         yield env
     finally:
         env.close()
+
+
+def inputs_matched(diag: "Collector") -> bool:
+    """True once the latest /diagnostics of coupling and bounds report one matched publisher on each input
+    (the player's blocks, the coupling node's responses, the player's status): a paused player may resume."""
+    last: dict[str, dict[str, str]] = {}
+    for m in diag.messages:
+        for st in m.status:
+            last[st.name] = {kv.key: kv.value for kv in st.values}
+    c, b = last.get("coupling: /lv/modal_force", {}), last.get("bounds: inputs", {})
+    return c.get("input_publishers") == "1" and all(
+        b.get(f"{k}_publishers") == "1" for k in ("force", "response", "status"))

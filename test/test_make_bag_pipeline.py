@@ -23,7 +23,7 @@ from gmss_ros.io.blocks import encode_block
 from gmss_ros.io.models import load_model_set
 from gmss_ros.nodes._common import latched_qos
 from gmss_ros.nodes.coupling import StreamChecker, event_info_dt
-from ros_helpers import REPO
+from ros_helpers import REPO, inputs_matched
 
 PARAMS = REPO / "config" / "galileo.yaml"
 LV_YAML = REPO / "config" / "galileo_lv.yaml"
@@ -159,16 +159,7 @@ def test_every_kind_through_the_three_node_processes_equals_table1(ros_env, tmp_
                                            "-p", "wait_for_subscribers:=['/lv/modal_force:2']"], env)
         procs.append(player)
 
-        def matched():
-            last = {}
-            for m in diag.messages:
-                for st in m.status:
-                    last[st.name] = {kv.key: kv.value for kv in st.values}
-            c, b = last.get("coupling: /lv/modal_force", {}), last.get("bounds: inputs", {})
-            return c.get("input_publishers") == "1" and all(
-                b.get(f"{k}_publishers") == "1" for k in ("force", "response", "status"))
-
-        assert ros_env.spin_until(matched, 30), player.log()
+        assert ros_env.spin_until(lambda: inputs_matched(diag), 30), player.log()
         assert ros_env.call(Trigger, "/player/resume").success
         assert ros_env.spin_until(lambda: _final(summary) is not None, 60), player.log() + bounds.log()
         assert player.wait(15) == 0, player.log()

@@ -20,7 +20,7 @@ from gmss_ros.io.bag import write_force_bag
 from gmss_ros.io.models import load_model_set
 from gmss_ros.nodes._common import latched_qos
 from gmss_ros.nodes.bounds import summary_rows
-from ros_helpers import REPO
+from ros_helpers import REPO, inputs_matched
 
 PARAMS = REPO / "config" / "galileo.yaml"
 N = 1000  # samples (0.2 s at 5 kHz)
@@ -97,16 +97,7 @@ def test_three_processes_final_summary_late_joiner_and_bad_bags(ros_env, tmp_pat
                                            "-p", "wait_for_subscribers:=['/lv/modal_force:2']"], env)
         procs.append(player)
 
-        def matched():
-            last = {}
-            for m in diag.messages:
-                for st in m.status:
-                    last[st.name] = {kv.key: kv.value for kv in st.values}
-            c, b = last.get("coupling: /lv/modal_force", {}), last.get("bounds: inputs", {})
-            return c.get("input_publishers") == "1" and all(
-                b.get(f"{k}_publishers") == "1" for k in ("force", "response", "status"))
-
-        assert ros_env.spin_until(matched, 30), player.log()
+        assert ros_env.spin_until(lambda: inputs_matched(diag), 30), player.log()
         assert ros_env.call(Trigger, "/player/resume").success
         assert ros_env.spin_until(lambda: _final(summary) is not None, 40), player.log() + bounds.log()
         assert player.wait(15) == 0, player.log()

@@ -58,9 +58,16 @@ PLAYER = NodeInfo(
     example="player --ros-args -p bag:=bags/galileo_liftoff -p rate:=1.0",
 )
 
-_MODELS = (
+#: The models and the stream checks: the same parameters, with the same meaning, in coupling and bounds.
+_MODELS_AND_STREAM = (
     ParamSpec("spacecraft", "", "Spacecraft model YAML file"),
     ParamSpec("launch_vehicle", "", "Launch-vehicle model YAML file"),
+    ParamSpec("model_dir", "", "Base directory of relative model paths (default: the params file's)"),
+    ParamSpec("dt", 0.0, "Sample interval of /lv/modal_force, s (0 = from /lv/event_info or the first block)",
+              min_value=0.0, max_value=_MAX),
+    ParamSpec("time_tolerance", 1e-3, "Allowed sample-time deviation from t_prev + dt, as a fraction of dt",
+              min_value=0.0, max_value=0.5),
+    ParamSpec("check_channel_names", True, "Require the input channel names to equal the LV mode labels"),
 )
 
 COUPLING = NodeInfo(
@@ -78,13 +85,7 @@ COUPLING = NodeInfo(
         ("pub", "/diagnostics", "DiagnosticArray", "stream health, periodically and on events"),
     ),
     parameters=(
-        *_MODELS,
-        ParamSpec("model_dir", "", "Base directory of relative model paths (default: the params file's)"),
-        ParamSpec("dt", 0.0, "Sample interval of /lv/modal_force, s (0 = from /lv/event_info or the first block)",
-                  min_value=0.0, max_value=_MAX),
-        ParamSpec("time_tolerance", 1e-3, "Allowed sample-time deviation from t_prev + dt, as a fraction of dt",
-                  min_value=0.0, max_value=0.5),
-        ParamSpec("check_channel_names", True, "Require the input channel names to equal the LV mode labels"),
+        *_MODELS_AND_STREAM,
         ParamSpec("diagnostics_period", 1.0, "Period of the /diagnostics status, s", min_value=0.01, max_value=3600.0),
     ),
     example="coupling --ros-args --params-file config/galileo.yaml",
@@ -106,12 +107,7 @@ BOUNDS = NodeInfo(
         ("pub", "/diagnostics", "DiagnosticArray", "the summary and stream health"),
     ),
     parameters=(
-        *_MODELS,
-        ParamSpec("model_dir", "", "Base directory of relative model paths"),
-        ParamSpec("dt", 0.0, "Sample interval, s (0 = from /lv/event_info or the first block)",
-                  min_value=0.0, max_value=_MAX),
-        ParamSpec("time_tolerance", 1e-3, "Allowed sample-time deviation, fraction of dt", min_value=0.0, max_value=0.5),
-        ParamSpec("check_channel_names", True, "Require the model's channel names"),
+        *_MODELS_AND_STREAM,
         ParamSpec("tunings", [0.0, 0.05, -0.05], "Relative SC frequency shifts enveloped by the bounds"),
         ParamSpec("method", "eq22", "GMSS pair bound (see gmss_ros.dynamics.bounds)"),
         ParamSpec("weights", "calibrated", "Modal weights W_sl (Eq. 25)"),

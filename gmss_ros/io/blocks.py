@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import array
 import functools
+import math
 import struct
 from collections.abc import Sequence
 from typing import Any, NamedTuple
@@ -570,15 +571,15 @@ def cdr_label_bytes(raw: bytes | bytearray | memoryview) -> bytes | None:
     return None if lay is None else bytes(buf[32:32 + lay[2]])
 
 
-def split_block_cdr(raw: bytes | bytearray | memoryview, label: bytes,
-                    width: int) -> tuple[np.ndarray, np.ndarray] | None:
+def split_block_cdr(raw: bytes | bytearray | memoryview, label: bytes, width: int,
+                    max_abs: float = math.inf) -> tuple[np.ndarray, np.ndarray] | None:
     """``(times, values)`` of a block known to carry exactly ``label`` and ``width`` columns, or ``None``.
 
     Fast path for a stream whose channel label was already checked once
     (``label`` from :func:`cdr_label_bytes` of an accepted block): the label bytes
     are compared, not parsed.  Returns ``None`` for anything else -- another label, an
-    inconsistent layout, truncation, a NaN/Inf anywhere -- so that the caller runs
-    :func:`decode_block_cdr` and its checks for the precise error.  The arrays are
+    inconsistent layout, truncation, a NaN/Inf or a magnitude ``>= max_abs`` anywhere (one
+    pass) -- so that the caller runs :func:`decode_block_cdr` and its checks for the precise error.  The arrays are
     owned copies, as from :func:`decode_block_cdr`.
     """
     buf = memoryview(raw)
@@ -593,7 +594,7 @@ def split_block_cdr(raw: bytes | bytearray | memoryview, label: bytes,
     if (raw[32:32 + len1] if isinstance(raw, (bytes, bytearray)) else bytes(buf[32:32 + len1])) != label:
         return None
     vec = np.frombuffer(buf, dtype="<f8", count=count, offset=pos)
-    if not np.isfinite(vec).all():
+    if not float(np.max(np.abs(vec))) < max_abs:  # NaN compares False, Inf is not < inf
         return None
     mat = vec.reshape(size0, width)
     return np.array(mat[:, 0]), np.array(mat[:, 1:], order="C")

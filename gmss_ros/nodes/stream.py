@@ -213,12 +213,10 @@ class StreamChecker:
 
     def _check(self, msg: Any) -> Verdict:
         raw = isinstance(msg, (bytes, bytearray, memoryview))  # raw subscription: serialized CDR
-        fast = split_block_cdr(msg, self._label, len(self.channels) + 1) if raw and self._label is not None else None
-        if fast is not None:  # same channel label as an accepted block, layout consistent, all finite
-            times, values = fast
-            if values.size and not float(np.max(np.abs(values))) <= VALUE_LIMIT:
-                return self._absurd(times, values, list(self.channels))
-            return self._check_times(times, values)
+        fast = (split_block_cdr(msg, self._label, len(self.channels) + 1, VALUE_LIMIT)
+                if raw and self._label is not None else None)
+        if fast is not None:  # same channel label as an accepted block, layout consistent, finite, below the limit
+            return self._check_times(*fast)
         try:
             if raw:
                 times, values, names = decode_block_cdr(msg)

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from gmss_ros.io.blocks import cdr_label_bytes, decode_block, decode_block_cdr, split_block_cdr
-from gmss_ros.io.force_bag_rules import TIME_TOLERANCE
+from gmss_ros.io.force_bag_rules import TIME_TOLERANCE, event_info_dt
 
 __all__ = ["VALUE_LIMIT", "EventInfo", "Verdict", "StreamChecker", "missing_start", "ResponseValidity"]
 
@@ -65,13 +65,12 @@ class EventInfo:
             v = d.get(key)
             return float(v) if isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) else None
 
-        rate = num("sample_rate_hz")
         n = d.get("play_samples")
         eid = d.get("event_id")
         partial = d.get("partial")
         return cls(
             event_id=str(eid) if eid is not None else None,
-            dt=1.0 / rate if rate is not None and rate > 0 else None,
+            dt=event_info_dt(text),  # the force-bag rule's one reading of the rate
             first_time=num("first_sample_time_s"),
             n_samples=int(n) if isinstance(n, int) and not isinstance(n, bool) and n >= 0 else None,
             partial=partial if isinstance(partial, str) else "",

@@ -353,9 +353,9 @@ class BoundsState:
             if (not self.silent_reported and self.force.checker.blocks_in == 0
                     and now - self.activity > self.stall_timeout):
                 self.silent_reported = True
-                self.report("warn", f"no data received on {MODAL_FORCE} for {now - self.activity:.0f} s (no player "
-                                    "running, or it finished before this node started: a late subscriber gets no "
-                                    "blocks)")
+                self.report("warn", f"no data received on {MODAL_FORCE} for {now - self.activity:.0f} s : waiting (no "
+                                    "player started yet, or it finished before this node started: a late subscriber "
+                                    "gets no blocks)")
             return
         if self.player_state == "paused" or now - self.activity <= self.stall_timeout:
             return

@@ -280,9 +280,11 @@ def test_player_killed_mid_bag_is_stalled(stand):
 
 def test_two_players_at_once_are_reported(stand):
     coupling, bounds = stand.nodes()
-    first = stand.player("player_a")
+    # the first plays at half speed (8 s); the second starts as soon as both nodes are matched (no 3-s
+    # settle of the default wait), so the two publish at the same time, as two players on a stand would
+    first = stand.player("player_a", BAG, 0.5)
     stand.under_way(0.5)
-    second = stand.player("player_b")
+    second = stand.player("player_b", BAG, 1.0, "-p", "wait_for_subscribers:=['/lv/modal_force:2']")
     rows = stand.end_rows(60, ("incomplete", "final", "partial"))
     assert rows is not None, bounds.log()[-3000:]
     assert rows[0]["state"] == "incomplete", rows[0]

@@ -130,6 +130,7 @@ from gmss_ros.nodes._common import (
 from gmss_ros.nodes.topics import EVENT_INFO as EVENT_INFO_TOPIC, FORCE as FORCE_TOPIC
 from gmss_ros.nodes.topics import MODAL_FORCE as MODAL_FORCE_TOPIC
 from gmss_ros.nodes._params import PLAYER
+from gmss_ros.nodes.playback import Playback
 from gmss_ros.nodes._startup import ShutdownRequest, launch
 
 __all__ = ["EXAMPLE_BAG", "STATUS_TOPIC", "CLOCK_TOPIC", "EXIT_NO_SUBSCRIBER", "default_bag_path", "Player", "main", "run"]
@@ -226,13 +227,11 @@ class Player(Node):
 
     def _setup(self, node_name: str) -> None:
         prm = declare_parameters(self, PLAYER)
-        bag_path, self._rate, start_offset, duration = prm["bag"], prm["rate"], prm["start_offset"], prm["duration"]
-        self._loop, self._delay, publish_clock = prm["loop"], prm["delay"], prm["publish_clock"]
-        start_paused, wait_for, block_size = prm["start_paused"], prm["wait_for_subscribers"], prm["block_size"]
-        self._wait_timeout = prm["wait_timeout"]
+        bag_path, start_offset, duration = prm["bag"], prm["start_offset"], prm["duration"]
+        self._delay, self._wait_timeout = prm["delay"], prm["wait_timeout"]
         if not bag_path:
             raise NodeConfigError("parameter 'bag' is empty: give a force bag directory or .mcap file")
-        self._wait_topics = _parse_wait_for(wait_for)
+        self._wait_topics = _parse_wait_for(prm["wait_for_subscribers"])
 
         # Load and validate everything before creating any publisher: bad input publishes nothing.
         self._bag: ForceBag = read_force_bag(bag_path)  # CRCs and the force-event rule checked here
@@ -240,83 +239,62 @@ class Player(Node):
             self.get_logger().warning(self._bag.integrity_notice)
         try:
             self._blocks = list(
-                self._bag.blocks(start_offset=start_offset, duration=duration, block_size=block_size or None)
+                self._bag.blocks(start_offset=start_offset, duration=duration, block_size=prm["block_size"] or None)
             )
+            self._play = Playback(self._blocks, prm["rate"], prm["loop"], prm["start_paused"])
         except ValueError as exc:
             raise NodeConfigError(str(exc)) from None
-        self._total_samples = sum(b.n_samples for b in self._blocks)
-        self._has_force = self._bag.physical_force is not None
-
-        qos = topics.qos
-        self._pub_modal = self.create_publisher(Float64MultiArray, MODAL_FORCE_TOPIC, qos(MODAL_FORCE_TOPIC))
-        self._pub_force = (self.create_publisher(Float64MultiArray, FORCE_TOPIC, qos(FORCE_TOPIC))
-                           if self._has_force else None)
-        self._pub_status = self.create_publisher(String, STATUS_TOPIC, qos(STATUS_TOPIC))
-        self._pub_info = self.create_publisher(String, EVENT_INFO_TOPIC, qos(EVENT_INFO_TOPIC))
-        self._pub_clock = self.create_publisher(Clock, CLOCK_TOPIC, qos(CLOCK_TOPIC)) if publish_clock else None
-        self._window = AckWindow([self._pub_modal, self._pub_force])
-        self._own_publishers = {
-            p.topic_name: p for p in (self._pub_modal, self._pub_force, self._pub_status, self._pub_info, self._pub_clock) if p
-        }
-
-        # Playback state, guarded by self._cv.
-        self._cv = threading.Condition()
-        self._status_lock = threading.Lock()
-        self._stop = threading.Event()
+        self._stop = self._play.stopped
         self.finished = threading.Event()
         self.exit_code = EXIT_OK
-        self._state = "paused" if start_paused else "playing"
-        self._started = False
-        self._next = 0
-        self._pass_samples = 0
-        self._blocks_published = 0
-        self._samples_published = 0
-        self._loop_count = 0
-        self._bag_time: float | None = None
-        self._anchor_wall = 0.0
-        self._anchor_bag = self._blocks[0].times[0]
-        self._pos_at_pause = self._anchor_bag
-        self._steps_pending = 0
-        self._loop_event = False
-        self._resync = False
+        self._status_lock = threading.Lock()
         self._last_status = 0.0
-        self._max_lateness = 0.0
+        self._make_publishers(prm["publish_clock"])
 
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.create_service(Trigger, "~/pause", self._srv_pause)
-        self.create_service(Trigger, "~/resume", self._srv_resume)
-        self.create_service(Trigger, "~/step", self._srv_step)
+        self.create_service(Trigger, "~/pause", self._service(self._play.pause, "pause"))
+        self.create_service(Trigger, "~/resume", self._service(self._play.resume, "resume"))
+        self.create_service(Trigger, "~/step", self._service(self._play.step, None))
 
         self._pub_info.publish(String(data=json.dumps(self._event_info(start_offset, duration), sort_keys=True)))
         self._publish_status("waiting")
         rate = self._bag.sample_rate
         self.get_logger().info(
-            f"playing {bag_path}: {len(self._blocks)} blocks, {self._total_samples} samples"
+            f"playing {bag_path}: {len(self._blocks)} blocks, {self._play.total_samples} samples"
             + (f" at {rate:.6g} Hz" if rate else "")
-            + f", rate {self._rate:g}"
-            + (", /lv/force" if self._has_force else "")
-            + (", loop" if self._loop else "")
+            + f", rate {self._play.rate:g}"
+            + (", /lv/force" if self._pub_force else "")
+            + (", loop" if self._play.loop else "")
         )
         self._thread = threading.Thread(target=self._run, name=f"{node_name}_playback", daemon=True)
         self._thread.start()
+
+    def _make_publishers(self, publish_clock: bool) -> None:
+        qos = topics.qos
+        self._pub_modal = self.create_publisher(Float64MultiArray, MODAL_FORCE_TOPIC, qos(MODAL_FORCE_TOPIC))
+        self._pub_force = (self.create_publisher(Float64MultiArray, FORCE_TOPIC, qos(FORCE_TOPIC))
+                           if self._bag.physical_force is not None else None)
+        self._pub_status = self.create_publisher(String, STATUS_TOPIC, qos(STATUS_TOPIC))
+        self._pub_info = self.create_publisher(String, EVENT_INFO_TOPIC, qos(EVENT_INFO_TOPIC))
+        self._pub_clock = self.create_publisher(Clock, CLOCK_TOPIC, qos(CLOCK_TOPIC)) if publish_clock else None
+        self._window = AckWindow([self._pub_modal, self._pub_force])
+        self._own_publishers = {
+            p.topic_name: p
+            for p in (self._pub_modal, self._pub_force, self._pub_status, self._pub_info, self._pub_clock) if p
+        }
 
     def _event_info(self, start_offset: float, duration: float) -> dict[str, Any]:
         """``/lv/event_info``: the bag's metadata plus the playback window (see the module docstring)."""
         info = dict(self._bag.metadata)
         first, last = self._blocks[0], self._blocks[-1]
-        whole = self._total_samples == self._bag.times.shape[0]
+        n = self._play.total_samples
         partial = ""
-        if not whole:
+        if n != self._bag.times.shape[0]:
             partial = (f"partial replay: t={float(first.times[0]):.9g}..{float(last.times[-1]):.9g} s of "
                        f"{float(self._bag.times[0]):.9g}..{float(self._bag.times[-1]):.9g} s "
                        f"(start_offset={start_offset:g} s, duration={duration:g} s)")
-        info.update(
-            event_id=uuid.uuid4().hex,
-            first_sample_time_s=float(first.times[0]),
-            play_samples=int(self._total_samples),
-            partial=partial,
-            loop=bool(self._loop),
-        )
+        info.update(event_id=uuid.uuid4().hex, first_sample_time_s=float(first.times[0]), play_samples=int(n),
+                    partial=partial, loop=self._play.loop)
         return info
 
     # ----------------------------------------------------------------- public helpers
@@ -329,7 +307,7 @@ class Player(Node):
     @property
     def total_samples(self) -> int:
         """Samples per pass (after ``start_offset``/``duration``)."""
-        return self._total_samples
+        return self._play.total_samples
 
     @property
     def total_blocks(self) -> int:
@@ -338,9 +316,7 @@ class Player(Node):
 
     def stop(self, timeout: float = 5.0) -> None:
         """Stop playback and join the playback thread."""
-        self._stop.set()
-        with self._cv:
-            self._cv.notify_all()
+        self._play.stop()
         if self._thread is not None and self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout)
 
@@ -370,44 +346,14 @@ class Player(Node):
         self.stop()
         super().destroy_node()
 
-    # ----------------------------------------------------------------- status
-
-    def _status(self, event: str) -> dict[str, Any]:
-        n = self._total_samples
-        return {
-            "state": self._state,
-            "event": event,
-            "bag": str(self._bag.path),
-            "bag_time": self._bag_time,
-            "fraction": (self._pass_samples / n) if n else 1.0,
-            "blocks_published": self._blocks_published,
-            "samples_published": self._samples_published,
-            "total_blocks": len(self._blocks),
-            "total_samples": n,
-            "loop_count": self._loop_count,
-            "rate": self._rate,
-            "max_lateness_s": self._max_lateness,
-        }
+    # ----------------------------------------------------------------- status, parameters, services
 
     def _publish_status(self, event: str) -> None:
         with self._status_lock:
-            with self._cv:
-                payload = self._status(event)
+            payload = self._play.status(event)
+            payload["bag"] = str(self._bag.path)
             self._pub_status.publish(String(data=json.dumps(payload)))
             self._last_status = time.monotonic()
-
-    # ----------------------------------------------------------------- parameters and services
-
-    def _bag_position(self, now: float) -> float:
-        """Current bag time (s) under the lock: where the schedule is, clamped to the next block."""
-        if self._state == "paused":
-            return self._pos_at_pause
-        if self._next >= len(self._blocks):
-            return float(self._blocks[-1].times[-1])
-        t_next = float(self._blocks[self._next].times[0])
-        if self._rate <= 0.0 or not self._started:
-            return t_next
-        return min(self._anchor_bag + (now - self._anchor_wall) * self._rate, t_next)
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         for p in params:
@@ -415,69 +361,20 @@ class Player(Node):
                 value = float(p.value)
                 if not (math.isfinite(value) and value >= 0.0):
                     return SetParametersResult(successful=False, reason="rate must be a finite number >= 0")
-                with self._cv:
-                    now = time.monotonic()
-                    pos = self._bag_position(now)
-                    self._anchor_bag, self._anchor_wall = pos, now
-                    self._rate = value
-                    self._cv.notify_all()
+                self._play.set_rate(value)
         return SetParametersResult(successful=True)
 
-    def _srv_pause(self, request, response):
-        with self._cv:
-            if self._state == "done":
-                response.success, response.message = False, "playback is done"
-                return response
-            if self._state == "paused":
-                response.success, response.message = True, "already paused"
-                return response
-            self._pos_at_pause = self._bag_position(time.monotonic())
-            self._state = "paused"
-            self._cv.notify_all()
-        self._publish_status("pause")
-        response.success, response.message = True, f"paused at bag time {self._pos_at_pause:.6f} s"
-        return response
+    def _service(self, command, event: str | None):
+        """A ``std_srvs/Trigger`` callback running a :class:`Playback` command (status ``event`` on success)."""
+        def callback(request, response):
+            state_before = self._play.state
+            response.success, response.message = command()
+            if response.success and event is not None and self._play.state != state_before:
+                self._publish_status(event)
+            return response
+        return callback
 
-    def _srv_resume(self, request, response):
-        with self._cv:
-            if self._state == "done":
-                response.success, response.message = False, "playback is done"
-                return response
-            if self._state == "playing":
-                response.success, response.message = True, "already playing"
-                return response
-            self._anchor_bag, self._anchor_wall = self._pos_at_pause, time.monotonic()
-            self._state = "playing"
-            self._resync = True
-            self._cv.notify_all()
-        self._publish_status("resume")
-        response.success, response.message = True, f"resumed at bag time {self._pos_at_pause:.6f} s"
-        return response
-
-    def _srv_step(self, request, response):
-        with self._cv:
-            if self._state != "paused":
-                response.success = False
-                response.message = "playback is done" if self._state == "done" else "step is only available while paused"
-                return response
-            if self._next >= len(self._blocks) and not self._loop:
-                response.success, response.message = False, "end of bag"
-                return response
-            target = self._blocks_published + 1
-            self._steps_pending += 1
-            self._resync = True
-            self._cv.notify_all()
-            ok = self._cv.wait_for(
-                lambda: self._blocks_published >= target or self._stop.is_set() or self._state == "done", timeout=5.0
-            )
-        if ok and self._blocks_published >= target:
-            response.success = True
-            response.message = f"published block {self._next - 1} (bag time {self._bag_time:.6f} s)"
-        else:
-            response.success, response.message = False, "step did not complete"
-        return response
-
-    # ----------------------------------------------------------------- playback thread
+    # ----------------------------------------------------------------- subscribers
 
     def _wait_before_start(self) -> bool:
         """Wait for the required subscribers (bounded by ``wait_timeout``), then ``delay``.
@@ -563,54 +460,7 @@ class Player(Node):
             return pub.get_subscription_count()  # DDS-level match of our own writer
         return self.count_subscribers(name)
 
-    def _next_block(self) -> tuple[int, float | None, bool] | None:
-        """Block until the next block is due; return (index, due, stepping) or None when finished/stopped."""
-        with self._cv:
-            while True:
-                if self._stop.is_set():
-                    return None
-                if self._next >= len(self._blocks):
-                    if not self._loop:
-                        self._state = "done"
-                        self._cv.notify_all()
-                        return None
-                    self._wrap()
-                    continue
-                t_k = float(self._blocks[self._next].times[0])
-                if self._state == "paused":
-                    if self._steps_pending > 0:
-                        self._steps_pending -= 1
-                        self._pos_at_pause = t_k
-                        return self._take(), None, True
-                    self._cv.wait(0.5)
-                    continue
-                if self._rate <= 0.0:
-                    return self._take(), None, False
-                due = self._anchor_wall + (t_k - self._anchor_bag) / self._rate
-                wait = due - time.monotonic()
-                if wait <= 0.0:
-                    return self._take(), due, False
-                self._cv.wait(min(wait, 0.5))
-
-    def _take(self) -> int:
-        k = self._next
-        self._next += 1
-        return k
-
-    def _wrap(self) -> None:
-        """End of a pass with ``loop``: restart at the first block (under the lock)."""
-        first, last = self._blocks[0], self._blocks[-1]
-        if self._rate > 0.0 and self._state == "playing":
-            # the first block of the next pass is due one sample period after the last sample
-            dt = float(last.times[-1] - last.times[-2]) if last.n_samples > 1 else 0.0
-            t_end = float(last.times[-1]) + dt
-            self._anchor_wall += (t_end - self._anchor_bag) / self._rate
-        self._anchor_bag = float(first.times[0])
-        self._pos_at_pause = self._anchor_bag
-        self._next = 0
-        self._pass_samples = 0
-        self._loop_count += 1
-        self._loop_event = True
+    # ----------------------------------------------------------------- playback thread
 
     def _publish_block(self, k: int) -> bool:
         blk = self._blocks[k]
@@ -619,19 +469,17 @@ class Player(Node):
         if self._pub_clock is not None:
             ns = blk.log_time_ns
             self._pub_clock.publish(Clock(clock=Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)))
-        ctx = self.context
-        raw = encode_block_cdr(blk.times, blk.modal_force, self._bag.channels)  # serialized: no message object
-        ok = publish_with_backpressure(
-            self._pub_modal, raw, context=ctx, stop=self._stop, on_retry=self._log_backpressure
-        )
-        self._window.sent(len(raw))
-        if ok and self._pub_force is not None:
-            raw = encode_block_cdr(blk.times, blk.physical_force, self._bag.physical_channels)
-            ok = publish_with_backpressure(
-                self._pub_force, raw, context=ctx, stop=self._stop, on_retry=self._log_backpressure
-            )
+        for pub, data, channels in ((self._pub_modal, blk.modal_force, self._bag.channels),
+                                    (self._pub_force, blk.physical_force, self._bag.physical_channels)):
+            if pub is None:
+                continue
+            raw = encode_block_cdr(blk.times, data, channels)  # serialized: no message object
+            ok = publish_with_backpressure(pub, raw, context=self.context, stop=self._stop,
+                                           on_retry=self._log_backpressure)
             self._window.sent(len(raw))
-        return ok
+            if not ok:
+                return False
+        return True
 
     def _log_stall(self, waited: float) -> None:
         self.get_logger().warning(
@@ -644,48 +492,32 @@ class Player(Node):
             self.get_logger().debug("DDS writer full: retrying the same block")
 
     def _run(self) -> None:
+        play = self._play
         try:
             if not self._wait_before_start():
                 return
             self._await_graph_matches()
-            with self._cv:
-                now = time.monotonic()
-                self._anchor_wall, self._anchor_bag = now, float(self._blocks[0].times[0])
-                self._started = True
+            play.start()
             self._publish_status("start")
-            while True:
-                self._loop_event = False
-                item = self._next_block()
-                if self._loop_event:
+            while (item := play.next_block()) is not None:
+                if item.wrapped:
                     self._publish_status("loop")
-                if item is None:
-                    break
-                k, due, stepping = item
-                if self._resync:
-                    self._resync = False
+                if play.take_resync():
                     self._await_graph_matches()
-                if not self._publish_block(k):
+                if not self._publish_block(item.index):
                     break
                 published = time.monotonic()
-                trace("pub %d due %r", k, due)  # the bench hook (monotonic s; due None at rate 0)
-                blk = self._blocks[k]
-                with self._cv:
-                    self._blocks_published += 1
-                    self._samples_published += blk.n_samples
-                    self._pass_samples += blk.n_samples
-                    self._bag_time = float(blk.times[-1])
-                    if due is not None:
-                        self._max_lateness = max(self._max_lateness, published - due)
-                    self._cv.notify_all()
-                if stepping:
+                trace("pub %d due %r", item.index, item.due)  # the bench hook (monotonic s; due None at rate 0)
+                play.published(item.index, published, item.due)
+                if item.stepping:
                     self._publish_status("step")
                 elif published - self._last_status >= STATUS_PERIOD:
                     self._publish_status("progress")
-            if self._state == "done":
+            if play.state == "done":
                 self._publish_status("done")
                 w = self._window
                 self.get_logger().info(
-                    f"done: {self._blocks_published} blocks, {self._samples_published} samples published"
+                    f"done: {play.blocks_published} blocks, {play.samples_published} samples published"
                     + (f" (held {w.waits}x for acknowledgements, {w.wait_time:.2f} s)" if w.waits else "")
                 )
         except Exception as exc:  # noqa: BLE001 - report and exit non-zero
@@ -695,8 +527,7 @@ class Player(Node):
             self.get_logger().error(f"playback failed: {type(exc).__name__}: {exc}")
         finally:
             self.finished.set()
-            with self._cv:
-                self._cv.notify_all()
+            play.finish()
 
 
 def _finish(node: Player, shutdown: threading.Event) -> int:

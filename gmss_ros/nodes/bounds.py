@@ -119,6 +119,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 
+from gmss_ros.dynamics.options import BoundOptions
 from gmss_ros.io.blocks import encode_block
 from gmss_ros.nodes import topics
 from gmss_ros.nodes._common import NodeConfigError, declare_parameters, run_node, take_queued, trace, with_message_info
@@ -199,11 +200,13 @@ class BoundsNode(Node):
 
         dirs = ([Path(prm["model_dir"])] if prm["model_dir"] else []) + params_file_dirs(args)
         self.spacecraft, self.launch_vehicle = load_models(prm["spacecraft"], prm["launch_vehicle"], dirs)
-        self._options = dict(
-            tunings=tuple(float(t) for t in prm["tunings"]), method=prm["method"], weights=prm["weights"],
-            interface=prm["interface"], payload=prm["payload"], dofs=list(prm["dofs"]) or None,
-            bound_rule=prm["bound_rule"],
-        )
+        try:
+            self._options = BoundOptions(tunings=tuple(prm["tunings"]), method=prm["method"], weights=prm["weights"],
+                                         interface=prm["interface"], payload=prm["payload"],
+                                         bound_rule=prm["bound_rule"])
+        except (ValueError, TypeError) as exc:
+            raise NodeConfigError(f"GMSS options: {exc}") from None
+        self._dofs = list(prm["dofs"]) or None
         self._notes: list[str] = []
         dt = prm["dt"] if prm["dt"] > 0.0 else None
         self.monitor = None
@@ -250,8 +253,7 @@ class BoundsNode(Node):
         o = self._options
         self.get_logger().info(
             f"GMSS bounds of {sc.name} on {lv.name}: {len(self._summary_dofs())} summary DOFs, tunings "
-            f"{list(o['tunings'])}, {o['method']}/{o['weights']}/{o['interface']}/{o['payload']}, design bound "
-            f"{o['bound_rule']}"
+            f"{list(o.tunings)}, {o.method}/{o.weights}/{o.interface}/{o.payload}, design bound {o.bound_rule}"
         )
 
     def destroy_node(self) -> None:
@@ -305,15 +307,16 @@ class BoundsNode(Node):
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # "0 s of force history": nothing fed yet
-                self.monitor = GMSSMonitor(self.spacecraft, self.launch_vehicle, dt, **self._options)
+                self.monitor = GMSSMonitor(self.spacecraft, self.launch_vehicle, dt, options=self._options,
+                                           dofs=self._dofs)
                 self.monitor.warm_up()
         except (ValueError, TypeError) as exc:
             raise NodeConfigError(f"GMSS options: {exc}") from None
 
     def _summary_dofs(self) -> list[str]:
-        from gmss_ros.dynamics.table1 import select_dofs
+        from gmss_ros.dynamics.monitor import select_dofs
 
-        return [self.spacecraft.labels[k] for k in select_dofs(self.spacecraft, self._options["dofs"])]
+        return [self.spacecraft.labels[k] for k in select_dofs(self.spacecraft, self._dofs)]
 
     def _counts(self) -> tuple[int, int, bool] | None:
         m = self.monitor

@@ -88,9 +88,10 @@ __all__ = [
     "default_channels",
 ]
 
-MODAL_FORCE_TOPIC = "/lv/modal_force"
-FORCE_TOPIC = "/lv/force"
-EVENT_INFO_TOPIC = "/lv/event_info"
+# the topic names are defined once, in gmss_ros.nodes.topics (plain strings, no ROS import)
+from gmss_ros.nodes.topics import EVENT_INFO as EVENT_INFO_TOPIC  # noqa: E402
+from gmss_ros.nodes.topics import FORCE as FORCE_TOPIC  # noqa: E402
+from gmss_ros.nodes.topics import MODAL_FORCE as MODAL_FORCE_TOPIC  # noqa: E402
 EVENT_INFO_MSGTYPE = "std_msgs/msg/String"
 EVENT_INFO_FORMAT = "gmss_ros.event_info/1"
 CUSTOM_DATA_KEY = "gmss_ros.event_info"

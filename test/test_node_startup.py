@@ -182,3 +182,23 @@ def test_signal_while_running_coupling_and_bounds(ros_env):
     for node, sig in (("coupling", signal.SIGTERM), ("bounds", signal.SIGINT)):
         rc, text = _signal_early(ros_env, [*_cmd(node), "--ros-args", "--params-file", str(PARAMS)], sig, 0.3)
         assert rc == 0 and "Traceback" not in text, (node, text)
+
+
+def test_docs_nodes_md_is_generated_from_the_parameter_tables():
+    """docs/nodes.md is what tools/gen_node_docs.py writes from the tables the nodes declare (no drift)."""
+    import subprocess
+    import sys as _sys
+    from pathlib import Path as _Path
+
+    from gmss_ros.nodes._params import NODES
+
+    root = _Path(__file__).resolve().parents[1]
+    res = subprocess.run([_sys.executable, str(root / "tools" / "gen_node_docs.py"), "--check"],
+                         capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    text = (root / "docs" / "nodes.md").read_text()
+    for info in NODES.values():
+        for prm in info.parameters:
+            assert f"| `{prm.name}` |" in text
+        for _d, topic, _t, _m in info.topics:
+            assert f"`{topic}`" in text

@@ -240,6 +240,32 @@ def format_help(info: NodeInfo) -> str:
     return "\n".join(out)
 
 
+def format_markdown(info: NodeInfo) -> str:
+    """The node's topics and parameters as Markdown tables (``docs/nodes.md``), from its :class:`NodeInfo`.
+
+    The same table generates ``--help`` (:func:`format_help`) and the node declares exactly its
+    parameters, so the documentation cannot drift from the code (``tools/gen_node_docs.py``
+    writes the file; a test checks it is current).
+    """
+    def cell(text: str) -> str:
+        return " ".join(str(text).split()).replace("|", "\\|")
+
+    out = [f"## {info.name}", "", cell(info.summary), ""]
+    if info.details:
+        out += [cell(info.details), ""]
+    out += ["| | topic | type | content |", "|---|---|---|---|"]
+    out += [f"| {d} | `{t}` | {cell(typ)} | {cell(text)} |" for d, t, typ, text in info.topics]
+    out += ["", "| parameter | type | default | meaning |", "|---|---|---|---|"]
+    for prm in info.parameters:
+        extra = ([f"range {prm.range_text().strip()}"] if prm.range_text() else []) + \
+            ([] if prm.read_only else ["changeable at run time"])
+        more = f" ({'; '.join(extra)})" if extra else ""
+        out.append(f"| `{prm.name}` | {prm.type_name} | `{cell(prm.default_text())}` | {cell(prm.description)}{more} |")
+    if info.example:
+        out += ["", f"Example: `{info.example}`"]
+    return "\n".join(out) + "\n"
+
+
 # --------------------------------------------------------------------------- --ros-args
 
 

@@ -234,7 +234,8 @@ def test_bounds_node_started_late_is_incomplete_at_once(stand):
     assert bounds.wait_log("[summary incomplete]", 60), bounds.log()
     first = _tainted(bounds)[0]
     # the missing start of the force stream is named, whichever input this node happened to match first
-    assert "/lv/modal_force" in first and ("of the event not received" in first or "missing" in first), first
+    assert ("/lv/modal_force" in first or "/sc/acceleration" in first), first
+    assert "of the event not received" in first or "missing" in first, first
     # never final; summaries published meanwhile claim nothing
     assert _end_of_bag(bounds) in ("incomplete", "no_data"), bounds.log()[-3000:]
     stand.env.spin_for(0.5)

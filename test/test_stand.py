@@ -31,6 +31,8 @@ from ros_helpers import REPO
 
 PARAMS = REPO / "config" / "galileo.yaml"
 BAG = REPO / "bags" / "galileo_liftoff"
+#: Playback rate of the tests in which a node joins mid-event (a new node takes seconds to start under load).
+SLOW = 0.25
 END_STATES = ("final", "partial", "incomplete", "no_data")
 BIN = Path(sys.executable).parent
 
@@ -228,7 +230,9 @@ def _tainted(proc: Proc) -> list[str]:
 def test_bounds_node_started_late_is_incomplete_at_once(stand):
     coupling = stand.start("coupling", ["--params-file", str(PARAMS)])
     assert coupling.wait_log("coupled ", 60)
-    stand.player()
+    # a quarter of real time (16 s of playback): the late node, whose start-up takes seconds on a loaded
+    # machine, surely joins while the event is still playing
+    stand.player("player", BAG, SLOW)
     stand.under_way(0.5)  # the event is under way
     bounds = stand.start("bounds", ["--params-file", str(PARAMS)])
     assert bounds.wait_log("[summary incomplete]", 60), bounds.log()
@@ -247,7 +251,7 @@ def test_bounds_node_started_late_is_incomplete_at_once(stand):
 
 def test_coupling_node_killed_and_restarted_mid_bag(stand):
     coupling, bounds = stand.nodes()
-    stand.player()
+    stand.player("player", BAG, SLOW)  # 16 s of playback: the restarted node joins mid-event even on a loaded machine
     stand.under_way(1.0)
     coupling.p.kill()  # kill -9
     coupling.p.wait()

@@ -22,7 +22,7 @@ Weights = Literal["calibrated", "uniform"]
 #: Interface-mode part: from the LV-alone histories, or the paper's literal Eq. 27.
 Interface = Literal["lv_alone", "eq27"]
 #: LV-alone configuration (see :mod:`gmss_ros.dynamics.lv_alone`).
-Payload = Literal["unloaded", "interface_mass"]
+Payload = Literal["unloaded", "interface_mass", "rigid"]
 #: Design ("shock spectra") column of the summary: Eq. 31, Eq. 32, or their max/min.
 BoundRule = Literal["eq31", "eq32", "max", "min"]
 
@@ -89,8 +89,8 @@ class BoundOptions:
         W_sℓ closure of Eq. 25.
     interface : {"lv_alone", "eq27"}
         Interface-mode part of Eqs. 26-27, 31, 32.
-    payload : {"unloaded", "interface_mass"}
-        LV-alone configuration.
+    payload : {"unloaded", "interface_mass", "rigid"}
+        LV-alone configuration (see :mod:`gmss_ros.dynamics.lv_alone`).
     bound_rule : {"eq31", "eq32", "max", "min"}
         Design column of the Table-1 summary.
     coupling_tol : float

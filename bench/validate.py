@@ -1,0 +1,161 @@
+#!/usr/bin/env python3
+"""Validation campaign: is the GMSS bound a bound?  (issue 15)
+
+Seeded random SC/LV pairs (:mod:`gmss_ros.dynamics.validation`: truss / beam-on-legs
+indeterminate interfaces, beam-stick determinate interface; 6-300 SC modes; SC mass 2-30 %
+of the LV), each under two events of every event family (step, sine burst at an LV mode,
+random), every ``payload`` option of the LV-alone analysis.  Output by output, the GMSS bound
+is compared with the exact coupled transient.
+
+Usage::
+
+    .venv/bin/python bench/validate.py                  # full campaign -> bench/validation/
+    .venv/bin/python bench/validate.py --quick          # a few pairs (seconds), nothing written by default
+    .venv/bin/python bench/validate.py --pairs 30 --out /tmp/v
+
+Writes ``<out>/summary.json`` (figures, seed, command, run time), ``<out>/cases.csv`` (one row per
+case, payload, kind and rule) and, with ``--ship``, the package's ``gmss_ros/data/gmss_validation.json``
+(aggregates + the per-class status table that :func:`gmss_ros.dynamics.validation.output_status` reads).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np  # noqa: E402
+
+from gmss_ros.dynamics import validation as V  # noqa: E402
+from gmss_ros.dynamics.options import PAYLOADS  # noqa: E402
+
+#: SC mode counts per family (the small ones drawn often, the big ones few)
+SMALL = {"truss": (6, 9, 12, 18, 27, 36, 48), "beam_legs": (6, 12, 18, 24, 36, 48),
+         "beam_stick": (6, 12, 18, 24, 36, 48)}
+MEDIUM = {"truss": (63, 90, 120), "beam_legs": (60, 90, 120), "beam_stick": (60, 90, 120)}
+BIG = {"truss": 300, "beam_legs": 120, "beam_stick": 120}
+
+
+def design(n_pairs: int, seed: int, n_big: int) -> list:
+    """(pair seed, family, n_modes, mass_ratio) for every pair."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(n_pairs):
+        fam = V.FAMILIES[k % len(V.FAMILIES)]
+        if k // len(V.FAMILIES) < n_big:
+            nm = BIG[fam]
+        elif rng.uniform() < 0.15:
+            nm = int(rng.choice(MEDIUM[fam]))
+        else:
+            nm = int(rng.choice(SMALL[fam]))
+        ratio = float(np.exp(rng.uniform(np.log(0.02), np.log(0.30))))
+        out.append((int(rng.integers(2**31)), fam, nm, ratio))
+    return out
+
+
+def case_rows(pair: V.Pair, records: list) -> list:
+    rows = []
+    for rec in records:
+        for kind in V.KINDS:
+            tr = rec["transient"][kind]
+            grp = pair.groups[kind]
+            use = (grp != "rad/s2") & (tr > 0)
+            large = np.zeros(tr.size, bool)
+            for g in np.unique(grp[use]):
+                sel = use & (grp == g)
+                large[sel] = tr[sel] >= V.LARGE * tr[sel].max()
+            for payload, bk in rec["bound"].items():
+                for rule, b in bk[kind].items():
+                    r = b[use] / tr[use]
+                    rl = b[use & large] / tr[use & large]
+                    rows.append(dict(seed=pair.seed, family=pair.family, n_modes=pair.meta["n_modes"],
+                                     mass_ratio=round(pair.meta["mass_ratio"], 5), event=rec["event"],
+                                     payload=payload, kind=kind, rule=rule, n=int(use.sum()),
+                                     bounded=round(float(np.mean(r >= 1 - V.BOUND_RTOL)), 5),
+                                     min_ratio=round(float(r.min()), 5), median_large=round(float(np.median(rl)), 5),
+                                     max_ratio=round(float(r.max()), 5)))
+    return rows
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--pairs", type=int, default=120, help="SC/LV pairs (x 6 events = cases; default 120)")
+    ap.add_argument("--events", type=int, default=2, help="events per event family and pair (default 2)")
+    ap.add_argument("--big", type=int, default=1, help="pairs per family with 300 SC modes (default 1)")
+    ap.add_argument("--seed", type=int, default=20261218)
+    ap.add_argument("--dt", type=float, default=1.0 / 2000.0, help="sample interval, s")
+    ap.add_argument("--duration", type=float, default=1.0, help="event duration, s")
+    ap.add_argument("--quick", action="store_true", help="6 pairs, 1 event per family, no big pair")
+    ap.add_argument("--out", type=Path, default=None, help="output directory (default bench/validation; "
+                                                            "--quick: none)")
+    ap.add_argument("--ship", action="store_true", help="also write gmss_ros/data/gmss_validation.json")
+    args = ap.parse_args(argv)
+    if args.quick:
+        args.pairs, args.events, args.big = 6, 1, 0
+    out = args.out if args.out is not None else (None if args.quick else ROOT / "bench" / "validation")
+    plan = design(args.pairs, args.seed, args.big)
+    coll = V.Collector()
+    rows = []
+    t_start = time.perf_counter()
+    for k, (pseed, fam, nm, ratio) in enumerate(plan):
+        t0 = time.perf_counter()
+        pair = V.make_pair(pseed, fam, nm, ratio)
+        rng = np.random.default_rng(pseed + 1)
+        events = [(ev, V.make_event(rng, ev, pair, args.dt, args.duration))
+                  for ev in V.EVENT_FAMILIES for _ in range(args.events)]
+        records = V.run_pair(pair, events, args.dt, PAYLOADS)
+        coll.add(pair, records)
+        rows += case_rows(pair, records)
+        print(f"[{k + 1}/{len(plan)}] {fam:10s} {pair.meta['n_modes']:3d} modes  mass {ratio:5.1%}  "
+              f"{len(events)} events  {time.perf_counter() - t0:5.1f} s", flush=True)
+    elapsed = time.perf_counter() - t_start
+    summary = coll.summary()
+    summary.update(seed=args.seed, command=" ".join([Path(sys.argv[0]).name] + (argv or sys.argv[1:])),
+                   run_time_s=round(elapsed, 1), dt=args.dt, duration=args.duration,
+                   events_per_family=args.events, payloads=list(PAYLOADS), large_fraction=V.LARGE,
+                   host=dict(python=platform.python_version(), cpus=os.cpu_count()),
+                   status=V.status_table(summary))
+    print(f"\n{summary['cases']} cases ({summary['pairs']} pairs) in {elapsed:.0f} s\n")
+    print(format_table(summary))
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "summary.json").write_text(json.dumps(V.to_jsonable(summary), indent=1) + "\n")
+        with open(out / "cases.csv", "w", newline="") as fh:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        print(f"wrote {out / 'summary.json'} and {out / 'cases.csv'}")
+    if args.ship:
+        keep = {k: summary[k] for k in ("cases", "pairs", "seed", "command", "aggregate", "status")}
+        V.SUMMARY_PATH.write_text(json.dumps(V.to_jsonable(keep), indent=1) + "\n")
+        print(f"wrote {V.SUMMARY_PATH}")
+    return 0
+
+
+def format_table(summary: dict) -> str:
+    """Markdown table of the aggregates (one row per payload, kind, rule)."""
+    head = ("| payload | kind | rule | n | bounded | large: min / p5 / median / p95 | small: min / p5 / median / p95 "
+            "| envelope (large): bounded, median |")
+    lines = [head, "|" + "---|" * 8]
+    for a in summary["aggregate"]:
+        def q(d):
+            return "-" if not d.get("n") else f"{d['min']:.2f} / {d['p5']:.2f} / {d['median']:.2f} / {d['p95']:.2f}"
+        e = a["envelope_large"]
+        env = "-" if not e.get("n") else f"{e['bounded']:.1%}, {e['median']:.2f}"
+        lines.append(f"| {a['payload']} | {a['kind']} | {a['rule']} | {a['all']['n']} | {a['all']['bounded']:.1%} "
+                     f"| {q(a['large'])} | {q(a['small'])} | {env} |")
+    return "\n".join(lines)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -42,7 +42,7 @@ from gmss_ros.dynamics.options import PAYLOADS  # noqa: E402
 #: SC mode counts per family (the small ones drawn often, the big ones few)
 SMALL = {"truss": (6, 9, 12, 18, 27, 36, 48), "beam_legs": (6, 12, 18, 24, 36, 48),
          "beam_stick": (6, 12, 18, 24, 36, 48)}
-MEDIUM = {"truss": (63, 90, 120), "beam_legs": (60, 90, 120), "beam_stick": (60, 90, 120)}
+MEDIUM = {"truss": (60, 90, 120), "beam_legs": (60, 90, 120), "beam_stick": (60, 90, 120)}
 BIG = {"truss": 300, "beam_legs": 120, "beam_stick": 120}
 
 
@@ -99,17 +99,35 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=None, help="output directory (default bench/validation; "
                                                             "--quick: none)")
     ap.add_argument("--ship", action="store_true", help="also write gmss_ros/data/gmss_validation.json")
+    ap.add_argument("--tables", type=Path, metavar="DIR", help="print the tables of an earlier run (DIR with "
+                                                                "summary.json and cases.csv) and exit")
     args = ap.parse_args(argv)
+    if args.tables:
+        summary = json.loads((args.tables / "summary.json").read_text())
+        print(format_table(summary) + "\n\n" + format_classes(summary) + "\n\n"
+              + format_mass_split(args.tables / "cases.csv"))
+        return 0
     if args.quick:
         args.pairs, args.events, args.big = 6, 1, 0
     out = args.out if args.out is not None else (None if args.quick else ROOT / "bench" / "validation")
     plan = design(args.pairs, args.seed, args.big)
     coll = V.Collector()
     rows = []
+    skipped: list = []
     t_start = time.perf_counter()
     for k, (pseed, fam, nm, ratio) in enumerate(plan):
         t0 = time.perf_counter()
-        pair = V.make_pair(pseed, fam, nm, ratio)
+        pair = None
+        for attempt in range(5):  # a model the library rejects is redrawn (recorded in the summary)
+            try:
+                pair = V.make_pair(pseed + attempt, fam, nm, ratio)
+                break
+            except ValueError as exc:
+                skipped.append({"seed": pseed + attempt, "family": fam, "n_modes": nm, "reason": str(exc)})
+                print(f"  redraw: seed {pseed + attempt} {fam} {nm} modes rejected: {exc}", flush=True)
+        if pair is None:
+            continue
+        pseed = pair.seed
         rng = np.random.default_rng(pseed + 1)
         events = [(ev, V.make_event(rng, ev, pair, args.dt, args.duration))
                   for ev in V.EVENT_FAMILIES for _ in range(args.events)]
@@ -124,7 +142,7 @@ def main(argv=None) -> int:
                    run_time_s=round(elapsed, 1), dt=args.dt, duration=args.duration,
                    events_per_family=args.events, payloads=list(PAYLOADS), large_fraction=V.LARGE,
                    host=dict(python=platform.python_version(), cpus=os.cpu_count()),
-                   status=V.status_table(summary))
+                   status=V.status_table(summary), redrawn=skipped)
     print(f"\n{summary['cases']} cases ({summary['pairs']} pairs) in {elapsed:.0f} s\n")
     print(format_table(summary))
     if out is not None:
@@ -154,6 +172,42 @@ def format_table(summary: dict) -> str:
         env = "-" if not e.get("n") else f"{e['bounded']:.1%}, {e['median']:.2f}"
         lines.append(f"| {a['payload']} | {a['kind']} | {a['rule']} | {a['all']['n']} | {a['all']['bounded']:.1%} "
                      f"| {q(a['large'])} | {q(a['small'])} | {env} |")
+    return "\n".join(lines)
+
+
+def format_classes(summary: dict) -> str:
+    """Per payload, kind/rule, family and output class: bounded fraction and median ratio on large values."""
+    lines = ["| payload | kind | rule | family | class | n (large+small) | bounded | large: min / median / p95 |",
+             "|" + "---|" * 8]
+    acc: dict = {}
+    for r in summary["table"]:
+        key = (r["payload"], r["kind"], r["rule"], r["family"], r["class"])
+        acc.setdefault(key, {})[r["size"]] = r
+    for key, d in sorted(acc.items()):
+        n = sum(v["n"] for v in d.values())
+        b = sum(v["n"] * v["bounded"] for v in d.values()) / n
+        lg = d.get("large")
+        q = "-" if not lg else f"{lg['min']:.2f} / {lg['median']:.2f} / {lg['p95']:.2f}"
+        lines.append("| " + " | ".join(key) + f" | {n} | {b:.1%} | {q} |")
+    return "\n".join(lines)
+
+
+def format_mass_split(cases_csv: Path) -> str:
+    """Bounded fraction per payload and kind/rule for light (< 8 %) and heavy (>= 8 %) spacecraft."""
+    agg: dict = {}
+    with open(cases_csv) as fh:
+        for row in csv.DictReader(fh):
+            cls = "light" if float(row["mass_ratio"]) < 0.08 else "heavy"
+            key = (row["payload"], row["kind"], row["rule"], cls)
+            n, b = agg.get(key, (0, 0.0))
+            agg[key] = (n + int(row["n"]), b + int(row["n"]) * float(row["bounded"]))
+    lines = ["| payload | kind | rule | light (< 8 %) bounded | heavy (>= 8 %) bounded |", "|" + "---|" * 5]
+    for key in sorted({k[:3] for k in agg}):
+        cells = []
+        for cls in ("light", "heavy"):
+            n, b = agg.get(key + (cls,), (0, 0.0))
+            cells.append(f"{b / n:.1%} (n={n})" if n else "-")
+        lines.append("| " + " | ".join(key) + " | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
 

@@ -80,7 +80,7 @@ SUMMARY_PATH = Path(__file__).resolve().parents[1] / "data" / "gmss_validation.j
 
 E_AL, E_ST, NU = 7.0e10, 2.0e11, 0.3
 #: SC modes above this frequency are truncated (residual mass); the model keeps its mode count otherwise.
-F_MAX_HZ = 20000.0
+F_MAX_HZ = 30000.0
 
 
 # ================================================================== elements
@@ -299,29 +299,43 @@ def _sc_truss(rng, lv: _LV, n_modes: int, sc_mass: float):
         m.bar(p1, p2, E_AL * 2e-3, member=True)
         interior = [p1, p2]
     else:
-        levels = n_modes // 9
-        apex = n_modes % 9 == 3
-        if levels * 9 + (3 if apex else 0) != n_modes or levels < 1:
-            raise ValueError(f"n_modes: truss spacecraft needs 6 or 9k (+3), got {n_modes}")
+        # rings of p nodes: n_modes = 3 p levels (+ 3 for an apex); p = 3 up to 63 modes, wider rings above
+        p_ring = 3 if n_modes <= 63 and n_modes % 9 in (0, 3) else (10 if n_modes >= 300 else 5)
+        per = 3 * p_ring
+        levels = n_modes // per
+        apex = n_modes % per == 3
+        if levels * per + (3 if apex else 0) != n_modes or levels < 1:
+            raise ValueError(f"n_modes: truss spacecraft needs 6, 9k (+3) up to 63, 15k or 300, got {n_modes}")
         h = rng.uniform(0.8, 1.6)
         prev = iface
         r0 = float(np.linalg.norm(top[0][:2]))
+        ea = lambda: E_AL * 1.2e-2 * rng.uniform(0.8, 1.2)  # noqa: E731
         for k in range(levels):
             rad = r0 * (1.0 - 0.4 * k / max(levels, 1)) * rng.uniform(0.95, 1.05)
-            cur = [m.node(p, 3) for p in _tri(rad, z0 + (k + 1) * h, 0.5 * np.pi + (k + 1) * np.pi / 3.0)]
-            for j in range(3):
-                m.bar(cur[j], cur[(j + 1) % 3], E_AL * 1.2e-2 * rng.uniform(0.8, 1.2), member=True)
-                m.bar(cur[j], prev[j], E_AL * 1.2e-2 * rng.uniform(0.8, 1.2), member=True)
-                m.bar(cur[j], prev[(j + 1) % 3], E_AL * 1.2e-2 * rng.uniform(0.8, 1.2), member=True)
+            ang = 0.5 * np.pi + (k + 1) * np.pi / p_ring + 2 * np.pi * np.arange(p_ring) / p_ring
+            pts = np.column_stack([rad * np.cos(ang), rad * np.sin(ang), np.full(p_ring, z0 + (k + 1) * h)])
+            cur = [m.node(q + rng.normal(0, 0.02, 3), 3) for q in pts]
+            for j in range(p_ring):
+                m.bar(cur[j], cur[(j + 1) % p_ring], ea(), member=True)
+                if p_ring > 3:  # chords: no in-plane (ovalisation) mechanism of a wide ring
+                    m.bar(cur[j], cur[(j + 2) % p_ring], ea(), member=True)
             if k == 0:
                 for j in range(3):  # adapter ring (redundant struts between the interface nodes)
-                    m.bar(iface[j], iface[(j + 1) % 3], E_AL * 1.2e-2 * rng.uniform(0.8, 1.2), member=True)
+                    m.bar(iface[j], iface[(j + 1) % 3], ea(), member=True)
+                for j in range(p_ring):  # each node of the first ring to its two nearest interface nodes
+                    d = [np.linalg.norm(m.coords[cur[j]] - m.coords[i]) for i in iface]
+                    for i in np.argsort(d)[:2]:
+                        m.bar(cur[j], iface[int(i)], ea(), member=True)
+            else:
+                for j in range(p_ring):
+                    m.bar(cur[j], prev[j], ea(), member=True)
+                    m.bar(cur[j], prev[(j + 1) % p_ring], ea(), member=True)
             interior += cur
             prev = cur
         if apex:
-            ap = m.node(np.mean([m.coords[p] for p in prev], axis=0) + [0.3, -0.2, h], 3)
-            for p in prev:
-                m.bar(ap, p, E_AL * 1.2e-2 * rng.uniform(0.8, 1.2), member=True)
+            ap = m.node(np.mean([m.coords[q] for q in prev], axis=0) + [0.3, -0.2, h], 3)
+            for q in prev:
+                m.bar(ap, q, ea(), member=True)
             interior.append(ap)
     w = rng.uniform(0.5, 1.5, len(interior))
     for nd, wk in zip(interior, w):
@@ -386,6 +400,9 @@ class Pair:
     groups: dict = field(default_factory=dict)
     classes: dict = field(default_factory=dict)
     n_iface_rows: int = 0
+    #: the physical matrices (for independent checks): sc_M, sc_K, sc_interface, lv_M, lv_K, lv_interface,
+    #: lv_force, lv_phi (all LV modes, the columns of ``lv``), sc_members (C over the SC DOFs)
+    physical: dict = field(default_factory=dict)
 
 
 def _scale_sc_frequency(M, K, iface, f_target):
@@ -461,7 +478,10 @@ def make_pair(seed: int, family: str, n_modes: int, mass_ratio: float) -> Pair:
     return Pair(family, int(seed), sc, lvo, Phi[lv.force_dofs], meta,
                 groups={"acceleration": acc_groups, "interface_force": if_groups, "member_load": mem_groups},
                 classes={"acceleration": acc_classes, "interface_force": if_classes, "member_load": mem_classes},
-                n_iface_rows=n_if)
+                n_iface_rows=n_if,
+                physical=dict(sc_M=M_s, sc_K=K_s, sc_interface=iface, lv_M=lv.M, lv_K=K_lv,
+                              lv_interface=lv.interface_dofs, lv_force=lv.force_dofs, lv_phi=Phi, sc_members=C_mem,
+                              sc_node_mass=float(np.trace(M_s[np.ix_(comp == 0, comp == 0)]))))
 
 
 # ================================================================== events

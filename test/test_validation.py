@@ -1,0 +1,166 @@
+"""The validation campaign's machinery (gmss_ros.dynamics.validation) against independent truth.
+
+- the generated pairs are physically consistent: the SC mass seen by a rigid interface motion (Eq. 7 from m_ii)
+  equals the sum of the nodal masses and the requested fraction of the LV mass; the interface is indeterminate
+  (rank k_ii = Ī - 6) or determinate (k_ii = 0) as the family says; the LV's rigid mass is its nodal mass;
+- the campaign's "exact coupled transient" equals a directly assembled physical model stepped in physical
+  coordinates (fe_models.solve_physical), accelerations, interface forces and member loads;
+- the statistics (fractions, quantiles, large/small split, envelope over events) on hand-made records;
+- :func:`output_status` on a hand-written summary file.
+"""
+import json
+
+import numpy as np
+import pytest
+
+import fe_models as fm
+from gmss_ros.dynamics import validation as V
+from gmss_ros.dynamics.coupling import couple
+
+pytestmark = pytest.mark.numerics
+
+DT = 1.0 / 2000.0
+
+
+@pytest.mark.parametrize("family,n_modes,rank", [("truss", 12, 3), ("truss", 6, 1), ("beam_legs", 12, 3),
+                                                ("beam_stick", 12, 0), ("truss", 60, 3)])
+def test_pairs_are_physically_consistent(family, n_modes, rank):
+    """rank: of k_ii, the degree of indeterminacy of the interface (Ī - 6 for a redundant adapter ring; the
+    6-mode tripods have 7 bars on 6 interior DOFs: 1; a single 6-DOF node: 0)."""
+    ratio = 0.07
+    pair = V.make_pair(11, family, n_modes, ratio)
+    sc, lv, ph = pair.sc, pair.lv, pair.physical
+    assert sc.n_modes == n_modes
+    m_AA = sc.rigid_mass()
+    total = ph["sc_node_mass"]  # sum of the x-translation nodal masses of the physical SC
+    np.testing.assert_allclose(np.diag(m_AA)[:3], total, rtol=1e-9)
+    np.testing.assert_allclose(total, ratio * pair.meta["lv_mass"], rtol=1e-9)
+    np.testing.assert_allclose(np.diag(lv.modal_mass)[:3], pair.meta["lv_mass"], rtol=1e-9)
+    lam = np.linalg.eigvalsh(sc.k_ii)
+    big = np.abs(lam) > 1e-8 * np.abs(ph["sc_K"]).max()
+    assert int(big.sum()) == rank
+    # the LV modal model is the physical LV: all modes, mass-normalised elastic shapes
+    Phi = ph["lv_phi"]
+    np.testing.assert_allclose(Phi[:, 6:].T @ ph["lv_M"] @ Phi[:, 6:], np.eye(Phi.shape[1] - 6), atol=1e-9)
+    f1 = lv.omega[6] / (2 * np.pi)
+    assert 2.0 <= f1 <= 8.0
+    assert 8.0 * 0.999 <= sc.frequencies_hz[0] <= 50.0 * 1.001
+
+
+@pytest.mark.parametrize("family", ["truss", "beam_stick"])
+def test_campaign_transient_is_the_physical_model(family):
+    pair = V.make_pair(5, family, 12, 0.15)
+    ph = pair.physical
+    rng = np.random.default_rng(3)
+    F_J = V.make_event(rng, "step", pair, DT, 0.4)
+    rec = V.run_pair(pair, [("step", F_J)], DT, payloads=("unloaded",))[0]
+    # directly assembled physical model: SC interface DOFs shared with the LV's, damping equivalent to the modal one
+    Phi = ph["lv_phi"]
+    lv_C = fm.modal_to_physical(Phi, pair.lv.damping)
+    sc_C = fm.equivalent_sc_damping(ph["sc_M"], ph["sc_K"], ph["sc_interface"], 0.01)
+    asm = fm.assemble(ph["lv_M"], ph["lv_K"], [(ph["sc_M"], ph["sc_K"], sc_C, ph["sc_interface"],
+                                                ph["lv_interface"])], lv_C=lv_C)
+    x, v, a = fm.solve_physical(asm.M, asm.C, asm.K, F_J, DT, input_dofs=ph["lv_force"])
+    mp = asm.sc_map[0]
+    acc = np.abs(a[:, mp]).max(axis=0)
+    members = np.abs(x[:, mp] @ ph["sc_members"].T).max(axis=0)
+    # interface force on the SC: its elastic + damping force at the (massless) interface DOFs
+    iface = ph["sc_interface"]
+    f_if = np.abs(x[:, mp] @ ph["sc_K"][iface].T + v[:, mp] @ sc_C[iface].T).max(axis=0)
+    for got, want in ((rec["transient"]["acceleration"], acc), (rec["transient"]["member_load"], members),
+                      (rec["transient"]["interface_force"], f_if)):
+        assert np.abs(got - want).max() < 1e-6 * want.max()
+
+
+def _pair_stub():
+    """A Pair with 4 accelerations (one rotational), 2 interface forces, 3 members; no models needed."""
+    return V.Pair("truss", 0, None, None, None, {"n_modes": 6},
+                  groups={"acceleration": np.array(["m/s2", "m/s2", "m/s2", "rad/s2"], dtype=object),
+                          "interface_force": np.array(["N", "N"], dtype=object),
+                          "member_load": np.array(["N", "N", "N"], dtype=object)},
+                  classes={"acceleration": np.array(["interface", "interior", "interior", "interior"], dtype=object),
+                           "interface_force": np.array(["interface_force"] * 2, dtype=object),
+                           "member_load": np.array(["interior", "interface_adjacent", "interior"], dtype=object)})
+
+
+def _record(event, tr_acc, b_acc):
+    one = {"acceleration": np.asarray(tr_acc, float), "interface_force": np.array([1.0, 1.0]),
+           "member_load": np.array([1.0, 1.0, 1.0])}
+    bnd = {"acceleration": {"eq31": np.asarray(b_acc, float)},
+           "interface_force": {"eq33": np.array([2.0, 0.5]), "eq34": np.array([2.0, 2.0])},
+           "member_load": {"eq33": np.array([1.0, 0.1, 3.0]), "eq34": np.array([1.0, 1.0, 1.0])}}
+    return {"event": event, "transient": one, "bound": {"unloaded": bnd}}
+
+
+def test_collector_statistics_on_known_ratios():
+    coll = V.Collector()
+    # acceleration transients 10, 4, 6 (+ a rotational one that is ignored); bounds give ratios 1.2, 0.5, 2.0
+    recs = [_record("step", [10.0, 4.0, 6.0, 99.0], [12.0, 2.0, 12.0, 0.0]),
+            _record("step", [5.0, 8.0, 6.0, 99.0], [6.0, 8.0, 3.0, 0.0])]
+    coll.add(_pair_stub(), recs)
+    s = coll.summary()
+    assert s["cases"] == 2 and s["pairs"] == 1
+    agg = {(a["kind"], a["rule"]): a for a in s["aggregate"]}
+    acc = agg[("acceleration", "eq31")]
+    # six translational values: ratios 1.2, 0.5, 2.0 | 1.2, 1.0, 0.5 -> 4 of 6 bounded
+    assert acc["all"]["n"] == 6
+    assert acc["all"]["bounded"] == pytest.approx(4 / 6)
+    assert acc["all"]["min"] == pytest.approx(0.5) and acc["all"]["max"] == pytest.approx(2.0)
+    # large (>= 50 % of the case's largest): case 1: 10, 6 (4 < 5 is small); case 2: 5, 8, 6 -> 5 large values
+    assert acc["large"]["n"] == 5 and acc["small"]["n"] == 1
+    assert acc["small"]["min"] == pytest.approx(0.5)
+    # envelope over the two step events: transient max (10, 8, 6), bound max (12, 8, 12): ratios 1.2, 1.0, 2.0
+    env = acc["envelope_large"]
+    assert env["n"] == 3 and env["bounded"] == 1.0 and env["median"] == pytest.approx(1.2)
+    assert agg[("interface_force", "eq33")]["all"]["bounded"] == pytest.approx(0.5)
+    assert agg[("member_load", "eq33")]["all"]["bounded"] == pytest.approx(4 / 6)
+    worst = {(w["kind"], w["rule"]): w for w in s["worst"]}
+    assert worst[("member_load", "eq33")]["ratio"] == pytest.approx(0.1)
+    assert worst[("member_load", "eq33")]["class"] == "interface_adjacent"
+    status = V.status_table(s)["unloaded"]
+    assert status["eq33"]["member_load"]["interface_adjacent"]["status"] == V.STATUS_ESTIMATE
+    assert status["eq33"]["member_load"]["interior"]["status"] == V.STATUS_BOUND
+    assert status["eq34"]["member_load"]["interface_adjacent"]["status"] == V.STATUS_BOUND
+
+
+def test_output_status_reads_the_summary(tmp_path):
+    coll = V.Collector()
+    coll.add(_pair_stub(), [_record("sine", [1.0, 1.0, 1.0, 1.0], [2.0, 2.0, 2.0, 2.0])])
+    summary = coll.summary()
+    path = tmp_path / "v.json"
+    path.write_text(json.dumps(V.to_jsonable({"status": V.status_table(summary)})))
+    assert V.output_status("acceleration", "interior", path=path) == V.STATUS_BOUND
+    assert V.output_status("acceleration", path=path) == V.STATUS_BOUND
+    assert V.output_status("member_load", "interface_adjacent", path=path) == V.STATUS_ESTIMATE
+    assert V.output_status("member_load", path=path) == V.STATUS_ESTIMATE  # worst class of the kind
+    assert V.output_status("member_load", "interface_adjacent", rule="eq34", path=path) == V.STATUS_BOUND
+    assert V.output_status("interface_force", path=path) == V.STATUS_ESTIMATE  # eq33: one of two bounded
+    # not validated: another payload, an unknown class, no file at all
+    assert V.output_status("acceleration", "interior", payload="rigid", path=path) == V.STATUS_ESTIMATE
+    assert V.output_status("acceleration", "nowhere", path=path) == V.STATUS_ESTIMATE
+    assert V.output_status("acceleration", path=tmp_path / "missing.json") == V.STATUS_ESTIMATE
+    with pytest.raises(ValueError, match="kind: must be one of"):
+        V.output_status("stress", path=path)
+
+
+def test_shipped_summary_is_readable():
+    """The package's summary (written by bench/validate.py --ship) has a status for every kind and payload."""
+    data = json.loads(V.SUMMARY_PATH.read_text())
+    assert data["cases"] >= 500
+    for payload in ("unloaded", "interface_mass", "rigid"):
+        for kind in V.KINDS:
+            for rule in V.RULES[kind]:
+                classes = data["status"][payload][rule][kind]
+                assert classes and all(c["status"] in (V.STATUS_BOUND, V.STATUS_ESTIMATE) for c in classes.values())
+
+
+def test_events_are_seeded_and_start_at_rest():
+    pair = V.make_pair(2, "beam_stick", 6, 0.05)
+    for kind in V.EVENT_FAMILIES:
+        a = V.make_event(np.random.default_rng(9), kind, pair, DT, 0.5)
+        b = V.make_event(np.random.default_rng(9), kind, pair, DT, 0.5)
+        assert a.shape == (1001, 4) and np.array_equal(a, b)
+        assert not np.any(a[0]) and np.abs(a).max() > 0
+    with pytest.raises(ValueError, match="kind: must be one of"):
+        V.make_event(np.random.default_rng(0), "shock", pair, DT, 0.5)
+    assert couple(pair.lv, pair.sc).n_dof == pair.lv.n_modes + 6

@@ -164,3 +164,29 @@ def test_events_are_seeded_and_start_at_rest():
     with pytest.raises(ValueError, match="kind: must be one of"):
         V.make_event(np.random.default_rng(0), "shock", pair, DT, 0.5)
     assert couple(pair.lv, pair.sc).n_dof == pair.lv.n_modes + 6
+
+
+def test_output_classes_of_a_physical_spacecraft(tmp_path):
+    """Interface DOFs and members touching them, found from phi_ai/phi_as/C_ba alone (fe_models truss SC)."""
+    from gmss_ros.dynamics import Spacecraft
+
+    lv = fm.lv_truss()
+    sc_fe = fm.sc_truss(lv)
+    C = fm.bar_force_matrix(sc_fe)
+    sc = Spacecraft.from_physical(sc_fe.M, sc_fe.K, sc_fe.info["interface"], member_coefficients=C)
+    cls = V.output_classes(sc)
+    want_acc = np.array(["interface" if d in set(sc_fe.info["interface"]) else "interior"
+                         for d in range(sc_fe.n_dof)], dtype=object)
+    assert list(cls["acceleration"]) == list(want_acc)
+    iface_nodes = {0, 1, 2}
+    want_mem = ["interface_adjacent" if set(e) & iface_nodes else "interior" for e in sc_fe.elements]
+    assert list(cls["member_load"]) == want_mem
+    assert list(cls["interface_force"]) == ["interface_force"] * 9
+    coll = V.Collector()
+    coll.add(_pair_stub(), [_record("sine", [1.0, 1.0, 1.0, 1.0], [2.0, 2.0, 2.0, 2.0])])
+    path = tmp_path / "v.json"
+    path.write_text(json.dumps(V.to_jsonable({"status": V.status_table(coll.summary())})))
+    st = V.spacecraft_status(sc, path=path)
+    assert st["acceleration"] == [V.STATUS_BOUND] * sc_fe.n_dof
+    assert st["member_load"] == [V.STATUS_ESTIMATE if c == "interface_adjacent" else V.STATUS_BOUND for c in want_mem]
+    assert st["interface_force"] == [V.STATUS_ESTIMATE] * 9

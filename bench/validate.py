@@ -162,15 +162,17 @@ def main(argv=None) -> int:
 
 def format_table(summary: dict) -> str:
     """Markdown table of the aggregates (one row per payload, kind, rule)."""
-    head = ("| payload | kind | rule | n | bounded | large: min / p5 / median / p95 | small: min / p5 / median / p95 "
-            "| envelope (large): bounded, median |")
+    head = ("| payload | kind | rule | n | bounded (>= 0.95) | large: min / p5 / median / p95 "
+            "| small: min / p5 / median / p95 | envelope (large): bounded, median |")
     lines = [head, "|" + "---|" * 8]
     for a in summary["aggregate"]:
         def q(d):
             return "-" if not d.get("n") else f"{d['min']:.2f} / {d['p5']:.2f} / {d['median']:.2f} / {d['p95']:.2f}"
         e = a["envelope_large"]
         env = "-" if not e.get("n") else f"{e['bounded']:.1%}, {e['median']:.2f}"
-        lines.append(f"| {a['payload']} | {a['kind']} | {a['rule']} | {a['all']['n']} | {a['all']['bounded']:.1%} "
+        w5 = a["all"].get("within_5pct")
+        w5 = "" if w5 is None else f" ({w5:.1%})"
+        lines.append(f"| {a['payload']} | {a['kind']} | {a['rule']} | {a['all']['n']} | {a['all']['bounded']:.1%}{w5} "
                      f"| {q(a['large'])} | {q(a['small'])} | {env} |")
     return "\n".join(lines)
 

@@ -569,7 +569,8 @@ def _quantiles(r: np.ndarray) -> dict:
     if r.size == 0:
         return {"n": 0}
     q = np.percentile(r, [0, 5, 50, 95, 100])
-    return {"n": int(r.size), "bounded": float(np.mean(r >= 1.0 - BOUND_RTOL)), "min": float(q[0]),
+    return {"n": int(r.size), "bounded": float(np.mean(r >= 1.0 - BOUND_RTOL)),
+            "within_5pct": float(np.mean(r >= 0.95)), "within_10pct": float(np.mean(r >= 0.90)), "min": float(q[0]),
             "p5": float(q[1]), "median": float(q[2]), "p95": float(q[3]), "max": float(q[4])}
 
 

@@ -278,6 +278,8 @@ def _add_gmss(p: argparse.ArgumentParser) -> None:
                    help="relative shifts of the SC frequencies enveloped by the bound (0.05 = +5 %%)")
     g.add_argument("--bound", dest="bound_rule", choices=("eq31", "eq32", "max", "min"), default="eq31",
                    help="acceleration bound of the 'shock spectra' column")
+    g.add_argument("--payload", choices=("unloaded", "interface_mass", "rigid"), default="unloaded",
+                   help="LV-alone analysis: unloaded LV, SC condensed to its interface, or SC as a rigid body")
     g.add_argument("--dofs", type=_dofs, default="paper", metavar="D",
                    help="output DOFs: 'paper' (nodes 1-3, DOFs 1-3), 'all' (every node, DOFs 1-3) or labels "
                         "n1_d1,n2_d3,...")
@@ -312,7 +314,8 @@ def bound_options(args: argparse.Namespace) -> Any:
     """The :class:`~gmss_ros.dynamics.options.BoundOptions` of the GMSS options (``--method``, ``--tunings``, ``--bound``)."""
     from gmss_ros.dynamics.options import BoundOptions
 
-    return BoundOptions(tunings=tuple(args.tunings), method=args.method, bound_rule=args.bound_rule)
+    return BoundOptions(tunings=tuple(args.tunings), method=args.method, bound_rule=args.bound_rule,
+                        payload=getattr(args, "payload", "unloaded"))
 
 
 def _analyse(args: argparse.Namespace, inp: Inputs, cmd: str, keep_history: bool) -> Any:

@@ -136,3 +136,16 @@ def test_rigid_needs_the_spacecraft():
     lv = LaunchVehicle(np.eye(1), [10.0], [0.02], np.ones((1, 1)))
     with pytest.raises(ValueError, match="spacecraft: required for payload='rigid'"):
         lv_alone_response(lv, np.zeros((5, 1)), DT, payload="rigid")
+
+
+def test_cli_payload_choices_are_those_of_bound_options():
+    """`gmss table1 --payload` lists exactly the Literal choices of BoundOptions.payload and builds one."""
+    from gmss_ros.cli import bound_options, build_parser
+    from gmss_ros.dynamics.options import PAYLOADS
+
+    parser = build_parser("table1")
+    sub = next(a for a in parser._actions if a.dest == "command").choices["table1"]
+    acts = {a.dest: a for a in sub._actions}
+    assert tuple(acts["payload"].choices) == PAYLOADS
+    assert bound_options(parser.parse_args(["table1", "--payload", "rigid"])).payload == "rigid"
+    assert bound_options(parser.parse_args(["table1"])).payload == "unloaded"

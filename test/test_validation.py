@@ -182,6 +182,9 @@ def test_output_classes_of_a_physical_spacecraft(tmp_path):
     want_mem = ["interface_adjacent" if set(e) & iface_nodes else "interior" for e in sc_fe.elements]
     assert list(cls["member_load"]) == want_mem
     assert list(cls["interface_force"]) == ["interface_force"] * 9
+    rot = np.zeros(sc_fe.n_dof, bool)
+    rot[[0, 5]] = True  # pretend two outputs are angular: not validated
+    assert list(V.output_classes(sc, rot)["acceleration"][[0, 5]]) == ["rotational", "rotational"]
     coll = V.Collector()
     coll.add(_pair_stub(), [_record("sine", [1.0, 1.0, 1.0, 1.0], [2.0, 2.0, 2.0, 2.0])])
     path = tmp_path / "v.json"
@@ -190,3 +193,5 @@ def test_output_classes_of_a_physical_spacecraft(tmp_path):
     assert st["acceleration"] == [V.STATUS_BOUND] * sc_fe.n_dof
     assert st["member_load"] == [V.STATUS_ESTIMATE if c == "interface_adjacent" else V.STATUS_BOUND for c in want_mem]
     assert st["interface_force"] == [V.STATUS_ESTIMATE] * 9
+    st_rot = V.spacecraft_status(sc, rotational=rot, path=path)["acceleration"]
+    assert st_rot[0] == st_rot[5] == V.STATUS_ESTIMATE and st_rot[1] == V.STATUS_BOUND

@@ -726,11 +726,13 @@ def output_status(kind: str, output_class: str | None = None, *, payload: str = 
     return entry["status"] if entry else STATUS_ESTIMATE
 
 
-def output_classes(sc: Spacecraft) -> dict:
+def output_classes(sc: Spacecraft, rotational: Any = None) -> dict:
     """Validation class of every output of a spacecraft: ``{kind: (n,) array of str}``.
 
     ``acceleration``: ``"interface"`` for an output DOF that is an interface DOF (its
-    ``phi_ai`` row a unit vector, ``phi_as`` row zero), else ``"interior"``;
+    ``phi_ai`` row a unit vector, ``phi_as`` row zero), else ``"interior"``; outputs flagged
+    in the (n_out,) bool mask ``rotational`` are ``"rotational"`` (angular accelerations were
+    not validated, so they are estimates);
     ``member_load``: ``"interface_adjacent"`` for a member whose coefficients C_ba touch an
     interface output DOF, else ``"interior"`` (absent without ``member_coefficients``);
     ``interface_force``: one ``"interface_force"`` per interface DOF.
@@ -738,7 +740,10 @@ def output_classes(sc: Spacecraft) -> dict:
     pa, ps = sc.phi_ai, sc.phi_as
     unit = (np.isclose(np.abs(pa).max(axis=1), 1.0) & (np.count_nonzero(np.abs(pa) > 1e-12, axis=1) == 1)
             & ~np.any(np.abs(ps) > 1e-12, axis=1))
-    out = {"acceleration": np.where(unit, "interface", "interior").astype(object),
+    acc = np.where(unit, "interface", "interior").astype(object)
+    if rotational is not None:
+        acc[np.asarray(rotational, dtype=bool)] = "rotational"
+    out = {"acceleration": acc,
            "interface_force": np.array(["interface_force"] * sc.n_interface, dtype=object)}
     if sc.member_coefficients is not None:
         touch = np.any(np.abs(sc.member_coefficients[:, unit]) > 0, axis=1)
@@ -747,14 +752,15 @@ def output_classes(sc: Spacecraft) -> dict:
 
 
 def spacecraft_status(sc: Spacecraft, *, payload: str = "unloaded", rules: dict | None = None,
-                      path: str | Path | None = None) -> dict:
+                      rotational: Any = None, path: str | Path | None = None) -> dict:
     """``{kind: [status per output]}`` for a spacecraft's outputs (see :func:`output_status`, :func:`output_classes`).
 
-    ``rules`` maps a load kind to its design rule (default ``{"interface_force": "eq33", "member_load": "eq33"}``).
+    ``rules`` maps a load kind to its design rule (default ``{"interface_force": "eq33", "member_load": "eq33"}``);
+    ``rotational`` flags angular output DOFs (e.g. labels ``n<k>_d4..6``).
     """
     rules = {**{k: RULES[k][0] for k in KINDS}, **(rules or {})}
     return {kind: [output_status(kind, str(c), payload=payload, rule=rules[kind], path=path) for c in classes]
-            for kind, classes in output_classes(sc).items()}
+            for kind, classes in output_classes(sc, rotational).items()}
 
 
 def to_jsonable(x: Any) -> Any:

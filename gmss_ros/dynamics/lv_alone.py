@@ -73,11 +73,11 @@ from .coupling import couple
 from .launch_vehicle import LaunchVehicle
 from .options import Payload, check_choice
 from .spacecraft import Spacecraft
+from .uncoupled import UncoupledIntegrator
 
 #: Relative size below which an eigenvalue of k_ii counts as a rigid-body motion of the interface
 #: (scale: the larger of |k_ii| and ω_s,max² |m_ii|), when the interface geometry is unknown.
 RIGID_KII_TOL = 1e-9
-from .uncoupled import UncoupledIntegrator
 
 
 @dataclass

@@ -37,5 +37,7 @@ setup(
             "bounds = gmss_ros.nodes._startup:bounds",
             "gmss = gmss_ros.cli:main",
         ],
+        # the public pytest plugin: fixtures ros_env and gmss_pipeline (gmss_ros.testing)
+        "pytest11": ["gmss_ros = gmss_ros.testing.plugin"],
     },
 )

@@ -648,6 +648,29 @@ def run_demo(args: argparse.Namespace) -> int:
     return int(_demo_module().run_demo(args))
 
 
+_STAND_EPILOG = """\
+examples:
+  gmss stand --params-file config/galileo.yaml                             # coupling + bounds; Ctrl-C stops
+  gmss stand --params-file config/galileo.yaml --bag bags/galileo_liftoff  # and the player, once matched
+  gmss stand --params-file my.yaml --bag my_event --rate 0 --once          # one run: exit 0 if final
+  gmss stand --params-file my.yaml -p design_limit_g:=3.0 -p bounds.publish_rate:=5.0
+exit codes: 0 stopped cleanly (or --once: final summary), 1 a node died or did not match, 2 bad input
+"""
+
+
+def _build_stand(p: argparse.ArgumentParser) -> None:
+    from gmss_ros.stand import add_stand_arguments
+
+    add_stand_arguments(p)
+
+
+def run_stand(args: argparse.Namespace) -> int:
+    """``gmss stand``: delegated to :func:`gmss_ros.stand.run_stand`."""
+    from gmss_ros.stand import run_stand as run
+
+    return int(run(args))
+
+
 # ============================================================== parser
 @dataclass(frozen=True)
 class _Command:
@@ -679,6 +702,10 @@ COMMANDS: tuple = (
     _Command("make-bag", "force bag from CSV/.npy force histories",
              "Build a force bag (rosbag2/MCAP, /lv/modal_force + /lv/force) from CSV or .npy force histories.",
              _MAKE_BAG_EPILOG, _build_make_bag, run_make_bag),
+    _Command("stand", "start coupling and bounds (and a player) as supervised processes, like a launch file",
+             "Start the coupling and bounds nodes (and, with --bag, the player) as child processes with their "
+             "output prefixed per node; wait until they are matched; stop them all on Ctrl-C; report a node "
+             "that dies (exit code, last log lines) and exit non-zero.", _STAND_EPILOG, _build_stand, run_stand),
 )
 
 _MAIN_EPILOG = """\

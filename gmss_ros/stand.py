@@ -1,0 +1,702 @@
+"""``gmss stand``: the stand start-up that a launch file would give, without the ``launch`` package.
+
+What it does
+------------
+1. Checks the inputs before anything starts: the ``--params-file`` (exists, YAML, the ROS 2
+   layout: :func:`gmss_ros.nodes._startup.check_ros_args`), every ``-p`` (``NAME:=VALUE`` with a
+   name some node declares; routed to the nodes whose parameter table declares it, or to one
+   node with ``node.NAME:=VALUE``) and, with ``--bag``, the bag (read with every CRC and the
+   force-bag rule checked by :func:`gmss_ros.io.bag.read_force_bag`, the player's own reader).
+   Bad input: one line naming the file/argument, exit 2, no process started.
+2. Starts ``coupling`` and ``bounds`` as child processes (``python -m gmss_ros.nodes <node>
+   --ros-args --params-file <file> [-p ...]``, the interpreter running ``gmss``) and prints
+   their output line by line, prefixed ``[coupling]`` / ``[bounds]``.
+3. Waits until the nodes report each other matched on ``/diagnostics`` (the bounds node's
+   ``bounds: inputs`` status counts a publisher of ``/sc/acceleration``), then prints
+   ``[stand] ready``.  With ``--bag`` it then starts the player paused
+   (``start_paused:=true``, ``wait_for_subscribers:=['/lv/modal_force:2']``), waits until both
+   nodes report the player's topics matched, and resumes it (``/player/resume``): no block and
+   no end-of-bag marker is published before every consumer is listening.
+4. Watches ``/gmss/summary`` and prints one line when it reaches an end state (``final``,
+   ``incomplete``, ``partial``, ``stalled``, ``no_data``) with the worst level.  The player
+   exiting 0 at the end of the bag is normal; coupling and bounds keep running (``--once``:
+   stop everything then, exit 0 if the summary is ``final``, else 1).
+5. Ctrl-C (SIGINT) or SIGTERM: SIGINT to every child, SIGTERM to those still running after
+   ``--stop-timeout`` s, SIGKILL 5 s later; a second Ctrl-C goes straight to SIGKILL.  Exit 0
+   when every child stopped cleanly (exit code 0), else 1.
+6. A child that exits on its own (other than the player's exit 0 at the end of the bag) is
+   reported with its exit code (or the signal that killed it) and its last log lines; the
+   others are stopped and ``gmss stand`` exits 2 if the child rejected its input (exit code 2:
+   bad parameters, models or bag), else 1.
+
+The children run in their own sessions (a Ctrl-C in the terminal reaches only ``gmss stand``,
+which stops each node once: a node's second SIGINT would kill it without clean-up) and get
+SIGTERM if ``gmss stand`` itself dies (Linux ``PR_SET_PDEATHSIG``).  Environment: the
+children inherit ours plus ``ROS_DOMAIN_ID`` (``--domain-id``, else the exported one, else 0,
+ROS's default) and ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (the exported one, else ``LOCALHOST``).
+
+:class:`NodeProcess` (one node executable as a child process, its output in a file or
+prefixed on our stdout, stopped SIGINT -> SIGTERM -> SIGKILL) is the one implementation that
+``gmss stand`` and the pytest plugin (:mod:`gmss_ros.testing`) share.
+"""
+from __future__ import annotations
+
+import argparse
+import collections
+import difflib
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any, TextIO
+
+__all__ = [
+    "NODE_NAMES",
+    "END_STATES",
+    "StandError",
+    "StandUsageError",
+    "NodeProcess",
+    "node_command",
+    "describe_exit",
+    "route_parameters",
+    "add_stand_arguments",
+    "run_stand",
+]
+
+NODE_NAMES = ("coupling", "bounds", "player")
+#: Summary states the bounds node publishes at the end of a bag (or of a stream that stopped).
+END_STATES = ("final", "incomplete", "partial", "stalled", "no_data")
+_KILL_AFTER = 5.0  # s between SIGTERM and SIGKILL
+_LEVELS = ("OK", "WARN", "ERROR", "STALE")
+
+
+class StandError(RuntimeError):
+    """A stand failure reported as one line (exit code 1)."""
+
+    code = 1
+
+
+class StandUsageError(StandError):
+    """Bad input reported as one line (exit code 2)."""
+
+    code = 2
+
+
+# --------------------------------------------------------------------------- one node process
+
+
+def node_command(node: str, how: str = "module", python: str | None = None) -> list[str]:
+    """The command that starts node executable ``node`` (``player``, ``coupling``, ``bounds``).
+
+    Parameters
+    ----------
+    node : str
+    how : {"module", "script", "auto"}
+        ``module``: ``<python> -m gmss_ros.nodes <node>`` (the same installation as ``python``);
+        ``script``: the console script next to ``python`` (what ``pip install`` / ``make venv``
+        put on the venv's bin); ``auto``: the script when it exists, else the module.
+    python : str, optional
+        Interpreter (default ``sys.executable``).
+    """
+    if node not in NODE_NAMES:
+        raise ValueError(f"node {node!r}: not one of {', '.join(NODE_NAMES)}")
+    python = python or sys.executable
+    script = Path(python).parent / node
+    if how == "script" or (how == "auto" and script.exists()):
+        return [str(script)]
+    if how not in ("module", "auto"):
+        raise ValueError(f"how={how!r}: expected 'module', 'script' or 'auto'")
+    return [python, "-m", "gmss_ros.nodes", node]
+
+
+def describe_exit(rc: int | None) -> str:
+    """``exit code 2`` / ``killed by SIGKILL`` / ``still running``."""
+    if rc is None:
+        return "still running"
+    if rc < 0:
+        try:
+            return f"killed by {signal.Signals(-rc).name}"
+        except ValueError:
+            return f"killed by signal {-rc}"
+    return f"exit code {rc}"
+
+
+def _parent_death_signal() -> None:  # runs in the child between fork and exec
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
+    except Exception:  # noqa: BLE001 - best effort (not Linux)
+        pass
+
+
+class NodeProcess:
+    """A node executable as a child process, stopped cleanly.
+
+    Parameters
+    ----------
+    name : str
+        Label (``coupling``, ``player_2``, ...): the log prefix and file name.
+    node : str
+        Executable: ``player``, ``coupling`` or ``bounds``.
+    ros_args : sequence of str
+        Arguments after ``--ros-args`` (``--params-file F``, ``-p NAME:=VALUE``, ...).
+    env : dict
+        Environment of the child.
+    log_path : path, optional
+        Write the child's stdout and stderr to this file (nothing fills up however much it
+        logs); :meth:`log` reads it back.
+    on_line : callable, optional
+        Instead of a file: called with every output line (without the newline) from a reader
+        thread; the lines are also kept for :meth:`log`.
+    how : str
+        See :func:`node_command`.
+    cwd : path, optional
+        Working directory of the child.
+    new_session : bool
+        Run the child in its own session (a terminal's Ctrl-C reaches only the parent).
+    """
+
+    def __init__(self, name: str, node: str, ros_args: Sequence[str], env: dict[str, str], *,
+                 log_path: str | os.PathLike | None = None, on_line: Callable[[str], None] | None = None,
+                 how: str = "module", cwd: str | os.PathLike | None = None, new_session: bool = True) -> None:
+        self.name = name
+        self.node = node
+        self.cmd = [*node_command(node, how), "--ros-args", *ros_args]
+        self.log_path = Path(log_path) if log_path is not None else None
+        self._lines: list[str] = []
+        self._lock = threading.Lock()
+        self._on_line = on_line
+        self._file: TextIO | None = None
+        self._reader: threading.Thread | None = None
+        self.returncode: int | None = None
+        self.stopped_by: str | None = None  # the signal that ended it in stop() (None: exited by itself)
+        self.started = time.monotonic()
+        linux = sys.platform.startswith("linux")
+        kw: dict[str, Any] = dict(env=env, cwd=None if cwd is None else str(cwd), start_new_session=new_session,
+                                  preexec_fn=_parent_death_signal if linux else None)
+        if self.log_path is not None:
+            self._file = open(self.log_path, "w+", encoding="utf-8", errors="replace")  # noqa: SIM115 - close()
+            self.proc = subprocess.Popen(self.cmd, stdout=self._file, stderr=subprocess.STDOUT, **kw)
+        else:
+            self.proc = subprocess.Popen(self.cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                         stdin=subprocess.DEVNULL, **kw)
+            self._reader = threading.Thread(target=self._read, name=f"log-{name}", daemon=True)
+            self._reader.start()
+        self.pid = self.proc.pid
+
+    # -- output
+    def _read(self) -> None:
+        assert self.proc.stdout is not None
+        for raw in iter(self.proc.stdout.readline, b""):
+            line = raw.decode("utf-8", errors="replace").rstrip("\r\n")
+            with self._lock:
+                self._lines.append(line)
+            if self._on_line is not None:
+                try:
+                    self._on_line(line)
+                except Exception:  # noqa: BLE001 - a broken stdout must not stop the draining
+                    self._on_line = None
+        self.proc.stdout.close()
+
+    def log(self) -> str:
+        """Everything the process printed so far."""
+        if self._file is not None:
+            try:
+                self._file.flush()
+                return Path(self.log_path).read_text(encoding="utf-8", errors="replace")
+            except (OSError, ValueError):
+                return ""
+        with self._lock:
+            return "\n".join(self._lines) + ("\n" if self._lines else "")
+
+    def tail(self, n: int = 10) -> list[str]:
+        """The last ``n`` output lines."""
+        if self._reader is not None and self.proc.poll() is not None:
+            self._reader.join(2.0)  # the last lines of a process that died
+        return self.log().splitlines()[-n:]
+
+    def wait_log(self, text: str, timeout: float) -> bool:
+        """Wait until ``text`` appears in the output (``False`` on timeout or when the process ended without it)."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if text in self.log():
+                return True
+            if self.proc.poll() is not None:
+                self.tail(1)
+                return text in self.log()
+            time.sleep(0.05)
+        return False
+
+    # -- state
+    def poll(self) -> int | None:
+        """Exit code, or ``None`` while running."""
+        self.returncode = self.proc.poll()
+        return self.returncode
+
+    @property
+    def running(self) -> bool:
+        return self.poll() is None
+
+    def wait(self, timeout: float | None = None) -> int | None:
+        """Wait for the process to exit; its exit code, ``None`` on timeout."""
+        try:
+            self.returncode = self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            return None
+        return self.returncode
+
+    def send(self, sig: int) -> None:
+        """Send ``sig`` if the process still runs."""
+        if self.proc.poll() is None:
+            try:
+                self.proc.send_signal(sig)
+            except ProcessLookupError:
+                pass
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
+        """Stop the process: ``sig``, then SIGTERM after ``timeout`` s, SIGKILL 5 s later; its exit code."""
+        if self.proc.poll() is None:
+            for s, t in ((sig, timeout), (signal.SIGTERM, _KILL_AFTER), (signal.SIGKILL, None)):
+                if s == signal.SIGTERM and sig == signal.SIGTERM:
+                    continue
+                self.send(s)
+                if self.wait(t) is not None:
+                    self.stopped_by = signal.Signals(s).name
+                    break
+        self.returncode = self.proc.wait()
+        self.close()
+        return self.returncode
+
+    def close(self) -> None:
+        """Close the log file (the process must have exited)."""
+        if self._reader is not None:
+            self._reader.join(2.0)
+        if self._file is not None:
+            try:
+                self._file.close()
+            except OSError:
+                pass
+
+
+# --------------------------------------------------------------------------- arguments
+
+
+def add_stand_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Add the ``gmss stand`` options to ``parser`` and return it."""
+    parser.add_argument("--params-file", type=Path, required=True, metavar="FILE",
+                        help="ROS 2 parameters file naming the models (e.g. config/galileo.yaml), given to every node")
+    parser.add_argument("--bag", type=Path, default=None,
+                        help="also start the player on this force bag, once coupling and bounds are matched")
+    parser.add_argument("--rate", type=float, default=1.0,
+                        help="player speed (1 = real time, 0 = as fast as the nodes take it); with --bag")
+    parser.add_argument("-p", "--param", dest="params", action="append", default=None, metavar="[NODE.]NAME:=VALUE",
+                        help="a parameter for every node that declares NAME (or for NODE only); repeatable")
+    parser.add_argument("--domain-id", type=int, default=None,
+                        help="ROS_DOMAIN_ID of the nodes (default: the exported ROS_DOMAIN_ID, else 0)")
+    parser.add_argument("--once", action="store_true",
+                        help="with --bag: stop everything after the end-of-bag summary (exit 0 if it is final)")
+    parser.add_argument("--ready-timeout", type=float, default=60.0,
+                        help="give up when the nodes are not matched after this many s")
+    parser.add_argument("--stop-timeout", type=float, default=10.0,
+                        help="on Ctrl-C: s to wait after SIGINT before SIGTERM (then SIGKILL 5 s later)")
+    return parser
+
+
+def route_parameters(rules: Sequence[str]) -> dict[str, list[str]]:
+    """``-p`` rules -> ``{node: [NAME:=VALUE, ...]}`` by the nodes' parameter tables.
+
+    ``NAME:=VALUE`` goes to every node whose table declares ``NAME`` (rclpy's own, e.g.
+    ``use_sim_time``, to every node); ``node.NAME:=VALUE`` to that node only.  Raises
+    :class:`StandUsageError` naming the rule (and the closest valid name) otherwise.
+    """
+    from gmss_ros.nodes._params import NODES, RCLPY_PARAMETERS
+
+    out: dict[str, list[str]] = {n: [] for n in NODE_NAMES}
+    everything = sorted({p for info in NODES.values() for p in info.names()} | set(RCLPY_PARAMETERS))
+    for rule in rules:
+        name, sep, value = rule.partition(":=")
+        if not sep or not name:
+            raise StandUsageError(f"-p {rule}: expected [NODE.]NAME:=VALUE")
+        node, dot, rest = name.partition(".")
+        if dot and node in NODES:
+            if rest not in NODES[node].names() and rest not in RCLPY_PARAMETERS:
+                close = difflib.get_close_matches(rest, NODES[node].names(), 1)
+                hint = f" (did you mean {node}.{close[0]}?)" if close else ""
+                raise StandUsageError(f"-p {rule}: {node} declares no parameter {rest!r}{hint}")
+            out[node].append(f"{rest}:={value}")
+            continue
+        targets = [n for n in NODE_NAMES if name in NODES[n].names()] or \
+            (list(NODE_NAMES) if name in RCLPY_PARAMETERS else [])
+        if not targets:
+            close = difflib.get_close_matches(name, everything, 1)
+            hint = f" (did you mean {close[0]}?)" if close else ""
+            raise StandUsageError(f"-p {rule}: no node of gmss_ros declares {name!r}{hint}")
+        for n in targets:
+            out[n].append(f"{name}:={value}")
+    return out
+
+
+def _domain_id(fixed: int | None, environ: dict[str, str]) -> tuple[int, str]:
+    from gmss_ros._domains import validate_domain_id
+
+    try:
+        if fixed is not None:
+            return validate_domain_id(fixed, "--domain-id"), "--domain-id"
+        text = environ.get("ROS_DOMAIN_ID", "").strip()
+        if text:
+            return validate_domain_id(text), "exported ROS_DOMAIN_ID"
+    except ValueError as exc:
+        raise StandUsageError(str(exc)) from None
+    return 0, "ROS_DOMAIN_ID unset: ROS's default 0"
+
+
+def _check_bag(path: Path) -> None:
+    if not path.exists():
+        raise StandUsageError(f"--bag {path}: not found")
+    from gmss_ros.io.bag import read_force_bag
+
+    try:
+        read_force_bag(path)  # the player's own reader: CRCs, layout and the force-bag rule
+    except (ValueError, OSError, KeyError) as exc:
+        msg = " ".join(str(exc).split()) or type(exc).__name__
+        raise StandUsageError(msg if str(path) in msg else f"--bag {path}: {msg}") from None
+
+
+# --------------------------------------------------------------------------- the supervisor
+
+
+class _Signals:
+    """SIGINT/SIGTERM counter (first: stop cleanly; second: kill)."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.name = ""
+        self._previous: dict[int, Any] = {}
+
+    def _handler(self, signum: int, frame: Any) -> None:  # noqa: ARG002
+        self.count += 1
+        self.name = signal.Signals(signum).name
+
+    def install(self) -> _Signals:
+        for s in (signal.SIGINT, signal.SIGTERM):
+            self._previous[s] = signal.signal(s, self._handler)
+        return self
+
+    def restore(self) -> None:
+        for s, prev in self._previous.items():
+            signal.signal(s, prev if prev is not None else signal.SIG_DFL)
+
+
+class _Stand:
+    def __init__(self, args: argparse.Namespace, env: dict[str, str], routed: dict[str, list[str]],
+                 signals: _Signals, out: TextIO) -> None:
+        self.args = args
+        self.env = env
+        self.routed = routed
+        self.signals = signals
+        self.out = out
+        self.children: list[NodeProcess] = []
+        self._print_lock = threading.Lock()
+        self.diagnostics: dict[str, dict[str, str]] = {}
+        self.summary_rows: list[dict] = []
+        self.player_status: dict[str, Any] = {}
+        self.reported_end: tuple | None = None
+
+    # -- output
+    def say(self, text: str, *, err: bool = False) -> None:
+        with self._print_lock:
+            stream = sys.stderr if err else self.out
+            try:
+                print(text, file=stream, flush=True)
+            except (BrokenPipeError, ValueError):
+                pass
+
+    def _printer(self, name: str) -> Callable[[str], None]:
+        def on_line(line: str) -> None:
+            self.say(f"[{name}] {line}")
+        return on_line
+
+    def start(self, name: str, node: str, ros_args: list[str]) -> NodeProcess:
+        p = NodeProcess(name, node, ros_args, self.env, on_line=self._printer(name), how="module")
+        self.children.append(p)
+        shown = ["python", *p.cmd[1:]] if p.cmd[1:2] == ["-m"] else p.cmd
+        self.say(f"[stand] started {name} (pid {p.pid}): {' '.join(shown)}")
+        return p
+
+    # -- ROS side
+    def ros_up(self) -> None:
+        import json
+
+        import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from rclpy.signals import SignalHandlerOptions
+        from std_msgs.msg import String
+
+        from gmss_ros.nodes import topics
+        from gmss_ros.nodes.messages import summary_rows
+
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=int(self.env["ROS_DOMAIN_ID"]),
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.node = Node("gmss_stand", context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+        def on_diag(msg: Any) -> None:
+            for st in msg.status:
+                self.diagnostics[st.name] = {kv.key: kv.value for kv in st.values}
+
+        def on_summary(msg: Any) -> None:
+            self.summary_rows = summary_rows(msg)
+
+        def on_status(msg: Any) -> None:
+            try:
+                self.player_status = json.loads(msg.data)
+            except ValueError:
+                pass
+
+        self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diag, topics.qos(topics.DIAGNOSTICS))
+        self.node.create_subscription(DiagnosticArray, topics.SUMMARY, on_summary, topics.qos(topics.SUMMARY))
+        self.node.create_subscription(String, topics.STATUS, on_status, topics.qos(topics.STATUS))
+
+    def ros_down(self) -> None:
+        ex = getattr(self, "executor", None)
+        if ex is not None:
+            ex.shutdown(timeout_sec=1.0)
+            self.node.destroy_node()
+            self.context.try_shutdown()
+
+    def _count(self, status: str, key: str) -> int:
+        try:
+            return int(self.diagnostics.get(status, {}).get(key) or 0)
+        except ValueError:
+            return 0
+
+    def nodes_matched(self) -> bool:
+        """bounds reports coupling's /sc/acceleration matched, and coupling has reported on /diagnostics."""
+        return "coupling: /lv/modal_force" in self.diagnostics and self._count("bounds: inputs",
+                                                                              "response_publishers") >= 1
+
+    def player_matched(self) -> bool:
+        """Both nodes report the player's topics matched (the condition ``gmss demo`` and the tests use)."""
+        return self._count("coupling: /lv/modal_force", "input_publishers") >= 1 and all(
+            self._count("bounds: inputs", f"{k}_publishers") >= 1 for k in ("force", "response", "status"))
+
+    # -- the loop
+    def spin_until(self, predicate: Callable[[], bool], timeout: float | None) -> bool:
+        """Spin until ``predicate()``; ``False`` on timeout or a stop request; raises :class:`_ChildDied`."""
+        end = None if timeout is None else time.monotonic() + timeout
+        while not predicate():
+            if self.signals.count:
+                return False
+            self.check_children()
+            if end is not None and time.monotonic() > end:
+                return False
+            self.executor.spin_once(timeout_sec=0.05)
+            self.report_summary()
+        return True
+
+    def check_children(self) -> None:
+        for ch in self.children:
+            rc = ch.poll()
+            if rc is None or getattr(ch, "_reported", False):
+                continue
+            ch._reported = True  # type: ignore[attr-defined]
+            if ch.node == "player" and rc == 0:
+                self.say(f"[stand] {ch.name} finished the bag (exit code 0); coupling and bounds keep running"
+                         + ("" if self.args.once else " (Ctrl-C stops them)"))
+                continue
+            raise _ChildDied(ch)
+
+    def report_summary(self) -> None:
+        rows = self.summary_rows
+        if not rows:
+            return
+        state = rows[0].get("state", "")
+        key = (state, rows[0].get("force_samples"), rows[0].get("reason"))
+        if state not in END_STATES or key == self.reported_end:
+            return
+        self.reported_end = key
+        worst = max(int(r.get("level", 2)) for r in rows)
+        reason = f" ({rows[0]['reason']})" if rows[0].get("reason") else ""
+        self.say(f"[stand] summary {state}: {len(rows)} rows, {rows[0].get('force_samples', '?')} samples, "
+                 f"worst level {_LEVELS[min(worst, 3)]}{reason}")
+
+    def run(self) -> int:
+        a = self.args
+        params = ["--params-file", str(a.params_file)]
+        t0 = time.monotonic()
+        self.start("coupling", "coupling", [*params, *(x for r in self.routed["coupling"] for x in ("-p", r))])
+        self.start("bounds", "bounds", [*params, *(x for r in self.routed["bounds"] for x in ("-p", r))])
+        if not self.spin_until(self.nodes_matched, a.ready_timeout):
+            if self.signals.count:
+                return self.stop_all()
+            self.say(f"gmss stand: error: coupling and bounds were not matched within --ready-timeout "
+                     f"{a.ready_timeout:g} s (no 'bounds: inputs' status counting a /sc/acceleration publisher on "
+                     f"/diagnostics, domain {self.env['ROS_DOMAIN_ID']})", err=True)
+            self.stop_all(quiet=True)
+            return 1
+        self.say(f"[stand] ready: coupling and bounds are up and matched ({time.monotonic() - t0:.1f} s)")
+        if a.bag is not None:
+            user = self.routed["player"]
+            user_names = {r.partition(":=")[0] for r in user}
+            paused_by_user = any(r.partition(":=")[0] == "start_paused" and r.partition(":=")[2].strip().lower()
+                                 in ("true", "1", "yes", "on") for r in user)
+            ros = ["-p", f"bag:={a.bag}", "-p", f"rate:={float(a.rate)}"]
+            if "start_paused" not in user_names:
+                ros += ["-p", "start_paused:=true"]
+            if "wait_for_subscribers" not in user_names:
+                ros += ["-p", "wait_for_subscribers:=['/lv/modal_force:2']"]
+            ros += [x for r in user for x in ("-p", r)]
+            self.start("player", "player", ros)
+            if not self.spin_until(self.player_matched, a.ready_timeout):
+                if self.signals.count:
+                    return self.stop_all()
+                self.say(f"gmss stand: error: the player was not matched by coupling and bounds within "
+                         f"--ready-timeout {a.ready_timeout:g} s", err=True)
+                self.stop_all(quiet=True)
+                return 1
+            if paused_by_user:
+                self.say("[stand] player matched and paused (start_paused): resume it with "
+                         "'ros2 service call /player/resume std_srvs/srv/Trigger'")
+            else:
+                from gmss_ros.demo import DemoError, resume
+
+                try:
+                    resume(self.node, self.executor, self.spin_until)
+                except DemoError as exc:
+                    if self.signals.count:
+                        return self.stop_all()
+                    self.say(f"gmss stand: error: {exc}", err=True)
+                    self.stop_all(quiet=True)
+                    return 1
+                if self.signals.count:
+                    return self.stop_all()
+                self.say(f"[stand] player matched by coupling and bounds: playing {a.bag} at rate {float(a.rate):g}")
+        if a.once and a.bag is not None:
+            player = self.children[-1]
+            done = self.spin_until(lambda: player.poll() == 0 and self.reported_end is not None, None)
+            if not done:
+                return self.stop_all()
+            self.executor.spin_once(timeout_sec=0.05)
+            state = self.reported_end[0] if self.reported_end else "none"
+            codes = self.stop_all(final=True)
+            return codes if codes else (0 if state == "final" else 1)
+        self.spin_until(lambda: False, None)
+        return self.stop_all()
+
+    def stop_all(self, *, quiet: bool = False, final: bool = False) -> int:
+        """Stop every running child (SIGINT, SIGTERM, SIGKILL); 0 if each exited 0, else 1."""
+        running = [c for c in self.children if c.poll() is None]
+        if running and not quiet:
+            why = f"{self.signals.name} received" if self.signals.count else ("done" if final else "stopping")
+            self.say(f"[stand] {why}: stopping {', '.join(c.name for c in reversed(running))}")
+        for c in reversed(running):
+            c.send(signal.SIGINT)
+        for sig, wait in ((signal.SIGTERM, self.args.stop_timeout), (signal.SIGKILL, _KILL_AFTER)):
+            end = time.monotonic() + wait
+            seen = self.signals.count
+            while any(c.poll() is None for c in running) and time.monotonic() < end:
+                if self.signals.count > max(seen, 1):  # another Ctrl-C while stopping: kill now
+                    break
+                time.sleep(0.05)
+            left = [c for c in running if c.poll() is None]
+            if not left:
+                break
+            if self.signals.count > 1:
+                sig = signal.SIGKILL
+            self.say(f"[stand] {', '.join(c.name for c in left)} still running: sending {signal.Signals(sig).name}")
+            for c in left:
+                c.send(sig)
+        for c in self.children:
+            c.wait()
+            c.close()
+        bad = False
+        for c in self.children:
+            rc = c.returncode
+            if c in running and not quiet:
+                self.say(f"[stand] {c.name} stopped ({describe_exit(rc)})")
+            bad |= rc != 0
+        return 1 if bad else 0
+
+
+class _ChildDied(Exception):
+    def __init__(self, child: NodeProcess) -> None:
+        super().__init__(child.name)
+        self.child = child
+
+
+def run_stand(args: argparse.Namespace, out: TextIO | None = None) -> int:
+    """Run ``gmss stand`` (see the module docstring); return the exit code.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        From a parser set up by :func:`add_stand_arguments`.
+    out : text stream, optional
+        Where the prefixed node output and the stand's lines go (default ``sys.stdout``).
+    """
+    out = out or sys.stdout
+    try:
+        return _run(args, out)
+    except StandError as exc:
+        print(f"gmss stand: error: {exc}", file=sys.stderr, flush=True)
+        return exc.code
+
+
+def _run(args: argparse.Namespace, out: TextIO) -> int:
+    from gmss_ros.nodes._startup import check_ros_args
+
+    problem = check_ros_args(["stand", "--ros-args", "--params-file", str(args.params_file)])
+    if problem:
+        raise StandUsageError(problem)
+    routed = route_parameters(args.params or [])
+    if not (args.rate >= 0.0):
+        raise StandUsageError(f"--rate {args.rate:g}: must be >= 0")
+    if args.once and args.bag is None:
+        raise StandUsageError("--once needs --bag (it stops after the bag's end-of-bag summary)")
+    if args.bag is not None:
+        _check_bag(args.bag)
+        args.bag = args.bag.resolve()
+    args.params_file = args.params_file.resolve()
+    domain, source = _domain_id(args.domain_id, dict(os.environ))
+    env = dict(os.environ)
+    env["ROS_DOMAIN_ID"] = str(domain)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if not env["ROS_AUTOMATIC_DISCOVERY_RANGE"].strip():
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["PYTHONUNBUFFERED"] = "1"
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = env["ROS_AUTOMATIC_DISCOVERY_RANGE"]  # our own participant too
+
+    signals = _Signals().install()
+    stand = _Stand(args, env, routed, signals, out)
+    try:
+        stand.say(f"[stand] ROS_DOMAIN_ID={domain} ({source}), ROS_AUTOMATIC_DISCOVERY_RANGE="
+                  f"{env['ROS_AUTOMATIC_DISCOVERY_RANGE']}; params {args.params_file}"
+                  + (f"; bag {args.bag}" if args.bag else ""))
+        stand.ros_up()
+        try:
+            return stand.run()
+        except _ChildDied as died:
+            ch = died.child
+            rc = ch.returncode
+            lines = "\n".join(f"    {ln}" for ln in ch.tail(10)) or "    (no output)"
+            what = "rejected its input" if rc == 2 else ("exited" if rc is not None and rc >= 0 else "died")
+            stand.say(f"gmss stand: error: {ch.name} {what} ({describe_exit(rc)}) after "
+                      f"{time.monotonic() - ch.started:.1f} s; its last log lines:\n{lines}", err=True)
+            stand.stop_all()
+            return 2 if rc == 2 else 1
+    finally:
+        for c in stand.children:  # whatever happened: nothing is left running
+            if c.poll() is None:
+                c.stop(timeout=args.stop_timeout)
+        stand.ros_down()
+        signals.restore()

@@ -1,0 +1,74 @@
+"""The ``gmss_ros`` pytest plugin (entry point ``pytest11``): fixtures ``ros_env`` and ``gmss_pipeline``.
+
+See :mod:`gmss_ros.testing`.  This module imports neither rclpy nor numpy: the fixtures import
+them when a test uses them.
+"""
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+
+@pytest.fixture
+def ros_env() -> Iterator[Any]:
+    """An isolated :class:`gmss_ros.testing.RosEnv` (own context, leased domain id) for one test."""
+    from gmss_ros.testing._ros import RosEnv
+
+    env = RosEnv()
+    try:
+        yield env
+    finally:
+        env.close()
+
+
+@pytest.fixture
+def gmss_pipeline(ros_env: Any, tmp_path: Path) -> Iterator[Any]:
+    """Start the package's nodes as processes: ``gmss_pipeline(params, bag=None, *, rate=0.0, ...)``.
+
+    Parameters of the returned callable
+    -----------------------------------
+    params : path
+        ROS 2 parameters file naming the models (given to coupling and bounds with ``--params-file``).
+    bag : path, optional
+        Force bag to play once both nodes are matched (:meth:`GmssPipeline.play`, ``handshake=True``).
+    rate : float
+        Playback speed (0 = as fast as the nodes take it).
+    coupling, bounds, player : mapping or list of ``"NAME:=VALUE"``, optional
+        Extra parameters per node.
+    timeout : float
+        s allowed for each start-up wait.
+
+    Returns the started :class:`gmss_ros.testing.GmssPipeline` (its node logs are in
+    ``<tmp_path>/gmss_nodes``); every process is stopped (SIGINT, then SIGTERM/SIGKILL) at the end of
+    the test.  One pipeline per test: the nodes of a second would share the domain.
+    """
+    from gmss_ros.testing.pipeline import GmssPipeline
+
+    made: list[GmssPipeline] = []
+
+    def start(params: str | os.PathLike, bag: str | os.PathLike | None = None, *, rate: float = 0.0,
+              coupling: Mapping[str, Any] | Sequence[str] | None = None,
+              bounds: Mapping[str, Any] | Sequence[str] | None = None,
+              player: Mapping[str, Any] | None = None, timeout: float = 60.0) -> GmssPipeline:
+        if made:
+            raise RuntimeError("gmss_pipeline: one pipeline per test (play more bags with pipeline.play(...))")
+        if not Path(params).is_file():
+            raise FileNotFoundError(f"gmss_pipeline: params file {params}: not found")
+        if bag is not None and not Path(bag).exists():
+            raise FileNotFoundError(f"gmss_pipeline: bag {bag}: not found")
+        pipe = GmssPipeline(ros_env, tmp_path / "gmss_nodes", params)
+        made.append(pipe)
+        pipe.start_nodes(coupling=coupling, bounds=bounds, timeout=timeout)
+        if bag is not None:
+            pipe.play(bag, rate, timeout=timeout, **dict(player or {}))
+        return pipe
+
+    try:
+        yield start
+    finally:
+        for pipe in made:
+            pipe.stop()

@@ -205,11 +205,12 @@ class NodeProcess:
 
     def log(self) -> str:
         """Everything the process printed so far."""
-        if self._file is not None:
-            try:
+        if self.log_path is not None:
+            if self._file is not None and not self._file.closed:
                 self._file.flush()
-                return Path(self.log_path).read_text(encoding="utf-8", errors="replace")
-            except (OSError, ValueError):
+            try:
+                return self.log_path.read_text(encoding="utf-8", errors="replace")
+            except OSError:
                 return ""
         with self._lock:
             return "\n".join(self._lines) + ("\n" if self._lines else "")
@@ -261,9 +262,9 @@ class NodeProcess:
     def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
         """Stop the process: ``sig``, then SIGTERM after ``timeout`` s, SIGKILL 5 s later; its exit code."""
         if self.proc.poll() is None:
-            for s, t in ((sig, timeout), (signal.SIGTERM, _KILL_AFTER), (signal.SIGKILL, None)):
-                if s == signal.SIGTERM and sig == signal.SIGTERM:
-                    continue
+            stages = [(sig, timeout)] + ([(signal.SIGTERM, _KILL_AFTER)] if sig != signal.SIGTERM else []) + \
+                [(signal.SIGKILL, None)]
+            for s, t in stages:
                 self.send(s)
                 if self.wait(t) is not None:
                     self.stopped_by = signal.Signals(s).name
@@ -597,8 +598,8 @@ class _Stand:
         """Stop every running child (SIGINT, SIGTERM, SIGKILL); 0 if each exited 0, else 1."""
         running = [c for c in self.children if c.poll() is None]
         if running and not quiet:
-            why = f"{self.signals.name} received" if self.signals.count else ("done" if final else "stopping")
-            self.say(f"[stand] {why}: stopping {', '.join(c.name for c in reversed(running))}")
+            why = f"{self.signals.name} received: " if self.signals.count else ("done: " if final else "")
+            self.say(f"[stand] {why}stopping {', '.join(c.name for c in reversed(running))}")
         for c in reversed(running):
             c.send(signal.SIGINT)
         for sig, wait in ((signal.SIGTERM, self.args.stop_timeout), (signal.SIGKILL, _KILL_AFTER)):

@@ -13,17 +13,15 @@ import signal
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import String
-from std_srvs.srv import Trigger
 
 from gmss_ros.cli import main as gmss_main
 from gmss_ros.io.bag import read_force_bag, write_force_bag
 from gmss_ros.io.blocks import encode_block
 from gmss_ros.io.models import load_model_set
-from gmss_ros.nodes._common import latched_qos
 from gmss_ros.nodes.coupling import StreamChecker, event_info_dt
-from ros_helpers import REPO, inputs_matched
+from gmss_ros.testing import GmssPipeline
+from ros_helpers import REPO
 
 PARAMS = REPO / "config" / "galileo.yaml"
 LV_YAML = REPO / "config" / "galileo_lv.yaml"
@@ -139,28 +137,21 @@ def test_table1_and_coupling_reject_default_mode_names_alike(tmp_path, galileo, 
 @pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
 @pytest.mark.parametrize("kind", KINDS)
 def test_every_kind_through_the_three_node_processes_equals_table1(ros_env, tmp_path, galileo, kind, capsys):
-    from test_nodes_crossprocess import Proc, _final
+    from test_nodes_crossprocess import _final
 
     path, _ = _make(tmp_path, galileo, kind, capsys)
     code = gmss_main(["table1", "--bag", str(path), "--json", "--quiet"])
     ref = json.loads(capsys.readouterr().out)
     assert code == 0
-    env = ros_env.subprocess_env()
-    summary = ros_env.collector("/gmss/summary", DiagnosticArray, latched_qos())
-    diag = ros_env.collector("/diagnostics", DiagnosticArray, 100)
-    coupling = Proc(tmp_path, "coupling", ["--params-file", str(PARAMS)], env)
-    bounds = Proc(tmp_path, "bounds", ["--params-file", str(PARAMS), "-p", "publish_rate:=5.0"], env)
-    procs = [coupling, bounds]
+    pipe = GmssPipeline(ros_env, tmp_path, PARAMS, how="module", cwd=tmp_path)
+    summary = pipe.summary
+    coupling, bounds = pipe.start_nodes(bounds={"publish_rate": 5.0}, wait=None)
     try:
         probe = ros_env.probe
         assert ros_env.spin_until(lambda: probe.count_subscribers("/lv/modal_force") >= 2
                                   and probe.count_subscribers("/sc/acceleration") >= 1, 30), coupling.log()
-        player = Proc(tmp_path, "player", ["-p", f"bag:={path}", "-p", "rate:=0.0", "-p", "start_paused:=true",
-                                           "-p", "wait_for_subscribers:=['/lv/modal_force:2']"], env)
-        procs.append(player)
-
-        assert ros_env.spin_until(lambda: inputs_matched(diag), 30), player.log()
-        assert ros_env.call(Trigger, "/player/resume").success
+        # paused until both nodes report its topics matched, then resumed (GmssPipeline.play's handshake)
+        player = pipe.play(path, 0.0, handshake=True, timeout=30)
         assert ros_env.spin_until(lambda: _final(summary) is not None, 60), player.log() + bounds.log()
         assert player.wait(15) == 0, player.log()
         rows = _final(summary)
@@ -174,5 +165,4 @@ def test_every_kind_through_the_three_node_processes_equals_table1(ros_env, tmp_
             for k in ("transient_g", "bound_g", "ratio"):
                 assert float(r[k]) == pytest.approx(want[k], rel=1e-9), (r["label"], k)
     finally:
-        for p in reversed(procs):
-            p.stop(signal.SIGINT)
+        pipe.stop(signal.SIGINT)

@@ -21,6 +21,7 @@ from pathlib import Path
 import pytest
 
 from gmss_ros.nodes.runtime import fastdds_profile
+from gmss_ros.testing import NodeProcess
 from ros_helpers import REPO
 
 PARAMS = REPO / "config" / "galileo.yaml"
@@ -112,24 +113,25 @@ def _shm_segments_kb(pid: int) -> list[int]:
 
 
 def _segments_of_started_node(tmp_path: Path, env: dict) -> list[int]:
-    with open(tmp_path / "coupling.log", "w+") as log:
-        p = subprocess.Popen([sys.executable, "-m", "gmss_ros.nodes.coupling", "--ros-args", "--params-file",
-                              str(PARAMS)], env=env, stdout=log, stderr=subprocess.STDOUT, cwd=str(tmp_path))
-        try:
-            end = time.monotonic() + 60.0
-            segs: list[int] = []
-            while time.monotonic() < end and p.poll() is None:
+    # the plugin's node process (python -m gmss_ros.nodes coupling, output in a file)
+    p = NodeProcess("coupling", "coupling", ["--params-file", str(PARAMS)], env, log_path=tmp_path / "coupling.log",
+                    how="module", cwd=tmp_path)
+    try:
+        end = time.monotonic() + 60.0
+        segs: list[int] = []
+        while time.monotonic() < end and p.running:
+            segs = _shm_segments_kb(p.pid)
+            if segs:
+                time.sleep(0.5)  # every transport of the participant is up
                 segs = _shm_segments_kb(p.pid)
-                if segs:
-                    time.sleep(0.5)  # every transport of the participant is up
-                    segs = _shm_segments_kb(p.pid)
-                    break
-                time.sleep(0.2)
-        finally:
-            p.send_signal(signal.SIGINT)
-            rc = p.wait(30)
-        log.seek(0)
-        assert rc == 0, log.read()
+                break
+            time.sleep(0.2)
+    finally:
+        p.send(signal.SIGINT)
+        rc = p.wait(30)
+        log = p.log()
+        p.stop()
+    assert rc == 0, log
     return segs
 
 

@@ -13,50 +13,17 @@ import sys
 
 import pytest
 from diagnostic_msgs.msg import DiagnosticArray
-from std_srvs.srv import Trigger
 
 from gmss_ros.dynamics import table1
 from gmss_ros.io.bag import write_force_bag
 from gmss_ros.io.models import load_model_set
 from gmss_ros.nodes._common import latched_qos
 from gmss_ros.nodes.bounds import summary_rows
-from ros_helpers import REPO, inputs_matched
+from gmss_ros.testing import GmssPipeline
+from ros_helpers import REPO
 
 PARAMS = REPO / "config" / "galileo.yaml"
 N = 1000  # samples (0.2 s at 5 kHz)
-
-
-
-
-class Proc:
-    """A node process with its output in files (no pipe can fill up)."""
-
-    def __init__(self, tmp_path, name, args, env):
-        self.name = name
-        self.out = open(tmp_path / f"{name}.log", "w+")  # noqa: SIM115 - closed in stop()
-        cmd = [sys.executable, "-m", f"gmss_ros.nodes.{name.split('_')[0]}", "--ros-args", *args]
-        self.p = subprocess.Popen(cmd, env=env, stdout=self.out, stderr=subprocess.STDOUT, cwd=str(tmp_path))
-
-    def log(self):
-        self.out.flush()
-        self.out.seek(0)
-        return self.out.read()
-
-    def wait(self, timeout):
-        try:
-            return self.p.wait(timeout)
-        except subprocess.TimeoutExpired:
-            return None
-
-    def stop(self, sig=signal.SIGINT, timeout=10.0):
-        if self.p.poll() is None:
-            self.p.send_signal(sig)
-        try:
-            rc = self.p.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.p.kill()
-            rc = self.p.wait()
-        return rc
 
 
 def _final(col):
@@ -75,14 +42,11 @@ def test_three_processes_final_summary_late_joiner_and_bad_bags(ros_env, tmp_pat
     F = force[2000 : 2000 + N] @ lv.phi_force
     t = times[2000 : 2000 + N] - times[2000]
     bag = write_force_bag(tmp_path / "short", t, F, modal_channels=list(lv.mode_labels), block_size=100)
-    env = ros_env.subprocess_env()
-
+    # the nodes as ``python -m gmss_ros.nodes <node>`` processes, their logs and cwd in tmp_path
+    pipe = GmssPipeline(ros_env, tmp_path, PARAMS, how="module", cwd=tmp_path)
     acc = ros_env.collector("/sc/acceleration")
-    summary = ros_env.collector("/gmss/summary", DiagnosticArray, latched_qos())
-    diag = ros_env.collector("/diagnostics", DiagnosticArray, 100)
-    coupling = Proc(tmp_path, "coupling", ["--params-file", str(PARAMS)], env)
-    bounds = Proc(tmp_path, "bounds", ["--params-file", str(PARAMS), "-p", "publish_rate:=5.0"], env)
-    procs = [coupling, bounds]
+    summary = pipe.summary
+    coupling, bounds = pipe.start_nodes(bounds={"publish_rate": 5.0}, wait=None)
     try:
         probe = ros_env.probe
         ok = ros_env.spin_until(
@@ -93,13 +57,8 @@ def test_three_processes_final_summary_late_joiner_and_bad_bags(ros_env, tmp_pat
         assert ok, coupling.log() + bounds.log()
         # the player starts paused; it is resumed once every node reports its inputs matched (no lost block,
         # no missed end-of-bag marker however slow discovery is)
-        player = Proc(tmp_path, "player", ["-p", f"bag:={bag}", "-p", "rate:=0.0", "-p", "start_paused:=true",
-                                           "-p", "wait_for_subscribers:=['/lv/modal_force:2']"], env)
-        procs.append(player)
-
-        assert ros_env.spin_until(lambda: inputs_matched(diag), 30), player.log()
-        assert ros_env.call(Trigger, "/player/resume").success
-        assert ros_env.spin_until(lambda: _final(summary) is not None, 40), player.log() + bounds.log()
+        player = pipe.play(bag, 0.0, handshake=True, timeout=30)
+        pipe.final(40)  # the end-of-bag summary (AssertionError with every node's log if none comes)
         assert player.wait(15) == 0, player.log()
 
         rows = _final(summary)
@@ -126,14 +85,13 @@ def test_three_processes_final_summary_late_joiner_and_bad_bags(ros_env, tmp_pat
         corrupt.mkdir()
         (corrupt / "corrupt.mcap").write_bytes(b"\x89MCAP0\r\n" + os.urandom(300))
         for name, path in (("player_missing", tmp_path / "nope"), ("player_corrupt", corrupt)):
-            bad = Proc(tmp_path, name, ["-p", f"bag:={path}"], env)
-            procs.append(bad)
+            bad = pipe.start(name, ["-p", f"bag:={path}"])
             rc = bad.wait(30)
             assert rc == 2, (name, rc, bad.log())
             assert "ERROR" in bad.log() and "Traceback" not in bad.log()
-        assert coupling.p.poll() is None and bounds.p.poll() is None
+        assert coupling.running and bounds.running
     finally:  # coupling gets SIGINT, bounds SIGTERM: both are clean stops
-        codes = {p.name: p.stop(signal.SIGTERM if p is bounds else signal.SIGINT) for p in reversed(procs)}
+        codes = pipe.stop(signals={"bounds": signal.SIGTERM})
     for p, sig in ((coupling, "SIGINT"), (bounds, "SIGTERM")):
         assert codes[p.name] == 0, p.log()
         assert "Traceback" not in p.log(), p.log()

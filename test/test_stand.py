@@ -12,131 +12,58 @@ exceedance is claimed from a stream that is not the event's.
 from __future__ import annotations
 
 import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray
-from std_msgs.msg import String
 
 from gmss_ros.dynamics import table1
 from gmss_ros.io.bag import read_force_bag, write_force_bag
 from gmss_ros.io.models import load_model_set
-from gmss_ros.nodes._common import latched_qos
 from gmss_ros.nodes.bounds import summary_rows
+from gmss_ros.stand import NodeProcess
+from gmss_ros.testing import GmssPipeline
 from ros_helpers import REPO
 
 PARAMS = REPO / "config" / "galileo.yaml"
 BAG = REPO / "bags" / "galileo_liftoff"
 END_STATES = ("final", "partial", "incomplete", "no_data")
-BIN = Path(sys.executable).parent
 
 pytestmark = pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
 
 
-def _cmd(exe: str) -> list[str]:
-    script = BIN / exe
-    return [str(script)] if script.exists() else [sys.executable, "-m", f"gmss_ros.nodes.{exe}"]
-
-
-class Proc:
-    """A node process started as in a terminal: its output goes to a file (no pipe fills up)."""
-
-    def __init__(self, tmp_path: Path, name: str, exe: str, args: list[str], env: dict) -> None:
-        self.name = name
-        self.out = open(tmp_path / f"{name}.log", "w+")  # noqa: SIM115 - closed by the test's end
-        self.p = subprocess.Popen([*_cmd(exe), "--ros-args", *args], env=env, stdout=self.out,
-                                  stderr=subprocess.STDOUT, cwd=str(REPO))
-
-    def log(self) -> str:
-        self.out.flush()
-        self.out.seek(0)
-        return self.out.read()
-
-    def wait_log(self, text: str, timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if text in self.log():
-                return True
-            if self.p.poll() is not None:
-                return text in self.log()
-            time.sleep(0.05)
-        return False
-
-    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
-        if self.p.poll() is None:
-            self.p.send_signal(sig)
-        try:
-            return self.p.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.p.kill()
-            return self.p.wait()
-
-
 class Stand:
-    """Node processes of one test plus the test's own subscriptions to the results."""
+    """The README's stand: node processes of one test (the plugin's :class:`GmssPipeline`, started as a user
+    starts them: console scripts, cwd the checkout, the player without the pipeline's handshake) plus the
+    test's own subscriptions to the results (``summary``, ``diag``, ``status``)."""
 
     def __init__(self, ros_env, tmp_path: Path) -> None:
         self.env = ros_env
-        self.tmp = tmp_path
-        self.procs: list[Proc] = []
-        self.summary = ros_env.collector("/gmss/summary", DiagnosticArray, latched_qos())
-        self.diag = ros_env.collector("/diagnostics", DiagnosticArray, 100)
-        self.status = ros_env.collector("/player/status", String, latched_qos())
+        self.pipe = GmssPipeline(ros_env, tmp_path, PARAMS, how="auto", cwd=REPO)
+        self.summary = self.pipe.summary
+        self.diag = self.pipe.diagnostics
+        self.status = self.pipe.status
+        self.under_way = self.pipe.under_way
+        self.errors = self.pipe.errors
 
-    def under_way(self, bag_time: float, timeout: float = 40.0) -> None:
-        """Return once a player reports having published past ``bag_time`` (s)."""
-        ok = self.env.spin_until(lambda: any((s.get("bag_time") or 0.0) >= bag_time for s in self.status.json()),
-                                 timeout)
-        assert ok, self.status.json()[-3:]
+    def start(self, name: str, args: list[str], exe: str | None = None) -> NodeProcess:
+        return self.pipe.start(name, args, node=exe)
 
-    def start(self, name: str, args: list[str], exe: str | None = None) -> Proc:
-        proc = Proc(self.tmp, name, exe or name.split("_")[0], args, self.env.subprocess_env())
-        self.procs.append(proc)
-        return proc
-
-    def nodes(self, **bounds_params) -> tuple[Proc, Proc]:
+    def nodes(self, **bounds_params) -> tuple[NodeProcess, NodeProcess]:
         """coupling and bounds as the README starts them; returns once both say they are up."""
-        extra = [a for k, v in bounds_params.items() for a in ("-p", f"{k}:={v}")]
-        coupling = self.start("coupling", ["--params-file", str(PARAMS)])
-        bounds = self.start("bounds", ["--params-file", str(PARAMS), *extra])
-        assert coupling.wait_log("coupled ", 60), coupling.log()
-        assert bounds.wait_log("GMSS bounds of ", 60), bounds.log()
-        return coupling, bounds
+        return self.pipe.start_nodes(bounds=bounds_params, wait="log")
 
-    def player(self, name: str = "player", bag: Path = BAG, rate: float = 1.0, *extra: str) -> Proc:
-        return self.start(name, ["-p", f"bag:={bag}", "-p", f"rate:={rate}", *extra])
+    def player(self, name: str = "player", bag: Path = BAG, rate: float = 1.0, *extra: str) -> NodeProcess:
+        return self.pipe.play(bag, rate, *extra, name=name, handshake=False)
 
     def end_rows(self, timeout: float, states=END_STATES) -> list[dict] | None:
-        """The rows of the first summary in one of ``states`` (None if none came)."""
-        def found():
-            for m in self.summary.messages:
-                rows = summary_rows(m)
-                if rows and rows[0]["state"] in states:
-                    return rows
-            return None
-
-        self.env.spin_until(lambda: found() is not None, timeout)
-        return found()
-
-    def errors(self, name_part: str = "") -> list[str]:
-        """Messages of every ERROR status on /diagnostics (optionally of one status name)."""
-        out = []
-        for m in self.diag.messages:
-            for st in m.status:
-                level = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
-                if level >= 2 and name_part in st.name:
-                    out.append(st.message)
-        return out
+        """The rows of the first summary received in one of ``states`` (None if none came)."""
+        s = self.pipe.wait_summary(states, timeout, since=0)
+        return None if s is None else s.rows
 
     def close(self) -> dict[str, int]:
-        codes = {p.name: p.stop() for p in reversed(self.procs)}
-        for p in self.procs:
-            p.out.close()
-        return codes
+        return self.pipe.stop()
 
 
 @pytest.fixture
@@ -182,7 +109,7 @@ def test_recipe_as_written_ends_final_and_equal_to_table1_every_time(stand, refe
         stand.summary.messages.clear()
         player = stand.player(f"player_{run}")
         rows = stand.end_rows(40)
-        assert player.p.wait(20) == 0, player.log()
+        assert player.wait(20) == 0, player.log()
         assert rows is not None, bounds.log()
         assert rows[0]["state"] == "final", (run, rows[0], bounds.log()[-3000:])
         assert all(r["level"] == 0 for r in rows), rows
@@ -198,7 +125,7 @@ def test_all_three_started_at_once(stand, reference):
     bounds = stand.start("bounds", ["--params-file", str(PARAMS)])
     player = stand.player()
     rows = stand.end_rows(60)
-    assert player.p.wait(30) == 0, player.log()
+    assert player.wait(30) == 0, player.log()
     assert rows is not None and rows[0]["state"] == "final", (rows and rows[0], bounds.log()[-3000:], player.log())
     _assert_equal_to(rows, ref, bag.times.size)
 
@@ -206,7 +133,7 @@ def test_all_three_started_at_once(stand, reference):
 # ---------------------------------------------------------------------------------------------- failures
 
 
-def _end_of_bag(proc: Proc, timeout: float = 60.0) -> str:
+def _end_of_bag(proc: NodeProcess, timeout: float = 60.0) -> str:
     """The bounds node's end-of-bag line: ``final``/``partial``/``incomplete`` summary or ``no_data``."""
     marks = {"final summary:": "final", "partial summary:": "partial", "incomplete summary:": "incomplete",
              "no data received": "no_data"}
@@ -220,7 +147,7 @@ def _end_of_bag(proc: Proc, timeout: float = 60.0) -> str:
     return "none"
 
 
-def _tainted(proc: Proc) -> list[str]:
+def _tainted(proc: NodeProcess) -> list[str]:
     """The reasons the bounds node gave at once (ERROR lines marked '[summary incomplete]')."""
     return [ln for ln in proc.log().splitlines() if "[summary incomplete]" in ln]
 
@@ -248,8 +175,8 @@ def test_coupling_node_killed_and_restarted_mid_bag(stand):
     coupling, bounds = stand.nodes()
     stand.player()
     stand.under_way(1.0)
-    coupling.p.kill()  # kill -9
-    coupling.p.wait()
+    coupling.send(signal.SIGKILL)  # kill -9
+    coupling.wait()
     again = stand.start("coupling_again", ["--params-file", str(PARAMS)], exe="coupling")
     assert again.wait_log("of the event not received on /lv/modal_force: responses integrated from rest", 60), \
         again.log()
@@ -270,7 +197,7 @@ def test_player_killed_mid_bag_is_stalled(stand):
     coupling, bounds = stand.nodes(stall_timeout=2.0)
     player = stand.player()
     stand.under_way(1.5)
-    player.p.kill()
+    player.send(signal.SIGKILL)
     rows = stand.end_rows(30, ("stalled",))
     assert rows is not None, bounds.log()[-3000:]
     assert "no data for" in rows[0]["reason"] and "no end of bag" in rows[0]["reason"], rows[0]
@@ -292,7 +219,7 @@ def test_two_players_at_once_are_reported(stand):
     _assert_no_claim(rows)
     assert any("2 publishers on /lv/modal_force" in e for e in stand.errors("coupling")), stand.errors()
     for p in (first, second):
-        p.p.wait(30)
+        assert p.wait(30) is not None, p.log()  # both players finish
 
 
 def test_a_new_event_at_another_rate_restarts_both_nodes(stand, tmp_path, reference):
@@ -308,7 +235,7 @@ def test_a_new_event_at_another_rate_restarts_both_nodes(stand, tmp_path, refere
         stand.summary.messages.clear()
         player = stand.player(f"player_{int(fs)}", path, 0.0)
         rows = stand.end_rows(60, ("incomplete", "final", "partial"))
-        assert player.p.wait(30) == 0, player.log()
+        assert player.wait(30) == 0, player.log()
         assert rows is not None and rows[0]["state"] == "final", (fs, rows and rows[0], bounds.log()[-3000:])
         _assert_equal_to(rows, table1(sc, lv, F, 1.0 / fs), F.shape[0])
 
@@ -318,7 +245,7 @@ def test_partial_replay_is_never_final(stand, reference):
     coupling, bounds = stand.nodes()
     player = stand.player("player", BAG, 0.0, "-p", "start_offset:=1.0")
     rows = stand.end_rows(60, ("incomplete", "final", "partial"))
-    assert player.p.wait(30) == 0, player.log()
+    assert player.wait(30) == 0, player.log()
     assert rows is not None and rows[0]["state"] == "partial", rows and rows[0]
     assert "start_offset=1 s" in rows[0]["reason"], rows[0]
     _assert_no_claim(rows)
@@ -332,7 +259,7 @@ def test_bounds_node_started_after_the_player_exited_says_so(stand, tmp_path):
     coupling = stand.start("coupling", ["--params-file", str(PARAMS)])
     assert coupling.wait_log("coupled ", 60)
     player = stand.player("player", short, 0.0)
-    assert player.p.wait(30) == 0, player.log()
+    assert player.wait(30) == 0, player.log()
     # the player's latched topics left with it: the late node can only say that it received nothing
     bounds = stand.start("bounds", ["--params-file", str(PARAMS), "-p", "stall_timeout:=1.0"])
     assert bounds.wait_log("no data received on /lv/modal_force", 60), bounds.log()

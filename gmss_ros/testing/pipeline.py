@@ -298,10 +298,17 @@ class GmssPipeline:
         """Every summary received since the last :meth:`play`."""
         return [Summary.from_message(m) for m in self.summary.messages[self._mark:]]
 
-    def wait_summary(self, states: Sequence[str] = END_STATES, timeout: float = 60.0) -> Summary | None:
-        """The first summary since the last :meth:`play` in one of ``states`` (``None`` if none came)."""
+    def wait_summary(self, states: Sequence[str] = END_STATES, timeout: float = 60.0,
+                     since: int | None = None) -> Summary | None:
+        """The first summary in one of ``states`` (``None`` if none came within ``timeout`` s).
+
+        ``since``: index of the first message of :attr:`summary` considered (default: the first after the
+        last :meth:`play`; 0 = every summary received).
+        """
+        first = self._mark if since is None else since
+
         def found() -> Summary | None:
-            for m in self.summary.messages[self._mark:]:
+            for m in self.summary.messages[first:]:
                 s = Summary.from_message(m)
                 if s.rows and s.state in states:
                     return s

@@ -407,6 +407,7 @@ class _Stand:
         self.summary_rows: list[dict] = []
         self.player_status: dict[str, Any] = {}
         self.reported_end: tuple | None = None
+        self.ready = False
 
     # -- output
     def say(self, text: str, *, err: bool = False) -> None:
@@ -545,6 +546,7 @@ class _Stand:
                      f"/diagnostics, domain {self.env['ROS_DOMAIN_ID']})", err=True)
             self.stop_all(quiet=True)
             return 1
+        self.ready = True
         self.say(f"[stand] ready: coupling and bounds are up and matched ({time.monotonic() - t0:.1f} s)")
         if a.bag is not None:
             user = self.routed["player"]
@@ -625,6 +627,9 @@ class _Stand:
             rc = c.returncode
             if c in running and not quiet:
                 self.say(f"[stand] {c.name} stopped ({describe_exit(rc)})")
+            elif c not in running and not getattr(c, "_reported", False) and not quiet:
+                self.say(f"[stand] {c.name} exited by itself ({describe_exit(rc)})")
+            c._reported = True  # type: ignore[attr-defined]
             bad |= rc != 0
         return 1 if bad else 0
 
@@ -693,6 +698,12 @@ def _run(args: argparse.Namespace, out: TextIO) -> int:
             what = "rejected its input" if rc == 2 else ("exited" if rc is not None and rc >= 0 else "died")
             stand.say(f"gmss stand: error: {ch.name} {what} ({describe_exit(rc)}) after "
                       f"{time.monotonic() - ch.started:.1f} s; its last log lines:\n{lines}", err=True)
+            if rc == 2 and not stand.ready:
+                # the siblings read the same params file: let one that rejects it too say so and exit by itself
+                others = [c for c in stand.children if c is not ch]
+                end = time.monotonic() + 3.0
+                while time.monotonic() < end and any(c.poll() is None for c in others) and not signals.count:
+                    time.sleep(0.05)
             stand.stop_all()
             return 2 if rc == 2 else 1
     finally:

@@ -12,6 +12,25 @@ from typing import Any
 
 import pytest
 
+_PIPELINES = pytest.StashKey[list]()
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # rclpy's type support imports lark, whose DeprecationWarnings are noise in every ROS test
+    config.addinivalue_line("filterwarnings", "ignore::DeprecationWarning:lark.*")
+    config.addinivalue_line("filterwarnings", "ignore:module 'sre_:DeprecationWarning")
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo) -> Iterator[None]:
+    """A failed test that used ``gmss_pipeline`` gets the end of every node's log in its report."""
+    outcome = yield
+    report = outcome.get_result()
+    pipes = item.stash.get(_PIPELINES, None)
+    if pipes and report.failed:
+        for pipe in pipes:
+            report.sections.append(("gmss_ros node logs", pipe.logs()))
+
 
 @pytest.fixture
 def ros_env() -> Iterator[Any]:
@@ -26,7 +45,7 @@ def ros_env() -> Iterator[Any]:
 
 
 @pytest.fixture
-def gmss_pipeline(ros_env: Any, tmp_path: Path) -> Iterator[Any]:
+def gmss_pipeline(ros_env: Any, tmp_path: Path, request: pytest.FixtureRequest) -> Iterator[Any]:
     """Start the package's nodes as processes: ``gmss_pipeline(params, bag=None, *, rate=0.0, ...)``.
 
     Parameters of the returned callable
@@ -43,12 +62,13 @@ def gmss_pipeline(ros_env: Any, tmp_path: Path) -> Iterator[Any]:
         s allowed for each start-up wait.
 
     Returns the started :class:`gmss_ros.testing.GmssPipeline` (its node logs are in
-    ``<tmp_path>/gmss_nodes``); every process is stopped (SIGINT, then SIGTERM/SIGKILL) at the end of
-    the test.  One pipeline per test: the nodes of a second would share the domain.
+    ``<tmp_path>/gmss_nodes``, and their ends are added to the report of a failed test); every process
+    is stopped (SIGINT, then SIGTERM/SIGKILL) at the end of the test.  One pipeline per test: the nodes of a second would share the domain.
     """
     from gmss_ros.testing.pipeline import GmssPipeline
 
     made: list[GmssPipeline] = []
+    request.node.stash[_PIPELINES] = made
 
     def start(params: str | os.PathLike, bag: str | os.PathLike | None = None, *, rate: float = 0.0,
               coupling: Mapping[str, Any] | Sequence[str] | None = None,

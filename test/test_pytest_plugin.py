@@ -1,0 +1,126 @@
+"""The public pytest plugin (``gmss_ros.testing``, entry point ``pytest11``) as a stand engineer uses it.
+
+* The README's example test, taken from the README (or, before it is merged there, from
+  ``notes-readme.md``), is written into an empty directory and run with plain ``python -m pytest``:
+  the plugin is found through its entry point, the nodes run on the shipped bag at rate 0, the test
+  passes.  The same run with a failing assertion fails, with the summary's reason in the report.
+* In this suite: a partial replay through ``gmss_pipeline`` is never OK (state ``partial``, WARN,
+  the reason names the offset); one pipeline per test; bad paths are refused.
+* :class:`Summary` read from a hand-built ``/gmss/summary`` message; ``ros_env`` isolation; importing the
+  plugin loads neither rclpy nor numpy (it is loaded in every pytest run of the environment).
+"""
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+from gmss_ros.testing import OK, WARN, Level, RosEnv, Summary, example_bag, example_params
+from ros_helpers import REPO
+
+pytestmark = pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
+
+
+def _example() -> str:
+    """The first ```python block of README.md (else notes-readme.md) that uses ``gmss_pipeline``."""
+    for name in ("README.md", "notes-readme.md"):
+        path = REPO / name
+        if path.is_file():
+            for block in re.findall(r"```python\n(.*?)```", path.read_text(encoding="utf-8"), re.S):
+                if "gmss_pipeline" in block:
+                    return block
+    raise AssertionError("no ```python example using gmss_pipeline in README.md or notes-readme.md")
+
+
+def _run_pytest(tmp_path: Path, text: str, *args: str) -> subprocess.CompletedProcess:
+    (tmp_path / "test_my_stand.py").write_text(text, encoding="utf-8")
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTEST_", "ROS_DOMAIN_ID"))}
+    env["ROS_LOG_DIR"] = str(tmp_path / "log")
+    return subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", *args, "test_my_stand.py"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
+
+
+def test_the_readme_example_passes_with_plain_pytest(tmp_path):
+    text = _example()
+    assert len(text.strip().splitlines()) <= 10, text  # a ten-line example
+    r = _run_pytest(tmp_path, text)
+    assert r.returncode == 0 and "1 passed" in r.stdout, r.stdout[-4000:] + r.stderr[-2000:]
+    # the nodes really ran: their logs are in the example test's tmp_path (kept by pytest for the last runs)
+    assert "Traceback" not in r.stdout + r.stderr
+
+
+def test_the_readme_example_fails_when_the_run_is_not_final(tmp_path):
+    """The same test on a partial replay (the bag from 1 s on): the user's assertion fails and says why."""
+    text = _example().replace("rate=0.0)", "rate=0.0, player={'start_offset': 1.0})")
+    assert "start_offset" in text, text
+    r = _run_pytest(tmp_path, text)
+    assert r.returncode == 1 and "1 failed" in r.stdout, r.stdout[-4000:] + r.stderr[-2000:]
+    # pytest's report: the user's message (the summary's reason) and the failed comparison
+    assert "start_offset=1 s" in r.stdout and "assert 'partial' == 'final'" in r.stdout, r.stdout[-4000:]
+
+
+def test_the_plugin_is_installed_and_lists_its_fixtures(tmp_path):
+    (tmp_path / "test_nothing.py").write_text("def test_nothing():\n    pass\n")
+    r = subprocess.run([sys.executable, "-m", "pytest", "-p", "no:cacheprovider", "--fixtures", "test_nothing.py"],
+                       cwd=tmp_path, capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stdout + r.stderr
+    section = r.stdout.split("fixtures defined from gmss_ros.testing.plugin", 1)
+    assert len(section) == 2, r.stdout
+    assert "ros_env" in section[1] and "gmss_pipeline" in section[1], r.stdout
+    code = ("import sys, gmss_ros.testing.plugin, gmss_ros.testing; "
+            "print(sorted({'rclpy', 'numpy'} & set(sys.modules)))")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0 and r.stdout.strip() == "[]", r.stdout + r.stderr
+
+
+def test_a_partial_replay_through_gmss_pipeline_is_never_ok(gmss_pipeline, tmp_path):
+    with pytest.raises(FileNotFoundError, match="nope.yaml"):
+        gmss_pipeline(tmp_path / "nope.yaml")
+    pipe = gmss_pipeline(example_params(), example_bag(), rate=0.0, bounds={"publish_rate": 5.0},
+                         player={"start_offset": 3.5})
+    summary = pipe.final()
+    assert summary.state == "partial", summary.rows[0]
+    assert summary.worst_level == WARN and summary.worst_level != OK
+    assert "start_offset=3.5 s" in summary.reason, summary.reason
+    assert summary.force_samples == summary.response_samples == 2501  # 3.5..4.0 s at 5 kHz
+    assert summary.exceeded() == summary.labels  # every row WARN: nothing is OK on a partial replay
+    assert pipe["player"].wait(30) == 0, pipe["player"].log()
+    with pytest.raises(RuntimeError, match="one pipeline per test"):
+        gmss_pipeline(example_params())
+    codes = pipe.stop()
+    assert codes == {"player": 0, "bounds": 0, "coupling": 0}, pipe.logs()
+    assert "SIGINT received" in pipe["bounds"].log() and "SIGINT received" in pipe["coupling"].log()
+
+
+def _status(label: str, level: int, **values: str) -> DiagnosticStatus:
+    return DiagnosticStatus(level=bytes([level]), name=f"bounds: {label}", message="m",
+                            values=[KeyValue(key=k, value=v) for k, v in {"label": label, **values}.items()])
+
+
+def test_summary_reads_the_rows_of_a_summary_message():
+    common = dict(state="final", reason="", force_samples="10", response_samples="10")
+    msg = DiagnosticArray(status=[_status("n1_d1", 0, transient_g="1.5", bound_g="2.0", **common),
+                                  _status("n1_d2", 1, transient_g="0.5", bound_g="0.4", **common)])
+    s = Summary.from_message(msg)
+    assert s.state == "final" and s.reason == "" and len(s) == 2 and s.labels == ["n1_d1", "n1_d2"]
+    assert s.levels == [Level.OK, Level.WARN] and s.worst_level == WARN and s.exceeded() == ["n1_d2"]
+    assert s.value("n1_d1", "bound_g") == 2.0 and s.force_samples == 10
+    with pytest.raises(KeyError, match="n1_d1, n1_d2"):
+        s.row("n9_d9")
+    assert Summary([]).worst_level == Level.STALE and Summary([]).state == ""
+
+
+def test_ros_env_isolation():
+    a, b = RosEnv(), RosEnv()
+    try:
+        assert a.domain_id != b.domain_id and 120 <= a.domain_id <= 229
+        env = a.subprocess_env()
+        assert env["ROS_DOMAIN_ID"] == str(a.domain_id) and env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    finally:
+        a.close()
+        b.close()

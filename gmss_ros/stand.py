@@ -667,6 +667,11 @@ def _run(args: argparse.Namespace, out: TextIO) -> int:
     routed = route_parameters(args.params or [])
     if not (args.rate >= 0.0):
         raise StandUsageError(f"--rate {args.rate:g}: must be >= 0")
+    if args.bag is None:
+        for rule in args.params or []:
+            one = route_parameters([rule])
+            if one["player"] and not (one["coupling"] or one["bounds"]):
+                raise StandUsageError(f"-p {rule}: a player parameter, but no --bag (the player starts only with --bag)")
     if args.once and args.bag is None:
         raise StandUsageError("--once needs --bag (it stops after the bag's end-of-bag summary)")
     if args.bag is not None:

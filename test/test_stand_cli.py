@@ -245,7 +245,8 @@ def _corrupt_bag(tmp_path: Path) -> Path:
 
 
 @pytest.mark.parametrize("case", ["missing_params", "bad_yaml", "unknown_param", "wrong_node_param", "missing_bag",
-                                  "flipped_bit", "domain", "once_without_bag", "negative_rate"])
+                                  "flipped_bit", "domain", "once_without_bag", "negative_rate",
+                                  "player_param_without_bag"])
 def test_bad_input_is_one_line_and_exit_2_before_anything_starts(case, tmp_path, capsys):
     bad_yaml = tmp_path / "bad.yaml"
     bad_yaml.write_text("/**:\n  ros__parameters: [\n")
@@ -261,6 +262,8 @@ def test_bad_input_is_one_line_and_exit_2_before_anything_starts(case, tmp_path,
         "domain": (["--params-file", str(PARAMS), "--domain-id", "300"], "--domain-id=300: outside 0..232"),
         "once_without_bag": (["--params-file", str(PARAMS), "--once"], "--once needs --bag"),
         "negative_rate": (["--params-file", str(PARAMS), "--bag", str(BAG), "--rate", "-1"], "--rate -1: must be >= 0"),
+        "player_param_without_bag": (["--params-file", str(PARAMS), "-p", "start_offset:=1"],
+                                     "-p start_offset:=1: a player parameter, but no --bag"),
     }[case]
     if case == "flipped_bit":
         args[-1] = str(_corrupt_bag(tmp_path))

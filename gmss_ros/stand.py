@@ -42,7 +42,6 @@ prefixed on our stdout, stopped SIGINT -> SIGTERM -> SIGKILL) is the one impleme
 from __future__ import annotations
 
 import argparse
-import collections
 import difflib
 import os
 import signal
@@ -405,7 +404,7 @@ class _Stand:
         self._print_lock = threading.Lock()
         self.diagnostics: dict[str, dict[str, str]] = {}
         self.summary_rows: list[dict] = []
-        self.player_status: dict[str, Any] = {}
+        self._reported: set[int] = set()  # pids of children whose exit was reported
         self.reported_end: tuple | None = None
         self.ready = False
 
@@ -432,15 +431,12 @@ class _Stand:
 
     # -- ROS side
     def ros_up(self) -> None:
-        import json
-
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from rclpy.signals import SignalHandlerOptions
-        from std_msgs.msg import String
 
         from gmss_ros.nodes import topics
         from gmss_ros.nodes.messages import summary_rows
@@ -459,15 +455,8 @@ class _Stand:
         def on_summary(msg: Any) -> None:
             self.summary_rows = summary_rows(msg)
 
-        def on_status(msg: Any) -> None:
-            try:
-                self.player_status = json.loads(msg.data)
-            except ValueError:
-                pass
-
         self.node.create_subscription(DiagnosticArray, topics.DIAGNOSTICS, on_diag, topics.qos(topics.DIAGNOSTICS))
         self.node.create_subscription(DiagnosticArray, topics.SUMMARY, on_summary, topics.qos(topics.SUMMARY))
-        self.node.create_subscription(String, topics.STATUS, on_status, topics.qos(topics.STATUS))
 
     def ros_down(self) -> None:
         ex = getattr(self, "executor", None)
@@ -509,9 +498,9 @@ class _Stand:
     def check_children(self) -> None:
         for ch in self.children:
             rc = ch.poll()
-            if rc is None or getattr(ch, "_reported", False):
+            if rc is None or ch.pid in self._reported:
                 continue
-            ch._reported = True  # type: ignore[attr-defined]
+            self._reported.add(ch.pid)
             if ch.node == "player" and rc == 0:
                 self.say(f"[stand] {ch.name} finished the bag (exit code 0); coupling and bounds keep running"
                          + ("" if self.args.once else " (Ctrl-C stops them)"))
@@ -627,9 +616,9 @@ class _Stand:
             rc = c.returncode
             if c in running and not quiet:
                 self.say(f"[stand] {c.name} stopped ({describe_exit(rc)})")
-            elif c not in running and not getattr(c, "_reported", False) and not quiet:
+            elif c not in running and c.pid not in self._reported and not quiet:
                 self.say(f"[stand] {c.name} exited by itself ({describe_exit(rc)})")
-            c._reported = True  # type: ignore[attr-defined]
+            self._reported.add(c.pid)
             bad |= rc != 0
         return 1 if bad else 0
 

@@ -8,7 +8,7 @@ gives each test:
   (:mod:`gmss_ros._domains`: per-user directory, exclusively created, flock-ed), so concurrent pytest runs
   on one machine never share a domain; ``subprocess_env()`` is the environment of a child process joining it;
 - ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (set by :func:`isolate_environment` before the context is
-  created: no multicast on the network) and a ``ROS_LOG_DIR`` (default ``<cwd>/log/ros``);
+  created: no multicast on the network); ``ROS_LOG_DIR`` is left as exported (ROS's default otherwise);
 - teardown (:meth:`RosEnv.close`) destroys every node created through (or registered with) the environment,
   shuts the executor and the context down and releases the lease.
 
@@ -33,13 +33,13 @@ import numpy as np
 
 
 def isolate_environment(log_dir: str | os.PathLike | None = None) -> None:
-    """``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and a ``ROS_LOG_DIR`` (``log_dir``, else the exported one,
-    else ``<cwd>/log/ros``, created) for this process and the node processes it starts."""
+    """``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` for this process and the node processes it starts, and
+    ``ROS_LOG_DIR=log_dir`` (created) when given (else the exported one, or ROS's default ``~/.ros/log``)."""
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     if log_dir is not None:
         os.environ["ROS_LOG_DIR"] = str(log_dir)
-    os.environ.setdefault("ROS_LOG_DIR", str(Path.cwd() / "log" / "ros"))
-    Path(os.environ["ROS_LOG_DIR"]).mkdir(parents=True, exist_ok=True)
+    if os.environ.get("ROS_LOG_DIR"):
+        Path(os.environ["ROS_LOG_DIR"]).mkdir(parents=True, exist_ok=True)
 
 
 isolate_environment()  # before rclpy is imported
@@ -246,7 +246,6 @@ class RosEnv:
         env.update(
             ROS_DOMAIN_ID=str(self.domain_id),
             ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-            ROS_LOG_DIR=os.environ["ROS_LOG_DIR"],
             PYTHONUNBUFFERED="1",
         )
         return env

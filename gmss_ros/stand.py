@@ -250,6 +250,32 @@ class NodeProcess:
             return None
         return self.returncode
 
+    def catches_signals(self) -> bool:
+        """True once the node has installed its SIGINT/SIGTERM handlers (``SigCgt`` in ``/proc``: the
+        interpreter itself never catches SIGTERM); always True where ``/proc`` is not available."""
+        try:
+            with open(f"/proc/{self.pid}/status") as fh:
+                cgt = next(int(ln.split()[1], 16) for ln in fh if ln.startswith("SigCgt:"))
+        except (OSError, StopIteration, ValueError):
+            return not os.path.exists("/proc/self/status") or self.proc.poll() is not None
+        return bool(cgt & (1 << (signal.SIGTERM - 1)))
+
+    def wait_signal_handlers(self, timeout: float = 10.0) -> bool:
+        """Wait until :meth:`catches_signals` (or the process exited).
+
+        A signal that arrives while the interpreter itself is still starting (imports of ``site``, before
+        any code of the package runs: ~50 ms, seconds on a loaded machine) ends the process with a
+        ``KeyboardInterrupt`` traceback instead of a clean stop; :meth:`stop` waits for this first.
+        """
+        deadline = time.monotonic() + timeout
+        while not self.catches_signals():
+            if self.proc.poll() is not None:
+                return True
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.005)
+        return True
+
     def send(self, sig: int) -> None:
         """Send ``sig`` if the process still runs."""
         if self.proc.poll() is None:
@@ -260,6 +286,8 @@ class NodeProcess:
 
     def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
         """Stop the process: ``sig``, then SIGTERM after ``timeout`` s, SIGKILL 5 s later; its exit code."""
+        if self.proc.poll() is None and sig in (signal.SIGINT, signal.SIGTERM):
+            self.wait_signal_handlers(timeout)
         if self.proc.poll() is None:
             stages = [(sig, timeout)] + ([(signal.SIGTERM, _KILL_AFTER)] if sig != signal.SIGTERM else []) + \
                 [(signal.SIGKILL, None)]
@@ -592,6 +620,7 @@ class _Stand:
             why = f"{self.signals.name} received: " if self.signals.count else ("done: " if final else "")
             self.say(f"[stand] {why}stopping {', '.join(c.name for c in reversed(running))}")
         for c in reversed(running):
+            c.wait_signal_handlers(self.args.stop_timeout)  # a node still starting Python: SIGINT once it can
             c.send(signal.SIGINT)
         for sig, wait in ((signal.SIGTERM, self.args.stop_timeout), (signal.SIGKILL, _KILL_AFTER)):
             end = time.monotonic() + wait

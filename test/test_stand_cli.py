@@ -206,6 +206,18 @@ def test_a_node_that_does_not_stop_gets_sigterm_then_sigkill(run_stand):
     assert _gone(pids.values()), stand.report()
 
 
+def test_ctrl_c_while_the_nodes_start_stops_them_cleanly(run_stand):
+    stand = run_stand("--params-file", str(PARAMS))
+    assert stand.wait_out("[stand] started bounds", 60), stand.report()
+    stand.ctrl_c()  # before the nodes are up and matched
+    assert stand.wait(60) == 0, stand.report()
+    out = stand.stdout()
+    assert "[stand] ready" not in out and "[stand] SIGINT received: stopping bounds, coupling" in out, out
+    assert "[stand] coupling stopped (exit code 0)" in out and "[stand] bounds stopped (exit code 0)" in out, out
+    assert "Traceback" not in out + stand.stderr()
+    assert _gone(stand.pids().values()), stand.report()
+
+
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG")
 def test_the_nodes_stop_when_the_stand_itself_is_killed(run_stand):
     stand = run_stand("--params-file", str(PARAMS))

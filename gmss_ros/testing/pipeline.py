@@ -275,6 +275,7 @@ class GmssPipeline:
             Player parameters (``duration=0.5``).
         """
         self._mark = len(self.summary.messages)
+        n_diag = len(self.diagnostics.messages)  # what the nodes report about this player: from now on
         args = ["-p", f"bag:={Path(bag)}", "-p", f"rate:={float(rate)}"]
         if handshake:
             args += ["-p", "start_paused:=true", "-p", "wait_for_subscribers:=['/lv/modal_force:2']"]
@@ -282,7 +283,11 @@ class GmssPipeline:
         if handshake:
             from std_srvs.srv import Trigger
 
-            ok = self.env.spin_until(lambda: inputs_matched(self.diagnostics) or not player.running, timeout)
+            from types import SimpleNamespace
+
+            ok = self.env.spin_until(
+                lambda: inputs_matched(SimpleNamespace(messages=self.diagnostics.messages[n_diag:]))
+                or not player.running, timeout)
             assert ok and player.running, f"the player was not matched within {timeout:g} s:\n{self.logs()}"
             assert self.env.call(Trigger, "/player/resume", timeout=timeout).success, player.log()
         return player

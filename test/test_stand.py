@@ -31,6 +31,11 @@ BAG = REPO / "bags" / "galileo_liftoff"
 END_STATES = ("final", "partial", "incomplete", "no_data")
 
 pytestmark = pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
+# Playback speed of the tests that start a node while the event is under way: the late node must be up before
+# the bag ends.  A node's start-up measured 3.5-5.6 s here with the machine loaded (load 5-12 on 2 cores), and at
+# rate 1 only 3-3.5 s of the 4-s bag remain (both tests failed so, before and after the move to GmssPipeline);
+# at 0.25 about 12-14 s remain.
+LATE_RATE = 0.25
 
 
 class Stand:
@@ -155,7 +160,7 @@ def _tainted(proc: NodeProcess) -> list[str]:
 def test_bounds_node_started_late_is_incomplete_at_once(stand):
     coupling = stand.start("coupling", ["--params-file", str(PARAMS)])
     assert coupling.wait_log("coupled ", 60)
-    stand.player()
+    stand.player("player", BAG, LATE_RATE)
     stand.under_way(0.5)  # the event is under way
     bounds = stand.start("bounds", ["--params-file", str(PARAMS)])
     assert bounds.wait_log("[summary incomplete]", 60), bounds.log()
@@ -173,7 +178,7 @@ def test_bounds_node_started_late_is_incomplete_at_once(stand):
 
 def test_coupling_node_killed_and_restarted_mid_bag(stand):
     coupling, bounds = stand.nodes()
-    stand.player()
+    stand.player("player", BAG, LATE_RATE)
     stand.under_way(1.0)
     coupling.send(signal.SIGKILL)  # kill -9
     coupling.wait()

@@ -1,7 +1,6 @@
 """The public pytest plugin (``gmss_ros.testing``, entry point ``pytest11``) as a stand engineer uses it.
 
-* The README's example test, taken from the README (or, before it is merged there, from
-  ``notes-readme.md``), is written into an empty directory and run with plain ``python -m pytest``:
+* The README's example test, taken from the README, is written into an empty directory and run with plain ``python -m pytest``:
   the plugin is found through its entry point, the nodes run on the shipped bag at rate 0, the test
   passes.  The same run with a failing assertion fails, with the summary's reason in the report.
 * In this suite: a partial replay through ``gmss_pipeline`` is never OK (state ``partial``, WARN,
@@ -27,14 +26,11 @@ pytestmark = pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
 
 
 def _example() -> str:
-    """The first ```python block of README.md (else notes-readme.md) that uses ``gmss_pipeline``."""
-    for name in ("README.md", "notes-readme.md"):
-        path = REPO / name
-        if path.is_file():
-            for block in re.findall(r"```python\n(.*?)```", path.read_text(encoding="utf-8"), re.S):
-                if "gmss_pipeline" in block:
-                    return block
-    raise AssertionError("no ```python example using gmss_pipeline in README.md or notes-readme.md")
+    """The first ```python block of README.md that uses ``gmss_pipeline``."""
+    for block in re.findall(r"```python\n(.*?)```", (REPO / "README.md").read_text(encoding="utf-8"), re.S):
+        if "gmss_pipeline" in block:
+            return block
+    raise AssertionError("no ```python example using gmss_pipeline in README.md")
 
 
 def _run_pytest(tmp_path: Path, text: str, *args: str) -> subprocess.CompletedProcess:

@@ -648,6 +648,60 @@ def run_demo(args: argparse.Namespace) -> int:
     return int(_demo_module().run_demo(args))
 
 
+# ============================================================== export / import-op4 (gmss_ros.io.export, .op4)
+def _build_export(p: argparse.ArgumentParser) -> None:
+    from gmss_ros.io.export import add_export_arguments
+
+    add_export_arguments(p)
+
+
+def run_export(args: argparse.Namespace) -> int:
+    """``gmss export``: delegated to :func:`gmss_ros.io.export.run_export`."""
+    from gmss_ros.io.export import run_export as run
+
+    return int(run(args))
+
+
+def _build_import_op4(p: argparse.ArgumentParser) -> None:
+    from gmss_ros.io.op4 import add_import_arguments
+
+    add_import_arguments(p)
+
+
+def run_import_op4(args: argparse.Namespace) -> int:
+    """``gmss import-op4``: delegated to :func:`gmss_ros.io.op4.run_import`."""
+    from gmss_ros.io.op4 import run_import
+
+    return int(run_import(args))
+
+
+_EXPORT_EPILOG = """\
+examples:
+  gmss demo --out runs/liftoff && gmss export runs/liftoff     # -> runs/liftoff/plot.mcap
+  gmss export runs/liftoff -o liftoff_plot.mcap --layout liftoff_layout.json
+  gmss export bags/galileo_liftoff -o inputs.mcap               # a force bag: the inputs only
+
+Open the .mcap in Foxglove (Open local file), then Layouts > Import from file: the shipped
+layout (printed below the export; gmss_ros/data/foxglove_galileo.json) or --layout's. In
+PlotJuggler: File > Load data, pick the .mcap: the fields appear as /sc/acceleration/n1_d1, ...
+Every message is stamped in event time (log time = publish time = header.stamp).
+"""
+
+
+_IMPORT_EPILOG = """\
+examples:
+  gmss import-op4 my_sc_op4.yaml -o my_sc.yaml          # Craig-Bampton SC: OP4 + DOF map -> YAML + npz, checked
+  gmss import-op4 my_lv_op4.yaml -o my_lv.yaml --op4 delivery/lv_v3.op4
+  gmss table1 --sc my_sc.yaml --lv my_lv.yaml           # then use them like any model file
+
+The DOF map is a small YAML file (format: op4) naming the OP4 file, its matrices
+(default MAA, KAA, BAA, DTM, LTM; launch vehicle MAA, KAA, BAA, PHII, PHIJ), the interface
+DOF labels (the b-set, first rows of MAA/KAA), the DTM/LTM row labels and the units (SI).
+See 'pydoc gmss_ros.io.op4' for every field. Exit status 1 when the model check fails
+(nothing is written then, unless --keep-failed), 2 for a bad file.
+"""
+
+
 # ============================================================== parser
 @dataclass(frozen=True)
 class _Command:
@@ -679,6 +733,16 @@ COMMANDS: tuple = (
     _Command("make-bag", "force bag from CSV/.npy force histories",
              "Build a force bag (rosbag2/MCAP, /lv/modal_force + /lv/force) from CSV or .npy force histories.",
              _MAKE_BAG_EPILOG, _build_make_bag, run_make_bag),
+    _Command("export", "a run as one message per sample in event time (Foxglove, PlotJuggler)",
+             "Export a 'gmss demo' run (or a bag) to one MCAP file with one message per sample, stamped in "
+             "event time, with named float64 fields that Foxglove and PlotJuggler plot: SC accelerations, "
+             "interface forces, member loads, the inputs, GMSS bounds, SRS envelopes, Table 1 and diagnostics.",
+             _EXPORT_EPILOG, _build_export, run_export),
+    _Command("import-op4", "spacecraft / launch-vehicle model from NASTRAN OP4 matrices + DOF map",
+             "Read a Craig-Bampton spacecraft or a free-free launch-vehicle model from NASTRAN OUTPUT4 "
+             "matrices (ASCII or binary, read with pyyeti) and a DOF map, write it as a YAML + npz model "
+             "file and run the model check on it.",
+             _IMPORT_EPILOG, _build_import_op4, run_import_op4),
 )
 
 _MAIN_EPILOG = """\

@@ -9,12 +9,14 @@ What it does
 2. Starts ``coupling`` and ``bounds`` as separate processes
    (``python -m gmss_ros.nodes <node> --ros-args --params-file <params>``), waits until
    their endpoints are discovered, then starts ``player`` on the bag.
-3. Records every output topic -- ``/sc/acceleration``, ``/sc/interface_force``,
+3. Records the inputs ``/lv/modal_force`` and ``/lv/force`` (when the bag has physical
+   forces) and every output topic -- ``/sc/acceleration``, ``/sc/interface_force``,
    ``/sc/member_load``, ``/gmss/summary``, ``/gmss/bounds``, ``/gmss/envelope``,
    ``/diagnostics``, ``/player/status``, ``/lv/event_info`` -- as received
    (serialized CDR, receive time as log time) to a rosbag2 directory with MCAP
    storage written with ``rosbags`` (``<out>/record``; Foxglove and ``ros2 bag``
-   open it).
+   open it; ``gmss export <out>`` rewrites it one message per sample in event time for
+   their plot panels, :mod:`gmss_ros.io.export`).
 4. When the bounds node publishes the final summary (after the player's end-of-bag
    marker), prints the Table-1 summary, stops coupling and bounds with SIGINT,
    closes the recording and writes ``run.json`` (inputs, domain, exit codes, timing),
@@ -56,7 +58,7 @@ _DOMAIN_RANGE = (60, 99)
 #: topic -> (message type, QoS kind) of everything the demo records (:mod:`gmss_ros.nodes.topics`).
 RECORDED_TOPICS: dict[str, tuple[str, str]] = {
     name: (_topics.TOPICS[name].msgtype, _topics.TOPICS[name].kind) for name in (
-        _topics.ACCELERATION, _topics.INTERFACE_FORCE, _topics.MEMBER_LOAD, _topics.SUMMARY, _topics.BOUNDS,
+        _topics.MODAL_FORCE, _topics.FORCE, _topics.ACCELERATION, _topics.INTERFACE_FORCE, _topics.MEMBER_LOAD, _topics.SUMMARY, _topics.BOUNDS,
         _topics.ENVELOPE, _topics.DIAGNOSTICS, _topics.STATUS, _topics.EVENT_INFO)
 }
 
@@ -278,6 +280,17 @@ class _Recorder:
         add_bag_crcs(self.path)  # chunk, data-section and summary CRCs, as in every bag the package writes
 
 
+def _bag_has_topic(bag: Path, topic: str) -> bool:
+    """Whether a force bag holds ``topic`` (its metadata / MCAP summary; False if unreadable: the player says why)."""
+    from rosbags.rosbag2 import Reader
+
+    try:
+        with Reader(bag) as reader:
+            return any(c.topic == topic and c.msgcount > 0 for c in reader.connections)
+    except Exception:  # noqa: BLE001 - the player reports a bad bag itself (exit 2)
+        return False
+
+
 def _msg_class(msgtype: str):
     import importlib
 
@@ -479,7 +492,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     children.append(_Child("coupling", "coupling", p, env, logs))
     children.append(_Child("bounds", "bounds", [*p, "-p", f"publish_rate:={args.publish_rate}"], env, logs))
     ready = spin_until(
-        lambda: node.count_subscribers(_topics.MODAL_FORCE) >= 2
+        lambda: node.count_subscribers(_topics.MODAL_FORCE) >= 3  # coupling, bounds and the recorder
         and recorder.subscriptions[_topics.ACCELERATION].get_publisher_count() >= 1
         and recorder.subscriptions[_topics.SUMMARY].get_publisher_count() >= 1,
         60.0,
@@ -489,15 +502,20 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     if not ready:
         raise DemoError("coupling/bounds did not come up within 60 s:\n" + "\n".join(c.tail() for c in children))
     print("[demo] coupling and bounds are up; starting the player (paused until every node is matched)", flush=True)
+    # the recorder subscribes to the inputs too: the player plays only once all three readers (and, if the bag has
+    # physical forces, the recorder's /lv/force reader) are matched, so no input block is missing from the recording
+    has_force = _bag_has_topic(bag, _topics.FORCE)
+    wait = "['/lv/modal_force:3'" + (", '/lv/force:1']" if has_force else "]")
     children.append(_Child("player", "player", ["-p", f"bag:={bag}", "-p", f"rate:={float(args.rate)}",
                                                 "-p", "start_paused:=true",
-                                                "-p", "wait_for_subscribers:=['/lv/modal_force:2']"], env, logs))
+                                                "-p", f"wait_for_subscribers:={wait}"], env, logs))
+    inputs = (_topics.STATUS, _topics.EVENT_INFO, _topics.MODAL_FORCE) + ((_topics.FORCE,) if has_force else ())
 
     def matched() -> bool:
         d = recorder.diagnostics
         c, b = d.get("coupling: /lv/modal_force", {}), d.get("bounds: inputs", {})
         return (
-            all(recorder.subscriptions[t].get_publisher_count() >= 1 for t in (_topics.STATUS, _topics.EVENT_INFO))
+            all(recorder.subscriptions[t].get_publisher_count() >= 1 for t in inputs)
             and int(c.get("input_publishers") or 0) >= 1
             and all(int(b.get(f"{k}_publishers") or 0) >= 1 for k in ("force", "response", "status"))
         )

@@ -246,6 +246,9 @@ class _Recorder:
         self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.counts: dict[str, int] = {}
+        self.samples: dict[str, int] = {}  # block topic -> samples recorded
+        self.event_info: dict = {}  # the latest /lv/event_info (JSON)
+        self.last_message = time.monotonic()
         self.summary = None  # last /gmss/summary (deserialized)
         self.diagnostics: dict[str, dict[str, str]] = {}  # status name -> key-values of its last report
         self.subscriptions = {}
@@ -265,7 +268,15 @@ class _Recorder:
             stamp = int(info.get("received_timestamp") or time.time_ns())
             self.writer.write(conn, stamp, bytes(raw))
             self.counts[topic] += 1
-            if topic == _topics.SUMMARY:
+            self.last_message = time.monotonic()
+            if _topics.TOPICS[topic].kind == "block":
+                self.samples[topic] = self.samples.get(topic, 0) + _block_samples(raw)
+            elif topic == _topics.EVENT_INFO:
+                try:
+                    self.event_info = json.loads(deserialize_message(raw, msg_cls).data)
+                except ValueError:
+                    pass
+            elif topic == _topics.SUMMARY:
                 self.summary = deserialize_message(raw, msg_cls)
             elif topic == _topics.DIAGNOSTICS:
                 for st in deserialize_message(raw, msg_cls).status:
@@ -278,6 +289,43 @@ class _Recorder:
 
         self.writer.close()
         add_bag_crcs(self.path)  # chunk, data-section and summary CRCs, as in every bag the package writes
+
+
+def _block_samples(raw: bytes) -> int:
+    """Samples in a block's CDR bytes (0 for a malformed block: the nodes report those)."""
+    from gmss_ros.io import blocks
+
+    lay = blocks._fast_layout(memoryview(raw))
+    if lay is not None:
+        return int(lay[0])
+    try:
+        return int(blocks.decode_block_cdr(raw)[0].size)
+    except ValueError:
+        return 0
+
+
+def drain_recording(recorder: "_Recorder", spin_until, expected_topics, *, idle: float = 5.0,
+                    timeout: float = 120.0) -> list[str]:
+    """Spin until every block topic holds the samples the player announced; the topics that do not.
+
+    The recorder is one Python executor and can fall behind the pipeline at rate 0 (DDS
+    acknowledges a block once it is in the reader's queue, not once the callback took it), so
+    the final summary can arrive before the recorder has taken every block: its queue is
+    drained here.  Gives up after ``idle`` s without a message or ``timeout`` s in all.
+    """
+    want = int(recorder.event_info.get("play_samples") or 0)
+    if want <= 0:
+        return []
+    t_end = time.monotonic() + timeout
+
+    def done() -> bool:
+        if all(recorder.samples.get(t, 0) >= want for t in expected_topics):
+            return True
+        return time.monotonic() > t_end or time.monotonic() - recorder.last_message > idle
+
+    spin_until(done, timeout)
+    return [f"{t} ({recorder.samples.get(t, 0)} of {want} samples)" for t in expected_topics
+            if recorder.samples.get(t, 0) < want]
 
 
 def _bag_has_topic(bag: Path, topic: str) -> bool:
@@ -556,6 +604,12 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     player.proc.wait(30)
     player.poll()
     spin_until(lambda: False, 0.3)  # let the last diagnostics/status reach the recorder
+    # every block of the inputs and of the responses the coupling node published, in the recording
+    expected = [t for t in (*inputs[2:], _topics.ACCELERATION, _topics.INTERFACE_FORCE, _topics.MEMBER_LOAD)
+                if t in inputs or recorder.counts.get(t, 0) > 0]
+    missing = drain_recording(recorder, spin_until, expected)
+    if missing:
+        print(f"gmss demo: warning: the recording misses samples of {', '.join(missing)}", file=sys.stderr)
     text = _format(rows)
     print(text, flush=True)
     (out / "table1.txt").write_text(text + "\n", encoding="utf-8")
@@ -566,4 +620,5 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     code = 0 if state == "final" else 1
     if code:
         print(f"gmss demo: error: the summary is {state} (not every sample reached the bounds node)", file=sys.stderr)
-    return code, {"state": state, "worst_level": worst}
+    return code, {"state": state, "worst_level": worst, "recording_complete": not missing,
+                  "recorded_samples": dict(recorder.samples)}

@@ -46,7 +46,8 @@ at the newest response sample (``/sc/*``) recorded before them (receive-time ord
 recording), or at the first sample if none was; that is when in the event the pipeline had
 got when it published them.
 
-The file is written with the ``mcap`` writer (chunk, data-section and summary CRCs) to a
+The file is written with the ``mcap`` writer, its chunk, data-section and summary CRCs filled
+(:mod:`gmss_ros.io.mcap_crc`), to a
 temporary name and renamed into place, so a failed export leaves nothing behind.
 """
 from __future__ import annotations
@@ -319,6 +320,8 @@ def _decode_envelope(bag: Path, topic: str, k: int, raw: bytes, ts) -> tuple[np.
 def _write(bag: Path, out: Path, blocks: dict, others: dict, res: ExportResult) -> ExportResult:
     from mcap.writer import CompressionType, Writer
 
+    from gmss_ros.io.mcap_crc import add_crcs
+
     # the event time base: the first sample of any block topic
     t_first = min(float(b[1][0]) for lst in blocks.values() for b in lst if b[1].size)
     offset = 0 if t_first >= 0.0 else int(math.ceil(-t_first)) * _NS
@@ -449,7 +452,7 @@ def _write(bag: Path, out: Path, blocks: dict, others: dict, res: ExportResult) 
     out.parent.mkdir(parents=True, exist_ok=True)
     try:
         with open(tmp, "wb") as fh:
-            w = Writer(fh, compression=CompressionType.NONE, enable_crcs=True, use_chunking=True)
+            w = Writer(fh, compression=CompressionType.ZSTD, enable_crcs=True, use_chunking=True)
             w.start(profile="ros2", library="gmss_ros export")
             ids = []
             sids: dict[tuple[str, bytes], int] = {}
@@ -472,6 +475,10 @@ def _write(bag: Path, out: Path, blocks: dict, others: dict, res: ExportResult) 
                 "fields": json.dumps(res.fields),
             })
             w.finish()
+        add_crcs(tmp)  # the data-section and summary CRCs too (mcap's writer leaves them 0), as every file we write
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, out)
     except BaseException:
         tmp.unlink(missing_ok=True)
@@ -520,11 +527,9 @@ def _summary_numbers(raw: bytes) -> dict[str, dict[str, float]]:
 
 def _msgdef(msgtype: str) -> bytes:
     """The ros2msg schema text of a standard type (rosbags' generator, as in rosbag2 recordings)."""
-    from rosbags.typesys.msg import generate_msgdef
-
     from gmss_ros.io.blocks import rosbags_typestore
 
-    text, _ = generate_msgdef(msgtype, rosbags_typestore())
+    text, _ = rosbags_typestore().generate_msgdef(msgtype, ros_version=2)
     return text.encode()
 
 
@@ -614,6 +619,8 @@ def run_export(args) -> int:
 
     t0 = time.perf_counter()
     src = Path(args.input)
+    if not src.exists():
+        raise ValueError(f"{src}: not found (expected a 'gmss demo' run directory, a bag directory or .mcap)")
     if args.output:
         out = Path(args.output)
     elif src.is_dir() and (src / "run.json").is_file():

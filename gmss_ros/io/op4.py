@@ -607,12 +607,13 @@ def _write_model(out: Path, npz: Path, doc: dict, arrays: dict, mp: Path, op: Pa
 
     out.parent.mkdir(parents=True, exist_ok=True)
     head = (f"# Imported by 'gmss import-op4' from {op.name} with the DOF map {mp.name}.\n"
-            "# Matrices in the .npz (float64, exactly the OP4 values; omega = sqrt of the modal stiffness).\n")
+            "# Matrices in the .npz: the OP4 partitions as read (float64); omega = sqrt of the modal stiffness;\n"
+            "# member_coefficients solved from LTM = C_ba DTM (when the map gives an LTM).\n")
     tmp_npz = npz.with_name(f".{npz.stem}.tmp{os.getpid()}.npz")
     tmp_yaml = out.with_name(f".{out.name}.tmp{os.getpid()}")
     try:
         np.savez(tmp_npz, **{k: np.asarray(v, dtype=np.float64) for k, v in arrays.items()})
-        tmp_yaml.write_text(head + yaml.safe_dump(doc, sort_keys=False, width=110), encoding="utf-8")
+        tmp_yaml.write_text(head + yaml.safe_dump(doc, sort_keys=False, width=110, default_flow_style=None), encoding="utf-8")
         os.replace(tmp_npz, npz)
         os.replace(tmp_yaml, out)
     finally:
@@ -685,5 +686,6 @@ def run_import(args) -> int:
             for n in [*res.notes, *res.lines]:
                 print(n)
     if not args.json:
-        print(f"wrote {res.yaml_path} + {res.npz_path.name} ({res.kind}, loaded back and checked)")
+        what = "loaded back and checked" if res.kind == "spacecraft" else "loaded back"
+        print(f"wrote {res.yaml_path} + {res.npz_path.name} ({res.kind}, {what})")
     return 0

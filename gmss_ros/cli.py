@@ -702,6 +702,31 @@ See 'pydoc gmss_ros.io.op4' for every field. Exit status 1 when the model check 
 """
 
 
+def _build_live(p: argparse.ArgumentParser) -> None:
+    from gmss_ros.live import add_live_arguments
+
+    add_live_arguments(p)
+
+
+def run_live(args: argparse.Namespace) -> int:
+    """``gmss live``: delegated to :func:`gmss_ros.live.run_live`."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ.setdefault("ROS_LOG_DIR", str(Path.cwd() / "log" / "ros"))
+    from gmss_ros.live import run_live as run
+
+    return int(run(args))
+
+
+_LIVE_EPILOG = """\
+examples:
+  gmss live &                       # ws://127.0.0.1:8765; then Foxglove: Open connection > Foxglove WebSocket
+  gmss demo --domain-id 42 & gmss live --domain-id 42
+
+Serves the running pipeline per sample in event time (the channels of 'gmss export'),
+without slowing it (best-effort subscriptions). Load the layout gmss_ros/data/foxglove_galileo.json.
+"""
+
+
 # ============================================================== parser
 @dataclass(frozen=True)
 class _Command:
@@ -743,6 +768,10 @@ COMMANDS: tuple = (
              "matrices (ASCII or binary, read with pyyeti) and a DOF map, write it as a YAML + npz model "
              "file and run the model check on it.",
              _IMPORT_EPILOG, _build_import_op4, run_import_op4),
+    _Command("live", "serve the running pipeline to Foxglove over WebSocket (foxglove-sdk)",
+             "Subscribe to the pipeline's topics and serve them per sample in event time to Foxglove "
+             "(WebSocket, loopback by default): SC accelerations, running GMSS bounds, envelopes, Table 1.",
+             _LIVE_EPILOG, _build_live, run_live),
 )
 
 _MAIN_EPILOG = """\

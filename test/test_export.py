@@ -12,6 +12,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -335,3 +336,118 @@ def test_demo_records_inputs_and_export_plots_them(ros_env, models, tmp_path):
 
     assert fin.n1_d1_eq31 / G0 == pytest.approx(row["eq31_g"], rel=1e-9)
     assert max(abs(m.n1_d1) for _, _, m in acc) / G0 == pytest.approx(row["transient_g"], rel=1e-9)
+
+
+class _FoxgloveClient:
+    """A Foxglove WebSocket client (``websockets``): advertised channels, subscriptions, decoded messages."""
+
+    def __init__(self, port: int) -> None:
+        import contextlib
+
+        from websockets.sync.client import connect
+
+        self._stack = contextlib.ExitStack()
+        self.ws = self._stack.enter_context(connect(f"ws://127.0.0.1:{port}", subprotocols=["foxglove.sdk.v1"],
+                                                    open_timeout=10))
+        self.channels: dict[str, dict] = {}  # topic -> advertised channel
+        self.subs: dict[int, str] = {}  # subscription id -> topic
+        self.messages: dict[str, list] = {}  # topic -> [(log_time, decoded)]
+        self._decoders: dict[str, Any] = {}
+
+    def pump(self, until, timeout: float = 20.0) -> bool:
+        import struct
+        import time as _t
+
+        from mcap_ros2._dynamic import generate_dynamic
+
+        end = _t.monotonic() + timeout
+        while not until():
+            left = end - _t.monotonic()
+            if left <= 0:
+                return False
+            try:
+                m = self.ws.recv(timeout=min(left, 0.5))
+            except TimeoutError:
+                continue
+            if isinstance(m, str):
+                j = json.loads(m)
+                if j.get("op") == "advertise":
+                    for ch in j["channels"]:
+                        assert ch["encoding"] == "cdr" and ch["schemaEncoding"] == "ros2msg", ch
+                        self.channels[ch["topic"]] = ch
+                        self._decoders[ch["topic"]] = generate_dynamic(ch["schemaName"], ch["schema"])[
+                            ch["schemaName"]]
+                continue
+            assert m[0] == 0x01  # MessageData: opcode, subscription id (u32), log time (u64), payload
+            sid, log = struct.unpack_from("<IQ", m, 1)
+            topic = self.subs[sid]
+            self.messages.setdefault(topic, []).append((log, self._decoders[topic](m[13:])))
+        return True
+
+    def subscribe(self, topic: str) -> None:
+        sid = len(self.subs) + 1
+        self.subs[sid] = topic
+        self.ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": sid, "channelId":
+                                                                       self.channels[topic]["id"]}]}))
+
+    def close(self) -> None:
+        self._stack.close()
+
+
+def test_live_server_serves_samples_to_a_websocket_client(ros_env, models, tmp_path):
+    """``gmss live``: a real Foxglove WebSocket client reads the served channels, sample by sample in event time."""
+    import signal
+
+    from std_msgs.msg import Float64MultiArray
+
+    from gmss_ros.io.blocks import encode_block
+    from gmss_ros.nodes.topics import block_qos, latched_qos
+
+    sc = models.spacecraft
+    env = ros_env.subprocess_env()
+    env["PYTHONWARNINGS"] = "ignore::DeprecationWarning"
+    proc = subprocess.Popen([*GMSS, "live", "--port", "0", "--domain-id", str(ros_env.domain_id)], env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=tmp_path)
+    client = None
+    try:
+        line = proc.stdout.readline()
+        assert "[live] serving ws://127.0.0.1:" in line, line + (proc.stdout.read() if proc.poll() is not None else "")
+        port = int(line.split("ws://127.0.0.1:")[1].split()[0])
+        node = ros_env.node("live_source")
+        acc_pub = node.create_publisher(Float64MultiArray, "/sc/acceleration", block_qos())
+        bnd_pub = node.create_publisher(Float64MultiArray, "/gmss/bounds", latched_qos())
+        assert ros_env.wait_for_match(acc_pub, 1, 30) and ros_env.wait_for_match(bnd_pub, 1, 30)
+        client = _FoxgloveClient(port)
+        rng = np.random.default_rng(7)
+        ch = list(sc.labels)
+        t = DT * np.arange(300)
+        v = rng.standard_normal((300, len(ch)))
+        bch = [f"{lab}.{k}" for lab in ("n1_d1", "n2_d1") for k in ("transient", "eq31", "eq32")]
+        bv = np.abs(rng.standard_normal((2, len(bch))))
+        acc_pub.publish(encode_block(t[:100], v[:100], ch))  # the first block makes the server advertise
+        assert client.pump(lambda: "/sc/acceleration" in client.channels), proc
+        client.subscribe("/sc/acceleration")
+        bnd_pub.publish(encode_block([t[99]], bv[:1], bch))
+        assert client.pump(lambda: "/gmss/bounds" in client.channels)
+        client.subscribe("/gmss/bounds")
+        ros_env.spin_for(0.5)  # the subscriptions reach the server
+        acc_pub.publish(encode_block(t[100:], v[100:], ch))
+        bnd_pub.publish(encode_block([t[-1]], bv[1:], bch))
+        assert client.pump(lambda: len(client.messages.get("/sc/acceleration", [])) >= 200
+                           and client.messages.get("/gmss/bounds")), client.messages.keys()
+        got = client.messages["/sc/acceleration"]
+        assert len(got) == 200
+        t_ns = np.rint(t * 1e9).astype(np.int64)
+        for k, (log, m) in enumerate(got):
+            assert log == _stamp(m) == t_ns[100 + k]
+            assert [getattr(m, field_name(c)) for c in ch] == v[100 + k].tolist()  # bit for bit
+        log, b = client.messages["/gmss/bounds"][-1]
+        assert log == t_ns[-1]
+        assert b.n2_d1_eq31 == bv[1, bch.index("n2_d1.eq31")] and b.n2_d1_eq31_lower == -b.n2_d1_eq31
+    finally:
+        if client is not None:
+            client.close()
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=20)
+    assert proc.returncode == 0, out
+    assert "[live] stopped" in out and "Traceback" not in out

@@ -723,7 +723,7 @@ examples:
   gmss demo --domain-id 42 & gmss live --domain-id 42
 
 Serves the running pipeline per sample in event time (the channels of 'gmss export'),
-without slowing it (best-effort subscriptions). Load the layout gmss_ros/data/foxglove_galileo.json.
+without holding it back (KEEP_LAST subscriptions). Load the layout gmss_ros/data/foxglove_galileo.json.
 """
 
 

@@ -11,10 +11,11 @@ covers, ``/gmss/envelope``, ``/gmss/table1`` and the ``DiagnosticArray`` topics 
 response sample received.  A channel is advertised when its topic's first message arrives
 (its fields come from the block's channel labels).
 
-It is a viewer and never slows the pipeline: its block subscriptions are BEST_EFFORT,
-KEEP_LAST(200) (DDS does not wait for a best-effort reader's acknowledgements, so the
-player's flow control ignores it), so on an overloaded machine the viewer may skip blocks
-that the nodes still all receive.  It binds the loopback interface by default (``--host``).
+It is a viewer and does not hold the pipeline back: its block subscriptions are RELIABLE but
+KEEP_LAST(200), so the DDS layer acknowledges every block on receipt (in its own thread) and
+only overwrites the oldest queued block if the Python callbacks fall 200 blocks behind; the
+player's flow control (acknowledged receipt) is then never waiting for the viewer's callbacks,
+and on an overloaded machine the viewer may skip blocks that the nodes still all receive.  It binds the loopback interface by default (``--host``).
 Note for ``wait_for_subscribers`` counts on ``/lv/modal_force``: the viewer is one more
 subscriber.
 """
@@ -196,7 +197,7 @@ def run_live(args: argparse.Namespace) -> int:
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain, signal_handler_options=SignalHandlerOptions.NO)
     node = Node("gmss_live", context=ctx)
-    viewer = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.BEST_EFFORT)
+    viewer = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=200, reliability=ReliabilityPolicy.RELIABLE)
     subs = []
 
     def sub(topic: str, qos: Any, fn) -> None:
@@ -224,7 +225,7 @@ def run_live(args: argparse.Namespace) -> int:
             node.destroy_node()
             ctx.try_shutdown()
             server.stop()
-    print(f"[live] stopped; served {sum(bridge.counts.values())} messages", flush=True)
+    print(f"[live] stopped; served {sum(bridge.counts.values())} messages ({bridge.counts})", flush=True)
     return 0
 
 

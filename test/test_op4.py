@@ -241,4 +241,11 @@ def test_failed_model_check_exit_1_nothing_written(op4w, models, tmp_path):
     assert r.returncode == 1, r.stdout + r.stderr
     assert "model check FAILED" in r.stderr and not out.exists() and not out.with_suffix(".npz").exists()
     r = gmss("import-op4", scmap, "-o", out, "--keep-failed")
-    assert r.returncode == 1 and out.exists()
+    assert r.returncode == 1 and out.exists() and "written anyway" in r.stderr
+    # a failed import with --overwrite leaves the model that was there untouched
+    _write(op4w, tmp_path / "good.op4", _sc_matrices(sc), True)
+    assert gmss("import-op4", scmap, "-o", out, "--op4", tmp_path / "good.op4", "--overwrite").returncode == 0
+    before = (out.read_bytes(), out.with_suffix(".npz").read_bytes())
+    r = gmss("import-op4", scmap, "-o", out, "--overwrite")
+    assert r.returncode == 1 and (out.read_bytes(), out.with_suffix(".npz").read_bytes()) == before
+    assert not list(tmp_path.glob(".gmss-import-*"))  # no staging left behind

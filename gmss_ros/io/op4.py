@@ -135,14 +135,23 @@ def read_op4(path: str | os.PathLike) -> dict[str, np.ndarray]:
     if not names:
         raise ValueError(f"{p}: no matrix found (not an OP4 file)")
     out: dict[str, np.ndarray] = {}
+    try:  # one pass over the file; a failure is located below, matrix by matrix
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            every = op4.read(str(p), None, into="dct", justmatrix=True, sparse=False)
+    except Exception:  # noqa: BLE001
+        every = None
+    if every is None or len(every) != len(names):
+        every = {}
+        for name in names:
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("error")
+                    every[name] = op4.read(str(p), [name], into="dct", justmatrix=True, sparse=False)[name]
+            except Exception as exc:  # noqa: BLE001
+                raise ValueError(f"{p}: matrix {name.upper()}: truncated or corrupt ({_reason(exc)})") from None
     for name, size in zip(names, sizes):
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("error")
-                got = op4.read(str(p), [name], into="dct", justmatrix=True, sparse=False)
-            mat = got[name]
-        except Exception as exc:  # noqa: BLE001
-            raise ValueError(f"{p}: matrix {name.upper()}: truncated or corrupt ({_reason(exc)})") from None
+        mat = every[name]
         mat = np.asarray(mat.toarray() if hasattr(mat, "toarray") else mat)
         if mat.shape != tuple(size):
             raise ValueError(f"{p}: matrix {name.upper()}: truncated or corrupt (header says {tuple(size)}, "
@@ -321,6 +330,8 @@ class ImportResult:
     matrices : dict
         Every matrix read from the OP4 file (upper-case name -> ndarray).
     notes : list of str
+    written : bool
+        Whether ``yaml_path`` and ``npz_path`` were written.
     """
 
     kind: str
@@ -331,6 +342,7 @@ class ImportResult:
     lines: list = field(default_factory=list)
     matrices: dict = field(default_factory=dict)
     notes: list = field(default_factory=list)
+    written: bool = False
 
 
 def _read_map(map_path: Path) -> dict:
@@ -353,7 +365,7 @@ def _read_map(map_path: Path) -> dict:
 
 
 def import_op4(map_path: str | os.PathLike, out_yaml: str | os.PathLike, *, op4_path: str | os.PathLike | None = None,
-               overwrite: bool = False) -> ImportResult:
+               overwrite: bool = False, keep_failed: bool = False) -> ImportResult:
     """Read an OP4 model with its DOF map, write it as YAML + npz, load it back and check it.
 
     Parameters
@@ -366,12 +378,14 @@ def import_op4(map_path: str | os.PathLike, out_yaml: str | os.PathLike, *, op4_
         The OP4 file (default: the map's ``op4`` field, relative to the map).
     overwrite : bool
         Replace existing output files.
+    keep_failed : bool
+        Write the files even when the spacecraft model check fails.
 
     Returns
     -------
     ImportResult
-        ``check.ok`` False for a spacecraft whose model check failed (the files are written;
-        the caller decides, ``gmss import-op4`` exits 1).
+        ``check.ok`` False for a spacecraft whose model check failed; ``written`` says whether
+        the files were written (always, except after a failed check without ``keep_failed``).
 
     Raises
     ------
@@ -410,13 +424,35 @@ def import_op4(map_path: str | os.PathLike, out_yaml: str | os.PathLike, *, op4_
     else:
         doc, arrays, notes = _launch_vehicle(mp, op, data, mats)
     doc["matrices"] = npz.name
-    _write_model(out, npz, doc, arrays, mp, op)
-    if kind == "spacecraft":
-        model = mio.load_spacecraft(out)
-        rep = model.check()
-        return ImportResult(kind, model, out, npz, check=rep, matrices=mats, notes=notes)
-    model = mio.load_launch_vehicle(out)
-    return ImportResult(kind, model, out, npz, lines=_lv_summary(model), matrices=mats, notes=notes)
+    # written, loaded back and checked in a staging directory beside the output; moved into place only when the
+    # check passes (or keep_failed): a failed import never replaces a model file that was there
+    import shutil
+    import tempfile
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    stage = Path(tempfile.mkdtemp(prefix=".gmss-import-", dir=out.parent))
+    try:
+        s_yaml, s_npz = stage / out.name, stage / npz.name
+        _write_model(s_yaml, s_npz, doc, arrays, mp, op)
+        try:
+            if kind == "spacecraft":
+                model = mio.load_spacecraft(s_yaml)
+            else:
+                model = mio.load_launch_vehicle(s_yaml)
+        except ValueError as exc:  # name the output file, not the staging copy
+            raise ValueError(str(exc).replace(str(s_yaml), str(out)).replace(str(s_npz), str(npz))) from None
+        res = ImportResult(kind, model, out, npz, matrices=mats, notes=notes)
+        if kind == "spacecraft":
+            res.check = model.check()
+        else:
+            res.lines = _lv_summary(model)
+        res.written = res.check is None or res.check.ok or keep_failed
+        if res.written:
+            os.replace(s_npz, npz)
+            os.replace(s_yaml, out)
+        return res
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
 
 
 def _check_header(mp: Path, probe: dict, kind: str) -> None:
@@ -525,6 +561,8 @@ def _spacecraft(mp: Path, op: Path, data: Mapping, mats: dict) -> tuple[dict, di
         doc["members"] = members
     elif m.has("ltm") and "ltm" in (data.get("matrices") or {}):
         raise ValueError(f"{mp}: missing field 'members' (labels and units of the rows of {names['ltm']})")
+    elif m.has("ltm"):
+        notes.append(f"{names['ltm']} not used: the map lists no 'members' (their labels and units)")
     for key in ("nodes", "description"):
         if key in data:
             doc[key] = data[key]
@@ -654,7 +692,8 @@ def run_import(args) -> int:
     """``gmss import-op4``: read, write, load back, check; 0 ok, 1 check FAILED, 2 bad input (ValueError)."""
     import json
 
-    res = import_op4(args.map, args.output, op4_path=args.op4, overwrite=args.overwrite)
+    res = import_op4(args.map, args.output, op4_path=args.op4, overwrite=args.overwrite,
+                     keep_failed=args.keep_failed)
     mats = ", ".join(f"{k} {v.shape[0]}x{v.shape[1]}" for k, v in res.matrices.items())
     if res.kind == "spacecraft":
         rep = res.check
@@ -668,10 +707,7 @@ def run_import(args) -> int:
                 print(n)
             print(str(rep))
         if not rep.ok:
-            if not args.keep_failed:
-                res.yaml_path.unlink(missing_ok=True)
-                res.npz_path.unlink(missing_ok=True)
-            kept = f"kept {res.yaml_path}" if args.keep_failed else "nothing written (--keep-failed keeps it)"
+            kept = f"written anyway: {res.yaml_path}" if res.written else "nothing written (--keep-failed writes it)"
             print(f"gmss import-op4: error: {res.yaml_path}: model check FAILED ({'; '.join(rep.errors)}); {kept}",
                   file=sys.stderr)
             return 1

@@ -353,6 +353,7 @@ class _FoxgloveClient:
         self.subs: dict[int, str] = {}  # subscription id -> topic
         self.messages: dict[str, list] = {}  # topic -> [(log_time, decoded)]
         self._decoders: dict[str, Any] = {}
+        self.text: list = []  # the ops of the JSON messages received
 
     def pump(self, until, timeout: float = 20.0) -> bool:
         import struct
@@ -371,6 +372,15 @@ class _FoxgloveClient:
                 continue
             if isinstance(m, str):
                 j = json.loads(m)
+                self.text.append(j.get("op"))
+                if j.get("op") == "status" and "unknown channel id" in j.get("message", "").lower():
+                    # foxglove-sdk 0.30.3 can advertise a channel a moment before it accepts subscriptions to it
+                    # (seen in ~1 of 8 runs under load): subscribe again, as a client that got this status would
+                    cid = int(j["message"].rsplit(":", 1)[1])
+                    topic = next(t for t, c in self.channels.items() if c["id"] == cid)
+                    _t.sleep(0.1)
+                    self.subscribe(topic)  # under a new subscription id
+                    continue
                 if j.get("op") == "advertise":
                     for ch in j["channels"]:
                         assert ch["encoding"] == "cdr" and ch["schemaEncoding"] == "ros2msg", ch
@@ -387,6 +397,9 @@ class _FoxgloveClient:
     def subscribe(self, topic: str) -> None:
         sid = len(self.subs) + 1
         self.subs[sid] = topic
+        self._send_subscribe(topic, sid)
+
+    def _send_subscribe(self, topic: str, sid: int) -> None:
         self.ws.send(json.dumps({"op": "subscribe", "subscriptions": [{"id": sid, "channelId":
                                                                        self.channels[topic]["id"]}]}))
 
@@ -430,17 +443,26 @@ def test_live_server_serves_samples_to_a_websocket_client(ros_env, models, tmp_p
         bnd_pub.publish(encode_block([t[99]], bv[:1], bch))
         assert client.pump(lambda: "/gmss/bounds" in client.channels)
         client.subscribe("/gmss/bounds")
-        ros_env.spin_for(0.5)  # the subscriptions reach the server
+        client.pump(lambda: False, 1.0)  # the subscriptions reach the server (and are repeated if refused)
         acc_pub.publish(encode_block(t[100:], v[100:], ch))
         bnd_pub.publish(encode_block([t[-1]], bv[1:], bch))
-        assert client.pump(lambda: len(client.messages.get("/sc/acceleration", [])) >= 200
-                           and client.messages.get("/gmss/bounds")), client.messages.keys()
+        ok = client.pump(lambda: len(client.messages.get("/sc/acceleration", [])) >= 200
+                         and client.messages.get("/gmss/bounds"))
+        if not ok:
+            proc.send_signal(signal.SIGINT)
+            out, _ = proc.communicate(timeout=20)
+        assert ok, ({k: len(v) for k, v in client.messages.items()}, client.subs, client.text, out)
         got = client.messages["/sc/acceleration"]
-        assert len(got) == 200
         t_ns = np.rint(t * 1e9).astype(np.int64)
-        for k, (log, m) in enumerate(got):
-            assert log == _stamp(m) == t_ns[100 + k]
-            assert [getattr(m, field_name(c)) for c in ch] == v[100 + k].tolist()  # bit for bit
+        # every sample published after the subscription (the first block's may come too: the server may still have
+        # been logging it when the subscription arrived; a repeated subscription may deliver a sample twice), each
+        # stamped with its event time and carrying that sample's values, bit for bit
+        index = {int(x): k for k, x in enumerate(t_ns)}
+        for log, m in got:
+            assert log == _stamp(m) and log in index
+            assert [getattr(m, field_name(c)) for c in ch] == v[index[log]].tolist()
+        assert {log for log, _ in got} >= set(t_ns[100:].tolist())
+        assert list(dict.fromkeys(log for log, _ in got if log >= t_ns[100])) == t_ns[100:].tolist()  # in order
         log, b = client.messages["/gmss/bounds"][-1]
         assert log == t_ns[-1]
         assert b.n2_d1_eq31 == bv[1, bch.index("n2_d1.eq31")] and b.n2_d1_eq31_lower == -b.n2_d1_eq31

@@ -674,6 +674,85 @@ def run_stand(args: argparse.Namespace) -> int:
     return int(run(args))
 
 
+# ============================================================== export / import-op4 (gmss_ros.io.export, .op4)
+def _build_export(p: argparse.ArgumentParser) -> None:
+    from gmss_ros.io.export import add_export_arguments
+
+    add_export_arguments(p)
+
+
+def run_export(args: argparse.Namespace) -> int:
+    """``gmss export``: delegated to :func:`gmss_ros.io.export.run_export`."""
+    from gmss_ros.io.export import run_export as run
+
+    return int(run(args))
+
+
+def _build_import_op4(p: argparse.ArgumentParser) -> None:
+    from gmss_ros.io.op4 import add_import_arguments
+
+    add_import_arguments(p)
+
+
+def run_import_op4(args: argparse.Namespace) -> int:
+    """``gmss import-op4``: delegated to :func:`gmss_ros.io.op4.run_import`."""
+    from gmss_ros.io.op4 import run_import
+
+    return int(run_import(args))
+
+
+_EXPORT_EPILOG = """\
+examples:
+  gmss demo --out runs/liftoff && gmss export runs/liftoff     # -> runs/liftoff/plot.mcap
+  gmss export runs/liftoff -o liftoff_plot.mcap --layout liftoff_layout.json
+  gmss export bags/galileo_liftoff -o inputs.mcap               # a force bag: the inputs only
+
+Open the .mcap in Foxglove (Open local file), then Layouts > Import from file: the shipped
+layout (printed below the export; gmss_ros/data/foxglove_galileo.json) or --layout's. In
+PlotJuggler: File > Load data, pick the .mcap: the fields appear as /sc/acceleration/n1_d1, ...
+Every message is stamped in event time (log time = publish time = header.stamp).
+"""
+
+
+_IMPORT_EPILOG = """\
+examples:
+  gmss import-op4 my_sc_op4.yaml -o my_sc.yaml          # Craig-Bampton SC: OP4 + DOF map -> YAML + npz, checked
+  gmss import-op4 my_lv_op4.yaml -o my_lv.yaml --op4 delivery/lv_v3.op4
+  gmss table1 --sc my_sc.yaml --lv my_lv.yaml           # then use them like any model file
+
+The DOF map is a small YAML file (format: op4) naming the OP4 file, its matrices
+(default MAA, KAA, BAA, DTM, LTM; launch vehicle MAA, KAA, BAA, PHII, PHIJ), the interface
+DOF labels (the b-set, first rows of MAA/KAA), the DTM/LTM row labels and the units (SI).
+See 'pydoc gmss_ros.io.op4' for every field. Exit status 1 when the model check fails
+(nothing is written then, unless --keep-failed), 2 for a bad file.
+"""
+
+
+def _build_live(p: argparse.ArgumentParser) -> None:
+    from gmss_ros.live import add_live_arguments
+
+    add_live_arguments(p)
+
+
+def run_live(args: argparse.Namespace) -> int:
+    """``gmss live``: delegated to :func:`gmss_ros.live.run_live`."""
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ.setdefault("ROS_LOG_DIR", str(Path.cwd() / "log" / "ros"))
+    from gmss_ros.live import run_live as run
+
+    return int(run(args))
+
+
+_LIVE_EPILOG = """\
+examples:
+  gmss live &                       # ws://127.0.0.1:8765; then Foxglove: Open connection > Foxglove WebSocket
+  gmss demo --domain-id 42 & gmss live --domain-id 42
+
+Serves the running pipeline per sample in event time (the channels of 'gmss export'),
+without holding it back (KEEP_LAST subscriptions). Load the layout gmss_ros/data/foxglove_galileo.json.
+"""
+
+
 # ============================================================== parser
 @dataclass(frozen=True)
 class _Command:
@@ -709,6 +788,20 @@ COMMANDS: tuple = (
              "Start the coupling and bounds nodes (and, with --bag, the player) as child processes with their "
              "output prefixed per node; wait until they are matched; stop them all on Ctrl-C; report a node "
              "that dies (exit code, last log lines) and exit non-zero.", _STAND_EPILOG, _build_stand, run_stand),
+    _Command("export", "a run as one message per sample in event time (Foxglove, PlotJuggler)",
+             "Export a 'gmss demo' run (or a bag) to one MCAP file with one message per sample, stamped in "
+             "event time, with named float64 fields that Foxglove and PlotJuggler plot: SC accelerations, "
+             "interface forces, member loads, the inputs, GMSS bounds, SRS envelopes, Table 1 and diagnostics.",
+             _EXPORT_EPILOG, _build_export, run_export),
+    _Command("import-op4", "spacecraft / launch-vehicle model from NASTRAN OP4 matrices + DOF map",
+             "Read a Craig-Bampton spacecraft or a free-free launch-vehicle model from NASTRAN OUTPUT4 "
+             "matrices (ASCII or binary, read with pyyeti) and a DOF map, write it as a YAML + npz model "
+             "file and run the model check on it.",
+             _IMPORT_EPILOG, _build_import_op4, run_import_op4),
+    _Command("live", "serve the running pipeline to Foxglove over WebSocket (foxglove-sdk)",
+             "Subscribe to the pipeline's topics and serve them per sample in event time to Foxglove "
+             "(WebSocket, loopback by default): SC accelerations, running GMSS bounds, envelopes, Table 1.",
+             _LIVE_EPILOG, _build_live, run_live),
 )
 
 _MAIN_EPILOG = """\

@@ -9,12 +9,14 @@ What it does
 2. Starts ``coupling`` and ``bounds`` as separate processes
    (``python -m gmss_ros.nodes <node> --ros-args --params-file <params>``), waits until
    their endpoints are discovered, then starts ``player`` on the bag.
-3. Records every output topic -- ``/sc/acceleration``, ``/sc/interface_force``,
+3. Records the inputs ``/lv/modal_force`` and ``/lv/force`` (when the bag has physical
+   forces) and every output topic -- ``/sc/acceleration``, ``/sc/interface_force``,
    ``/sc/member_load``, ``/gmss/summary``, ``/gmss/bounds``, ``/gmss/envelope``,
    ``/diagnostics``, ``/player/status``, ``/lv/event_info`` -- as received
    (serialized CDR, receive time as log time) to a rosbag2 directory with MCAP
    storage written with ``rosbags`` (``<out>/record``; Foxglove and ``ros2 bag``
-   open it).
+   open it; ``gmss export <out>`` rewrites it one message per sample in event time for
+   their plot panels, :mod:`gmss_ros.io.export`).
 4. When the bounds node publishes the final summary (after the player's end-of-bag
    marker), prints the Table-1 summary, stops coupling and bounds with SIGINT,
    closes the recording and writes ``run.json`` (inputs, domain, exit codes, timing),
@@ -56,7 +58,7 @@ _DOMAIN_RANGE = (60, 99)
 #: topic -> (message type, QoS kind) of everything the demo records (:mod:`gmss_ros.nodes.topics`).
 RECORDED_TOPICS: dict[str, tuple[str, str]] = {
     name: (_topics.TOPICS[name].msgtype, _topics.TOPICS[name].kind) for name in (
-        _topics.ACCELERATION, _topics.INTERFACE_FORCE, _topics.MEMBER_LOAD, _topics.SUMMARY, _topics.BOUNDS,
+        _topics.MODAL_FORCE, _topics.FORCE, _topics.ACCELERATION, _topics.INTERFACE_FORCE, _topics.MEMBER_LOAD, _topics.SUMMARY, _topics.BOUNDS,
         _topics.ENVELOPE, _topics.DIAGNOSTICS, _topics.STATUS, _topics.EVENT_INFO)
 }
 
@@ -244,6 +246,9 @@ class _Recorder:
         self.writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.counts: dict[str, int] = {}
+        self.samples: dict[str, int] = {}  # block topic -> samples recorded
+        self.event_info: dict = {}  # the latest /lv/event_info (JSON)
+        self.last_message = time.monotonic()
         self.summary = None  # last /gmss/summary (deserialized)
         self.diagnostics: dict[str, dict[str, str]] = {}  # status name -> key-values of its last report
         self.subscriptions = {}
@@ -263,7 +268,15 @@ class _Recorder:
             stamp = int(info.get("received_timestamp") or time.time_ns())
             self.writer.write(conn, stamp, bytes(raw))
             self.counts[topic] += 1
-            if topic == _topics.SUMMARY:
+            self.last_message = time.monotonic()
+            if _topics.TOPICS[topic].kind == "block":
+                self.samples[topic] = self.samples.get(topic, 0) + _block_samples(raw)
+            elif topic == _topics.EVENT_INFO:
+                try:
+                    self.event_info = json.loads(deserialize_message(raw, msg_cls).data)
+                except ValueError:
+                    pass
+            elif topic == _topics.SUMMARY:
                 self.summary = deserialize_message(raw, msg_cls)
             elif topic == _topics.DIAGNOSTICS:
                 for st in deserialize_message(raw, msg_cls).status:
@@ -276,6 +289,54 @@ class _Recorder:
 
         self.writer.close()
         add_bag_crcs(self.path)  # chunk, data-section and summary CRCs, as in every bag the package writes
+
+
+def _block_samples(raw: bytes) -> int:
+    """Samples in a block's CDR bytes (0 for a malformed block: the nodes report those)."""
+    from gmss_ros.io import blocks
+
+    lay = blocks._fast_layout(memoryview(raw))
+    if lay is not None:
+        return int(lay[0])
+    try:
+        return int(blocks.decode_block_cdr(raw)[0].size)
+    except ValueError:
+        return 0
+
+
+def drain_recording(recorder: "_Recorder", spin_until, expected_topics, *, idle: float = 5.0,
+                    timeout: float = 120.0) -> list[str]:
+    """Spin until every block topic holds the samples the player announced; the topics that do not.
+
+    The recorder is one Python executor and can fall behind the pipeline at rate 0 (DDS
+    acknowledges a block once it is in the reader's queue, not once the callback took it), so
+    the final summary can arrive before the recorder has taken every block: its queue is
+    drained here.  Gives up after ``idle`` s without a message or ``timeout`` s in all.
+    """
+    want = int(recorder.event_info.get("play_samples") or 0)
+    if want <= 0:
+        return []
+    t_end = time.monotonic() + timeout
+
+    def done() -> bool:
+        if all(recorder.samples.get(t, 0) >= want for t in expected_topics):
+            return True
+        return time.monotonic() > t_end or time.monotonic() - recorder.last_message > idle
+
+    spin_until(done, timeout)
+    return [f"{t} ({recorder.samples.get(t, 0)} of {want} samples)" for t in expected_topics
+            if recorder.samples.get(t, 0) < want]
+
+
+def _bag_has_topic(bag: Path, topic: str) -> bool:
+    """Whether a force bag holds ``topic`` (its metadata / MCAP summary; False if unreadable: the player says why)."""
+    from rosbags.rosbag2 import Reader
+
+    try:
+        with Reader(bag) as reader:
+            return any(c.topic == topic and c.msgcount > 0 for c in reader.connections)
+    except Exception:  # noqa: BLE001 - the player reports a bad bag itself (exit 2)
+        return False
 
 
 def _msg_class(msgtype: str):
@@ -479,7 +540,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     children.append(_Child("coupling", "coupling", p, env, logs))
     children.append(_Child("bounds", "bounds", [*p, "-p", f"publish_rate:={args.publish_rate}"], env, logs))
     ready = spin_until(
-        lambda: node.count_subscribers(_topics.MODAL_FORCE) >= 2
+        lambda: node.count_subscribers(_topics.MODAL_FORCE) >= 3  # coupling, bounds and the recorder
         and recorder.subscriptions[_topics.ACCELERATION].get_publisher_count() >= 1
         and recorder.subscriptions[_topics.SUMMARY].get_publisher_count() >= 1,
         60.0,
@@ -489,15 +550,20 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     if not ready:
         raise DemoError("coupling/bounds did not come up within 60 s:\n" + "\n".join(c.tail() for c in children))
     print("[demo] coupling and bounds are up; starting the player (paused until every node is matched)", flush=True)
+    # the recorder subscribes to the inputs too: the player plays only once all three readers (and, if the bag has
+    # physical forces, the recorder's /lv/force reader) are matched, so no input block is missing from the recording
+    has_force = _bag_has_topic(bag, _topics.FORCE)
+    wait = "['/lv/modal_force:3'" + (", '/lv/force:1']" if has_force else "]")
     children.append(_Child("player", "player", ["-p", f"bag:={bag}", "-p", f"rate:={float(args.rate)}",
                                                 "-p", "start_paused:=true",
-                                                "-p", "wait_for_subscribers:=['/lv/modal_force:2']"], env, logs))
+                                                "-p", f"wait_for_subscribers:={wait}"], env, logs))
+    inputs = (_topics.STATUS, _topics.EVENT_INFO, _topics.MODAL_FORCE) + ((_topics.FORCE,) if has_force else ())
 
     def matched() -> bool:
         d = recorder.diagnostics
         c, b = d.get("coupling: /lv/modal_force", {}), d.get("bounds: inputs", {})
         return (
-            all(recorder.subscriptions[t].get_publisher_count() >= 1 for t in (_topics.STATUS, _topics.EVENT_INFO))
+            all(recorder.subscriptions[t].get_publisher_count() >= 1 for t in inputs)
             and int(c.get("input_publishers") or 0) >= 1
             and all(int(b.get(f"{k}_publishers") or 0) >= 1 for k in ("force", "response", "status"))
         )
@@ -538,6 +604,12 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     player.proc.wait(30)
     player.poll()
     spin_until(lambda: False, 0.3)  # let the last diagnostics/status reach the recorder
+    # every block of the inputs and of the responses the coupling node published, in the recording
+    expected = [t for t in (*inputs[2:], _topics.ACCELERATION, _topics.INTERFACE_FORCE, _topics.MEMBER_LOAD)
+                if t in inputs or recorder.counts.get(t, 0) > 0]
+    missing = drain_recording(recorder, spin_until, expected)
+    if missing:
+        print(f"gmss demo: warning: the recording misses samples of {', '.join(missing)}", file=sys.stderr)
     text = _format(rows)
     print(text, flush=True)
     (out / "table1.txt").write_text(text + "\n", encoding="utf-8")
@@ -548,4 +620,5 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     code = 0 if state == "final" else 1
     if code:
         print(f"gmss demo: error: the summary is {state} (not every sample reached the bounds node)", file=sys.stderr)
-    return code, {"state": state, "worst_level": worst}
+    return code, {"state": state, "worst_level": worst, "recording_complete": not missing,
+                  "recorded_samples": dict(recorder.samples)}

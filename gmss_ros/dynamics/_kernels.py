@@ -57,6 +57,68 @@ def scan_store(a: np.ndarray, c0: np.ndarray, c1: np.ndarray, Wr: np.ndarray, xi
 
 
 @numba.njit(cache=True, nogil=True)
+def _scan_project_numba(ar, ai, c0r, c0i, c1r, c1i, U, Gt, xr0, xi0, X, total):
+    # as _scan_store_numba, with the input projection w_k = U[k] @ Gt (J inputs) done per sample in the loop:
+    # no (c + 1, 2m) projection array (J << L: the physical forcing channels)
+    c = X.shape[0]
+    m = ar.shape[0]
+    J = U.shape[1]
+    m2 = 2 * m
+    xr = xr0.copy()
+    xi = xi0.copy()
+    tr = np.zeros(m)
+    ti = np.zeros(m)
+    w0 = np.zeros(m2)
+    w1 = np.empty(m2)
+    for jj in range(J):
+        u = U[0, jj]
+        for p in range(m2):
+            w0[p] += u * Gt[jj, p]
+    for k in range(c):
+        for p in range(m2):
+            w1[p] = 0.0
+        for jj in range(J):
+            u = U[k + 1, jj]
+            for p in range(m2):
+                w1[p] += u * Gt[jj, p]
+        for j in range(m):
+            x_r = xr[j]
+            x_i = xi[j]
+            tr[j] += x_r
+            ti[j] += x_i
+            w0r = w0[j]
+            w0i = w0[m + j]
+            w1r = w1[j]
+            w1i = w1[m + j]
+            nr = ar[j] * x_r - ai[j] * x_i + (c0r[j] * w0r - c0i[j] * w0i) + (c1r[j] * w1r - c1i[j] * w1i)
+            ni = ar[j] * x_i + ai[j] * x_r + (c0r[j] * w0i + c0i[j] * w0r) + (c1r[j] * w1i + c1i[j] * w1r)
+            xr[j] = nr
+            xi[j] = ni
+            X[k, j] = nr
+            X[k, m + j] = ni
+        for p in range(m2):
+            w0[p] = w1[p]
+    for j in range(m):
+        total[j] = tr[j] + 1j * ti[j]
+
+
+def scan_project(a: np.ndarray, c0: np.ndarray, c1: np.ndarray, U: np.ndarray, Gt: np.ndarray, xi0: np.ndarray,
+                 X: np.ndarray) -> np.ndarray:
+    """:func:`scan_store` with the projection ``Wr = U @ Gt`` done inside the loop, one sample at a time.
+
+    ``U`` (c + 1, J) the previous input sample and the c new ones, ``Gt`` (J, 2m); fills ``X`` (c, 2m) and
+    returns Σ_{k=0}^{c-1} ξ_k.  For few inputs (J physical force channels) this avoids the (c + 1, 2m)
+    projection array and its memory traffic.
+    """
+    xi0 = np.asarray(xi0, dtype=np.complex128)
+    total = np.empty(a.shape[0], dtype=np.complex128)
+    _scan_project_numba(a.real.copy(), a.imag.copy(), c0.real.copy(), c0.imag.copy(), c1.real.copy(),
+                        c1.imag.copy(), np.ascontiguousarray(U), np.ascontiguousarray(Gt), xi0.real.copy(),
+                        xi0.imag.copy(), X, total)
+    return total
+
+
+@numba.njit(cache=True, nogil=True)
 def _sdof_track_numba(coef, cols, u, prev, xr, xi, dmax, amax, aamax):
     # real arithmetic, oscillators in the inner loop; coef (8, m): a_r, a_i, c0_r, c0_i, c1_r, c1_i, k_r, k_i
     # (x' = a x + c0 u_prev + c1 u, complex; z = 2 Re x, z̈ + ü = k_r Re x + k_i Im x); u (n, C_in) rows,
@@ -189,6 +251,7 @@ def warm_up() -> None:
     z = np.zeros(1)
     X = np.empty((1, 2))
     scan_store(a, a, a, np.zeros((2, 2)), np.zeros(1, dtype=complex), X)
+    scan_project(a, a, a, np.zeros((2, 1)), np.zeros((1, 2)), np.zeros(1, dtype=complex), X)
     sdof_track(sdof_track_coefficients(a, a, a, z, z, np.ones(1), np.full(1, 0.01)), np.zeros(1, dtype=np.intp),
                np.zeros((1, 1)), z.copy(), z.copy(), z.copy(), z.copy(), z.copy(), z.copy())
     g = np.zeros((1, 1))

@@ -40,7 +40,10 @@ import numpy as np
 import scipy.linalg as sla
 
 from . import _checks as ck
-from ._kernels import scan_store
+from ._kernels import scan_project, scan_store
+
+#: Inputs up to which the projection into the modes is done inside the scan kernel (no projection array).
+FUSED_INPUTS = 16
 
 #: 1-norm condition number of the complex mode matrix above which the dense fallback is used.
 COND_LIMIT = 1e8
@@ -114,6 +117,69 @@ def _classical_modes(lam: np.ndarray, Cm: np.ndarray, E: int, R: int):
     return mu, V, Vinv
 
 
+class InputMaps:
+    """Input-side matrices of a :class:`ModalSolution` for inputs ``v`` with ``u = v @ phi`` (see ``input_maps``).
+
+    ``Gt`` (J, 2m) projection into the kept complex modes (real | imaginary parts), ``rig_U0``, ``rig_U1``
+    (J, R) the input terms of the rigid positions, ``D0``, ``D1`` (2n, J) the dense form's input matrices.
+    """
+
+    def __init__(self, sol: "ModalSolution", phi: np.ndarray | None) -> None:
+        self.phi = phi
+
+        def mapped(name: str, left: bool):
+            a = getattr(sol, name, None)
+            if a is None or phi is None:
+                return a
+            return np.ascontiguousarray(phi @ a) if left else np.ascontiguousarray(a @ phi.T)
+
+        self.Gt = mapped("Gt", True)
+        self.rig_U0 = mapped("rig_U0", True)
+        self.rig_U1 = mapped("rig_U1", True)
+        self.D0 = mapped("D0", False)
+        self.D1 = mapped("D1", False)
+
+
+def _symmetric_inverse(V: np.ndarray, mu: np.ndarray, w: np.ndarray, *, check: float = 1e-11) -> np.ndarray | None:
+    """V⁻¹ of the eigenvectors of ``A_y`` from their W-orthogonality, or None if its check fails.
+
+    With W = diag(w) = blockdiag(-Λ_e, I), ``W A_y`` is symmetric (M, C, K symmetric), so the eigenvectors
+    satisfy ``v_j^T W v_k = 0`` for μ_j ≠ μ_k (plain, not conjugate, transposes) and
+    ``V⁻¹ = (V^T W V)⁻¹ V^T W`` with ``V^T W V`` block-diagonal over clusters of (nearly) equal eigenvalues
+    (e.g. the rigid-body velocities, μ = 0): O(N²) instead of an O(N³) LU inverse.  The result is checked
+    on random probes, ``|V⁻¹ (V x) - x| <= check |x|``; None means: use the LU inverse.
+    """
+    N = mu.size
+    scale = max(float(np.max(np.abs(mu))), 1e-300)
+    order = np.lexsort((mu.real, mu.imag))
+    clusters: list[list[int]] = [[int(order[0])]] if N else []
+    for a, b in zip(order[:-1], order[1:]):
+        if abs(mu[b] - mu[a]) <= 1e-6 * scale:
+            clusters[-1].append(int(b))
+        else:
+            clusters.append([int(b)])
+    VtW = V.T * w[None, :]  # (N, N): row j = v_j^T W
+    Vinv = np.empty_like(VtW)
+    d = np.einsum("ij,ji->i", VtW, V)  # v_j^T W v_j
+    for c in clusters:
+        if len(c) == 1:
+            j = c[0]
+            if d[j] == 0:
+                return None
+            Vinv[j] = VtW[j] / d[j]
+        else:
+            idx = np.asarray(c)
+            D = VtW[idx] @ V[:, idx]
+            try:
+                Vinv[idx] = np.linalg.solve(D, VtW[idx])
+            except np.linalg.LinAlgError:
+                return None
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(N, 3)) + 1j * rng.normal(size=(N, 3))
+    err = np.abs(Vinv @ (V @ x) - x).max() / np.abs(x).max()
+    return Vinv if np.isfinite(err) and err <= check else None
+
+
 class ModalSolution:
     """Exact discrete-time model of M ẍ + C ẋ + K x = B u with u linear between samples.
 
@@ -185,14 +251,17 @@ class ModalSolution:
             mu, V, Vinv = classical
             cond = float(np.linalg.norm(V, 1) * np.linalg.norm(Vinv, 1))
         else:
-            mu, V = sla.eig(Ay)
+            mu, V = sla.eig(Ay.copy(), overwrite_a=True, check_finite=False)
         self.classical = classical is not None
         if classical is None and np.all(np.isfinite(mu)):
             # 1-norm condition number from the inverse the diagonal form needs anyway (an SVD costs more
-            # than everything else here and stalls under multithreaded BLAS on small matrices)
+            # than everything else here and stalls under multithreaded BLAS on small matrices); the inverse
+            # from the W-orthogonality of the eigenvectors (O(N^2)), or, if that fails its check, by LU
             with np.errstate(all="ignore"):
+                Vinv = _symmetric_inverse(V, mu, np.concatenate([-lam[R:], np.ones(n)]))
                 try:
-                    Vinv = np.linalg.inv(V)
+                    if Vinv is None:
+                        Vinv = np.linalg.inv(V)
                     cond = float(np.linalg.norm(V, 1) * np.linalg.norm(Vinv, 1))
                 except np.linalg.LinAlgError:
                     cond = np.inf
@@ -205,6 +274,8 @@ class ModalSolution:
         self.condition = cond
         #: output maps cached by :meth:`TransientResult.linear` (keyed by the quantity asked for)
         self.output_cache: dict = {}
+        self._maps_u = None
+        self._maps_phi: dict = {}
 
     # ------------------------------------------------------------------ setup
     def _setup_diagonal(self, mu: np.ndarray, V: np.ndarray, Vinv: np.ndarray, E: int, R: int) -> None:
@@ -236,7 +307,8 @@ class ModalSolution:
         T_eta = np.zeros((n, m), dtype=complex)
         T_eta[R:] = Wv[:E]
         T_vel = Wv[E:]
-        T_acc = self._Ay[E:] @ Wv
+        # eta_ddot rows of A_y V = V diag(mu): no (n x N) @ (N x m) product
+        T_acc = Wv[E:] * mu_k[None, :]
         self._maps = (T_eta, T_vel, T_acc)
         # rigid positions: d eta_r = Re W_r [h p1 xi_k + h^2 ((p2 - p3) w_k + p3 w_{k+1})]
         self.W_r = Wv[E:E + R]  # (R, m)
@@ -289,32 +361,58 @@ class ModalSolution:
         y0 = np.concatenate([eta[R:], etad])
         return self.Vi @ y0, eta[:R].copy()
 
-    def advance(self, xi_prev: np.ndarray, r_prev: np.ndarray, u_prev: np.ndarray, u: np.ndarray):
+    def input_maps(self, phi: np.ndarray | None = None) -> "InputMaps":
+        """The input-side matrices for inputs ``v`` with ``u = v @ phi`` (``phi`` (J, L); None: u itself).
+
+        The modal force of a launch vehicle forced at J physical DOFs is ``F_ℓ = F_J Φ_Jℓ`` (Eq. 15): its
+        projection into the coupled modes has rank J, so stepping with the J physical channels costs J columns
+        per sample instead of L (the same recursion, the input matrices multiplied by ``phi`` once).
+        """
+        if phi is None:
+            if self._maps_u is None:
+                self._maps_u = InputMaps(self, None)
+            return self._maps_u
+        key = id(phi)
+        got = self._maps_phi.get(key)
+        if got is None or got[0] is not phi:
+            got = (phi, InputMaps(self, phi))
+            self._maps_phi[key] = got
+        return got[1]
+
+    def advance(self, xi_prev: np.ndarray, r_prev: np.ndarray, u_prev: np.ndarray, u: np.ndarray,
+                maps: "InputMaps | None" = None, out: np.ndarray | None = None):
         """States at the samples ``u`` (c, L) following a sample with state ``xi_prev``.
 
         Returns ``(X, r_end)``: ``X`` (c, 2 n_state) holds the real and imaginary
-        parts of the modal states side by side; ``r_end`` (R,) the rigid-body
-        positions at the last sample (per-sample rigid positions are rebuilt on
-        demand by :meth:`rigid_positions`).
+        parts of the modal states side by side (written into ``out`` when given, a
+        (>= c, 2 n_state) buffer); ``r_end`` (R,) the rigid-body positions at the last
+        sample (per-sample rigid positions are rebuilt on demand by :meth:`rigid_positions`).
+        The result is a deterministic function of the arguments: running it again on
+        the same chunk gives the same X bit for bit (the lazy outputs rely on it).
         """
+        mp = self.input_maps() if maps is None else maps
         U = np.vstack([u_prev[None, :], u])
         m = self.n_state
         c = u.shape[0]
-        X = np.empty((c, 2 * m))
+        X = np.empty((c, 2 * m)) if out is None else out[:c]
         if self.dense:
             z = xi_prev.real.copy()
-            f0 = U[:-1] @ self.D0.T + U[1:] @ self.D1.T
+            f0 = U[:-1] @ mp.D0.T + U[1:] @ mp.D1.T
             X[:, m:] = 0.0
             for k in range(c):
                 z = self.F @ z + f0[k]
                 X[k, :m] = z
             return X, r_prev
-        Wr = U @ self.Gt
-        sum_xi = scan_store(self.a, self.c0, self.c1, Wr, xi_prev, X)
+        if U.shape[1] <= FUSED_INPUTS:
+            sum_xi = scan_project(self.a, self.c0, self.c1, U, mp.Gt, xi_prev, X)
+            Wr = None
+        else:
+            Wr = U @ mp.Gt
+            sum_xi = scan_store(self.a, self.c0, self.c1, Wr, xi_prev, X)
         if self.n_rigid:
             m_ = self.n_state
-            sw0 = Wr[:-1].sum(axis=0)
-            sw1 = Wr[1:].sum(axis=0)
+            sw0 = U[:-1].sum(axis=0) @ mp.Gt if Wr is None else Wr[:-1].sum(axis=0)
+            sw1 = U[1:].sum(axis=0) @ mp.Gt if Wr is None else Wr[1:].sum(axis=0)
             total = self.r_xi * sum_xi + self.r0c * (sw0[:m_] + 1j * sw0[m_:]) + self.r1c * (sw1[:m_] + 1j * sw1[m_:])
             r_end = r_prev + (self.W_r @ total).real
         else:
@@ -322,7 +420,7 @@ class ModalSolution:
         return X, r_end
 
     def rigid_positions(self, X: np.ndarray, xi_prev: np.ndarray, r_prev: np.ndarray, u_prev: np.ndarray,
-                        u: np.ndarray) -> np.ndarray:
+                        u: np.ndarray, maps: "InputMaps | None" = None) -> np.ndarray:
         """Rigid-body positions (c, R) at the samples of a chunk produced by :meth:`advance`."""
         c = u.shape[0]
         R = self.n_rigid
@@ -330,11 +428,12 @@ class ModalSolution:
             return np.zeros((c, 0))
         d_r = np.empty((c, R))
         d_r[0] = xi_prev.real @ self.rig_X[: self.n_state] + xi_prev.imag @ self.rig_X[self.n_state:]
-        d_r[0] += u_prev @ self.rig_U0
+        mp = self.input_maps() if maps is None else maps
+        d_r[0] += u_prev @ mp.rig_U0
         if c > 1:
             np.matmul(X[:-1], self.rig_X, out=d_r[1:])
-            d_r[1:] += u[:-1] @ self.rig_U0
-        d_r += u @ self.rig_U1
+            d_r[1:] += u[:-1] @ mp.rig_U0
+        d_r += u @ mp.rig_U1
         out = np.cumsum(d_r, axis=0)
         out += r_prev[None, :]
         return out

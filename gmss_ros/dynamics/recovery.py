@@ -34,14 +34,27 @@ class TransientResult:
         The input F_ℓ, N.
     """
 
-    def __init__(self, system, solver, chunks: list, u: np.ndarray, time: np.ndarray) -> None:
+    def __init__(self, system, solver, chunks: list, u: np.ndarray, time: np.ndarray, *,
+                 input_map: np.ndarray | None = None) -> None:
         self.system = system
         self._solver = solver
-        # chunks: (X (c, 2m) real | imaginary modal states, xi_prev, r_prev, u_prev) per chunk
+        # chunks: (X (c, 2m) real | imaginary modal states or None (not kept: recomputed on demand),
+        # xi_prev, r_prev, u_prev, c) per chunk
         self._chunks = chunks
         self._rigid: dict = {}  # rigid-body positions per chunk, computed once
-        self.modal_force = u
+        #: the input integrated: F_ℓ, or the physical forces F_J with F_ℓ = F_J @ input_map (Φ_Jℓ)
+        self._u = u
+        self._phi = input_map
+        self._maps = solver.input_maps(input_map) if input_map is not None else None
+        self._modal = u if input_map is None else None
         self.time = time
+
+    @property
+    def modal_force(self) -> np.ndarray:
+        """The input F_ℓ (n_steps, L), N (``F_J Φ_Jℓ`` when the block was given as physical forces)."""
+        if self._modal is None:
+            self._modal = self._u @ self._phi
+        return self._modal
 
     def __len__(self) -> int:
         return self.time.shape[0]
@@ -79,8 +92,12 @@ class TransientResult:
         out = np.empty((len(self), p))
         k = 0
         need_rigid = T_rigid is not None
-        for j, (X, xi_prev, r_prev, u_prev) in enumerate(self._chunks):
-            c = X.shape[0]
+        buf = None
+        for j, (X, xi_prev, r_prev, u_prev, c) in enumerate(self._chunks):
+            if X is None:  # not kept: integrate the chunk again from its start state (same X, deterministic)
+                if buf is None:
+                    buf = np.empty((max(ch[4] for ch in self._chunks), 2 * sol.n_state))
+                X, _ = sol.advance(xi_prev, r_prev, u_prev, self._u[k:k + c], self._maps, out=buf)
             np.matmul(X, Tstack, out=out[k:k + c])
             if need_rigid:
                 r = self._rigid.get(j)
@@ -88,12 +105,13 @@ class TransientResult:
                     if xi_prev is None:
                         r = r_prev[None, :]
                     else:
-                        r = sol.rigid_positions(X, xi_prev, r_prev, u_prev, self.modal_force[k:k + c])
+                        r = sol.rigid_positions(X, xi_prev, r_prev, u_prev, self._u[k:k + c], self._maps)
                     self._rigid[j] = r
                 out[k:k + c] += r @ T_rigid.T
             k += c
         if T_input is not None:
-            out += self.modal_force @ T_input.T
+            # the input's direct term (accelerations): through the J physical channels when given so
+            out += self._u @ (T_input.T if self._phi is None else self._phi @ T_input.T)
         return out
 
     def _output_maps(self, terms):
@@ -233,7 +251,10 @@ def _deriv(d: int) -> int:
 
 
 #: Samples integrated per internal chunk (keeps the working set in cache).
-CHUNK = 2048
+CHUNK = 512
+#: Modal states of a block kept for its lazy outputs up to this size (bytes); longer blocks keep only their last
+#: chunk and integrate the others again per output asked for (cheaper than writing and reading them back).
+KEEP_BYTES = 32 * 2**20
 
 
 class StreamingIntegrator:
@@ -259,27 +280,48 @@ class StreamingIntegrator:
         self._xi = None
         self._r = None
         self._u = None
+        self._phi = None  # the input space of self._u: None (modal forces) or phi_force (physical forces)
         self.n_samples = 0
 
     def finite(self) -> bool:
         """True while the recursion state is finite (a huge input can overflow it to Inf/NaN)."""
         return all(x is None or bool(np.all(np.isfinite(x))) for x in (self._xi, self._r, self._u))
 
-    def step(self, modal_force: Any) -> TransientResult:
-        """Integrate one block of LV modal forces (m, L); return the result at those m samples."""
-        L = self.system.lv.n_modes
-        u = np.asarray(modal_force, dtype=float)
-        if u.ndim == 1 and u.shape[0] == L:
+    def step(self, modal_force: Any = None, *, force: Any = None) -> TransientResult:
+        """Integrate one block of LV modal forces (m, L); return the result at those m samples.
+
+        Or give the block as the physical forces at the LV forcing DOFs, ``force`` (m, J) (needs
+        ``lv.phi_force``): the modal force is ``F_ℓ = F_J Φ_Jℓ`` (Eq. 15) and the recursion projects the J
+        channels instead of the L modal ones (the same solution, to round-off; J << L is much faster).
+        """
+        if (modal_force is None) == (force is None):
+            raise ValueError("modal_force, force: give exactly one of them")
+        lv = self.system.lv
+        phi = None
+        if force is not None:
+            if lv.phi_force is None:
+                raise ValueError(f"force: {lv.name} has no phi_force (forcing DOFs); give modal_force instead")
+            name, u, width, what = "force", np.asarray(force, dtype=float), lv.phi_force.shape[0], "forcing DOF"
+            phi = lv.phi_force
+        else:
+            name, u, width, what = "modal_force", np.asarray(modal_force, dtype=float), lv.n_modes, "LV mode"
+        if u.ndim == 1 and u.shape[0] == width:
             u = u[None, :]
-        if u.ndim != 2 or u.shape[1] != L:
-            raise ValueError(f"modal_force: expected shape (n_steps, {L}) (one column per LV mode), got {u.shape}")
+        if u.ndim != 2 or u.shape[1] != width:
+            raise ValueError(f"{name}: expected shape (n_steps, {width}) (one column per {what}), got {u.shape}")
         if not np.all(np.isfinite(u)):
             bad = np.argwhere(~np.isfinite(u))[0]
-            raise ValueError(f"modal_force: contains NaN or Inf (first at sample {bad[0]}, mode {bad[1]})")
+            raise ValueError(f"{name}: contains NaN or Inf (first at sample {bad[0]}, {what} {bad[1]})")
+        if phi is not None and self._u is not None and self._phi is None:
+            # the previous sample is a modal force: continue in modal coordinates
+            u, phi = u @ phi, None
+        if phi is None and self._u is not None and self._phi is not None:
+            self._u, self._phi = self._u @ self._phi, None  # switch the previous sample to modal coordinates
         m = u.shape[0]
         sol = self.solver
+        maps = sol.input_maps(phi)
         if m == 0:
-            return TransientResult(self.system, sol, [], u, np.zeros(0))
+            return TransientResult(self.system, sol, [], u, np.zeros(0), input_map=phi)
         chunks = []
         start = 0
         if self._u is None:
@@ -287,17 +329,29 @@ class StreamingIntegrator:
             X0 = np.concatenate([self._xi0.real, self._xi0.imag])[None, :]
             if sol.dense:
                 X0[:, X0.shape[1] // 2:] = 0.0
-            chunks.append((X0, None, self._r0, None))  # no step: rigid positions are r0
+            chunks.append((X0, None, self._r0, None, 1))  # no step: rigid positions are r0
             self._xi, self._r, self._u = self._xi0, self._r0, u[0]
+            self._phi = phi
             start = 1
+        # keep the modal states of every chunk for blocks up to KEEP_BYTES; beyond, only the last chunk's (the
+        # others are integrated again when an output is asked for: no (m, 2 n_state) array for a long record)
+        keep_all = (m - start) * 2 * sol.n_state * 8 <= KEEP_BYTES
+        buf = None
         for s0 in range(start, m, CHUNK):
             chunk = u[s0:s0 + CHUNK]
-            X, r_end = sol.advance(self._xi, self._r, self._u, chunk)
-            chunks.append((X, self._xi, self._r, self._u))
+            last = s0 + CHUNK >= m
+            if keep_all or last:
+                X, r_end = sol.advance(self._xi, self._r, self._u, chunk, maps)
+            else:
+                if buf is None:
+                    buf = np.empty((CHUNK, 2 * sol.n_state))
+                X, r_end = sol.advance(self._xi, self._r, self._u, chunk, maps, out=buf)
+            chunks.append((X if (keep_all or last) else None, self._xi, self._r, self._u, chunk.shape[0]))
             self._xi = sol.state_of(X[-1])
             self._r = r_end
             self._u = chunk[-1].copy()
+        self._phi = phi
         k0 = self.n_samples
         self.n_samples += m
         time = self._t0 + self.dt * np.arange(k0, k0 + m)
-        return TransientResult(self.system, sol, chunks, u, time)
+        return TransientResult(self.system, sol, chunks, u, time, input_map=phi)

@@ -164,41 +164,78 @@ def sdof_track(coef, cols, u, prev, xr, xi, dmax, amax, aamax) -> None:
     _sdof_track_numba(coef, cols, np.ascontiguousarray(u), prev, xr, xi, dmax, amax, aamax)
 
 
+#: Samples per time tile of the grid kernel: U rows of one tile stay in L2 while every group passes over them.
+GRID_TILE = 64
+
+
 @numba.njit(cache=True, nogil=True)
-def _sdof_grid_numba(coef, U, xr, xi, dmax, amax):
-    # coef (G, 8): a_r, a_i, c0_r, c0_i, c1_r, c1_i, k_r, k_i; U (n + 1, L), row 0 = previous sample
+def _sdof_grid_numba(coef, U, xr, xi, dmax, amax, tile):
+    # coef (G, 8): a_r, a_i, c0_r, c0_i, c1_r, c1_i, k_r, k_i; U (n + 1, L), row 0 = previous sample.
+    # Time tiles outer (a tile of U stays in cache for all groups), groups, then the columns (contiguous,
+    # independent: vectorised), each column advanced 4 samples per pass with its state in registers (one load
+    # and store of the state per 4 samples instead of per sample).  Per oscillator the arithmetic and its
+    # order are those of the one-sample recursion.
     n = U.shape[0] - 1
     G, L = xr.shape
-    sr = np.empty(L)
-    si = np.empty(L)
-    dm = np.empty(L)
-    am = np.empty(L)
-    for g in range(G):  # group outer: its state stays in L1 over the whole block
-        a_r, a_i = coef[g, 0], coef[g, 1]
-        c0r, c0i, c1r, c1i = coef[g, 2], coef[g, 3], coef[g, 4], coef[g, 5]
-        k_r, k_i = coef[g, 6], coef[g, 7]
-        for j in range(L):
-            sr[j] = xr[g, j]
-            si[j] = xi[g, j]
-            dm[j] = dmax[g, j]
-            am[j] = amax[g, j]
-        for k in range(n):
-            for j in range(L):  # contiguous, independent: vectorised
-                u0 = U[k, j]
-                u1 = U[k + 1, j]
-                x_r = sr[j]
-                x_i = si[j]
-                nr = a_r * x_r - a_i * x_i + c0r * u0 + c1r * u1
-                ni = a_r * x_i + a_i * x_r + c0i * u0 + c1i * u1
-                sr[j] = nr
-                si[j] = ni
-                dm[j] = max(dm[j], abs(nr))
-                am[j] = max(am[j], abs(k_r * nr + k_i * ni - u1))
-        for j in range(L):
-            xr[g, j] = sr[j]
-            xi[g, j] = si[j]
-            dmax[g, j] = dm[j]
-            amax[g, j] = am[j]
+    for t0 in range(0, n, tile):
+        t1 = min(n, t0 + tile)
+        for g in range(G):
+            a_r, a_i = coef[g, 0], coef[g, 1]
+            c0r, c0i, c1r, c1i = coef[g, 2], coef[g, 3], coef[g, 4], coef[g, 5]
+            k_r, k_i = coef[g, 6], coef[g, 7]
+            sr = xr[g]
+            si = xi[g]
+            dm = dmax[g]
+            am = amax[g]
+            k = t0
+            while k + 4 <= t1:
+                for j in range(L):
+                    x_r = sr[j]
+                    x_i = si[j]
+                    d = dm[j]
+                    e = am[j]
+                    u0 = U[k, j]
+                    u1 = U[k + 1, j]
+                    nr = a_r * x_r - a_i * x_i + c0r * u0 + c1r * u1
+                    ni = a_r * x_i + a_i * x_r + c0i * u0 + c1i * u1
+                    d = max(d, abs(nr))
+                    e = max(e, abs(k_r * nr + k_i * ni - u1))
+                    u0 = u1
+                    u1 = U[k + 2, j]
+                    x_r = a_r * nr - a_i * ni + c0r * u0 + c1r * u1
+                    x_i = a_r * ni + a_i * nr + c0i * u0 + c1i * u1
+                    d = max(d, abs(x_r))
+                    e = max(e, abs(k_r * x_r + k_i * x_i - u1))
+                    u0 = u1
+                    u1 = U[k + 3, j]
+                    nr = a_r * x_r - a_i * x_i + c0r * u0 + c1r * u1
+                    ni = a_r * x_i + a_i * x_r + c0i * u0 + c1i * u1
+                    d = max(d, abs(nr))
+                    e = max(e, abs(k_r * nr + k_i * ni - u1))
+                    u0 = u1
+                    u1 = U[k + 4, j]
+                    x_r = a_r * nr - a_i * ni + c0r * u0 + c1r * u1
+                    x_i = a_r * ni + a_i * nr + c0i * u0 + c1i * u1
+                    d = max(d, abs(x_r))
+                    e = max(e, abs(k_r * x_r + k_i * x_i - u1))
+                    sr[j] = x_r
+                    si[j] = x_i
+                    dm[j] = d
+                    am[j] = e
+                k += 4
+            while k < t1:
+                for j in range(L):
+                    u0 = U[k, j]
+                    u1 = U[k + 1, j]
+                    x_r = sr[j]
+                    x_i = si[j]
+                    nr = a_r * x_r - a_i * x_i + c0r * u0 + c1r * u1
+                    ni = a_r * x_i + a_i * x_r + c0i * u0 + c1i * u1
+                    sr[j] = nr
+                    si[j] = ni
+                    dm[j] = max(dm[j], abs(nr))
+                    am[j] = max(am[j], abs(k_r * nr + k_i * ni - u1))
+                k += 1
 
 
 def sdof_grid(coef, U, xr, xi, dmax, amax) -> None:
@@ -209,7 +246,7 @@ def sdof_grid(coef, U, xr, xi, dmax, amax) -> None:
     ``U`` (n + 1, L) the previous sample and the n new ones; ``xr, xi`` (G, L) the complex state,
     ``dmax`` (G, L) running max |Re x| (the displacement is 2 Re x), ``amax`` running max |z̈|.
     """
-    _sdof_grid_numba(coef, np.ascontiguousarray(U), xr, xi, dmax, amax)
+    _sdof_grid_numba(coef, np.ascontiguousarray(U), xr, xi, dmax, amax, GRID_TILE)
 
 
 @numba.njit(cache=True, nogil=True)

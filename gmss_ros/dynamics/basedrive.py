@@ -25,6 +25,10 @@ from ._kernels import sdof_grid, sdof_track, sdof_track_coefficients
 from .integrate import phi_functions
 
 
+#: Samples per call of the grid kernel (a longer block is fed in pieces; same results, bounded memory).
+GRID_CHUNK = 4096
+
+
 def _oscillators(omega, zeta) -> tuple[np.ndarray, np.ndarray]:
     """Checked circular frequencies (rad/s, > 0) and damping ratios (0 <= ζ < 1)."""
     w = ck.vector(omega, "omega")
@@ -205,14 +209,16 @@ class SDOFPeakGrid:
             for (gi, cj, _), st in zip(self._parts, self._state):
                 np.maximum(st[3][:, :cj.size], np.abs(self._prev[cj])[None, :], out=st[3][:, :cj.size])
             start = 1
-        if start < u.shape[0]:
-            m = u.shape[0] - start + 1
+        # long blocks in pieces of GRID_CHUNK samples: the padded input copy stays small (no (n, L) array)
+        for s0 in range(start, u.shape[0], GRID_CHUNK):
+            piece = u[s0:s0 + GRID_CHUNK]
+            m = piece.shape[0] + 1
             for (gi, cj, coef), w, (xr, xi, dmax, amax) in zip(self._parts, self._width, self._state):
                 U = np.zeros((m, w))  # previous sample, then the new ones; padding columns 0
                 U[0, :cj.size] = self._prev[cj]
-                U[1:, :cj.size] = u[start:, cj]
+                U[1:, :cj.size] = piece[:, cj]
                 sdof_grid(coef, U, xr, xi, dmax, amax)
-            self._prev = u[-1].copy()
+            self._prev = piece[-1].copy()
         self.n_samples += u.shape[0]
 
 

@@ -53,12 +53,19 @@ def cpu_info() -> str:
     return f"{model}, {os.cpu_count()} cores, {simd}"
 
 
-def timed(fn, repeat: int):
-    times, out = [], None
+#: CPU seconds of this process per timed phase (name -> median), beside the wall-clock medians
+CPU: dict = {}
+
+
+def timed(fn, repeat: int, name: str | None = None):
+    times, cpus, out = [], [], None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = fn()
         times.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    if name:
+        CPU[name] = statistics.median(cpus)
     return statistics.median(times), min(times), out
 
 
@@ -68,13 +75,14 @@ def run_rate(rate: float, repeat: int, pyyeti: bool, gmss: bool) -> dict:
     duration = (F_J.shape[0] - 1) * dt
     system = couple(lv, sc)
     system.integrator(dt).step(force=F_J[:10]).sc_acceleration(0)  # numba kernels from their cache
-    t_build, b_min, integ = timed(lambda: system.integrator(dt), repeat)
+    t_build, b_min, integ = timed(lambda: system.integrator(dt), repeat, "build")
 
     def transient():
         integ.reset()
         return integ.step(force=F_J).sc_acceleration(0)
 
-    t_tr, tr_min, acc = timed(transient, repeat)
+    t_tr, tr_min, acc = timed(transient, repeat, "transient")
+    print(f"  [{rate:g} Hz] set-up {t_build:.3f} s, transient {t_tr:.3f} s (wall medians)", flush=True)
     res = {"rate": rate, "duration": duration, "n_dof": system.n_dof, "n_out": acc.shape[1],
            "build": t_build, "transient": t_tr, "build_min": b_min, "transient_min": tr_min,
            "cond": integ.solver.condition}
@@ -82,14 +90,17 @@ def run_rate(rate: float, repeat: int, pyyeti: bool, gmss: bool) -> dict:
         import pyyeti.ode as ode
 
         force = system.input_matrix @ F_l.T
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         su = ode.SolveUnc(system.mass, system.damping, system.stiffness, dt, pre_eig=True)
         res["py_build"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
+        CPU["py_build"] = time.process_time() - c0
+        t0, c0 = time.perf_counter(), time.process_time()
         sol = su.tsolve(force)
         Q = integ.step(force=F_J[:1])._map_physical(0)  # the same 300 outputs from the coupled accelerations
         acc_py = sol.a.T @ Q.T
         res["py_solve"] = time.perf_counter() - t0
+        CPU["py_solve"] = time.process_time() - c0
+        print(f"  [{rate:g} Hz] pyyeti set-up {res['py_build']:.3f} s, solve {res['py_solve']:.3f} s", flush=True)
         res["agreement"] = float(np.max(np.abs(acc - acc_py)) / np.max(np.abs(acc_py)))
         del sol
     if gmss:
@@ -100,10 +111,12 @@ def run_rate(rate: float, repeat: int, pyyeti: bool, gmss: bool) -> dict:
                 warnings.simplefilter("ignore")
                 return mon.table()
 
-        res["gmss_force"], _, _ = timed(force_side, 1)
+        res["gmss_force"], _, _ = timed(force_side, 1, "gmss_force")
+        print(f"  [{rate:g} Hz] GMSS force side {res['gmss_force']:.3f} s", flush=True)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            res["table1"], _, _ = timed(lambda: table1(sc, lv, F_l, dt), 1)
+            res["table1"], _, _ = timed(lambda: table1(sc, lv, F_l, dt), 1, "table1")
+    res["cpu"] = dict(CPU)
     return res
 
 
@@ -134,6 +147,14 @@ def main(argv=None) -> int:
         if "py_build" in r:
             print(f"{'pyyeti SolveUnc set-up / solve':34s} {r['py_build']:8.3f} / {r['py_solve']:.3f}  "
                   f"agreement (max |diff| / peak) {r['agreement']:.2e}")
+        cpu = r["cpu"]
+        print("CPU seconds of this process (the host is shared: wall time includes waiting): "
+              + ", ".join(f"{k} {v:.3f}" for k, v in cpu.items()))
+        if "py_build" in cpu:
+            ours, theirs = cpu["build"] + cpu["transient"], cpu["py_build"] + cpu["py_solve"]
+            print(f"CPU-time ratio pyyeti / gmss_ros: set-up {cpu['py_build'] / cpu['build']:.1f}x, "
+                  f"transient {cpu['py_solve'] / cpu['transient']:.1f}x, total {theirs / ours:.1f}x; "
+                  f"CPU x real time: transient {d / cpu['transient']:.1f}x, total {d / ours:.1f}x")
         if "gmss_force" in r:
             print(f"{'GMSS force side + table (3 tun.)':34s} {r['gmss_force']:8.3f} {d / r['gmss_force']:11.1f}x")
             print(f"{'table1 (transient + bounds)':34s} {r['table1']:8.3f} {d / r['table1']:11.1f}x")

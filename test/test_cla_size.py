@@ -194,3 +194,21 @@ def test_reduced_cla_transient_matches_pyyeti(reduced_cla):
     ref = su.tsolve(system.input_matrix @ lv.modal_force_from(F_J).T)
     acc_ref = ref.a.T @ res._map_physical(0).T
     assert np.abs(acc - acc_ref).max() <= 1e-9 * np.abs(acc_ref).max()
+
+
+def test_modal_force_in_the_forcing_row_space_takes_the_rank_j_path(small):
+    import pyyeti.ode as ode
+
+    sc, lv, system, dt, F_J = small
+    F_l = lv.modal_force_from(F_J)
+    rng = np.random.default_rng(11)
+    other = F_l + 1e-3 * np.abs(F_l).max() * rng.normal(size=F_l.shape)  # not of the form F_J Φ_Jℓ
+    su = ode.SolveUnc(system.mass, system.damping, system.stiffness, dt, pre_eig=True)
+    for u, rank_j in ((F_l, True), (other, False)):
+        res = system.integrator(dt).step(u)
+        assert (res._phi is not None) == rank_j
+        assert res.modal_force is u or np.array_equal(res.modal_force, u)
+        ref = su.tsolve(system.input_matrix @ u.T)
+        acc_ref = ref.a.T @ res._map_physical(0).T
+        acc = res.sc_acceleration(0)
+        assert np.abs(acc - acc_ref).max() <= 1e-9 * np.abs(acc_ref).max()

@@ -250,6 +250,10 @@ def _deriv(d: int) -> int:
     return d
 
 
+#: A modal-force block F_ℓ is integrated through the J forcing channels F_J = F_ℓ Φ_Jℓ⁺ when
+#: max |F_J Φ_Jℓ - F_ℓ| <= RANK_TOL max |F_ℓ| (the block is Φ_ℓJ F_J to round-off, Eq. 15).
+RANK_TOL = 1e-13
+
 #: Samples integrated per internal chunk (keeps the working set in cache).
 CHUNK = 512
 #: Modal states of a block kept for its lazy outputs up to this size (bytes); longer blocks keep only their last
@@ -270,6 +274,12 @@ class StreamingIntegrator:
         self.solver = solver
         self.dt = solver.dt
         self._x0, self._v0, self._t0 = x0, v0, float(t0)
+        lv = system.lv
+        #: Φ_Jℓ⁺ (L, J) when the LV has few forcing DOFs: modal-force blocks in the row space of Φ_Jℓ are then
+        #: integrated through their J physical channels (see :meth:`step`)
+        self._proj = None
+        if lv.phi_force is not None and 4 * lv.phi_force.shape[0] <= lv.n_modes:
+            self._proj = np.linalg.pinv(lv.phi_force)
         self.reset()
 
     def reset(self, t0: float | None = None) -> None:
@@ -312,9 +322,17 @@ class StreamingIntegrator:
         if not np.all(np.isfinite(u)):
             bad = np.argwhere(~np.isfinite(u))[0]
             raise ValueError(f"{name}: contains NaN or Inf (first at sample {bad[0]}, {what} {bad[1]})")
+        modal = None
+        if phi is None and self._proj is not None and u.shape[0]:
+            # F_ℓ = F_J Φ_Jℓ (Eq. 15) to round-off: integrate the J channels (rank J) instead of the L modes
+            f_j = u @ self._proj
+            scale = float(np.max(np.abs(u)))
+            if np.max(np.abs(f_j @ lv.phi_force - u)) <= RANK_TOL * scale:
+                modal, u, phi = u, f_j, lv.phi_force
         if phi is not None and self._u is not None and self._phi is None:
             # the previous sample is a modal force: continue in modal coordinates
-            u, phi = u @ phi, None
+            u, phi = (u @ phi if modal is None else modal), None
+            modal = None
         if phi is None and self._u is not None and self._phi is not None:
             self._u, self._phi = self._u @ self._phi, None  # switch the previous sample to modal coordinates
         m = u.shape[0]
@@ -354,4 +372,7 @@ class StreamingIntegrator:
         k0 = self.n_samples
         self.n_samples += m
         time = self._t0 + self.dt * np.arange(k0, k0 + m)
-        return TransientResult(self.system, sol, chunks, u, time, input_map=phi)
+        res = TransientResult(self.system, sol, chunks, u, time, input_map=phi)
+        if modal is not None:
+            res._modal = modal  # the modal force as given
+        return res

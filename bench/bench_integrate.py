@@ -19,13 +19,20 @@ from synthetic import liftoff_force, modal_launch_vehicle, truss_spacecraft  # n
 from gmss_ros.dynamics import couple  # noqa: E402
 
 
+#: CPU seconds (best of the repeats) of each timed call, in call order (the host is shared: wall time includes
+#: waiting for a core; the CPU-time ratio is printed beside the wall-time one)
+CPU: list = []
+
+
 def best_of(fn, repeat=3):
-    times = []
+    times, cpus = [], []
     out = None
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = fn()
         times.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    CPU.append(min(cpus))
     return min(times), out
 
 
@@ -77,6 +84,10 @@ def main() -> None:
     ]
     for name, tb, ts in rows:
         print(f"{name:28s} {tb:9.4f} {ts:9.4f} {tb + ts:9.4f} {base / (tb + ts):9.1f}x")
+    c_build, c_acc, c_full, c_bu, c_su = CPU[0], CPU[1], CPU[2] - CPU[0], CPU[3], CPU[4]
+    print(f"CPU seconds: gmss_ros SC accel {c_build + c_acc:.4f} (build {c_build:.4f}), all d, v, a "
+          f"{c_build + c_full:.4f}; SolveUnc {c_bu + c_su:.4f} -> CPU-time speed-up {(c_bu + c_su) / (c_build + c_acc):.1f}x "
+          f"(SC accel), {(c_bu + c_su) / (c_build + c_full):.1f}x (all d, v, a)")
     print(f"max rel diff vs SolveUnc:  d {rel(d, sol_u.d.T):.2e}  v {rel(v, sol_u.v.T):.2e}  a {rel(a, sol_u.a.T):.2e}"
           f"  SC accel {rel(acc, acc_u):.2e}")
     print(f"max rel diff SolveUnc vs SolveExp2: a {rel(sol_e.a, sol_u.a):.2e}")

@@ -298,6 +298,8 @@ def _trace_latency(trace_dir: Path, force_src: dict) -> list[float]:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bag", type=Path, default=ROOT / "bags" / "galileo_liftoff")
+    ap.add_argument("--params", type=Path, default=PARAMS,
+                    help="model set (ROS 2 parameters file) of the bag; e.g. out/cla/cla.yaml from tools/make_cla_case.py")
     ap.add_argument("--duration", type=float, default=0.0, help="play only this many s of the bag (0 = all)")
     ap.add_argument("--rates", type=float, nargs="+", default=[0.0, 1.0])
     ap.add_argument("--block-size", type=int, default=0, help="re-block the bag (player block_size; 0 = as recorded)")
@@ -307,6 +309,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--perf", type=Path, default=None,
                     help="record `perf` samples of the three nodes over the measured window into this file")
     args = ap.parse_args(argv)
+    global PARAMS
+    PARAMS = args.params
     fb = read_force_bag(args.bag)
     i0, i1 = fb.select(0.0, args.duration)
     n = i1 - i0

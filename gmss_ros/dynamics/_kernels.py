@@ -119,6 +119,39 @@ def scan_project(a: np.ndarray, c0: np.ndarray, c1: np.ndarray, U: np.ndarray, G
 
 
 @numba.njit(cache=True, nogil=True)
+def _rank_split_numba(u, proj, phi, v):
+    # v[k] = u[k] @ proj; returns (max_k,l |u[k, l] - (v[k] @ phi)[l]|, max |u|) without temporaries
+    n, L = u.shape
+    J = proj.shape[1]
+    res = 0.0
+    big = 0.0
+    for k in range(n):
+        for j in range(J):
+            acc = 0.0
+            for ll in range(L):
+                acc += u[k, ll] * proj[ll, j]
+            v[k, j] = acc
+        for ll in range(L):
+            acc = u[k, ll]
+            big = max(big, abs(acc))
+            for j in range(J):
+                acc -= v[k, j] * phi[j, ll]
+            res = max(res, abs(acc))
+    return res, big
+
+
+def rank_split(u: np.ndarray, proj: np.ndarray, phi: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """``v = u @ proj`` (n, J) and the residual of ``u ≈ v @ phi``: ``(v, max|u - v phi|, max|u|)``.
+
+    One pass over ``u`` (n, L) with no (n, L) temporaries: the test whether a block of modal forces is
+    ``F_J Φ_Jℓ`` (``proj = Φ_Jℓ⁺``, ``phi = Φ_Jℓ``), see :class:`gmss_ros.dynamics.recovery.StreamingIntegrator`.
+    """
+    v = np.empty((u.shape[0], proj.shape[1]))
+    res, big = _rank_split_numba(np.ascontiguousarray(u), np.ascontiguousarray(proj), np.ascontiguousarray(phi), v)
+    return v, res, big
+
+
+@numba.njit(cache=True, nogil=True)
 def _sdof_track_numba(coef, cols, u, prev, xr, xi, dmax, amax, aamax):
     # real arithmetic, oscillators in the inner loop; coef (8, m): a_r, a_i, c0_r, c0_i, c1_r, c1_i, k_r, k_i
     # (x' = a x + c0 u_prev + c1 u, complex; z = 2 Re x, z̈ + ü = k_r Re x + k_i Im x); u (n, C_in) rows,
@@ -289,6 +322,7 @@ def warm_up() -> None:
     X = np.empty((1, 2))
     scan_store(a, a, a, np.zeros((2, 2)), np.zeros(1, dtype=complex), X)
     scan_project(a, a, a, np.zeros((2, 1)), np.zeros((1, 2)), np.zeros(1, dtype=complex), X)
+    rank_split(np.zeros((1, 2)), np.zeros((2, 1)), np.zeros((1, 2)))
     sdof_track(sdof_track_coefficients(a, a, a, z, z, np.ones(1), np.full(1, 0.01)), np.zeros(1, dtype=np.intp),
                np.zeros((1, 1)), z.copy(), z.copy(), z.copy(), z.copy(), z.copy(), z.copy())
     g = np.zeros((1, 1))

@@ -21,6 +21,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from . import _checks as ck
+from ._kernels import rank_split
 
 
 class TransientResult:
@@ -325,9 +326,8 @@ class StreamingIntegrator:
         modal = None
         if phi is None and self._proj is not None and u.shape[0]:
             # F_ℓ = F_J Φ_Jℓ (Eq. 15) to round-off: integrate the J channels (rank J) instead of the L modes
-            f_j = u @ self._proj
-            scale = float(np.max(np.abs(u)))
-            if np.max(np.abs(f_j @ lv.phi_force - u)) <= RANK_TOL * scale:
+            f_j, resid, scale = rank_split(u, self._proj, lv.phi_force)
+            if resid <= RANK_TOL * scale:
                 modal, u, phi = u, f_j, lv.phi_force
         if phi is not None and self._u is not None and self._phi is None:
             # the previous sample is a modal force: continue in modal coordinates

@@ -1,0 +1,111 @@
+"""How the offline costs grow with S (SC modes), L (LV modes), outputs and sample rate: measured + fitted exponents.
+
+The CLA-size generator (bench/synthetic.py) at reduced sizes, a 1-s event (``--duration``) at 5 kHz unless
+the sample rate is the variable.  Each series varies one quantity around a base case (S = 150, L = 206,
+300 outputs, 5 kHz) and fits ``cost ~ x^p`` (least squares in log-log) for:
+
+* set-up: ``couple(lv, sc).integrator(dt)`` (one symmetric eigensolve n = L + S, one complex eigensolve of the
+  2n - 6 state, the output maps);
+* transient: ``step(force=F_J)`` + all SC accelerations (per event-second);
+* GMSS force side: ``GMSSMonitor.update_force`` + ``table()``, 3 tunings (per event-second).
+
+CPU seconds of this process (``time.process_time``; the host is shared, wall time includes waiting),
+best of ``--repeat``.  Run: ``.venv/bin/python bench/bench_scaling.py [--duration 1] [--repeat 2]``.
+"""
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+import warnings  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, os.path.dirname(__file__))
+from synthetic import cla_force, cla_launch_vehicle, cla_spacecraft  # noqa: E402
+
+from gmss_ros.dynamics import GMSSMonitor, couple  # noqa: E402
+
+
+def cpu(fn, repeat: int):
+    best, out = np.inf, None
+    for _ in range(repeat):
+        c0 = time.process_time()
+        out = fn()
+        best = min(best, time.process_time() - c0)
+    return best, out
+
+
+def measure(S: int, L: int, n_out: int, rate: float, duration: float, repeat: int, gmss: bool = True) -> dict:
+    sc = cla_spacecraft(14, n_modes=S, n_out=n_out, n_members=24)
+    lv = cla_launch_vehicle(14, n_elastic=L - 6)
+    dt = 1.0 / rate
+    F_J = cla_force(int(duration * rate) + 1, dt)
+    system = couple(lv, sc)
+    system.integrator(dt).step(force=F_J[:4]).sc_acceleration(0)
+    t_build, integ = cpu(lambda: system.integrator(dt), repeat)
+
+    def transient():
+        integ.reset()
+        return integ.step(force=F_J).sc_acceleration(0)
+
+    t_tr, _ = cpu(transient, repeat)
+    out = {"build": t_build, "transient": t_tr / duration}
+    if gmss:
+        F_l = lv.modal_force_from(F_J)
+
+        def force_side():
+            mon = GMSSMonitor(sc, lv, dt)
+            mon.update_force(F_l)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                return mon.table()
+
+        t_g, _ = cpu(force_side, 1)
+        out["gmss"] = t_g / duration
+    return out
+
+
+def fit(x, y) -> float:
+    x, y = np.log(np.asarray(x, float)), np.log(np.asarray(y, float))
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=1.0)
+    ap.add_argument("--repeat", type=int, default=2)
+    args = ap.parse_args(argv)
+    base = dict(S=150, L=206, n_out=300, rate=5000.0)
+    series = {
+        "S (SC modes)": ("S", [75, 150, 300]),
+        "L (LV modes)": ("L", [106, 206, 406]),
+        "outputs": ("n_out", [75, 150, 300]),
+        "sample rate": ("rate", [1000.0, 2000.0, 5000.0]),
+    }
+    print(f"CPU s: set-up (s), transient and GMSS force side (s per event-second); base {base}, "
+          f"{args.duration:g}-s event, best of {args.repeat}; load average {os.getloadavg()[0]:.1f}")
+    print(f"{'variable':14s} {'value':>7s} {'set-up':>8s} {'transient':>10s} {'GMSS':>8s}")
+    fits = {}
+    for name, (key, values) in series.items():
+        rows = []
+        for v in values:
+            kw = dict(base, **{key: v})
+            r = measure(kw["S"], kw["L"], kw["n_out"], kw["rate"], args.duration, args.repeat,
+                        gmss=key != "n_out")
+            rows.append(r)
+            print(f"{name:14s} {v:7g} {r['build']:8.3f} {r['transient']:10.3f} "
+                  f"{r.get('gmss', float('nan')):8.3f}", flush=True)
+        fits[name] = {k: fit(values, [r[k] for r in rows]) for k in rows[0]}
+    print("\nfitted exponents p (cost ~ x^p):")
+    for name, f in fits.items():
+        print(f"  {name:14s} " + "  ".join(f"{k} {v:.2f}" for k, v in f.items()))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -259,7 +259,7 @@ RANK_TOL = 1e-13
 CHUNK = 512
 #: Modal states of a block kept for its lazy outputs up to this size (bytes); longer blocks keep only their last
 #: chunk and integrate the others again per output asked for (cheaper than writing and reading them back).
-KEEP_BYTES = 32 * 2**20
+KEEP_BYTES = 64 * 2**20
 
 
 class StreamingIntegrator:

@@ -341,7 +341,7 @@ def test_classically_damped_system_uses_exact_uncoupled_modes(monkeypatch):
         assert _rel_peak(got, want) < 1e-9
     # the general eigen-solver path gives the same numbers
     monkeypatch.setattr(integrate, "_classical_modes", lambda *a: None)
-    gen = system.integrator(DT)
+    gen = couple(lv).integrator(DT)  # a new system: the modal decomposition is cached per system
     assert not gen.solver.classical
     np.testing.assert_allclose(gen.step(F).lv_modal(2), res.lv_modal(2), rtol=0, atol=1e-10 * np.abs(a).max())
 

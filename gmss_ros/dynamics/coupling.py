@@ -22,6 +22,7 @@ removed spacecraft's fixed-interface roots (the paper's "repeated roots").
 """
 from __future__ import annotations
 
+import threading
 from typing import Any, Sequence
 
 import numpy as np
@@ -89,6 +90,8 @@ class CoupledSystem:
         self.input_matrix[:L] = np.eye(L)
         self.sc_slices = tuple(slices)
         self._eig = None
+        self._decomp = None
+        self._decomp_lock = threading.Lock()
 
     @property
     def n_dof(self) -> int:
@@ -153,7 +156,32 @@ class CoupledSystem:
                 "sign: a removal system (sign=-1) has an indefinite mass matrix; transient response is only "
                 "defined for attached systems (sign=+1)"
             )
-        return ModalSolution(self.mass, self.damping, self.stiffness, self.input_matrix, dt, n_rigid=self.n_rigid)
+        return ModalSolution(self.mass, self.damping, self.stiffness, self.input_matrix, dt, n_rigid=self.n_rigid,
+                             decomposition=self.modal_decomposition())
+
+    def modal_decomposition(self):
+        """The sample-interval-independent modal decomposition of the integrators (computed once, thread-safe).
+
+        The set-up cost of :meth:`integrator` (one symmetric eigensolve, and one complex eigen-decomposition for
+        non-classical damping); integrators for other sample intervals reuse it.  A node may call this in a
+        background thread at start-up so that its first integrator is ready sooner.
+
+        Returns
+        -------
+        gmss_ros.dynamics.integrate.ModalDecomposition
+        """
+        from .integrate import ModalDecomposition
+
+        if self.sign < 0:
+            raise ValueError(
+                "sign: a removal system (sign=-1) has an indefinite mass matrix; transient response is only "
+                "defined for attached systems (sign=+1)"
+            )
+        with self._decomp_lock:
+            if self._decomp is None:
+                self._decomp = ModalDecomposition(self.mass, self.damping, self.stiffness, self.input_matrix,
+                                                  n_rigid=self.n_rigid)
+            return self._decomp
 
     def transient(self, modal_force: Any, dt: float, *, x0: Any = None, v0: Any = None, t0: float = 0.0):
         """Exact response to LV modal forces, linear between samples.

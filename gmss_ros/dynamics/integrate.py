@@ -180,31 +180,18 @@ def _symmetric_inverse(V: np.ndarray, mu: np.ndarray, w: np.ndarray, *, check: f
     return Vinv if np.isfinite(err) and err <= check else None
 
 
-class ModalSolution:
-    """Exact discrete-time model of M ẍ + C ẋ + K x = B u with u linear between samples.
+class ModalDecomposition:
+    """The sample-interval-independent part of :class:`ModalSolution`: undamped modes and complex modes.
 
-    Parameters
-    ----------
-    mass, damping, stiffness : (n, n) ndarray
-        Symmetric; mass positive definite, stiffness positive semi-definite.
-    input_matrix : (n, L) ndarray
-        Maps the input u (L,) to generalized forces.
-    dt : float
-        Sample interval, s.
-    n_rigid : int, optional
-        Expected number of zero-stiffness (rigid-body) modes; default: detected.
-
-    Notes
-    -----
-    The solution is represented by ``state`` rows S_k (real, (N, 2m) for the diagonal
-    form: real and imaginary parts of the kept complex modes) and the rigid positions
-    ``rigid`` (N, R).  Physical coordinates follow as linear maps, see
-    :meth:`output_maps`.
+    One symmetric eigensolve ``K Φ = M Φ Λ`` and, for non-classical damping, one complex eigen-decomposition
+    of the first-order state matrix with its inverse — the cost of an integrator's set-up.  Computed once per
+    coupled system (:meth:`gmss_ros.dynamics.CoupledSystem.modal_decomposition`) and shared by the integrators of
+    every sample interval.  Attributes: ``n``, ``n_input``, ``n_rigid``, ``Phi``, ``lam``, ``Bm``, ``Ay``, ``By``,
+    ``Cm``, ``classical``, ``mu``, ``V``, ``Vinv``, ``condition``.
     """
 
     def __init__(self, mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, input_matrix: np.ndarray,
-                 dt: float, *, n_rigid: int | None = None) -> None:
-        self.dt = ck.positive_scalar(dt, "dt")
+                 *, n_rigid: int | None = None) -> None:
         M = mass
         n = M.shape[0]
         self.n = n
@@ -241,8 +228,7 @@ class ModalSolution:
         Ay[E:, E:] = -Cm
         By = np.zeros((E + n, self.n_input))
         By[E:] = Bm
-        self._Ay, self._By, self._Cm = Ay, By, Cm
-        self.dense = True
+        self.Ay, self.By, self.Cm = Ay, By, Cm
         cond = np.inf
         Vinv = None
         classical = _classical_modes(lam, Cm, E, R)
@@ -267,10 +253,49 @@ class ModalSolution:
                     cond = np.inf
             if not np.isfinite(cond):
                 cond = np.inf
+        self.mu, self.V, self.Vinv, self.condition = mu, V, Vinv, cond
+
+
+class ModalSolution:
+    """Exact discrete-time model of M ẍ + C ẋ + K x = B u with u linear between samples.
+
+    Parameters
+    ----------
+    mass, damping, stiffness : (n, n) ndarray
+        Symmetric; mass positive definite, stiffness positive semi-definite.
+    input_matrix : (n, L) ndarray
+        Maps the input u (L,) to generalized forces.
+    dt : float
+        Sample interval, s.
+    n_rigid : int, optional
+        Expected number of zero-stiffness (rigid-body) modes; default: detected.
+
+    Notes
+    -----
+    The solution is represented by ``state`` rows S_k (real, (N, 2m) for the diagonal
+    form: real and imaginary parts of the kept complex modes) and the rigid positions
+    ``rigid`` (N, R).  Physical coordinates follow as linear maps, see
+    :meth:`output_maps`.
+    """
+
+    def __init__(self, mass: np.ndarray, damping: np.ndarray, stiffness: np.ndarray, input_matrix: np.ndarray,
+                 dt: float, *, n_rigid: int | None = None, decomposition: "ModalDecomposition | None" = None) -> None:
+        self.dt = ck.positive_scalar(dt, "dt")
+        dec = decomposition
+        if dec is None:
+            dec = ModalDecomposition(mass, damping, stiffness, input_matrix, n_rigid=n_rigid)
+        self.decomposition = dec
+        self.n, self.n_input, self.n_rigid = dec.n, dec.n_input, dec.n_rigid
+        self.Phi, self.lam, self.Bm = dec.Phi, dec.lam, dec.Bm
+        self._Ay, self._By, self._Cm = dec.Ay, dec.By, dec.Cm
+        self.classical = dec.classical
+        self.dense = True
+        E, R = self.n - self.n_rigid, self.n_rigid
+        cond = dec.condition
         if cond < COND_LIMIT:
-            self._setup_diagonal(mu, V, Vinv, E, R)
+            self._setup_diagonal(dec.mu, dec.V, dec.Vinv, E, R)
         else:
-            self._setup_dense(damping, stiffness, input_matrix, M)
+            self._setup_dense(damping, stiffness, input_matrix, mass)
         self.condition = cond
         #: output maps cached by :meth:`TransientResult.linear` (keyed by the quantity asked for)
         self.output_cache: dict = {}

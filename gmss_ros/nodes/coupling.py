@@ -75,6 +75,8 @@ Run: ``coupling --ros-args --params-file config/galileo.yaml``.
 """
 from __future__ import annotations
 
+import threading
+
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -177,6 +179,9 @@ class CouplingNode(Node):
             self.system = couple(self.launch_vehicle, self.spacecraft)
         except ValueError as exc:
             raise NodeConfigError(f"cannot couple {sc_file} to {lv_file}: {exc}") from None
+        # the integrator's set-up (eigen-decompositions; seconds for a coupled-loads-size model) does not depend on
+        # dt: start it now, in the background, so that the integrator built at /lv/event_info is ready sooner
+        threading.Thread(target=self._prebuild, name="modal-decomposition", daemon=True).start()
         sc = self.spacecraft
         self._has_members = sc.member_coefficients is not None
         self._channels = {
@@ -210,6 +215,13 @@ class CouplingNode(Node):
             f"({self.launch_vehicle.n_modes} modes): {self.system.n_dof} DOF; publishing "
             + ", ".join(self._channels)
         )
+
+    def _prebuild(self) -> None:
+        """Compute the coupled system's modal decomposition (errors are reported when the integrator is built)."""
+        try:
+            self.system.modal_decomposition()
+        except (ValueError, np.linalg.LinAlgError):
+            pass
 
     # ------------------------------------------------------------------ callbacks
 

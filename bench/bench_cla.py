@@ -75,7 +75,8 @@ def run_rate(rate: float, repeat: int, pyyeti: bool, gmss: bool) -> dict:
     duration = (F_J.shape[0] - 1) * dt
     system = couple(lv, sc)
     system.integrator(dt).step(force=F_J[:10]).sc_acceleration(0)  # numba kernels from their cache
-    t_build, b_min, integ = timed(lambda: system.integrator(dt), repeat, "build")
+    # a fresh coupled system each time: the modal decomposition is cached per system
+    t_build, b_min, integ = timed(lambda: couple(lv, sc).integrator(dt), repeat, "build")
 
     def transient():
         integ.reset()

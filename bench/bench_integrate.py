@@ -49,11 +49,11 @@ def main() -> None:
     F_l = lv.modal_force_from(F_J)
 
     system.integrator(dt).step(F_l[:10])  # warm-up: numba kernels load from their cache
-    t_build, integ = best_of(lambda: system.integrator(dt), 5)
+    t_build, integ = best_of(lambda: couple(lv, sc).integrator(dt), 5)  # fresh system: no cached decomposition
     t_solve_acc, acc = best_of(lambda: integ.step(F_l).sc_acceleration(0) if not integ.reset() else None, 5)
 
     def ours_full():
-        r = system.integrator(dt).step(F_l)
+        r = couple(lv, sc).integrator(dt).step(F_l)
         return r.coupled(0), r.coupled(1), r.coupled(2)
 
     t_full, (d, v, a) = best_of(ours_full, 5)

@@ -47,7 +47,7 @@ def measure(S: int, L: int, n_out: int, rate: float, duration: float, repeat: in
     F_J = cla_force(int(duration * rate) + 1, dt)
     system = couple(lv, sc)
     system.integrator(dt).step(force=F_J[:4]).sc_acceleration(0)
-    t_build, integ = cpu(lambda: system.integrator(dt), repeat)
+    t_build, integ = cpu(lambda: couple(lv, sc).integrator(dt), repeat)  # fresh system: no cached decomposition
 
     def transient():
         integ.reset()

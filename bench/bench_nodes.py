@@ -158,6 +158,7 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
 
     try:
         p = ["--params-file", str(PARAMS)]
+        t_spawn = time.monotonic()
         tag = f"rate{rate:g}"
         children.append(_Child(f"coupling_{tag}", "coupling", p, env, logs))
         bounds_args = [*p, "-p", "final_timeout:=60.0"]
@@ -175,6 +176,8 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
 
         if not spin_until(matched, 90):
             raise RuntimeError("nodes did not match: see " + str(logs))
+        print(f"  rate {rate:g}: the three nodes started and matched {time.monotonic() - t_spawn:.1f} s after spawning",
+              flush=True)
         # the resume client exists well before the timed call: DDS discovery between it and the player's
         # service is over both ways, so the request is not held up (a fresh client's request took ~90 ms in
         # some runs, which is discovery, not pipeline time)
@@ -296,6 +299,7 @@ def _trace_latency(trace_dir: Path, force_src: dict) -> list[float]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    global PARAMS
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--bag", type=Path, default=ROOT / "bags" / "galileo_liftoff")
     ap.add_argument("--params", type=Path, default=PARAMS,
@@ -306,10 +310,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=1,
                     help="run rate 0 this many times and print the distribution of the speed (noisy shared machines)")
     ap.add_argument("--threads", action="store_true", help="print the CPU seconds of every node thread")
+    ap.add_argument("--no-probe", action="store_true",
+                    help="skip the machine probe (4 s of the bag through the bounds force side; long at CLA size)")
     ap.add_argument("--perf", type=Path, default=None,
                     help="record `perf` samples of the three nodes over the measured window into this file")
     args = ap.parse_args(argv)
-    global PARAMS
     PARAMS = args.params
     fb = read_force_bag(args.bag)
     i0, i1 = fb.select(0.0, args.duration)
@@ -324,7 +329,7 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     for rate in args.rates:
         for _ in range(max(1, args.repeat) if rate == 0.0 else 1):
-            probe = machine_probe(args.bag)
+            probe = float("nan") if args.no_probe else machine_probe(args.bag)
             results.append(run(rate, args.bag, args.duration, logs, args.block_size, perf=args.perf))
             results[-1]["probe_ms"] = probe
     print(hdr)

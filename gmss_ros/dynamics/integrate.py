@@ -219,7 +219,11 @@ class ModalDecomposition:
         self.lam = lam
         E = n - R
         Cm = Phi.T @ damping @ Phi
-        Bm = Phi.T @ input_matrix
+        L_in = input_matrix.shape[1]
+        if L_in <= n and np.array_equal(input_matrix[:L_in], np.eye(L_in)) and not np.any(input_matrix[L_in:]):
+            Bm = np.ascontiguousarray(Phi[:L_in].T)  # B = [I; 0] (the LV modal forces of a coupled system)
+        else:
+            Bm = Phi.T @ input_matrix
         self.Bm = Bm
         # first-order state y = [eta_e; eta_dot]
         Ay = np.zeros((E + n, E + n))
@@ -316,7 +320,7 @@ class ModalSolution:
         mu_k = np.where(real[keep], mu[keep].real, mu[keep])
         V_k = V[:, keep]
         Vi_k = Vinv[keep, :]
-        G = Vi_k @ self._By  # (m, L): xi' = mu xi + G u
+        G = Vi_k[:, E:] @ self.Bm  # (m, L): xi' = mu xi + G u (B_y = [0; Bm])
         m = G.shape[0]
         z = mu_k * h
         p1, p2, p3 = phi_functions(z)

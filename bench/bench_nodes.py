@@ -213,7 +213,7 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
 
         def final():
             m = summary[0]
-            return m is not None and m.status and summary_rows(m)[0]["state"] in ("final", "incomplete")
+            return m is not None and m.status and summary_rows(m)[0]["state"] in ("final", "incomplete", "partial")
 
         if not spin_until(final, timeout):
             raise RuntimeError(f"no final summary within {timeout} s: see {logs}")

@@ -7,7 +7,8 @@ the sample rate is the variable.  Each series varies one quantity around a base 
 * set-up: ``couple(lv, sc).integrator(dt)`` (one symmetric eigensolve n = L + S, one complex eigensolve of the
   2n - 6 state, the output maps);
 * transient: ``step(force=F_J)`` + all SC accelerations (per event-second);
-* GMSS force side: ``GMSSMonitor.update_force`` + ``table()``, 3 tunings (per event-second).
+* GMSS force side: ``GMSSMonitor.update_force`` (per event-second: LV-alone analysis, the Eq. 25 base-drive
+  grid, interface parts) and, separately, the fixed part (monitor set-up + ``table()``: pair bounds, Eqs. 14-34).
 
 CPU seconds of this process (``time.process_time``; the host is shared, wall time includes waiting),
 best of ``--repeat``.  Run: ``.venv/bin/python bench/bench_scaling.py [--duration 1] [--repeat 2]``.
@@ -58,15 +59,13 @@ def measure(S: int, L: int, n_out: int, rate: float, duration: float, repeat: in
     if gmss:
         F_l = lv.modal_force_from(F_J)
 
-        def force_side():
-            mon = GMSSMonitor(sc, lv, dt)
-            mon.update_force(F_l)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                return mon.table()
-
-        t_g, _ = cpu(force_side, 1)
-        out["gmss"] = t_g / duration
+        t_new, mon = cpu(lambda: GMSSMonitor(sc, lv, dt), 1)
+        t_upd, _ = cpu(lambda: mon.update_force(F_l), 1)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            t_tab, _ = cpu(mon.table, 1)
+        out["gmss"] = t_upd / duration  # per event-second: LV-alone, base-drive grid, interface parts
+        out["gmss_fixed"] = t_new + t_tab  # monitor set-up + bounds from the statistics (pairs, Eqs. 14-34)
     return out
 
 
@@ -77,7 +76,7 @@ def fit(x, y) -> float:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", type=float, default=1.0)
+    ap.add_argument("--duration", type=float, default=2.0)
     ap.add_argument("--repeat", type=int, default=2)
     args = ap.parse_args(argv)
     base = dict(S=150, L=206, n_out=300, rate=5000.0)
@@ -89,7 +88,7 @@ def main(argv=None) -> int:
     }
     print(f"CPU s: set-up (s), transient and GMSS force side (s per event-second); base {base}, "
           f"{args.duration:g}-s event, best of {args.repeat}; load average {os.getloadavg()[0]:.1f}")
-    print(f"{'variable':14s} {'value':>7s} {'set-up':>8s} {'transient':>10s} {'GMSS':>8s}")
+    print(f"{'variable':14s} {'value':>7s} {'set-up':>8s} {'transient':>10s} {'GMSS/s':>8s} {'GMSS fixed':>10s}")
     fits = {}
     for name, (key, values) in series.items():
         rows = []
@@ -99,7 +98,7 @@ def main(argv=None) -> int:
                         gmss=key != "n_out")
             rows.append(r)
             print(f"{name:14s} {v:7g} {r['build']:8.3f} {r['transient']:10.3f} "
-                  f"{r.get('gmss', float('nan')):8.3f}", flush=True)
+                  f"{r.get('gmss', float('nan')):8.3f} {r.get('gmss_fixed', float('nan')):10.3f}", flush=True)
         fits[name] = {k: fit(values, [r[k] for r in rows]) for k in rows[0]}
     print("\nfitted exponents p (cost ~ x^p):")
     for name, f in fits.items():

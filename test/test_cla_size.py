@@ -120,6 +120,7 @@ def test_long_blocks_recompute_states_exactly(small, monkeypatch):
     want = [kept.sc_acceleration(0), kept.sc_displacement(0), kept.coupled(1)]
     monkeypatch.setattr(recovery, "KEEP_BYTES", 0)
     monkeypatch.setattr(recovery, "CHUNK", 97)
+    monkeypatch.setattr(recovery, "CHUNK_BYTES", 0)
     lazy = system.integrator(dt).step(force=F_J)
     assert sum(ch[0] is None for ch in lazy._chunks) > 5  # the path under test
     got = [lazy.sc_acceleration(0), lazy.sc_displacement(0), lazy.coupled(1)]

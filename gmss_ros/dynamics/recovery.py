@@ -255,8 +255,10 @@ def _deriv(d: int) -> int:
 #: max |F_J Φ_Jℓ - F_ℓ| <= RANK_TOL max |F_ℓ| (the block is Φ_ℓJ F_J to round-off, Eq. 15).
 RANK_TOL = 1e-13
 
-#: Samples integrated per internal chunk (keeps the working set in cache).
+#: Samples integrated per internal chunk, at least (keeps the working set in cache); small models take up to
+#: 8 x CHUNK samples per chunk, ~CHUNK_BYTES of modal states (fewer Python-level steps).
 CHUNK = 512
+CHUNK_BYTES = 4 * 2**20
 #: Modal states of a block kept for its lazy outputs up to this size (bytes); longer blocks keep only their last
 #: chunk and integrate the others again per output asked for (cheaper than writing and reading them back).
 KEEP_BYTES = 64 * 2**20
@@ -354,15 +356,16 @@ class StreamingIntegrator:
         # keep the modal states of every chunk for blocks up to KEEP_BYTES; beyond, only the last chunk's (the
         # others are integrated again when an output is asked for: no (m, 2 n_state) array for a long record)
         keep_all = (m - start) * 2 * sol.n_state * 8 <= KEEP_BYTES
+        rows = max(CHUNK, min(8 * CHUNK, CHUNK_BYTES // (16 * sol.n_state)))  # ~4 MB of modal states per chunk
         buf = None
-        for s0 in range(start, m, CHUNK):
-            chunk = u[s0:s0 + CHUNK]
-            last = s0 + CHUNK >= m
+        for s0 in range(start, m, rows):
+            chunk = u[s0:s0 + rows]
+            last = s0 + rows >= m
             if keep_all or last:
                 X, r_end = sol.advance(self._xi, self._r, self._u, chunk, maps)
             else:
                 if buf is None:
-                    buf = np.empty((CHUNK, 2 * sol.n_state))
+                    buf = np.empty((rows, 2 * sol.n_state))
                 X, r_end = sol.advance(self._xi, self._r, self._u, chunk, maps, out=buf)
             chunks.append((X if (keep_all or last) else None, self._xi, self._r, self._u, chunk.shape[0]))
             self._xi = sol.state_of(X[-1])

@@ -127,10 +127,11 @@ def _rank_split_numba(u, proj, phi, v):
     big = 0.0
     for k in range(n):
         for j in range(J):
-            acc = 0.0
-            for ll in range(L):
-                acc += u[k, ll] * proj[ll, j]
-            v[k, j] = acc
+            v[k, j] = 0.0
+        for ll in range(L):  # J independent sums (a single sum over ll would be one serial dependency chain)
+            x = u[k, ll]
+            for j in range(J):
+                v[k, j] += x * proj[ll, j]
         for ll in range(L):
             acc = u[k, ll]
             big = max(big, abs(acc))

@@ -25,6 +25,12 @@ Method
    modes with Im μ >= 0 are kept (the conjugate partners are implied by a real
    input), so outputs are real parts weighted by 2 for complex pairs.
 
+Set-up (:class:`ModalDecomposition`, independent of the sample interval and shared by the integrators of a
+coupled system): one symmetric eigensolve, and for non-classical damping one complex eigen-decomposition of
+``A_y``; its inverse follows from the W-orthogonality of the eigenvectors (``W A_y`` symmetric for
+``W = blockdiag(-Λ_e, I)``), O(N²), checked, with the LU inverse as fallback.  Inputs with few channels (the
+J physical forces of ``F_ℓ = F_J Φ_Jℓ``) are projected inside the scan kernel (:func:`~._kernels.scan_project`).
+
 If ``V`` is too ill-conditioned to be trusted (a defective ``A_y``, e.g. critically
 damped repeated roots), a dense fallback steps the full state ``[η; η̇]`` with the exact
 discrete matrices from one matrix exponential (van Loan); it is slower but equally exact.

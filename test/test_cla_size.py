@@ -213,3 +213,23 @@ def test_modal_force_in_the_forcing_row_space_takes_the_rank_j_path(small):
         acc_ref = ref.a.T @ res._map_physical(0).T
         acc = res.sc_acceleration(0)
         assert np.abs(acc - acc_ref).max() <= 1e-9 * np.abs(acc_ref).max()
+
+
+def test_stream_returns_to_the_rank_j_path_after_a_full_rank_block(small):
+    sc, lv, system, dt, F_J = small
+    F_l = lv.modal_force_from(F_J)
+    rng = np.random.default_rng(12)
+    noisy = F_l[300:600] + 1e-3 * np.abs(F_l).max() * rng.normal(size=(300, F_l.shape[1]))
+    u = np.vstack([F_l[:300], noisy, F_l[600:]])
+    whole = system.transient(u, dt).sc_acceleration(0)
+    integ = system.integrator(dt)
+    parts, paths = [], []
+    for a, b in ((0, 300), (300, 600), (600, 900), (900, 1500)):
+        r = integ.step(u[a:b])
+        parts.append(r.sc_acceleration(0))
+        paths.append(r._phi is not None)
+    # block 3 follows a sample that is not F_J Φ_Jℓ (the end of the noisy block): modal; block 4 follows a clean
+    # sample: back to the J channels
+    assert paths == [True, False, False, True]
+    got = np.vstack(parts)
+    assert np.abs(got - whole).max() <= 1e-10 * np.abs(whole).max()

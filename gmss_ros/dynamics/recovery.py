@@ -332,9 +332,15 @@ class StreamingIntegrator:
             if resid <= RANK_TOL * scale:
                 modal, u, phi = u, f_j, lv.phi_force
         if phi is not None and self._u is not None and self._phi is None:
-            # the previous sample is a modal force: continue in modal coordinates
-            u, phi = (u @ phi if modal is None else modal), None
-            modal = None
+            prev = None
+            if self._proj is not None:  # the previous modal sample in J coordinates, if it is F_J Φ_Jℓ too
+                f_prev, resid, scale = rank_split(self._u[None, :], self._proj, lv.phi_force)
+                prev = f_prev[0] if resid <= RANK_TOL * scale else None
+            if prev is not None and phi is lv.phi_force:
+                self._u, self._phi = prev, phi
+            else:  # continue in modal coordinates
+                u, phi = (u @ phi if modal is None else modal), None
+                modal = None
         if phi is None and self._u is not None and self._phi is not None:
             self._u, self._phi = self._u @ self._phi, None  # switch the previous sample to modal coordinates
         m = u.shape[0]

@@ -57,6 +57,102 @@ def scan_store(a: np.ndarray, c0: np.ndarray, c1: np.ndarray, Wr: np.ndarray, xi
 
 
 @numba.njit(cache=True, nogil=True)
+def _scan_project_numba(ar, ai, c0r, c0i, c1r, c1i, U, Gt, xr0, xi0, X, total):
+    # as _scan_store_numba, with the input projection w_k = U[k] @ Gt (J inputs) done per sample in the loop:
+    # no (c + 1, 2m) projection array (J << L: the physical forcing channels)
+    c = X.shape[0]
+    m = ar.shape[0]
+    J = U.shape[1]
+    m2 = 2 * m
+    xr = xr0.copy()
+    xi = xi0.copy()
+    tr = np.zeros(m)
+    ti = np.zeros(m)
+    w0 = np.zeros(m2)
+    w1 = np.empty(m2)
+    for jj in range(J):
+        u = U[0, jj]
+        for p in range(m2):
+            w0[p] += u * Gt[jj, p]
+    for k in range(c):
+        for p in range(m2):
+            w1[p] = 0.0
+        for jj in range(J):
+            u = U[k + 1, jj]
+            for p in range(m2):
+                w1[p] += u * Gt[jj, p]
+        for j in range(m):
+            x_r = xr[j]
+            x_i = xi[j]
+            tr[j] += x_r
+            ti[j] += x_i
+            w0r = w0[j]
+            w0i = w0[m + j]
+            w1r = w1[j]
+            w1i = w1[m + j]
+            nr = ar[j] * x_r - ai[j] * x_i + (c0r[j] * w0r - c0i[j] * w0i) + (c1r[j] * w1r - c1i[j] * w1i)
+            ni = ar[j] * x_i + ai[j] * x_r + (c0r[j] * w0i + c0i[j] * w0r) + (c1r[j] * w1i + c1i[j] * w1r)
+            xr[j] = nr
+            xi[j] = ni
+            X[k, j] = nr
+            X[k, m + j] = ni
+        for p in range(m2):
+            w0[p] = w1[p]
+    for j in range(m):
+        total[j] = tr[j] + 1j * ti[j]
+
+
+def scan_project(a: np.ndarray, c0: np.ndarray, c1: np.ndarray, U: np.ndarray, Gt: np.ndarray, xi0: np.ndarray,
+                 X: np.ndarray) -> np.ndarray:
+    """:func:`scan_store` with the projection ``Wr = U @ Gt`` done inside the loop, one sample at a time.
+
+    ``U`` (c + 1, J) the previous input sample and the c new ones, ``Gt`` (J, 2m); fills ``X`` (c, 2m) and
+    returns Σ_{k=0}^{c-1} ξ_k.  For few inputs (J physical force channels) this avoids the (c + 1, 2m)
+    projection array and its memory traffic.
+    """
+    xi0 = np.asarray(xi0, dtype=np.complex128)
+    total = np.empty(a.shape[0], dtype=np.complex128)
+    _scan_project_numba(a.real.copy(), a.imag.copy(), c0.real.copy(), c0.imag.copy(), c1.real.copy(),
+                        c1.imag.copy(), np.ascontiguousarray(U), np.ascontiguousarray(Gt), xi0.real.copy(),
+                        xi0.imag.copy(), X, total)
+    return total
+
+
+@numba.njit(cache=True, nogil=True)
+def _rank_split_numba(u, proj, phi, v):
+    # v[k] = u[k] @ proj; returns (max_k,l |u[k, l] - (v[k] @ phi)[l]|, max |u|) without temporaries
+    n, L = u.shape
+    J = proj.shape[1]
+    res = 0.0
+    big = 0.0
+    for k in range(n):
+        for j in range(J):
+            v[k, j] = 0.0
+        for ll in range(L):  # J independent sums (a single sum over ll would be one serial dependency chain)
+            x = u[k, ll]
+            for j in range(J):
+                v[k, j] += x * proj[ll, j]
+        for ll in range(L):
+            acc = u[k, ll]
+            big = max(big, abs(acc))
+            for j in range(J):
+                acc -= v[k, j] * phi[j, ll]
+            res = max(res, abs(acc))
+    return res, big
+
+
+def rank_split(u: np.ndarray, proj: np.ndarray, phi: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """``v = u @ proj`` (n, J) and the residual of ``u ≈ v @ phi``: ``(v, max|u - v phi|, max|u|)``.
+
+    One pass over ``u`` (n, L) with no (n, L) temporaries: the test whether a block of modal forces is
+    ``F_J Φ_Jℓ`` (``proj = Φ_Jℓ⁺``, ``phi = Φ_Jℓ``), see :class:`gmss_ros.dynamics.recovery.StreamingIntegrator`.
+    """
+    v = np.empty((u.shape[0], proj.shape[1]))
+    res, big = _rank_split_numba(np.ascontiguousarray(u), np.ascontiguousarray(proj), np.ascontiguousarray(phi), v)
+    return v, res, big
+
+
+@numba.njit(cache=True, nogil=True)
 def _sdof_track_numba(coef, cols, u, prev, xr, xi, dmax, amax, aamax):
     # real arithmetic, oscillators in the inner loop; coef (8, m): a_r, a_i, c0_r, c0_i, c1_r, c1_i, k_r, k_i
     # (x' = a x + c0 u_prev + c1 u, complex; z = 2 Re x, z̈ + ü = k_r Re x + k_i Im x); u (n, C_in) rows,
@@ -102,41 +198,78 @@ def sdof_track(coef, cols, u, prev, xr, xi, dmax, amax, aamax) -> None:
     _sdof_track_numba(coef, cols, np.ascontiguousarray(u), prev, xr, xi, dmax, amax, aamax)
 
 
+#: Samples per time tile of the grid kernel: U rows of one tile stay in L2 while every group passes over them.
+GRID_TILE = 64
+
+
 @numba.njit(cache=True, nogil=True)
-def _sdof_grid_numba(coef, U, xr, xi, dmax, amax):
-    # coef (G, 8): a_r, a_i, c0_r, c0_i, c1_r, c1_i, k_r, k_i; U (n + 1, L), row 0 = previous sample
+def _sdof_grid_numba(coef, U, xr, xi, dmax, amax, tile):
+    # coef (G, 8): a_r, a_i, c0_r, c0_i, c1_r, c1_i, k_r, k_i; U (n + 1, L), row 0 = previous sample.
+    # Time tiles outer (a tile of U stays in cache for all groups), groups, then the columns (contiguous,
+    # independent: vectorised), each column advanced 4 samples per pass with its state in registers (one load
+    # and store of the state per 4 samples instead of per sample).  Per oscillator the arithmetic and its
+    # order are those of the one-sample recursion.
     n = U.shape[0] - 1
     G, L = xr.shape
-    sr = np.empty(L)
-    si = np.empty(L)
-    dm = np.empty(L)
-    am = np.empty(L)
-    for g in range(G):  # group outer: its state stays in L1 over the whole block
-        a_r, a_i = coef[g, 0], coef[g, 1]
-        c0r, c0i, c1r, c1i = coef[g, 2], coef[g, 3], coef[g, 4], coef[g, 5]
-        k_r, k_i = coef[g, 6], coef[g, 7]
-        for j in range(L):
-            sr[j] = xr[g, j]
-            si[j] = xi[g, j]
-            dm[j] = dmax[g, j]
-            am[j] = amax[g, j]
-        for k in range(n):
-            for j in range(L):  # contiguous, independent: vectorised
-                u0 = U[k, j]
-                u1 = U[k + 1, j]
-                x_r = sr[j]
-                x_i = si[j]
-                nr = a_r * x_r - a_i * x_i + c0r * u0 + c1r * u1
-                ni = a_r * x_i + a_i * x_r + c0i * u0 + c1i * u1
-                sr[j] = nr
-                si[j] = ni
-                dm[j] = max(dm[j], abs(nr))
-                am[j] = max(am[j], abs(k_r * nr + k_i * ni - u1))
-        for j in range(L):
-            xr[g, j] = sr[j]
-            xi[g, j] = si[j]
-            dmax[g, j] = dm[j]
-            amax[g, j] = am[j]
+    for t0 in range(0, n, tile):
+        t1 = min(n, t0 + tile)
+        for g in range(G):
+            a_r, a_i = coef[g, 0], coef[g, 1]
+            c0r, c0i, c1r, c1i = coef[g, 2], coef[g, 3], coef[g, 4], coef[g, 5]
+            k_r, k_i = coef[g, 6], coef[g, 7]
+            sr = xr[g]
+            si = xi[g]
+            dm = dmax[g]
+            am = amax[g]
+            k = t0
+            while k + 4 <= t1:
+                for j in range(L):
+                    x_r = sr[j]
+                    x_i = si[j]
+                    d = dm[j]
+                    e = am[j]
+                    u0 = U[k, j]
+                    u1 = U[k + 1, j]
+                    nr = a_r * x_r - a_i * x_i + c0r * u0 + c1r * u1
+                    ni = a_r * x_i + a_i * x_r + c0i * u0 + c1i * u1
+                    d = max(d, abs(nr))
+                    e = max(e, abs(k_r * nr + k_i * ni - u1))
+                    u0 = u1
+                    u1 = U[k + 2, j]
+                    x_r = a_r * nr - a_i * ni + c0r * u0 + c1r * u1
+                    x_i = a_r * ni + a_i * nr + c0i * u0 + c1i * u1
+                    d = max(d, abs(x_r))
+                    e = max(e, abs(k_r * x_r + k_i * x_i - u1))
+                    u0 = u1
+                    u1 = U[k + 3, j]
+                    nr = a_r * x_r - a_i * x_i + c0r * u0 + c1r * u1
+                    ni = a_r * x_i + a_i * x_r + c0i * u0 + c1i * u1
+                    d = max(d, abs(nr))
+                    e = max(e, abs(k_r * nr + k_i * ni - u1))
+                    u0 = u1
+                    u1 = U[k + 4, j]
+                    x_r = a_r * nr - a_i * ni + c0r * u0 + c1r * u1
+                    x_i = a_r * ni + a_i * nr + c0i * u0 + c1i * u1
+                    d = max(d, abs(x_r))
+                    e = max(e, abs(k_r * x_r + k_i * x_i - u1))
+                    sr[j] = x_r
+                    si[j] = x_i
+                    dm[j] = d
+                    am[j] = e
+                k += 4
+            while k < t1:
+                for j in range(L):
+                    u0 = U[k, j]
+                    u1 = U[k + 1, j]
+                    x_r = sr[j]
+                    x_i = si[j]
+                    nr = a_r * x_r - a_i * x_i + c0r * u0 + c1r * u1
+                    ni = a_r * x_i + a_i * x_r + c0i * u0 + c1i * u1
+                    sr[j] = nr
+                    si[j] = ni
+                    dm[j] = max(dm[j], abs(nr))
+                    am[j] = max(am[j], abs(k_r * nr + k_i * ni - u1))
+                k += 1
 
 
 def sdof_grid(coef, U, xr, xi, dmax, amax) -> None:
@@ -147,7 +280,7 @@ def sdof_grid(coef, U, xr, xi, dmax, amax) -> None:
     ``U`` (n + 1, L) the previous sample and the n new ones; ``xr, xi`` (G, L) the complex state,
     ``dmax`` (G, L) running max |Re x| (the displacement is 2 Re x), ``amax`` running max |z̈|.
     """
-    _sdof_grid_numba(coef, np.ascontiguousarray(U), xr, xi, dmax, amax)
+    _sdof_grid_numba(coef, np.ascontiguousarray(U), xr, xi, dmax, amax, GRID_TILE)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -189,6 +322,8 @@ def warm_up() -> None:
     z = np.zeros(1)
     X = np.empty((1, 2))
     scan_store(a, a, a, np.zeros((2, 2)), np.zeros(1, dtype=complex), X)
+    scan_project(a, a, a, np.zeros((2, 1)), np.zeros((1, 2)), np.zeros(1, dtype=complex), X)
+    rank_split(np.zeros((1, 2)), np.zeros((2, 1)), np.zeros((1, 2)))
     sdof_track(sdof_track_coefficients(a, a, a, z, z, np.ones(1), np.full(1, 0.01)), np.zeros(1, dtype=np.intp),
                np.zeros((1, 1)), z.copy(), z.copy(), z.copy(), z.copy(), z.copy(), z.copy())
     g = np.zeros((1, 1))

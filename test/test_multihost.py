@@ -1,0 +1,310 @@
+"""The stand across hosts: the nodes in different network namespaces joined by a private bridge.
+
+Each host is a Linux network namespace (:mod:`gmss_ros._netns`: own ``eth0`` on 10.218.77.0/24, own
+``/dev/shm`` and machine id, so Fast DDS cannot bypass the link through shared memory; the bridge has no
+link to the machine's network: nothing leaves the lab).  The nodes run as a user starts them on a stand:
+``ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET``, ``ROS_STATIC_PEERS`` = the other hosts, one ``ROS_DOMAIN_ID``.
+A probe process on the analysis host records ``/gmss/summary``, ``/player/status`` and ``/diagnostics``.
+Truth: ``table1`` on the bag (offline, same models), as in ``test_stand.py``.
+
+Needs root and iproute2: skipped otherwise, with the reason (``.ci/run`` runs as root).
+"""
+from __future__ import annotations
+
+import os
+import shutil
+import time
+from pathlib import Path
+
+import pytest
+
+from gmss_ros._netns import Lab, StandRun, available, read_probe
+
+OK, WHY = available()
+pytestmark = [
+    pytest.mark.skipif(not OK, reason=f"multi-host stand tests skipped: {WHY}"),
+    pytest.mark.filterwarnings("ignore:force history:RuntimeWarning"),
+]
+
+REPO = Path(__file__).resolve().parents[1]
+PARAMS = REPO / "config" / "galileo.yaml"
+BAG = REPO / "bags" / "galileo_liftoff"
+PROFILE = REPO / "gmss_ros" / "data" / "fastdds_network.xml"
+END_STATES = ("final", "partial", "incomplete", "no_data", "stalled")
+#: Fast DDS's default participant lease duration (s): an outage longer than this unmatches the hosts
+LEASE = 20.0
+
+
+@pytest.fixture(scope="module")
+def reference():
+    from gmss_ros.dynamics import table1
+    from gmss_ros.io.bag import read_force_bag
+    from gmss_ros.io.models import load_model_set
+
+    ms = load_model_set(PARAMS)
+    bag = read_force_bag(BAG)
+    return bag, table1(ms.spacecraft, ms.launch_vehicle, bag.modal_force, 1.0 / bag.sample_rate)
+
+
+def _stand(tmp_path: Path, n_hosts: int, **kw):
+    lab = Lab(n_hosts, **kw)
+    return lab, StandRun(lab, tmp_path / "logs", profile=None)
+
+
+@pytest.fixture
+def lab2(tmp_path):
+    lab = Lab(2)
+    run = StandRun(lab, tmp_path / "logs")
+    try:
+        yield lab, run
+    finally:
+        run.close()
+        lab.close()
+
+
+def _nodes(run: StandRun, coupling_host: int = 1, bounds_host: int = 1, **bounds_params) -> Path:
+    """coupling and bounds as the README starts them, and the probe on the bounds host; returns the probe file
+    once both nodes said they are up."""
+    extra = [a for k, v in bounds_params.items() for a in ("-p", f"{k}:={v}")]
+    run.start("coupling", coupling_host, "coupling", ["--params-file", str(PARAMS)])
+    run.start("bounds", bounds_host, "bounds", ["--params-file", str(PARAMS), *extra])
+    probe = run.probe("probe", bounds_host)
+    assert run.wait_log("coupling", "coupled ", 90), run.log("coupling")
+    assert run.wait_log("bounds", "GMSS bounds of ", 90), run.log("bounds")
+    return probe
+
+
+def _wait(pred, timeout: float, period: float = 0.1):
+    deadline = time.monotonic() + timeout
+    while True:
+        v = pred()
+        if v or time.monotonic() > deadline:
+            return v
+        time.sleep(period)
+
+
+def _end_rows(probe: Path, timeout: float, states=END_STATES, after: float = 0.0):
+    """Rows of the first summary (recorded after monotonic ``after``) in one of ``states``."""
+    def found():
+        for rec in read_probe(probe, "/gmss/summary"):
+            if rec["t"] >= after and rec["data"] and rec["data"][0]["state"] in states:
+                return rec["data"]
+        return None
+
+    return _wait(found, timeout)
+
+
+def _under_way(probe: Path, bag_time: float, timeout: float = 60.0) -> None:
+    ok = _wait(lambda: any((r["data"].get("bag_time") or 0.0) >= bag_time for r in read_probe(probe, "/player/status")),
+               timeout, 0.02)
+    assert ok, read_probe(probe, "/player/status")[-3:]
+
+
+def bag_bytes(bag) -> int:
+    """Payload bytes of one replay of the bag (/lv/modal_force and /lv/force samples with their time column)."""
+    n = bag.times.size
+    width = bag.modal_force.shape[1] + 1 + (bag.physical_force.shape[1] + 1 if bag.physical_force is not None else 0)
+    return 8 * n * width
+
+
+def _assert_equal_to(rows, ref, n):
+    assert [r["label"] for r in rows] == [r["label"] for r in ref.rows]
+    for r, want in zip(rows, ref.rows):
+        assert r["force_samples"] == r["response_samples"] == str(n), r
+        for k in ("transient_g", "bound_g", "ratio", "eq31_g", "eq32_g"):
+            assert float(r[k]) == pytest.approx(want[k], rel=1e-9), (r["label"], k)
+
+
+def _assert_no_claim(rows):
+    for r in rows:
+        assert r["level"] == 1, r  # WARN: never OK, never an exceedance ERROR
+        assert "exceeds" not in r.get("message", "") and r["reason"], r
+
+
+def _play(run: StandRun, name: str, host: int, rate: float, *extra: str):
+    return run.start(name, host, "player", ["-p", f"bag:={BAG}", "-p", f"rate:={rate}", *extra])
+
+
+# ---------------------------------------------------------------------------------------------- across hosts
+
+
+@pytest.mark.parametrize("profile", [False, True], ids=["fastdds_defaults", "network_profile"])
+def test_two_hosts_final_equals_table1_at_rate_1_and_0(tmp_path, reference, profile):
+    """Player on host 0, coupling + bounds on host 1 (the README's two-host recipe)."""
+    bag, ref = reference
+    lab = Lab(2)
+    run = StandRun(lab, tmp_path / "logs", profile=str(PROFILE) if profile else None)
+    try:
+        probe = _nodes(run)
+        for rate in (1.0, 0.0):
+            t0, sent0 = time.monotonic(), lab.sent_bytes(0)
+            player = _play(run, f"player_{rate:g}", 0, rate)
+            rows = _end_rows(probe, 90, after=t0)
+            assert player.wait(30) == 0, run.log(f"player_{rate:g}")
+            # the blocks crossed the link (not the machine's shared memory): >= both force topics' payload
+            assert lab.sent_bytes(0) - sent0 > bag_bytes(bag), (lab.sent_bytes(0) - sent0, bag_bytes(bag))
+            assert rows is not None, run.log("bounds")[-3000:]
+            assert rows[0]["state"] == "final", (rate, rows[0], run.log("bounds")[-3000:])
+            assert all(r["level"] == 0 for r in rows), rows
+            _assert_equal_to(rows, ref, bag.times.size)
+        assert "Traceback" not in run.log("coupling") + run.log("bounds")
+    finally:
+        run.close()
+        lab.close()
+
+
+def test_three_hosts_final_equals_table1(tmp_path, reference):
+    """Player, coupling and bounds each on its own host (the bounds node gets its responses across the link)."""
+    bag, ref = reference
+    lab = Lab(3)
+    run = StandRun(lab, tmp_path / "logs", profile=str(PROFILE))
+    try:
+        probe = _nodes(run, coupling_host=1, bounds_host=2)
+        for rate in (1.0, 0.0):
+            t0 = time.monotonic()
+            player = _play(run, f"player_{rate:g}", 0, rate, "-p", "wait_for_subscribers:=['/lv/modal_force:2']")
+            rows = _end_rows(probe, 90, after=t0)
+            assert player.wait(30) == 0, run.log(f"player_{rate:g}")
+            assert rows is not None and rows[0]["state"] == "final", (rate, rows and rows[0], run.log("bounds")[-3000:])
+            _assert_equal_to(rows, ref, bag.times.size)
+    finally:
+        run.close()
+        lab.close()
+
+
+# ---------------------------------------------------------------------------------------------- the link drops out
+
+
+def test_outage_shorter_than_the_lease_loses_nothing(lab2, reference):
+    """The player's cable pulled for 2 s at t = 1.5 s of the 4-s event at rate 1: every block arrives after."""
+    bag, ref = reference
+    lab, run = lab2
+    probe = _nodes(run)
+    player = _play(run, "player", 0, 1.0)
+    _under_way(probe, 1.5)
+    lab.link_down(0)
+    time.sleep(2.0)
+    lab.link_up(0)
+    rows = _end_rows(probe, 60, ("final", "partial", "incomplete", "no_data"))
+    assert player.wait(30) == 0, run.log("player")
+    assert rows is not None and rows[0]["state"] == "final", (rows and rows[0], run.log("bounds")[-3000:])
+    _assert_equal_to(rows, ref, bag.times.size)
+
+
+def test_outage_longer_than_the_lease_says_what_was_lost(lab2, reference):
+    """30 s down at t = 1.5 s (past Fast DDS's 20-s lease and the player's 10-s final wait): the bounds node
+    says ``stalled`` with the time of the last sample, then ``incomplete`` with the counts; never ``final``,
+    never an exceedance."""
+    bag, ref = reference
+    lab, run = lab2
+    probe = _nodes(run)
+    player = _play(run, "player", 0, 1.0)
+    _under_way(probe, 1.5)
+    t_down = time.monotonic()
+    lab.link_down(0)
+    stalled = _end_rows(probe, 20, ("stalled",), after=t_down)
+    assert stalled is not None, run.log("bounds")[-3000:]
+    assert "no data for" in stalled[0]["reason"] and "since t=" in stalled[0]["reason"], stalled[0]
+    _assert_no_claim(stalled)
+    # the player does not hang: it finishes the bag and exits after its final wait, naming the link
+    assert player.wait(40) == 0, run.log("player")
+    assert "not acknowledged" in run.log("player") or "did not acknowledge" in run.log("player"), run.log("player")
+    time.sleep(max(0.0, t_down + 30.0 - time.monotonic()))
+    lab.link_up(0)
+    t_up = time.monotonic()
+    time.sleep(3.0)
+    # whatever the bounds node publishes after the link came back is not a final summary and claims nothing
+    summaries = [r["data"] for r in read_probe(probe, "/gmss/summary") if r["t"] >= t_down and r["data"]]
+    assert summaries, run.log("bounds")[-3000:]
+    for rows in summaries:
+        assert rows[0]["state"] != "final", rows[0]
+        if rows[0]["state"] != "running":
+            _assert_no_claim(rows)
+    assert summaries[-1][0]["state"] in ("stalled", "incomplete"), (summaries[-1][0], run.log("bounds")[-3000:])
+    assert int(summaries[-1][0]["force_samples"]) < bag.times.size
+    del t_up
+
+
+# ---------------------------------------------------------------------------------------------- a host restarts
+
+
+def test_analysis_host_restarted_mid_event(lab2, reference):
+    """kill -9 of everything on the analysis host at t = 2 s of a rate-0.25 replay (16 s), then the nodes
+    started again: the player plays on to the end; the new nodes say that the start of the event is missing."""
+    bag, ref = reference
+    lab, run = lab2
+    probe = _nodes(run)
+    player = _play(run, "player", 0, 0.25)
+    _under_way(probe, 2.0)
+    lab.kill_host(1)
+    for name in ("coupling", "bounds", "probe"):
+        run.procs[name].wait(10)
+    probe = run.probe("probe_again", 1)
+    run.start("coupling_again", 1, "coupling", ["--params-file", str(PARAMS)])
+    run.start("bounds_again", 1, "bounds", ["--params-file", str(PARAMS)])
+    assert run.wait_log("coupling_again", "of the event not received on /lv/modal_force", 90), \
+        run.log("coupling_again")[-3000:]
+    rows = _end_rows(probe, 90, ("final", "partial", "incomplete", "no_data"))
+    assert player.wait(40) == 0, run.log("player")
+    assert "done: 201 blocks, 20001 samples published" in run.log("player"), run.log("player")
+    assert rows is not None and rows[0]["state"] == "incomplete", (rows and rows[0], run.log("bounds_again")[-3000:])
+    assert "of the event not received" in rows[0]["reason"] or "missing" in rows[0]["reason"], rows[0]
+    _assert_no_claim(rows)
+
+
+# ---------------------------------------------------------------------------------------------- discovery mistakes
+
+
+def _lonely_player(run: StandRun, name: str, **env) -> str:
+    p = _play(run, name, 0, 1.0, "-p", "wait_timeout:=6.0", **env)
+    assert p.wait(60) == 3, run.log(name)
+    return [ln for ln in run.log(name).splitlines() if "ERROR" in ln][-1]
+
+
+def test_discovery_mistakes_are_named(tmp_path):
+    """The player's wait for subscribers times out with the likely cause, for three mistakes made at once
+    (three labs, the analysis nodes up on host 1 of each)."""
+    labs = [Lab(2), Lab(2), Lab(2, multicast=False)]
+    runs = [StandRun(lab, tmp_path / f"logs{i}") for i, lab in enumerate(labs)]
+    try:
+        for run in runs:
+            run.start("coupling", 1, "coupling", ["--params-file", str(PARAMS)])
+        for run in runs:
+            assert run.wait_log("coupling", "coupled ", 90), run.log("coupling")
+        wrong_peer = "10.218.77.99"  # no host answers there
+        players = [
+            _play(runs[0], "player", 0, 1.0, "-p", "wait_timeout:=6.0", ROS_STATIC_PEERS=wrong_peer),
+            _play(runs[1], "player", 0, 1.0, "-p", "wait_timeout:=6.0", ROS_DOMAIN_ID="19"),
+            _play(runs[2], "player", 0, 1.0, "-p", "wait_timeout:=6.0", ROS_STATIC_PEERS=""),
+        ]
+        for run, p in zip(runs, players):
+            assert p.wait(60) == 3, run.log("player")
+        errs = [[ln for ln in run.log("player").splitlines() if "ERROR" in ln][-1] for run in runs]
+        peer, domain, nomcast = errs
+        assert "ROS_STATIC_PEERS" in peer and wrong_peer in peer, peer
+        assert "ROS_DOMAIN_ID=19" in domain, domain
+        assert "multicast" in nomcast and "ROS_STATIC_PEERS" in nomcast, nomcast
+        for e in errs:
+            assert "nothing was published" in e, e
+    finally:
+        for run in runs:
+            run.close()
+        for lab in labs:
+            lab.close()
+
+
+def test_lab_leaves_nothing_behind():
+    """A lab's namespaces exist while it is open and are gone after close (also after an error)."""
+    import subprocess
+
+    lab = Lab(2)
+    names = [h.netns for h in lab.hosts] + [lab.switch]
+    listed = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
+    assert all(n in listed for n in names)
+    # the lab has no route to anything outside its /24
+    r = lab.run(0, ["ip", "route", "get", "1.1.1.1"], capture_output=True, text=True)
+    assert r.returncode != 0, r.stdout
+    lab.close()
+    listed = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
+    assert not any(n in listed for n in names), listed
+    del shutil, os

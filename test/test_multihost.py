@@ -11,8 +11,6 @@ Needs root and iproute2: skipped otherwise, with the reason (``.ci/run`` runs as
 """
 from __future__ import annotations
 
-import os
-import shutil
 import time
 from pathlib import Path
 
@@ -44,11 +42,6 @@ def reference():
     ms = load_model_set(PARAMS)
     bag = read_force_bag(BAG)
     return bag, table1(ms.spacecraft, ms.launch_vehicle, bag.modal_force, 1.0 / bag.sample_rate)
-
-
-def _stand(tmp_path: Path, n_hosts: int, **kw):
-    lab = Lab(n_hosts, **kw)
-    return lab, StandRun(lab, tmp_path / "logs", profile=None)
 
 
 @pytest.fixture
@@ -121,8 +114,8 @@ def _assert_no_claim(rows):
         assert "exceeds" not in r.get("message", "") and r["reason"], r
 
 
-def _play(run: StandRun, name: str, host: int, rate: float, *extra: str):
-    return run.start(name, host, "player", ["-p", f"bag:={BAG}", "-p", f"rate:={rate}", *extra])
+def _play(run: StandRun, name: str, host: int, rate: float, *extra: str, **env: str):
+    return run.start(name, host, "player", ["-p", f"bag:={BAG}", "-p", f"rate:={rate}", *extra], **env)
 
 
 # ---------------------------------------------------------------------------------------------- across hosts
@@ -228,14 +221,14 @@ def test_outage_longer_than_the_lease_says_what_was_lost(lab2, reference):
 # ---------------------------------------------------------------------------------------------- a host restarts
 
 
-def test_analysis_host_restarted_mid_event(lab2, reference):
-    """kill -9 of everything on the analysis host at t = 2 s of a rate-0.25 replay (16 s), then the nodes
-    started again: the player plays on to the end; the new nodes say that the start of the event is missing."""
-    bag, ref = reference
+def test_analysis_host_restarted_mid_event(lab2):
+    """kill -9 of everything on the analysis host at t = 0.5 s of a rate-0.1 replay (40 s: node start-up on a
+    busy 2-core machine takes up to ~20 s), then the nodes started again: the player plays on; the new nodes
+    say at once that the start of the event is missing (the test stops once they did)."""
     lab, run = lab2
     probe = _nodes(run)
-    player = _play(run, "player", 0, 0.25)
-    _under_way(probe, 2.0)
+    player = _play(run, "player", 0, 0.1)
+    _under_way(probe, 0.5)
     lab.kill_host(1)
     for name in ("coupling", "bounds", "probe"):
         run.procs[name].wait(10)
@@ -244,48 +237,55 @@ def test_analysis_host_restarted_mid_event(lab2, reference):
     run.start("bounds_again", 1, "bounds", ["--params-file", str(PARAMS)])
     assert run.wait_log("coupling_again", "of the event not received on /lv/modal_force", 90), \
         run.log("coupling_again")[-3000:]
-    rows = _end_rows(probe, 90, ("final", "partial", "incomplete", "no_data"))
-    assert player.wait(40) == 0, run.log("player")
-    assert "done: 201 blocks, 20001 samples published" in run.log("player"), run.log("player")
-    assert rows is not None and rows[0]["state"] == "incomplete", (rows and rows[0], run.log("bounds_again")[-3000:])
-    assert "of the event not received" in rows[0]["reason"] or "missing" in rows[0]["reason"], rows[0]
+    assert run.wait_log("bounds_again", "[summary incomplete]", 30), run.log("bounds_again")[-3000:]
+    first = [ln for ln in run.log("bounds_again").splitlines() if "[summary incomplete]" in ln][0]
+    assert "/lv/modal_force" in first and ("of the event not received" in first or "missing" in first), first
+    # the player kept going meanwhile and the restarted host receives it
+    _under_way(probe, 0.5 + 0.5, 30)
+    assert player.poll() is None and "ERROR" not in run.log("player"), run.log("player")
+    rows = _end_rows(probe, 10, ("incomplete",))
+    assert rows is not None, run.log("bounds_again")[-3000:]
     _assert_no_claim(rows)
+    assert run.stop("player") == 0, run.log("player")
 
 
 # ---------------------------------------------------------------------------------------------- discovery mistakes
 
 
-def _lonely_player(run: StandRun, name: str, **env) -> str:
-    p = _play(run, name, 0, 1.0, "-p", "wait_timeout:=6.0", **env)
-    assert p.wait(60) == 3, run.log(name)
-    return [ln for ln in run.log(name).splitlines() if "ERROR" in ln][-1]
-
-
 def test_discovery_mistakes_are_named(tmp_path):
     """The player's wait for subscribers times out with the likely cause, for three mistakes made at once
-    (three labs, the analysis nodes up on host 1 of each)."""
-    labs = [Lab(2), Lab(2), Lab(2, multicast=False)]
+    (three labs; the coupling node up on host 1 of each):
+
+    * a static peer address nobody answers at, on a network without multicast (both hosts name a wrong
+      address: one correct side would be enough for unicast discovery);
+    * the player on another ROS_DOMAIN_ID (peers and multicast fine);
+    * SUBNET without ROS_STATIC_PEERS on a network without multicast.
+    """
+    # the fourth lab is the control: the same as the third with multicast carried, where the player plays
+    labs = [Lab(2, multicast=False), Lab(2), Lab(2, multicast=False), Lab(2)]
     runs = [StandRun(lab, tmp_path / f"logs{i}") for i, lab in enumerate(labs)]
+    wrong_peer = "10.218.77.99"  # no host answers there
+    coupling_env = [{"ROS_STATIC_PEERS": "10.218.77.98"}, {}, {"ROS_STATIC_PEERS": ""}, {"ROS_STATIC_PEERS": ""}]
+    player_env = [{"ROS_STATIC_PEERS": wrong_peer}, {"ROS_DOMAIN_ID": "19"}, {"ROS_STATIC_PEERS": ""},
+                  {"ROS_STATIC_PEERS": ""}]
     try:
-        for run in runs:
-            run.start("coupling", 1, "coupling", ["--params-file", str(PARAMS)])
+        for run, env in zip(runs, coupling_env):
+            run.start("coupling", 1, "coupling", ["--params-file", str(PARAMS)], **env)
         for run in runs:
             assert run.wait_log("coupling", "coupled ", 90), run.log("coupling")
-        wrong_peer = "10.218.77.99"  # no host answers there
-        players = [
-            _play(runs[0], "player", 0, 1.0, "-p", "wait_timeout:=6.0", ROS_STATIC_PEERS=wrong_peer),
-            _play(runs[1], "player", 0, 1.0, "-p", "wait_timeout:=6.0", ROS_DOMAIN_ID="19"),
-            _play(runs[2], "player", 0, 1.0, "-p", "wait_timeout:=6.0", ROS_STATIC_PEERS=""),
-        ]
-        for run, p in zip(runs, players):
+        players = [_play(run, "player", 0, 1.0, "-p", "wait_timeout:=6.0", "-p",
+                         "wait_for_subscribers:=['/lv/modal_force:1']", **env) for run, env in zip(runs, player_env)]
+        for run, p in zip(runs[:3], players):
             assert p.wait(60) == 3, run.log("player")
-        errs = [[ln for ln in run.log("player").splitlines() if "ERROR" in ln][-1] for run in runs]
-        peer, domain, nomcast = errs
-        assert "ROS_STATIC_PEERS" in peer and wrong_peer in peer, peer
+        assert players[3].wait(60) == 0 and "done: 201 blocks" in runs[3].log("player"), runs[3].log("player")
+        errs = [[ln for ln in run.log("player").splitlines() if "ERROR" in ln] for run in runs[:3]]
+        assert all(len(e) == 1 for e in errs), errs  # one line each
+        peer, domain, nomcast = (e[0] for e in errs)
+        assert "ROS_STATIC_PEERS=" + wrong_peer in peer and "no participant answered" in peer, peer
         assert "ROS_DOMAIN_ID=19" in domain, domain
-        assert "multicast" in nomcast and "ROS_STATIC_PEERS" in nomcast, nomcast
-        for e in errs:
-            assert "nothing was published" in e, e
+        assert "multicast" in nomcast and "without ROS_STATIC_PEERS" in nomcast, nomcast
+        for e in (peer, domain, nomcast):
+            assert "no subscriber on ['/lv/modal_force:1'] after 6 s" in e and "nothing was published" in e, e
     finally:
         for run in runs:
             run.close()
@@ -307,4 +307,4 @@ def test_lab_leaves_nothing_behind():
     lab.close()
     listed = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True).stdout
     assert not any(n in listed for n in names), listed
-    del shutil, os
+    assert not list(Path("/dev/shm").glob(f"{lab.tag}*")) and not any(Path("/dev/shm").glob(f"*{lab.tag}*.shm"))

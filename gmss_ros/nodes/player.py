@@ -131,6 +131,7 @@ from gmss_ros.nodes.topics import EVENT_INFO as EVENT_INFO_TOPIC, FORCE as FORCE
 from gmss_ros.nodes.topics import MODAL_FORCE as MODAL_FORCE_TOPIC
 from gmss_ros.nodes._params import PLAYER
 from gmss_ros.nodes._startup import ShutdownRequest, launch
+from gmss_ros.nodes.discovery_hint import discovery_hint, other_nodes
 
 __all__ = ["EXAMPLE_BAG", "STATUS_TOPIC", "CLOCK_TOPIC", "EXIT_NO_SUBSCRIBER", "default_bag_path", "Player", "main", "run"]
 
@@ -498,8 +499,8 @@ class Player(Node):
                 if self._wait_timeout > 0.0 and time.monotonic() - t_start > self._wait_timeout:
                     self.exit_code = EXIT_NO_SUBSCRIBER
                     self.get_logger().error(
-                        f"no subscriber on {missing} after {self._wait_timeout:g} s: start the coupling and bounds "
-                        "nodes first (or set wait_for_subscribers:=['none'] to play anyway); nothing was published"
+                        f"no subscriber on {missing} after {self._wait_timeout:g} s: {discovery_hint(other_nodes(self))} "
+                        "(or set wait_for_subscribers:=['none'] to play anyway); nothing was published"
                     )
                     return False
                 self._stop.wait(0.02)
@@ -706,7 +707,8 @@ def _finish(node: Player, shutdown: threading.Event) -> int:
     if not node.wait_all_acked(FINAL_ACK_TIMEOUT, stop=shutdown) and not shutdown.is_set():
         node.get_logger().warning(
             f"exiting although some subscriptions listed in the ROS graph were not matched or did not "
-            f"acknowledge all data within {FINAL_ACK_TIMEOUT:g} s (incompatible QoS?)"
+            f"acknowledge all data within {FINAL_ACK_TIMEOUT:g} s (incompatible QoS, or a subscriber's host "
+            "unreachable: network down? Those subscribers miss the unacknowledged blocks)"
         )
     return node.exit_code
 

@@ -90,7 +90,22 @@ CONFIGS = [Config("loopback", 1, 0, True, False), Config("2 hosts", 2, 0, False,
            Config("2 hosts + profile", 2, 0, False, True)]
 
 
-def one_run(cfg: Config, rate: float, logs: Path, outage: float = 0.0) -> dict:
+def long_bag(seconds: float, out: Path) -> Path:
+    """The example record repeated to ``seconds`` of event (modal forces only), for outages inside the event."""
+    from gmss_ros.io.bag import write_force_bag
+    from gmss_ros.io.models import load_model_set
+
+    fb = read_force_bag(BAG)
+    reps = int(np.ceil(seconds / (fb.times.size / fb.sample_rate)))
+    F = np.tile(fb.modal_force, (reps, 1))[: int(round(seconds * fb.sample_rate)) + 1]
+    t = np.arange(F.shape[0]) / fb.sample_rate
+    lv = load_model_set(PARAMS).launch_vehicle
+    if out.exists():
+        shutil.rmtree(out)
+    return write_force_bag(out, t, F, modal_channels=list(lv.mode_labels), block_size=100)
+
+
+def one_run(cfg: Config, rate: float, logs: Path, outage: float = 0.0, bag_path: Path = BAG) -> dict:
     """Start the nodes, play once, return the figures."""
     lab = Lab(cfg.n_hosts)
     run = StandRun(lab, logs, profile=str(PROFILE) if cfg.profile else None)
@@ -106,10 +121,10 @@ def one_run(cfg: Config, rate: float, logs: Path, outage: float = 0.0) -> dict:
         if not (run.wait_log("coupling", "coupled ", 120) and run.wait_log("bounds", "GMSS bounds of ", 120)):
             raise RuntimeError(f"nodes did not start: {logs}")
         p = run.start("player", cfg.player_host, "player",
-                      ["-p", f"bag:={BAG}", "-p", f"rate:={rate}", "-p", "wait_for_subscribers:=['/lv/modal_force:2']"],
+                      ["-p", f"bag:={bag_path}", "-p", f"rate:={rate}", "-p", "wait_for_subscribers:=['/lv/modal_force:2']"],
                       **extra)
         status = lambda: read_probe(probe, "/player/status")  # noqa: E731
-        if not _wait(lambda: any(r["data"]["event"] == "start" for r in status()), 90):
+        if not _wait(lambda: any(r["data"]["bag_time"] is not None for r in status()), 90, 0.01):
             raise RuntimeError(f"player did not start: {run.log('player')}")
         rss0 = _rss_kb(p.pid)
         peak = rss0
@@ -145,7 +160,7 @@ def one_run(cfg: Config, rate: float, logs: Path, outage: float = 0.0) -> dict:
         row = rec["data"][0] if rec else {}
         run.stop("bounds")  # writes its trace
         run.stop("player")
-        bag = read_force_bag(BAG)
+        bag = read_force_bag(bag_path)
         first = [float(b.times[0]) for b in bag.blocks()]
         pub, done = _traces(trace_dir, first)
         lat = np.array([done[first[k]] - t for k, t in pub.items() if first[k] in done])
@@ -157,7 +172,8 @@ def one_run(cfg: Config, rate: float, logs: Path, outage: float = 0.0) -> dict:
             "wall": (rec["t"] - t_first) if rec else float("nan"), "latency": lat,
             "after_up": (rec["t"] - t_up) if (rec and t_up) else float("nan"),
             "rss_growth_mb": (peak - rss0) / 1024.0, "n": bag.times.size,
-            "payload_mb": 8 * bag.times.size * (bag.modal_force.shape[1] + 1 + bag.physical_force.shape[1] + 1) / 1e6,
+            "payload_mb": 8 * bag.times.size * (bag.modal_force.shape[1] + 1 + (
+                bag.physical_force.shape[1] + 1 if bag.physical_force is not None else 0)) / 1e6,
             "player_warn": [ln for ln in run.log("player").splitlines() if "WARN" in ln][-1:],
         }
     finally:
@@ -171,6 +187,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--repeat", type=int, default=1, help="runs per configuration and rate (report medians)")
     ap.add_argument("--outages", type=float, nargs="*", default=[], help="link outages at rate 1 on 2 hosts, s")
     ap.add_argument("--skip-throughput", action="store_true")
+    ap.add_argument("--event-s", type=float, default=0.0,
+                    help="outages in a record of this many s (the example repeated; default: the 4-s example)")
     args = ap.parse_args(argv)
     ok, why = available()
     if not ok:
@@ -199,11 +217,14 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{cfg.name:18s} {wall:12.2f} {4.0 / wall:7.1f} {r0[0]['payload_mb'] / wall:6.1f} {p50:10.1f} "
                   f"{p99:7.1f} {mx:7.1f}  {states}")
     if args.outages:
+        bag_path = long_bag(args.event_s, logs / "long_bag") if args.event_s else BAG
+        print(f"\noutages from t = 1.5 s of {bag_path} at rate 1")
         print(f"\n{'outage s':>8s} {'state':>10s} {'force':>6s} {'resp':>6s} {'after up s':>10s} {'player RSS +MB':>14s}"
               "  player exit / reason")
         for d in args.outages:
-            r = one_run(CONFIGS[1], 1.0, logs / f"outage_{d:g}", outage=d)
-            print(f"{d:8g} {r['state']:>10s} {r['force']:6d} {r['resp']:6d} {r['after_up']:10.2f} "
+            r = one_run(CONFIGS[1], 1.0, logs / f"outage_{d:g}", outage=d, bag_path=bag_path)
+            after = f"{r['after_up']:10.2f}" if r["after_up"] > 0 else f"{'-':>10s}"
+            print(f"{d:8g} {r['state']:>10s} {r['force']:7d} {r['resp']:7d} {after} "
                   f"{r['rss_growth_mb']:14.1f}  {r['player_exit']} {r['reason'][:150]} {r['player_warn']}", flush=True)
     return 0
 

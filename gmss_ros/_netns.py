@@ -190,6 +190,13 @@ class Lab:
         r = _ip("-j", "-s", "-n", self.switch, "link", "show", self.hosts[host].port)
         return int(json.loads(r.stdout)[0]["stats64"]["rx"]["bytes"])
 
+    def shm_segments(self, host: int) -> list[int]:
+        """Sizes (bytes) of the Fast DDS shared-memory segments (``fastrtps_<id>``) of the processes on ``host``
+        (one per participant; 512 kB + overhead with Fast DDS's defaults)."""
+        d = self._shm_dir(self.hosts[host])
+        return sorted(f.stat().st_size for f in d.glob("fastrtps_*")
+                      if not f.name.startswith("fastrtps_port") and not f.name.endswith("_el"))
+
     # ------------------------------------------------------------------ faults
 
     def link_down(self, host: int) -> None:

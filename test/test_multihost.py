@@ -11,6 +11,7 @@ Needs root and iproute2: skipped otherwise, with the reason (``.ci/run`` runs as
 """
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 
@@ -121,67 +122,69 @@ def _play(run: StandRun, name: str, host: int, rate: float, *extra: str, **env: 
 # ---------------------------------------------------------------------------------------------- across hosts
 
 
-@pytest.mark.parametrize("profile", [False, True], ids=["fastdds_defaults", "network_profile"])
-def test_two_hosts_final_equals_table1_at_rate_1_and_0(tmp_path, reference, profile):
-    """Player on host 0, coupling + bounds on host 1 (the README's two-host recipe)."""
+def _replay(lab: Lab, run: StandRun, probe: Path, reference, name: str, rate: float, *extra: str,
+            outage: float = 0.0) -> None:
+    """Play the bag once from host 0; with ``outage``, pull host 0's cable that long from t = 1.5 s of the event.
+    The summary must end ``final``, OK, equal to ``table1``, with every block carried by the link."""
     bag, ref = reference
+    t0, sent0 = time.monotonic(), lab.sent_bytes(0)
+    player = _play(run, name, 0, rate, *extra)
+    if outage:
+        _under_way(probe, 1.5)
+        lab.link_down(0)
+        time.sleep(outage)
+        lab.link_up(0)
+    rows = _end_rows(probe, 90, ("final", "partial", "incomplete", "no_data"), after=t0)
+    assert player.wait(30) == 0, run.log(name)
+    # the blocks crossed the link (not the machine's shared memory): at least both force topics' payload
+    assert lab.sent_bytes(0) - sent0 > bag_bytes(bag), (lab.sent_bytes(0) - sent0, bag_bytes(bag))
+    assert rows is not None, run.log("bounds")[-3000:]
+    assert rows[0]["state"] == "final", (name, rows[0], run.log("bounds")[-3000:])
+    assert all(r["level"] == 0 for r in rows), rows
+    _assert_equal_to(rows, ref, bag.times.size)
+
+
+@pytest.mark.parametrize("profile", [False, True], ids=["fastdds_defaults", "network_profile"])
+def test_two_hosts_final_equals_table1_also_after_a_short_outage(tmp_path, reference, profile):
+    """Player on host 0, coupling + bounds on host 1 (the README's two-host recipe): rate 1, rate 0, then rate 1
+    with the player's cable pulled for 2 s (0.5 s with the profile) mid-event: shorter than Fast DDS's 20-s
+    participant lease, so the reliable writers keep every block and repair the loss once the link is back."""
     lab = Lab(2)
     run = StandRun(lab, tmp_path / "logs", profile=str(PROFILE) if profile else None)
     try:
         probe = _nodes(run)
-        for rate in (1.0, 0.0):
-            t0, sent0 = time.monotonic(), lab.sent_bytes(0)
-            player = _play(run, f"player_{rate:g}", 0, rate)
-            rows = _end_rows(probe, 90, after=t0)
-            assert player.wait(30) == 0, run.log(f"player_{rate:g}")
-            # the blocks crossed the link (not the machine's shared memory): >= both force topics' payload
-            assert lab.sent_bytes(0) - sent0 > bag_bytes(bag), (lab.sent_bytes(0) - sent0, bag_bytes(bag))
-            assert rows is not None, run.log("bounds")[-3000:]
-            assert rows[0]["state"] == "final", (rate, rows[0], run.log("bounds")[-3000:])
-            assert all(r["level"] == 0 for r in rows), rows
-            _assert_equal_to(rows, ref, bag.times.size)
+        # which profile the nodes run with, from their shared-memory segments (8 MB with the profile, else 512 kB)
+        segs = lab.shm_segments(1)  # coupling, bounds and the probe
+        assert len(segs) >= 3 and all((s >= 8 << 20) == profile for s in segs), segs
+        _replay(lab, run, probe, reference, "player_rate1", 1.0)
+        _replay(lab, run, probe, reference, "player_rate0", 0.0)
+        _replay(lab, run, probe, reference, "player_outage", 1.0, outage=0.5 if profile else 2.0)
         assert "Traceback" not in run.log("coupling") + run.log("bounds")
     finally:
         run.close()
         lab.close()
 
 
-def test_three_hosts_final_equals_table1(tmp_path, reference):
-    """Player, coupling and bounds each on its own host (the bounds node gets its responses across the link)."""
-    bag, ref = reference
+@pytest.mark.parametrize("profile", [
+    pytest.param(False, marks=pytest.mark.skipif(not os.environ.get("GMSS_MULTIHOST_ALL"), reason=(
+        "three hosts with Fast DDS's defaults: opt-in (GMSS_MULTIHOST_ALL=1) to keep the suite's time; the two-host "
+        "test runs both variants"))),
+    True], ids=["fastdds_defaults", "network_profile"])
+def test_three_hosts_final_equals_table1(tmp_path, reference, profile):
+    """Player, coupling and bounds each on its own host (the bounds node gets its responses across the link too)."""
     lab = Lab(3)
-    run = StandRun(lab, tmp_path / "logs", profile=str(PROFILE))
+    run = StandRun(lab, tmp_path / "logs", profile=str(PROFILE) if profile else None)
     try:
         probe = _nodes(run, coupling_host=1, bounds_host=2)
         for rate in (1.0, 0.0):
-            t0 = time.monotonic()
-            player = _play(run, f"player_{rate:g}", 0, rate, "-p", "wait_for_subscribers:=['/lv/modal_force:2']")
-            rows = _end_rows(probe, 90, after=t0)
-            assert player.wait(30) == 0, run.log(f"player_{rate:g}")
-            assert rows is not None and rows[0]["state"] == "final", (rate, rows and rows[0], run.log("bounds")[-3000:])
-            _assert_equal_to(rows, ref, bag.times.size)
+            _replay(lab, run, probe, reference, f"player_{rate:g}", rate, "-p", "wait_for_subscribers:=['/lv/modal_force:2']")
+        assert lab.sent_bytes(1) > 2 * 8 * reference[0].times.size * 22  # /sc/acceleration (21 channels) twice
     finally:
         run.close()
         lab.close()
 
 
 # ---------------------------------------------------------------------------------------------- the link drops out
-
-
-def test_outage_shorter_than_the_lease_loses_nothing(lab2, reference):
-    """The player's cable pulled for 2 s at t = 1.5 s of the 4-s event at rate 1: every block arrives after."""
-    bag, ref = reference
-    lab, run = lab2
-    probe = _nodes(run)
-    player = _play(run, "player", 0, 1.0)
-    _under_way(probe, 1.5)
-    lab.link_down(0)
-    time.sleep(2.0)
-    lab.link_up(0)
-    rows = _end_rows(probe, 60, ("final", "partial", "incomplete", "no_data"))
-    assert player.wait(30) == 0, run.log("player")
-    assert rows is not None and rows[0]["state"] == "final", (rows and rows[0], run.log("bounds")[-3000:])
-    _assert_equal_to(rows, ref, bag.times.size)
 
 
 def test_outage_longer_than_the_lease_says_what_was_lost(lab2, reference):

@@ -238,3 +238,32 @@ def test_the_state_modules_import_without_rclpy():
             "gmss_ros.nodes.models; bad = [m for m in sys.modules if m.startswith('rclpy')]; "
             "assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_a_network_gap_on_both_inputs_ends_incomplete_with_the_gap_whichever_input_comes_back_first():
+    """A link outage past the DDS lease (test_multihost): both inputs jump forward.  The coupling node (on this
+    node's host) re-matched the player first, so responses after the gap arrive before the forces after it; the
+    new segment starts at the force's first block after the gap and the responses join it there (they must not
+    wait for a restart that never comes: the summary would stay without a table, 'no data')."""
+    s = Sim()
+    s.state.event_info(EventInfo(event_id="e1", dt=DT, first_time=0.0, n_samples=400))
+    s.play(0, 100)
+    for k in (300, 310, 320, 330):  # responses first: a gap in them, integrated from rest, ahead of the forces
+        assert s.block(s.response, k) == "feed"
+    assert s.block(s.force, 320) == "new" and s.state.segment == 2  # the forces' gap starts a new segment
+    assert not s.response.need_restart
+    assert s.block(s.force, 330) == "feed"
+    s.play(340, 400)
+    assert s.announce(400)
+    assert s.state.poll() == "incomplete", s.state.reason()
+    assert "time gap" in s.state.reason() and "t=0.32" in s.state.reason(), s.state.reason()
+    assert s.nr > 0 and s.nf > 0  # a table exists: the summary says what was lost instead of 'no data'
+
+
+def test_no_table_is_reported_once():
+    s = Sim()
+    s.state.event_info(EventInfo(event_id="e1", dt=DT, first_time=0.0, n_samples=40))
+    s.play(0, 40)
+    s.state.published(None)
+    s.state.published(None)
+    assert [t for _, t in s.reports].count("end of bag: no data received on /lv/modal_force and/or /sc/acceleration") == 1

@@ -184,7 +184,11 @@ class BoundsState:
         self.segment_start = t0
         inp.segment = self.segment
         inp.need_restart = False
-        other.need_restart = other.checker.last_time is not None and other.checker.last_time >= t0 - tol
+        # after a restart/loop the other stream's blocks at >= t0 are of the old pass: it must go back in time to
+        # join; after a gap (a forward jump: an outage) they are of the same pass and join as they come (waiting
+        # for a restart that never comes left the segment without responses: test_multihost, bench_multihost)
+        other.need_restart = (v.kind != "gap" and other.checker.last_time is not None
+                              and other.checker.last_time >= t0 - tol)
         if had:
             self.resets += 1
         self.final_state = None
@@ -332,9 +336,10 @@ class BoundsState:
         """The summary in ``state`` was published (``None``: there was no table: ``no_data``); return the text
         to log and report."""
         if state is None:
-            self.final_state = "no_data"
             text = f"end of bag: no data received on {MODAL_FORCE} and/or {ACCELERATION}"
-            self.report("error", text)
+            if self.final_state != "no_data":  # once (the poll asks again at every timer tick)
+                self.report("error", text)
+            self.final_state = "no_data"
             return text
         self.final_state = state
         self.dirty = False

@@ -145,17 +145,19 @@ def one_run(cfg: Config, rate: float, logs: Path, outage: float = 0.0, bag_path:
                     return r
             return None
 
-        deadline = time.monotonic() + 90
+        deadline = time.monotonic() + 120
         rec = None
-        while time.monotonic() < deadline and rec is None:
-            peak = max(peak, _rss_kb(p.pid))
-            rec = end()
-            if rec is None and outage > 0 and p.poll() is not None and time.monotonic() - (t_up or 0) > 25:
-                break  # nothing more can come: report the last summary
-            time.sleep(0.05)
-        if rec is None:
+        if outage > 0.0:  # the end of the run: the player's exit (then the summary it leaves), or a final summary
+            while time.monotonic() < deadline and p.poll() is None:
+                peak = max(peak, _rss_kb(p.pid))
+                time.sleep(0.05)
+            time.sleep(2.0)
+            finals = [r for r in read_probe(probe, "/gmss/summary") if r["data"] and r["data"][0]["state"] == "final"]
             summaries = [r for r in read_probe(probe, "/gmss/summary") if r["data"]]
-            rec = summaries[-1] if summaries else None
+            rec = finals[0] if finals else (summaries[-1] if summaries else None)
+        while rec is None and time.monotonic() < deadline:
+            rec = end()
+            time.sleep(0.05)
         code = p.wait(60)
         row = rec["data"][0] if rec else {}
         run.stop("bounds")  # writes its trace

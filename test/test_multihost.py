@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from pathlib import Path
 
 import pytest
@@ -32,6 +33,12 @@ PROFILE = REPO / "gmss_ros" / "data" / "fastdds_network.xml"
 END_STATES = ("final", "partial", "incomplete", "no_data", "stalled")
 #: Fast DDS's default participant lease duration (s): an outage longer than this unmatches the hosts
 LEASE = 20.0
+#: The rest of the matrix (each variant passed when this was written): opt-in to keep ``make test`` near 3 min
+ALL = bool(os.environ.get("GMSS_MULTIHOST_ALL"))
+
+
+def _opt_in(what: str):
+    return pytest.mark.skipif(not ALL, reason=f"{what}: opt-in (GMSS_MULTIHOST_ALL=1), to keep the suite's time")
 
 
 @pytest.fixture(scope="module")
@@ -115,8 +122,27 @@ def _assert_no_claim(rows):
         assert "exceeds" not in r.get("message", "") and r["reason"], r
 
 
-def _play(run: StandRun, name: str, host: int, rate: float, *extra: str, **env: str):
-    return run.start(name, host, "player", ["-p", f"bag:={BAG}", "-p", f"rate:={rate}", *extra], **env)
+def _play(run: StandRun, name: str, host: int, rate: float, *extra: str, bag: Path = BAG, **env: str):
+    return run.start(name, host, "player", ["-p", f"bag:={bag}", "-p", f"rate:={rate}", *extra], **env)
+
+
+def _player(run: StandRun, probe: Path, name: str, rate: float, *extra: str, bag: Path = BAG):
+    """A player on host 0 that found its subscribers, with its process name.
+
+    Seen once in ~40 starts here: a new player and the analysis host never discovered each other (neither side
+    listed the other for 60 s, by unicast peers nor multicast; the next start worked).  The recipe tests are
+    about the results, not that Fast DDS fault: such a start is retried once, with a warning in the test output.
+    """
+    for attempt in (1, 2):
+        t0, pname = time.monotonic(), name if attempt == 1 else f"{name}_again"
+        p = _play(run, pname, 0, rate, "-p", "wait_timeout:=30.0", *extra, bag=bag)
+        _wait(lambda: p.poll() is not None or any(
+            r["t"] >= t0 and r["data"]["event"] != "waiting" for r in read_probe(probe, "/player/status")), 60, 0.02)
+        if p.poll() == 3 and attempt == 1:
+            warnings.warn(f"{name}: no DDS discovery between the hosts within 30 s, started again:\n{run.log(pname)}")
+            continue
+        return p, pname
+    raise AssertionError("unreachable")
 
 
 # ---------------------------------------------------------------------------------------------- across hosts
@@ -128,7 +154,7 @@ def _replay(lab: Lab, run: StandRun, probe: Path, reference, name: str, rate: fl
     The summary must end ``final``, OK, equal to ``table1``, with every block carried by the link."""
     bag, ref = reference
     t0, sent0 = time.monotonic(), lab.sent_bytes(0)
-    player = _play(run, name, 0, rate, *extra)
+    player, name = _player(run, probe, name, rate, *extra)
     if outage:
         _under_way(probe, 1.5)
         lab.link_down(0)
@@ -144,7 +170,9 @@ def _replay(lab: Lab, run: StandRun, probe: Path, reference, name: str, rate: fl
     _assert_equal_to(rows, ref, bag.times.size)
 
 
-@pytest.mark.parametrize("profile", [False, True], ids=["fastdds_defaults", "network_profile"])
+@pytest.mark.parametrize("profile", [
+    False, pytest.param(True, marks=_opt_in("two hosts with the profile (the three-host test runs with it)"))],
+    ids=["fastdds_defaults", "network_profile"])
 def test_two_hosts_final_equals_table1_also_after_a_short_outage(tmp_path, reference, profile):
     """Player on host 0, coupling + bounds on host 1 (the README's two-host recipe): rate 1, rate 0, then rate 1
     with the player's cable pulled for 2 s (0.5 s with the profile) mid-event: shorter than Fast DDS's 20-s
@@ -166,18 +194,22 @@ def test_two_hosts_final_equals_table1_also_after_a_short_outage(tmp_path, refer
 
 
 @pytest.mark.parametrize("profile", [
-    pytest.param(False, marks=pytest.mark.skipif(not os.environ.get("GMSS_MULTIHOST_ALL"), reason=(
-        "three hosts with Fast DDS's defaults: opt-in (GMSS_MULTIHOST_ALL=1) to keep the suite's time; the two-host "
-        "test runs both variants"))),
+    pytest.param(False, marks=_opt_in("three hosts with Fast DDS's defaults (the two-host test runs without it)")),
     True], ids=["fastdds_defaults", "network_profile"])
-def test_three_hosts_final_equals_table1(tmp_path, reference, profile):
-    """Player, coupling and bounds each on its own host (the bounds node gets its responses across the link too)."""
+def test_three_hosts_final_equals_table1_also_after_a_short_outage(tmp_path, reference, profile):
+    """Player, coupling and bounds each on its own host (the bounds node gets its responses across the link too):
+    rate 1, rate 0, then rate 1 with the player's cable pulled for 0.5 s (2 s without the profile)."""
     lab = Lab(3)
     run = StandRun(lab, tmp_path / "logs", profile=str(PROFILE) if profile else None)
     try:
         probe = _nodes(run, coupling_host=1, bounds_host=2)
+        for h in (1, 2):  # coupling and bounds (and the probe on host 2) run with the profile, or without
+            segs = lab.shm_segments(h)
+            assert segs and all((s >= 8 << 20) == profile for s in segs), (h, segs)
+        two = "wait_for_subscribers:=['/lv/modal_force:2']"
         for rate in (1.0, 0.0):
-            _replay(lab, run, probe, reference, f"player_{rate:g}", rate, "-p", "wait_for_subscribers:=['/lv/modal_force:2']")
+            _replay(lab, run, probe, reference, f"player_{rate:g}", rate, "-p", two)
+        _replay(lab, run, probe, reference, "player_outage", 1.0, "-p", two, outage=0.5 if profile else 2.0)
         assert lab.sent_bytes(1) > 2 * 8 * reference[0].times.size * 22  # /sc/acceleration (21 channels) twice
     finally:
         run.close()
@@ -187,6 +219,7 @@ def test_three_hosts_final_equals_table1(tmp_path, reference, profile):
 # ---------------------------------------------------------------------------------------------- the link drops out
 
 
+@_opt_in("30-s outage after which the player is gone (bench_multihost.py measures it too)")
 def test_outage_longer_than_the_lease_says_what_was_lost(lab2, reference):
     """30 s down at t = 1.5 s (past Fast DDS's 20-s lease and the player's 10-s final wait): the bounds node
     says ``stalled`` with the time of the last sample, then ``incomplete`` with the counts; never ``final``,
@@ -194,7 +227,7 @@ def test_outage_longer_than_the_lease_says_what_was_lost(lab2, reference):
     bag, ref = reference
     lab, run = lab2
     probe = _nodes(run)
-    player = _play(run, "player", 0, 1.0)
+    player, pname = _player(run, probe, "player", 1.0)
     _under_way(probe, 1.5)
     t_down = time.monotonic()
     lab.link_down(0)
@@ -203,8 +236,8 @@ def test_outage_longer_than_the_lease_says_what_was_lost(lab2, reference):
     assert "no data for" in stalled[0]["reason"] and "since t=" in stalled[0]["reason"], stalled[0]
     _assert_no_claim(stalled)
     # the player does not hang: it finishes the bag and exits after its final wait, naming the link
-    assert player.wait(40) == 0, run.log("player")
-    assert "not acknowledged" in run.log("player") or "did not acknowledge" in run.log("player"), run.log("player")
+    assert player.wait(40) == 0, run.log(pname)
+    assert "did not acknowledge" in run.log(pname) and "network down?" in run.log(pname), run.log(pname)
     time.sleep(max(0.0, t_down + 30.0 - time.monotonic()))
     lab.link_up(0)
     t_up = time.monotonic()
@@ -221,6 +254,42 @@ def test_outage_longer_than_the_lease_says_what_was_lost(lab2, reference):
     del t_up
 
 
+def _long_bag(tmp_path: Path, seconds: float) -> Path:
+    """The example record repeated to ``seconds`` of event (modal forces only; table1 is not needed here)."""
+    import numpy as np
+
+    from gmss_ros.io.bag import read_force_bag, write_force_bag
+    from gmss_ros.io.models import load_model_set
+
+    fb = read_force_bag(BAG)
+    n = int(round(seconds * fb.sample_rate)) + 1
+    F = np.tile(fb.modal_force, (n // fb.times.size + 1, 1))[:n]
+    lv = load_model_set(PARAMS).launch_vehicle
+    return write_force_bag(tmp_path / "long", np.arange(n) / fb.sample_rate, F, modal_channels=list(lv.mode_labels),
+                           block_size=100)
+
+
+def test_outage_past_the_lease_while_playing_is_a_gap(lab2, tmp_path):
+    """22 s down at t = 1.5 s of a 30-s event at rate 1: the lease expires, the hosts forget each other; once the
+    link is back they match again and the blocks published meanwhile are lost (VOLATILE): both nodes name the
+    gap with its times, the summary ends ``incomplete`` (never ``final``) with the samples it has."""
+    lab, run = lab2
+    bag = _long_bag(tmp_path, 30.0)
+    probe = _nodes(run)
+    player, pname = _player(run, probe, "player", 1.0, bag=bag)
+    _under_way(probe, 1.5)
+    lab.link_down(0)
+    time.sleep(LEASE + 2.0)
+    lab.link_up(0)
+    assert player.wait(60) == 0, run.log(pname)
+    rows = _end_rows(probe, 30, ("final", "incomplete", "no_data"), after=time.monotonic() - 5.0)
+    assert rows is not None and rows[0]["state"] == "incomplete", (rows and rows[0], run.log("bounds")[-3000:])
+    assert "time gap" in rows[0]["reason"] and "missing between t=1." in rows[0]["reason"], rows[0]
+    assert 0 < int(rows[0]["force_samples"]) < 150001, rows[0]
+    _assert_no_claim(rows)
+    assert "time gap" in run.log("coupling"), run.log("coupling")[-2000:]
+
+
 # ---------------------------------------------------------------------------------------------- a host restarts
 
 
@@ -230,7 +299,7 @@ def test_analysis_host_restarted_mid_event(lab2):
     say at once that the start of the event is missing (the test stops once they did)."""
     lab, run = lab2
     probe = _nodes(run)
-    player = _play(run, "player", 0, 0.1)
+    player, pname = _player(run, probe, "player", 0.1)
     _under_way(probe, 0.5)
     lab.kill_host(1)
     for name in ("coupling", "bounds", "probe"):
@@ -245,11 +314,11 @@ def test_analysis_host_restarted_mid_event(lab2):
     assert "/lv/modal_force" in first and ("of the event not received" in first or "missing" in first), first
     # the player kept going meanwhile and the restarted host receives it
     _under_way(probe, 0.5 + 0.5, 30)
-    assert player.poll() is None and "ERROR" not in run.log("player"), run.log("player")
+    assert player.poll() is None and "ERROR" not in run.log(pname), run.log(pname)
     rows = _end_rows(probe, 10, ("incomplete",))
     assert rows is not None, run.log("bounds_again")[-3000:]
     _assert_no_claim(rows)
-    assert run.stop("player") == 0, run.log("player")
+    assert run.stop(pname) == 0, run.log(pname)
 
 
 # ---------------------------------------------------------------------------------------------- discovery mistakes
@@ -257,27 +326,27 @@ def test_analysis_host_restarted_mid_event(lab2):
 
 def test_discovery_mistakes_are_named(tmp_path):
     """The player's wait for subscribers times out with the likely cause, for three mistakes made at once
-    (three labs; the coupling node up on host 1 of each):
+    (three labs; on host 1 of each a ROS tool subscribed to /player/status, which the players wait for):
 
     * a static peer address nobody answers at, on a network without multicast (both hosts name a wrong
       address: one correct side would be enough for unicast discovery);
     * the player on another ROS_DOMAIN_ID (peers and multicast fine);
     * SUBNET without ROS_STATIC_PEERS on a network without multicast.
+
+    A fourth lab is the control: the third mistake with multicast carried, where the player plays.
     """
-    # the fourth lab is the control: the same as the third with multicast carried, where the player plays
     labs = [Lab(2, multicast=False), Lab(2), Lab(2, multicast=False), Lab(2)]
     runs = [StandRun(lab, tmp_path / f"logs{i}") for i, lab in enumerate(labs)]
     wrong_peer = "10.218.77.99"  # no host answers there
-    coupling_env = [{"ROS_STATIC_PEERS": "10.218.77.98"}, {}, {"ROS_STATIC_PEERS": ""}, {"ROS_STATIC_PEERS": ""}]
+    tool_env = [{"ROS_STATIC_PEERS": "10.218.77.98"}, {}, {"ROS_STATIC_PEERS": ""}, {"ROS_STATIC_PEERS": ""}]
     player_env = [{"ROS_STATIC_PEERS": wrong_peer}, {"ROS_DOMAIN_ID": "19"}, {"ROS_STATIC_PEERS": ""},
                   {"ROS_STATIC_PEERS": ""}]
     try:
-        for run, env in zip(runs, coupling_env):
-            run.start("coupling", 1, "coupling", ["--params-file", str(PARAMS)], **env)
-        for run in runs:
-            assert run.wait_log("coupling", "coupled ", 90), run.log("coupling")
+        probes = [run.probe("tool", 1, **env) for run, env in zip(runs, tool_env)]
+        for probe in probes:
+            assert _wait(lambda: read_probe(probe, "probe"), 60), "probe did not start"
         players = [_play(run, "player", 0, 1.0, "-p", "wait_timeout:=6.0", "-p",
-                         "wait_for_subscribers:=['/lv/modal_force:1']", **env) for run, env in zip(runs, player_env)]
+                         "wait_for_subscribers:=['/player/status:1']", **env) for run, env in zip(runs, player_env)]
         for run, p in zip(runs[:3], players):
             assert p.wait(60) == 3, run.log("player")
         assert players[3].wait(60) == 0 and "done: 201 blocks" in runs[3].log("player"), runs[3].log("player")
@@ -288,7 +357,7 @@ def test_discovery_mistakes_are_named(tmp_path):
         assert "ROS_DOMAIN_ID=19" in domain, domain
         assert "multicast" in nomcast and "without ROS_STATIC_PEERS" in nomcast, nomcast
         for e in (peer, domain, nomcast):
-            assert "no subscriber on ['/lv/modal_force:1'] after 6 s" in e and "nothing was published" in e, e
+            assert "no subscriber on ['/player/status:1'] after 6 s" in e and "nothing was published" in e, e
     finally:
         for run in runs:
             run.close()

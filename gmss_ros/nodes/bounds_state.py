@@ -370,7 +370,7 @@ class BoundsState:
         last = self.force.last_fed
         since = f" since t={last:.9g} s" if last is not None else ""
         self.stall_reason = (f"stalled: no data for {now - self.activity:.1f} s{since} and no end of bag ({got}{of} "
-                             "received; player stopped or killed?)")
+                             "received; player stopped or killed, or the network to its host down?)")
         self.stalled = True
         self.dirty = True
         self.report("error", self.stall_reason)

@@ -158,8 +158,10 @@ class Lab:
         h = self.hosts[host] if isinstance(host, int) else host
         mid = self._dir / f"machine-id-{h.index}"
         shm = self._shm_dir(h)
-        setup = (f"mount --bind {shlex.quote(str(shm))} /dev/shm && "
-                 f"mount --bind {shlex.quote(str(mid))} /etc/machine-id 2>/dev/null; exec \"$@\"")
+        # never run on the machine's own /dev/shm (Fast DDS would then see one host): exit 97 if a mount fails
+        setup = (f"mount --bind {shlex.quote(str(shm))} /dev/shm || exit 97; "
+                 f"[ ! -e /etc/machine-id ] || mount --bind {shlex.quote(str(mid))} /etc/machine-id || exit 97; "
+                 "exec \"$@\"")
         return ["ip", "netns", "exec", h.netns, "sh", "-c", setup, "sh", *argv]
 
     def _shm_dir(self, h: Host) -> Path:

@@ -74,7 +74,7 @@ can be ahead of the player's, so it does not prove that the player will deliver
 to it.  In addition, before the first block after a start, resume or step, the
 player waits up to 2 s until its block publishers are DDS-matched with every
 subscription the ROS graph lists for their topics.  Before exiting, the player
-waits (up to 10 s) until every subscription is matched and acknowledged all data.
+waits (up to 30 s, :data:`FINAL_ACK_TIMEOUT`) until every subscription is matched and acknowledged all data.
 
 Known limit (Fast DDS, Jazzy): a subscription in the *same process* (another
 ``Context``) is served by intraprocess delivery, where "acknowledged" means
@@ -141,8 +141,11 @@ STATUS_TOPIC = topics.STATUS
 CLOCK_TOPIC = topics.CLOCK
 #: Minimum interval between two "progress" status messages (s).
 STATUS_PERIOD = 0.1
-#: How long the player waits for acknowledgements of its last messages before exiting (s).
-FINAL_ACK_TIMEOUT = 10.0
+#: How long the player waits for acknowledgements of its last messages before exiting (s).  Longer than Fast
+#: DDS's 20-s participant lease: a subscriber behind a network outage is waited for as long as DDS keeps it
+#: matched (10 s lost the blocks of a 12-s outage that the lease still covered: bench/bench_multihost.py); a
+#: dead subscriber's host is dropped at the lease's end, and the player exits then.
+FINAL_ACK_TIMEOUT = 30.0
 #: Exit code when the required subscribers did not appear within ``wait_timeout``.
 EXIT_NO_SUBSCRIBER = 3
 #: With the default ``wait_for_subscribers``: after the first match, wait until no new subscription matched

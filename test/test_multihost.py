@@ -221,7 +221,7 @@ def test_three_hosts_final_equals_table1_also_after_a_short_outage(tmp_path, ref
 
 @_opt_in("30-s outage after which the player is gone (bench_multihost.py measures it too)")
 def test_outage_longer_than_the_lease_says_what_was_lost(lab2, reference):
-    """30 s down at t = 1.5 s (past Fast DDS's 20-s lease and the player's 10-s final wait): the bounds node
+    """30 s down at t = 1.5 s (past Fast DDS's 20-s lease and the player's 30-s final wait): the bounds node
     says ``stalled`` with the time of the last sample, then ``incomplete`` with the counts; never ``final``,
     never an exceedance."""
     bag, ref = reference
@@ -235,9 +235,10 @@ def test_outage_longer_than_the_lease_says_what_was_lost(lab2, reference):
     assert stalled is not None, run.log("bounds")[-3000:]
     assert "no data for" in stalled[0]["reason"] and "since t=" in stalled[0]["reason"], stalled[0]
     _assert_no_claim(stalled)
-    # the player does not hang: it finishes the bag and exits after its final wait, naming the link
-    assert player.wait(40) == 0, run.log(pname)
-    assert "did not acknowledge" in run.log(pname) and "network down?" in run.log(pname), run.log(pname)
+    # the player does not hang: it finishes the bag and exits once DDS dropped the unreachable host (lease) or
+    # after its final wait (then it says the network may be down)
+    assert player.wait(LEASE + 25.0) == 0, run.log(pname)
+    assert "did not acknowledge" not in run.log(pname) or "network down?" in run.log(pname), run.log(pname)
     time.sleep(max(0.0, t_down + 30.0 - time.monotonic()))
     lab.link_up(0)
     t_up = time.monotonic()

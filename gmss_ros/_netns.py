@@ -73,7 +73,7 @@ def cleanup(prefix: str = PREFIX) -> list[str]:
     for name in names:
         _kill_namespace_processes(name)
         _ip("netns", "del", name, check=False)
-    for d in Path("/dev/shm").glob(f"{prefix}*.shm"):
+    for d in [*Path("/dev/shm").glob(f"{prefix}*.shm"), *Path(tempfile.gettempdir()).glob(f"{prefix}*")]:
         shutil.rmtree(d, ignore_errors=True)
     return names
 
@@ -305,8 +305,8 @@ def _main(argv: list[str]) -> int:
         print("removed:", " ".join(cleanup()) or "nothing")
         return 0
     lab = Lab(int(argv[1]) if len(argv) > 1 else 2, tag="cli")
-    for h in lab.hosts:
-        print(f"{h.netns}: {h.address}  (ip netns exec {h.netns} bash)")
+    for h in lab.hosts:  # the shell of a host: its own /dev/shm and machine id, as the tests run the nodes
+        print(f"{h.netns}: {h.address}  shell: {shlex.join(lab.command(h, ['bash']))}")
     print("remove with: python -m gmss_ros._netns down")
     return 0
 

@@ -97,7 +97,12 @@ def test_shipped_profiles():
     loc = _transports(DATA / "fastdds_localhost.xml")
     assert loc["used"] == ["gmss_shm"] and loc["builtin"] == "false"
     assert loc["descriptors"]["gmss_shm"] == ("SHM", 8 << 20)  # rmw_fastrtps adds the loopback UDPv4 itself
-    assert sorted(p.name for p in DATA.glob("fastdds_*.xml")) == ["fastdds_localhost.xml"]
+    # the opt-in stand profile (FASTRTPS_DEFAULT_PROFILES_FILE; never loaded by the nodes: fastdds_profile above):
+    # Fast DDS's own pair of transports with the same segment; run across hosts in test_multihost.py
+    net = _transports(DATA / "fastdds_network.xml")
+    assert net["used"] == ["gmss_shm", "gmss_udpv4"] and net["builtin"] == "false"
+    assert net["descriptors"] == {"gmss_shm": ("SHM", 8 << 20), "gmss_udpv4": ("UDPv4", None)}
+    assert sorted(p.name for p in DATA.glob("fastdds_*.xml")) == ["fastdds_localhost.xml", "fastdds_network.xml"]
 
 
 def _shm_segments_kb(pid: int) -> list[int]:

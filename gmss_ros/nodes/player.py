@@ -74,7 +74,7 @@ can be ahead of the player's, so it does not prove that the player will deliver
 to it.  In addition, before the first block after a start, resume or step, the
 player waits up to 2 s until its block publishers are DDS-matched with every
 subscription the ROS graph lists for their topics.  Before exiting, the player
-waits (up to 10 s) until every subscription is matched and acknowledged all data.
+waits (up to 30 s, :data:`FINAL_ACK_TIMEOUT`) until every subscription is matched and acknowledged all data.
 
 Known limit (Fast DDS, Jazzy): a subscription in the *same process* (another
 ``Context``) is served by intraprocess delivery, where "acknowledged" means
@@ -132,6 +132,7 @@ from gmss_ros.nodes.topics import MODAL_FORCE as MODAL_FORCE_TOPIC
 from gmss_ros.nodes._params import PLAYER
 from gmss_ros.nodes.playback import Playback
 from gmss_ros.nodes._startup import ShutdownRequest, launch
+from gmss_ros.nodes.discovery_hint import discovery_hint, other_nodes
 
 __all__ = ["EXAMPLE_BAG", "STATUS_TOPIC", "CLOCK_TOPIC", "EXIT_NO_SUBSCRIBER", "default_bag_path", "Player", "main", "run"]
 
@@ -141,8 +142,11 @@ STATUS_TOPIC = topics.STATUS
 CLOCK_TOPIC = topics.CLOCK
 #: Minimum interval between two "progress" status messages (s).
 STATUS_PERIOD = 0.1
-#: How long the player waits for acknowledgements of its last messages before exiting (s).
-FINAL_ACK_TIMEOUT = 10.0
+#: How long the player waits for acknowledgements of its last messages before exiting (s).  Longer than Fast
+#: DDS's 20-s participant lease: a subscriber behind a network outage is waited for as long as DDS keeps it
+#: matched (10 s lost the blocks of a 12-s outage that the lease still covered: bench/bench_multihost.py); a
+#: dead subscriber's host is dropped at the lease's end, and the player exits then.
+FINAL_ACK_TIMEOUT = 30.0
 #: Exit code when the required subscribers did not appear within ``wait_timeout``.
 EXIT_NO_SUBSCRIBER = 3
 #: With the default ``wait_for_subscribers``: after the first match, wait until no new subscription matched
@@ -395,8 +399,8 @@ class Player(Node):
                 if self._wait_timeout > 0.0 and time.monotonic() - t_start > self._wait_timeout:
                     self.exit_code = EXIT_NO_SUBSCRIBER
                     self.get_logger().error(
-                        f"no subscriber on {missing} after {self._wait_timeout:g} s: start the coupling and bounds "
-                        "nodes first (or set wait_for_subscribers:=['none'] to play anyway); nothing was published"
+                        f"no subscriber on {missing} after {self._wait_timeout:g} s: {discovery_hint(other_nodes(self))} "
+                        "(or set wait_for_subscribers:=['none'] to play anyway); nothing was published"
                     )
                     return False
                 self._stop.wait(0.02)
@@ -537,7 +541,8 @@ def _finish(node: Player, shutdown: threading.Event) -> int:
     if not node.wait_all_acked(FINAL_ACK_TIMEOUT, stop=shutdown) and not shutdown.is_set():
         node.get_logger().warning(
             f"exiting although some subscriptions listed in the ROS graph were not matched or did not "
-            f"acknowledge all data within {FINAL_ACK_TIMEOUT:g} s (incompatible QoS?)"
+            f"acknowledge all data within {FINAL_ACK_TIMEOUT:g} s (incompatible QoS, or a subscriber's host "
+            "unreachable: network down? Those subscribers miss the unacknowledged blocks)"
         )
     return node.exit_code
 

@@ -49,7 +49,13 @@ Physical bounds
 * absolute acceleration, Eq. 31: ``‖φ_as Q̈_s‖^s + interface part of φ_ai q̈_i``;
   Eq. 32: ``‖φ_as ω_s² Q_s‖^s + interface part of (φ_ai - φ_as m_si) q̈_i``;
 * member loads, Eq. 33: ``‖C_ba φ_as Q_s‖^s + interface part of C_ba φ_ai q_i``;
-  Eq. 34: ``‖C_ba φ_as ω_s⁻² Q̈_s‖^s + part of C_ba φ_as ω_s⁻² m_si q̈_i + part of C_ba φ_ai q_i``.
+  Eq. 34: ``‖C_ba φ_as ω_s⁻² Q̈_s‖^s + part of C_ba φ_as ω_s⁻² m_si q̈_i + part of C_ba φ_ai q_i``;
+* interface forces on the spacecraft (Eq. 11, ``F_I = m_ii q̈_i + c_ii q̇_i + k_ii q_i + m_is q̈_s``), bounded
+  like the member loads: the modal-acceleration form (``F_I_eq34``, Q̈_s as in Eq. 34)
+  ``‖m_is Q̈_s‖^s + part of m_ii q̈_i + part of k_ii q_i``, and the modal-displacement form (``F_I_eq33``,
+  Q_s as in Eq. 33, with q̈_s = -ω_s² q_s - m_si q̈_i from Eq. 3 at q̇_s = 0 as for Eq. 32)
+  ``‖m_is ω_s² Q_s‖^s + part of (m_ii - m_is m_si) q̈_i + part of k_ii q_i``.  The damper term c_ii q̇_i is
+  not bounded (the LV-alone analysis gives no velocities): a spacecraft with c_ii ≠ 0 gets a warning.
 
 Accelerations m/s², displacements m, loads N; ``G0`` converts to g.
 """
@@ -104,7 +110,10 @@ class GMSSBounds:
     A_eq31, A_eq32 : (T, n_out) ndarray
         Absolute acceleration bounds, m/s².
     F_eq33, F_eq34 : (T, n_members) ndarray or None
-        Member load bounds, N.
+        Member load bounds, N (N m for moments).
+    F_I_eq33, F_I_eq34 : (T, Ī) ndarray or None
+        Interface force bounds on the spacecraft (Eq. 11 bounded as Eqs. 33/34, module
+        docstring), N (N m for rotational interface DOFs).
     uncoupled : (S, L) bool ndarray
         Pairs uncoupled through the interface (P_sℓ = W_sℓ = 0; see
         :class:`LVAloneStatistics` ``coupling_tol``).
@@ -131,6 +140,8 @@ class GMSSBounds:
     F_eq34: np.ndarray | None = None
     member_labels: tuple = ()
     uncoupled: np.ndarray | None = None
+    F_I_eq33: np.ndarray | None = None
+    F_I_eq34: np.ndarray | None = None
 
     @property
     def acceleration(self) -> np.ndarray:
@@ -215,8 +226,10 @@ class LVAloneStatistics:
         # every interface-part map is R @ phi_il, R acting on the interface modal coordinates q_i = phi_il Q_0l:
         # the histories are reduced to the I interface coordinates once per block (I << L: fewer flops)
         I = phi_il.shape[0]
-        maps_acc = {"q_i": np.eye(I), "eq31": phi_ai, "eq32": phi_ai - phi_as @ sc.m_is.T}
-        maps_disp = {}
+        maps_acc = {"q_i": np.eye(I), "eq31": phi_ai, "eq32": phi_ai - phi_as @ sc.m_is.T,
+                    # interface forces (Eq. 11): inertia of the interface modes, full and residual (Eq. 6)
+                    "iface_eq34": sc.m_ii, "iface_eq33": sc.m_ii - sc.m_is @ sc.m_is.T}
+        maps_disp = {"iface_k": sc.k_ii} if np.any(sc.k_ii) else {}  # (a determinate interface has k_ii = 0)
         if sc.member_coefficients is not None:
             C = sc.member_coefficients
             maps_disp["member"] = C @ phi_ai
@@ -463,6 +476,21 @@ def _member_bounds(stats: "LVAloneStatistics", ws_t: np.ndarray, Qs: np.ndarray,
     return F33, F34
 
 
+def _interface_force_bounds(stats: "LVAloneStatistics", ws_t: np.ndarray, Qs: np.ndarray,
+                            Qdds: np.ndarray) -> tuple:
+    """Interface force bounds per tuning, (F_I_eq33, F_I_eq34) (T, Ī) each, N (module docstring)."""
+    sc = stats.sc
+    if np.any(sc.c_ii):
+        warnings.warn(f"interface force bounds of {sc.name}: the damper term c_ii q_i' is not included (c_ii != 0)",
+                      RuntimeWarning, stacklevel=3)
+    acc, disp = stats.acc_parts, stats.disp_parts
+    disp.setdefault("iface_k", np.zeros(sc.n_interface))
+    m_is = np.abs(sc.m_is)
+    F34 = _rss(m_is[None, :, :] * Qdds[:, None, :], axis=2) + (acc["iface_eq34"] + disp["iface_k"])[None, :]
+    F33 = _rss(m_is[None, :, :] * (ws_t**2 * Qs)[:, None, :], axis=2) + (acc["iface_eq33"] + disp["iface_k"])[None, :]
+    return F33, F34
+
+
 def _warn_if_short(stats: "LVAloneStatistics", tun: np.ndarray) -> None:
     """RuntimeWarning when the record is shorter than one period of the lowest LV or SC mode."""
     sc, lv = stats.sc, stats.lv
@@ -505,11 +533,12 @@ def bounds_from_statistics(stats: LVAloneStatistics, options: BoundOptions | Non
     ws_t = sc.omega_s[None, :] * (1.0 + tun[:, None])  # (T, S)
     A31, A32 = _acceleration_bounds(sc, ws_t, m["Q_s"], m["Qdd_s"], A_i31, A_i32)
     F33, F34 = _member_bounds(stats, ws_t, m["Q_s"], m["Qdd_s"])
+    FI33, FI34 = _interface_force_bounds(stats, ws_t, m["Q_s"], m["Qdd_s"])
     return GMSSBounds(
         tunings=tun, labels=sc.labels, method=opts.method, weights=opts.weights, interface=opts.interface, v_0l=v0,
         W_sl=m["W_sl"], Q_sl=m["Q_sl"], Q_0sl=m["Q_0sl"], P_sl=m["P_sl"], P_s=m["P_s"], Q_s=m["Q_s"],
         Qdd_s=m["Qdd_s"], Qdd_i=Qdd_i, A_eq31=A31, A_eq32=A32, A_interface=A_i31, F_eq33=F33, F_eq34=F34,
-        member_labels=sc.member_labels, uncoupled=stats.uncoupled.copy(),
+        member_labels=sc.member_labels, uncoupled=stats.uncoupled.copy(), F_I_eq33=FI33, F_I_eq34=FI34,
     )
 
 

@@ -8,6 +8,14 @@ exact coupled transient (Eq. 12, all modes, Eq. 30) beside the GMSS bound
 (Eqs. 24-31/32, envelope over the tunings), both in g, with their ratio (the paper's
 Table 1, one :class:`Row` per DOF).
 
+Loads too (the *quantity* of a table, :data:`QUANTITIES`): fed the coupled interface
+forces (Eq. 11, ``update_load("interface_force", ...)``) and member loads (Eq. 33,
+``update_load("member_load", ...)``), :meth:`GMSSMonitor.table` gives for
+``quantity="interface_force"`` / ``"member_load"`` one :class:`LoadRow` per interface DOF /
+member: the transient peak beside its GMSS bound (Eqs. 33-34; for the interface force
+Eq. 11 bounded the same way, see :mod:`gmss_ros.dynamics.bounds`), in N or N m, with the
+governing tuning and the time of the transient peak.
+
 :func:`run_record` is the offline driver: it streams a whole force record through
 the coupled transient (``couple(lv, sc).integrator``) and the monitor.
 :func:`table1` (one block) and :func:`gmss_ros.report.run_analysis` (blocks of any
@@ -16,6 +24,7 @@ size) both call it, so they give the same rows as the bounds node on the same da
 from __future__ import annotations
 
 import json
+import math
 import re
 import warnings
 from dataclasses import dataclass, field, fields
@@ -30,8 +39,24 @@ from .lv_alone import LVAloneIntegrator
 from .options import BoundOptions, check_choice
 from .spacecraft import Spacecraft
 
-__all__ = ["GMSSMonitor", "OfflineRun", "Row", "Table1", "build_table", "design_bound", "parse_label",
-           "run_record", "select_dofs", "table1"]
+__all__ = ["GMSSMonitor", "LoadRow", "OfflineRun", "QUANTITIES", "RATIO_FLOOR", "RATIO_FLOOR_G", "Row", "Table1",
+           "build_load_table", "build_table", "design_bound", "governing_tuning", "load_units", "parse_label",
+           "ratio_floor", "run_record", "select_dofs", "table1"]
+
+#: Quantities of a table: SC accelerations (Eq. 30), interface forces (Eq. 11), member loads (Eq. 33).
+QUANTITIES = ("acceleration", "interface_force", "member_load")
+#: A ratio bound/transient is shown only where the transient is at least this fraction of the largest
+#: transient of its table (a ratio of two values at the noise level of the event says nothing).
+RATIO_FLOOR = 0.01
+#: ... and, for accelerations, at least this many g (the printed resolution of the table, 0.00 g below).
+RATIO_FLOOR_G = 0.005
+
+
+def check_quantity(quantity: str) -> str:
+    """``quantity`` if it is one of :data:`QUANTITIES`, else ValueError naming the choices."""
+    if quantity not in QUANTITIES:
+        raise ValueError(f"quantity: expected one of {', '.join(QUANTITIES)}, got {quantity!r}")
+    return quantity
 
 _LABEL = re.compile(r"^n(?P<node>\d+)_d(?P<dof>\d+)$")
 
@@ -129,6 +154,108 @@ class Row(Mapping):
 
 _ROW_KEYS = tuple(f.name for f in fields(Row))
 
+
+@dataclass(frozen=True, eq=False)
+class LoadRow(Mapping):
+    """One load row: an interface force or member load's coupled transient peak beside its GMSS bound.
+
+    Readable as a mapping (keys in field order), like :class:`Row`.
+
+    Attributes
+    ----------
+    quantity : str
+        ``"interface_force"`` (Eq. 11, force from the LV on the spacecraft at an interface
+        DOF) or ``"member_load"`` (Eq. 33, ``C_ba u_a``).
+    label : str
+        Interface DOF or member label.
+    unit : str
+        ``"N"`` or ``"N m"`` (``"N or N m"`` when the model does not say).
+    transient : float
+        max_t |F(t)| of the coupled transient, in ``unit``.
+    bound : float
+        Design bound (envelope over the tunings of the ``bound_rule`` column: ``eq31`` ->
+        Eq. 34, ``eq32`` -> Eq. 33, ``max``/``min`` of both), in ``unit``.
+    ratio : float
+        ``bound / transient`` (inf for a zero transient).
+    eq33, eq34 : float
+        Envelopes of the modal-displacement (Eq. 33) and modal-acceleration (Eq. 34) bounds.
+    tuning : float
+        Governing tuning of the bound (relative SC frequency shift, 0.05 = +5 %).
+    t_peak : float or None
+        Time of the transient peak, s (None when the times were not given).
+    """
+
+    quantity: str
+    label: str
+    unit: str
+    transient: float
+    bound: float
+    ratio: float
+    eq33: float
+    eq34: float
+    tuning: float
+    t_peak: float | None = None
+
+    FLOAT_KEYS = ("transient", "bound", "ratio", "eq33", "eq34", "tuning")
+
+    def __getitem__(self, key: str) -> Any:
+        if key not in _LOAD_KEYS:
+            raise KeyError(key)
+        return getattr(self, key)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(_LOAD_KEYS)
+
+    def __len__(self) -> int:
+        return len(_LOAD_KEYS)
+
+    def __repr__(self) -> str:
+        return "LoadRow(" + ", ".join(f"{k}={getattr(self, k)!r}" for k in _LOAD_KEYS) + ")"
+
+    def to_key_values(self) -> list[tuple[str, str]]:
+        """(key, text) pairs for a ``diagnostic_msgs/KeyValue`` list: floats by ``repr`` (exact), None as ``""``."""
+        return [(k, _kv_text(getattr(self, k))) for k in _LOAD_KEYS]
+
+    @classmethod
+    def from_key_values(cls, items: Mapping[str, str] | Iterable[tuple[str, str]]) -> "LoadRow":
+        """The row from (key, text) pairs as written by :meth:`to_key_values` (other keys ignored).
+
+        Raises
+        ------
+        ValueError
+            A missing key or a value that is not a number.
+        """
+        kv = dict(items.items() if isinstance(items, Mapping) else items)
+        missing = [k for k in _LOAD_KEYS if k not in kv]
+        if missing:
+            raise ValueError(f"key values: missing key {missing[0]!r}")
+        try:
+            return cls(quantity=str(kv["quantity"]), label=str(kv["label"]), unit=str(kv["unit"]),
+                       t_peak=float(kv["t_peak"]) if kv["t_peak"] else None,
+                       **{k: float(kv[k]) for k in cls.FLOAT_KEYS})
+        except ValueError as exc:
+            raise ValueError(f"key values: {exc}") from None
+
+
+_LOAD_KEYS = tuple(f.name for f in fields(LoadRow))
+
+
+def ratio_floor(rows: Sequence[Mapping], quantity: str = "acceleration") -> float:
+    """The transient below which a row's ratio is not shown (:data:`RATIO_FLOOR`, :data:`RATIO_FLOOR_G`).
+
+    In the unit of the rows (g for accelerations, N / N m for loads).
+    """
+    key = "transient_g" if quantity == "acceleration" else "transient"
+    vals = [float(r[key]) for r in rows if math.isfinite(float(r[key]))]
+    floor = RATIO_FLOOR * max(vals, default=0.0)
+    return max(floor, RATIO_FLOOR_G) if quantity == "acceleration" else floor
+
+
+def shown_ratio(row: Mapping, floor: float) -> float | None:
+    """The row's ratio, or None where its transient is below ``floor`` (or is not positive)."""
+    tr = float(row["transient_g"] if "transient_g" in row else row["transient"])
+    return float(row["ratio"]) if tr > 0.0 and tr >= floor else None
+
 #: bound_rule -> f(Eq. 31 envelope, Eq. 32 envelope) -> design column, per output DOF.
 DESIGN_BOUNDS: dict = {
     "eq31": lambda e31, e32: e31,
@@ -144,6 +271,73 @@ def design_bound(bounds: GMSSBounds, bound_rule: str = "eq31") -> tuple[np.ndarr
     e31 = bounds.A_eq31.max(axis=0)
     e32 = bounds.A_eq32.max(axis=0)
     return DESIGN_BOUNDS[bound_rule](e31, e32), e31, e32
+
+
+def _design_columns(a_form: np.ndarray, d_form: np.ndarray, bound_rule: str) -> np.ndarray:
+    """Per-tuning design column (T, p) of ``bound_rule``: ``a_form`` is the modal-acceleration form (Eq. 31 /
+    Eq. 34), ``d_form`` the modal-displacement form (Eq. 32 / Eq. 33); its envelope over the tunings is the
+    design bound of :func:`design_bound` (for ``min``: the form whose envelope is smaller, per column)."""
+    check_choice("bound_rule", bound_rule)
+    if bound_rule == "eq31":
+        return a_form
+    if bound_rule == "eq32":
+        return d_form
+    if bound_rule == "max":
+        return np.maximum(a_form, d_form)
+    use_a = a_form.max(axis=0) <= d_form.max(axis=0)
+    return np.where(use_a[None, :], a_form, d_form)
+
+
+def governing_tuning(tunings: np.ndarray, a_form: np.ndarray, d_form: np.ndarray, bound_rule: str) -> np.ndarray:
+    """Tuning (relative SC frequency shift) at which the design bound of each column is reached, (p,)."""
+    cols = _design_columns(np.asarray(a_form), np.asarray(d_form), bound_rule)
+    tun = np.asarray(tunings, dtype=float)
+    return tun[np.argmax(cols, axis=0)] if cols.size else np.zeros(cols.shape[1] if cols.ndim == 2 else 0)
+
+
+def load_units(sc: Spacecraft, quantity: str) -> list[str]:
+    """Unit of each channel of a load quantity: ``"N"`` or ``"N m"`` (``"N or N m"`` when unknown).
+
+    Interface forces: from ``interface_components`` (codes 3-5 are moments), else from
+    ``n<node>_d<4..6>`` interface labels; member loads: the model's ``member_units``.
+    """
+    if quantity == "interface_force":
+        comps = sc.interface_components
+        if comps is not None:
+            return ["N m" if int(c) >= 3 else "N" for c in comps]
+        out = []
+        for lab in sc.interface_labels:
+            dof = parse_label(lab)[1]
+            out.append("N or N m" if dof is None else ("N m" if dof >= 4 else "N"))
+        return out
+    if quantity == "member_load":
+        units = tuple(getattr(sc, "member_units", ()) or ())
+        n = len(sc.member_labels)
+        return list(units) if len(units) == n else ["N or N m"] * n
+    raise ValueError(f"quantity: {quantity!r} is not a load (interface_force, member_load)")
+
+
+def load_labels(sc: Spacecraft, quantity: str) -> tuple:
+    """Channel labels of a load quantity (interface DOF labels, member labels)."""
+    return tuple(sc.interface_labels) if quantity == "interface_force" else tuple(sc.member_labels)
+
+
+def build_load_table(quantity: str, labels: Sequence[str], units: Sequence[str], transient_peak: np.ndarray,
+                     t_peak: np.ndarray | None, eq33: np.ndarray, eq34: np.ndarray, tunings: np.ndarray,
+                     bound_rule: str = "eq31") -> list[LoadRow]:
+    """Load rows from the transient peaks (p,) and the per-tuning bounds (T, p) of Eqs. 33 and 34."""
+    cols = _design_columns(eq34, eq33, bound_rule)
+    design = cols.max(axis=0)
+    gov = governing_tuning(tunings, eq34, eq33, bound_rule)
+    e33, e34 = eq33.max(axis=0), eq34.max(axis=0)
+    rows = []
+    for k, lab in enumerate(labels):
+        tr, bd = float(transient_peak[k]), float(design[k])
+        tp = None if t_peak is None or not math.isfinite(float(t_peak[k])) else float(t_peak[k])
+        rows.append(LoadRow(quantity=quantity, label=lab, unit=units[k], transient=tr, bound=bd,
+                            ratio=bd / tr if tr > 0 else float("inf"), eq33=float(e33[k]), eq34=float(e34[k]),
+                            tuning=float(gov[k]), t_peak=tp))
+    return rows
 
 
 @dataclass
@@ -162,6 +356,13 @@ class Table1:
         Design column of the rows.
     meta : dict
         Options, ``dt`` and ``n_steps`` of the analysis.
+    quantity : str
+        One of :data:`QUANTITIES`: ``acceleration`` (:class:`Row`, g) or a load
+        (:class:`LoadRow`, N / N m; ``transient_peak`` in N then, one per channel).
+    t_peak : (n_channels,) ndarray or None
+        Time of each channel's transient peak, s (NaN: no sample), when the times were fed.
+    governing : (n_channels,) ndarray or None
+        Governing tuning of each channel's design bound.
     """
 
     rows: list
@@ -169,6 +370,14 @@ class Table1:
     transient_peak: np.ndarray
     bound_rule: str = "eq31"
     meta: dict = field(default_factory=dict)
+    quantity: str = "acceleration"
+    t_peak: np.ndarray | None = None
+    governing: np.ndarray | None = None
+
+    @property
+    def ratio_floor(self) -> float:
+        """Transient below which a ratio is not shown (:func:`ratio_floor`), in the rows' unit."""
+        return ratio_floor(self.rows, self.quantity)
 
     def to_data(self) -> list:
         """JSON-serialisable list of row dicts."""
@@ -178,8 +387,20 @@ class Table1:
         """The rows as JSON."""
         return json.dumps(self.to_data(), **kw)
 
-    def format(self, title: str = "Comparison of the transient and generalized shock spectra (acceleration in g's)") -> str:
-        """Printed like the paper's Table 1, plus the ratio and both bound equations."""
+    def format(self, title: str | None = None) -> str:
+        """Printed like the paper's Table 1, plus the ratio and both bound equations.
+
+        A ratio is printed only where the transient reaches :attr:`ratio_floor` ("—" below it).
+        """
+        floor = self.ratio_floor
+        if self.quantity != "acceleration":
+            return self._format_loads(title, floor)
+
+        def ratio(r):
+            v = shown_ratio(r, floor)
+            return f"{'—':>6s}" if v is None else f"{v:6.2f}"
+
+        title = title or "Comparison of the transient and generalized shock spectra (acceleration in g's)"
         lines = [title, f"{'Node':>4s} {'DOF':>4s} {'Transient':>10s} {'Shock spectra':>14s} {'Ratio':>6s}"
                  f" {'Eq.31':>7s} {'Eq.32':>7s}"]
         last = None
@@ -187,7 +408,28 @@ class Table1:
             node = "" if r["node"] == last else (str(r["node"]) if r["node"] is not None else r["label"])
             last = r["node"]
             lines.append(f"{node:>4s} {r['dof'] if r['dof'] is not None else '':>4} {r['transient_g']:10.2f} "
-                         f"{r['bound_g']:14.2f} {r['ratio']:6.2f} {r['eq31_g']:7.2f} {r['eq32_g']:7.2f}")
+                         f"{r['bound_g']:14.2f} {ratio(r)} {r['eq31_g']:7.2f} {r['eq32_g']:7.2f}")
+        if any(shown_ratio(r, floor) is None for r in self.rows):
+            lines.append(f"— : transient below {floor:.3g} g (the ratio floor: {100 * RATIO_FLOOR:g} % of the largest "
+                         f"transient, at least {RATIO_FLOOR_G:g} g); the ratio of two near-zero values is not shown")
+        return "\n".join(lines)
+
+    def _format_loads(self, title: str | None, floor: float) -> str:
+        what = {"interface_force": "interface forces on the spacecraft (Eq. 11)",
+                "member_load": "member loads (Eq. 33)"}.get(self.quantity, self.quantity)
+        lines = [title or f"Comparison of the transient and generalized shock spectra: {what}, N / N m",
+                 f"{'Label':<16s} {'Unit':>4s} {'Transient':>12s} {'Shock spectra':>14s} {'Ratio':>6s} "
+                 f"{'Eq.33':>12s} {'Eq.34':>12s} {'Tuning':>7s} {'t peak':>8s}"]
+        for r in self.rows:
+            v = shown_ratio(r, floor)
+            tp = "" if r["t_peak"] is None else f"{r['t_peak']:8.3f}"
+            tun = f"{100 * r['tuning']:+.0f} %" if r["tuning"] else "0"
+            lines.append(f"{r['label']:<16s} {r['unit']:>4s} {r['transient']:12.4g} {r['bound']:14.4g} "
+                         f"{'—' if v is None else f'{v:.2f}':>6s} {r['eq33']:12.4g} {r['eq34']:12.4g} {tun:>7s} "
+                         f"{tp:>8s}")
+        if any(shown_ratio(r, floor) is None for r in self.rows):
+            lines.append(f"— : transient below {floor:.3g} (the ratio floor: {100 * RATIO_FLOOR:g} % of the largest "
+                         "transient of this table); the ratio of two near-zero values is not shown")
         return "\n".join(lines)
 
 
@@ -265,7 +507,22 @@ class GMSSMonitor:
         self._lv_alone.reset()
         self.stats.reset()
         self.transient_peak = np.zeros(self.sc.n_out)
+        self.t_peak = np.full(self.sc.n_out, np.nan)
         self.n_response_samples = 0
+        #: quantity -> running max |load| per channel, time of that peak (s), samples fed
+        self.load_peak = {q: np.zeros(len(load_labels(self.sc, q))) for q in self.load_quantities}
+        self.load_t_peak = {q: np.full(len(load_labels(self.sc, q)), np.nan) for q in self.load_quantities}
+        self.n_load_samples = {q: 0 for q in self.load_quantities}
+
+    @property
+    def load_quantities(self) -> tuple:
+        """The load quantities of this spacecraft: ``interface_force``, and ``member_load`` with member coefficients."""
+        return ("interface_force",) + (("member_load",) if self.sc.member_coefficients is not None else ())
+
+    @property
+    def quantities(self) -> tuple:
+        """Every quantity :meth:`table` gives for this spacecraft (``acceleration`` first)."""
+        return ("acceleration",) + self.load_quantities
 
     def warm_up(self) -> None:
         """Run every code path once on a few zero samples, then :meth:`reset`.
@@ -276,8 +533,12 @@ class GMSSMonitor:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # "shorter than one period": expected for 3 samples
             self.update_force(np.zeros((3, self.lv.n_modes)))
-            self.update_response(np.zeros((3, self.sc.n_out)))
-            self.table()
+            self.update_response(np.zeros((3, self.sc.n_out)), np.arange(3) * self.dt)
+            for q in self.load_quantities:
+                self.update_load(q, np.zeros((3, self.load_peak[q].size)), np.arange(3) * self.dt)
+            b = self.bounds()
+            for q in self.quantities:
+                self.table(q, bounds=b)
         self.reset()
 
     @property
@@ -289,33 +550,89 @@ class GMSSMonitor:
         """Feed a block of LV modal forces (m, L), N."""
         self.stats.update(*self._lv_alone.step(modal_force))
 
-    def update_response(self, sc_acceleration: Any) -> None:
-        """Feed a block of coupled SC accelerations (m, n_out), m/s², in ``sc.labels`` order."""
+    def update_response(self, sc_acceleration: Any, times: Any = None) -> None:
+        """Feed a block of coupled SC accelerations (m, n_out), m/s², in ``sc.labels`` order.
+
+        ``times`` (m,), s, optional: the sample times, for the time of each peak (``t_peak``).
+        """
         a = np.asarray(sc_acceleration, dtype=float)
         if a.ndim != 2 or a.shape[1] != self.sc.n_out:
             raise ValueError(f"sc_acceleration: expected shape (m, {self.sc.n_out}), got {a.shape}")
-        if a.shape[0]:
-            self.transient_peak = np.maximum(self.transient_peak, np.abs(a).max(axis=0))
+        _running_peak(a, times, self.transient_peak, self.t_peak, "sc_acceleration")
         self.n_response_samples += a.shape[0]
+
+    def update_load(self, quantity: str, values: Any, times: Any = None) -> None:
+        """Feed a block of coupled loads (m, p): ``interface_force`` (Eq. 11, ``sc.interface_labels`` order) or
+        ``member_load`` (Eq. 33, ``sc.member_labels`` order), N / N m; ``times`` (m,), s, optional."""
+        if quantity not in self.load_quantities:
+            raise ValueError(f"quantity: {quantity!r} is not a load of spacecraft {self.sc.name} "
+                             f"(it has {', '.join(self.load_quantities)})")
+        v = np.asarray(values, dtype=float)
+        p = self.load_peak[quantity].size
+        if v.ndim != 2 or v.shape[1] != p:
+            raise ValueError(f"{quantity}: expected shape (m, {p}), got {v.shape}")
+        _running_peak(v, times, self.load_peak[quantity], self.load_t_peak[quantity], quantity)
+        self.n_load_samples[quantity] += v.shape[0]
 
     def bounds(self) -> GMSSBounds:
         """Current GMSS bounds from everything fed so far."""
         return bounds_from_statistics(self.stats, self.bound_options)
 
-    def table(self) -> Table1:
-        """Current Table-1 summary (transient maxima so far beside the bounds)."""
-        b = self.bounds()
-        rows = build_table(self.sc.labels, self.dofs, self.transient_peak, b, self.bound_rule)
-        return Table1(rows=rows, bounds=b, transient_peak=self.transient_peak.copy(), bound_rule=self.bound_rule,
-                      meta={"tunings": list(map(float, self.stats.tunings)), **self.options, "payload": self.payload,
-                            "dt": self.dt, "n_steps": self.n_force_samples})
+    def table(self, quantity: str = "acceleration", *, bounds: GMSSBounds | None = None) -> Table1:
+        """Current summary of ``quantity`` (transient maxima so far beside the bounds).
 
-    def table_with_notes(self) -> tuple[Table1, list[str]]:
+        ``acceleration``: the Table-1 rows (:class:`Row`, g) of the summary DOFs; a load
+        (``interface_force``, ``member_load``): one :class:`LoadRow` per channel (N / N m).
+        ``bounds`` (from :meth:`bounds`) avoids computing them again for several quantities.
+        """
+        check_quantity(quantity)
+        b = self.bounds() if bounds is None else bounds
+        meta = {"tunings": list(map(float, self.stats.tunings)), **self.options, "payload": self.payload,
+                "dt": self.dt, "n_steps": self.n_force_samples}
+        tun = self.stats.tunings
+        if quantity == "acceleration":
+            rows = build_table(self.sc.labels, self.dofs, self.transient_peak, b, self.bound_rule)
+            return Table1(rows=rows, bounds=b, transient_peak=self.transient_peak.copy(), bound_rule=self.bound_rule,
+                          meta=meta, t_peak=self.t_peak.copy(),
+                          governing=governing_tuning(tun, b.A_eq31, b.A_eq32, self.bound_rule))
+        if quantity not in self.load_quantities:
+            raise ValueError(f"quantity: spacecraft {self.sc.name} has no {quantity.replace('_', ' ')}s "
+                             "(no member_coefficients in its model)")
+        e33, e34 = (b.F_I_eq33, b.F_I_eq34) if quantity == "interface_force" else (b.F_eq33, b.F_eq34)
+        peak, t_peak = self.load_peak[quantity], self.load_t_peak[quantity]
+        rows = build_load_table(quantity, load_labels(self.sc, quantity), load_units(self.sc, quantity), peak,
+                                t_peak, e33, e34, tun, self.bound_rule)
+        meta["n_load_samples"] = self.n_load_samples[quantity]
+        return Table1(rows=rows, bounds=b, transient_peak=peak.copy(), bound_rule=self.bound_rule, meta=meta,
+                      quantity=quantity, t_peak=t_peak.copy(), governing=governing_tuning(tun, e34, e33,
+                                                                                          self.bound_rule))
+
+    def tables(self, quantities: Sequence[str] | None = None) -> dict:
+        """quantity -> :meth:`table` for every quantity of this spacecraft (or those given), one bounds computation."""
+        b = self.bounds()
+        return {q: self.table(q, bounds=b) for q in (self.quantities if quantities is None else quantities)}
+
+    def table_with_notes(self, quantity: str = "acceleration") -> tuple[Table1, list[str]]:
         """:meth:`table` and the texts of the warnings it raised (each once, in order), instead of warning."""
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            tbl = self.table()
+            tbl = self.table(quantity)
         return tbl, list(dict.fromkeys(str(w.message) for w in caught))
+
+
+def _running_peak(v: np.ndarray, times: Any, peak: np.ndarray, t_peak: np.ndarray, what: str) -> None:
+    """Update ``peak`` (running max |v| per column) and ``t_peak`` (its time) in place from a block ``v`` (m, p)."""
+    if not v.shape[0]:
+        return
+    k = np.argmax(np.abs(v), axis=0)
+    blk = np.abs(v[k, np.arange(v.shape[1])])
+    if times is not None:
+        t = np.asarray(times, dtype=float)
+        if t.shape != (v.shape[0],):
+            raise ValueError(f"{what}: times have shape {t.shape}, expected ({v.shape[0]},)")
+        new = blk > peak
+        t_peak[new] = t[k[new]]
+    np.maximum(peak, blk, out=peak)
 
 
 # ============================================================== the offline driver
@@ -326,6 +643,7 @@ class OfflineRun:
     Attributes
     ----------
     table : Table1
+        The acceleration table (Table 1).
     sc_acceleration : (n, n_out) ndarray or None
         Coupled absolute accelerations (Eq. 30), m/s², ``sc.labels`` order (with
         ``keep_history``).
@@ -333,12 +651,19 @@ class OfflineRun:
         ``couple(lv, sc)`` (None when the transient peaks were given).
     warnings : list of warnings.WarningMessage
         Raised while the table was made (e.g. a record shorter than the lowest period).
+    tables : dict
+        quantity -> :class:`Table1` for every quantity run (``acceleration`` is :attr:`table`).
+    histories : dict
+        quantity -> (n, p) coupled history (with ``keep_history``): ``acceleration`` m/s²,
+        ``interface_force`` (Eq. 11) and ``member_load`` (Eq. 33) N / N m.
     """
 
     table: Table1
     sc_acceleration: np.ndarray | None
     system: CoupledSystem | None
     warnings: list = field(default_factory=list)
+    tables: dict = field(default_factory=dict)
+    histories: dict = field(default_factory=dict)
 
     @property
     def notes(self) -> list[str]:
@@ -346,14 +671,24 @@ class OfflineRun:
         return list(dict.fromkeys(str(w.message) for w in self.warnings))
 
 
+#: quantity -> recovery of the coupled transient block (``TransientResult``) for spacecraft 0.
+_RECOVER: dict = {
+    "acceleration": lambda res: res.sc_acceleration(0),
+    "interface_force": lambda res: res.interface_force(0),
+    "member_load": lambda res: res.member_loads(0),
+}
+
+
 def run_record(sc: Spacecraft, lv: LaunchVehicle, modal_force: Any, dt: float, options: BoundOptions | None = None,
                *, dofs: Any = None, t0: float = 0.0, block_size: int | None = None, keep_history: bool = False,
-               progress: Callable[[int], None] | None = None, transient_peak: Any = None) -> OfflineRun:
+               progress: Callable[[int], None] | None = None, transient_peak: Any = None,
+               quantities: Sequence[str] | str = ("acceleration",)) -> OfflineRun:
     """Stream a whole force record through the coupled transient and the GMSS monitor.
 
     Per block: the LV-alone analysis (``update_force``), the coupled response of
-    ``couple(lv, sc)`` (Eq. 12, data recovery Eq. 30, exact first-order hold) and its
-    running peaks (``update_response``) — the same monitor the bounds node feeds.
+    ``couple(lv, sc)`` (Eq. 12, data recovery Eqs. 30, 11, 33, exact first-order hold) and
+    its running peaks (``update_response``, ``update_load``) — the same monitor the bounds
+    node feeds.
 
     Parameters
     ----------
@@ -370,11 +705,14 @@ def run_record(sc: Spacecraft, lv: LaunchVehicle, modal_force: Any, dt: float, o
     block_size : int, optional
         Samples per block (default: the whole record in one block).
     keep_history : bool
-        Keep the coupled accelerations.
+        Keep the coupled histories.
     progress : callable, optional
         Called with the number of samples of each block once it is done.
     transient_peak : (n_out,) array_like, optional
-        Known coupled transient peaks (m/s²): no coupled transient is run.
+        Known coupled transient peaks (m/s²): no coupled transient is run (accelerations only).
+    quantities : sequence of str or ``"all"``
+        Quantities to tabulate (:data:`QUANTITIES`; ``acceleration`` always): ``"all"`` is
+        every quantity the spacecraft has (member loads need member coefficients).
 
     Returns
     -------
@@ -382,9 +720,18 @@ def run_record(sc: Spacecraft, lv: LaunchVehicle, modal_force: Any, dt: float, o
     """
     F = np.asarray(modal_force, dtype=float)
     mon = GMSSMonitor(sc, lv, dt, options=options, dofs=dofs)
+    if isinstance(quantities, str):
+        quantities = mon.quantities if quantities == "all" else (quantities,)
+    qs = ["acceleration"] + [check_quantity(q) for q in quantities if q != "acceleration"]
+    for q in qs[1:]:
+        if q not in mon.load_quantities:
+            raise ValueError(f"quantity: spacecraft {sc.name} has no {q.replace('_', ' ')}s "
+                             "(no member_coefficients in its model)")
+        if transient_peak is not None:
+            raise ValueError(f"quantity: {q} needs the coupled transient (transient_peak given)")
     n = F.shape[0]
     step = n if block_size is None else int(block_size)
-    acc: list = []
+    hist: dict = {q: [] for q in qs}
     system = None
     if transient_peak is None:
         system = couple(lv, sc)
@@ -393,26 +740,35 @@ def run_record(sc: Spacecraft, lv: LaunchVehicle, modal_force: Any, dt: float, o
         block = F[i:i + step]
         mon.update_force(block)
         if transient_peak is None:
-            a = integ.step(block).sc_acceleration(0)
-            mon.update_response(a)
-            if keep_history:
-                acc.append(a)
+            res = integ.step(block)
+            times = t0 + (i + np.arange(block.shape[0])) * dt
+            for q in qs:
+                v = _RECOVER[q](res)
+                if q == "acceleration":
+                    mon.update_response(v, times)
+                else:
+                    mon.update_load(q, v, times)
+                if keep_history:
+                    hist[q].append(v)
         if progress is not None:
             progress(block.shape[0])
     if transient_peak is not None:
         mon.update_response(np.asarray(transient_peak, dtype=float)[None, :])
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        table = mon.table()
-    history = (np.vstack(acc) if acc else np.zeros((0, sc.n_out))) if keep_history else None
-    return OfflineRun(table=table, sc_acceleration=history, system=system, warnings=list(caught))
+        tables = mon.tables(qs)
+    histories = {}
+    if keep_history:
+        histories = {q: (np.vstack(v) if v else np.zeros((0, tables[q].transient_peak.size))) for q, v in hist.items()}
+    return OfflineRun(table=tables["acceleration"], sc_acceleration=histories.get("acceleration"), system=system,
+                      warnings=list(caught), tables=tables, histories=histories)
 
 
 def table1(sc: Spacecraft, lv: LaunchVehicle, modal_force: Any, dt: float, *, dofs: Any = None,
            options: BoundOptions | None = None, tunings: Sequence[float] | None = None, method: str | None = None,
            weights: str | None = None, interface: str | None = None, payload: str | None = None,
            bound_rule: str | None = None, transient_peak: np.ndarray | None = None,
-           coupling_tol: float | None = None) -> Table1:
+           coupling_tol: float | None = None, quantity: str = "acceleration") -> Table1:
     """Coupled transient peaks vs GMSS bounds at chosen SC DOFs (the paper's Table 1).
 
     Parameters
@@ -435,6 +791,9 @@ def table1(sc: Spacecraft, lv: LaunchVehicle, modal_force: Any, dt: float, *, do
     coupling_tol : float
         Pairs uncoupled through the interface (see
         :class:`gmss_ros.dynamics.bounds.LVAloneStatistics`).
+    quantity : {"acceleration", "interface_force", "member_load"}
+        What the table compares (:data:`QUANTITIES`): the rows are :class:`Row` (g) for
+        accelerations, :class:`LoadRow` (N / N m, every interface DOF or member) for loads.
 
     Notes
     -----
@@ -443,7 +802,8 @@ def table1(sc: Spacecraft, lv: LaunchVehicle, modal_force: Any, dt: float, *, do
     """
     opts = BoundOptions.from_keywords(options, tunings=tunings, method=method, weights=weights, interface=interface,
                                       payload=payload, bound_rule=bound_rule, coupling_tol=coupling_tol)
-    run = run_record(sc, lv, modal_force, dt, opts, dofs=dofs, transient_peak=transient_peak)
+    run = run_record(sc, lv, modal_force, dt, opts, dofs=dofs, transient_peak=transient_peak,
+                     quantities=(check_quantity(quantity),))
     for w in run.warnings:
         warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    return run.table
+    return run.tables[quantity]

@@ -353,7 +353,9 @@ def _check_interface_parts(sc, lv, F, dt):
     for k in range(0, F.shape[0], 377):  # any blocking
         stats.update(resp.Q[k:k + 377], resp.Qdd[k:k + 377])
     phi_il, phi_ai, phi_as, m_is = lv.phi_interface, sc.phi_ai, sc.phi_as, sc.m_is
-    truth = {"q_i": phi_il, "eq31": phi_ai @ phi_il, "eq32": (phi_ai - phi_as @ m_is.T) @ phi_il}
+    truth = {"q_i": phi_il, "eq31": phi_ai @ phi_il, "eq32": (phi_ai - phi_as @ m_is.T) @ phi_il,
+             # interface forces (Eq. 11): the interface-mode inertia, full and residual (issue 16)
+             "iface_eq34": sc.m_ii @ phi_il, "iface_eq33": (sc.m_ii - m_is @ m_is.T) @ phi_il}
     C = sc.member_coefficients
     if C is not None:
         for t, tau in enumerate(stats.tunings):
@@ -367,6 +369,9 @@ def _check_interface_parts(sc, lv, F, dt):
     if C is not None:
         ref = np.abs(resp.Q @ (C @ phi_ai @ phi_il).T).max(axis=0)
         np.testing.assert_allclose(stats.disp_parts["member"], ref, rtol=1e-10, atol=1e-14 * ref.max())
+    if np.any(sc.k_ii):
+        ref = np.abs(resp.Q @ (sc.k_ii @ phi_il).T).max(axis=0)
+        np.testing.assert_allclose(stats.disp_parts["iface_k"], ref, rtol=1e-10, atol=1e-14 * ref.max())
 
 
 # ------------------------------------------------------------------ options: typed, validated once

@@ -108,6 +108,8 @@ class Spacecraft:
     #: Number of fixed-interface modes of the full model (S̄), when known.
     n_modes_full: int | None = None
     physical: dict | None = field(default=None, repr=False)
+    #: Unit of each member load ("N" or "N m"), when the model file says (() otherwise).
+    member_units: tuple = ()
 
     # ------------------------------------------------------------------ sizes
     @property

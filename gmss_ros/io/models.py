@@ -333,10 +333,10 @@ def load_spacecraft(path: str | Path):
         zeta = _damping(p, data, "damping.zeta_s", s)
         coords, comps = _geometry(p, iface, nodes, "interface")
         try:
-            return Spacecraft.from_physical(
+            return _with_member_units(Spacecraft.from_physical(
                 mass, stiffness, idx, zeta=zeta, n_modes=n_modes, labels=dofs, interface_coords=coords,
                 interface_components=comps, member_coefficients=c_ba,
-                member_labels=None if members is None else [m[0] for m in members], name=name)
+                member_labels=None if members is None else [m[0] for m in members], name=name), members)
         except (ValueError, TypeError) as exc:
             raise _wrap(p, exc) from None
     if rep == "craig_bampton":
@@ -363,14 +363,19 @@ def load_spacecraft(path: str | Path):
         zeta = _damping(p, data, "damping.zeta_s", s)
         coords, comps = _geometry(p, iface, nodes, "interface")
         try:
-            return Spacecraft.from_craig_bampton(
+            return _with_member_units(Spacecraft.from_craig_bampton(
                 m_ii, m_is, k_ii, omega, zeta, c_ii=c_ii, phi_ai=phi_ai, phi_as=phi_as, m_ii_res=res,
                 labels=dofs if dofs is not None else iface, interface_labels=iface, interface_coords=coords,
                 interface_components=comps, member_coefficients=c_ba,
-                member_labels=None if members is None else [m[0] for m in members], name=name)
+                member_labels=None if members is None else [m[0] for m in members], name=name), members)
         except (ValueError, TypeError) as exc:
             raise _wrap(p, exc) from None
     raise _err(p, "representation", f"expected 'physical' or 'craig_bampton', got {rep!r}")
+
+
+def _with_member_units(sc: Any, members: list | None) -> Any:
+    """The spacecraft with the YAML ``members[].units`` as ``member_units`` (issue 16: loads in N / N m)."""
+    return sc if members is None else dataclasses.replace(sc, member_units=tuple(u for _, u in members))
 
 
 def _member_labels(path: Path, data: Mapping) -> list[tuple[str, str]] | None:

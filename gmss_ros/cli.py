@@ -117,6 +117,36 @@ class Inputs:
     model_files: dict = field(default_factory=dict)
     models: str = ""
     notes: list = field(default_factory=list)
+    #: the shipped Galileo example (its models and its bag or event): only then are the paper's columns shown
+    example: bool = False
+
+
+def _same_files(a: Any, b: Any) -> bool:
+    try:
+        return a is not None and b is not None and Path(a).resolve() == Path(b).resolve()
+    except OSError:
+        return False
+
+
+def _shipped_models() -> dict:
+    """Resolved paths of the shipped example's files (parameters, models, event), or {} when not installed."""
+    from gmss_ros.io.models import load_model_set
+
+    try:
+        pp = default_params()
+        return {"parameters": pp.resolve(), **{k: Path(v).resolve() for k, v in load_model_set(pp).files.items()}}
+    except (CLIError, ValueError, OSError):
+        return {}
+
+
+def _is_example(raw: dict, bag: Any) -> bool:
+    """Are the inputs the shipped example: its spacecraft and LV files, and its bag (or its event)?"""
+    ref = _shipped_models()
+    if not ref or not all(_same_files(raw.get(k), ref.get(k)) for k in ("spacecraft", "launch_vehicle")):
+        return False
+    if bag is not None:
+        return any(_same_files(bag, shipped_bag(installed_first=f)) for f in (False, True))
+    return _same_files(raw.get("event"), ref.get("event"))
 
 
 def _load_models(args: argparse.Namespace) -> tuple[Any, Any, Any, dict, str, bool]:
@@ -140,11 +170,13 @@ def _load_models(args: argparse.Namespace) -> tuple[Any, Any, Any, dict, str, bo
         except ValueError as exc:
             raise CLIError(str(exc)) from None
         files = {"spacecraft": _display(sp), "launch_vehicle": _display(lp)}
+        args._raw_files = {"spacecraft": sp, "launch_vehicle": lp}
         return sc, lv, None, files, f"{_display(sp)} + {_display(lp)}", True
     explicit = bool(params)
     pp = (_existing_file(params, "parameters file", "a ROS 2 parameters file naming spacecraft, launch_vehicle "
                          "and optionally event, e.g. config/galileo.yaml") if explicit else default_params())
     ms = mio.load_model_set(pp)
+    args._raw_files = {"parameters": pp, **ms.files}
     files = {"parameters": _display(pp), **{k: _display(v) for k, v in ms.files.items()}}
     return ms.spacecraft, ms.launch_vehicle, ms.event, files, _display(pp), explicit
 
@@ -192,7 +224,8 @@ def load_inputs(args: argparse.Namespace, bag: str | Path | None = None) -> Inpu
         src = f"{_display(b.path)} ({b.n_samples} samples, {dur:.6g} s at {b.sample_rate:.6g} Hz)"
         return Inputs(sc, lv, b.times, b.modal_force, list(b.channels), b.physical_force,
                       None if b.physical_channels is None else list(b.physical_channels), src,
-                      {**files, "force_bag": _display(b.path)}, models, notes)
+                      {**files, "force_bag": _display(b.path)}, models, notes,
+                      example=_is_example(getattr(args, "_raw_files", {}), b.path))
     if event is None:
         what = "the models from --sc/--lv carry" if "parameters" not in files else f"{files['parameters']} names"
         raise CLIError(f"no force record: {what} no event; give --bag B (a force bag, see 'gmss make-bag')")
@@ -200,7 +233,8 @@ def load_inputs(args: argparse.Namespace, bag: str | Path | None = None) -> Inpu
     modal = lv.modal_force_from(force)
     dt = (times[-1] - times[0]) / (times.size - 1)
     src = f"event {files.get('event', '?')} ({times.size} samples, {times[-1] - times[0]:.6g} s at {1 / dt:.6g} Hz)"
-    return Inputs(sc, lv, np.asarray(times), modal, None, force, list(channels), src, files, models, notes)
+    return Inputs(sc, lv, np.asarray(times), modal, None, force, list(channels), src, files, models, notes,
+                  example=_is_example(getattr(args, "_raw_files", {}), None))
 
 
 # ============================================================== option types
@@ -315,7 +349,8 @@ def bound_options(args: argparse.Namespace) -> Any:
     return BoundOptions(tunings=tuple(args.tunings), method=args.method, bound_rule=args.bound_rule)
 
 
-def _analyse(args: argparse.Namespace, inp: Inputs, cmd: str, keep_history: bool) -> Any:
+def _analyse(args: argparse.Namespace, inp: Inputs, cmd: str, keep_history: bool,
+             quantities: Any = ("acceleration",)) -> Any:
     from gmss_ros.report import run_analysis
 
     opts = bound_options(args)
@@ -325,7 +360,7 @@ def _analyse(args: argparse.Namespace, inp: Inputs, cmd: str, keep_history: bool
         a = run_analysis(inp.sc, inp.lv, inp.times, inp.modal_force, modal_channels=inp.modal_channels,
                          physical_force=inp.physical_force, physical_channels=inp.physical_channels,
                          dofs=args.dofs, options=opts, keep_history=keep_history, progress=prog, source=inp.source,
-                         model_files=inp.model_files)
+                         model_files=inp.model_files, quantities=quantities, paper=inp.example)
     finally:
         prog.close()
     for w in [*inp.notes, *a.warnings]:
@@ -343,22 +378,31 @@ _TABLE1_EPILOG = """\
 examples:
   gmss table1                                   # shipped Galileo bag + config/galileo.yaml
   gmss table1 --json > table1.json              # rows as JSON (node, dof, transient_g, bound_g, ratio, ...)
+  gmss table1 --quantity interface_force        # interface forces on the SC (N), Eq. 11 bounded as Eqs. 33/34
+  gmss table1 --quantity member_load --json     # member loads (N / N m), Eqs. 33-34
   gmss table1 --bag my_event --params my.yaml   # your force bag and models
   gmss table1 --params config/galileo.yaml      # the event named in the parameters file (no bag)
   gmss table1 --sc sc.yaml --lv lv.yaml --bag B --method exact --tunings 0,0.1,-0.1
 
 Transient: peak |acceleration| of the exact coupled transient; shock spectra: the GMSS
-bound (envelope over the tunings); ratio = bound / transient. The paper's Table 1
-columns are printed for reference (the example re-creates the paper's model, values
-differ). Progress goes to stderr, results to stdout.
+bound (envelope over the tunings); ratio = bound / transient, shown only where the
+transient reaches the ratio floor (1 % of the largest transient, and 0.005 g). The
+paper's Table 1 columns are printed for reference beside the shipped example only (it
+re-creates the paper's model, values differ). Progress goes to stderr, results to stdout.
 """
 
 
-def _fmt_table(a: Any) -> str:
+def _fmt_table(a: Any, quantity: str = "acceleration") -> str:
+    """The table of ``quantity``; the paper's columns only beside the shipped example (``a.paper``)."""
+    from gmss_ros.dynamics.monitor import RATIO_FLOOR, RATIO_FLOOR_G, shown_ratio
     from gmss_ros.report import PAPER_TABLE1
 
-    rows = a.table.rows
-    paper = any(r["label"] in PAPER_TABLE1 for r in rows)
+    tbl = a.tables.get(quantity, a.table)
+    if quantity != "acceleration":
+        return tbl.format()
+    rows = tbl.rows
+    floor = tbl.ratio_floor
+    paper = a.paper and any(r["label"] in PAPER_TABLE1 for r in rows)
     head = (f"{'Node':>4s} {'DOF':>4s} {'Transient':>10s} {'Shock spectra':>14s} {'Ratio':>6s} {'Eq.31':>7s} "
             f"{'Eq.32':>7s}")
     if paper:
@@ -369,51 +413,81 @@ def _fmt_table(a: Any) -> str:
         node = "" if r["node"] == last else (str(r["node"]) if r["node"] is not None else r["label"])
         last = r["node"]
         dof = "" if r["dof"] is None else str(r["dof"])
-        line = (f"{node:>4s} {dof:>4s} {r['transient_g']:10.2f} {r['bound_g']:14.2f} {r['ratio']:6.2f} "
-                f"{r['eq31_g']:7.2f} {r['eq32_g']:7.2f}")
+        ratio = shown_ratio(r, floor)
+        line = (f"{node:>4s} {dof:>4s} {r['transient_g']:10.2f} {r['bound_g']:14.2f} "
+                f"{'—' if ratio is None else f'{ratio:.2f}':>6s} {r['eq31_g']:7.2f} {r['eq32_g']:7.2f}")
         if paper and r["label"] in PAPER_TABLE1:
             pt, ps = PAPER_TABLE1[r["label"]]
             line += f"   {pt:9.2f} {ps:10.2f}"
         lines.append(line)
+    if any(shown_ratio(r, floor) is None for r in rows):
+        lines.append(f"— : transient below {floor:.3g} g (the ratio floor: {100 * RATIO_FLOOR:g} % of the largest "
+                     f"transient, at least {RATIO_FLOOR_G:g} g); the ratio of two near-zero values is not shown")
     return "\n".join(lines)
 
 
-def _summary(a: Any) -> str:
-    rows = a.table.rows
-    bad = [r["label"] for r in rows if not r["bound_g"] >= r["transient_g"]]
-    ratios = [r["ratio"] for r in rows]
+def _summary(a: Any, quantity: str = "acceleration") -> str:
+    tbl = a.tables.get(quantity, a.table)
+    rows = tbl.rows
+    tk, bk = ("transient_g", "bound_g") if quantity == "acceleration" else ("transient", "bound")
+    what = "DOFs" if quantity == "acceleration" else (
+        "interface DOFs" if quantity == "interface_force" else "members")
+    bad = [r["label"] for r in rows if not r[bk] >= r[tk]]
+    from gmss_ros.dynamics.monitor import shown_ratio
+
+    ratios = [v for v in (shown_ratio(r, tbl.ratio_floor) for r in rows) if v is not None]
     if bad:
-        return f"bound < transient at {len(bad)} of {len(rows)} DOFs: {', '.join(bad)}"
-    return f"bound >= transient at all {len(rows)} DOFs (ratio {min(ratios):.2f} to {max(ratios):.2f})"
+        return f"bound < transient at {len(bad)} of {len(rows)} {what}: {', '.join(bad)}"
+    span = f" (ratio {min(ratios):.2f} to {max(ratios):.2f})" if ratios else ""
+    return f"bound >= transient at all {len(rows)} {what}{span}"
 
 
-def _json_rows(a: Any) -> list:
+def _json_rows(a: Any, quantity: str = "acceleration") -> list:
+    """Rows of ``quantity`` as JSON-ready dicts: non-finite floats -> null; a ratio below the floor -> null with
+    ``ratio_note`` saying why."""
+    from gmss_ros.dynamics.monitor import shown_ratio
+
+    tbl = a.tables.get(quantity, a.table)
+    floor = tbl.ratio_floor
     out = []
-    for r in a.table.to_data():
-        out.append({k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()})
+    for r in tbl.to_data():
+        d = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
+        if shown_ratio(r, floor) is None:
+            d["ratio"] = None
+            d["ratio_note"] = (f"transient below the ratio floor {floor:.6g} "
+                               f"{'g' if quantity == 'acceleration' else d.get('unit', '')}".rstrip()
+                               + ": the ratio of two near-zero values is not meaningful")
+        out.append(d)
     return out
 
 
 def run_table1(args: argparse.Namespace) -> int:
-    """``gmss table1``: print the Table-1 comparison (text or ``--json``)."""
+    """``gmss table1``: print the comparison of one quantity (text or ``--json``)."""
     from gmss_ros.report import PAPER_TABLE1
 
     t0 = time.perf_counter()
+    q = args.quantity
     inp = load_inputs(args)
-    a = _analyse(args, inp, "table1", keep_history=False)
+    if q == "member_load" and inp.sc.member_coefficients is None:
+        raise CLIError(f"--quantity member_load: spacecraft {inp.sc.name} ({inp.model_files.get('spacecraft', inp.models)}) "
+                       "has no members (no 'members' / member_coefficients in its model file)")
+    a = _analyse(args, inp, "table1", keep_history=False, quantities=(q,))
     if args.json:
-        print(json.dumps(_json_rows(a), indent=1))
+        print(json.dumps(_json_rows(a, q), indent=1))
         return EXIT_OK
     meta = a.table.meta
     tun = ", ".join(f"{100 * x:+g} %" if x else "0" for x in meta["tunings"])
     print(f"Forces:  {inp.source}")
     print(f"Models:  {inp.models} (spacecraft {inp.sc.name}, launch vehicle {inp.lv.name})")
-    print(f"GMSS:    method {meta['method']}, tunings {tun}, shock spectra = {a.table.bound_rule} envelope")
+    col = a.table.bound_rule if q == "acceleration" else {
+        "eq31": "eq34 (modal acceleration, as eq31)", "eq32": "eq33 (modal displacement, as eq32)"}.get(
+        a.table.bound_rule, f"{a.table.bound_rule} of eq33/eq34")
+    print(f"GMSS:    method {meta['method']}, tunings {tun}, shock spectra = {col} envelope")
     print()
-    print(_fmt_table(a))
+    print(_fmt_table(a, q))
     print()
-    print(f"{_summary(a)}; computed in {time.perf_counter() - t0:.1f} s.")
-    if any(r["label"] in PAPER_TABLE1 for r in a.table.rows):
+    print(f"{_summary(a, q)}; computed in {time.perf_counter() - t0:.1f} s.")
+    if q == "acceleration" and a.paper and any(r["label"] in PAPER_TABLE1 for r in a.table.rows):
         print("Paper columns: the paper's Table 1, for reference (the shipped example re-creates its model).")
     return EXIT_OK
 
@@ -421,6 +495,9 @@ def run_table1(args: argparse.Namespace) -> int:
 def _build_table1(p: argparse.ArgumentParser) -> None:
     _add_models(p, bag=True)
     _add_gmss(p)
+    p.add_argument("--quantity", choices=("acceleration", "interface_force", "member_load"), default="acceleration",
+                   help="what to compare: SC accelerations (g), interface forces on the SC (Eq. 11) or member "
+                        "loads (Eq. 33), N / N m")
     p.add_argument("--json", action="store_true", help="print the rows as a JSON list instead of the table")
     _add_quiet(p)
 

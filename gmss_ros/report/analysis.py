@@ -62,6 +62,15 @@ class Analysis:
         Model role -> file path (as given), for the report.
     warnings : list of str
         Warnings raised by the analysis (e.g. a record shorter than the lowest LV period).
+    tables : dict
+        quantity -> :class:`Table1` of every quantity analysed (``acceleration`` is
+        :attr:`table`; ``interface_force``, ``member_load``: N / N m).
+    histories : dict
+        quantity -> (n, p) coupled load history (``interface_force`` Eq. 11, ``member_load``
+        Eq. 33), N / N m (with ``keep_history``).
+    paper : bool
+        The record is the shipped example: the paper's Table-1 columns are shown beside it
+        (never beside a user's own event).
     """
 
     spacecraft: Any
@@ -77,6 +86,14 @@ class Analysis:
     source: str = ""
     model_files: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
+    tables: dict = field(default_factory=dict)
+    histories: dict = field(default_factory=dict)
+    paper: bool = False
+
+    @property
+    def load_quantities(self) -> list:
+        """The load quantities analysed (``interface_force``, ``member_load``), in that order."""
+        return [q for q in ("interface_force", "member_load") if q in self.tables]
 
     @property
     def dt(self) -> float:
@@ -150,7 +167,8 @@ def run_analysis(sc: Any, lv: Any, times: Any, modal_force: Any, *, modal_channe
                  method: str | None = None, bound_rule: str | None = None, keep_history: bool = True,
                  block_size: int = DEFAULT_BLOCK,
                  progress: Callable[[int], None] | None = None, source: str = "forces",
-                 model_files: Mapping[str, str] | None = None) -> Analysis:
+                 model_files: Mapping[str, str] | None = None, quantities: Sequence[str] | str = "all",
+                 paper: bool = False) -> Analysis:
     """Coupled transient and GMSS bounds of one force record, streamed block by block.
 
     The offline driver :func:`gmss_ros.dynamics.monitor.run_record` in blocks of
@@ -186,6 +204,11 @@ def run_analysis(sc: Any, lv: Any, times: Any, modal_force: Any, *, modal_channe
         Name of the record, used in error messages and titles.
     model_files : mapping, optional
         Model role -> path, stored for the report.
+    quantities : sequence of str or "all"
+        Quantities tabulated (see :func:`gmss_ros.dynamics.monitor.run_record`): default
+        every one the spacecraft has (accelerations, interface forces, member loads).
+    paper : bool
+        The record is the shipped example (the paper's columns are shown beside it).
 
     Returns
     -------
@@ -214,10 +237,11 @@ def run_analysis(sc: Any, lv: Any, times: Any, modal_force: Any, *, modal_channe
     labels = resolve_dofs(sc, dofs)
     opts = BoundOptions.from_keywords(options, tunings=tunings, method=method, bound_rule=bound_rule)
     run = run_record(sc, lv, F, dt, opts, dofs=labels, t0=float(t[0]), block_size=int(block_size),
-                     keep_history=keep_history, progress=progress)
+                     keep_history=keep_history, progress=progress, quantities=quantities)
     table = run.table
-    table.meta["t_start_s"] = float(t[0])
-    table.meta["duration_s"] = float(t[-1] - t[0])
+    for tb in run.tables.values():
+        tb.meta["t_start_s"] = float(t[0])
+        tb.meta["duration_s"] = float(t[-1] - t[0])
     phys = None if physical_force is None else np.asarray(physical_force, dtype=float)
     mch = list(modal_channels) if modal_channels is not None else (
         list(lv.mode_labels) if lv.mode_labels else [f"mode_{k + 1}" for k in range(lv.n_modes)])
@@ -226,7 +250,8 @@ def run_analysis(sc: Any, lv: Any, times: Any, modal_force: Any, *, modal_channe
         physical_force=phys, physical_channels=None if physical_channels is None else list(physical_channels),
         sc_acceleration=run.sc_acceleration, table=table,
         coupled_hz=np.sort(run.system.frequencies_hz()), source=source, model_files=dict(model_files or {}),
-        warnings=run.notes)
+        warnings=run.notes, tables=run.tables,
+        histories={q: h for q, h in run.histories.items() if q != "acceleration"}, paper=bool(paper))
 
 
 def srs_frequencies(f_lo: float = 5.0, f_hi: float = 500.0, per_octave: int = 6) -> np.ndarray:

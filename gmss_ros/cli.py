@@ -509,9 +509,12 @@ examples:
   gmss report bags/galileo_liftoff -o report     # a force bag (rosbag2 directory or .mcap)
   gmss report runs/demo_20250101 -o report       # a run directory written by 'gmss demo'
   gmss report my_event --params my.yaml -o out --embed
+  gmss report -o report --spec my_spec.csv       # overlay and check an SRS spec (frequency_hz,level_g)
 
 Writes DIR/index.html (open it in a browser; no network needed), the PNG figures it
-shows (table1, accelerations, srs, forces), table1.json/.txt and srs.csv.
+shows (table1, accelerations, interface_force, member_load, srs, forces), table1.json/.txt,
+table1_<load>.json, srs.csv (m/s^2, the /gmss/envelope grid) and, with --spec,
+spec_check.json.
 """
 
 
@@ -552,18 +555,51 @@ def run_report(args: argparse.Namespace) -> int:
                   + (f" ({run.info['error']})" if run.info.get("error") else ""))
         for pr in run.problems:
             _warn("report", pr)
+    spec = None
+    if args.spec is not None:
+        from gmss_ros.report import read_spec
+
+        try:
+            spec = read_spec(_existing_file(args.spec, "spec file", "a CSV of frequency_hz, level"))
+        except ValueError as exc:
+            raise CLIError(str(exc)) from None
     inp = load_inputs(args, bag=src)
-    a = _analyse(args, inp, "report", keep_history=True)
+    a = _analyse(args, inp, "report", keep_history=True, quantities="all")
     cmd = "gmss report " + " ".join(_quote(x) for x in args._argv)
     from gmss_ros.report import REPORT_STEPS
 
     prog = _Progress(REPORT_STEPS, "gmss report: figures", args.quiet, delay=1.0, unit="step")
     try:
-        index = write_report(a, args.output, embed=args.embed, command=cmd, extra=extra, run=run, progress=prog)
+        index = write_report(a, args.output, embed=args.embed, command=cmd, extra=extra, run=run, progress=prog,
+                             spec=spec)
     finally:
         prog.close()
-    print(f"wrote {_display(index)} ({_summary(a)}; {time.perf_counter() - t0:.1f} s)")
+    loads = "; ".join(_summary(a, q) for q in a.load_quantities)
+    print(f"wrote {_display(index)} ({_summary(a)}{'; ' + loads if loads else ''}; "
+          f"{time.perf_counter() - t0:.1f} s)")
+    if spec is not None:
+        _print_spec_check(Path(args.output) / "spec_check.json", spec)
     return EXIT_OK
+
+
+def _print_spec_check(path: Path, spec: Any) -> None:
+    """One line on stdout: does the SRS stay below the spec (``spec_check.json`` of the report)?"""
+    try:
+        exceed = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return
+    bad = [e for e in exceed if e["exceeds"]]
+    name = Path(spec.source).name
+    if not any(e["n_checked"] for e in exceed):
+        _warn("report", f"spec {name}: its range {spec.freq[0]:g}-{spec.freq[-1]:g} Hz does not overlap the SRS "
+                        "frequencies: nothing checked")
+    elif bad:
+        worst = max(bad, key=lambda e: e["worst_ratio"])
+        print(f"spec {name}: SRS exceeds the spec at {len(bad)} of {len(exceed)} DOFs ("
+              f"{', '.join(e['label'] for e in bad)}; worst {worst['label']} {worst['worst_ratio']:.2f}x at "
+              f"{worst['at_hz']:.3g} Hz)")
+    else:
+        print(f"spec {name}: SRS below the spec at all {len(exceed)} DOFs")
 
 
 def _quote(x: str) -> str:
@@ -579,6 +615,8 @@ def _build_report(p: argparse.ArgumentParser) -> None:
     _add_models(p, bag=False)
     _add_gmss(p)
     p.add_argument("--embed", action="store_true", help="embed the PNGs in index.html (one portable file)")
+    p.add_argument("--spec", metavar="FILE", help="SRS spec curve, CSV of frequency_hz, level (m/s^2; g when the "
+                                                  "header names the level column _g): overlaid and checked")
     _add_quiet(p)
 
 

@@ -60,7 +60,38 @@ import numpy as np
 
 from . import _srs_kernels as _sk
 
-__all__ = ["srs", "SRSStream", "SRSPeaks", "srs_coefficients", "warm_up"]
+__all__ = ["srs", "SRSStream", "SRSPeaks", "srs_coefficients", "srs_grid", "warm_up", "GRID_MAX_FRACTION"]
+
+#: Highest SRS natural frequency as a fraction of the sample rate (the recursion needs f < sr/2).
+GRID_MAX_FRACTION = 0.45
+
+
+def srs_grid(f_min: float, f_max: float, per_octave: int, sample_rate: float | None = None) -> np.ndarray:
+    """The one SRS frequency grid of the package (bounds node ``/gmss/envelope`` and ``gmss report``), Hz.
+
+    ``f_min * 2**(k / per_octave)`` up to ``f_max`` (``f_max`` appended when it falls between two
+    points), without the frequencies at or above :data:`GRID_MAX_FRACTION` x ``sample_rate``.
+
+    Raises
+    ------
+    ValueError
+        ``f_max <= f_min``, ``per_octave < 1``, or no frequency left below the cap.
+    """
+    f_min, f_max = float(f_min), float(f_max)
+    if not (f_min > 0 and f_max > f_min):
+        raise ValueError(f"srs grid: need 0 < f_min < f_max, got {f_min} and {f_max} Hz")
+    if int(per_octave) < 1:
+        raise ValueError(f"srs grid: per_octave must be >= 1, got {per_octave}")
+    k = np.arange(int(np.floor(per_octave * np.log2(f_max / f_min) + 1e-9)) + 1)
+    f = f_min * 2.0 ** (k / per_octave)
+    if f[-1] < f_max * (1 - 1e-9):
+        f = np.append(f, f_max)
+    if sample_rate is not None:
+        f = f[f < GRID_MAX_FRACTION * float(sample_rate)]
+        if not f.size:
+            raise ValueError(f"srs grid: f_min {f_min} Hz is not below {GRID_MAX_FRACTION} x the sample rate "
+                             f"{float(sample_rate):.6g} Hz")
+    return f
 
 _STYPES = ("absacce", "pvelo", "reldisp")
 _PEAKS = ("abs", "pos", "neg", "all")

@@ -119,7 +119,7 @@ BOUNDS = NodeInfo(
                   read_only=False, min_value=0.0, max_value=_MAX),
         ParamSpec("publish_rate", 2.0, "Publication rate of the running results, Hz", min_value=0.01, max_value=1000.0),
         ParamSpec("srs_q", 10.0, "SRS amplification factor Q", min_value=0.51, max_value=1000.0),
-        ParamSpec("srs_f_min", 2.0, "Lowest SRS frequency, Hz", min_value=1e-6, max_value=_MAX),
+        ParamSpec("srs_f_min", 0.5, "Lowest SRS frequency, Hz (below the lowest coupled mode)", min_value=1e-6, max_value=_MAX),
         ParamSpec("srs_f_max", 500.0, "Highest SRS frequency, Hz", min_value=1e-6, max_value=_MAX),
         ParamSpec("srs_points_per_octave", 6, "SRS frequencies per octave (0 = no envelope)", min_value=0, max_value=96),
         ParamSpec("srs_intersample", False, "Exact inter-sample SRS peaks (slower)"),

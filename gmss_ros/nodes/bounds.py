@@ -25,11 +25,12 @@ Parameters
     Design limit load: a summary row is ERROR when its transient exceeds it.
 ``publish_rate`` (double, Hz, default 2)
     Rate of ``/gmss/bounds``, ``/gmss/envelope``, ``/gmss/summary`` and ``/diagnostics``.
-``srs_q`` (double, default 10), ``srs_f_min`` / ``srs_f_max`` (double, Hz, default 2 / 500),
+``srs_q`` (double, default 10), ``srs_f_min`` / ``srs_f_max`` (double, Hz, default 0.5 / 500),
 ``srs_points_per_octave`` (int, default 6; 0 disables the envelope), ``srs_intersample``
 (bool, default false) -- read-only
-    SRS of the SC accelerations (abs. acceleration, maximax); frequencies at or above
-    half the sample rate are dropped.
+    SRS of the SC accelerations (abs. acceleration, maximax, m/s^2) on the grid of
+    :func:`gmss_ros.dynamics.srs.srs_grid` (``gmss report`` plots the same grid);
+    frequencies at or above 0.45 x the sample rate are dropped.
 ``final_timeout`` (double, s, default 10)
     After the end-of-bag marker, publish the final summary marked ``incomplete`` when
     samples are still missing and none arrived for this long (superseded by a
@@ -348,8 +349,9 @@ class BoundsNode(Node):
         try:
             if fmax <= fmin:
                 raise ValueError(f"srs_f_min {fmin} Hz is not below 0.45 x the sample rate {sr:.6g} Hz")
-            n = max(2, int(round(ppo * np.log2(fmax / fmin))) + 1)
-            self.srs = SRSStream(sr, np.geomspace(fmin, fmax, n), q, self.spacecraft.n_out,
+            from gmss_ros.dynamics.srs import srs_grid  # the grid of `gmss report` too (issue 16)
+
+            self.srs = SRSStream(sr, srs_grid(fmin, fmax0, ppo, sr), q, self.spacecraft.n_out,
                                  intersample=self._srs["intersample"])
         except ValueError as exc:
             self._srs["points_per_octave"] = 0

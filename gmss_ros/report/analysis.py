@@ -254,13 +254,134 @@ def run_analysis(sc: Any, lv: Any, times: Any, modal_force: Any, *, modal_channe
         histories={q: h for q, h in run.histories.items() if q != "acceleration"}, paper=bool(paper))
 
 
-def srs_frequencies(f_lo: float = 5.0, f_hi: float = 500.0, per_octave: int = 6) -> np.ndarray:
-    """Natural frequencies ``f_lo * 2**(k/per_octave)`` up to ``f_hi`` (``f_hi`` included), Hz."""
-    k = np.arange(int(math.floor(per_octave * math.log2(f_hi / f_lo) + 1e-9)) + 1)
-    f = f_lo * 2.0 ** (k / per_octave)
-    if f[-1] < f_hi * (1 - 1e-9):
-        f = np.append(f, f_hi)
-    return f
+def envelope_defaults() -> dict:
+    """The bounds node's SRS parameters (``srs_q``, ``srs_f_min``, ``srs_f_max``, ``srs_points_per_octave``)
+    from its parameter table: the report plots the same range and grid as ``/gmss/envelope``."""
+    from gmss_ros.nodes._params import BOUNDS  # standard library only (no rclpy)
+
+    return {p.name: p.default for p in BOUNDS.parameters if p.name.startswith("srs_")}
+
+
+def srs_frequencies(f_lo: float | None = None, f_hi: float | None = None, per_octave: int | None = None,
+                    sample_rate: float | None = None) -> np.ndarray:
+    """Natural frequencies ``f_lo * 2**(k/per_octave)`` up to ``f_hi`` (``f_hi`` included), Hz.
+
+    Defaults: the bounds node's ``srs_f_min``, ``srs_f_max``, ``srs_points_per_octave``
+    (0.5-500 Hz, 1/6 octave: the ``/gmss/envelope`` grid, :func:`gmss_ros.dynamics.srs.srs_grid`,
+    reaching below the lowest coupled mode of the example, 0.73 Hz); with ``sample_rate``
+    the frequencies at or above 0.45 x the sample rate are dropped, as the node does.
+    """
+    from gmss_ros.dynamics.srs import srs_grid
+
+    d = envelope_defaults()
+    return srs_grid(d["srs_f_min"] if f_lo is None else f_lo, d["srs_f_max"] if f_hi is None else f_hi,
+                    d["srs_points_per_octave"] if per_octave is None else per_octave, sample_rate)
+
+
+@dataclass
+class SpecCurve:
+    """A user's SRS specification: level against natural frequency (``gmss report --spec FILE``).
+
+    Attributes
+    ----------
+    freq : (k,) ndarray
+        Hz, strictly increasing.
+    level : (k,) ndarray
+        m/s² (a file whose level column is named in g is converted).
+    source : str
+        File name, for messages.
+    """
+
+    freq: np.ndarray
+    level: np.ndarray
+    source: str = "spec"
+
+    def at(self, f: Any) -> np.ndarray:
+        """The level at ``f`` (Hz), log-log interpolated; NaN outside the spec's frequency range."""
+        f = np.asarray(f, dtype=float)
+        out = np.full(f.shape, np.nan)
+        inside = (f >= self.freq[0] * (1 - 1e-12)) & (f <= self.freq[-1] * (1 + 1e-12))
+        out[inside] = np.exp(np.interp(np.log(f[inside]), np.log(self.freq), np.log(self.level)))
+        return out
+
+
+def read_spec(path: Any) -> SpecCurve:
+    """Read a spec curve CSV: two columns, frequency (Hz) and level; an optional header line.
+
+    The level is in m/s² (the unit of ``/gmss/envelope`` and of the report's SRS), or in g
+    when the header names it so (``level_g``, ``g``, ``level [g]``).
+
+    Raises
+    ------
+    ValueError
+        One line naming the file (and the line) and what is wrong: not two numeric columns,
+        fewer than 2 points, frequencies not positive and increasing, levels not positive.
+    """
+    import csv
+    import re
+
+    from gmss_ros.dynamics.bounds import G0
+
+    p = str(path)
+    try:
+        with open(p, newline="", encoding="utf-8") as fh:
+            lines = [ln for ln in fh.read().splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    except OSError as exc:
+        raise ValueError(f"{p}: cannot read the spec file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError:
+        raise ValueError(f"{p}: not a text CSV file") from None
+    rows = list(csv.reader(lines))
+    scale = 1.0
+    if rows:
+        try:
+            [float(x) for x in rows[0][:2]]
+        except ValueError:
+            head = [h.strip().lower() for h in rows[0]]
+            if len(head) >= 2 and re.search(r"(^|[_\s\[(])g([\])\s]|$)", head[1]):
+                scale = G0
+            rows = rows[1:]
+    f, lev = [], []
+    for k, r in enumerate(rows, start=1):
+        if len(r) < 2:
+            raise ValueError(f"{p}: data line {k}: expected 2 columns (frequency_hz, level), got {len(r)}")
+        try:
+            f.append(float(r[0]))
+            lev.append(float(r[1]))
+        except ValueError:
+            raise ValueError(f"{p}: data line {k}: not numbers: {','.join(r)[:60]!r}") from None
+    f_a, l_a = np.asarray(f), np.asarray(lev) * scale
+    if f_a.size < 2:
+        raise ValueError(f"{p}: needs at least 2 points (frequency_hz, level), got {f_a.size}")
+    if not (np.all(np.isfinite(f_a)) and np.all(f_a > 0) and np.all(np.diff(f_a) > 0)):
+        raise ValueError(f"{p}: frequencies must be positive, finite and strictly increasing")
+    if not (np.all(np.isfinite(l_a)) and np.all(l_a > 0)):
+        raise ValueError(f"{p}: levels must be positive and finite")
+    return SpecCurve(f_a, l_a, p)
+
+
+def spec_exceedance(spec: SpecCurve, freq: np.ndarray, srs_values: np.ndarray, labels: Sequence[str]) -> list:
+    """Per SRS column: where it exceeds the spec (at the SRS frequencies inside the spec's range).
+
+    Returns
+    -------
+    list of dict
+        ``label``, ``worst_ratio`` (max SRS / spec), ``at_hz`` (its frequency), ``exceeds``
+        (bool), ``n_exceed`` (frequencies above the spec), ``n_checked``.
+    """
+    lev = spec.at(freq)
+    inside = np.isfinite(lev)
+    out = []
+    for k, lab in enumerate(labels):
+        if not inside.any():
+            out.append({"label": lab, "worst_ratio": None, "at_hz": None, "exceeds": False, "n_exceed": 0,
+                        "n_checked": 0})
+            continue
+        ratio = srs_values[inside, k] / lev[inside]
+        j = int(np.argmax(ratio))
+        out.append({"label": lab, "worst_ratio": float(ratio[j]), "at_hz": float(freq[inside][j]),
+                    "exceeds": bool(ratio[j] > 1.0), "n_exceed": int(np.sum(ratio > 1.0)),
+                    "n_checked": int(inside.sum())})
+    return out
 
 
 def srs_envelopes(analysis: Analysis, freq: Any = None, Q: float = 10.0) -> tuple[np.ndarray, np.ndarray]:
@@ -271,7 +392,8 @@ def srs_envelopes(analysis: Analysis, freq: Any = None, Q: float = 10.0) -> tupl
     analysis : Analysis
         With acceleration histories.
     freq : array_like, optional
-        Hz; default 1/6-octave 5-500 Hz (capped below half the sample rate).
+        Hz; default :func:`srs_frequencies` (the ``/gmss/envelope`` grid, 0.5-500 Hz, 1/6
+        octave, capped below 0.45 x the sample rate).
     Q : float
         Amplification (zeta = 1/(2Q)).
 
@@ -286,7 +408,7 @@ def srs_envelopes(analysis: Analysis, freq: Any = None, Q: float = 10.0) -> tupl
 
     if analysis.sc_acceleration is None:
         raise ValueError("analysis: no acceleration histories (run_analysis(keep_history=True))")
-    f = srs_frequencies() if freq is None else np.asarray(freq, dtype=float)
+    f = srs_frequencies(sample_rate=analysis.sample_rate) if freq is None else np.asarray(freq, dtype=float)
     f = f[f < 0.5 * analysis.sample_rate * (1 - 1e-9)]
     acc = analysis.sc_acceleration[:, analysis.dof_indices]
     return f, np.asarray(srs(acc, analysis.sample_rate, f, Q))

@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from gmss_ros.nodes import topics
+
 from .analysis import Analysis
 
 @dataclass
@@ -132,9 +134,9 @@ def _read_recording(run: RunRecord, record: Path) -> None:
         ts = rosbags_typestore()
         times, vals, chans, last_summary = [], [], None, None
         with Reader(record) as reader:
-            conns = [c for c in reader.connections if c.topic in ("/sc/acceleration", "/gmss/summary")]
+            conns = [c for c in reader.connections if c.topic in (topics.ACCELERATION, topics.SUMMARY)]
             for conn, _, raw in reader.messages(connections=conns):
-                if conn.topic == "/sc/acceleration":
+                if conn.topic == topics.ACCELERATION:
                     t, v, ch = deserialize_block(raw, typestore=ts)
                     if chans is None:
                         chans = list(ch)
@@ -148,7 +150,7 @@ def _read_recording(run: RunRecord, record: Path) -> None:
             order = np.argsort(t, kind="stable")
             run.acc_times, run.acc_values, run.acc_channels = t[order], np.vstack(vals)[order], chans
         else:
-            run.problems.append(f"{record}: no /sc/acceleration samples recorded")
+            run.problems.append(f"{record}: no {topics.ACCELERATION} samples recorded")
         if run.summary is None and last_summary is not None:
             run.summary = _summary_from_status(last_summary)
     except Exception as exc:  # noqa: BLE001 - a damaged recording must not stop the offline report

@@ -97,6 +97,20 @@ def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, g
         expect = 2 if want["transient_g"] > 1.0 else (1 if want["transient_g"] > want["bound_g"] else 0)
         assert r["level"] == expect, r
     assert "shorter than one period" in rows[0]["notes"]  # 0.2 s record: the library's caveat is reported
+    # loads (issue 16): own statuses after the Table-1 rows, equal to table1 on the same forces, same states
+    final_msg = next(m for m in reversed(summary.messages) if summary_rows(m) and summary_rows(m)[0]["state"] == "final")
+    for q in ("interface_force", "member_load"):
+        lrows = summary_rows(final_msg, q)
+        want = table1(g["sc"], g["lv"], g["F"], g["dt"], quantity=q).rows
+        assert [r["label"] for r in lrows] == [w["label"] for w in want] and len(lrows) > 0
+        for r, w in zip(lrows, want):
+            assert r["name"] == f"bounds: {q} {w['label']}" and r["state"] == "final", (r["reason"], r["load_samples"])
+            assert r["unit"] == w["unit"]
+            assert r["load_samples"] == "1000" and r["level"] == (1 if w["transient"] > w["bound"] else 0)
+            for k in ("transient", "bound", "eq33", "eq34"):
+                assert float(r[k]) == pytest.approx(w[k], rel=1e-9, abs=1e-12 * w["bound"]), (q, k)
+            assert float(r["tuning"]) == w["tuning"] and float(r["t_peak"]) == pytest.approx(w["t_peak"] + g["t"][0])
+    assert len(summary_rows(final_msg, None)) == 18 + 9 + 7
 
     # a late subscriber still gets the final summary (transient_local)
     late = ros_env.collector("/gmss/summary", DiagnosticArray, latched_qos(), node=ros_env.node("late"))
@@ -117,7 +131,12 @@ def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, g
     assert env_col.wait_for(1, 5)
     freq, env, names = decode_envelope(env_col.last())
     assert names == list(g["sc"].labels) and env.shape == (freq.size, g["sc"].n_out)
-    assert freq[0] == pytest.approx(2.0) and np.all(np.diff(freq) > 0) and np.all(env >= 0)
+    # the one SRS grid of the node and `gmss report` (issue 16): from 0.5 Hz, below the lowest coupled mode (0.73 Hz)
+    from gmss_ros.report import srs_frequencies
+
+    np.testing.assert_array_equal(freq, srs_frequencies(sample_rate=1.0 / g["dt"]))
+    assert freq[0] == pytest.approx(0.5) and freq[0] < np.sort(g["system"].frequencies_hz())[6]
+    assert np.all(np.diff(freq) > 0) and np.all(env >= 0)
     # SRS at high frequency tends to the peak acceleration (rigid oscillator)
     assert bounds.srs.n_samples == 1000
 

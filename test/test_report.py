@@ -65,8 +65,9 @@ def test_short_record_warning_is_kept(analysis):
 
 
 def test_srs_frequencies_sixth_octave():
+    """The report's SRS grid is the bounds node's /gmss/envelope grid (issue 16): 0.5-500 Hz, 1/6 octave."""
     f = srs_frequencies()
-    assert f[0] == 5.0 and f[-1] == 500.0
+    assert f[0] == 0.5 and f[-1] == 500.0
     np.testing.assert_allclose(f[1:-1] / f[:-2], 2 ** (1 / 6), rtol=1e-12)
     assert 1.0 < f[-1] / f[-2] <= 2 ** (1 / 6)
 
@@ -108,10 +109,15 @@ def test_run_analysis_rejects_bad_records(models, record, case):
 
 
 def test_report_embedded_is_one_self_contained_file(analysis, tmp_path):
-    index = write_report(analysis, tmp_path / "r", embed=True, command="gmss report slice -o r")
+    import dataclasses
+
+    # the shipped example's record (paper=True, as `gmss report` sets for it): the paper's columns are shown
+    index = write_report(dataclasses.replace(analysis, paper=True), tmp_path / "r", embed=True,
+                         command="gmss report slice -o r")
     page = index.read_text(encoding="utf-8")
     srcs = re.findall(r'<img[^>]*\ssrc="([^"]+)"', page)
-    assert len(srcs) == 4
+    # Table 1, accelerations, interface forces, member loads, SRS, forces (issue 16 added the two load figures)
+    assert len(srcs) == 6
     for s in srcs:
         assert s.startswith("data:image/png;base64,")
         assert base64.b64decode(s.split(",", 1)[1])[:8] == b"\x89PNG\r\n\x1a\n"

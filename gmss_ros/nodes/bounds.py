@@ -41,7 +41,8 @@ Parameters
 
 Subscribed topics
 -----------------
-``/lv/modal_force``, ``/sc/acceleration`` (blocks, RELIABLE + VOLATILE + KEEP_ALL);
+``/lv/modal_force``, ``/sc/acceleration``, ``/sc/interface_force``, ``/sc/member_load`` (when the model has
+members) (blocks, RELIABLE + VOLATILE + KEEP_ALL);
 ``/player/status`` and ``/lv/event_info`` (``std_msgs/String`` JSON, latched).
 
 Published topics
@@ -58,6 +59,10 @@ Published topics
     while transient <= bound, WARN when the transient exceeds the bound, ERROR when it
     exceeds ``design_limit_g``; otherwise WARN with the reason and no exceedance claimed;
     a non-finite transient or bound is ERROR in every state.
+    After them one status per interface DOF and per member (``name = "bounds: <quantity> <label>"``,
+    key ``quantity`` = ``interface_force`` / ``member_load``, values in N / N m: see
+    :mod:`gmss_ros.nodes.messages`), same levels and states (no design limit); at the end of the bag
+    they are ``incomplete`` when their stream holds fewer samples than ``/sc/acceleration``.
     Published at ``publish_rate`` while data arrive, and once with ``state = final``
     at the end of the bag (then not again until the stream restarts).
 ``/diagnostics`` (``DiagnosticArray``, RELIABLE, KEEP_LAST(100))
@@ -125,9 +130,9 @@ from gmss_ros.nodes import topics
 from gmss_ros.nodes._common import NodeConfigError, declare_parameters, run_node, take_queued, trace, with_message_info
 from gmss_ros.nodes._params import BOUNDS
 from gmss_ros.nodes._startup import ShutdownRequest, launch
-from gmss_ros.nodes.bounds_state import BoundsState, Input, row_verdict
+from gmss_ros.nodes.bounds_state import LOAD_TOPICS, BoundsState, Input, accept_load_block, row_verdict
 from gmss_ros.nodes.diagnostics import ERROR, OK, WARN, Reporter, key_values
-from gmss_ros.nodes.messages import decode_envelope, encode_envelope, summary_rows
+from gmss_ros.nodes.messages import decode_envelope, encode_envelope, load_statuses, summary_rows
 from gmss_ros.nodes.models import load_models, params_file_dirs
 from gmss_ros.nodes.stream import EventInfo, StreamChecker, Verdict
 from gmss_ros.nodes.topics import ACCELERATION as ACCELERATION_TOPIC, EVENT_INFO as EVENT_INFO_TOPIC
@@ -220,8 +225,12 @@ class BoundsNode(Node):
         self.response = Input(StreamChecker(ACCELERATION_TOPIC, list(sc.labels), dt, tol, check_names))
         self.events = BoundsState(self.force, self.response, report=self._report_level, counts=self._counts,
                                   wait_worker=lambda: self._harvest(wait=True), final_timeout=prm["final_timeout"],
-                                  stall_timeout=prm["stall_timeout"])
+                                  stall_timeout=prm["stall_timeout"], lagging=lambda: self._loads_lagging())
         self.events.dt = dt
+        # loads (issue 16): /sc/interface_force, /sc/member_load checked like the blocks, their peaks in the monitor
+        self._loads = {q: StreamChecker(LOAD_TOPICS[q], list(sc.interface_labels if q == "interface_force" else
+                                                             sc.member_labels), dt, tol, check_names)
+                       for q in ("interface_force",) + (("member_load",) if sc.member_coefficients is not None else ())}
         self._pending: list[list] = [[], []]  # accepted, not yet fed (force, response) blocks of a callback
         # force-side numerics (LV-alone analysis, Eq. 25 base-drive peaks) run in a worker thread, in order,
         # overlapping the response side (transient maxima, SRS) and the message handling of this thread
@@ -246,6 +255,9 @@ class BoundsNode(Node):
                 Float64MultiArray, ACCELERATION_TOPIC, with_message_info(self._on_response), block, raw=True),
             "status": self.create_subscription(String, STATUS_TOPIC, self._on_status, topics.qos(STATUS_TOPIC)),
         }
+        self._load_subs = {q: self.create_subscription(
+            Float64MultiArray, LOAD_TOPICS[q], with_message_info(lambda m, i, q=q: self._on_load(q, m)), block, raw=True)
+            for q in self._loads}
         self.create_subscription(String, EVENT_INFO_TOPIC, self._on_event_info, topics.qos(EVENT_INFO_TOPIC))
         self.diag.start(1.0 / prm["publish_rate"], self._periodic)
         o = self._options
@@ -418,6 +430,31 @@ class BoundsNode(Node):
     def _on_response(self, msg: Float64MultiArray | bytes, info: Any) -> None:
         self._on_blocks(self.response, msg, info)
 
+    def _on_load(self, quantity: str, msg: Any) -> None:
+        """A load block: checked, then its running peaks fed to the monitor when it is of the current segment."""
+        chk = self._loads[quantity]
+        if chk.dt is None and self.events.dt is not None:
+            chk.dt = self.events.dt
+        v = chk.check(msg)
+        if not v.accepted:
+            self._report(ERROR, v.message + " (skipped)")
+            return
+        if self.monitor is None or not accept_load_block(float(v.times[0]), self.events.segment_start,
+                                                         self.events.dt, chk.tolerance):
+            return
+        try:
+            self.monitor.update_load(quantity, v.values, v.times)
+        except ValueError as exc:
+            self._report(ERROR, f"{chk.topic}: monitor rejected a block ({exc}); skipped")
+            return
+        self.events.load_fed()
+        self._poll()  # a final summary waiting for the loads may be due now
+
+    def _loads_lagging(self) -> bool:
+        """A load stream holds fewer samples than /sc/acceleration (the final summary waits for it)."""
+        m = self.monitor
+        return m is not None and any(m.n_load_samples[q] < m.n_response_samples for q in self._loads)
+
     def _on_blocks(self, inp: Input, msg: Any, info: Any) -> None:
         """The block that triggered the callback and every block already queued on both inputs.
 
@@ -538,7 +575,7 @@ class BoundsNode(Node):
         if tbl is None:
             return
         trace("table")
-        statuses = self._row_statuses(tbl, state)
+        statuses = self._summary_statuses(tbl, state)
         self.diag.publish(statuses, self._pub_summary)
         trace("final published")
         self._publish_running(tbl)
@@ -576,6 +613,14 @@ class BoundsNode(Node):
                                         message=f"{text} [{state}]", hardware_id=self.spacecraft.name, values=values))
         return out
 
+    def _summary_statuses(self, tbl, state: str) -> list[DiagnosticStatus]:
+        """The Table-1 statuses, then those of the loads (issue 16, :func:`load_statuses`)."""
+        out = self._row_statuses(tbl, state)
+        m = self.monitor
+        tables = {q: self._quiet(lambda q=q: m.table(q, bounds=tbl.bounds)) for q in self._loads}
+        return out + load_statuses(self.get_name(), self.spacecraft.name, tables, state, self.events.reason(),
+                                   m.n_load_samples, m.n_response_samples, "; ".join(self._notes))
+
     def _inputs_values(self) -> dict:
         f, r, ev, m = self.force, self.response, self.events, self.monitor
         return dict(
@@ -587,6 +632,7 @@ class BoundsNode(Node):
             response_samples=r.checker.samples_in,
             response_blocks_skipped=r.checker.blocks_bad,
             response_discarded=r.discarded,
+            **{f"{q}_samples": (m.n_load_samples[q] if m else 0) for q in self._loads},
             monitor_force_samples=m.n_force_samples if m else 0,
             monitor_response_samples=m.n_response_samples if m else 0,
             segment_start_s=ev.segment_start,
@@ -622,7 +668,7 @@ class BoundsNode(Node):
         if self.events.final_state is None and self.events.dirty:
             tbl = self._table()
             if tbl is not None:
-                rows = self._row_statuses(tbl, self.events.state)
+                rows = self._summary_statuses(tbl, self.events.state)
                 self.diag.publish(rows, self._pub_summary)
                 self._publish_running(tbl)
                 statuses += rows
@@ -630,7 +676,7 @@ class BoundsNode(Node):
         elif self.events.final_state is not None:
             tbl = self._table()
             if tbl is not None:
-                statuses += self._row_statuses(tbl, self.events.final_state)
+                statuses += self._summary_statuses(tbl, self.events.final_state)
         self.diag.publish(statuses)
 
 

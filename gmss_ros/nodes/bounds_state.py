@@ -20,9 +20,12 @@ from dataclasses import dataclass
 from typing import Literal
 
 from gmss_ros.nodes.stream import EventInfo, StreamChecker, Verdict, missing_start
-from gmss_ros.nodes.topics import ACCELERATION, MODAL_FORCE
+from gmss_ros.nodes.topics import ACCELERATION, INTERFACE_FORCE, MEMBER_LOAD, MODAL_FORCE
 
-__all__ = ["Input", "BoundsState", "row_verdict", "Placement"]
+__all__ = ["Input", "BoundsState", "row_verdict", "Placement", "LOAD_TOPICS", "load_state", "accept_load_block"]
+
+#: Load quantity -> the coupling node's topic it is read from (issue 16: loads in the summary).
+LOAD_TOPICS = {"interface_force": INTERFACE_FORCE, "member_load": MEMBER_LOAD}
 
 Level = Literal["ok", "warn", "error"]
 Placement = Literal["feed", "discard", "new"]
@@ -41,22 +44,48 @@ class Input:
 
 
 def row_verdict(transient: float, bound: float, ratio: float, state: str, reason: str,
-                limit: float) -> tuple[Level, str]:
+                limit: float, unit: str = "g") -> tuple[Level, str]:
     """Level and text of one summary row (module docstring of the bounds node, ``/gmss/summary``).
 
     A non-finite transient or bound is an error in every state; a stream that is not the event's
-    (``state`` other than ``running``/``final``) is a warning without an exceedance claim.
+    (``state`` other than ``running``/``final``) is a warning without an exceedance claim.  ``unit``:
+    ``"g"`` for accelerations (``limit`` in g), ``"N"``/``"N m"`` for loads (``limit`` 0: none).
     """
     tr, bd = transient, bound
+    u = f" {unit}"
     if not (math.isfinite(tr) and math.isfinite(bd)):
-        return "error", f"not a valid result: transient {tr:.4g} g, bound {bd:.4g} g (non-finite)"
+        return "error", f"not a valid result: transient {tr:.4g}{u}, bound {bd:.4g}{u} (non-finite)"
     if state not in ("running", "final"):  # no exceedance is claimed (nor an OK given) from a stream not the event's
-        return "warn", f"not a valid load ({state}: {reason}); so far transient {tr:.4g} g, bound {bd:.4g} g"
+        return "warn", f"not a valid load ({state}: {reason}); so far transient {tr:.4g}{u}, bound {bd:.4g}{u}"
     if limit > 0.0 and tr > limit:
-        return "error", f"transient {tr:.4g} g exceeds the design limit {limit:.4g} g"
+        return "error", f"transient {tr:.4g}{u} exceeds the design limit {limit:.4g}{u}"
     if tr > bd:
-        return "warn", f"transient {tr:.4g} g exceeds the GMSS bound {bd:.4g} g"
-    return "ok", f"transient {tr:.4g} g <= bound {bd:.4g} g (ratio {ratio:.3g})"
+        return "warn", f"transient {tr:.4g}{u} exceeds the GMSS bound {bd:.4g}{u}"
+    return "ok", f"transient {tr:.4g}{u} <= bound {bd:.4g}{u} (ratio {ratio:.3g})"
+
+
+def load_state(state: str, reason: str, quantity: str, n_load: int, n_response: int) -> tuple[str, str]:
+    """State and reason of the summary rows of a load quantity.
+
+    The loads share the event's segment and state (``state``, ``reason``: :meth:`BoundsState.state` /
+    :meth:`BoundsState.reason` or the published end state), and are ``incomplete`` on their own when
+    their stream (:data:`LOAD_TOPICS`) holds fewer samples than ``/sc/acceleration`` at the end
+    (``final``/``partial``): their transient maxima would miss samples, so no OK is given.
+    """
+    topic = LOAD_TOPICS[quantity]
+    if state in ("final", "partial") and n_load < n_response:
+        why = (f"no samples received on {topic}" if n_load == 0 else
+               f"{n_load} of {n_response} samples received on {topic}")
+        return "incomplete", why + " (the coupling node publishes it while subscribed; a block was lost or bad)"
+    return state, reason
+
+
+def accept_load_block(t0: float, segment_start: float | None, dt: float | None, tolerance: float) -> bool:
+    """Whether a load block starting at ``t0`` (s) belongs to the current segment (it is not a block of a
+    segment before the last monitor reset, nor one before any segment started)."""
+    if segment_start is None:
+        return False
+    return t0 >= segment_start - tolerance * (dt or 0.0)
 
 
 class BoundsState:
@@ -76,12 +105,18 @@ class BoundsState:
         s (module docstring of the bounds node).
     clock : callable
         Monotonic time, s.
+    lagging : callable, optional
+        ``lagging()``: a load stream (:data:`LOAD_TOPICS`) is behind ``/sc/acceleration``; a complete
+        summary then waits for it up to ``final_timeout`` (after that its rows are ``incomplete``,
+        :func:`load_state`, the acceleration rows keep their state).
     """
 
     def __init__(self, force: Input, response: Input, *, report: Callable[[str, str], None],
                  counts: Callable[[], tuple[int, int, bool] | None], wait_worker: Callable[[], None],
-                 final_timeout: float, stall_timeout: float, clock: Callable[[], float] = time.monotonic) -> None:
+                 final_timeout: float, stall_timeout: float, clock: Callable[[], float] = time.monotonic,
+                 lagging: Callable[[], bool] = lambda: False) -> None:
         self.force, self.response = force, response
+        self.lagging = lagging
         self.report, self.counts, self.wait_worker, self.clock = report, counts, wait_worker, clock
         self.final_timeout, self.stall_timeout = final_timeout, stall_timeout
         self.dt: float | None = None
@@ -213,6 +248,11 @@ class BoundsState:
         self.event_data = True
         self.dirty = True
 
+    def load_fed(self) -> None:
+        """A load block is in the monitor: progress (a final summary waiting for the loads is not timed out)."""
+        self.last_progress = self.clock()
+        self.dirty = True
+
     # ------------------------------------------------------------------ event and player
 
     def event_info(self, info: EventInfo) -> bool:
@@ -308,6 +348,8 @@ class BoundsState:
                 return None
             return "incomplete"
         if complete:
+            if self.lagging() and not timed_out:
+                return None  # the load streams are still coming in
             return "partial" if self.event is not None and self.event.partial else "final"
         if self.final_state == "incomplete" or not timed_out:
             return None

@@ -4,7 +4,12 @@
 ``size=F``, ``stride=F*(C+1)``; ``layout.dim[1]`` ``label="frequency_hz,<label_1>,...,<label_C>"``,
 ``size=stride=C+1``; ``data`` row-major (F, C+1): column 0 the oscillator natural frequency (Hz),
 columns 1..C the SRS (m/s^2).  ``/gmss/summary`` (``diagnostic_msgs/DiagnosticArray``): one status
-per summary DOF, read back by :func:`summary_rows`.  Re-exported by :mod:`gmss_ros.nodes.bounds`.
+per summary DOF, read back by :func:`summary_rows`; after them one status per interface DOF and
+per member (issue 16, :func:`load_statuses`): ``name = "bounds: <quantity> <label>"``, key-values
+``quantity`` (``interface_force``, ``member_load``), ``label``, ``unit`` (N, N m), ``transient``,
+``bound``, ``ratio``, ``eq33``, ``eq34``, ``tuning``, ``t_peak`` (:class:`~gmss_ros.dynamics.monitor.LoadRow`),
+``state``, ``reason``, ``load_samples``, ``response_samples``, ``notes``; same levels and states as
+the acceleration rows (no design limit).  Re-exported by :mod:`gmss_ros.nodes.bounds`.
 """
 from __future__ import annotations
 
@@ -16,7 +21,7 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-__all__ = ["encode_envelope", "decode_envelope", "summary_rows"]
+__all__ = ["encode_envelope", "decode_envelope", "summary_rows", "load_statuses"]
 
 
 def encode_envelope(freq: np.ndarray, envelope: np.ndarray, channels: Sequence[str]) -> Float64MultiArray:
@@ -70,14 +75,56 @@ def decode_envelope(msg: Any) -> tuple[np.ndarray, np.ndarray, list[str]]:
     return mat[:, 0].copy(), mat[:, 1:].copy(), names
 
 
-def summary_rows(msg: DiagnosticArray) -> list[dict[str, str]]:
-    """Key-values of every status of a ``/gmss/summary`` message, as dicts of strings (plus ``level``,
-    ``name`` and ``message``)."""
+def summary_rows(msg: DiagnosticArray, quantity: str | None = "acceleration") -> list[dict[str, str]]:
+    """Key-values of the statuses of a ``/gmss/summary`` message, as dicts of strings (plus ``level``,
+    ``name`` and ``message``).
+
+    ``quantity``: ``"acceleration"`` (default: the Table-1 rows, the statuses without a
+    ``quantity`` key), ``"interface_force"`` or ``"member_load"`` (the load rows), None for all.
+    """
     out = []
     for st in msg.status:
         row = {kv.key: kv.value for kv in st.values}
+        q = row.get("quantity", "acceleration")
+        if quantity is not None and q != quantity:
+            continue
         row["level"] = st.level[0] if isinstance(st.level, (bytes, bytearray)) else int(st.level)
         row["name"] = st.name
         row["message"] = st.message
         out.append(row)
+    return out
+
+
+def load_statuses(node_name: str, hardware_id: str, tables: dict, state: str, reason: str, load_samples: dict,
+                  response_samples: int, notes: str) -> list:
+    """The load statuses of ``/gmss/summary`` (module docstring), one per row of each load table.
+
+    Parameters
+    ----------
+    tables : dict
+        quantity -> :class:`~gmss_ros.dynamics.monitor.Table1` of that load.
+    state, reason : str
+        The event's state and reason (as the acceleration rows).
+    load_samples : dict
+        quantity -> samples of its stream in the monitor.
+    response_samples : int
+        ``/sc/acceleration`` samples in the monitor.
+    """
+    from diagnostic_msgs.msg import DiagnosticStatus
+
+    from gmss_ros.nodes.bounds_state import load_state, row_verdict
+    from gmss_ros.nodes.diagnostics import ERROR, OK, WARN, key_values
+
+    levels = {"ok": OK, "warn": WARN, "error": ERROR}
+    out = []
+    for q, tbl in tables.items():
+        n = int(load_samples.get(q, 0))
+        st, why = load_state(state, reason, q, n, response_samples)
+        for r in tbl.rows:
+            level, text = row_verdict(float(r["transient"]), float(r["bound"]), float(r["ratio"]), st, why, 0.0,
+                                      r["unit"])
+            values = key_values(**dict(r), state=st, reason=why, load_samples=n,
+                                response_samples=int(response_samples), notes=notes)
+            out.append(DiagnosticStatus(level=levels[level], name=f"{node_name}: {q} {r['label']}",
+                                        message=f"{text} [{st}]", hardware_id=hardware_id, values=values))
     return out

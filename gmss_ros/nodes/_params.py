@@ -99,9 +99,12 @@ BOUNDS = NodeInfo(
     topics=(
         ("sub", "/lv/modal_force", "Float64MultiArray", "LV modal force blocks, N"),
         ("sub", "/sc/acceleration", "Float64MultiArray", "coupled SC accelerations, m/s^2"),
+        ("sub", "/sc/interface_force", "Float64MultiArray", "coupled interface forces (Eq. 11), N"),
+        ("sub", "/sc/member_load", "Float64MultiArray", "coupled member loads (Eq. 33), N / N m, with members"),
         ("sub", "/player/status", "String (JSON)", "end-of-bag marker (latched)"),
         ("sub", "/lv/event_info", "String (JSON)", "sample rate (latched)"),
-        ("pub", "/gmss/summary", "DiagnosticArray", "Table 1, one status per DOF; latched"),
+        ("pub", "/gmss/summary", "DiagnosticArray", "Table 1, one status per DOF, then per interface DOF and "
+                                                    "member (loads, N / N m); latched"),
         ("pub", "/gmss/bounds", "Float64MultiArray", "transient, Eq. 31, Eq. 32 per output DOF, m/s^2; latched"),
         ("pub", "/gmss/envelope", "Float64MultiArray", "running SRS envelopes, m/s^2; latched"),
         ("pub", "/diagnostics", "DiagnosticArray", "the summary and stream health"),

@@ -62,7 +62,9 @@ Published topics
     After them one status per interface DOF and per member (``name = "bounds: <quantity> <label>"``,
     key ``quantity`` = ``interface_force`` / ``member_load``, values in N / N m: see
     :mod:`gmss_ros.nodes.messages`), same levels and states (no design limit); at the end of the bag
-    they are ``incomplete`` when their stream holds fewer samples than ``/sc/acceleration``.
+    the final summary waits (up to ``final_timeout``) for a load stream that has a publisher, and the
+    load rows are ``incomplete`` (WARN, no claim) when their stream holds fewer samples than
+    ``/sc/acceleration``.
     Published at ``publish_rate`` while data arrive, and once with ``state = final``
     at the end of the bag (then not again until the stream restarts).
 ``/diagnostics`` (``DiagnosticArray``, RELIABLE, KEEP_LAST(100))
@@ -451,9 +453,11 @@ class BoundsNode(Node):
         self._poll()  # a final summary waiting for the loads may be due now
 
     def _loads_lagging(self) -> bool:
-        """A load stream holds fewer samples than /sc/acceleration (the final summary waits for it)."""
+        """A load stream that has a publisher holds fewer samples than /sc/acceleration (the final summary waits
+        for it; a stream nobody publishes is not waited for: its rows are ``incomplete`` at once)."""
         m = self.monitor
-        return m is not None and any(m.n_load_samples[q] < m.n_response_samples for q in self._loads)
+        return m is not None and any(m.n_load_samples[q] < m.n_response_samples
+                                     and self._load_subs[q].get_publisher_count() > 0 for q in self._loads)
 
     def _on_blocks(self, inp: Input, msg: Any, info: Any) -> None:
         """The block that triggered the callback and every block already queued on both inputs.

@@ -11,7 +11,6 @@ Units: SI (N, m/s², s, Hz); the rows are in g (:data:`gmss_ros.dynamics.G0`).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Callable, Mapping, Sequence
 

@@ -450,7 +450,11 @@ def _json_rows(a: Any, quantity: str = "acceleration") -> list:
     tbl = a.tables.get(quantity, a.table)
     floor = tbl.ratio_floor
     out = []
+    labels = list(a.spacecraft.labels)
     for r in tbl.to_data():
+        if quantity == "acceleration" and tbl.governing is not None and tbl.t_peak is not None:
+            k = labels.index(r["label"])  # governing tuning and time of peak, as in the report's table
+            r = {**r, "tuning": float(tbl.governing[k]), "t_peak": float(tbl.t_peak[k])}
         d = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
         if shown_ratio(r, floor) is None:
             d["ratio"] = None

@@ -110,3 +110,16 @@ def test_member_load_of_a_model_without_members_is_one_line_exit_2(short, tmp_pa
     assert proc.returncode == 2, proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert len(lines) == 1 and "has no members" in lines[0] and lines[0].startswith("gmss table1: error:"), lines
+
+
+def test_table1_acceleration_json_has_tuning_and_time_of_peak(short, models):
+    proc = gmss("table1", "--bag", short["bag"], "--json", "-q")
+    assert proc.returncode == 0, proc.stderr
+    rows = json.loads(proc.stdout)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ref = table1(models.spacecraft, models.launch_vehicle, short["modal"], short["dt"],
+                     dofs=[r["label"] for r in rows])
+    for r, w in zip(rows, ref.rows):
+        assert r["tuning"] in (0.0, 0.05, -0.05) and 0.0 <= r["t_peak"] <= 1.5
+        assert r["transient_g"] == pytest.approx(w["transient_g"], rel=1e-9)

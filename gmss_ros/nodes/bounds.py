@@ -444,13 +444,15 @@ class BoundsNode(Node):
         if self.monitor is None or not accept_load_block(float(v.times[0]), self.events.segment_start,
                                                          self.events.dt, chk.tolerance):
             return
+        was_lagging = self._loads_lagging()
         try:
             self.monitor.update_load(quantity, v.values, v.times)
         except ValueError as exc:
             self._report(ERROR, f"{chk.topic}: monitor rejected a block ({exc}); skipped")
             return
         self.events.load_fed()
-        self._poll()  # a final summary waiting for the loads may be due now
+        if was_lagging and not self._loads_lagging():
+            self._poll()  # the loads just caught up: a final summary waiting for them may be due (else: timer)
 
     def _loads_lagging(self) -> bool:
         """A load stream that has a publisher holds fewer samples than /sc/acceleration (the final summary waits

@@ -117,6 +117,36 @@ class Inputs:
     model_files: dict = field(default_factory=dict)
     models: str = ""
     notes: list = field(default_factory=list)
+    #: the shipped Galileo example (its models and its bag or event): only then are the paper's columns shown
+    example: bool = False
+
+
+def _same_files(a: Any, b: Any) -> bool:
+    try:
+        return a is not None and b is not None and Path(a).resolve() == Path(b).resolve()
+    except OSError:
+        return False
+
+
+def _shipped_models() -> dict:
+    """Resolved paths of the shipped example's files (parameters, models, event), or {} when not installed."""
+    from gmss_ros.io.models import load_model_set
+
+    try:
+        pp = default_params()
+        return {"parameters": pp.resolve(), **{k: Path(v).resolve() for k, v in load_model_set(pp).files.items()}}
+    except (CLIError, ValueError, OSError):
+        return {}
+
+
+def _is_example(raw: dict, bag: Any) -> bool:
+    """Are the inputs the shipped example: its spacecraft and LV files, and its bag (or its event)?"""
+    ref = _shipped_models()
+    if not ref or not all(_same_files(raw.get(k), ref.get(k)) for k in ("spacecraft", "launch_vehicle")):
+        return False
+    if bag is not None:
+        return any(_same_files(bag, shipped_bag(installed_first=f)) for f in (False, True))
+    return _same_files(raw.get("event"), ref.get("event"))
 
 
 def _load_models(args: argparse.Namespace) -> tuple[Any, Any, Any, dict, str, bool]:
@@ -140,11 +170,13 @@ def _load_models(args: argparse.Namespace) -> tuple[Any, Any, Any, dict, str, bo
         except ValueError as exc:
             raise CLIError(str(exc)) from None
         files = {"spacecraft": _display(sp), "launch_vehicle": _display(lp)}
+        args._raw_files = {"spacecraft": sp, "launch_vehicle": lp}
         return sc, lv, None, files, f"{_display(sp)} + {_display(lp)}", True
     explicit = bool(params)
     pp = (_existing_file(params, "parameters file", "a ROS 2 parameters file naming spacecraft, launch_vehicle "
                          "and optionally event, e.g. config/galileo.yaml") if explicit else default_params())
     ms = mio.load_model_set(pp)
+    args._raw_files = {"parameters": pp, **ms.files}
     files = {"parameters": _display(pp), **{k: _display(v) for k, v in ms.files.items()}}
     return ms.spacecraft, ms.launch_vehicle, ms.event, files, _display(pp), explicit
 
@@ -192,7 +224,8 @@ def load_inputs(args: argparse.Namespace, bag: str | Path | None = None) -> Inpu
         src = f"{_display(b.path)} ({b.n_samples} samples, {dur:.6g} s at {b.sample_rate:.6g} Hz)"
         return Inputs(sc, lv, b.times, b.modal_force, list(b.channels), b.physical_force,
                       None if b.physical_channels is None else list(b.physical_channels), src,
-                      {**files, "force_bag": _display(b.path)}, models, notes)
+                      {**files, "force_bag": _display(b.path)}, models, notes,
+                      example=_is_example(getattr(args, "_raw_files", {}), b.path))
     if event is None:
         what = "the models from --sc/--lv carry" if "parameters" not in files else f"{files['parameters']} names"
         raise CLIError(f"no force record: {what} no event; give --bag B (a force bag, see 'gmss make-bag')")
@@ -200,7 +233,8 @@ def load_inputs(args: argparse.Namespace, bag: str | Path | None = None) -> Inpu
     modal = lv.modal_force_from(force)
     dt = (times[-1] - times[0]) / (times.size - 1)
     src = f"event {files.get('event', '?')} ({times.size} samples, {times[-1] - times[0]:.6g} s at {1 / dt:.6g} Hz)"
-    return Inputs(sc, lv, np.asarray(times), modal, None, force, list(channels), src, files, models, notes)
+    return Inputs(sc, lv, np.asarray(times), modal, None, force, list(channels), src, files, models, notes,
+                  example=_is_example(getattr(args, "_raw_files", {}), None))
 
 
 # ============================================================== option types
@@ -318,7 +352,8 @@ def bound_options(args: argparse.Namespace) -> Any:
                         payload=getattr(args, "payload", "unloaded"))
 
 
-def _analyse(args: argparse.Namespace, inp: Inputs, cmd: str, keep_history: bool) -> Any:
+def _analyse(args: argparse.Namespace, inp: Inputs, cmd: str, keep_history: bool,
+             quantities: Any = ("acceleration",)) -> Any:
     from gmss_ros.report import run_analysis
 
     opts = bound_options(args)
@@ -328,7 +363,7 @@ def _analyse(args: argparse.Namespace, inp: Inputs, cmd: str, keep_history: bool
         a = run_analysis(inp.sc, inp.lv, inp.times, inp.modal_force, modal_channels=inp.modal_channels,
                          physical_force=inp.physical_force, physical_channels=inp.physical_channels,
                          dofs=args.dofs, options=opts, keep_history=keep_history, progress=prog, source=inp.source,
-                         model_files=inp.model_files)
+                         model_files=inp.model_files, quantities=quantities, paper=inp.example)
     finally:
         prog.close()
     for w in [*inp.notes, *a.warnings]:
@@ -346,22 +381,31 @@ _TABLE1_EPILOG = """\
 examples:
   gmss table1                                   # shipped Galileo bag + config/galileo.yaml
   gmss table1 --json > table1.json              # rows as JSON (node, dof, transient_g, bound_g, ratio, ...)
+  gmss table1 --quantity interface_force        # interface forces on the SC (N), Eq. 11 bounded as Eqs. 33/34
+  gmss table1 --quantity member_load --json     # member loads (N / N m), Eqs. 33-34
   gmss table1 --bag my_event --params my.yaml   # your force bag and models
   gmss table1 --params config/galileo.yaml      # the event named in the parameters file (no bag)
   gmss table1 --sc sc.yaml --lv lv.yaml --bag B --method exact --tunings 0,0.1,-0.1
 
 Transient: peak |acceleration| of the exact coupled transient; shock spectra: the GMSS
-bound (envelope over the tunings); ratio = bound / transient. The paper's Table 1
-columns are printed for reference (the example re-creates the paper's model, values
-differ). Progress goes to stderr, results to stdout.
+bound (envelope over the tunings); ratio = bound / transient, shown only where the
+transient reaches the ratio floor (1 % of the largest transient, and 0.005 g). The
+paper's Table 1 columns are printed for reference beside the shipped example only (it
+re-creates the paper's model, values differ). Progress goes to stderr, results to stdout.
 """
 
 
-def _fmt_table(a: Any) -> str:
+def _fmt_table(a: Any, quantity: str = "acceleration") -> str:
+    """The table of ``quantity``; the paper's columns only beside the shipped example (``a.paper``)."""
+    from gmss_ros.dynamics.monitor import RATIO_FLOOR, RATIO_FLOOR_G, shown_ratio
     from gmss_ros.report import PAPER_TABLE1
 
-    rows = a.table.rows
-    paper = any(r["label"] in PAPER_TABLE1 for r in rows)
+    tbl = a.tables.get(quantity, a.table)
+    if quantity != "acceleration":
+        return tbl.format()
+    rows = tbl.rows
+    floor = tbl.ratio_floor
+    paper = a.paper and any(r["label"] in PAPER_TABLE1 for r in rows)
     head = (f"{'Node':>4s} {'DOF':>4s} {'Transient':>10s} {'Shock spectra':>14s} {'Ratio':>6s} {'Eq.31':>7s} "
             f"{'Eq.32':>7s}")
     if paper:
@@ -372,51 +416,85 @@ def _fmt_table(a: Any) -> str:
         node = "" if r["node"] == last else (str(r["node"]) if r["node"] is not None else r["label"])
         last = r["node"]
         dof = "" if r["dof"] is None else str(r["dof"])
-        line = (f"{node:>4s} {dof:>4s} {r['transient_g']:10.2f} {r['bound_g']:14.2f} {r['ratio']:6.2f} "
-                f"{r['eq31_g']:7.2f} {r['eq32_g']:7.2f}")
+        ratio = shown_ratio(r, floor)
+        line = (f"{node:>4s} {dof:>4s} {r['transient_g']:10.2f} {r['bound_g']:14.2f} "
+                f"{'—' if ratio is None else f'{ratio:.2f}':>6s} {r['eq31_g']:7.2f} {r['eq32_g']:7.2f}")
         if paper and r["label"] in PAPER_TABLE1:
             pt, ps = PAPER_TABLE1[r["label"]]
             line += f"   {pt:9.2f} {ps:10.2f}"
         lines.append(line)
+    if any(shown_ratio(r, floor) is None for r in rows):
+        lines.append(f"— : transient below {floor:.3g} g (the ratio floor: {100 * RATIO_FLOOR:g} % of the largest "
+                     f"transient, at least {RATIO_FLOOR_G:g} g); the ratio of two near-zero values is not shown")
     return "\n".join(lines)
 
 
-def _summary(a: Any) -> str:
-    rows = a.table.rows
-    bad = [r["label"] for r in rows if not r["bound_g"] >= r["transient_g"]]
-    ratios = [r["ratio"] for r in rows]
+def _summary(a: Any, quantity: str = "acceleration") -> str:
+    tbl = a.tables.get(quantity, a.table)
+    rows = tbl.rows
+    tk, bk = ("transient_g", "bound_g") if quantity == "acceleration" else ("transient", "bound")
+    what = "DOFs" if quantity == "acceleration" else (
+        "interface DOFs" if quantity == "interface_force" else "members")
+    bad = [r["label"] for r in rows if not r[bk] >= r[tk]]
+    from gmss_ros.dynamics.monitor import shown_ratio
+
+    ratios = [v for v in (shown_ratio(r, tbl.ratio_floor) for r in rows) if v is not None]
     if bad:
-        return f"bound < transient at {len(bad)} of {len(rows)} DOFs: {', '.join(bad)}"
-    return f"bound >= transient at all {len(rows)} DOFs (ratio {min(ratios):.2f} to {max(ratios):.2f})"
+        return f"bound < transient at {len(bad)} of {len(rows)} {what}: {', '.join(bad)}"
+    span = f" (ratio {min(ratios):.2f} to {max(ratios):.2f})" if ratios else ""
+    return f"bound >= transient at all {len(rows)} {what}{span}"
 
 
-def _json_rows(a: Any) -> list:
+def _json_rows(a: Any, quantity: str = "acceleration") -> list:
+    """Rows of ``quantity`` as JSON-ready dicts: non-finite floats -> null; a ratio below the floor -> null with
+    ``ratio_note`` saying why."""
+    from gmss_ros.dynamics.monitor import shown_ratio
+
+    tbl = a.tables.get(quantity, a.table)
+    floor = tbl.ratio_floor
     out = []
-    for r in a.table.to_data():
-        out.append({k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()})
+    labels = list(a.spacecraft.labels)
+    for r in tbl.to_data():
+        if quantity == "acceleration" and tbl.governing is not None and tbl.t_peak is not None:
+            k = labels.index(r["label"])  # governing tuning and time of peak, as in the report's table
+            r = {**r, "tuning": float(tbl.governing[k]), "t_peak": float(tbl.t_peak[k])}
+        d = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in r.items()}
+        if shown_ratio(r, floor) is None:
+            d["ratio"] = None
+            d["ratio_note"] = (f"transient below the ratio floor {floor:.6g} "
+                               f"{'g' if quantity == 'acceleration' else d.get('unit', '')}".rstrip()
+                               + ": the ratio of two near-zero values is not meaningful")
+        out.append(d)
     return out
 
 
 def run_table1(args: argparse.Namespace) -> int:
-    """``gmss table1``: print the Table-1 comparison (text or ``--json``)."""
+    """``gmss table1``: print the comparison of one quantity (text or ``--json``)."""
     from gmss_ros.report import PAPER_TABLE1
 
     t0 = time.perf_counter()
+    q = args.quantity
     inp = load_inputs(args)
-    a = _analyse(args, inp, "table1", keep_history=False)
+    if q == "member_load" and inp.sc.member_coefficients is None:
+        raise CLIError(f"--quantity member_load: spacecraft {inp.sc.name} ({inp.model_files.get('spacecraft', inp.models)}) "
+                       "has no members (no 'members' / member_coefficients in its model file)")
+    a = _analyse(args, inp, "table1", keep_history=False, quantities=(q,))
     if args.json:
-        print(json.dumps(_json_rows(a), indent=1))
+        print(json.dumps(_json_rows(a, q), indent=1))
         return EXIT_OK
     meta = a.table.meta
     tun = ", ".join(f"{100 * x:+g} %" if x else "0" for x in meta["tunings"])
     print(f"Forces:  {inp.source}")
     print(f"Models:  {inp.models} (spacecraft {inp.sc.name}, launch vehicle {inp.lv.name})")
-    print(f"GMSS:    method {meta['method']}, tunings {tun}, shock spectra = {a.table.bound_rule} envelope")
+    col = a.table.bound_rule if q == "acceleration" else {
+        "eq31": "eq34 (modal acceleration, as eq31)", "eq32": "eq33 (modal displacement, as eq32)"}.get(
+        a.table.bound_rule, f"{a.table.bound_rule} of eq33/eq34")
+    print(f"GMSS:    method {meta['method']}, tunings {tun}, shock spectra = {col} envelope")
     print()
-    print(_fmt_table(a))
+    print(_fmt_table(a, q))
     print()
-    print(f"{_summary(a)}; computed in {time.perf_counter() - t0:.1f} s.")
-    if any(r["label"] in PAPER_TABLE1 for r in a.table.rows):
+    print(f"{_summary(a, q)}; computed in {time.perf_counter() - t0:.1f} s.")
+    if q == "acceleration" and a.paper and any(r["label"] in PAPER_TABLE1 for r in a.table.rows):
         print("Paper columns: the paper's Table 1, for reference (the shipped example re-creates its model).")
     return EXIT_OK
 
@@ -424,6 +502,9 @@ def run_table1(args: argparse.Namespace) -> int:
 def _build_table1(p: argparse.ArgumentParser) -> None:
     _add_models(p, bag=True)
     _add_gmss(p)
+    p.add_argument("--quantity", choices=("acceleration", "interface_force", "member_load"), default="acceleration",
+                   help="what to compare: SC accelerations (g), interface forces on the SC (Eq. 11) or member "
+                        "loads (Eq. 33), N / N m")
     p.add_argument("--json", action="store_true", help="print the rows as a JSON list instead of the table")
     _add_quiet(p)
 
@@ -435,9 +516,12 @@ examples:
   gmss report bags/galileo_liftoff -o report     # a force bag (rosbag2 directory or .mcap)
   gmss report runs/demo_20250101 -o report       # a run directory written by 'gmss demo'
   gmss report my_event --params my.yaml -o out --embed
+  gmss report -o report --spec my_spec.csv       # overlay and check an SRS spec (frequency_hz,level_g)
 
 Writes DIR/index.html (open it in a browser; no network needed), the PNG figures it
-shows (table1, accelerations, srs, forces), table1.json/.txt and srs.csv.
+shows (table1, accelerations, interface_force, member_load, srs, forces), table1.json/.txt,
+table1_<load>.json, srs.csv (m/s^2, the /gmss/envelope grid) and, with --spec,
+spec_check.json.
 """
 
 
@@ -478,18 +562,51 @@ def run_report(args: argparse.Namespace) -> int:
                   + (f" ({run.info['error']})" if run.info.get("error") else ""))
         for pr in run.problems:
             _warn("report", pr)
+    spec = None
+    if args.spec is not None:
+        from gmss_ros.report import read_spec
+
+        try:
+            spec = read_spec(_existing_file(args.spec, "spec file", "a CSV of frequency_hz, level"))
+        except ValueError as exc:
+            raise CLIError(str(exc)) from None
     inp = load_inputs(args, bag=src)
-    a = _analyse(args, inp, "report", keep_history=True)
+    a = _analyse(args, inp, "report", keep_history=True, quantities="all")
     cmd = "gmss report " + " ".join(_quote(x) for x in args._argv)
     from gmss_ros.report import REPORT_STEPS
 
     prog = _Progress(REPORT_STEPS, "gmss report: figures", args.quiet, delay=1.0, unit="step")
     try:
-        index = write_report(a, args.output, embed=args.embed, command=cmd, extra=extra, run=run, progress=prog)
+        index = write_report(a, args.output, embed=args.embed, command=cmd, extra=extra, run=run, progress=prog,
+                             spec=spec)
     finally:
         prog.close()
-    print(f"wrote {_display(index)} ({_summary(a)}; {time.perf_counter() - t0:.1f} s)")
+    loads = "; ".join(_summary(a, q) for q in a.load_quantities)
+    print(f"wrote {_display(index)} ({_summary(a)}{'; ' + loads if loads else ''}; "
+          f"{time.perf_counter() - t0:.1f} s)")
+    if spec is not None:
+        _print_spec_check(Path(args.output) / "spec_check.json", spec)
     return EXIT_OK
+
+
+def _print_spec_check(path: Path, spec: Any) -> None:
+    """One line on stdout: does the SRS stay below the spec (``spec_check.json`` of the report)?"""
+    try:
+        exceed = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return
+    bad = [e for e in exceed if e["exceeds"]]
+    name = Path(spec.source).name
+    if not any(e["n_checked"] for e in exceed):
+        _warn("report", f"spec {name}: its range {spec.freq[0]:g}-{spec.freq[-1]:g} Hz does not overlap the SRS "
+                        "frequencies: nothing checked")
+    elif bad:
+        worst = max(bad, key=lambda e: e["worst_ratio"])
+        print(f"spec {name}: SRS exceeds the spec at {len(bad)} of {len(exceed)} DOFs ("
+              f"{', '.join(e['label'] for e in bad)}; worst {worst['label']} {worst['worst_ratio']:.2f}x at "
+              f"{worst['at_hz']:.3g} Hz)")
+    else:
+        print(f"spec {name}: SRS below the spec at all {len(exceed)} DOFs")
 
 
 def _quote(x: str) -> str:
@@ -505,6 +622,8 @@ def _build_report(p: argparse.ArgumentParser) -> None:
     _add_models(p, bag=False)
     _add_gmss(p)
     p.add_argument("--embed", action="store_true", help="embed the PNGs in index.html (one portable file)")
+    p.add_argument("--spec", metavar="FILE", help="SRS spec curve, CSV of frequency_hz, level (m/s^2; g when the "
+                                                  "header names the level column _g): overlaid and checked")
     _add_quiet(p)
 
 

@@ -99,9 +99,12 @@ BOUNDS = NodeInfo(
     topics=(
         ("sub", "/lv/modal_force", "Float64MultiArray", "LV modal force blocks, N"),
         ("sub", "/sc/acceleration", "Float64MultiArray", "coupled SC accelerations, m/s^2"),
+        ("sub", "/sc/interface_force", "Float64MultiArray", "coupled interface forces (Eq. 11), N"),
+        ("sub", "/sc/member_load", "Float64MultiArray", "coupled member loads (Eq. 33), N / N m, with members"),
         ("sub", "/player/status", "String (JSON)", "end-of-bag marker (latched)"),
         ("sub", "/lv/event_info", "String (JSON)", "sample rate (latched)"),
-        ("pub", "/gmss/summary", "DiagnosticArray", "Table 1, one status per DOF; latched"),
+        ("pub", "/gmss/summary", "DiagnosticArray", "Table 1, one status per DOF, then per interface DOF and "
+                                                    "member (loads, N / N m); latched"),
         ("pub", "/gmss/bounds", "Float64MultiArray", "transient, Eq. 31, Eq. 32 per output DOF, m/s^2; latched"),
         ("pub", "/gmss/envelope", "Float64MultiArray", "running SRS envelopes, m/s^2; latched"),
         ("pub", "/diagnostics", "DiagnosticArray", "the summary and stream health"),
@@ -119,7 +122,7 @@ BOUNDS = NodeInfo(
                   read_only=False, min_value=0.0, max_value=_MAX),
         ParamSpec("publish_rate", 2.0, "Publication rate of the running results, Hz", min_value=0.01, max_value=1000.0),
         ParamSpec("srs_q", 10.0, "SRS amplification factor Q", min_value=0.51, max_value=1000.0),
-        ParamSpec("srs_f_min", 2.0, "Lowest SRS frequency, Hz", min_value=1e-6, max_value=_MAX),
+        ParamSpec("srs_f_min", 0.5, "Lowest SRS frequency, Hz (below the lowest coupled mode)", min_value=1e-6, max_value=_MAX),
         ParamSpec("srs_f_max", 500.0, "Highest SRS frequency, Hz", min_value=1e-6, max_value=_MAX),
         ParamSpec("srs_points_per_octave", 6, "SRS frequencies per octave (0 = no envelope)", min_value=0, max_value=96),
         ParamSpec("srs_intersample", False, "Exact inter-sample SRS peaks (slower)"),

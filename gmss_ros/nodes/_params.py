@@ -115,7 +115,7 @@ BOUNDS = NodeInfo(
         ParamSpec("method", "eq22", "GMSS pair bound (see gmss_ros.dynamics.bounds)"),
         ParamSpec("weights", "calibrated", "Modal weights W_sl (Eq. 25)"),
         ParamSpec("interface", "lv_alone", "Interface acceleration bound (Eq. 26/27)"),
-        ParamSpec("payload", "unloaded", "LV-alone configuration: unloaded | interface_mass"),
+        ParamSpec("payload", "unloaded", "LV-alone configuration: unloaded | interface_mass | rigid (the SC as the rigid body of its m_ii, Eq. 7)"),
         ParamSpec("bound_rule", "eq31", "Design bound: eq31 | eq32 | max | min"),
         ParamSpec("dofs", [], "Summary DOF labels (default every n<node>_d1..3)", string_array=True),
         ParamSpec("design_limit_g", 0.0, "Design limit load, g (0 = none): a transient above it is ERROR",

@@ -128,6 +128,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 
 from gmss_ros.dynamics.options import BoundOptions
+from gmss_ros.dynamics.validation import STATUS_ESTIMATE
 from gmss_ros.io.blocks import encode_block
 from gmss_ros.nodes import topics
 from gmss_ros.nodes._common import NodeConfigError, declare_parameters, run_node, take_queued, trace, with_message_info
@@ -135,7 +136,7 @@ from gmss_ros.nodes._params import BOUNDS
 from gmss_ros.nodes._startup import ShutdownRequest, launch
 from gmss_ros.nodes.bounds_state import LOAD_TOPICS, BoundsState, Input, accept_load_block, row_verdict
 from gmss_ros.nodes.diagnostics import ERROR, OK, WARN, Reporter, key_values
-from gmss_ros.nodes.messages import decode_envelope, encode_envelope, load_statuses, summary_rows
+from gmss_ros.nodes.messages import validation_note, validation_status, decode_envelope, encode_envelope, load_statuses, summary_rows
 from gmss_ros.nodes.models import load_models, params_file_dirs
 from gmss_ros.nodes.stream import EventInfo, StreamChecker, Verdict
 from gmss_ros.nodes.topics import ACCELERATION as ACCELERATION_TOPIC, EVENT_INFO as EVENT_INFO_TOPIC
@@ -236,6 +237,7 @@ class BoundsNode(Node):
         self._loads = {q: StreamChecker(LOAD_TOPICS[q], list(sc.interface_labels if q == "interface_force" else
                                                              sc.member_labels), dt, tol, check_names)
                        for q in ("interface_force",) + (("member_load",) if sc.member_coefficients is not None else ())}
+        self._validation = validation_status(sc, self._options.payload, self._options.bound_rule)
         self._pending: list[list] = [[], []]  # accepted, not yet fed (force, response) blocks of a callback
         # force-side numerics (LV-alone analysis, Eq. 25 base-drive peaks) run in a worker thread, in order,
         # overlapping the response side (transient maxima, SRS) and the message handling of this thread
@@ -612,14 +614,16 @@ class BoundsNode(Node):
         for r in tbl.rows:
             tr, bd = r["transient_g"], r["bound_g"]
             level, text = row_verdict(tr, bd, r["ratio"], state, reason, limit)
+            checked = self._validation["acceleration"].get(r["label"], STATUS_ESTIMATE)
             values = key_values(
                 node=r["node"], dof=r["dof"], label=r["label"], transient_g=float(tr), bound_g=float(bd),
                 ratio=float(r["ratio"]), eq31_g=float(r["eq31_g"]), eq32_g=float(r["eq32_g"]),
                 design_limit_g=float(limit), state=state, reason=reason,
                 force_samples=self.monitor.n_force_samples, response_samples=self.monitor.n_response_samples,
-                notes=notes)
+                notes=notes, validation=checked)
             out.append(DiagnosticStatus(level=_LEVEL[level], name=f"{self.get_name()}: {r['label']}",
-                                        message=f"{text} [{state}]", hardware_id=self.spacecraft.name, values=values))
+                                        message=f"{text} [{state}]" + validation_note(checked),
+                                        hardware_id=self.spacecraft.name, values=values))
         return out
 
     def _summary_statuses(self, tbl, state: str) -> list[DiagnosticStatus]:
@@ -628,7 +632,8 @@ class BoundsNode(Node):
         m = self.monitor
         tables = {q: self._quiet(lambda q=q: m.table(q, bounds=tbl.bounds)) for q in self._loads}
         return out + load_statuses(self.get_name(), self.spacecraft.name, tables, state, self.events.reason(),
-                                   m.n_load_samples, m.n_response_samples, "; ".join(self._notes))
+                                   m.n_load_samples, m.n_response_samples, "; ".join(self._notes),
+                                   validation=self._validation)
 
     def _inputs_values(self) -> dict:
         f, r, ev, m = self.force, self.response, self.events, self.monitor

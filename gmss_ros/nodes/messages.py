@@ -21,7 +21,8 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-__all__ = ["encode_envelope", "decode_envelope", "summary_rows", "load_statuses"]
+
+__all__ = ["encode_envelope", "decode_envelope", "summary_rows", "load_statuses", "validation_status", "validation_note"]
 
 
 def encode_envelope(freq: np.ndarray, envelope: np.ndarray, channels: Sequence[str]) -> Float64MultiArray:
@@ -95,8 +96,37 @@ def summary_rows(msg: DiagnosticArray, quantity: str | None = "acceleration") ->
     return out
 
 
+
+
+def validation_status(sc: Any, payload: str, bound_rule: str) -> dict:
+    """``{quantity: {label: status}}`` of a spacecraft's outputs from the shipped validation summary.
+
+    Accelerations use the design rule Eq. 31 (only ``bound_rule`` ``eq31`` was validated, so another design
+    column makes every acceleration an estimate), loads Eq. 34 for ``eq31`` and Eq. 33 otherwise (the load
+    table's design column, see :func:`gmss_ros.dynamics.monitor.design_bound`).  Angular output DOFs
+    (``_d4``-``_d6``) were not validated: estimates.
+    """
+    from gmss_ros.dynamics.validation import STATUS_ESTIMATE, spacecraft_status
+
+    rotational = [str(lab).endswith(("_d4", "_d5", "_d6")) for lab in sc.labels]
+    load_rule = "eq34" if bound_rule == "eq31" else "eq33"
+    st = spacecraft_status(sc, payload=payload, rules={"interface_force": load_rule, "member_load": load_rule},
+                           rotational=rotational)
+    acc = st["acceleration"] if bound_rule == "eq31" else [STATUS_ESTIMATE] * len(sc.labels)
+    return {"acceleration": dict(zip(sc.labels, acc)),
+            "interface_force": dict(zip(sc.interface_labels, st.get("interface_force", []))),
+            "member_load": dict(zip(sc.member_labels, st.get("member_load", [])))}
+
+
+def validation_note(status: str) -> str:
+    """Suffix of a summary status message: empty for a validated bound (see :func:`validation_status`)."""
+    from gmss_ros.dynamics.validation import STATUS_BOUND
+
+    return "" if status == STATUS_BOUND else f" ({status})"
+
+
 def load_statuses(node_name: str, hardware_id: str, tables: dict, state: str, reason: str, load_samples: dict,
-                  response_samples: int, notes: str) -> list:
+                  response_samples: int, notes: str, validation: dict | None = None) -> list:
     """The load statuses of ``/gmss/summary`` (module docstring), one per row of each load table.
 
     Parameters
@@ -112,6 +142,7 @@ def load_statuses(node_name: str, hardware_id: str, tables: dict, state: str, re
     """
     from diagnostic_msgs.msg import DiagnosticStatus
 
+    from gmss_ros.dynamics.validation import STATUS_ESTIMATE
     from gmss_ros.nodes.bounds_state import load_state, row_verdict
     from gmss_ros.nodes.diagnostics import ERROR, OK, WARN, key_values
 
@@ -123,8 +154,10 @@ def load_statuses(node_name: str, hardware_id: str, tables: dict, state: str, re
         for r in tbl.rows:
             level, text = row_verdict(float(r["transient"]), float(r["bound"]), float(r["ratio"]), st, why, 0.0,
                                       r["unit"])
+            checked = (validation or {}).get(q, {}).get(r["label"], STATUS_ESTIMATE)
             values = key_values(**dict(r), state=st, reason=why, load_samples=n,
-                                response_samples=int(response_samples), notes=notes)
+                                response_samples=int(response_samples), notes=notes, validation=checked)
             out.append(DiagnosticStatus(level=levels[level], name=f"{node_name}: {q} {r['label']}",
-                                        message=f"{text} [{st}]", hardware_id=hardware_id, values=values))
+                                        message=f"{text} [{st}]" + validation_note(checked), hardware_id=hardware_id,
+                                        values=values))
     return out

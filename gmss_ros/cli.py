@@ -9,6 +9,7 @@ Commands
 ``gmss frequencies``  Coupled, launch-vehicle and spacecraft natural frequencies.
 ``gmss make-bag``     Force bag from CSV/.npy force histories (:mod:`gmss_ros.io.make_bag`).
 ``gmss demo``         The ROS 2 pipeline on the shipped example (:mod:`gmss_ros.demo`).
+``gmss campaign``     Many events x payload variants on Dask, enveloped (:mod:`gmss_ros.campaign`).
 
 Errors are one line on stderr, ``gmss <command>: error: <what and where>``, with exit
 code 2 for usage errors and 1 for failures; ``--debug`` shows the traceback instead.
@@ -679,6 +680,13 @@ COMMANDS: tuple = (
     _Command("make-bag", "force bag from CSV/.npy force histories",
              "Build a force bag (rosbag2/MCAP, /lv/modal_force + /lv/force) from CSV or .npy force histories.",
              _MAKE_BAG_EPILOG, _build_make_bag, run_make_bag),
+    _Command("campaign", "load campaign: many events x payloads on Dask, enveloped, HTML report",
+             "Run every (event, payload) case of a campaign file with the 'gmss table1' analysis (plus interface "
+             "forces and member loads) on a local Dask cluster, an existing one or serially, and write per-case "
+             "results, the envelope over the cases and an HTML report (gmss_ros.campaign).",
+             __import__("gmss_ros.campaign.command", fromlist=["EPILOG"]).EPILOG,
+             lambda p: __import__("gmss_ros.campaign.command", fromlist=["add_arguments"]).add_arguments(p),
+             lambda a: __import__("gmss_ros.campaign.command", fromlist=["run"]).run(a)),
 )
 
 _MAIN_EPILOG = """\

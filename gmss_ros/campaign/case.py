@@ -1,0 +1,266 @@
+"""One campaign case: an (event, payload) pair run through the ``gmss table1`` code path.
+
+:func:`run_case` is the task a scheduler runs.  It receives only a :class:`CaseSpec`
+(file paths and options, a few hundred bytes), loads its own models and force record
+and returns a small JSON-ready dict: one row per output (quantity, label, unit,
+transient peak, GMSS bound, the two bound equations, ratio) and the SRS of the
+spacecraft accelerations.
+
+The accelerations are exactly those of ``gmss table1``: the same force-record loading
+(:func:`gmss_ros.cli.load_inputs`, i.e. the force-bag rule against the LV), the same
+:func:`gmss_ros.report.run_analysis` call (blocks of ``DEFAULT_BLOCK`` samples through
+:func:`gmss_ros.dynamics.monitor.run_record`), the same :class:`~gmss_ros.dynamics.Row`
+values (g).  Interface forces (Eq. 11) and member loads (Eq. 33) are not Table-1 rows
+in :mod:`gmss_ros.dynamics.monitor` yet; they are recovered through the public API
+instead: the transient peaks max_t |F_I(t)| and max_t |C_ba u(t)| from
+``couple(lv, sc).integrator(dt)`` (:meth:`TransientResult.interface_force`,
+:meth:`TransientResult.member_loads`), and the member-load bounds from the same run's
+:class:`~gmss_ros.dynamics.GMSSBounds` (``F_eq33``/``F_eq34``, envelope over the
+tunings, design column by ``bound_rule``: eq31 -> Eq. 33, eq32 -> Eq. 34).  The package
+has no GMSS bound for interface forces: their rows carry the transient only (bound
+None).
+
+A case never raises: any error becomes ``status: "failed"`` with a one-line ``error``.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import re
+import socket
+import time
+import warnings
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+__all__ = ["CaseSpec", "run_case", "UNITS"]
+
+#: Unit of each quantity's rows.
+UNITS = {"acceleration": "g", "interface_force": "N"}
+#: bound_rule -> member-load design column (Eq. 33 is the member analogue of Eq. 31, Eq. 34 of Eq. 32).
+#: The matrices/data file a model or event YAML names (top-level key; read without parsing the YAML).
+_DATA_REF = re.compile(r"^(matrices|data):[ \t]*(\S+)[ \t]*$", re.MULTILINE)
+_MEMBER_RULE = {"eq31": "eq33", "eq32": "eq34", "max": "max", "min": "min"}
+
+
+@dataclass(frozen=True)
+class CaseSpec:
+    """Everything a case needs, by reference: what a scheduler ships per task.
+
+    Attributes
+    ----------
+    case_id : str
+        ``<event>__<payload>`` (``__<lv>`` with several LVs); names the result file.
+    event, payload, launch_vehicle : str
+        Names from the campaign file.
+    force_kind : {"bag", "event"}
+    force_path, sc_path, lv_path : str
+        Absolute paths (the workers must see the same files).
+    options : tuple of (str, value)
+        :class:`~gmss_ros.dynamics.options.BoundOptions` fields.
+    dofs : str or tuple of str
+        As ``gmss table1 --dofs``.
+    outputs : tuple of str
+    srs : tuple of (str, value)
+        q, f_min, f_max, points_per_octave.
+    """
+
+    case_id: str
+    event: str
+    payload: str
+    launch_vehicle: str
+    force_kind: str
+    force_path: str
+    sc_path: str
+    lv_path: str
+    options: tuple
+    dofs: Any
+    outputs: tuple
+    srs: tuple
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict (lists for tuples)."""
+        d = asdict(self)
+        d["options"] = dict(self.options)
+        d["srs"] = dict(self.srs)
+        d["dofs"] = self.dofs if isinstance(self.dofs, str) else list(self.dofs)
+        d["outputs"] = list(self.outputs)
+        return d
+
+    def input_files(self) -> list[Path]:
+        """The files the case reads: force bag/event, model YAMLs and the matrices they name."""
+        files: list[Path] = []
+        fp = Path(self.force_path)
+        if fp.is_dir():
+            files += sorted(x for x in fp.iterdir() if x.is_file())
+        else:
+            files.append(fp)
+        for y in (self.sc_path, self.lv_path) + ((self.force_path,) if self.force_kind == "event" else ()):
+            yp = Path(y)
+            if yp not in files:
+                files.append(yp)
+            try:
+                text = yp.read_text(encoding="utf-8")
+            except OSError:
+                continue  # the case itself reports unreadable files
+            for m in _DATA_REF.finditer(text):
+                files.append(yp.parent / m.group(2).strip("'\""))
+        return files
+
+    def fingerprint(self) -> str:
+        """sha256 of the spec and of (name, size, mtime_ns) of every input file.
+
+        A stored result is reused only when its fingerprint equals the current one: a
+        changed option, model or bag reruns the case.
+        """
+        h = hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode())
+        for f in self.input_files():
+            try:
+                st = f.stat()
+                h.update(f"{f}|{st.st_size}|{st.st_mtime_ns}".encode())
+            except OSError:
+                h.update(f"{f}|missing".encode())
+        return h.hexdigest()
+
+
+def _finite(x: float) -> float | None:
+    """JSON has no inf/NaN: None for them (a zero transient gives an infinite ratio)."""
+    return float(x) if math.isfinite(x) else None
+
+
+def _row(quantity: str, label: str, unit: str, transient: float, bound: float | None = None,
+         bound_a: float | None = None, bound_b: float | None = None) -> dict:
+    ratio = None if bound is None or not transient > 0 else bound / transient
+    return {"quantity": quantity, "label": label, "unit": unit, "transient": float(transient),
+            "bound": None if bound is None else float(bound), "bound_a": bound_a, "bound_b": bound_b,
+            "ratio": None if ratio is None else _finite(ratio)}
+
+
+def _load_forces(spec: CaseSpec) -> Any:
+    """The force record as ``gmss table1`` loads it (bag) or from an event file, with the models."""
+    import argparse
+
+    from gmss_ros import cli
+
+    args = argparse.Namespace(params=None, sc=spec.sc_path, lv=spec.lv_path, bag=None)
+    if spec.force_kind == "bag":
+        return cli.load_inputs(args, bag=spec.force_path)
+    from gmss_ros.io import models as mio
+
+    sc = mio.load_spacecraft(spec.sc_path)
+    lv = mio.load_launch_vehicle(spec.lv_path)
+    mio.check_interfaces(sc, lv, sc_source=spec.sc_path, lv_source=spec.lv_path)
+    times, force, channels = mio.load_event(spec.force_path)
+    import numpy as np
+
+    return cli.Inputs(sc, lv, np.asarray(times), lv.modal_force_from(force), None, force, list(channels),
+                      f"event {spec.force_path}", {"event": spec.force_path})
+
+
+def _member_units(sc_path: str) -> dict:
+    import yaml
+
+    data = yaml.safe_load(Path(sc_path).read_text(encoding="utf-8"))
+    return {m["label"]: m.get("units", "N") for m in (data.get("members") or []) if isinstance(m, dict)}
+
+
+def compute_case(spec: CaseSpec) -> dict:
+    """Run the case (raises on errors); see :func:`run_case`."""
+    import numpy as np
+
+    from gmss_ros.dynamics import G0, couple
+    from gmss_ros.dynamics.options import BoundOptions
+    from gmss_ros.report.analysis import DEFAULT_BLOCK, run_analysis, srs_envelopes, srs_frequencies
+
+    inp = _load_forces(spec)
+    sc, lv = inp.sc, inp.lv
+    opts = BoundOptions(**dict(spec.options))
+    a = run_analysis(sc, lv, inp.times, inp.modal_force, modal_channels=inp.modal_channels,
+                     physical_force=inp.physical_force, physical_channels=inp.physical_channels,
+                     dofs=spec.dofs if isinstance(spec.dofs, str) else list(spec.dofs), options=opts,
+                     keep_history=True, source=inp.source, model_files=inp.model_files)
+    rows = []
+    if "acceleration" in spec.outputs:
+        for r in a.table.rows:
+            rows.append(_row("acceleration", r.label, "g", r.transient_g, r.bound_g, r.eq31_g, r.eq32_g))
+    srs_out = None
+    if "acceleration" in spec.outputs:
+        s = dict(spec.srs)
+        f = srs_frequencies(s["f_min"], s["f_max"], int(s["points_per_octave"]))
+        freq, values = srs_envelopes(a, f, Q=s["q"])
+        srs_out = {"q": s["q"], "frequency_hz": [float(x) for x in freq],
+                   "labels": [r.label for r in a.table.rows],
+                   "values_g": [[float(v) for v in col] for col in (np.asarray(values) / G0).T]}
+    want_if = "interface_force" in spec.outputs
+    want_ml = "member_load" in spec.outputs and sc.member_coefficients is not None
+    if want_if or want_ml:
+        integ = couple(lv, sc).integrator(a.dt, t0=float(a.times[0]))
+        pk_if = np.zeros(sc.n_interface)
+        pk_ml = np.zeros(len(sc.member_labels)) if want_ml else None
+        F = a.modal_force
+        for i in range(0, F.shape[0], DEFAULT_BLOCK):
+            res = integ.step(F[i:i + DEFAULT_BLOCK])
+            if want_if:
+                pk_if = np.maximum(pk_if, np.abs(res.interface_force(0)).max(axis=0))
+            if want_ml:
+                pk_ml = np.maximum(pk_ml, np.abs(res.member_loads(0)).max(axis=0))
+        if want_if:
+            for lab, v in zip(sc.interface_labels, pk_if):
+                rows.append(_row("interface_force", lab, "N", float(v)))
+        if want_ml:
+            b = a.table.bounds
+            e33, e34 = b.F_eq33.max(axis=0), b.F_eq34.max(axis=0)
+            rule = _MEMBER_RULE[opts.bound_rule]
+            design = {"eq33": e33, "eq34": e34, "max": np.maximum(e33, e34), "min": np.minimum(e33, e34)}[rule]
+            units = _member_units(spec.sc_path)
+            for k, lab in enumerate(sc.member_labels):
+                rows.append(_row("member_load", lab, units.get(lab, "N"), float(pk_ml[k]), float(design[k]),
+                                 float(e33[k]), float(e34[k])))
+    return {"rows": rows, "srs": srs_out,
+            "meta": {"dt": a.dt, "n_samples": int(a.times.size), "duration_s": float(a.times[-1] - a.times[0]),
+                     "source": inp.source, "spacecraft": sc.name, "launch_vehicle_model": lv.name,
+                     "bound_rule": opts.bound_rule, "member_bound_rule": _MEMBER_RULE[opts.bound_rule],
+                     "tunings": list(map(float, a.table.meta["tunings"])), "method": a.table.meta["method"]},
+            "notes": [*getattr(inp, "notes", []), *a.warnings]}
+
+
+def run_case(spec: CaseSpec, attempts_dir: str | None = None) -> dict:
+    """The task: run one case, never raise.
+
+    Parameters
+    ----------
+    spec : CaseSpec
+    attempts_dir : str, optional
+        If given, an empty marker ``<case_id>.<pid>.<ns>`` is created there when the
+        attempt starts (so a rerun after a crashed worker can be counted).
+
+    Returns
+    -------
+    dict
+        ``case_id``, ``status`` ("ok" or "failed"), ``error`` (one line or None),
+        ``rows``, ``srs``, ``meta``, ``notes``, ``elapsed_s``, ``worker``
+        (host:pid), ``fingerprint``.
+    """
+    t0 = time.perf_counter()
+    if attempts_dir is not None:
+        try:
+            Path(attempts_dir).mkdir(parents=True, exist_ok=True)
+            (Path(attempts_dir) / f"{spec.case_id}.{os.getpid()}.{time.time_ns()}").touch()
+        except OSError:
+            pass
+    out: dict = {"case_id": spec.case_id, "spec": spec.to_dict(), "fingerprint": spec.fingerprint(),
+                 "worker": f"{socket.gethostname()}:{os.getpid()}"}
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            res = compute_case(spec)
+        res["notes"] = list(dict.fromkeys([*res["notes"], *(str(w.message) for w in caught)]))
+        out.update(status="ok", error=None, **res)
+    except Exception as exc:  # noqa: BLE001 - a failing case is reported, the campaign goes on
+        out.update(status="failed", error=f"{type(exc).__name__}: {' '.join(str(exc).split())}", rows=[], srs=None,
+                   meta={}, notes=[])
+    out["elapsed_s"] = time.perf_counter() - t0
+    return out

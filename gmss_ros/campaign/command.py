@@ -1,0 +1,109 @@
+"""``gmss campaign CAMPAIGN.yaml``: run a load campaign and write its envelope and report.
+
+Exit status: 0 every case ran; 1 some cases failed (the others' results, the envelope
+over them, marked INCOMPLETE, and the report are written); 2 bad input (campaign file,
+models, missing bags, options), before any case starts.
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["EPILOG", "add_arguments", "run"]
+
+EPILOG = """\
+examples:
+  gmss campaign campaign.yaml                          # local Dask cluster, one worker process per core
+  gmss campaign campaign.yaml --scheduler none         # serially in this process
+  gmss campaign campaign.yaml --scheduler tcp://127.0.0.1:8786   # an existing dask.distributed scheduler
+  gmss campaign campaign.yaml -o results --rerun       # recompute every case
+  make campaign                                        # the example: 20 liftoff events x 2 payloads
+
+Writes DIR/cases/<case>.json as each case finishes (a rerun skips finished cases with the
+same inputs), then DIR/cases.csv, envelope.csv/.json, srs_envelope.csv and report.html.
+"""
+
+_ADDRESS = re.compile(r"^(tcp|tls|ucx|inproc)://\S+$")
+
+
+def _scheduler(text: str) -> str:
+    t = text.strip()
+    if t in ("local", "none") or _ADDRESS.match(t):
+        return t
+    raise argparse.ArgumentTypeError(f"{text!r}: expected 'local', 'none' or a scheduler address like "
+                                     "tcp://127.0.0.1:8786")
+
+
+def _workers(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{n}: need at least 1 worker")
+    return n
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The options of ``gmss campaign``."""
+    p.add_argument("campaign", metavar="CAMPAIGN.yaml", help="campaign file (kind: campaign)")
+    p.add_argument("-o", "--output", metavar="DIR",
+                   help="output directory (default: 'results' beside the campaign file)")
+    p.add_argument("--scheduler", type=_scheduler, default="local", metavar="S",
+                   help="'local' (a loopback-only dask.distributed LocalCluster, one worker process per core), "
+                        "'none' (serial, no Dask) or an existing scheduler's address tcp://host:port")
+    p.add_argument("--workers", type=_workers, metavar="N",
+                   help="worker processes of the local cluster (default: one per core)")
+    p.add_argument("--rerun", action="store_true", help="recompute cases that already finished")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the command (see the module docstring for the exit status)."""
+    from gmss_ros.cli import CLIError
+
+    from .envelope import envelope, srs_envelope
+    from .report import write_report
+    from .scheduler import run_cases
+    from .schema import CampaignError, load_campaign
+    from .summary import format_envelope, write_tables
+
+    t0 = time.perf_counter()
+    try:
+        camp = load_campaign(args.campaign)
+    except CampaignError as exc:
+        raise CLIError(str(exc)) from None
+    out = Path(args.output) if args.output else camp.path.resolve().parent / "results"
+    if out.exists() and not out.is_dir():
+        raise CLIError(f"{out}: output exists and is not a directory")
+    for n in camp.notes:
+        print(f"gmss campaign: warning: {n}", file=sys.stderr)
+    print(f"Campaign: {camp.path} ({camp.name}): {len(camp.events)} events x {len(camp.payloads)} payloads = "
+          f"{len(camp.cases)} cases -> {out}", file=sys.stderr)
+    try:
+        runr = run_cases(camp.cases, out, scheduler=args.scheduler, n_workers=args.workers, quiet=args.quiet,
+                         rerun=args.rerun)
+    except OSError as exc:
+        # e.g. the scheduler address does not answer
+        raise CLIError(f"--scheduler {args.scheduler}: {' '.join(str(exc).split())}") from None
+    results = runr.results
+    failed = [r for r in results if r["status"] != "ok"]
+    complete = not failed and len(results) == len(camp.cases)
+    env = envelope(results)
+    srs_env = srs_envelope(results)
+    info = {"campaign file": str(camp.path), "cases": len(camp.cases), "ran now": len(runr.computed) + len(runr.failed),
+            "reused (finished before)": len(runr.reused), "failed": len(failed), "scheduler": runr.scheduler,
+            "wall time of the run, s": round(runr.elapsed_s, 2),
+            "GMSS options": ", ".join(f"{k}={v}" for k, v in camp.options.items())}
+    write_tables(out, results, env, srs_env, complete=complete, info=info)
+    rep = write_report(out / "report.html", title=f"Load campaign {camp.name}", results=results, env=env,
+                       srs_env=srs_env, complete=complete, info=info)
+    print(format_envelope(env, complete))
+    for r in failed:
+        print(f"gmss campaign: error: case {r['case_id']} failed: {r['error']}", file=sys.stderr)
+    print(f"{len(camp.cases)} cases: {len(runr.computed)} computed, {len(runr.reused)} reused, {len(failed)} failed "
+          f"({runr.scheduler}, {runr.elapsed_s:.1f} s); wrote {rep} ({time.perf_counter() - t0:.1f} s in all)")
+    return 1 if failed else 0

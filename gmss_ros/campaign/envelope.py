@@ -1,0 +1,162 @@
+"""The envelope over a campaign's cases, per output.
+
+For every output (quantity, label) found in the case results:
+
+* ``transient`` = max over cases of the case's transient peak, and the case that gives it;
+* ``bound`` = max over cases of the case's GMSS design bound, and the case that gives it;
+* ``conservatism`` = envelope bound / envelope transient (the paper's "overall average
+  factor of 1.5 ... as one seeks design values that envelope the requirements of multiple
+  design events" is the mean of this over the outputs);
+* ``bounded``: envelope bound >= envelope transient.  An output whose envelope is not
+  bounded, or whose cases did not all succeed, is never reported as OK.
+
+Maxima are taken over the stored numbers themselves (no arithmetic), so the envelope
+equals the max over per-case ``gmss table1`` rows exactly.  Ties go to the first case in
+campaign order.  The SRS envelope is the max over cases per frequency and DOF.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+__all__ = ["EnvelopeRow", "envelope", "srs_envelope", "ratio_matrix", "mean_conservatism"]
+
+
+@dataclass(frozen=True)
+class EnvelopeRow:
+    """Envelope of one output over the cases.
+
+    Attributes
+    ----------
+    quantity, label, unit : str
+    transient : float
+        Max over cases of the transient peak (unit of the rows: g, N or N m).
+    transient_case : str
+        Case id of that maximum.
+    bound : float or None
+        Max over cases of the GMSS design bound (None: no bound for this quantity).
+    bound_case : str or None
+    conservatism : float or None
+        ``bound / transient``.
+    min_case_ratio : float or None
+        Smallest per-case ratio (bound / transient of the same case).
+    min_ratio_case : str or None
+    n_cases : int
+        Cases that gave this output.
+    """
+
+    quantity: str
+    label: str
+    unit: str
+    transient: float
+    transient_case: str
+    bound: float | None
+    bound_case: str | None
+    conservatism: float | None
+    min_case_ratio: float | None
+    min_ratio_case: str | None
+    n_cases: int
+
+    @property
+    def bounded(self) -> bool | None:
+        """Envelope bound >= envelope transient (None without a bound)."""
+        return None if self.bound is None else self.bound >= self.transient
+
+
+def envelope(results: Sequence[dict]) -> list[EnvelopeRow]:
+    """Envelope rows, in the order outputs first appear (quantity, then label order of the cases).
+
+    Parameters
+    ----------
+    results : sequence of dict
+        Case results with ``status == "ok"`` (:func:`gmss_ros.campaign.case.run_case`), in
+        campaign order.
+    """
+    acc: dict = {}
+    for res in results:
+        if res.get("status") != "ok":
+            continue
+        cid = res["case_id"]
+        for r in res["rows"]:
+            key = (r["quantity"], r["label"])
+            e = acc.get(key)
+            if e is None:
+                e = acc[key] = {"unit": r["unit"], "transient": -math.inf, "transient_case": None, "bound": None,
+                                "bound_case": None, "min_ratio": None, "min_ratio_case": None, "n": 0}
+            e["n"] += 1
+            if r["transient"] > e["transient"]:
+                e["transient"], e["transient_case"] = r["transient"], cid
+            if r["bound"] is not None and (e["bound"] is None or r["bound"] > e["bound"]):
+                e["bound"], e["bound_case"] = r["bound"], cid
+            if r["ratio"] is not None and (e["min_ratio"] is None or r["ratio"] < e["min_ratio"]):
+                e["min_ratio"], e["min_ratio_case"] = r["ratio"], cid
+    out = []
+    for (q, lab), e in acc.items():
+        cons = None
+        if e["bound"] is not None and e["transient"] > 0:
+            cons = e["bound"] / e["transient"]
+        out.append(EnvelopeRow(quantity=q, label=lab, unit=e["unit"], transient=e["transient"],
+                               transient_case=e["transient_case"], bound=e["bound"], bound_case=e["bound_case"],
+                               conservatism=cons, min_case_ratio=e["min_ratio"], min_ratio_case=e["min_ratio_case"],
+                               n_cases=e["n"]))
+    return out
+
+
+def mean_conservatism(rows: Sequence[EnvelopeRow]) -> dict:
+    """Quantity -> mean envelope conservatism over its outputs with a bound."""
+    by: dict = {}
+    for r in rows:
+        if r.conservatism is not None:
+            by.setdefault(r.quantity, []).append(r.conservatism)
+    return {q: sum(v) / len(v) for q, v in by.items()}
+
+
+def ratio_matrix(results: Sequence[dict], quantity: str) -> tuple[list, list, list]:
+    """Per-case ratios of one quantity: (case ids, labels, ratios[case][label] or None)."""
+    ok = [r for r in results if r.get("status") == "ok"]
+    labels: list = []
+    for res in ok:
+        for r in res["rows"]:
+            if r["quantity"] == quantity and r["label"] not in labels:
+                labels.append(r["label"])
+    mat = []
+    for res in ok:
+        m = {r["label"]: r["ratio"] for r in res["rows"] if r["quantity"] == quantity}
+        mat.append([m.get(lab) for lab in labels])
+    return [r["case_id"] for r in ok], labels, mat
+
+
+def srs_envelope(results: Sequence[dict]) -> dict | None:
+    """Max over cases of the acceleration SRS per frequency and DOF (g), with the governing case.
+
+    Returns
+    -------
+    dict or None
+        ``frequency_hz`` (F,), ``labels``, ``values_g`` (labels x F), ``cases`` (labels x
+        F case ids), ``q``; None when no case has an SRS.  Cases whose frequency grid
+        differs from the first one's (another sample rate) are enveloped where they share
+        frequencies.
+    """
+    ok = [r for r in results if r.get("status") == "ok" and r.get("srs")]
+    if not ok:
+        return None
+    freq = list(ok[0]["srs"]["frequency_hz"])
+    labels: list = []
+    for res in ok:
+        for lab in res["srs"]["labels"]:
+            if lab not in labels:
+                labels.append(lab)
+    vals = [[-math.inf] * len(freq) for _ in labels]
+    cases = [[None] * len(freq) for _ in labels]
+    fidx = {f: k for k, f in enumerate(freq)}
+    for res in ok:
+        s = res["srs"]
+        cols = [fidx.get(f) for f in s["frequency_hz"]]
+        for lab, series in zip(s["labels"], s["values_g"]):
+            i = labels.index(lab)
+            for k, v in zip(cols, series):
+                if k is not None and v > vals[i][k]:
+                    vals[i][k], cases[i][k] = v, res["case_id"]
+    vals = [[None if not math.isfinite(v) else v for v in row] for row in vals]
+    return {"frequency_hz": freq, "labels": labels, "values_g": vals, "cases": cases, "q": ok[0]["srs"]["q"]}

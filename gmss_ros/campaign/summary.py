@@ -1,0 +1,110 @@
+"""The campaign's tables: per-case rows, the envelope and the SRS envelope as CSV/JSON, and as text.
+
+Files (in the output directory): ``cases.csv`` (one line per case and output, failed
+cases with their error), ``envelope.csv`` and ``envelope.json`` (one line per output:
+max transient and max bound over the cases with their governing cases, conservatism,
+status), ``srs_envelope.csv`` (frequency, then one column per DOF, g).
+"""
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+from typing import Sequence
+
+from .envelope import EnvelopeRow, mean_conservatism
+
+__all__ = ["status_of", "write_tables", "format_envelope"]
+
+_CASE_COLS = ("case_id", "event", "payload", "launch_vehicle", "status", "error", "quantity", "label", "unit",
+              "transient", "bound", "bound_a", "bound_b", "ratio")
+_ENV_COLS = ("quantity", "label", "unit", "transient", "transient_case", "bound", "bound_case", "conservatism",
+             "min_case_ratio", "min_ratio_case", "n_cases", "status")
+
+
+def status_of(row: EnvelopeRow, complete: bool) -> str:
+    """``OK`` (bounded, every case ran), ``NOT BOUNDED``, ``INCOMPLETE`` (some cases failed), ``NO BOUND``."""
+    if row.bound is None:
+        return "NO BOUND"
+    if not row.bounded:
+        return "NOT BOUNDED"
+    return "OK" if complete else "INCOMPLETE"
+
+
+def _csv_value(v):
+    if v is None:
+        return ""
+    if isinstance(v, float):
+        return repr(v)
+    return v
+
+
+def write_tables(out_dir: str | Path, results: Sequence[dict], env: Sequence[EnvelopeRow], srs_env: dict | None,
+                 *, complete: bool, info: dict) -> list[Path]:
+    """Write cases.csv, envelope.csv/.json and srs_envelope.csv; returns the paths."""
+    out = Path(out_dir)
+    paths = []
+    p = out / "cases.csv"
+    with open(p, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(_CASE_COLS)
+        for res in results:
+            spec = res.get("spec", {})
+            base = [res["case_id"], spec.get("event"), spec.get("payload"), spec.get("launch_vehicle"),
+                    res["status"], res.get("error") or ""]
+            if not res["rows"]:
+                w.writerow(base + [""] * (len(_CASE_COLS) - len(base)))
+            for r in res["rows"]:
+                w.writerow(base + [_csv_value(r[k]) for k in _CASE_COLS[6:]])
+    paths.append(p)
+    p = out / "envelope.csv"
+    with open(p, "w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(_ENV_COLS)
+        for e in env:
+            w.writerow([_csv_value(getattr(e, k)) for k in _ENV_COLS[:-1]] + [status_of(e, complete)])
+    paths.append(p)
+    p = out / "envelope.json"
+    data = {**info, "complete": complete, "mean_conservatism": mean_conservatism(env),
+            "envelope": [{**{k: getattr(e, k) for k in _ENV_COLS[:-1]}, "status": status_of(e, complete)}
+                         for e in env]}
+    p.write_text(json.dumps(data, indent=1, allow_nan=False), encoding="utf-8")
+    paths.append(p)
+    if srs_env is not None:
+        p = out / "srs_envelope.csv"
+        with open(p, "w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(["frequency_hz", *[f"{lab}_g" for lab in srs_env["labels"]]])
+            for k, f in enumerate(srs_env["frequency_hz"]):
+                w.writerow([repr(f), *[_csv_value(col[k]) for col in srs_env["values_g"]]])
+        paths.append(p)
+    return paths
+
+
+def _fmt(v: float | None, unit: str) -> str:
+    if v is None:
+        return "-"
+    if unit == "g":
+        return f"{v:.3f}"
+    return f"{v:.4g}"
+
+
+def format_envelope(env: Sequence[EnvelopeRow], complete: bool) -> str:
+    """The envelope as a text table, one block per quantity."""
+    lines = []
+    for q in dict.fromkeys(e.quantity for e in env):
+        rows = [e for e in env if e.quantity == q]
+        lines.append(f"{q} ({rows[0].unit}{' / ' + rows[-1].unit if rows[-1].unit != rows[0].unit else ''}):")
+        lines.append(f"  {'output':<14s} {'max transient':>13s} {'governing case':<26s} {'max bound':>11s} "
+                     f"{'governing case':<26s} {'bound/tr':>8s}  status")
+        for e in rows:
+            cons = "-" if e.conservatism is None or not math.isfinite(e.conservatism) else f"{e.conservatism:.2f}"
+            lines.append(f"  {e.label:<14s} {_fmt(e.transient, e.unit):>13s} {e.transient_case:<26s} "
+                         f"{_fmt(e.bound, e.unit):>11s} {(e.bound_case or '-'):<26s} {cons:>8s}  "
+                         f"{status_of(e, complete)}")
+    mc = mean_conservatism(env)
+    if mc:
+        lines.append("mean envelope conservatism (bound / transient): "
+                     + ", ".join(f"{q} {v:.2f}" for q, v in mc.items()))
+    return "\n".join(lines)

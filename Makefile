@@ -9,7 +9,7 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_LOG_DIR := $(CURDIR)/log/ros
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: venv test test-cpu demo bench clean
+.PHONY: venv test test-cpu demo bench campaign clean
 
 $(STAMP): requirements.txt requirements-test.txt setup.py
 	@command -v $(PYTHON) >/dev/null || { echo "make: $(PYTHON) not found (Python 3.11 is required)"; exit 1; }
@@ -36,6 +36,16 @@ demo: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) bench/run_all.py
+
+# the example load campaign: 20 scattered Galileo liftoff events x 2 payloads (nominal, stiffness +10 %),
+# on a local Dask cluster (one worker process per core); build/campaign/results/report.html
+CAMPAIGN_DIR := build/campaign
+# (the events are generated once: a second `make campaign` reuses every finished case)
+$(CAMPAIGN_DIR)/campaign.yaml: | $(STAMP)
+	$(PY) -m gmss_ros.campaign.example $(CAMPAIGN_DIR) --events 20 --seed 17 --stiffness 0.10
+
+campaign: $(STAMP) $(CAMPAIGN_DIR)/campaign.yaml
+	$(VENV)/bin/gmss campaign $(CAMPAIGN_DIR)/campaign.yaml -o $(CAMPAIGN_DIR)/results
 
 clean:
 	rm -rf build install log .pytest_cache

@@ -100,7 +100,8 @@ def test_serial_envelope_is_max_over_table1_runs(camp, truth, tmp_path):
 def test_inprocess_local_cluster_envelope_is_max_over_table1_runs(camp, truth, tmp_path):
     from distributed import Client, LocalCluster
 
-    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster, \
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False,
+                      dashboard_address="127.0.0.1:0") as cluster, \
             Client(cluster) as client:
         run = run_cases(camp.cases, tmp_path / "out", client=client, quiet=True)
     assert not run.failed

@@ -5,7 +5,8 @@
 * ``"local"`` (default): a :class:`distributed.LocalCluster` on this machine, one worker
   *process* per core with one thread each (the numerics are numba/BLAS; the workers get
   ``OPENBLAS_NUM_THREADS=1`` etc. from distributed's nanny), scheduler and workers bound
-  to 127.0.0.1, no dashboard, ``allowed-failures = 1`` (a case whose worker dies is
+  to 127.0.0.1 (the scheduler's HTTP endpoint too, on a free port; without bokeh it serves
+  no dashboard pages), ``allowed-failures = 1`` (a case whose worker dies is
   retried once on another worker, a second death fails that case only) and
   ``worker-saturation = 1.0`` (a worker holds only the case it is running, so a dying
   worker takes no queued case with it);
@@ -77,7 +78,7 @@ def local_cluster(n_workers: int | None = None) -> Iterator[Any]:
     n = int(n_workers or os.cpu_count() or 1)
     with dask.config.set(LOCAL_CONFIG):
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None, worker_dashboard_address=None,
+                               dashboard_address="127.0.0.1:0", worker_dashboard_address=None,
                                silence_logs=logging.CRITICAL)
         try:
             client = Client(cluster)

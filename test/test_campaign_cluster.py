@@ -1,0 +1,146 @@
+"""Campaign scheduling: loopback-only local cluster, a killed worker, a failing case, reruns."""
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from campaign_helpers import small_campaign
+from gmss_ros.campaign import load_campaign
+from gmss_ros.campaign.scheduler import LOCAL_CONFIG, local_cluster, run_cases
+from gmss_ros.campaign.store import ResultStore
+
+_SCRIPT = Path(sys.executable).with_name("gmss")
+GMSS = [str(_SCRIPT)] if _SCRIPT.exists() else [sys.executable, "-m", "gmss_ros.cli"]
+
+
+@pytest.fixture(scope="module")
+def camp(tmp_path_factory):
+    return load_campaign(small_campaign(tmp_path_factory.mktemp("campaign"), n_events=3))
+
+
+def test_local_cluster_binds_loopback_without_dashboard():
+    with local_cluster(2) as client:
+        info = client.scheduler_info()
+        assert client.scheduler.address.startswith("tcp://127.0.0.1:")
+        assert len(info["workers"]) == 2
+        assert all(a.startswith("tcp://127.0.0.1:") for a in info["workers"])
+        pids = set(client.run(os.getpid).values())
+        assert len(pids) == 2 and os.getpid() not in pids  # worker processes, not threads
+        # every listening socket of the scheduler (this process), the nannies and the workers is on loopback
+        import psutil
+
+        procs = [psutil.Process(os.getpid()), *(psutil.Process(p) for p in pids)]
+        procs += [q.parent() for q in procs[1:]]
+        listening = [c.laddr for q in procs for c in q.net_connections(kind="inet") if c.status == psutil.CONN_LISTEN]
+        assert len(listening) >= 5  # scheduler + its HTTP endpoint, two nannies, two workers
+        assert {a.ip for a in listening} == {"127.0.0.1"}, listening
+        env = client.run(lambda: os.environ.get("OPENBLAS_NUM_THREADS"))
+        assert set(env.values()) == {"1"}
+
+
+def _case_mtimes(store: ResultStore) -> dict:
+    return {p.name: (p.stat().st_mtime_ns, p.read_bytes()) for p in store.cases_dir.glob("*.json")}
+
+
+def test_killed_worker_loses_only_its_case(camp, tmp_path):
+    """SIGKILL the worker running a case once another case has finished: that case runs once more, on a
+    fresh worker; nothing finished is recomputed; the campaign finishes with every case OK."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    store = ResultStore(tmp_path / "out")
+    killed: dict = {}
+    before: dict = {}
+
+    def killer(worker_pids: set) -> None:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and not killed:
+            done = {p.stem for p in store.cases_dir.glob("*.json")} if store.cases_dir.is_dir() else set()
+            if done:
+                for m in sorted(store.attempts_dir.iterdir()) if store.attempts_dir.is_dir() else []:
+                    case, pid, _ = m.name.rsplit(".", 2)
+                    if case not in done and int(pid) in worker_pids:
+                        before.update(_case_mtimes(store))
+                        os.kill(int(pid), signal.SIGKILL)
+                        killed.update(case=case, pid=int(pid))
+                        return
+            time.sleep(0.05)
+
+    with dask.config.set(LOCAL_CONFIG):
+        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                          dashboard_address=None) as cluster, Client(cluster) as client:
+            pids = set(client.run(os.getpid).values())
+            th = threading.Thread(target=killer, args=(pids,), daemon=True)
+            th.start()
+            run = run_cases(camp.cases, store.root, client=client, quiet=True)
+            th.join(5)
+    assert killed, "no worker was killed (the campaign finished too fast to test)"
+    assert not run.failed, [r["error"] for r in run.results if r["status"] != "ok"]
+    assert sorted(run.computed) == sorted(s.case_id for s in camp.cases)
+    counts = {s.case_id: store.attempts(s.case_id) for s in camp.cases}
+    assert counts[killed["case"]] == 2, counts  # retried once
+    assert all(n == 1 for c, n in counts.items() if c != killed["case"]), counts  # nothing else ran twice
+    after = _case_mtimes(store)
+    for name, stamp in before.items():
+        assert after[name] == stamp  # finished results untouched
+    res = {r["case_id"]: r for r in run.results}
+    assert res[killed["case"]]["worker"].split(":")[1] != str(killed["pid"])
+
+
+def test_failing_case_is_reported_and_the_others_go_on(camp, tmp_path):
+    """A corrupt bag fails its cases with the bag's error; the CLI exits 1, writes the rest and the report."""
+    root = tmp_path / "c"
+    shutil.copytree(camp.path.parent, root, ignore=shutil.ignore_patterns("results"))
+    mcap = next((root / "bags" / "liftoff_02").glob("*.mcap"))
+    raw = bytearray(mcap.read_bytes())
+    mid = len(raw) // 2
+    raw[mid:mid + 64] = bytes(64)  # inside a chunk: its CRC no longer matches
+    mcap.write_bytes(bytes(raw))
+    env = dict(os.environ, MPLBACKEND="Agg", PYTHONWARNINGS="ignore::DeprecationWarning")
+    proc = subprocess.run([*GMSS, "campaign", str(root / "campaign.yaml"), "--scheduler", "none", "-q"],
+                          capture_output=True, text=True, env=env, timeout=600)
+    assert proc.returncode == 1, proc.stderr
+    errs = [ln for ln in proc.stderr.splitlines() if ": error: case " in ln]
+    assert len(errs) == 2 and all("liftoff_02__" in ln and "liftoff_02" in ln.split("failed: ")[1] for ln in errs)
+    out = root / "results"
+    st = {p.stem: json.loads(p.read_text())["status"] for p in (out / "cases").glob("*.json")}
+    assert st == {"liftoff_01__nominal": "ok", "liftoff_01__k+10": "ok", "liftoff_02__nominal": "failed",
+                  "liftoff_02__k+10": "failed", "liftoff_03__nominal": "ok", "liftoff_03__k+10": "ok"}
+    env_rows = json.loads((out / "envelope.json").read_text())
+    assert env_rows["complete"] is False
+    assert {e["status"] for e in env_rows["envelope"]} <= {"INCOMPLETE", "NOT BOUNDED", "NO BOUND"}
+    assert "OK" not in {e["status"] for e in env_rows["envelope"]}
+    html = (out / "report.html").read_text()
+    assert "2 of 6 cases FAILED" in html and "liftoff_02__k+10" in html
+    # a rerun computes only the failed cases (they fail again), the finished ones are reused
+    run = run_cases(load_campaign(root / "campaign.yaml").cases, out, scheduler="none", quiet=True)
+    assert sorted(run.reused) == ["liftoff_01__k+10", "liftoff_01__nominal", "liftoff_03__k+10",
+                                  "liftoff_03__nominal"]
+    assert sorted(run.failed) == ["liftoff_02__k+10", "liftoff_02__nominal"] and not run.computed
+
+
+def test_rerun_skips_finished_cases_and_reruns_changed_inputs(camp, tmp_path):
+    cases = camp.cases[:2]
+    out = tmp_path / "out"
+    first = run_cases(cases, out, scheduler="none", quiet=True)
+    stamps = _case_mtimes(ResultStore(out))
+    second = run_cases(cases, out, scheduler="none", quiet=True)
+    assert sorted(second.reused) == sorted(s.case_id for s in cases) and not second.computed
+    assert _case_mtimes(ResultStore(out)) == stamps
+    assert [r["rows"] for r in second.results] == [r["rows"] for r in first.results]
+    # another GMSS option changes the fingerprint: both cases run again
+    import dataclasses
+
+    changed = [dataclasses.replace(s, options=tuple(sorted({**dict(s.options), "method": "eq23"}.items())))
+               for s in cases]
+    third = run_cases(changed, out, scheduler="none", quiet=True)
+    assert sorted(third.computed) == sorted(s.case_id for s in cases) and not third.reused

@@ -144,3 +144,34 @@ def test_rerun_skips_finished_cases_and_reruns_changed_inputs(camp, tmp_path):
                for s in cases]
     third = run_cases(changed, out, scheduler="none", quiet=True)
     assert sorted(third.computed) == sorted(s.case_id for s in cases) and not third.reused
+
+
+def test_existing_scheduler_by_address(camp, tmp_path):
+    """``--scheduler tcp://...``: the cases run on an existing cluster's workers; same envelope as serially."""
+    import yaml
+    from distributed import LocalCluster
+
+    data = yaml.safe_load(camp.path.read_text())
+    data["events"] = [{"bag": str(camp.path.parent / "bags" / "liftoff_01")}]
+    data["payloads"] = {k: (v if k == "nominal" else str(camp.path.parent / v)) for k, v in data["payloads"].items()}
+    cfile = tmp_path / "one_event.yaml"
+    cfile.write_text(yaml.safe_dump(data, sort_keys=False))
+    env = dict(os.environ, MPLBACKEND="Agg", PYTHONWARNINGS="ignore::DeprecationWarning")
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, host="127.0.0.1",
+                      dashboard_address="127.0.0.1:0") as cluster:
+        addr = cluster.scheduler_address
+        assert addr.startswith("tcp://127.0.0.1:")
+        proc = subprocess.run([*GMSS, "campaign", str(cfile), "-o", str(tmp_path / "remote"), "--scheduler", addr, "-q"],
+                              capture_output=True, text=True, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert f"{addr} (1 workers)" in proc.stdout
+    workers = {json.loads(p.read_text())["worker"] for p in (tmp_path / "remote" / "cases").glob("*.json")}
+    assert workers == {f"{os.uname().nodename}:{os.getpid()}"}  # ran in this process's worker threads
+    serial = run_cases(load_campaign(cfile).cases, tmp_path / "serial", scheduler="none", quiet=True)
+    from gmss_ros.campaign import envelope
+
+    remote = json.loads((tmp_path / "remote" / "envelope.json").read_text())["envelope"]
+    for e, r in zip(envelope(serial.results), remote):
+        assert (e.quantity, e.label, e.transient_case, e.bound_case) == (r["quantity"], r["label"],
+                                                                          r["transient_case"], r["bound_case"])
+        assert r["transient"] == pytest.approx(e.transient, rel=1e-12)

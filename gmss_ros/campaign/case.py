@@ -241,10 +241,10 @@ def run_case(spec: CaseSpec, attempts_dir: str | None = None) -> dict:
     -------
     dict
         ``case_id``, ``status`` ("ok" or "failed"), ``error`` (one line or None),
-        ``rows``, ``srs``, ``meta``, ``notes``, ``elapsed_s``, ``worker``
+        ``rows``, ``srs``, ``meta``, ``notes``, ``elapsed_s``, ``cpu_s``, ``worker``
         (host:pid), ``fingerprint``.
     """
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     if attempts_dir is not None:
         try:
             Path(attempts_dir).mkdir(parents=True, exist_ok=True)
@@ -263,4 +263,5 @@ def run_case(spec: CaseSpec, attempts_dir: str | None = None) -> dict:
         out.update(status="failed", error=f"{type(exc).__name__}: {' '.join(str(exc).split())}", rows=[], srs=None,
                    meta={}, notes=[])
     out["elapsed_s"] = time.perf_counter() - t0
+    out["cpu_s"] = time.process_time() - c0  # this process's CPU meanwhile (all its threads)
     return out

@@ -1,0 +1,84 @@
+"""Campaign speed: serial vs the local Dask cluster, back to back, and scaling with the workers.
+
+    .venv/bin/python bench/bench_campaign.py [--events 10] [--reps 3] [--workers 1,2,3,4]
+
+Generates the example campaign (``--events`` scattered Galileo liftoff events x 2 payloads:
+nominal and stiffness +10 %, so 20 cases by default) once, then times the user's command
+end to end (``gmss campaign ... --rerun -q`` in a subprocess: interpreter start-up, cluster
+start-up, every case, the report) serially (``--scheduler none``) and on the local cluster
+(default: one worker process per core), ``--reps`` pairs back to back, and reports the
+median of each and the median of the per-pair ratios.  Then one run per worker count.
+The machine's load average is printed before each run: on a shared machine compare only
+runs made at similar loads.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+GMSS = str(Path(sys.executable).with_name("gmss"))
+
+
+def _load() -> str:
+    return " ".join(Path("/proc/loadavg").read_text().split()[:3])
+
+
+def timed(camp: Path, out: Path, *extra: str) -> float:
+    load = _load()
+    t0 = time.perf_counter()
+    proc = subprocess.run([GMSS, "campaign", str(camp), "-o", str(out), "--rerun", "-q", *extra],
+                          capture_output=True, text=True, env=dict(os.environ, MPLBACKEND="Agg"))
+    dt = time.perf_counter() - t0
+    if proc.returncode != 0:
+        raise SystemExit(f"gmss campaign failed ({proc.returncode}): {proc.stderr[-2000:]}")
+    print(f"  {' '.join(extra) or '--scheduler local':<28s} {dt:7.1f} s   (load average before: {load})", flush=True)
+    return dt
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--events", type=int, default=10)
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--workers", default="1,2,3,4")
+    ap.add_argument("--dir", default=str(REPO / "build" / "bench_campaign"))
+    a = ap.parse_args()
+    root = Path(a.dir)
+    camp = root / "campaign.yaml"
+    if not camp.is_file():
+        from gmss_ros.campaign.example import write_example_campaign
+
+        write_example_campaign(root, n_events=a.events, seed=17, stiffness=(0.10,))
+    n_cases = 2 * a.events
+    print(f"campaign: {camp} ({n_cases} cases), {os.cpu_count()} cores", flush=True)
+    ser, loc = [], []
+    for rep in range(a.reps):
+        print(f"pair {rep + 1}:", flush=True)
+        ser.append(timed(camp, root / "serial", "--scheduler", "none"))
+        loc.append(timed(camp, root / "local"))
+    ratios = [s / c for s, c in zip(ser, loc)]
+    e_s = json.loads((root / "serial" / "envelope.json").read_text())["envelope"]
+    e_l = json.loads((root / "local" / "envelope.json").read_text())["envelope"]
+    worst = max(abs(x["transient"] - y["transient"]) / abs(x["transient"]) for x, y in zip(e_s, e_l))
+    print(f"serial median {statistics.median(ser):.1f} s, local cluster median {statistics.median(loc):.1f} s, "
+          f"speed-up per pair {', '.join(f'{r:.2f}' for r in ratios)} (median {statistics.median(ratios):.2f}); "
+          f"envelopes serial vs cluster: max relative difference {worst:.1e}", flush=True)
+    print("scaling (one run each):", flush=True)
+    rows = []
+    for n in [int(x) for x in a.workers.split(",") if x]:
+        rows.append((n, timed(camp, root / f"w{n}", "--workers", str(n))))
+    print(f"| workers | wall s | speed-up vs serial median ({statistics.median(ser):.1f} s) |")
+    print("|---|---|---|")
+    for n, t in rows:
+        print(f"| {n} | {t:.1f} | {statistics.median(ser) / t:.2f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

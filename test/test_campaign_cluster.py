@@ -157,7 +157,7 @@ def test_existing_scheduler_by_address(camp, tmp_path):
     cfile = tmp_path / "one_event.yaml"
     cfile.write_text(yaml.safe_dump(data, sort_keys=False))
     env = dict(os.environ, MPLBACKEND="Agg", PYTHONWARNINGS="ignore::DeprecationWarning")
-    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, host="127.0.0.1",
+    with LocalCluster(n_workers=1, threads_per_worker=2, processes=False, protocol="tcp", host="127.0.0.1",
                       dashboard_address="127.0.0.1:0") as cluster:
         addr = cluster.scheduler_address
         assert addr.startswith("tcp://127.0.0.1:")

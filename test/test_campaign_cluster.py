@@ -15,7 +15,7 @@ import pytest
 
 from campaign_helpers import small_campaign
 from gmss_ros.campaign import load_campaign
-from gmss_ros.campaign.scheduler import LOCAL_CONFIG, local_cluster, run_cases
+from gmss_ros.campaign.scheduler import local_cluster, run_cases
 from gmss_ros.campaign.store import ResultStore
 
 _SCRIPT = Path(sys.executable).with_name("gmss")
@@ -54,9 +54,6 @@ def _case_mtimes(store: ResultStore) -> dict:
 def test_killed_worker_loses_only_its_case(camp, tmp_path):
     """SIGKILL the worker running a case once another case has finished: that case runs once more, on a
     fresh worker; nothing finished is recomputed; the campaign finishes with every case OK."""
-    import dask
-    from distributed import Client, LocalCluster
-
     store = ResultStore(tmp_path / "out")
     killed: dict = {}
     before: dict = {}
@@ -75,14 +72,13 @@ def test_killed_worker_loses_only_its_case(camp, tmp_path):
                         return
             time.sleep(0.05)
 
-    with dask.config.set(LOCAL_CONFIG):
-        with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                          dashboard_address=None) as cluster, Client(cluster) as client:
-            pids = set(client.run(os.getpid).values())
-            th = threading.Thread(target=killer, args=(pids,), daemon=True)
-            th.start()
-            run = run_cases(camp.cases, store.root, client=client, quiet=True)
-            th.join(5)
+    with local_cluster(2) as client:  # the cluster `gmss campaign` starts by default
+        assert client.run_on_scheduler(lambda dask_scheduler: dask_scheduler.allowed_failures) == 1
+        pids = set(client.run(os.getpid).values())
+        th = threading.Thread(target=killer, args=(pids,), daemon=True)
+        th.start()
+        run = run_cases(camp.cases, store.root, client=client, quiet=True)
+        th.join(5)
     assert killed, "no worker was killed (the campaign finished too fast to test)"
     assert not run.failed, [r["error"] for r in run.results if r["status"] != "ok"]
     assert sorted(run.computed) == sorted(s.case_id for s in camp.cases)

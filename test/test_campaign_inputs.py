@@ -162,3 +162,33 @@ def test_example_campaign_file_loads(camp_dir):
     assert [s.case_id for s in c.cases] == ["liftoff_01__nominal", "liftoff_01__k+10", "liftoff_02__nominal",
                                             "liftoff_02__k+10"]
     assert c.outputs == ("acceleration", "interface_force", "member_load")
+
+
+def test_event_file_case_equals_the_bag_case(camp_dir, tmp_path):
+    """An event file (physical F_J) and a bag of the same forces give the same rows; wrong channels fail the case."""
+    from gmss_ros.campaign import load_campaign
+    from gmss_ros.campaign.case import run_case
+    from gmss_ros.io.bag import read_force_bag
+
+    b = read_force_bag(camp_dir / "bags" / "liftoff_01")
+    np.savez(tmp_path / "ev.npz", times=b.times, force=b.physical_force)
+    ev = {"kind": "event", "format_version": 1, "name": "ev", "units": {"time": "s", "force": "N"},
+          "data": "ev.npz", "channels": list(b.physical_channels)}
+    (tmp_path / "ev.yaml").write_text(yaml.safe_dump(ev))
+    ev["channels"] = list(reversed(b.physical_channels))
+    (tmp_path / "ev_bad.yaml").write_text(yaml.safe_dump(ev))
+
+    def edit(d):
+        d["events"] = [{"bag": str(camp_dir / "bags" / "liftoff_01")}, {"event": str(tmp_path / "ev.yaml")},
+                       {"event": str(tmp_path / "ev_bad.yaml")}]
+        d["payloads"] = {"nominal": "galileo_sc.yaml"}
+        d["outputs"] = ["acceleration"]
+
+    c = load_campaign(_variant(camp_dir, tmp_path, edit))
+    bag_case, ev_case, bad_case = (run_case(s) for s in c.cases)
+    assert bag_case["status"] == ev_case["status"] == "ok"
+    for x, y in zip(bag_case["rows"], ev_case["rows"]):
+        assert x["label"] == y["label"]
+        assert y["transient"] == pytest.approx(x["transient"], rel=1e-12)
+        assert y["bound"] == pytest.approx(x["bound"], rel=1e-12)
+    assert bad_case["status"] == "failed" and "ev_bad.yaml: field 'channels'" in bad_case["error"]

@@ -154,6 +154,9 @@ def _load_forces(spec: CaseSpec) -> Any:
     lv = mio.load_launch_vehicle(spec.lv_path)
     mio.check_interfaces(sc, lv, sc_source=spec.sc_path, lv_source=spec.lv_path)
     times, force, channels = mio.load_event(spec.force_path)
+    if lv.force_labels and tuple(channels) != tuple(lv.force_labels):
+        raise ValueError(f"{spec.force_path}: field 'channels': {list(channels)} are not the forcing DOFs of "
+                         f"{spec.lv_path} {list(lv.force_labels)} (same labels, same order required)")
     import numpy as np
 
     return cli.Inputs(sc, lv, np.asarray(times), lv.modal_force_from(force), None, force, list(channels),

@@ -62,22 +62,38 @@ def main() -> int:
         print(f"pair {rep + 1}:", flush=True)
         ser.append(timed(camp, root / "serial", "--scheduler", "none"))
         loc.append(timed(camp, root / "local"))
-    ratios = [s / c for s, c in zip(ser, loc)]
-    e_s = json.loads((root / "serial" / "envelope.json").read_text())["envelope"]
-    e_l = json.loads((root / "local" / "envelope.json").read_text())["envelope"]
-    worst = max(abs(x["transient"] - y["transient"]) / abs(x["transient"]) for x, y in zip(e_s, e_l))
-    print(f"serial median {statistics.median(ser):.1f} s, local cluster median {statistics.median(loc):.1f} s, "
-          f"speed-up per pair {', '.join(f'{r:.2f}' for r in ratios)} (median {statistics.median(ratios):.2f}); "
-          f"envelopes serial vs cluster: max relative difference {worst:.1e}", flush=True)
+    if a.reps:
+        ratios = [s / c for s, c in zip(ser, loc)]
+        e_s = json.loads((root / "serial" / "envelope.json").read_text())["envelope"]
+        e_l = json.loads((root / "local" / "envelope.json").read_text())["envelope"]
+        worst = max(abs(x["transient"] - y["transient"]) / abs(x["transient"]) for x, y in zip(e_s, e_l))
+        print(f"serial median {statistics.median(ser):.1f} s, local cluster median {statistics.median(loc):.1f} s, "
+              f"speed-up per pair {', '.join(f'{r:.2f}' for r in ratios)} (median {statistics.median(ratios):.2f}); "
+              f"envelopes serial vs cluster: max relative difference {worst:.1e}", flush=True)
+        _cpu(root / "serial")
+        _cpu(root / "local")
     print("scaling (one run each):", flush=True)
     rows = []
     for n in [int(x) for x in a.workers.split(",") if x]:
         rows.append((n, timed(camp, root / f"w{n}", "--workers", str(n))))
-    print(f"| workers | wall s | speed-up vs serial median ({statistics.median(ser):.1f} s) |")
-    print("|---|---|---|")
+        _cpu(root / f"w{n}")
+    print("| workers | wall s | per-case wall s (median) | per-case CPU s (median) |")
+    print("|---|---|---|---|")
     for n, t in rows:
-        print(f"| {n} | {t:.1f} | {statistics.median(ser) / t:.2f} |")
+        w, c = _case_times(root / f"w{n}")
+        print(f"| {n} | {t:.1f} | {w:.1f} | {c:.2f} |")
     return 0
+
+
+def _case_times(out: Path) -> tuple[float, float]:
+    r = [json.loads(p.read_text()) for p in (out / "cases").glob("*.json")]
+    return (statistics.median(x["elapsed_s"] for x in r),
+            statistics.median(x.get("cpu_s") or float("nan") for x in r))
+
+
+def _cpu(out: Path) -> None:
+    w, c = _case_times(out)
+    print(f"  {out.name}: per case median wall {w:.1f} s, CPU {c:.2f} s (CPU / wall {c / w:.2f})", flush=True)
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ models, missing bags, options), before any case starts.
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import sys
 import time
@@ -63,6 +64,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the command (see the module docstring for the exit status)."""
+    if args.scheduler == "none" and "numpy" not in sys.modules:
+        # the serial run computes like a worker of the local cluster (distributed's nanny sets these to 1):
+        # one BLAS thread (multi-threaded GEMM stalls on shared cores, DEVELOPERS.md), the same floats
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ.setdefault(var, "1")
     from gmss_ros.cli import CLIError
 
     from .envelope import envelope, srs_envelope

@@ -37,7 +37,15 @@ from .store import ResultStore
 __all__ = ["CampaignRun", "run_cases", "local_cluster"]
 
 #: Dask configuration of the local cluster (see the module docstring).
-LOCAL_CONFIG = {"distributed.scheduler.allowed-failures": 1, "distributed.scheduler.worker-saturation": 1.0}
+LOCAL_CONFIG = {
+    "distributed.scheduler.allowed-failures": 1,
+    "distributed.scheduler.worker-saturation": 1.0,
+    # one BLAS/OpenMP thread per worker as distributed's default, but without its MALLOC_TRIM_THRESHOLD_=64 kB:
+    # trimming the heap after every case's large arrays made each case fault its pages in again
+    "distributed.nanny.pre-spawn-environ": {"OMP_NUM_THREADS": 1, "MKL_NUM_THREADS": 1, "OPENBLAS_NUM_THREADS": 1},
+    # the statistical profiler samples every worker thread's stack every 10 ms: not needed here
+    "distributed.worker.profile.enabled": False,
+}
 
 
 @dataclass

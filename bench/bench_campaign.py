@@ -38,8 +38,16 @@ def timed(camp: Path, out: Path, *extra: str) -> float:
     dt = time.perf_counter() - t0
     if proc.returncode != 0:
         raise SystemExit(f"gmss campaign failed ({proc.returncode}): {proc.stderr[-2000:]}")
-    print(f"  {' '.join(extra) or '--scheduler local':<28s} {dt:7.1f} s   (load average before: {load})", flush=True)
+    run_s = json.loads((out / "envelope.json").read_text())["wall time of the run, s"]
+    RUN_S[str(out)] = run_s
+    print(f"  {' '.join(extra) or '--scheduler local':<28s} {dt:7.1f} s command, {run_s:6.1f} s running the cases "
+          f"(cluster start-up included)   (load average before: {load})", flush=True)
     return dt
+
+
+RUN_PAIRS: dict = {"serial": [], "local": []}
+#: output dir -> "wall time of the run" (cases incl. cluster start-up; no interpreter start, no report)
+RUN_S: dict = {}
 
 
 def main() -> int:
@@ -61,9 +69,16 @@ def main() -> int:
     for rep in range(a.reps):
         print(f"pair {rep + 1}:", flush=True)
         ser.append(timed(camp, root / "serial", "--scheduler", "none"))
+        RUN_PAIRS["serial"].append(RUN_S[str(root / "serial")])
         loc.append(timed(camp, root / "local"))
+        RUN_PAIRS["local"].append(RUN_S[str(root / "local")])
     if a.reps:
         ratios = [s / c for s, c in zip(ser, loc)]
+        rs, rl = RUN_PAIRS["serial"], RUN_PAIRS["local"]
+        rr = [x / y for x, y in zip(rs, rl)]
+        print(f"running the cases: serial median {statistics.median(rs):.1f} s, local cluster median "
+              f"{statistics.median(rl):.1f} s, speed-up per pair {', '.join(f'{r:.2f}' for r in rr)} "
+              f"(median {statistics.median(rr):.2f})", flush=True)
         e_s = json.loads((root / "serial" / "envelope.json").read_text())["envelope"]
         e_l = json.loads((root / "local" / "envelope.json").read_text())["envelope"]
         worst = max(abs(x["transient"] - y["transient"]) / abs(x["transient"]) for x, y in zip(e_s, e_l))
@@ -77,11 +92,11 @@ def main() -> int:
     for n in [int(x) for x in a.workers.split(",") if x]:
         rows.append((n, timed(camp, root / f"w{n}", "--workers", str(n))))
         _cpu(root / f"w{n}")
-    print("| workers | wall s | per-case wall s (median) | per-case CPU s (median) |")
-    print("|---|---|---|---|")
+    print("| workers | command s | running the cases s | per-case wall s (median) | per-case CPU s (median) |")
+    print("|---|---|---|---|---|")
     for n, t in rows:
         w, c = _case_times(root / f"w{n}")
-        print(f"| {n} | {t:.1f} | {w:.1f} | {c:.2f} |")
+        print(f"| {n} | {t:.1f} | {RUN_S[str(root / f'w{n}')]:.1f} | {w:.1f} | {c:.2f} |")
     return 0
 
 

@@ -44,13 +44,21 @@ def truth(camp):
                            "--lv", spec.lv_path])
         assert rc == 0
         rows = {r["label"]: r for r in json.loads(buf.getvalue())}
+        loads = {}
+        for q in ("interface_force", "member_load"):
+            buf = io.StringIO()
+            with redirect_stdout(buf):
+                rc = cli.main(["table1", "--json", "-q", "--quantity", q, "--bag", spec.force_path, "--sc",
+                               spec.sc_path, "--lv", spec.lv_path])
+            assert rc == 0
+            loads[q] = {r["label"]: r for r in json.loads(buf.getvalue())}
         sc, lv = load_spacecraft(spec.sc_path), load_launch_vehicle(spec.lv_path)
         b = read_force_bag(spec.force_path)
         dt = (b.times[-1] - b.times[0]) / (b.times.size - 1)
         res = couple(lv, sc).transient(b.modal_force, dt, t0=float(b.times[0]))
         fi = dict(zip(sc.interface_labels, np.abs(res.interface_force(0)).max(axis=0)))
         ml = dict(zip(sc.member_labels, np.abs(res.member_loads(0)).max(axis=0)))
-        out[spec.case_id] = {"acc": rows, "if": fi, "ml": ml}
+        out[spec.case_id] = {"acc": rows, "if": fi, "ml": ml, "table1": loads}
     return out
 
 
@@ -82,10 +90,11 @@ def _check_envelope(camp, results, truth):
             assert e.transient == pytest.approx(max(tr), rel=1e-9)
             assert e.transient_case == ids[int(np.argmax(tr))] or math.isclose(
                 sorted(tr)[-1], sorted(tr)[-2], rel_tol=1e-9)
-            if q == "interface_force":
-                assert e.bound is None and e.conservatism is None
-            else:
-                assert e.bound > 0 and e.bound_case in ids
+            # the envelope of the loads is the max over per-case `gmss table1 --quantity` runs
+            t1 = [truth[c]["table1"][q][lab] for c in ids]
+            assert abs(e.transient - max(r["transient"] for r in t1)) <= 1e-12 * e.transient
+            bd = [r["bound"] for r in t1]
+            assert abs(e.bound - max(bd)) <= 1e-12 * max(bd) and e.bound_case == ids[int(np.argmax(bd))]
 
 
 def test_serial_envelope_is_max_over_table1_runs(camp, truth, tmp_path):

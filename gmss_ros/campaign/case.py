@@ -10,15 +10,10 @@ The accelerations are exactly those of ``gmss table1``: the same force-record lo
 (:func:`gmss_ros.cli.load_inputs`, i.e. the force-bag rule against the LV), the same
 :func:`gmss_ros.report.run_analysis` call (blocks of ``DEFAULT_BLOCK`` samples through
 :func:`gmss_ros.dynamics.monitor.run_record`), the same :class:`~gmss_ros.dynamics.Row`
-values (g).  Interface forces (Eq. 11) and member loads (Eq. 33) are not Table-1 rows
-in :mod:`gmss_ros.dynamics.monitor` yet; they are recovered through the public API
-instead: the transient peaks max_t |F_I(t)| and max_t |C_ba u(t)| from
-``couple(lv, sc).integrator(dt)`` (:meth:`TransientResult.interface_force`,
-:meth:`TransientResult.member_loads`), and the member-load bounds from the same run's
-:class:`~gmss_ros.dynamics.GMSSBounds` (``F_eq33``/``F_eq34``, envelope over the
-tunings, design column by ``bound_rule``: eq31 -> Eq. 33, eq32 -> Eq. 34).  The package
-has no GMSS bound for interface forces: their rows carry the transient only (bound
-None).
+values (g).  Interface forces (Eq. 11) and member loads (Eq. 33) are the rows of the same
+run's load tables (:class:`~gmss_ros.dynamics.monitor.LoadRow`, exactly ``gmss table1 --quantity
+interface_force|member_load``: transient peak, design bound by ``bound_rule`` (eq31 -> Eq. 34,
+eq32 -> Eq. 33), and both bound equations), N / N m.
 
 A case never raises: any error becomes ``status: "failed"`` with a one-line ``error``.
 """
@@ -43,7 +38,9 @@ UNITS = {"acceleration": "g", "interface_force": "N"}
 #: bound_rule -> member-load design column (Eq. 33 is the member analogue of Eq. 31, Eq. 34 of Eq. 32).
 #: The matrices/data file a model or event YAML names (top-level key; read without parsing the YAML).
 _DATA_REF = re.compile(r"^(matrices|data):[ \t]*(\S+)[ \t]*$", re.MULTILINE)
-_MEMBER_RULE = {"eq31": "eq33", "eq32": "eq34", "max": "max", "min": "min"}
+#: The load tables' design column for each acceleration bound rule (as `gmss table1 --quantity`:
+#: eq31 -> Eq. 34, the modal-acceleration form; eq32 -> Eq. 33, the modal-displacement form).
+_LOAD_RULE = {"eq31": "eq34", "eq32": "eq33", "max": "max", "min": "min"}
 
 
 @dataclass(frozen=True)
@@ -163,20 +160,13 @@ def _load_forces(spec: CaseSpec) -> Any:
                       f"event {spec.force_path}", {"event": spec.force_path})
 
 
-def _member_units(sc_path: str) -> dict:
-    import yaml
-
-    data = yaml.safe_load(Path(sc_path).read_text(encoding="utf-8"))
-    return {m["label"]: m.get("units", "N") for m in (data.get("members") or []) if isinstance(m, dict)}
-
-
 def compute_case(spec: CaseSpec) -> dict:
     """Run the case (raises on errors); see :func:`run_case`."""
     import numpy as np
 
-    from gmss_ros.dynamics import G0, couple
+    from gmss_ros.dynamics import G0
     from gmss_ros.dynamics.options import BoundOptions
-    from gmss_ros.report.analysis import DEFAULT_BLOCK, run_analysis, srs_envelopes, srs_frequencies
+    from gmss_ros.report.analysis import run_analysis, srs_envelopes, srs_frequencies
 
     inp = _load_forces(spec)
     sc, lv = inp.sc, inp.lv
@@ -197,35 +187,16 @@ def compute_case(spec: CaseSpec) -> dict:
         srs_out = {"q": s["q"], "frequency_hz": [float(x) for x in freq],
                    "labels": [r.label for r in a.table.rows],
                    "values_g": [[float(v) for v in col] for col in (np.asarray(values) / G0).T]}
-    want_if = "interface_force" in spec.outputs
-    want_ml = "member_load" in spec.outputs and sc.member_coefficients is not None
-    if want_if or want_ml:
-        integ = couple(lv, sc).integrator(a.dt, t0=float(a.times[0]))
-        pk_if = np.zeros(sc.n_interface)
-        pk_ml = np.zeros(len(sc.member_labels)) if want_ml else None
-        F = a.modal_force
-        for i in range(0, F.shape[0], DEFAULT_BLOCK):
-            res = integ.step(F[i:i + DEFAULT_BLOCK])
-            if want_if:
-                pk_if = np.maximum(pk_if, np.abs(res.interface_force(0)).max(axis=0))
-            if want_ml:
-                pk_ml = np.maximum(pk_ml, np.abs(res.member_loads(0)).max(axis=0))
-        if want_if:
-            for lab, v in zip(sc.interface_labels, pk_if):
-                rows.append(_row("interface_force", lab, "N", float(v)))
-        if want_ml:
-            b = a.table.bounds
-            e33, e34 = b.F_eq33.max(axis=0), b.F_eq34.max(axis=0)
-            rule = _MEMBER_RULE[opts.bound_rule]
-            design = {"eq33": e33, "eq34": e34, "max": np.maximum(e33, e34), "min": np.minimum(e33, e34)}[rule]
-            units = _member_units(spec.sc_path)
-            for k, lab in enumerate(sc.member_labels):
-                rows.append(_row("member_load", lab, units.get(lab, "N"), float(pk_ml[k]), float(design[k]),
-                                 float(e33[k]), float(e34[k])))
+    # loads: the same monitor rows as `gmss table1 --quantity interface_force|member_load` (Eqs. 11, 33, 34)
+    for q in ("interface_force", "member_load"):
+        if q in spec.outputs and q in a.tables:
+            for r in a.tables[q].rows:
+                rows.append(_row(q, r["label"], r["unit"], float(r["transient"]), float(r["bound"]),
+                                 float(r["eq33"]), float(r["eq34"])))
     return {"rows": rows, "srs": srs_out,
             "meta": {"dt": a.dt, "n_samples": int(a.times.size), "duration_s": float(a.times[-1] - a.times[0]),
                      "source": inp.source, "spacecraft": sc.name, "launch_vehicle_model": lv.name,
-                     "bound_rule": opts.bound_rule, "member_bound_rule": _MEMBER_RULE[opts.bound_rule],
+                     "bound_rule": opts.bound_rule, "load_bound_rule": _LOAD_RULE[opts.bound_rule],
                      "tunings": list(map(float, a.table.meta["tunings"])), "method": a.table.meta["method"]},
             "notes": [*getattr(inp, "notes", []), *a.warnings]}
 

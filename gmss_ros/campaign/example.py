@@ -25,9 +25,12 @@ import argparse
 import math
 import sys
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Sequence
 
 import numpy as np
+
+# the shipped example's forcing shapes (half-cosine ramp, sin² pulse, decaying sine), scattered here
+from gmss_ros.examples.galileo import _decaying_sine, _pulse, _ramp
 
 __all__ = ["nominal_parameters", "scatter", "forcing", "write_example_campaign", "main"]
 
@@ -60,21 +63,6 @@ def scatter(rng: np.random.Generator) -> dict:
         a, s, f, dec = lat["oscillation"]
         lat["oscillation"] = [a * u(0.5, 1.5), s + d_start, f * u(0.9, 1.1), dec]
     return p
-
-
-def _ramp(t: np.ndarray, start: float, duration: float) -> np.ndarray:
-    u = np.clip((t - start) / duration, 0.0, 1.0)
-    return 0.5 * (1.0 - np.cos(np.pi * u))
-
-
-def _pulse(t: np.ndarray, start: float, duration: float) -> np.ndarray:
-    u = (t - start) / duration
-    return np.where((u >= 0.0) & (u <= 1.0), np.sin(np.pi * np.clip(u, 0.0, 1.0)) ** 2, 0.0)
-
-
-def _decaying_sine(t: np.ndarray, start: float, freq: float, decay: float) -> np.ndarray:
-    tau = np.maximum(t - start, 0.0)
-    return np.where(t >= start, np.exp(-decay * tau) * np.sin(2.0 * np.pi * freq * tau), 0.0)
 
 
 def forcing(params: dict, sample_rate: float = 5000.0, duration: float = 4.0) -> tuple[np.ndarray, np.ndarray]:

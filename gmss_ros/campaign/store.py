@@ -19,10 +19,10 @@ failed cases are.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Iterable
+
+from gmss_ros.io.atomic import replace_atomically
 
 from .case import CaseSpec
 
@@ -64,20 +64,7 @@ class ResultStore:
         """Write a case result atomically (temporary file in the same directory, then rename)."""
         self.cases_dir.mkdir(parents=True, exist_ok=True)
         target = self.path(result["case_id"])
-        fd, tmp = tempfile.mkstemp(prefix=f".{result['case_id']}.", suffix=".tmp", dir=self.cases_dir)
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as fh:
-                json.dump(result, fh, indent=None, allow_nan=False)
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, target)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
-        return target
+        return replace_atomically(target, json.dumps(result, indent=None, allow_nan=False).encode("utf-8"))
 
     def attempts(self, case_id: str) -> int:
         """Attempts started for a case (markers in ``attempts/``)."""

@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import os
 import struct
-import tempfile
 import zlib
 from dataclasses import dataclass
 from pathlib import Path
@@ -251,17 +250,6 @@ def add_crcs(path: str | os.PathLike) -> Path:
     if lay.summary_start:
         a, b = _summary_span(lay)
         struct.pack_into("<I", buf, lay.summary_crc_pos, zlib.crc32(memoryview(buf)[a:b]))
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".crc", dir=p.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(buf)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, p)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
-    return p
+    from gmss_ros.io.atomic import replace_atomically
+
+    return replace_atomically(p, bytes(buf), suffix=".crc")

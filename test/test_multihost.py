@@ -72,6 +72,16 @@ def _nodes(run: StandRun, coupling_host: int = 1, bounds_host: int = 1, **bounds
     probe = run.probe("probe", bounds_host)
     assert run.wait_log("coupling", "coupled ", 90), run.log("coupling")
     assert run.wait_log("bounds", "GMSS bounds of ", 90), run.log("bounds")
+    # the player waits only for its own subscribers: before it plays, the bounds node must see coupling's
+    # /sc/acceleration across the link (what `gmss stand` calls ready), else the response stream misses the
+    # start of the event and the summary is rightly incomplete; then a margin for the writer side of the match
+    # (DDS discovery is asymmetric: the reader can see the writer first)
+    def responses_matched():
+        return any(st["name"].endswith("inputs") and st["values"].get("response_publishers") == "1"
+                   for rec in read_probe(probe, "/diagnostics") for st in rec["data"])
+
+    assert _wait(responses_matched, 60), run.log("bounds")[-2000:]
+    time.sleep(2.0)
     return probe
 
 

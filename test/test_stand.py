@@ -223,7 +223,9 @@ def test_two_players_at_once_are_reported(stand):
     assert rows[0]["state"] == "incomplete", rows[0]
     assert "2 publishers on /lv/modal_force" in rows[0]["reason"], rows[0]
     _assert_no_claim(rows)
-    assert any("2 publishers on /lv/modal_force" in e for e in stand.errors("coupling")), stand.errors()
+    # the coupling node says so too (at once and in its periodic status while both publish)
+    assert stand.env.spin_until(lambda: any("2 publishers on /lv/modal_force" in e for e in stand.errors("coupling")),
+                                10), stand.errors()
     for p in (first, second):
         assert p.wait(30) is not None, p.log()  # both players finish
 

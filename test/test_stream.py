@@ -84,3 +84,19 @@ def test_streaming_integrator_reports_an_overflowed_state():
     assert not integ.finite()
     integ.reset()
     assert integ.finite()
+
+
+def test_two_publishers_are_reported_again_after_a_new_event():
+    """A second player's /lv/event_info starts a new event; while both still publish, the mix is an error again."""
+    from gmss_ros.nodes.stream import ResponseValidity
+
+    v = ResponseValidity("/lv/modal_force")
+    assert v.publishers(1) == []
+    first = v.publishers(2)
+    assert [lvl for lvl, _ in first] == ["error"] and "2 publishers on /lv/modal_force" in first[0][1]
+    assert v.publishers(2) == []  # said once per change of the count
+    v.new_event()
+    assert v.error == ""
+    again = v.publishers(2)
+    assert [lvl for lvl, _ in again] == ["error"] and v.error == again[0][1]
+    assert v.publishers(1) == [] and v.error  # the responses of the mixed stream stay invalid

@@ -317,9 +317,10 @@ class ResponseValidity:
         return "error", reason
 
     def new_event(self) -> None:
-        """A new event: its first block starts a new stream."""
+        """A new event: its first block starts a new stream (a second publisher still there is reported again)."""
         self.segment_start = None
         self.error = ""
+        self.publishers_seen = 0
 
     def check_start(self, t0: float, dt: float | None, tolerance: float) -> list[tuple[str, str]]:
         """An integration from rest at ``t0`` after the event's first sample is not the event's."""

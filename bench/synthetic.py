@@ -6,6 +6,16 @@ import numpy as np
 from gmss_ros.dynamics import LaunchVehicle, Spacecraft, rigid_body_modes
 
 
+def _add_bar(K: np.ndarray, a: int, b: int, k: float, e: np.ndarray) -> None:
+    """Add the stiffness k e e^T of an axial bar between 3-DOF nodes ``a`` and ``b`` (unit direction ``e``)."""
+    ke = k * np.outer(e, e)
+    ia, ib = slice(3 * a, 3 * a + 3), slice(3 * b, 3 * b + 3)
+    K[ia, ia] += ke
+    K[ib, ib] += ke
+    K[ia, ib] -= ke
+    K[ib, ia] -= ke
+
+
 def truss_spacecraft(rng: np.random.Generator, n_interior_nodes: int = 4, zeta: float = 0.01,
                      c_scale: float = 0.0) -> Spacecraft:
     """3D bar network: interior nodes on a mast above 3 interface nodes (9 interface DOFs)."""
@@ -21,12 +31,7 @@ def truss_spacecraft(rng: np.random.Generator, n_interior_nodes: int = 4, zeta: 
         length = np.linalg.norm(d)
         e = d / length
         k = rng.uniform(0.5, 2.0) * 2e8 / length
-        ke = k * np.outer(e, e)
-        ia, ib = slice(3 * a, 3 * a + 3), slice(3 * b, 3 * b + 3)
-        K[ia, ia] += ke
-        K[ib, ib] += ke
-        K[ia, ib] -= ke
-        K[ib, ia] -= ke
+        _add_bar(K, a, b, k, e)
     m = np.concatenate([np.zeros(3), rng.uniform(500, 1500, n_interior_nodes)])
     M = np.diag(np.repeat(m, 3))
     c_ii = None
@@ -135,12 +140,7 @@ def cla_truss(seed: int = 14, n_rings: int = 16, f_first: float = 5.0, spacing: 
         k = rng.uniform(0.5, 2.0) * 7e10 * 2.0e-4 / length  # aluminium tube, 2 cm^2 (EA / l)
         if len(pair) == 3:
             k *= pair[2]  # longerons (vertical bars) carry the bending: stiffer
-        ke = k * np.outer(e, e)
-        ia, ib = slice(3 * a, 3 * a + 3), slice(3 * b, 3 * b + 3)
-        K[ia, ia] += ke
-        K[ib, ib] += ke
-        K[ia, ib] -= ke
-        K[ib, ia] -= ke
+        _add_bar(K, a, b, k, e)
         bars.append((int(node_ids[a]), int(node_ids[b]), k, e))
     height = xyz[n8:, 0] / xyz[:, 0].max()
     m_node = np.concatenate([np.zeros(n8), rng.uniform(40.0, 400.0, nn - n8) * (1.5 - height)])

@@ -27,4 +27,22 @@ from gmss_ros.testing._ros import (  # noqa: E402  (after the environment is set
 from gmss_ros.testing.pipeline import GmssPipeline, Summary  # noqa: E402
 
 __all__ = ["REPO", "DOMAIN_MIN", "DOMAIN_MAX", "Collector", "DomainLease", "RosEnv", "inputs_matched",
-           "GmssPipeline", "Summary"]
+           "GmssPipeline", "Summary", "assert_rows_equal_to", "assert_no_claim"]
+
+
+def assert_rows_equal_to(rows, ref, n) -> None:
+    """``/gmss/summary`` rows equal to the offline Table 1 ``ref`` (1e-9), every one complete with ``n`` samples."""
+    import pytest
+
+    assert [r["label"] for r in rows] == [r["label"] for r in ref.rows]
+    for r, want in zip(rows, ref.rows):
+        assert r["force_samples"] == r["response_samples"] == str(n), r
+        for k in ("transient_g", "bound_g", "ratio", "eq31_g", "eq32_g"):
+            assert float(r[k]) == pytest.approx(want[k], rel=1e-9), (r["label"], k)
+
+
+def assert_no_claim(rows) -> None:
+    """A summary that is not the event's: not OK, no exceedance claimed, the reason given."""
+    for r in rows:
+        assert r["level"] == 1, r  # WARN: never OK, never an exceedance ERROR
+        assert "exceeds" not in r.get("message", "") and r["reason"], r

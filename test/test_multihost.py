@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 
 from gmss_ros._netns import Lab, StandRun, available, read_probe
+from ros_helpers import assert_no_claim, assert_rows_equal_to
 
 OK, WHY = available()
 pytestmark = [
@@ -118,18 +119,8 @@ def bag_bytes(bag) -> int:
     return 8 * n * width
 
 
-def _assert_equal_to(rows, ref, n):
-    assert [r["label"] for r in rows] == [r["label"] for r in ref.rows]
-    for r, want in zip(rows, ref.rows):
-        assert r["force_samples"] == r["response_samples"] == str(n), r
-        for k in ("transient_g", "bound_g", "ratio", "eq31_g", "eq32_g"):
-            assert float(r[k]) == pytest.approx(want[k], rel=1e-9), (r["label"], k)
 
 
-def _assert_no_claim(rows):
-    for r in rows:
-        assert r["level"] == 1, r  # WARN: never OK, never an exceedance ERROR
-        assert "exceeds" not in r.get("message", "") and r["reason"], r
 
 
 def _play(run: StandRun, name: str, host: int, rate: float, *extra: str, bag: Path = BAG, **env: str):
@@ -177,7 +168,7 @@ def _replay(lab: Lab, run: StandRun, probe: Path, reference, name: str, rate: fl
     assert rows is not None, run.log("bounds")[-3000:]
     assert rows[0]["state"] == "final", (name, rows[0], run.log("bounds")[-3000:])
     assert all(r["level"] == 0 for r in rows), rows
-    _assert_equal_to(rows, ref, bag.times.size)
+    assert_rows_equal_to(rows, ref, bag.times.size)
 
 
 @pytest.mark.parametrize("profile", [
@@ -244,7 +235,7 @@ def test_outage_longer_than_the_lease_says_what_was_lost(lab2, reference):
     stalled = _end_rows(probe, 20, ("stalled",), after=t_down)
     assert stalled is not None, run.log("bounds")[-3000:]
     assert "no data for" in stalled[0]["reason"] and "since t=" in stalled[0]["reason"], stalled[0]
-    _assert_no_claim(stalled)
+    assert_no_claim(stalled)
     # the player does not hang: it finishes the bag and exits once DDS dropped the unreachable host (lease) or
     # after its final wait (then it says the network may be down)
     assert player.wait(LEASE + 25.0) == 0, run.log(pname)
@@ -259,7 +250,7 @@ def test_outage_longer_than_the_lease_says_what_was_lost(lab2, reference):
     for rows in summaries:
         assert rows[0]["state"] != "final", rows[0]
         if rows[0]["state"] != "running":
-            _assert_no_claim(rows)
+            assert_no_claim(rows)
     assert summaries[-1][0]["state"] in ("stalled", "incomplete"), (summaries[-1][0], run.log("bounds")[-3000:])
     assert int(summaries[-1][0]["force_samples"]) < bag.times.size
     del t_up
@@ -297,7 +288,7 @@ def test_outage_past_the_lease_while_playing_is_a_gap(lab2, tmp_path):
     assert rows is not None and rows[0]["state"] == "incomplete", (rows and rows[0], run.log("bounds")[-3000:])
     assert "time gap" in rows[0]["reason"] and "missing between t=1." in rows[0]["reason"], rows[0]
     assert 0 < int(rows[0]["force_samples"]) < 150001, rows[0]
-    _assert_no_claim(rows)
+    assert_no_claim(rows)
     assert "time gap" in run.log("coupling"), run.log("coupling")[-2000:]
 
 
@@ -328,7 +319,7 @@ def test_analysis_host_restarted_mid_event(lab2):
     assert player.poll() is None and "ERROR" not in run.log(pname), run.log(pname)
     rows = _end_rows(probe, 10, ("incomplete",))
     assert rows is not None, run.log("bounds_again")[-3000:]
-    _assert_no_claim(rows)
+    assert_no_claim(rows)
     assert run.stop(pname) == 0, run.log(pname)
 
 

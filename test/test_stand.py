@@ -24,7 +24,7 @@ from gmss_ros.io.models import load_model_set
 from gmss_ros.nodes.bounds import summary_rows
 from gmss_ros.stand import NodeProcess
 from gmss_ros.testing import GmssPipeline
-from ros_helpers import REPO
+from ros_helpers import REPO, assert_no_claim, assert_rows_equal_to
 
 PARAMS = REPO / "config" / "galileo.yaml"
 BAG = REPO / "bags" / "galileo_liftoff"
@@ -88,19 +88,8 @@ def reference():
     return ms, bag, table1(ms.spacecraft, ms.launch_vehicle, bag.modal_force, 1.0 / bag.sample_rate)
 
 
-def _assert_equal_to(rows, ref, n):
-    assert [r["label"] for r in rows] == [r["label"] for r in ref.rows]
-    for r, want in zip(rows, ref.rows):
-        assert r["force_samples"] == r["response_samples"] == str(n), r
-        for k in ("transient_g", "bound_g", "ratio", "eq31_g", "eq32_g"):
-            assert float(r[k]) == pytest.approx(want[k], rel=1e-9), (r["label"], k)
 
 
-def _assert_no_claim(rows):
-    """A summary that is not the event's: not OK, no exceedance claimed, the reason given."""
-    for r in rows:
-        assert r["level"] == 1, r  # WARN: never OK, never an exceedance ERROR
-        assert "exceeds" not in r.get("message", "") and r["reason"], r
 
 
 # ---------------------------------------------------------------------------------------------- the recipe
@@ -118,7 +107,7 @@ def test_recipe_as_written_ends_final_and_equal_to_table1_every_time(stand, refe
         assert rows is not None, bounds.log()
         assert rows[0]["state"] == "final", (run, rows[0], bounds.log()[-3000:])
         assert all(r["level"] == 0 for r in rows), rows
-        _assert_equal_to(rows, ref, bag.times.size)
+        assert_rows_equal_to(rows, ref, bag.times.size)
     assert not stand.errors(), stand.errors()
     assert "Traceback" not in coupling.log() + bounds.log()
 
@@ -132,7 +121,7 @@ def test_all_three_started_at_once(stand, reference):
     rows = stand.end_rows(60)
     assert player.wait(30) == 0, player.log()
     assert rows is not None and rows[0]["state"] == "final", (rows and rows[0], bounds.log()[-3000:], player.log())
-    _assert_equal_to(rows, ref, bag.times.size)
+    assert_rows_equal_to(rows, ref, bag.times.size)
 
 
 # ---------------------------------------------------------------------------------------------- failures
@@ -172,7 +161,7 @@ def test_bounds_node_started_late_is_incomplete_at_once(stand):
     assert _end_of_bag(bounds) in ("incomplete", "no_data"), bounds.log()[-3000:]
     stand.env.spin_for(0.5)
     for m in stand.summary.messages:
-        _assert_no_claim(summary_rows(m))
+        assert_no_claim(summary_rows(m))
     assert any("of the event not received" in e or "missing" in e for e in stand.errors("bounds: inputs")) or \
         not stand.summary.messages  # (the immediate ERROR may precede this test's match of a new node)
 
@@ -193,7 +182,7 @@ def test_coupling_node_killed_and_restarted_mid_bag(stand):
     stand.env.spin_for(0.5)
     rows = summary_rows(stand.summary.messages[-1])
     assert rows[0]["state"] == "incomplete", rows[0]
-    _assert_no_claim(rows)
+    assert_no_claim(rows)
     # the restarted coupling node says so on /diagnostics as long as its responses are not the event's
     assert stand.env.spin_until(lambda: any("of the event not received" in e for e in stand.errors("coupling")), 5), \
         stand.errors()
@@ -207,7 +196,7 @@ def test_player_killed_mid_bag_is_stalled(stand):
     rows = stand.end_rows(30, ("stalled",))
     assert rows is not None, bounds.log()[-3000:]
     assert "no data for" in rows[0]["reason"] and "no end of bag" in rows[0]["reason"], rows[0]
-    _assert_no_claim(rows)
+    assert_no_claim(rows)
     assert any("stalled" in e for e in stand.errors("bounds: inputs"))
 
 
@@ -222,7 +211,7 @@ def test_two_players_at_once_are_reported(stand):
     assert rows is not None, bounds.log()[-3000:]
     assert rows[0]["state"] == "incomplete", rows[0]
     assert "2 publishers on /lv/modal_force" in rows[0]["reason"], rows[0]
-    _assert_no_claim(rows)
+    assert_no_claim(rows)
     # the coupling node says so too (at once and in its periodic status while both publish)
     assert stand.env.spin_until(lambda: any("2 publishers on /lv/modal_force" in e for e in stand.errors("coupling")),
                                 10), stand.errors()
@@ -245,7 +234,7 @@ def test_a_new_event_at_another_rate_restarts_both_nodes(stand, tmp_path, refere
         rows = stand.end_rows(60, ("incomplete", "final", "partial"))
         assert player.wait(30) == 0, player.log()
         assert rows is not None and rows[0]["state"] == "final", (fs, rows and rows[0], bounds.log()[-3000:])
-        _assert_equal_to(rows, table1(sc, lv, F, 1.0 / fs), F.shape[0])
+        assert_rows_equal_to(rows, table1(sc, lv, F, 1.0 / fs), F.shape[0])
 
 
 def test_partial_replay_is_never_final(stand, reference):
@@ -256,7 +245,7 @@ def test_partial_replay_is_never_final(stand, reference):
     assert player.wait(30) == 0, player.log()
     assert rows is not None and rows[0]["state"] == "partial", rows and rows[0]
     assert "start_offset=1 s" in rows[0]["reason"], rows[0]
-    _assert_no_claim(rows)
+    assert_no_claim(rows)
 
 
 def test_bounds_node_started_after_the_player_exited_says_so(stand, tmp_path):

@@ -237,3 +237,36 @@ def test_non_finite_rows_are_errors_and_invalid_streams_claim_no_exceedance(ros_
     for st in out[2:]:
         assert "exceeds" not in st.message and "not a valid load (incomplete: first 0.34 s" in st.message
         assert {kv.key: kv.value for kv in st.values}["reason"].startswith("first 0.34 s")
+
+
+@pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
+def test_an_incomplete_end_with_an_empty_segment_is_still_published(ros_env, galileo):
+    """Data came but the current segment holds no responses at the end of the bag (here: forces from mid-event,
+    no coupling node; on a stand: two players' interleaved blocks restarting the segment just before the end).
+    The end is ``incomplete`` on ``/gmss/summary`` with every reason, NaN rows at ERROR: not silence, and not
+    "no data received"."""
+    g = galileo
+    sc, lv, t, F = g["sc"], g["lv"], g["t"], g["F"]
+    bounds = ros_env.add(BoundsNode(context=ros_env.context,
+                                    parameter_overrides=_models(dt=g["dt"], publish_rate=10.0, final_timeout=1.0)))
+    pf = ros_env.probe.create_publisher(Float64MultiArray, MODAL, block_publisher_qos())
+    pi = ros_env.probe.create_publisher(String, "/lv/event_info", latched_qos())
+    ps = ros_env.probe.create_publisher(String, "/player/status", latched_qos())
+    summary = ros_env.collector("/gmss/summary", DiagnosticArray, latched_qos())
+    for p in (pf, pi, ps):
+        assert ros_env.wait_for_match(p, 1)
+    pi.publish(String(data=json.dumps({"event_id": "e1", "sample_rate_hz": 1.0 / g["dt"], "first_sample_time_s": 0.0,
+                                       "play_samples": 400})))
+    assert ros_env.spin_until(lambda: bounds.events.event is not None, 5)
+    for a in range(100, 400, 100):
+        pf.publish(encode_block(t[a:a + 100], F[a:a + 100], list(lv.mode_labels)))
+    ps.publish(String(data=json.dumps({"state": "done", "event": "done", "total_samples": 400, "total_blocks": 4})))
+    assert ros_env.spin_until(lambda: _final(summary) is not None, 20), "no end-of-bag summary"
+    rows = _final(summary)
+    assert rows[0]["state"] == "incomplete" and len(rows) == len(table1(sc, lv, F[:10], g["dt"]).rows)
+    reason = rows[0]["reason"]
+    assert "of the event not received on /lv/modal_force" in reason, reason
+    assert "no response samples in the current segment" in reason, reason
+    assert all(np.isnan(float(r["transient_g"])) and np.isnan(float(r["bound_g"])) for r in rows), rows[0]
+    levels = [st.level[0] for st in summary.messages[-1].status]
+    assert levels and all(level == 2 for level in levels), levels

@@ -192,6 +192,34 @@ def test_a_node_that_gets_nothing_says_so_once_and_is_no_data():
     assert s.state.state == "no_data" and len(s.reports) == 1 and s.reports[0][0] == "warn"
 
 
+def test_a_next_player_waiting_for_its_subscribers_is_not_a_stall():
+    """The README recipe's second run: after a final summary a new player announces its event, then waits
+    for its subscribers (3-s settle and matching, longer on a loaded host) before its first block.  Found in CI:
+    the player's "waiting" status said state "playing", and 5 s later the node reported "stalled" with
+    0 samples of the new event.  Silence is a stall only after the player said it started."""
+    s = Sim(stall_timeout=5.0)
+    s.state.event_info(EventInfo(event_id="e1", dt=DT, first_time=0.0, n_samples=40))
+    s.state.player_status({"state": "playing", "event": "start"})
+    s.play(0, 40)
+    s.announce(40)
+    assert s.state.poll(stall=True) == "final"
+    s.state.published("final")
+    assert s.state.event_info(EventInfo(event_id="e2", dt=DT, first_time=0.0, n_samples=40))
+    s.state.new_event()
+    s.nf = s.nr = 0  # (the node resets the monitor)
+    for status in ({"state": "waiting", "event": "waiting"}, {"state": "playing", "event": "waiting"}):
+        s.state.player_status(status)  # (the second: what players before the "waiting" state said)
+        s.now += 8.0
+        s.state.poll(stall=True)
+        assert s.state.state == "running" and not s.state.stalled, s.reports
+    assert not any(level == "error" for level, _ in s.reports), s.reports
+    assert not any("no data received" in text for _, text in s.reports), s.reports  # the player said why
+    s.state.player_status({"state": "playing", "event": "start"})
+    s.now += 6.0
+    s.state.poll(stall=True)
+    assert s.state.state == "stalled" and "0 force / 0 response samples of 40" in s.state.reason()
+
+
 def test_a_loop_starts_a_new_segment_and_the_other_input_joins_at_its_own_restart():
     s = Sim()
     s.state.event_info(EventInfo(event_id="e1", dt=DT, first_time=0.0, n_samples=40))

@@ -107,3 +107,13 @@ def test_rate_change_keeps_the_bag_position():
 def test_empty_window_is_refused():
     with pytest.raises(ValueError, match="empty playback window"):
         Playback([], rate=1.0, loop=False, start_paused=False)
+
+
+@pytest.mark.parametrize("start_paused,after", [(False, "playing"), (True, "paused")])
+def test_status_is_waiting_until_the_schedule_starts_unless_paused(start_paused, after):
+    """Before :meth:`Playback.start` (the player waits for subscribers and ``delay``), no block can come:
+    the status says ``waiting`` (the bounds node must not count that time as a stall), or ``paused``."""
+    play = Playback(_blocks(), rate=1.0, loop=False, start_paused=start_paused)
+    assert play.status("waiting")["state"] == ("paused" if start_paused else "waiting")
+    play.start()
+    assert play.status("start")["state"] == after

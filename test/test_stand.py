@@ -130,7 +130,7 @@ def test_all_three_started_at_once(stand, reference):
 def _end_of_bag(proc: NodeProcess, timeout: float = 60.0) -> str:
     """The bounds node's end-of-bag line: ``final``/``partial``/``incomplete`` summary or ``no_data``."""
     marks = {"final summary:": "final", "partial summary:": "partial", "incomplete summary:": "incomplete",
-             "no data received": "no_data"}
+             "but no data received": "no_data"}
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         log = proc.log()

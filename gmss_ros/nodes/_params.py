@@ -31,7 +31,7 @@ PLAYER = NodeInfo(
         ("pub", "/lv/modal_force", "Float64MultiArray", "LV modal force blocks, N"),
         ("pub", "/lv/force", "Float64MultiArray", "physical force blocks (when the bag has them), N"),
         ("pub", "/lv/event_info", "String (JSON)", "sample rate, channels, units, playback window, event id; latched"),
-        ("pub", "/player/status", "String (JSON)", "state playing/paused/done, counts; latched"),
+        ("pub", "/player/status", "String (JSON)", "state waiting/playing/paused/done, counts; latched"),
         ("pub", "/clock", "rosgraph_msgs/Clock", "bag time, with publish_clock"),
     ),
     parameters=(

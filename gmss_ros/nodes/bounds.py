@@ -106,8 +106,11 @@ a gap, a restart mid-event), a ``/sc/acceleration`` stream that joins late or ha
 publishers on ``/lv/modal_force``, or blocks the monitor rejected make the state
 ``incomplete`` at once (ERROR on ``/diagnostics`` with the reason); at the end of the bag
 the summary is published as ``incomplete``, ``partial`` (a complete ``start_offset`` /
-``duration`` replay) or ``final``.  Silence for ``stall_timeout`` before the end of the
-bag is ``stalled``; an end of bag with nothing received is ``no_data``.  A new event
+``duration`` replay) or ``final`` (an ``incomplete`` segment holding no force or no
+response samples at the end still publishes its rows: NaN, ERROR, with the reasons).
+Silence for ``stall_timeout`` before the end of the bag, after the player said it
+started, is ``stalled`` (a player waiting for its subscribers says ``waiting``); an end
+of bag with nothing received is ``no_data``.  A new event
 (another ``event_id`` or sample interval) resets everything.  The state machine is
 :class:`gmss_ros.nodes.bounds_state.BoundsState` (ROS-free); this module wires it.
 """
@@ -119,6 +122,7 @@ from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from collections.abc import Sequence
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -127,6 +131,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 
+from gmss_ros.dynamics.monitor import Row, parse_label
 from gmss_ros.dynamics.options import BoundOptions
 from gmss_ros.dynamics.validation import STATUS_ESTIMATE
 from gmss_ros.io.blocks import encode_block
@@ -479,10 +484,7 @@ class BoundsNode(Node):
         trace("cb start")
         self._harvest()
         self.events.data_again()
-        n_pub = self._subs["force"].get_publisher_count()
-        if n_pub > 1:  # (remembered once per segment: taint keeps each reason once)
-            self.events.taint(f"{n_pub} publishers on {MODAL_FORCE_TOPIC} (two players at once?): the blocks of "
-                              "different streams are mixed")
+        self._check_publishers()
         items = [(inp, msg, info)]
         items += [(self.force, m, i) for m, i in take_queued(self._subs["force"])]
         items += [(self.response, m, i) for m, i in take_queued(self._subs["response"])]
@@ -497,9 +499,22 @@ class BoundsNode(Node):
                 continue
             self._pending[which is self.response].append((v, i))
         trace("cb checked %d F%d R%d", len(items), len(self._pending[0]), len(self._pending[1]))
+        self._check_publishers()  # again: a new segment in this batch forgot the reasons of the one before
         self._flush()
         self._poll()
         trace("cb end")
+
+    def _check_publishers(self) -> None:
+        """Taint the segment while more than one node publishes ``/lv/modal_force``.
+
+        Checked before and after each batch of blocks: a batch of two interleaved players' blocks
+        starts new segments (time goes back), and a new segment starts with no reasons, so the
+        check after the batch puts this one, the cause, back before any summary is due.
+        """
+        n_pub = self._subs["force"].get_publisher_count()
+        if n_pub > 1:  # (remembered once per segment: taint keeps each reason once)
+            self.events.taint(f"{n_pub} publishers on {MODAL_FORCE_TOPIC} (two players at once?): the blocks of "
+                              "different streams are mixed")
 
     def _place(self, inp: Input, v: Verdict) -> bool:
         """Whether an accepted block is fed (:meth:`BoundsState.place`); a new segment resets the monitor."""
@@ -582,6 +597,9 @@ class BoundsNode(Node):
             return
         trace("final start")
         tbl = self._table()
+        if tbl is None and state == "incomplete" and self.monitor is not None:
+            self._publish_empty(state)  # data came, but the current segment has none of one input
+            return
         msg = self.events.published(state if tbl is not None else None)
         if tbl is None:
             return
@@ -598,6 +616,23 @@ class BoundsNode(Node):
         self.diag.publish([self.diag.status(level, msg), *statuses])
         if state == "final":
             self.get_logger().info("\n" + tbl.format())
+
+    def _publish_empty(self, state: str) -> None:
+        """An end state (``incomplete``) of a segment with no force or no response samples (e.g. two
+        players' interleaved blocks restarted it just before the end): every summary row says so, NaN
+        values, ERROR, with the reasons; no load is shown."""
+        m = self.monitor
+        nan = float("nan")
+        rows = [Row(node=node, dof=dof, label=m.sc.labels[k], transient_g=nan, bound_g=nan, ratio=nan, eq31_g=nan,
+                    eq32_g=nan) for k in m.dofs for node, dof in [parse_label(m.sc.labels[k])]]
+        for what, n in (("force", m.n_force_samples), ("response", m.n_response_samples)):
+            if n == 0:
+                self.events.taint(f"no {what} samples in the current segment at the end of the bag")
+        msg = self.events.published(state)
+        statuses = self._row_statuses(SimpleNamespace(rows=rows), state)
+        self.diag.publish(statuses, self._pub_summary)
+        self.get_logger().warning(msg)
+        self.diag.publish([self.diag.status(ERROR, msg), *statuses])
 
     def _table(self):
         self._harvest(wait=True)  # every submitted force batch is in the statistics

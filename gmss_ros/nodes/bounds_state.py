@@ -226,6 +226,8 @@ class BoundsState:
                               and other.checker.last_time >= t0 - tol)
         if had:
             self.resets += 1
+        for i in (inp, other):
+            i.last_fed = None  # (fed in this segment: the end of the event is reached by this segment's blocks)
         self.final_state = None
         self.invalid = []
         self.stalled = False
@@ -275,7 +277,7 @@ class BoundsState:
     def new_event(self) -> None:
         """Forget the previous event (after :meth:`event_info` returned ``True``)."""
         for inp in (self.force, self.response):
-            inp.segment, inp.need_restart = 0, False
+            inp.segment, inp.need_restart, inp.last_fed = 0, False, None
         self.segment_start = None
         self.announced = self.done_at = None
         self.final_state = None
@@ -286,6 +288,8 @@ class BoundsState:
     def player_status(self, status: dict) -> bool:
         """A ``/player/status`` (parsed JSON); return ``True`` when it announces the end of the bag."""
         self.player_state = status.get("state") if isinstance(status.get("state"), str) else None
+        if status.get("event") == "waiting":  # (a player before "waiting" was a state said "playing" here)
+            self.player_state = "waiting"
         if self.player_state == "playing":
             self.activity = self.clock()
         if status.get("state") == "done" and isinstance(status.get("total_samples"), int):
@@ -396,8 +400,9 @@ class BoundsState:
             return
         now = self.clock()
         if not self.event_data and self.player_state != "playing":
-            # nothing of this event yet, and no player says it is playing: waiting, not stalled
-            if (not self.silent_reported and self.force.checker.blocks_in == 0
+            # nothing of this event yet, and no player says it is playing: waiting, not stalled (and said only
+            # when no player says it is waiting for its subscribers)
+            if (not self.silent_reported and self.player_state != "waiting" and self.force.checker.blocks_in == 0
                     and now - self.activity > self.stall_timeout):
                 self.silent_reported = True
                 self.report("warn", f"no data received on {MODAL_FORCE} for {now - self.activity:.0f} s : waiting (no "

@@ -107,7 +107,9 @@ class Playback:
         with self.cv:
             n = self.total_samples
             return {
-                "state": self.state,
+                # "waiting" until the schedule starts (the player waits for its subscribers): consumers
+                # must not take the time before the first block for a stalled stream
+                "state": "waiting" if self.state == "playing" and not self._started else self.state,
                 "event": event,
                 "bag_time": self.bag_time,
                 "fraction": (self._pass_samples / n) if n else 1.0,

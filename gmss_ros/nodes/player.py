@@ -20,7 +20,8 @@ Topics
     start at the event's first sample, and to restart on a new event.
 ``/player/status`` (``std_msgs/String``, JSON)
     Latched (RELIABLE + TRANSIENT_LOCAL, depth 1).  Fields: ``state``
-    (``playing``/``paused``/``done``), ``event`` (``waiting``, ``start``,
+    (``waiting`` before the first block while the player waits for its subscribers and
+    ``delay``, then ``playing``/``paused``/``done``), ``event`` (``waiting``, ``start``,
     ``progress``, ``pause``, ``resume``, ``step``, ``loop``, ``done``),
     ``bag``, ``bag_time`` (s, time of the last published sample, ``null``
     before the first), ``fraction`` (of the current pass), ``blocks_published``,

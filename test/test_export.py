@@ -446,8 +446,10 @@ def test_live_server_serves_samples_to_a_websocket_client(ros_env, models, tmp_p
         client.pump(lambda: False, 1.0)  # the subscriptions reach the server (and are repeated if refused)
         acc_pub.publish(encode_block(t[100:], v[100:], ch))
         bnd_pub.publish(encode_block([t[-1]], bv[1:], bch))
+        last_ns = int(np.rint(t[-1] * 1e9))
+        # (the first, latched bounds message may arrive first: wait for the second one, stamped with t[-1])
         ok = client.pump(lambda: len(client.messages.get("/sc/acceleration", [])) >= 200
-                         and client.messages.get("/gmss/bounds"))
+                         and any(log == last_ns for log, _ in client.messages.get("/gmss/bounds", [])))
         if not ok:
             proc.send_signal(signal.SIGINT)
             out, _ = proc.communicate(timeout=20)

@@ -18,7 +18,10 @@ Per case one task, :func:`gmss_ros.campaign.case.run_case`, whose only argument 
 :class:`~gmss_ros.campaign.case.CaseSpec` (paths and options): the scheduler sees one
 small task per case with no dependencies, the workers read the models and the bag
 themselves, and each result (tens of kB: rows and the SRS) comes back to this process,
-which writes it (:class:`~gmss_ros.campaign.store.ResultStore`) as soon as it arrives.
+which writes it (:class:`~gmss_ros.campaign.store.ResultStore`) as soon as it arrives.  A worker
+that shares this filesystem writes it already when it finishes, and a task run again after its
+worker died returns a result found there instead of computing it again: a dying worker loses only
+the case it was running, not a finished result it had not handed over yet.
 Cases already finished with the same inputs are not submitted.
 """
 from __future__ import annotations
@@ -121,7 +124,7 @@ def _run_dask(client: Any, todo: Sequence[CaseSpec], store: ResultStore, bar: Ca
     tag = uuid.uuid4().hex[:8]
     futs = {}
     for spec in todo:
-        f = client.submit(run_case, spec, str(store.attempts_dir), key=f"gmss-case-{spec.case_id}-{tag}",
+        f = client.submit(run_case, spec, str(store.attempts_dir), str(store.cases_dir), key=f"gmss-case-{spec.case_id}-{tag}",
                           pure=False, retries=0)
         futs[f] = spec
     pending = set(futs)

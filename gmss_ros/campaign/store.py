@@ -3,8 +3,9 @@
 Layout of the output directory::
 
     cases/<case_id>.json    one per finished case (status ok or failed), written by the client
-                            process as the case's result arrives (temporary file + rename: a file
-                            that exists is complete)
+                            process as the case's result arrives, and already by the worker when it
+                            shares this filesystem (temporary file + rename: a file that exists is
+                            complete; the client does not rewrite identical bytes)
     attempts/<case_id>.<pid>.<ns>   an empty marker per attempt started (workers write them when
                             they share the filesystem; used to count retries)
     cases.csv, envelope.csv, envelope.json, srs_envelope.csv, report.html   (the summary, at the end)
@@ -24,7 +25,7 @@ from typing import Iterable
 
 from gmss_ros.io.atomic import replace_atomically
 
-from .case import CaseSpec
+from .case import CaseSpec, encode_result
 
 __all__ = ["ResultStore"]
 
@@ -61,10 +62,17 @@ class ResultStore:
         return None
 
     def write(self, result: dict) -> Path:
-        """Write a case result atomically (temporary file in the same directory, then rename)."""
+        """Write a case result atomically (temporary file in the same directory, then rename), unless the
+        file already holds exactly these bytes (a worker on this filesystem wrote it: it is left untouched)."""
         self.cases_dir.mkdir(parents=True, exist_ok=True)
         target = self.path(result["case_id"])
-        return replace_atomically(target, json.dumps(result, indent=None, allow_nan=False).encode("utf-8"))
+        data = encode_result(result)
+        try:
+            if target.read_bytes() == data:
+                return target
+        except OSError:
+            pass
+        return replace_atomically(target, data)
 
     def attempts(self, case_id: str) -> int:
         """Attempts started for a case (markers in ``attempts/``)."""

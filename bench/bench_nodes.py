@@ -4,8 +4,8 @@
 Two runs on the example bag (``bags/galileo_liftoff``, 4 s at 5 kHz, 201 blocks):
 
 * ``rate 0`` (as fast as the nodes go): wall time from resuming the player to the
-  bounds node's final summary, against the event duration (target >= 20x faster
-  than real time), plus the time the coupling node needed for the whole stream
+  bounds node's final summary, against the event duration (target >= 50x faster
+  than real time, issue 14; 20x before it), plus the time the coupling node needed for the whole stream
   (last ``/sc/acceleration`` block); nothing lost: samples published = samples on
   ``/sc/acceleration`` = samples in the final summary.
 * ``rate 1`` (real time): delay from a block's publication by the player (DDS source
@@ -37,6 +37,8 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):  # a
 import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
+#: Rate-0 target of the paper's example through the three nodes (issue 14: >= 50x real time, median of 20 runs).
+TARGET_X = 50.0
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -361,7 +363,7 @@ def main(argv: list[str] | None = None) -> int:
     for r in results:
         if r["rate"] == 0.0:
             x = event_s / r["wall_s"]
-            print(f"rate 0: {x:.2f}x real time end to end (target >= 20x: {'met' if x >= 20 else 'NOT met'}); "
+            print(f"rate 0: {x:.2f}x real time end to end (target >= {TARGET_X:g}x: {'met' if x >= TARGET_X else 'NOT met'}); "
                   + (f"coupling alone {event_s / r['coupling_s']:.2f}x" if r["coupling_s"] == r["coupling_s"] else
                      "(no observer on the block topics at rate 0)"))
     for r in results[-1:]:
@@ -374,7 +376,7 @@ def main(argv: list[str] | None = None) -> int:
     if len(zero) > 1:
         q = np.percentile(zero, [0, 25, 50, 75, 100])
         print(f"rate 0 over {len(zero)} runs: median {q[2]:.1f}x (quartiles {q[1]:.1f}-{q[3]:.1f}x, "
-              f"min {q[0]:.1f}x, max {q[4]:.1f}x); {sum(x >= 20 for x in zero)} of {len(zero)} runs >= 20x")
+              f"min {q[0]:.1f}x, max {q[4]:.1f}x); {sum(x >= TARGET_X for x in zero)} of {len(zero)} runs >= {TARGET_X:g}x")
     return 0 if ok else 1
 
 

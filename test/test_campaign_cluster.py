@@ -183,20 +183,20 @@ def test_a_task_run_again_returns_the_result_its_dead_worker_wrote(camp, tmp_pat
     store = ResultStore(tmp_path / "out")
     store.prepare()
     spec = camp.cases[0]
-    first = run_case(spec, str(store.attempts_dir), str(store.cases_dir))
+    first = run_case(spec, str(store.attempts_dir), str(store.root))
     as_stored = json.loads(json.dumps(first))  # (tuples read back as lists)
     assert first["status"] == "ok" and store.finished(spec) == as_stored  # written by the "worker"
     stamp = store.path(spec.case_id).stat().st_mtime_ns
-    again = run_case(spec, str(store.attempts_dir), str(store.cases_dir))
+    again = run_case(spec, str(store.attempts_dir), str(store.root))
     assert again == as_stored and store.attempts(spec.case_id) == 1  # not computed again
     store.write(again)  # the client, as the result arrives
     assert store.path(spec.case_id).stat().st_mtime_ns == stamp
     # no such directory where the worker runs (no shared filesystem): nothing written, computed as before
-    other = run_case(spec, None, str(tmp_path / "elsewhere" / "cases"))
+    other = run_case(spec, None, str(tmp_path / "elsewhere"))
     assert other["status"] == "ok" and not (tmp_path / "elsewhere").exists()
     assert [r["transient"] for r in other["rows"]] == [r["transient"] for r in first["rows"]]
     # a stored result of other inputs (another fingerprint) is not reused: computed again
     stale = dict(first, fingerprint="0" * len(first["fingerprint"]))
     store.path(spec.case_id).write_text(json.dumps(stale))
-    assert run_case(spec, str(store.attempts_dir), str(store.cases_dir)) != stale
+    assert run_case(spec, str(store.attempts_dir), str(store.root)) != stale
     assert store.attempts(spec.case_id) == 2 and store.finished(spec) is not None

@@ -31,8 +31,6 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from gmss_ros.io.atomic import replace_atomically
-
 __all__ = ["CaseSpec", "run_case", "UNITS"]
 
 #: Unit of each quantity's rows.
@@ -203,7 +201,7 @@ def compute_case(spec: CaseSpec) -> dict:
             "notes": [*getattr(inp, "notes", []), *a.warnings]}
 
 
-def run_case(spec: CaseSpec, attempts_dir: str | None = None, cases_dir: str | None = None) -> dict:
+def run_case(spec: CaseSpec, attempts_dir: str | None = None, store_dir: str | None = None) -> dict:
     """The task: run one case, never raise.
 
     Parameters
@@ -212,9 +210,9 @@ def run_case(spec: CaseSpec, attempts_dir: str | None = None, cases_dir: str | N
     attempts_dir : str, optional
         If given, an empty marker ``<case_id>.<pid>.<ns>`` is created there when the
         attempt starts (so a rerun after a crashed worker can be counted).
-    cases_dir : str, optional
-        The campaign's ``cases/`` directory (:class:`~gmss_ros.campaign.store.ResultStore`), used
-        only where it exists (a worker that shares the client's filesystem): the result is written
+    store_dir : str, optional
+        The campaign's output directory (:class:`~gmss_ros.campaign.store.ResultStore`), used only
+        where its ``cases/`` exists (a worker that shares the client's filesystem): the result is written
         there as soon as it is computed, and a case whose result is already there (status ``ok``,
         same fingerprint) is returned from it without computing it again (no attempt marker).  So
         a worker that dies after finishing a case and before its result reached the client (Dask
@@ -228,13 +226,14 @@ def run_case(spec: CaseSpec, attempts_dir: str | None = None, cases_dir: str | N
         (host:pid), ``fingerprint``.
     """
     t0, c0 = time.perf_counter(), time.process_time()
-    target = Path(cases_dir) / f"{spec.case_id}.json" if cases_dir is not None and Path(cases_dir).is_dir() else None
-    if target is not None:
-        try:
-            stored = json.loads(target.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            stored = None
-        if isinstance(stored, dict) and stored.get("status") == "ok" and stored.get("fingerprint") == spec.fingerprint():
+    store = None
+    if store_dir is not None:
+        from .store import ResultStore  # (store imports this module)
+
+        store = ResultStore(store_dir)
+        if not store.cases_dir.is_dir():
+            store = None  # not this worker's filesystem: the client writes the result
+        elif (stored := store.finished(spec)) is not None:
             return stored
     if attempts_dir is not None:
         try:
@@ -255,14 +254,9 @@ def run_case(spec: CaseSpec, attempts_dir: str | None = None, cases_dir: str | N
                    meta={}, notes=[])
     out["elapsed_s"] = time.perf_counter() - t0
     out["cpu_s"] = time.process_time() - c0  # this process's CPU meanwhile (all its threads)
-    if target is not None and out["status"] == "ok":
+    if store is not None and out["status"] == "ok":
         try:
-            replace_atomically(target, encode_result(out))
+            store.write(out)
         except (OSError, ValueError):
             pass  # the client writes it when the result arrives
     return out
-
-
-def encode_result(result: dict) -> bytes:
-    """The bytes of a case file (JSON, floats by ``repr``: they read back bit for bit)."""
-    return json.dumps(result, indent=None, allow_nan=False).encode("utf-8")

@@ -124,7 +124,7 @@ def _run_dask(client: Any, todo: Sequence[CaseSpec], store: ResultStore, bar: Ca
     tag = uuid.uuid4().hex[:8]
     futs = {}
     for spec in todo:
-        f = client.submit(run_case, spec, str(store.attempts_dir), str(store.cases_dir), key=f"gmss-case-{spec.case_id}-{tag}",
+        f = client.submit(run_case, spec, str(store.attempts_dir), str(store.root), key=f"gmss-case-{spec.case_id}-{tag}",
                           pure=False, retries=0)
         futs[f] = spec
     pending = set(futs)

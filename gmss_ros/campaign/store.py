@@ -25,7 +25,7 @@ from typing import Iterable
 
 from gmss_ros.io.atomic import replace_atomically
 
-from .case import CaseSpec, encode_result
+from .case import CaseSpec
 
 __all__ = ["ResultStore"]
 
@@ -66,7 +66,7 @@ class ResultStore:
         file already holds exactly these bytes (a worker on this filesystem wrote it: it is left untouched)."""
         self.cases_dir.mkdir(parents=True, exist_ok=True)
         target = self.path(result["case_id"])
-        data = encode_result(result)
+        data = json.dumps(result, indent=None, allow_nan=False).encode("utf-8")
         try:
             if target.read_bytes() == data:
                 return target

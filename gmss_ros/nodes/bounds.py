@@ -484,7 +484,6 @@ class BoundsNode(Node):
         trace("cb start")
         self._harvest()
         self.events.data_again()
-        self._check_publishers()
         items = [(inp, msg, info)]
         items += [(self.force, m, i) for m, i in take_queued(self._subs["force"])]
         items += [(self.response, m, i) for m, i in take_queued(self._subs["response"])]
@@ -499,7 +498,7 @@ class BoundsNode(Node):
                 continue
             self._pending[which is self.response].append((v, i))
         trace("cb checked %d F%d R%d", len(items), len(self._pending[0]), len(self._pending[1]))
-        self._check_publishers()  # again: a new segment in this batch forgot the reasons of the one before
+        self._check_publishers()  # after the batch: a new segment started in it has no reasons yet
         self._flush()
         self._poll()
         trace("cb end")
@@ -507,9 +506,9 @@ class BoundsNode(Node):
     def _check_publishers(self) -> None:
         """Taint the segment while more than one node publishes ``/lv/modal_force``.
 
-        Checked before and after each batch of blocks: a batch of two interleaved players' blocks
-        starts new segments (time goes back), and a new segment starts with no reasons, so the
-        check after the batch puts this one, the cause, back before any summary is due.
+        Checked once per callback, after its batch of blocks: two interleaved players' blocks start
+        new segments (time goes back) and a new segment starts with no reasons, so checking after
+        the placement keeps this one, the cause, in the segment before any summary is due.
         """
         n_pub = self._subs["force"].get_publisher_count()
         if n_pub > 1:  # (remembered once per segment: taint keeps each reason once)
@@ -597,17 +596,22 @@ class BoundsNode(Node):
             return
         trace("final start")
         tbl = self._table()
-        if tbl is None and state == "incomplete" and self.monitor is not None:
-            self._publish_empty(state)  # data came, but the current segment has none of one input
+        if tbl is None and (state != "incomplete" or self.monitor is None):
+            self.events.published(None)  # nothing received: no_data
             return
-        msg = self.events.published(state if tbl is not None else None)
-        if tbl is None:
-            return
+        if tbl is None:  # data came, but the current segment has none of one input: NaN rows, ERROR
+            m = self.monitor
+            for what, n in (("force", m.n_force_samples), ("response", m.n_response_samples)):
+                if n == 0:
+                    self.events.taint(f"no {what} samples in the current segment at the end of the bag")
+        msg = self.events.published(state)
         trace("table")
-        statuses = self._summary_statuses(tbl, state)
+        statuses = self._summary_statuses(tbl, state) if tbl is not None else self._row_statuses(
+            SimpleNamespace(rows=self._nan_rows()), state)
         self.diag.publish(statuses, self._pub_summary)
         trace("final published")
-        self._publish_running(tbl)
+        if tbl is not None:
+            self._publish_running(tbl)
         if state == "final":
             self.get_logger().info(msg)
         else:
@@ -617,22 +621,15 @@ class BoundsNode(Node):
         if state == "final":
             self.get_logger().info("\n" + tbl.format())
 
-    def _publish_empty(self, state: str) -> None:
-        """An end state (``incomplete``) of a segment with no force or no response samples (e.g. two
-        players' interleaved blocks restarted it just before the end): every summary row says so, NaN
-        values, ERROR, with the reasons; no load is shown."""
-        m = self.monitor
-        nan = float("nan")
-        rows = [Row(node=node, dof=dof, label=m.sc.labels[k], transient_g=nan, bound_g=nan, ratio=nan, eq31_g=nan,
-                    eq32_g=nan) for k in m.dofs for node, dof in [parse_label(m.sc.labels[k])]]
-        for what, n in (("force", m.n_force_samples), ("response", m.n_response_samples)):
-            if n == 0:
-                self.events.taint(f"no {what} samples in the current segment at the end of the bag")
-        msg = self.events.published(state)
-        statuses = self._row_statuses(SimpleNamespace(rows=rows), state)
-        self.diag.publish(statuses, self._pub_summary)
-        self.get_logger().warning(msg)
-        self.diag.publish([self.diag.status(ERROR, msg), *statuses])
+    def _nan_rows(self) -> list[Row]:
+        """Summary rows without results (NaN: ERROR in every state, :func:`row_verdict`)."""
+        labels, nan = self.monitor.sc.labels, float("nan")
+        rows = []
+        for k in self.monitor.dofs:
+            node, dof = parse_label(labels[k])
+            rows.append(Row(node=node, dof=dof, label=labels[k], transient_g=nan, bound_g=nan, ratio=nan,
+                            eq31_g=nan, eq32_g=nan))
+        return rows
 
     def _table(self):
         self._harvest(wait=True)  # every submitted force batch is in the statistics

@@ -14,7 +14,8 @@ Usage::
     .venv/bin/python bench/validate.py --pairs 30 --out /tmp/v
 
 Writes ``<out>/summary.json`` (figures, seed, command, run time), ``<out>/cases.csv`` (one row per
-case, payload, kind and rule) and, with ``--ship``, the package's ``gmss_ros/data/gmss_validation.json``
+case, payload, kind and rule), ``<out>/outputs.npz`` (every output of every case: transient and bound peaks,
+float32, for ``bench/validation_frontier.py``) and, with ``--ship``, the package's ``gmss_ros/data/gmss_validation.json``
 (aggregates + the per-class status table that :func:`gmss_ros.dynamics.validation.output_status` reads).
 """
 from __future__ import annotations
@@ -87,11 +88,42 @@ def case_rows(pair: V.Pair, records: list) -> list:
     return rows
 
 
+def output_arrays(pair: V.Pair, records: list, pair_index: int) -> dict:
+    """Per output of every case: ids, class, size and the transient and bound peaks (float32), for ``outputs.npz``.
+
+    Lets later analyses (``bench/validation_frontier.py``) combine or rescale the options output by output.
+    """
+    cols: dict = {}
+    for e, rec in enumerate(records):
+        for kind in V.KINDS:
+            tr = rec["transient"][kind]
+            grp, cls = pair.groups[kind], pair.classes[kind]
+            use = (grp != "rad/s2") & (tr > 0)
+            large = np.zeros(tr.size, bool)
+            for g in np.unique(grp[use]):
+                sel = use & (grp == g)
+                large[sel] = tr[sel] >= V.LARGE * tr[sel].max()
+            j = np.flatnonzero(use)
+            add = {"pair": np.full(j.size, pair_index), "event_index": np.full(j.size, e),
+                   "event": np.full(j.size, rec["event"]), "family": np.full(j.size, pair.family),
+                   "kind": np.full(j.size, kind), "class": cls[j].astype(str), "group": grp[j].astype(str), "output": j,
+                   "large": large[j], "mass_ratio": np.full(j.size, pair.meta["mass_ratio"]),
+                   "transient": tr[j].astype(np.float32)}
+            for payload, bk in rec["bound"].items():
+                for rule in ("eq31", "eq33", "eq34"):
+                    b = bk[kind].get(rule)
+                    add[f"bound/{payload}/{rule}"] = (np.full(j.size, np.nan) if b is None else b[j]).astype(np.float32)
+            for k, v in add.items():
+                cols.setdefault(k, []).append(v)
+    return cols
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--pairs", type=int, default=120, help="SC/LV pairs (x 6 events = cases; default 120)")
     ap.add_argument("--events", type=int, default=2, help="events per event family and pair (default 2)")
-    ap.add_argument("--big", type=int, default=1, help="pairs per family with 300 SC modes (default 1)")
+    ap.add_argument("--big", type=int, default=2,
+                    help="pairs per family with the most SC modes (truss 300, beams 120; default 2)")
     ap.add_argument("--seed", type=int, default=20261218)
     ap.add_argument("--dt", type=float, default=1.0 / 2000.0, help="sample interval, s")
     ap.add_argument("--duration", type=float, default=1.0, help="event duration, s")
@@ -113,6 +145,7 @@ def main(argv=None) -> int:
     plan = design(args.pairs, args.seed, args.big)
     coll = V.Collector()
     rows = []
+    outputs: dict = {}
     skipped: list = []
     t_start = time.perf_counter()
     for k, (pseed, fam, nm, ratio) in enumerate(plan):
@@ -134,6 +167,8 @@ def main(argv=None) -> int:
         records = V.run_pair(pair, events, args.dt, PAYLOADS)
         coll.add(pair, records)
         rows += case_rows(pair, records)
+        for key, v in output_arrays(pair, records, k).items():
+            outputs.setdefault(key, []).extend(v)
         print(f"[{k + 1}/{len(plan)}] {fam:10s} {pair.meta['n_modes']:3d} modes  mass {ratio:5.1%}  "
               f"{len(events)} events  {time.perf_counter() - t0:5.1f} s", flush=True)
     elapsed = time.perf_counter() - t_start
@@ -152,7 +187,8 @@ def main(argv=None) -> int:
             w = csv.DictWriter(fh, fieldnames=list(rows[0]))
             w.writeheader()
             w.writerows(rows)
-        print(f"wrote {out / 'summary.json'} and {out / 'cases.csv'}")
+        np.savez_compressed(out / "outputs.npz", **{key: np.concatenate(v) for key, v in outputs.items()})
+        print(f"wrote {out / 'summary.json'}, {out / 'cases.csv'} and {out / 'outputs.npz'}")
     if args.ship:
         keep = {k: summary[k] for k in ("cases", "pairs", "seed", "command", "aggregate", "status")}
         V.SUMMARY_PATH.write_text(json.dumps(V.to_jsonable(keep), indent=1) + "\n")

@@ -396,7 +396,7 @@ def test_every_bad_option_is_one_value_error_naming_its_field(models, field, bad
         BoundOptions().method = "eq23"
 
 
-@pytest.mark.filterwarnings("ignore:invalid value encountered in sqrt")  # Eq. 27 on rigid modes, not used there
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # Eq. 27 once took sqrt of a round-off k_ll < 0 (rigid modes)
 def test_options_dispatch_to_one_function_per_choice_and_keywords_override(models, event):
     """Every Literal choice has its function; BoundOptions and the keyword arguments are the same call."""
     from gmss_ros.dynamics import bounds as gb

@@ -195,3 +195,80 @@ def test_output_classes_of_a_physical_spacecraft(tmp_path):
     assert st["interface_force"] == [V.STATUS_ESTIMATE] * 9
     st_rot = V.spacecraft_status(sc, rotational=rot, path=path)["acceleration"]
     assert st_rot[0] == st_rot[5] == V.STATUS_ESTIMATE and st_rot[1] == V.STATUS_BOUND
+
+
+def _bench_module(name):
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "bench" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"bench_{name}", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _frontier_pair(n):
+    return V.Pair("truss", 0, None, None, None, {"n_modes": 6, "mass_ratio": 0.1},
+                  groups={"acceleration": np.array(["m/s2"] * n, dtype=object),
+                          "interface_force": np.array(["N"] * 2, dtype=object),
+                          "member_load": np.array(["N"] * 2, dtype=object)},
+                  classes={"acceleration": np.array(["interior" if k % 2 else "interface" for k in range(1, n + 1)],
+                                                    dtype=object),
+                           "interface_force": np.array(["interface_force"] * 2, dtype=object),
+                           "member_load": np.array(["interior"] * 2, dtype=object)})
+
+
+def test_calibration_frontier_on_known_ratios(tmp_path):
+    """bench/validation_frontier.py: the calibration factor and medians worked out by hand, and its raw figures
+    equal the Collector's on the same records (two implementations of the large-value and envelope rules)."""
+    VB = _bench_module("validate")
+    F = _bench_module("validation_frontier")
+    n = 100
+    k = np.arange(1, n + 1, dtype=float)
+    one = {"acceleration": np.ones(n), "interface_force": np.ones(2), "member_load": np.ones(2)}
+
+    def bounds(scale):
+        return {"acceleration": {"eq31": scale * k / 50.0},
+                "interface_force": {"eq33": np.array([1.0, 2.0]), "eq34": np.array([1.0, 2.0])},
+                "member_load": {"eq33": np.array([1.0, 2.0]), "eq34": np.array([1.0, 2.0])}}
+    # ratios k/50 (unloaded), 2 k/50 (rigid), 3 k/50 (interface mass); every transient 1 (all large);
+    # the second event of the family is half as large everywhere, so the envelope is the first event
+    rec = {"event": "step", "transient": one,
+           "bound": {"unloaded": bounds(1.0), "rigid": bounds(2.0), "interface_mass": bounds(3.0)}}
+    half = {"event": "step", "transient": {kk: 0.5 * v for kk, v in one.items()},
+            "bound": {p: {kk: {r: 0.5 * b for r, b in v.items()} for kk, v in bk.items()}
+                      for p, bk in rec["bound"].items()}}
+    pair = _frontier_pair(n)
+    cols = VB.output_arrays(pair, [rec, half], 0)
+    np.savez_compressed(tmp_path / "outputs.npz", **{kk: np.concatenate(v) for kk, v in cols.items()})
+    rows = F.frontier(F.load(tmp_path))
+    get = {(r["kind"], r["rule"], r["estimator"], r["calibration"]): r for r in rows}
+    u = get[("acceleration", "eq31", "unloaded", "uniform")]
+    # k/50 >= 1 for k = 50..100: 51 of 100; 99 % allows one value below 1: c = 1 / (2/50) = 25
+    assert u["bounded"] == pytest.approx(0.51)
+    assert u["c_req"] == pytest.approx(25.0)
+    assert u["bounded_cal"] == pytest.approx(0.99)
+    assert u["median_large"] == pytest.approx(1.01) and u["median_envelope"] == pytest.approx(1.01)
+    assert u["median_large_cal"] == pytest.approx(25.25)
+    # a uniform rescaling cannot change the calibrated median: rigid (2x) needs c = 12.5 and lands on 25.25 too
+    rg = get[("acceleration", "eq31", "rigid", "uniform")]
+    assert rg["c_req"] == pytest.approx(12.5) and rg["median_large_cal"] == pytest.approx(25.25)
+    # combinations: max(unloaded, rigid) is rigid; the geometric mean is sqrt(2) k/50
+    assert get[("acceleration", "eq31", "max(unloaded, rigid)", "uniform")]["c_req"] == pytest.approx(12.5)
+    assert get[("acceleration", "eq31", "geomean(unloaded, rigid)", "uniform")]["c_req"] == pytest.approx(
+        25.0 / np.sqrt(2.0))
+    # per class (50 each, 99 % of 50 = all): odd k (interior) min 1/50 -> c 50 -> ratios k;
+    # even k (interface) min 2/50 -> c 25 -> ratios k/2 = 1..50; median of {1, 3, .., 99} U {1, .., 50} = 33.5
+    pc = get[("acceleration", "eq31", "unloaded", "per class")]
+    assert pc["c_req"] == pytest.approx({"truss/interior": 50.0, "truss/interface": 25.0})
+    assert pc["median_large_cal"] == pytest.approx(33.5) and pc["bounded_cal"] == 1.0
+    # the same records through the Collector: bounded fraction, median on large values, envelope median
+    coll = V.Collector()
+    coll.add(pair, [rec, half])
+    agg = {(a["payload"], a["kind"], a["rule"]): a for a in coll.summary()["aggregate"]}
+    for (kind, rule, est, cal), r in get.items():
+        if est in F.PAYLOADS and cal == "uniform":
+            a = agg[(est, kind, rule)]
+            assert r["bounded"] == pytest.approx(a["all"]["bounded"])
+            assert r["median_large"] == pytest.approx(a["large"]["median"])
+            assert r["median_envelope"] == pytest.approx(a["envelope_large"]["median"])

@@ -440,7 +440,9 @@ def _interface_eq27(stats: "LVAloneStatistics", v0: np.ndarray) -> tuple:
     """(Q̈_i, Eq.-31 part, Eq.-32 part) of the paper's literal Eq. 27, rss over ℓ and i."""
     sc, lv, phi_il = stats.sc, stats.lv, stats.phi_il
     k_ll = np.diag(phi_il.T @ sc.k_ii @ phi_il) / np.diag(lv.modal_mass)
-    Qdd_l = np.where(lv.rigid, stats.Qdd_max, v0 * np.sqrt(lv.omega**2 + k_ll))
+    # k_ii is positive semi-definite (checked by Spacecraft), so k_ll < 0 is round-off: a rigid LV mode moves the
+    # interface rigidly and gives k_ll ~ -1e-16, whose square root would be NaN (unused, but warned about)
+    Qdd_l = np.where(lv.rigid, stats.Qdd_max, v0 * np.sqrt(np.maximum(lv.omega**2 + k_ll, 0.0)))
     Qdd_i = _rss(np.abs(phi_il) * Qdd_l[None, :], axis=1)
     A_i31 = _rss(np.abs(sc.phi_ai) * Qdd_i[None, :], axis=1)
     A_i32 = _rss(np.abs(sc.phi_ai - sc.phi_as @ sc.m_is.T) * Qdd_i[None, :], axis=1)

@@ -110,7 +110,7 @@ def output_arrays(pair: V.Pair, records: list, pair_index: int) -> dict:
                    "large": large[j], "mass_ratio": np.full(j.size, pair.meta["mass_ratio"]),
                    "transient": tr[j].astype(np.float32)}
             for payload, bk in rec["bound"].items():
-                for rule in ("eq31", "eq33", "eq34"):
+                for rule in ("eq31", "eq32", "eq33", "eq34", "max", "min"):
                     b = bk[kind].get(rule)
                     add[f"bound/{payload}/{rule}"] = (np.full(j.size, np.nan) if b is None else b[j]).astype(np.float32)
             for k, v in add.items():

@@ -36,13 +36,12 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from gmss_ros.dynamics.validation import BOUND_RTOL, LARGE  # noqa: E402
+from gmss_ros.dynamics.validation import BOUND_RTOL, LARGE, RULES  # noqa: E402
 
 #: issue 15's targets: fraction bounded per kind, median on large values, on the envelope
 TARGET_BOUNDED = {"acceleration": 0.99, "interface_force": 0.95, "member_load": 0.95}
 TARGET_MEDIAN_LARGE = 1.4
 TARGET_MEDIAN_ENVELOPE = 1.3
-RULES = {"acceleration": ("eq31",), "interface_force": ("eq33", "eq34"), "member_load": ("eq33", "eq34")}
 PAYLOADS = ("unloaded", "interface_mass", "rigid")
 
 
@@ -102,6 +101,8 @@ def frontier(d: dict) -> list:
         large = d["large"][sel]
         cls = np.char.add(np.char.add(d["family"][sel], "/"), d["class"][sel])
         for rule in rules:
+            if any(f"bound/{p}/{rule}" not in d or np.isnan(d[f"bound/{p}/{rule}"][sel]).all() for p in PAYLOADS):
+                continue  # a rule this run did not compute
             for name, bound in estimators(d, kind, rule).items():
                 r = bound[sel] / tr
                 env_r, env_cls = envelope(d, sel, bound)

@@ -197,6 +197,35 @@ def test_output_classes_of_a_physical_spacecraft(tmp_path):
     assert st_rot[0] == st_rot[5] == V.STATUS_ESTIMATE and st_rot[1] == V.STATUS_BOUND
 
 
+def test_node_validation_status_follows_the_design_rule():
+    """The bounds node's per-output statuses (nodes.messages.validation_status) are looked up under the rule it runs
+    with, accelerations and loads alike; compared with the shipped summary read directly."""
+    from gmss_ros.dynamics import Spacecraft
+    from gmss_ros.nodes.messages import validation_status
+
+    lv = fm.lv_truss()
+    sc_fe = fm.sc_truss(lv)
+    C = fm.bar_force_matrix(sc_fe)
+    sc = Spacecraft.from_physical(sc_fe.M, sc_fe.K, sc_fe.info["interface"], member_coefficients=C)
+    iface = set(sc_fe.info["interface"])
+    table = json.loads(V.SUMMARY_PATH.read_text())["status"]["unloaded"]
+    load_rule = {"eq31": "eq34", "eq32": "eq33", "max": "max", "min": "min"}
+    seen = set()
+    for rule in ("eq31", "eq32", "max", "min"):
+        st = validation_status(sc, "unloaded", rule)
+        acc = table[rule]["acceleration"]
+        for d, (label, got) in enumerate(st["acceleration"].items()):
+            assert got == acc["interface" if d in iface else "interior"]["status"], (rule, label)
+        seen.add(tuple(st["acceleration"].values()))
+        want_if = table[load_rule[rule]]["interface_force"]["interface_force"]["status"]
+        assert list(st["interface_force"].values()) == [want_if] * 9
+        mem = table[load_rule[rule]]["member_load"]
+        want_mem = [mem["interface_adjacent" if set(e) & {0, 1, 2} else "interior"]["status"] for e in sc_fe.elements]
+        assert list(st["member_load"].values()) == want_mem
+    # the shipped validation tells the rules apart: interior accelerations bounded with eq31/max, not with eq32/min
+    assert len(seen) == 2
+
+
 def _bench_module(name):
     import importlib.util
     from pathlib import Path

@@ -66,9 +66,15 @@ from .spacecraft import Spacecraft
 
 FAMILIES = ("truss", "beam_legs", "beam_stick")
 EVENT_FAMILIES = ("step", "sine", "random")
-#: Output kinds and the design columns compared (name -> GMSSBounds attribute, enveloped over tunings).
+#: Output kinds and the design columns compared, enveloped over the tunings: every ``bound_rule`` the nodes offer
+#: (accelerations Eq. 31, Eq. 32 and their max / min; loads Eq. 33, Eq. 34 and their max / min, as
+#: :func:`gmss_ros.dynamics.monitor.design_bound` forms them).  The first rule of a kind is its default.
 KINDS = ("acceleration", "interface_force", "member_load")
-RULES = {"acceleration": ("eq31",), "interface_force": ("eq33", "eq34"), "member_load": ("eq33", "eq34")}
+RULES = {"acceleration": ("eq31", "eq32", "max", "min"), "interface_force": ("eq33", "eq34", "max", "min"),
+         "member_load": ("eq33", "eq34", "max", "min")}
+#: The load rule that goes with an acceleration ``bound_rule`` in the load tables (modal acceleration Eq. 31 ->
+#: Eq. 34, modal displacement Eq. 32 -> Eq. 33, max / min of the two forms).
+LOAD_RULE = {"eq31": "eq34", "eq32": "eq33", "max": "max", "min": "min"}
 #: A value is "large" when its transient is >= this fraction of its group's largest transient.
 LARGE = 0.5
 #: A bound holds when bound >= (1 - BOUND_RTOL) transient (round-off of two exact computations).
@@ -556,10 +562,15 @@ def run_pair(pair: Pair, events: Sequence[tuple[str, np.ndarray]], dt: float,
             Q, Qdd = alone[payload].step(F_l)
             resp = LVAloneResponse(time=dt * np.arange(Q.shape[0]), dt=dt, Q=Q, Qdd=Qdd, payload=payload)
             b = gmss_bounds(pair.sc, pair.lv, resp)
+            A31, A32 = b.A_eq31.max(axis=0), b.A_eq32.max(axis=0)
             F33, F34 = b.F_eq33.max(axis=0), b.F_eq34.max(axis=0)
-            bnd[payload] = {"acceleration": {"eq31": b.A_eq31.max(axis=0)},
-                            "interface_force": {"eq33": F33[:n_if], "eq34": F34[:n_if]},
-                            "member_load": {"eq33": F33[n_if:], "eq34": F34[n_if:]}}
+            Fmax, Fmin = np.maximum(F33, F34), np.minimum(F33, F34)
+            bnd[payload] = {"acceleration": {"eq31": A31, "eq32": A32, "max": np.maximum(A31, A32),
+                                             "min": np.minimum(A31, A32)},
+                            "interface_force": {"eq33": F33[:n_if], "eq34": F34[:n_if], "max": Fmax[:n_if],
+                                                "min": Fmin[:n_if]},
+                            "member_load": {"eq33": F33[n_if:], "eq34": F34[n_if:], "max": Fmax[n_if:],
+                                            "min": Fmin[n_if:]}}
         out.append({"event": kind, "transient": tr, "bound": bnd})
     return out
 
@@ -702,7 +713,8 @@ def output_status(kind: str, output_class: str | None = None, *, payload: str = 
     payload : str
         The LV-alone option the bounds were computed with.
     rule : str, optional
-        ``"eq31"`` (accelerations, default), ``"eq33"``/``"eq34"`` (loads; default ``"eq33"``).
+        The design column (:data:`RULES`): ``"eq31"`` (accelerations, default), ``"eq32"``, ``"max"``,
+        ``"min"``; ``"eq33"`` (loads, default), ``"eq34"``, ``"max"``, ``"min"``.
 
     Returns
     -------

@@ -101,18 +101,18 @@ def summary_rows(msg: DiagnosticArray, quantity: str | None = "acceleration") ->
 def validation_status(sc: Any, payload: str, bound_rule: str) -> dict:
     """``{quantity: {label: status}}`` of a spacecraft's outputs from the shipped validation summary.
 
-    Accelerations use the design rule Eq. 31 (only ``bound_rule`` ``eq31`` was validated, so another design
-    column makes every acceleration an estimate), loads Eq. 34 for ``eq31`` and Eq. 33 otherwise (the load
-    table's design column, see :func:`gmss_ros.dynamics.monitor.design_bound`).  Angular output DOFs
-    (``_d4``-``_d6``) were not validated: estimates.
+    Accelerations are looked up under their design rule ``bound_rule`` (every rule was validated), loads under
+    the load tables' matching column (Eq. 34 for ``eq31``, Eq. 33 for ``eq32``, the max / min of the two forms;
+    :data:`gmss_ros.dynamics.validation.LOAD_RULE`, :func:`gmss_ros.dynamics.monitor.design_bound`).  Angular
+    output DOFs (``_d4``-``_d6``) were not validated: estimates.
     """
-    from gmss_ros.dynamics.validation import STATUS_ESTIMATE, spacecraft_status
+    from gmss_ros.dynamics.validation import LOAD_RULE, spacecraft_status
 
     rotational = [str(lab).endswith(("_d4", "_d5", "_d6")) for lab in sc.labels]
-    load_rule = "eq34" if bound_rule == "eq31" else "eq33"
-    st = spacecraft_status(sc, payload=payload, rules={"interface_force": load_rule, "member_load": load_rule},
-                           rotational=rotational)
-    acc = st["acceleration"] if bound_rule == "eq31" else [STATUS_ESTIMATE] * len(sc.labels)
+    load_rule = LOAD_RULE[bound_rule]
+    st = spacecraft_status(sc, payload=payload, rules={"acceleration": bound_rule, "interface_force": load_rule,
+                                                       "member_load": load_rule}, rotational=rotational)
+    acc = st["acceleration"]
     return {"acceleration": dict(zip(sc.labels, acc)),
             "interface_force": dict(zip(sc.interface_labels, st.get("interface_force", []))),
             "member_load": dict(zip(sc.member_labels, st.get("member_load", [])))}

@@ -47,6 +47,23 @@ def test_pairs_are_physically_consistent(family, n_modes, rank):
     assert 8.0 * 0.999 <= sc.frequencies_hz[0] <= 50.0 * 1.001
 
 
+def test_a_tall_determinate_stick_is_accepted_with_k_ii_zero():
+    """The campaign's one redrawn model (20 stacked beams on one 6-DOF node): its Guyan k_ii is pure round-off of
+    either sign (-0.82..0.86) and was refused as not positive semi-definite.  A determinate interface has k_ii = 0
+    (its interface modes are rigid-body motions), and the model's rigid mass is its nodal mass."""
+    ratio = 0.05671729442216158
+    pair = V.make_pair(1742921264, "beam_stick", 120, ratio)
+    sc, ph = pair.sc, pair.physical
+    assert sc.n_interface == 6 and sc.n_modes == 120
+    assert not np.any(sc.k_ii)
+    np.testing.assert_allclose(np.diag(sc.rigid_mass())[:3], ph["sc_node_mass"], rtol=1e-9)
+    np.testing.assert_allclose(ph["sc_node_mass"], ratio * pair.meta["lv_mass"], rtol=1e-9)
+    # a genuinely indefinite k_ii is still refused
+    with pytest.raises(ValueError, match="k_ii: not positive semi-definite"):
+        V.Spacecraft.from_craig_bampton(m_ii=sc.m_ii, m_is=sc.m_is, k_ii=np.diag([-1.0, 1, 1, 1, 1, 1]),
+                                        omega_s=sc.omega_s, zeta_s=sc.zeta_s)
+
+
 @pytest.mark.parametrize("family", ["truss", "beam_stick"])
 def test_campaign_transient_is_the_physical_model(family):
     pair = V.make_pair(5, family, 12, 0.15)

@@ -39,6 +39,26 @@ from . import _checks as ck
 from .rigid import rigid_body_modes
 
 
+def _psd_roundoff(k_ii: np.ndarray, scale: float, rtol: float = 1e-10) -> np.ndarray:
+    """k_ii = Φ_ia K Φ_ai of a positive semi-definite K, with its round-off eigenvalues of either sign set to zero.
+
+    Φ_ia K Φ_ai is positive semi-definite whenever K is, so an eigenvalue below zero is cancellation; its size is
+    set by K and the interface modes, ``scale = λ_max(K) ||Φ_ai||₂²``, not by k_ii itself (which is pure round-off
+    on a determinate interface: a tall beam stick gave eigenvalues -0.82..0.86 with λ_max(K) ||Φ_ai||² = 4.9e16,
+    rejected by the relative check of :meth:`Spacecraft._build`).  Only when that relative check would fail are
+    the eigenvalues with |λ| <= ``rtol`` scale (``rtol`` as the stiffness check) zeroed; otherwise k_ii is
+    returned as it is.
+    """
+    if k_ii.size == 0:
+        return k_ii
+    w, V = np.linalg.eigh(k_ii)
+    if w[0] >= -1e-9 * max(float(np.max(np.abs(w))), np.finfo(float).tiny):
+        return k_ii
+    w = np.where(np.abs(w) <= rtol * scale, 0.0, w)
+    out = (V * w) @ V.T
+    return 0.5 * (out + out.T)
+
+
 def _normalise_signs(phi: np.ndarray) -> np.ndarray:
     """Make the largest-magnitude entry of each column positive (ties: lowest index)."""
     if phi.size == 0:
@@ -192,7 +212,7 @@ class Spacecraft:
         n = M.shape[0]
         K = ck.symmetric(stiffness, "stiffness", n)
         ck.positive_definite(M, "mass", semi=True)
-        ck.positive_definite(K, "stiffness", semi=True)
+        w_K = ck.positive_definite(K, "stiffness", semi=True)
         i_dofs = ck.index_array(interface, "interface", n)
         o_dofs = np.setdiff1d(np.arange(n), i_dofs)
         if o_dofs.size == 0:
@@ -234,6 +254,7 @@ class Spacecraft:
         k_ii = 0.5 * (k_ii + k_ii.T)
         # roundoff: k_ii of a determinate interface is zero up to cancellation
         k_ii[np.abs(k_ii) < 1e-13 * max(float(np.max(np.abs(K))), 1e-300)] = 0.0
+        k_ii = _psd_roundoff(k_ii, float(np.max(np.abs(w_K))) * float(np.linalg.norm(phi_ai, 2)) ** 2)
         lab = tuple(labels) if labels is not None else tuple(f"dof{k}" for k in range(n))
         if len(lab) != n:
             raise ValueError(f"labels: expected {n} names (one per physical DOF), got {len(lab)}")

@@ -176,6 +176,37 @@ def test_force_already_acting_at_the_first_sample():
     _compare_everything(case, system, scs, F_J, res, _physical(case, F_J))
 
 
+def test_a_very_stiff_spacecraft_is_integrated_and_equals_physical():
+    """SC stiffness x 1e7 (fixed-interface modes up to 206 kHz beside the LV's 2.6 Hz first mode): the relative
+    rigid-mode tolerance 1e-9 lambda_max (6.5 Hz here) once counted the LV's first elastic modes as rigid and refused
+    the model; with the rigid-body count known they are told apart by their gap to the rigid round-off."""
+    import dataclasses
+
+    base = fm.truss_case()
+    stiff = dataclasses.replace(base.scs[0], K=1.0e7 * base.scs[0].K)
+    case = fm._case(base.lv, [stiff], zeta_lv=base.zeta_lv, zeta_sc=base.zeta_sc, c_ii=None, n_elastic=None,
+                    ref=base.ref)
+    system, scs = _library(case)
+    assert scs[0].frequencies_hz[-1] > 2.0e5 and system.lv.omega[6] / (2 * np.pi) < 3.0
+    F_J = _force(case, n_steps=300)
+    res = system.transient(F_J @ case.lvm["phi_force"], DT)
+    x, v, a = _physical(case, F_J)
+    phi = case.lvm["phi"]
+    # both solutions carry round-off of order eps lambda_max / lambda_1 ~ 2e-16 * 6.5e9 ~ 1.4e-6 (measured 1.8e-6);
+    # 1e-4 is far above that and far below the O(1) error of a 2.6 Hz mode integrated as a rigid one
+    tol = 1.0e-4
+    for d, ref in enumerate((x, v, a)):
+        assert _rel_peak(res.lv_modal(d) @ phi.T, ref[:, : case.asm.n_lv]) < tol
+    assert _rel_peak(res.sc_acceleration(0), case.sc_physical(a, 0)) < tol
+    # a model whose stiffest mode swamps the first elastic one is still refused, with the way out named
+    swamped = dataclasses.replace(base.scs[0], K=1.0e10 * base.scs[0].K)
+    case2 = fm._case(base.lv, [swamped], zeta_lv=base.zeta_lv, zeta_sc=base.zeta_sc, c_ii=None, n_elastic=None,
+                     ref=base.ref)
+    system2, _ = _library(case2)
+    with pytest.raises(ValueError, match="truncate the spacecraft's highest modes to residual mass"):
+        system2.transient(F_J @ case2.lvm["phi_force"], DT)
+
+
 def test_determinate_sc_response_equals_physical():
     case = fm.stick_case()
     system, scs = _library(case)

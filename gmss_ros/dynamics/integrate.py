@@ -186,6 +186,30 @@ def _symmetric_inverse(V: np.ndarray, mu: np.ndarray, w: np.ndarray, *, check: f
     return Vinv if np.isfinite(err) and err <= check else None
 
 
+#: With a known rigid-body count R, an elastic eigenvalue below the relative tolerance (1e-9 λ_max) is still
+#: accepted when it is at least this many times the largest |λ| of the R rigid ones (their round-off, ~ε λ_max).
+RIGID_GAP = 1.0e3
+
+
+def _separated(lam: np.ndarray, n_rigid: int, tol: float) -> bool:
+    """True when the R = ``n_rigid`` lowest eigenvalues are rigid-body round-off and the next is clearly elastic.
+
+    The relative tolerance 1e-9 λ_max counts an elastic mode as rigid once the stiffest mode is ~10⁹ times its
+    eigenvalue (e.g. a 1.5 Hz LV mode beside a 40 kHz spacecraft mode of a physical model kept whole).  With R
+    known, the R lowest must still be below the tolerance and the (R+1)-th positive and ``RIGID_GAP`` times
+    above the rigid cluster's own spread, which is round-off (about ε λ_max).
+    """
+    if n_rigid >= lam.size or (n_rigid and lam[n_rigid - 1] >= tol):
+        return False
+    return bool(lam[n_rigid] > RIGID_GAP * _rigid_noise(lam, n_rigid))
+
+
+def _rigid_noise(lam: np.ndarray, n_rigid: int) -> float:
+    """Round-off level of the rigid-body eigenvalues: their largest |λ|, at least ε λ_max."""
+    noise = float(np.max(np.abs(lam[:n_rigid]))) if n_rigid else 0.0
+    return max(noise, np.finfo(float).eps * float(np.max(np.abs(lam))))
+
+
 class ModalDecomposition:
     """The sample-interval-independent part of :class:`ModalSolution`: undamped modes and complex modes.
 
@@ -211,10 +235,14 @@ class ModalDecomposition:
         detected = int(np.sum(lam < tol))
         if n_rigid is None:
             n_rigid = detected
-        if detected != n_rigid:
+        if detected != n_rigid and not _separated(lam, n_rigid, tol):
             raise ValueError(
                 f"stiffness: expected {n_rigid} rigid-body (zero-frequency) modes, found {detected} eigenvalues "
-                f"below {tol:.3g} (lowest: {lam[: max(detected, n_rigid) + 1]})"
+                f"below {tol:.3g} (lowest: {', '.join(f'{x:.3g}' for x in lam[: min(max(detected, n_rigid), n_rigid + 2) + 1])})"
+                + (f"; the lowest elastic one ({lam[n_rigid]:.3g}) is less than {RIGID_GAP:.0e} times the rigid-body "
+                   f"round-off ({_rigid_noise(lam, n_rigid):.3g}): the stiffest modes ({np.sqrt(lam_max) / (2 * np.pi):.3g} "
+                   "Hz) swamp it; truncate the spacecraft's highest modes to residual mass (Eq. 6)"
+                   if detected > n_rigid else "")
             )
         if np.any(lam[n_rigid:] <= 0):
             raise ValueError("stiffness: coupled stiffness has negative eigenvalues")

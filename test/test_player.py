@@ -261,6 +261,7 @@ def test_bag_without_crcs_is_played_with_a_notice(ros_env, tmp_path, monkeypatch
     monkeypatch.undo()
     player = _player(ros_env, bag, rate=0.0, start_paused=True)
     assert "cannot be verified" in player.bag.integrity_notice
+    player.stop()  # join the playback thread inside the test: its "waiting for subscribers" line stays captured
 
 
 def test_params_file_matches_declared_parameters(ros_env, tmp_path):
@@ -276,6 +277,7 @@ def test_params_file_matches_declared_parameters(ros_env, tmp_path):
     desc = player.describe_parameter("rate")
     assert desc.floating_point_range[0].from_value == 0.0 and not desc.read_only and desc.description
     assert player.describe_parameter("bag").read_only
+    player.stop()  # as above: no playback-thread log after the test body
 
 
 def test_inprocess_slow_subscriber_loses_nothing(ros_env, tmp_path):

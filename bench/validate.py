@@ -44,6 +44,8 @@ from gmss_ros.dynamics.options import PAYLOADS  # noqa: E402
 SMALL = {"truss": (6, 9, 12, 18, 27, 36, 48), "beam_legs": (6, 12, 18, 24, 36, 48),
          "beam_stick": (6, 12, 18, 24, 36, 48)}
 MEDIUM = {"truss": (60, 90, 120), "beam_legs": (60, 90, 120), "beam_stick": (60, 90, 120)}
+#: every design rule of every kind (one ``bound/<payload>/<rule>`` column each in outputs.npz)
+ALL_RULES = tuple(dict.fromkeys(r for rules in V.RULES.values() for r in rules))
 BIG = {"truss": 300, "beam_legs": 120, "beam_stick": 120}
 
 
@@ -71,10 +73,7 @@ def case_rows(pair: V.Pair, records: list) -> list:
             tr = rec["transient"][kind]
             grp = pair.groups[kind]
             use = (grp != "rad/s2") & (tr > 0)
-            large = np.zeros(tr.size, bool)
-            for g in np.unique(grp[use]):
-                sel = use & (grp == g)
-                large[sel] = tr[sel] >= V.LARGE * tr[sel].max()
+            large = V.large_mask(tr, grp)
             for payload, bk in rec["bound"].items():
                 for rule, b in bk[kind].items():
                     r = b[use] / tr[use]
@@ -99,10 +98,7 @@ def output_arrays(pair: V.Pair, records: list, pair_index: int) -> dict:
             tr = rec["transient"][kind]
             grp, cls = pair.groups[kind], pair.classes[kind]
             use = (grp != "rad/s2") & (tr > 0)
-            large = np.zeros(tr.size, bool)
-            for g in np.unique(grp[use]):
-                sel = use & (grp == g)
-                large[sel] = tr[sel] >= V.LARGE * tr[sel].max()
+            large = V.large_mask(tr, grp)
             j = np.flatnonzero(use)
             add = {"pair": np.full(j.size, pair_index), "event_index": np.full(j.size, e),
                    "event": np.full(j.size, rec["event"]), "family": np.full(j.size, pair.family),
@@ -110,7 +106,7 @@ def output_arrays(pair: V.Pair, records: list, pair_index: int) -> dict:
                    "large": large[j], "mass_ratio": np.full(j.size, pair.meta["mass_ratio"]),
                    "transient": tr[j].astype(np.float32)}
             for payload, bk in rec["bound"].items():
-                for rule in ("eq31", "eq32", "eq33", "eq34", "max", "min"):
+                for rule in ALL_RULES:
                     b = bk[kind].get(rule)
                     add[f"bound/{payload}/{rule}"] = (np.full(j.size, np.nan) if b is None else b[j]).astype(np.float32)
             for k, v in add.items():

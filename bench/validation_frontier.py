@@ -6,8 +6,8 @@ exact transient peak and each option's bound) and asks, per option and per outpu
 *uniform* calibration factor c (bound x c) would give:
 
 * ``c_req``: the smallest c with which the bound holds at the target fraction of the outputs
-  (accelerations 99 %, interface forces 95 %, member loads 95 %), i.e. ``1 / quantile(r, 1 - target)``
-  of the ratios r = bound / transient;
+  (accelerations 99 %, interface forces 95 %, member loads 95 %) for the ratios r = bound / transient
+  (:func:`required_factor`);
 * the median ratio on the large values (transient >= 50 % of the largest of the same quantity in the
   case) and on the envelope over each family's events, at c = 1 and at c = c_req.
 

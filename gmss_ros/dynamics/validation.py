@@ -60,6 +60,7 @@ from .bounds import gmss_bounds
 from .coupling import couple
 from .launch_vehicle import LaunchVehicle
 from .lv_alone import LVAloneIntegrator, LVAloneResponse
+from .monitor import DESIGN_BOUNDS
 from .options import PAYLOADS
 from .rigid import rigid_body_modes
 from .spacecraft import Spacecraft
@@ -562,20 +563,31 @@ def run_pair(pair: Pair, events: Sequence[tuple[str, np.ndarray]], dt: float,
             Q, Qdd = alone[payload].step(F_l)
             resp = LVAloneResponse(time=dt * np.arange(Q.shape[0]), dt=dt, Q=Q, Qdd=Qdd, payload=payload)
             b = gmss_bounds(pair.sc, pair.lv, resp)
+            # design columns as the nodes form them (monitor.DESIGN_BOUNDS on the tuning envelopes); a load rule
+            # is the acceleration rule it goes with (LOAD_RULE): Eq. 34 the modal-acceleration form, Eq. 33 the other
             A31, A32 = b.A_eq31.max(axis=0), b.A_eq32.max(axis=0)
             F33, F34 = b.F_eq33.max(axis=0), b.F_eq34.max(axis=0)
-            Fmax, Fmin = np.maximum(F33, F34), np.minimum(F33, F34)
-            bnd[payload] = {"acceleration": {"eq31": A31, "eq32": A32, "max": np.maximum(A31, A32),
-                                             "min": np.minimum(A31, A32)},
-                            "interface_force": {"eq33": F33[:n_if], "eq34": F34[:n_if], "max": Fmax[:n_if],
-                                                "min": Fmin[:n_if]},
-                            "member_load": {"eq33": F33[n_if:], "eq34": F34[n_if:], "max": Fmax[n_if:],
-                                            "min": Fmin[n_if:]}}
+            acc_rule = {v: k for k, v in LOAD_RULE.items()}
+            loads = {r: DESIGN_BOUNDS[acc_rule[r]](F34, F33) for r in RULES["member_load"]}
+            bnd[payload] = {"acceleration": {r: DESIGN_BOUNDS[r](A31, A32) for r in RULES["acceleration"]},
+                            "interface_force": {r: f[:n_if] for r, f in loads.items()},
+                            "member_load": {r: f[n_if:] for r, f in loads.items()}}
         out.append({"event": kind, "transient": tr, "bound": bnd})
     return out
 
 
 # ================================================================== statistics
+def large_mask(transient: np.ndarray, groups: np.ndarray) -> np.ndarray:
+    """(n,) bool: validated outputs (not ``rad/s2``, transient > 0) whose transient is at least :data:`LARGE` of
+    the largest of the same unit group in the case."""
+    use = (groups != "rad/s2") & (transient > 0)
+    large = np.zeros(transient.size, dtype=bool)
+    for g in np.unique(groups[use]):
+        sel = use & (groups == g)
+        large[sel] = transient[sel] >= LARGE * transient[sel].max()
+    return large
+
+
 def _quantiles(r: np.ndarray) -> dict:
     if r.size == 0:
         return {"n": 0}
@@ -606,12 +618,8 @@ class Collector:
             for kind in KINDS:
                 tr = rec["transient"][kind]
                 grp, cls = pair.groups[kind], pair.classes[kind]
-                use = grp != "rad/s2"
-                large = np.zeros(tr.size, dtype=bool)
-                for g in np.unique(grp[use]):
-                    sel = use & (grp == g)
-                    large[sel] = tr[sel] >= LARGE * tr[sel].max()
-                ok = use & (tr > 0)
+                large = large_mask(tr, grp)
+                ok = (grp != "rad/s2") & (tr > 0)
                 for payload, bk in rec["bound"].items():
                     for rule, b in bk[kind].items():
                         r = np.divide(b, tr, out=np.full(tr.shape, np.inf), where=tr > 0)
@@ -636,10 +644,7 @@ class Collector:
                 tr = np.max([r["transient"][kind] for r in recs], axis=0)
                 grp, cls = pair.groups[kind], pair.classes[kind]
                 use = (grp != "rad/s2") & (tr > 0)
-                large = np.zeros(tr.size, dtype=bool)
-                for g in np.unique(grp[use]):
-                    sel = use & (grp == g)
-                    large[sel] = tr[sel] >= LARGE * tr[sel].max()
+                large = large_mask(tr, grp)
                 for payload in recs[0]["bound"]:
                     for rule in recs[0]["bound"][payload][kind]:
                         b = np.max([r["bound"][payload][kind][rule] for r in recs], axis=0)

@@ -112,8 +112,7 @@ def validation_status(sc: Any, payload: str, bound_rule: str) -> dict:
     load_rule = LOAD_RULE[bound_rule]
     st = spacecraft_status(sc, payload=payload, rules={"acceleration": bound_rule, "interface_force": load_rule,
                                                        "member_load": load_rule}, rotational=rotational)
-    acc = st["acceleration"]
-    return {"acceleration": dict(zip(sc.labels, acc)),
+    return {"acceleration": dict(zip(sc.labels, st["acceleration"])),
             "interface_force": dict(zip(sc.interface_labels, st.get("interface_force", []))),
             "member_load": dict(zip(sc.member_labels, st.get("member_load", [])))}
 

@@ -55,7 +55,9 @@ def test_a_tall_determinate_stick_is_accepted_with_k_ii_zero():
     pair = V.make_pair(1742921264, "beam_stick", 120, ratio)
     sc, ph = pair.sc, pair.physical
     assert sc.n_interface == 6 and sc.n_modes == 120
-    assert not np.any(sc.k_ii)
+    # zero up to round-off of the physical stiffness (as test_spacecraft's determinate case); exact zeros when the
+    # cleaning ran, but whether it has to run depends on the CPU's round-off
+    assert np.abs(sc.k_ii).max() <= 1e-9 * np.abs(ph["sc_K"]).max()
     np.testing.assert_allclose(np.diag(sc.rigid_mass())[:3], ph["sc_node_mass"], rtol=1e-9)
     np.testing.assert_allclose(ph["sc_node_mass"], ratio * pair.meta["lv_mass"], rtol=1e-9)
     # a genuinely indefinite k_ii is still refused

@@ -15,8 +15,10 @@ Usage::
 
 Writes ``<out>/summary.json`` (figures, seed, command, run time), ``<out>/cases.csv`` (one row per
 case, payload, kind and rule), ``<out>/outputs.npz`` (every output of every case: transient and bound peaks,
-float32, for ``bench/validation_frontier.py``) and, with ``--ship``, the package's ``gmss_ros/data/gmss_validation.json``
-(aggregates + the per-class status table that :func:`gmss_ros.dynamics.validation_status.output_status` reads).
+float32, for ``bench/validation_frontier.py`` and ``bench/calibrate.py``), ``<out>/calibration.json`` (the
+calibrated design values of ``bench/calibrate.py``) and, with ``--ship``, the package's
+``gmss_ros/data/gmss_validation.json`` (aggregates + the per-class status table that
+:func:`gmss_ros.dynamics.validation_status.output_status` reads) and ``gmss_ros/data/gmss_calibration.json``.
 """
 from __future__ import annotations
 
@@ -43,27 +45,45 @@ from gmss_ros.dynamics.validation_status import SUMMARY_PATH  # noqa: E402
 
 #: SC mode counts per family (the small ones drawn often, the big ones few)
 SMALL = {"truss": (6, 9, 12, 18, 27, 36, 48), "beam_legs": (6, 12, 18, 24, 36, 48),
-         "beam_stick": (6, 12, 18, 24, 36, 48)}
-MEDIUM = {"truss": (60, 90, 120), "beam_legs": (60, 90, 120), "beam_stick": (60, 90, 120)}
+         "beam_stick": (6, 12, 18, 24, 36, 48), "shell": (30, 42, 54, 78), "appendage": (12, 18, 24, 36, 48)}
+MEDIUM = {"truss": (60, 90, 120), "beam_legs": (60, 90, 120), "beam_stick": (60, 90, 120), "shell": (102, 126, 150),
+          "appendage": (60, 90, 120)}
 #: every design rule of every kind (one ``bound/<payload>/<rule>`` column each in outputs.npz)
 ALL_RULES = tuple(dict.fromkeys(r for rules in V.RULES.values() for r in rules))
-BIG = {"truss": 300, "beam_legs": 120, "beam_stick": 120}
+BIG = {"truss": 300, "beam_legs": 120, "beam_stick": 120, "shell": 198, "appendage": 150}
 
 
-def design(n_pairs: int, seed: int, n_big: int) -> list:
-    """(pair seed, family, n_modes, mass_ratio) for every pair."""
-    rng = np.random.default_rng(seed)
+def _draw(rng: np.random.Generator, fam: str, big: bool) -> tuple:
+    if big:
+        nm = BIG[fam]
+    elif rng.uniform() < 0.15:
+        nm = int(rng.choice(MEDIUM[fam]))
+    else:
+        nm = int(rng.choice(SMALL[fam]))
+    ratio = float(np.exp(rng.uniform(np.log(0.02), np.log(0.30))))
+    return int(rng.integers(2**31)), fam, nm, ratio
+
+
+def design(n_per_family: int, seed: int, n_big: int, families=V.FAMILIES) -> list:
+    """(pair seed, family, n_modes, mass_ratio) for every pair: ``n_per_family`` pairs of each family.
+
+    The first campaign's families (:data:`bench.validation.lab.FAMILIES_V1`) are drawn as then, interleaved
+    from one generator seeded ``seed`` (so the same seed gives the same pairs as the 720-case campaign); every
+    later family from its own generator (``[seed, index of the family]``), its pairs after them.
+    """
     out = []
-    for k in range(n_pairs):
-        fam = V.FAMILIES[k % len(V.FAMILIES)]
-        if k // len(V.FAMILIES) < n_big:
-            nm = BIG[fam]
-        elif rng.uniform() < 0.15:
-            nm = int(rng.choice(MEDIUM[fam]))
-        else:
-            nm = int(rng.choice(SMALL[fam]))
-        ratio = float(np.exp(rng.uniform(np.log(0.02), np.log(0.30))))
-        out.append((int(rng.integers(2**31)), fam, nm, ratio))
+    old = [f for f in V.FAMILIES_V1 if f in families]
+    if old:
+        rng = np.random.default_rng(seed)
+        for k in range(n_per_family * len(V.FAMILIES_V1)):
+            row = _draw(rng, V.FAMILIES_V1[k % len(V.FAMILIES_V1)], k // len(V.FAMILIES_V1) < n_big)
+            if row[1] in old:
+                out.append(row)
+    for i, fam in enumerate(V.FAMILIES):
+        if fam in V.FAMILIES_V1 or fam not in families:
+            continue
+        rng = np.random.default_rng([seed, i])
+        out += [_draw(rng, fam, k < n_big) for k in range(n_per_family)]
     return out
 
 
@@ -94,6 +114,13 @@ def output_arrays(pair: V.Pair, records: list, pair_index: int) -> dict:
     Lets later analyses (``bench/validation_frontier.py``) combine or rescale the options output by output.
     """
     cols: dict = {}
+    dtypes: dict = {}
+    for feats in pair.features.values():
+        for name, v in feats.items():
+            if v is not None:
+                kind_ = np.asarray(v).dtype.kind
+                dtypes[name] = np.dtype(np.float32 if kind_ == "f" else (bool if kind_ == "b" else np.int32))
+    names = sorted(dtypes)
     for e, rec in enumerate(records):
         for kind in V.KINDS:
             tr = rec["transient"][kind]
@@ -105,7 +132,13 @@ def output_arrays(pair: V.Pair, records: list, pair_index: int) -> dict:
                    "event": np.full(j.size, rec["event"]), "family": np.full(j.size, pair.family),
                    "kind": np.full(j.size, kind), "class": cls[j].astype(str), "group": grp[j].astype(str), "output": j,
                    "large": large[j], "mass_ratio": np.full(j.size, pair.meta["mass_ratio"]),
+                   "determinate": np.full(j.size, bool(pair.meta["determinate"])),
                    "transient": tr[j].astype(np.float32)}
+            for name in names:  # every kind gets every feature column (-1 / False where a kind has none)
+                v = pair.features.get(kind, {}).get(name)
+                fill = dtypes[name].type(False if dtypes[name].kind == "b" else -1)
+                add[f"feature/{name}"] = np.full(j.size, fill, dtypes[name]) if v is None else \
+                    np.asarray(v)[j].astype(dtypes[name])
             for payload, bk in rec["bound"].items():
                 for rule in ALL_RULES:
                     b = bk[kind].get(rule)
@@ -117,14 +150,18 @@ def output_arrays(pair: V.Pair, records: list, pair_index: int) -> dict:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--pairs", type=int, default=120, help="SC/LV pairs (x 6 events = cases; default 120)")
+    ap.add_argument("--pairs", type=int, default=40, help="SC/LV pairs per model family (x 6 events = cases; "
+                                                          "default 40: 200 pairs)")
+    ap.add_argument("--families", default=",".join(V.FAMILIES),
+                    help=f"comma-separated model families (default all: {','.join(V.FAMILIES)})")
     ap.add_argument("--events", type=int, default=2, help="events per event family and pair (default 2)")
     ap.add_argument("--big", type=int, default=2,
-                    help="pairs per family with the most SC modes (truss 300, beams 120; default 2)")
+                    help="pairs per family with the most SC modes (truss 300, beams 120, shell 198, appendage 150; "
+                         "default 2)")
     ap.add_argument("--seed", type=int, default=20261218)
     ap.add_argument("--dt", type=float, default=1.0 / 2000.0, help="sample interval, s")
     ap.add_argument("--duration", type=float, default=1.0, help="event duration, s")
-    ap.add_argument("--quick", action="store_true", help="6 pairs, 1 event per family, no big pair")
+    ap.add_argument("--quick", action="store_true", help="2 pairs per family, 1 event per event family, no big pair")
     ap.add_argument("--out", type=Path, default=None, help="output directory (default bench/validation; "
                                                             "--quick: none)")
     ap.add_argument("--ship", action="store_true", help="also write gmss_ros/data/gmss_validation.json")
@@ -137,9 +174,14 @@ def main(argv=None) -> int:
               + format_mass_split(args.tables / "cases.csv"))
         return 0
     if args.quick:
-        args.pairs, args.events, args.big = 6, 1, 0
+        args.pairs, args.events, args.big = 2, 1, 0
+    families = tuple(f for f in args.families.split(",") if f)
+    bad = [f for f in families if f not in V.FAMILIES]
+    if bad:
+        print(f"validate: --families: unknown family {bad[0]!r} (choose from {', '.join(V.FAMILIES)})", file=sys.stderr)
+        return 2
     out = args.out if args.out is not None else (None if args.quick else ROOT / "bench" / "validation")
-    plan = design(args.pairs, args.seed, args.big)
+    plan = design(args.pairs, args.seed, args.big, families)
     coll = V.Collector()
     rows = []
     outputs: dict = {}
@@ -159,7 +201,8 @@ def main(argv=None) -> int:
             continue
         pseed = pair.seed
         rng = np.random.default_rng(pseed + 1)
-        events = [(ev, V.make_event(rng, ev, pair, args.dt, args.duration))
+        duration = V.event_duration(pair, args.duration)
+        events = [(ev, V.make_event(rng, ev, pair, args.dt, duration))
                   for ev in V.EVENT_FAMILIES for _ in range(args.events)]
         records = V.run_pair(pair, events, args.dt, PAYLOADS)
         coll.add(pair, records)
@@ -190,6 +233,10 @@ def main(argv=None) -> int:
         keep = {k: summary[k] for k in ("cases", "pairs", "seed", "command", "aggregate", "status")}
         SUMMARY_PATH.write_text(json.dumps(V.to_jsonable(keep), indent=1) + "\n")
         print(f"wrote {SUMMARY_PATH}")
+    if out is not None:  # the calibrated design values of this run (bench/calibrate.py)
+        from bench import calibrate
+
+        calibrate.run(out, ship=args.ship, command=f"calibrate.py {out} (from {summary['command']})")
     return 0
 
 

@@ -36,6 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from bench.validation.calibration import required_factor  # noqa: E402,F401  (one definition, re-exported)
 from bench.validation.lab import BOUND_RTOL, LARGE  # noqa: E402
 from gmss_ros.dynamics.validation_status import RULES  # noqa: E402
 
@@ -84,12 +85,6 @@ def envelope(d: dict, sel: np.ndarray, bound: np.ndarray) -> tuple[np.ndarray, n
     np.maximum.at(gmax, gkey, tr)
     large = tr >= LARGE * gmax[gkey]
     return b[large] / tr[large], cls[large]
-
-
-def required_factor(r: np.ndarray, target: float) -> float:
-    """Smallest c with ``mean(c r >= 1) >= target``: at most floor((1 - target) n) ratios may stay below 1."""
-    m = int(np.floor((1.0 - target) * r.size + 1e-9))
-    return float(1.0 / np.sort(r)[min(m, r.size - 1)])
 
 
 def frontier(d: dict) -> list:

@@ -69,9 +69,9 @@ def test_a_tall_determinate_stick_is_accepted_with_k_ii_zero():
                                         omega_s=sc.omega_s, zeta_s=sc.zeta_s)
 
 
-@pytest.mark.parametrize("family", ["truss", "beam_stick"])
-def test_campaign_transient_is_the_physical_model(family):
-    pair = V.make_pair(5, family, 12, 0.15)
+@pytest.mark.parametrize("family,n_modes", [("truss", 12), ("beam_stick", 12), ("shell", 30), ("appendage", 18)])
+def test_campaign_transient_is_the_physical_model(family, n_modes):
+    pair = V.make_pair(5, family, n_modes, 0.15)
     ph = pair.physical
     rng = np.random.default_rng(3)
     F_J = V.make_event(rng, "step", pair, DT, 0.4)
@@ -188,18 +188,31 @@ def test_events_are_seeded_and_start_at_rest():
     assert couple(pair.lv, pair.sc).n_dof == pair.lv.n_modes + 6
 
 
-def test_output_classes_of_a_physical_spacecraft(tmp_path):
-    """Interface DOFs and members touching them, found from phi_ai/phi_as/C_ba alone (fe_models truss SC)."""
+def _fe_truss_sc():
+    """fe_models' truss SC with its interface geometry (the classes are decided from the model)."""
     lv = fm.lv_truss()
     sc_fe = fm.sc_truss(lv)
-    C = fm.bar_force_matrix(sc_fe)
-    sc = Spacecraft.from_physical(sc_fe.M, sc_fe.K, sc_fe.info["interface"], member_coefficients=C)
+    iface = sc_fe.info["interface"]
+    sc = Spacecraft.from_physical(sc_fe.M, sc_fe.K, iface, member_coefficients=fm.bar_force_matrix(sc_fe),
+                                  interface_coords=sc_fe.coords[sc_fe.dof_node[iface]],
+                                  interface_components=sc_fe.dof_comp[iface])
+    return sc_fe, sc
+
+
+def _member_class(element):
+    k = len(set(element) & {0, 1, 2})
+    return "interface_spanning" if k == 2 else ("interface_adjacent" if k == 1 else "interior")
+
+
+def test_output_classes_of_a_physical_spacecraft(tmp_path):
+    """Interface DOFs and members touching one / two interface nodes, found from phi_ai/phi_as/C_ba and the
+    interface geometry alone (fe_models truss SC); statuses looked up per class."""
+    sc_fe, sc = _fe_truss_sc()
     cls = VS.output_classes(sc)
     want_acc = np.array(["interface" if d in set(sc_fe.info["interface"]) else "interior"
                          for d in range(sc_fe.n_dof)], dtype=object)
     assert list(cls["acceleration"]) == list(want_acc)
-    iface_nodes = {0, 1, 2}
-    want_mem = ["interface_adjacent" if set(e) & iface_nodes else "interior" for e in sc_fe.elements]
+    want_mem = [_member_class(e) for e in sc_fe.elements]
     assert list(cls["member_load"]) == want_mem
     assert list(cls["interface_force"]) == ["interface_force"] * 9
     rot = np.zeros(sc_fe.n_dof, bool)
@@ -211,7 +224,8 @@ def test_output_classes_of_a_physical_spacecraft(tmp_path):
     path.write_text(json.dumps(V.to_jsonable({"status": V.status_table(coll.summary())})))
     st = VS.spacecraft_status(sc, path=path)
     assert st["acceleration"] == [VS.STATUS_BOUND] * sc_fe.n_dof
-    assert st["member_load"] == [VS.STATUS_ESTIMATE if c == "interface_adjacent" else VS.STATUS_BOUND for c in want_mem]
+    # the stub validated interior and interface-adjacent members only: a spanning member is an estimate
+    assert st["member_load"] == [VS.STATUS_BOUND if c == "interior" else VS.STATUS_ESTIMATE for c in want_mem]
     assert st["interface_force"] == [VS.STATUS_ESTIMATE] * 9
     st_rot = VS.spacecraft_status(sc, rotational=rot, path=path)["acceleration"]
     assert st_rot[0] == st_rot[5] == VS.STATUS_ESTIMATE and st_rot[1] == VS.STATUS_BOUND
@@ -222,10 +236,7 @@ def test_node_validation_status_follows_the_design_rule():
     with, accelerations and loads alike; compared with the shipped summary read directly."""
     from gmss_ros.nodes.messages import validation_status
 
-    lv = fm.lv_truss()
-    sc_fe = fm.sc_truss(lv)
-    C = fm.bar_force_matrix(sc_fe)
-    sc = Spacecraft.from_physical(sc_fe.M, sc_fe.K, sc_fe.info["interface"], member_coefficients=C)
+    sc_fe, sc = _fe_truss_sc()
     iface = set(sc_fe.info["interface"])
     table = json.loads(VS.SUMMARY_PATH.read_text())["status"]["unloaded"]
     load_rule = {"eq31": "eq34", "eq32": "eq33", "max": "max", "min": "min"}
@@ -239,7 +250,7 @@ def test_node_validation_status_follows_the_design_rule():
         want_if = table[load_rule[rule]]["interface_force"]["interface_force"]["status"]
         assert list(st["interface_force"].values()) == [want_if] * 9
         mem = table[load_rule[rule]]["member_load"]
-        want_mem = [mem["interface_adjacent" if set(e) & {0, 1, 2} else "interior"]["status"] for e in sc_fe.elements]
+        want_mem = [mem[_member_class(e)]["status"] for e in sc_fe.elements]
         assert list(st["member_load"].values()) == want_mem
     # the shipped validation tells the rules apart: interior accelerations bounded with eq31/max, not with eq32/min
     assert len(seen) == 2
@@ -256,7 +267,7 @@ def _bench_module(name):
 
 
 def _frontier_pair(n):
-    return V.Pair("truss", 0, None, None, None, {"n_modes": 6, "mass_ratio": 0.1},
+    return V.Pair("truss", 0, None, None, None, {"n_modes": 6, "mass_ratio": 0.1, "determinate": False},
                   groups={"acceleration": np.array(["m/s2"] * n, dtype=object),
                           "interface_force": np.array(["N"] * 2, dtype=object),
                           "member_load": np.array(["N"] * 2, dtype=object)},

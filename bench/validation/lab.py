@@ -65,9 +65,12 @@ from gmss_ros.dynamics.options import PAYLOADS
 from gmss_ros.dynamics.rigid import rigid_body_modes
 from gmss_ros.dynamics.spacecraft import Spacecraft
 # the kinds, rules and statuses the shipped table is keyed by (the package reads it with these)
+from gmss_ros.dynamics import validation_status as VS
 from gmss_ros.dynamics.validation_status import KINDS, LOAD_RULE, RULES, STATUS_BOUND, STATUS_ESTIMATE
 
-FAMILIES = ("truss", "beam_legs", "beam_stick")
+FAMILIES = ("truss", "beam_legs", "beam_stick", "shell", "appendage")
+#: The families of the first campaign (issue 15): their pairs are drawn as then (same seeds, same cases).
+FAMILIES_V1 = FAMILIES[:3]
 EVENT_FAMILIES = ("step", "sine", "random")
 #: A value is "large" when its transient is >= this fraction of its group's largest transient.
 LARGE = 0.5
@@ -126,8 +129,12 @@ class _Model:
         self.start: list = []
         self.n = 0
         self.K: dict = {}
+        #: stiffness of other groups (``group`` set while their elements are added): kept apart for scaling
+        self.K_groups: dict = {}
+        self.group: str | None = None
         self.mass: dict = {}
         self.members: list = []  # (dof indices, rows (p, len(dofs)), labels, touches)
+        self.member_group: list = []  # the stiffness group of each member (None: main)
 
     def node(self, xyz, ndof: int) -> int:
         self.coords.append(np.asarray(xyz, dtype=float))
@@ -141,9 +148,10 @@ class _Model:
         return np.array([self.start[node] + c for c in comps], dtype=int)
 
     def _add(self, idx: np.ndarray, k: np.ndarray) -> None:
+        K = self.K if self.group is None else self.K_groups.setdefault(self.group, {})
         for a, ia in enumerate(idx):
             for b, ib in enumerate(idx):
-                self.K[(ia, ib)] = self.K.get((ia, ib), 0.0) + k[a, b]
+                K[(ia, ib)] = K.get((ia, ib), 0.0) + k[a, b]
 
     def bar(self, a: int, b: int, ea: float, *, member: bool = False, name: str = "") -> None:
         k, row = _bar(self.coords[a], self.coords[b], ea)
@@ -151,6 +159,7 @@ class _Model:
         self._add(idx, k)
         if member:
             self.members.append((idx, row, [name or f"bar{a}-{b}"], (a, b), ["N"]))
+            self.member_group.append(self.group)
 
     def beam(self, a: int, b: int, props, *, member: bool = False, name: str = "") -> None:
         k = _beam(self.coords[a], self.coords[b], *props)
@@ -160,6 +169,7 @@ class _Model:
             nm = name or f"beam{a}-{b}"
             self.members.append((idx, k[:6], [f"{nm}_{c}" for c in ("Fx", "Fy", "Fz", "Mx", "My", "Mz")], (a, b),
                                  ["N"] * 3 + ["Nm"] * 3))
+            self.member_group.append(self.group)
 
     def lump(self, node: int, m: float, inertia=(0.0, 0.0, 0.0)) -> None:
         for c in range(3):
@@ -170,9 +180,10 @@ class _Model:
                 d = self.start[node] + 3 + c
                 self.mass[d] = self.mass.get(d, 0.0) + inertia[c]
 
-    def matrices(self) -> tuple[np.ndarray, np.ndarray]:
+    def matrices(self, group: str | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(M, K): K of the main elements (``group`` None) or of one group's (:attr:`K_groups`)."""
         K = np.zeros((self.n, self.n))
-        for (a, b), v in self.K.items():
+        for (a, b), v in (self.K if group is None else self.K_groups.get(group, {})).items():
             K[a, b] += v
         M = np.zeros((self.n, self.n))
         for d, v in self.mass.items():
@@ -189,6 +200,11 @@ class _Model:
             touches += [nodes] * len(lab)
             units += un
         return (np.vstack(rows) if rows else np.zeros((0, self.n))), labels, touches, units
+
+    def member_rows_of(self, group: str | None) -> np.ndarray:
+        """(rows of :meth:`member_matrix`,) bool: the member rows of elements of ``group``."""
+        return np.concatenate([np.full(len(lab), g == group) for (_, _, lab, _, _), g
+                               in zip(self.members, self.member_group)]) if self.members else np.zeros(0, bool)
 
     def dof_coords(self) -> tuple[np.ndarray, np.ndarray]:
         xyz = np.zeros((self.n, 3))
@@ -250,6 +266,41 @@ def _lv_truss(rng: np.random.Generator) -> _LV:
     w = rng.uniform(0.7, 1.3, 3 * (n_bays + 1))
     w[:3] *= 2.0
     for nd, wk in zip(range(3 * (n_bays + 1)), w):
+        m.lump(nd, total * wk / w.sum())
+    M, K = m.matrices()
+    top = nodes[-1]
+    force = np.concatenate([m.dofs(nodes[0][0], (0, 1, 2)), m.dofs(nodes[0][1], (2,))])
+    iface = np.concatenate([m.dofs(n, (0, 1, 2)) for n in top])
+    return _LV(m, M, K, top, iface, force, total)
+
+
+def _ring(radius: float, z: float, p: int, phase: float) -> np.ndarray:
+    ang = phase + 2.0 * np.pi * np.arange(p) / p
+    return np.column_stack([radius * np.cos(ang), radius * np.sin(ang), np.full(p, z)])
+
+
+def _lv_ring(rng: np.random.Generator, p: int) -> _LV:
+    """Lattice-cylinder LV: rings of ``p`` nodes (3 DOFs), ring bars and chords, longitudinal and diagonal bars
+    (a triangulated shell); the interface is the top ring (p nodes x 3 translations)."""
+    n_bays = int(rng.integers(6, 11))
+    bay = rng.uniform(3.0, 5.0)
+    radius = rng.uniform(1.5, 2.5)
+    total = rng.uniform(2e5, 1e6)
+    m = _Model()
+    nodes = [[m.node(q, 3) for q in _ring(radius, k * bay, p, 0.5 * np.pi)] for k in range(n_bays + 1)]
+    for k in range(n_bays + 1):
+        chords = {tuple(sorted((j, (j + 2) % p))) for j in range(p)}  # in-plane stiffness of the ring (no mechanism)
+        for j in range(p):
+            m.bar(nodes[k][j], nodes[k][(j + 1) % p], E_ST * 8e-2 * rng.uniform(0.9, 1.1))
+        for a, b in sorted(chords):
+            m.bar(nodes[k][a], nodes[k][b], E_ST * 4e-2 * rng.uniform(0.9, 1.1))
+    for k in range(n_bays):
+        for j in range(p):
+            m.bar(nodes[k][j], nodes[k + 1][j], E_ST * 4e-2 * rng.uniform(0.9, 1.1))
+            m.bar(nodes[k][j], nodes[k + 1][(j + 1) % p], E_ST * 3e-2 * rng.uniform(0.9, 1.1))
+    w = rng.uniform(0.7, 1.3, p * (n_bays + 1))
+    w[:p] *= 2.0
+    for nd, wk in zip(range(p * (n_bays + 1)), w):
         m.lump(nd, total * wk / w.sum())
     M, K = m.matrices()
     top = nodes[-1]
@@ -381,6 +432,105 @@ def _sc_beam_stick(rng, lv: _LV, n_modes: int, sc_mass: float):
     return m, m.dofs(base), [base]
 
 
+#: ring sizes of the ``shell`` family (nodes per ring of the LV top and of the SC cylinder)
+SHELL_RINGS = (4, 6, 8)
+
+
+def _shell_ring(n_modes: int, rng: np.random.Generator) -> int:
+    """Nodes per ring of a ``shell`` pair of ``n_modes`` = 6 (p levels + 1) modes (drawn among those that fit)."""
+    q, r = divmod(n_modes, 6)
+    fits = [p for p in SHELL_RINGS if not r and q > 1 and (q - 1) % p == 0]
+    if not fits:
+        raise ValueError(f"n_modes: shell spacecraft needs 6 (p L + 1) modes with p in {SHELL_RINGS}, got {n_modes}")
+    return int(rng.choice(fits))
+
+
+def _sc_shell(rng, lv: _LV, n_modes: int, sc_mass: float):
+    """Lattice-cylinder SC (stringers and frames as beams, diagonal shear bars, a spoked equipment deck) bolted to
+    the p nodes of the LV's top ring: interface p nodes x 3 translations, indeterminate of degree 3p - 6."""
+    p = len(lv.interface_nodes)
+    levels = (n_modes // 6 - 1) // p
+    m = _Model()
+    top = [lv.model.coords[n] for n in lv.interface_nodes]
+    z0 = top[0][2]
+    r0 = float(np.linalg.norm(top[0][:2]))
+    phase = float(np.arctan2(top[0][1], top[0][0]))
+    iface = [m.node(q, 6) for q in top]
+    h = rng.uniform(0.5, 1.0)
+    frame = lambda: _tube(0.04, 0.003 * rng.uniform(0.8, 1.2), E_AL)  # noqa: E731
+    for j in range(p):  # the SC's interface frame (redundant: the ring is bolted at every node)
+        m.beam(iface[j], iface[(j + 1) % p], frame(), member=True, name=f"frame0_{j}")
+    prev = iface
+    rings = []
+    for k in range(levels):
+        cur = [m.node(q + rng.normal(0, 0.01, 3), 6) for q in _ring(r0, z0 + (k + 1) * h, p, phase)]
+        for j in range(p):
+            m.beam(prev[j], cur[j], frame(), member=True, name=f"stringer{k}_{j}")
+            m.bar(prev[j], cur[(j + 1) % p], E_AL * 4e-4 * rng.uniform(0.8, 1.2), member=True,
+                  name=f"shear{k}_{j}")
+            m.beam(cur[j], cur[(j + 1) % p], frame(), member=True, name=f"frame{k + 1}_{j}")
+        rings.append(cur)
+        prev = cur
+    deck = m.node([0.0, 0.0, z0 + levels * h + rng.uniform(0.0, 0.2)], 6)
+    for j in range(p):  # spoked equipment deck (a plate idealised by radial beams)
+        m.beam(prev[j], deck, _tube(0.06, 0.004 * rng.uniform(0.8, 1.2), E_AL), member=True, name=f"spoke{j}")
+    deck_share = rng.uniform(0.2, 0.4)
+    ring_nodes = [nd for ring in rings for nd in ring]
+    w = rng.uniform(0.5, 1.5, len(ring_nodes))
+    for nd, wk in zip(ring_nodes, w):
+        mk = (1.0 - deck_share) * sc_mass * wk / w.sum()
+        m.lump(nd, mk, tuple(mk * (0.15 * rng.uniform(0.7, 1.3)) ** 2 for _ in range(3)))
+    md = deck_share * sc_mass
+    m.lump(deck, md, (md * (0.4 * r0) ** 2 * rng.uniform(0.8, 1.2), md * (0.4 * r0) ** 2 * rng.uniform(0.8, 1.2),
+                      md * (0.5 * r0) ** 2 * rng.uniform(0.8, 1.2)))
+    return m, np.concatenate([m.dofs(i, (0, 1, 2)) for i in iface]), iface
+
+
+def _sc_appendage(rng, lv: _LV, n_modes: int, sc_mass: float, determinate: bool):
+    """Beam-stack bus (on three pinned legs, or cantilevered from one node) with a soft appendage: a boom of
+    1-3 beam nodes from one bus node, its stiffness in group ``"app"`` (scaled apart: fixed-interface frequency
+    below the LV's first mode).  Returns the model, interface DOFs and nodes; the model's ``boom`` attribute lists
+    the appendage nodes (root excluded) and ``app_mass`` their mass."""
+    if n_modes % 6 or n_modes < 12:
+        raise ValueError(f"n_modes: appendage spacecraft needs a multiple of 6 >= 12, got {n_modes}")
+    n_boom = int(min(rng.integers(1, 4), n_modes // 6 - 1))
+    n_bus = n_modes // 6 - n_boom
+    app_frac = float(rng.uniform(0.05, 0.2))
+    m = _Model()
+    if determinate:
+        base = m.node(lv.model.coords[lv.interface_nodes[0]], 6)
+        nodes = _stack(rng, m, lv.model.coords[lv.interface_nodes[0]], n_bus, (1 - app_frac) * sc_mass, base)
+        iface, iface_dofs = [base], m.dofs(base)
+    else:
+        top = [lv.model.coords[n] for n in lv.interface_nodes]
+        iface = [m.node(q, 6) for q in top]
+        nodes = _stack(rng, m, np.mean(top, axis=0) + [0.0, 0.0, rng.uniform(0.5, 1.2)], n_bus,
+                       (1 - app_frac) * sc_mass, None)
+        for i in iface:
+            m.beam(nodes[0], i, _tube(0.3, 0.01 * rng.uniform(0.8, 1.2), E_AL), member=True)
+        iface_dofs = np.concatenate([m.dofs(i, (0, 1, 2)) for i in iface])
+    root = nodes[int(rng.integers(len(nodes)))]
+    ang = rng.uniform(0.0, 2.0 * np.pi)
+    d = np.array([np.cos(ang), np.sin(ang), rng.uniform(-0.2, 0.2)])
+    d /= np.linalg.norm(d)
+    length = rng.uniform(2.0, 6.0)
+    m.group = "app"
+    prev, boom = root, []
+    share = np.full(n_boom, 0.4 / max(n_boom - 1, 1)) if n_boom > 1 else np.ones(1)
+    if n_boom > 1:
+        share[-1] = 0.6  # the tip (panel, antenna reflector) carries most of the appendage's mass
+    for k in range(n_boom):
+        nd = m.node(m.coords[root] + length * (k + 1) / n_boom * d, 6)
+        m.beam(prev, nd, _tube(0.05, 0.003 * rng.uniform(0.8, 1.2), E_AL), member=True, name=f"boom{k}")
+        mk = app_frac * sc_mass * share[k]
+        m.lump(nd, mk, tuple(mk * rng.uniform(0.3, 1.0) ** 2 for _ in range(3)))
+        boom.append(nd)
+        prev = nd
+    m.group = None
+    m.boom, m.app_mass = boom, app_frac * sc_mass
+    return m, iface_dofs, iface
+
+
 # ================================================================== pairs
 @dataclass
 class Pair:
@@ -396,6 +546,10 @@ class Pair:
     groups: dict = field(default_factory=dict)
     classes: dict = field(default_factory=dict)
     n_iface_rows: int = 0
+    #: per kind: {name: (n_outputs,) array} model features of the outputs (``low_share``: share of the modal gain
+    #: from SC modes below the LV's first elastic mode, :func:`~gmss_ros.dynamics.validation_status.low_mode_share`;
+    #: ``on_appendage``: the output is a DOF of the ``appendage`` family's boom, or a member of it)
+    features: dict = field(default_factory=dict)
     #: the physical matrices (for independent checks): sc_M, sc_K, sc_interface, lv_M, lv_K, lv_interface,
     #: lv_force, lv_phi (all LV modes, the columns of ``lv``), sc_members (C over the SC DOFs)
     physical: dict = field(default_factory=dict)
@@ -407,18 +561,38 @@ def _scale_sc_frequency(M, K, iface, f_target):
     return (2 * np.pi * f_target) ** 2 / lam
 
 
+def _first_fixed_interface_hz(M: np.ndarray, K: np.ndarray, held: np.ndarray) -> float:
+    o = np.setdiff1d(np.arange(M.shape[0]), held)
+    lam = sla.eigh(K[np.ix_(o, o)], M[np.ix_(o, o)], eigvals_only=True, subset_by_index=[0, 0])[0]
+    return float(np.sqrt(max(lam, 0.0)) / (2 * np.pi))
+
+
 def make_pair(seed: int, family: str, n_modes: int, mass_ratio: float) -> Pair:
     """A seeded SC/LV pair of ``family`` with ``n_modes`` SC modes and SC/LV mass ratio ``mass_ratio``."""
     rng = np.random.default_rng(seed)
-    lv = _lv_stick(rng) if family == "beam_stick" else _lv_truss(rng)
+    determinate = family == "beam_stick"
+    if family == "appendage":
+        determinate = bool(rng.uniform() < 0.5)
+        lv = _lv_stick(rng) if determinate else _lv_truss(rng)
+    elif family == "shell":
+        lv = _lv_ring(rng, _shell_ring(n_modes, rng))
+    elif family in FAMILIES:
+        lv = _lv_stick(rng) if family == "beam_stick" else _lv_truss(rng)
+    else:
+        raise ValueError(f"family: must be one of {FAMILIES}, got {family!r}")
     # LV first elastic frequency 2-8 Hz
     lam = sla.eigh(lv.K, lv.M, eigvals_only=True)
     f1_lv = rng.uniform(2.0, 8.0)
     lv_scale = (2 * np.pi * f1_lv) ** 2 / lam[6]
     K_lv = lv.K * lv_scale
     sc_mass = mass_ratio * lv.mass
-    builder = {"truss": _sc_truss, "beam_legs": _sc_beam_legs, "beam_stick": _sc_beam_stick}[family]
-    scm, iface_local, iface_nodes = builder(rng, lv, n_modes, sc_mass)
+    extra: dict = {}
+    if family == "appendage":
+        scm, iface_local, iface_nodes = _sc_appendage(rng, lv, n_modes, sc_mass, determinate)
+    else:
+        builder = {"truss": _sc_truss, "beam_legs": _sc_beam_legs, "beam_stick": _sc_beam_stick,
+                   "shell": _sc_shell}[family]
+        scm, iface_local, iface_nodes = builder(rng, lv, n_modes, sc_mass)
     M_s, K_s = scm.matrices()
     C_mem, mem_labels, mem_touch, mem_units = scm.member_matrix()
     xyz, comp = scm.dof_coords()
@@ -430,8 +604,36 @@ def make_pair(seed: int, family: str, n_modes: int, mass_ratio: float) -> Pair:
     pos = {d: k for k, d in enumerate(keep)}
     iface = np.array([pos[d] for d in iface_local])
     f1_sc = float(np.exp(rng.uniform(np.log(8.0), np.log(50.0))))
-    s = _scale_sc_frequency(M_s, K_s, iface, f1_sc)
-    K_s, C_mem = K_s * s, C_mem * s
+    if family != "appendage":
+        s = _scale_sc_frequency(M_s, K_s, iface, f1_sc)
+        K_s, C_mem = K_s * s, C_mem * s
+    else:
+        # the bus (main group; the appendage's own stiffness touches no condensed DOF: K_app just restricted) at
+        # f1_sc with the appendage held; then the appendage's stiffness scaled until the whole spacecraft's first
+        # fixed-interface mode is at f_app, 30-80 % of the LV's first elastic frequency
+        K_app = scm.matrices("app")[1][np.ix_(keep, keep)]
+        boom = np.concatenate([[pos[d] for d in scm.dofs(nd)] for nd in scm.boom])
+        s_bus = _scale_sc_frequency(M_s, K_s, np.concatenate([iface, boom]), f1_sc)
+        f_app = float(f1_lv * rng.uniform(0.3, 0.8))
+        o = boom
+        lam_app = sla.eigh(K_app[np.ix_(o, o)], M_s[np.ix_(o, o)], eigvals_only=True, subset_by_index=[0, 0])[0]
+        # secant on log f(log s_app), from the appendage cantilevered from a rigid bus (f grows with s_app)
+        x0 = math.log((2 * np.pi * f_app) ** 2 / lam_app)
+        g0 = math.log(_first_fixed_interface_hz(M_s, s_bus * K_s + math.exp(x0) * K_app, iface) / f_app)
+        x1 = x0 - 2.0 * g0
+        for _ in range(40):
+            g1 = math.log(_first_fixed_interface_hz(M_s, s_bus * K_s + math.exp(x1) * K_app, iface) / f_app)
+            if abs(g1) < 1e-9 or g1 == g0:
+                break
+            x0, g0, x1 = x1, g1, x1 - g1 * (x1 - x0) / (g1 - g0)
+        if abs(g1) > 1e-6:
+            raise ValueError(f"appendage: first fixed-interface mode not placed at {f_app:.4g} Hz")
+        s_app = math.exp(x1)
+        app_rows = scm.member_rows_of("app")
+        C_mem = C_mem * np.where(app_rows, s_app, s_bus)[:, None]
+        K_s = s_bus * K_s + s_app * K_app
+        extra = dict(f_app_hz=f_app, app_mass_fraction=float(scm.app_mass / sc_mass), n_boom=len(scm.boom),
+                     app_dofs=np.sort(boom))
     # interface forces: F_I = K_i. x (massless interface DOFs; the damping force is not in the bound)
     C_if = K_s[iface]
     n_if = iface.size
@@ -457,21 +659,28 @@ def make_pair(seed: int, family: str, n_modes: int, mass_ratio: float) -> Pair:
     lvo = LaunchVehicle(MM, omega, np.concatenate([np.zeros(6), np.full(L - 6, zeta_lv)]),
                         Phi[lv.interface_dofs], phi_force=Phi[lv.force_dofs])
     # output groups and classes
-    iface_set = set(iface.tolist())
+    # classes decided from the model by the package's rule (the classes a user's outputs get)
     trans = comp < 3
     acc_groups = np.where(trans, "m/s2", "rad/s2")
-    acc_classes = np.array(["interface" if k in iface_set else "interior" for k in range(comp.size)], dtype=object)
+    classes = VS.output_classes(sc, lv=lvo)
+    acc_classes = classes["acceleration"]
     if_comp = comp[iface]
     if_groups = np.where(if_comp < 3, "N", "Nm")
-    if_classes = np.array(["interface_force"] * n_if, dtype=object)
-    touches = [bool(set(t) & set(iface_nodes)) for t in mem_touch]
-    mem_classes = np.array(["interface_adjacent" if t else "interior" for t in touches], dtype=object)
+    if_classes = classes["interface_force"]
+    mem_classes = classes["member_load"][n_if:]
     mem_groups = np.array(mem_units, dtype=object)
     meta = dict(family=family, seed=int(seed), n_modes=int(sc.n_modes), n_dof_modes=int(n_modes), mass_ratio=float(mass_ratio),
                 sc_mass=float(sc_mass), lv_mass=float(lv.mass), f1_sc_hz=f1_sc, f1_lv_hz=float(f1_lv),
-                lv_modes=int(L), n_interface=int(n_if), determinate=family == "beam_stick", zeta_lv=float(zeta_lv),
-                n_members=int(C_mem.shape[0]))
-    return Pair(family, int(seed), sc, lvo, Phi[lv.force_dofs], meta,
+                lv_modes=int(L), n_interface=int(n_if), determinate=bool(determinate), zeta_lv=float(zeta_lv),
+                n_members=int(C_mem.shape[0]), **extra)
+    on_app = np.zeros(comp.size, dtype=bool)
+    on_app[extra.get("app_dofs", np.zeros(0, int))] = True
+    mem_app = (np.abs(C_mem[:, on_app]) > 0).any(axis=1) if on_app.any() else np.zeros(C_mem.shape[0], bool)
+    features = {"acceleration": {"low_share": VS.low_mode_share(sc, lvo), "on_appendage": on_app},
+                "interface_force": {"low_share": VS.low_mode_share(sc, lvo, C_if), "on_appendage": np.zeros(n_if, bool)},
+                "member_load": {"low_share": VS.low_mode_share(sc, lvo, C_mem), "on_appendage": mem_app,
+                                "iface_nodes": VS.interface_nodes_touched(sc)[n_if:]}}
+    return Pair(family, int(seed), sc, lvo, Phi[lv.force_dofs], meta, features=features,
                 groups={"acceleration": acc_groups, "interface_force": if_groups, "member_load": mem_groups},
                 classes={"acceleration": acc_classes, "interface_force": if_classes, "member_load": mem_classes},
                 n_iface_rows=n_if,
@@ -481,6 +690,15 @@ def make_pair(seed: int, family: str, n_modes: int, mass_ratio: float) -> Pair:
 
 
 # ================================================================== events
+def event_duration(pair: Pair, duration: float) -> float:
+    """Event length for ``pair``: ``duration``, or two periods of its lowest mode (SC fixed-interface or LV
+    elastic) when that is longer, rounded up to 0.5 s (a soft appendage below 1 Hz needs a few seconds to reach its
+    peak response; the first campaign's pairs, lowest mode >= 2 Hz, keep 1 s)."""
+    f_min = min(float(pair.sc.frequencies_hz.min()) if pair.sc.n_modes else math.inf,
+                float(pair.lv.omega[~pair.lv.rigid].min()) / (2 * math.pi))
+    return float(max(duration, math.ceil(2.0 / f_min / 0.5) * 0.5))
+
+
 def make_event(rng: np.random.Generator, kind: str, pair: Pair, dt: float, duration: float) -> np.ndarray:
     """Physical forces (n_steps, 4) at the LV base for one event of family ``kind``, N."""
     n = int(round(duration / dt)) + 1

@@ -39,7 +39,7 @@ from .lv_alone import LVAloneIntegrator
 from .options import BoundOptions, check_choice
 from .spacecraft import Spacecraft
 
-__all__ = ["GMSSMonitor", "LEVELS", "LoadRow", "OfflineRun", "OutputLevel", "QUANTITIES", "RATIO_FLOOR",
+__all__ = ["EXCEEDS_CALIBRATED", "GMSSMonitor", "LEVELS", "LoadRow", "NO_CALIBRATED_VALUE", "WITHIN_CALIBRATED", "OfflineRun", "OutputLevel", "QUANTITIES", "RATIO_FLOOR",
            "RATIO_FLOOR_G", "Row", "Table1", "build_load_table", "build_table", "design_bound", "governing_tuning",
            "load_units", "output_level", "parse_label", "ratio_floor", "run_record", "select_dofs", "summary_levels",
            "table1", "worst_level"]
@@ -97,6 +97,18 @@ class Row(Mapping):
         ``bound_g / transient_g`` (inf for a zero transient).
     eq31_g, eq32_g : float
         Envelopes of the Eq. 31 and Eq. 32 acceleration bounds, g.
+    calibrated_g : float or None
+        With a ``coverage`` (:class:`~gmss_ros.dynamics.options.BoundOptions`): the calibrated design value
+        ``factor * bound_g``, g; None when the output's class has **no calibrated value** at that coverage.
+    factor : float or None
+        The calibration factor applied (None: no calibrated value).
+    output_class : str or None
+        The output's validation class (decided from the model, :func:`~gmss_ros.dynamics.validation_status.output_classes`).
+    coverage : float or None
+        The coverage of the calibrated value (0.95, 0.99); None: calibration off, and the row has exactly the
+        keys it had before calibrated values existed (``node`` ... ``eq32_g``).
+    basis : str or None
+        One line: which factor and why (:attr:`gmss_ros.dynamics.calibration.Calibration.basis`).
     """
 
     node: int | None
@@ -107,27 +119,37 @@ class Row(Mapping):
     ratio: float
     eq31_g: float
     eq32_g: float
+    calibrated_g: float | None = None
+    factor: float | None = None
+    output_class: str | None = None
+    coverage: float | None = None
+    basis: str | None = None
 
-    #: Keys of the float fields.
+    #: Keys of the float fields (those of every row).
     FLOAT_KEYS = ("transient_g", "bound_g", "ratio", "eq31_g", "eq32_g")
+    #: Keys a row has in addition when it carries a calibrated value (``coverage`` set).
+    CALIBRATION_KEYS = ("calibrated_g", "factor", "output_class", "coverage", "basis")
+
+    def _keys(self) -> tuple:
+        return _ROW_KEYS if self.coverage is None else _ROW_KEYS + self.CALIBRATION_KEYS
 
     def __getitem__(self, key: str) -> Any:
-        if key not in _ROW_KEYS:
+        if key not in self._keys():
             raise KeyError(key)
         return getattr(self, key)
 
     def __iter__(self) -> Iterator[str]:
-        return iter(_ROW_KEYS)
+        return iter(self._keys())
 
     def __len__(self) -> int:
-        return len(_ROW_KEYS)
+        return len(self._keys())
 
     def __repr__(self) -> str:
-        return "Row(" + ", ".join(f"{k}={getattr(self, k)!r}" for k in _ROW_KEYS) + ")"
+        return "Row(" + ", ".join(f"{k}={getattr(self, k)!r}" for k in self._keys()) + ")"
 
     def to_key_values(self) -> list[tuple[str, str]]:
         """(key, text) pairs for a ``diagnostic_msgs/KeyValue`` list: floats by ``repr`` (exact), None as ``""``."""
-        return [(k, _kv_text(getattr(self, k))) for k in _ROW_KEYS]
+        return [(k, _kv_text(getattr(self, k))) for k in self._keys()]
 
     @classmethod
     def from_key_values(cls, items: Mapping[str, str] | Iterable[tuple[str, str]]) -> "Row":
@@ -148,12 +170,24 @@ class Row(Mapping):
 
         try:
             return cls(node=integer("node"), dof=integer("dof"), label=str(kv["label"]),
-                       **{k: float(kv[k]) for k in cls.FLOAT_KEYS})
+                       **{k: float(kv[k]) for k in cls.FLOAT_KEYS}, **_calibration_from_kv(kv, "calibrated_g"))
         except ValueError as exc:
             raise ValueError(f"key values: {exc}") from None
 
 
-_ROW_KEYS = tuple(f.name for f in fields(Row))
+def _calibration_from_kv(kv: Mapping[str, str], value_key: str) -> dict:
+    """The calibration fields of a row from its key values (none when ``coverage`` is absent or empty)."""
+    if not kv.get("coverage"):
+        return {}
+
+    def num(k: str) -> float | None:
+        return float(kv[k]) if kv.get(k) else None
+
+    return {value_key: num(value_key), "factor": num("factor"), "output_class": kv.get("output_class") or None,
+            "coverage": float(kv["coverage"]), "basis": kv.get("basis") or None}
+
+
+_ROW_KEYS = tuple(f.name for f in fields(Row) if f.name not in Row.CALIBRATION_KEYS)
 
 
 @dataclass(frozen=True, eq=False)
@@ -184,6 +218,10 @@ class LoadRow(Mapping):
         Governing tuning of the bound (relative SC frequency shift, 0.05 = +5 %).
     t_peak : float or None
         Time of the transient peak, s (None when the times were not given).
+    calibrated, factor, output_class, coverage, basis
+        With a ``coverage``: the calibrated design value ``factor * bound`` (in ``unit``; None: **no calibrated
+        value** for the class), as :class:`Row`'s ``calibrated_g`` ...; all None (and not among the keys) when
+        calibration is off.
     """
 
     quantity: str
@@ -196,26 +234,35 @@ class LoadRow(Mapping):
     eq34: float
     tuning: float
     t_peak: float | None = None
+    calibrated: float | None = None
+    factor: float | None = None
+    output_class: str | None = None
+    coverage: float | None = None
+    basis: str | None = None
 
     FLOAT_KEYS = ("transient", "bound", "ratio", "eq33", "eq34", "tuning")
+    CALIBRATION_KEYS = ("calibrated", "factor", "output_class", "coverage", "basis")
+
+    def _keys(self) -> tuple:
+        return _LOAD_KEYS if self.coverage is None else _LOAD_KEYS + self.CALIBRATION_KEYS
 
     def __getitem__(self, key: str) -> Any:
-        if key not in _LOAD_KEYS:
+        if key not in self._keys():
             raise KeyError(key)
         return getattr(self, key)
 
     def __iter__(self) -> Iterator[str]:
-        return iter(_LOAD_KEYS)
+        return iter(self._keys())
 
     def __len__(self) -> int:
-        return len(_LOAD_KEYS)
+        return len(self._keys())
 
     def __repr__(self) -> str:
-        return "LoadRow(" + ", ".join(f"{k}={getattr(self, k)!r}" for k in _LOAD_KEYS) + ")"
+        return "LoadRow(" + ", ".join(f"{k}={getattr(self, k)!r}" for k in self._keys()) + ")"
 
     def to_key_values(self) -> list[tuple[str, str]]:
         """(key, text) pairs for a ``diagnostic_msgs/KeyValue`` list: floats by ``repr`` (exact), None as ``""``."""
-        return [(k, _kv_text(getattr(self, k))) for k in _LOAD_KEYS]
+        return [(k, _kv_text(getattr(self, k))) for k in self._keys()]
 
     @classmethod
     def from_key_values(cls, items: Mapping[str, str] | Iterable[tuple[str, str]]) -> "LoadRow":
@@ -233,12 +280,12 @@ class LoadRow(Mapping):
         try:
             return cls(quantity=str(kv["quantity"]), label=str(kv["label"]), unit=str(kv["unit"]),
                        t_peak=float(kv["t_peak"]) if kv["t_peak"] else None,
-                       **{k: float(kv[k]) for k in cls.FLOAT_KEYS})
+                       **{k: float(kv[k]) for k in cls.FLOAT_KEYS}, **_calibration_from_kv(kv, "calibrated"))
         except ValueError as exc:
             raise ValueError(f"key values: {exc}") from None
 
 
-_LOAD_KEYS = tuple(f.name for f in fields(LoadRow))
+_LOAD_KEYS = tuple(f.name for f in fields(LoadRow) if f.name not in LoadRow.CALIBRATION_KEYS)
 
 
 def ratio_floor(rows: Sequence[Mapping], quantity: str = "acceleration") -> float:
@@ -323,10 +370,22 @@ def load_labels(sc: Spacecraft, quantity: str) -> tuple:
     return tuple(sc.interface_labels) if quantity == "interface_force" else tuple(sc.member_labels)
 
 
+def _calibration_fields(cal: Any, bound: float, value_key: str) -> dict:
+    """The calibration fields of a row from its :class:`~gmss_ros.dynamics.calibration.Calibration` (none: {})."""
+    if cal is None:
+        return {}
+    return {value_key: cal.value(bound), "factor": cal.factor, "output_class": cal.output_class,
+            "coverage": cal.coverage, "basis": cal.basis}
+
+
 def build_load_table(quantity: str, labels: Sequence[str], units: Sequence[str], transient_peak: np.ndarray,
                      t_peak: np.ndarray | None, eq33: np.ndarray, eq34: np.ndarray, tunings: np.ndarray,
-                     bound_rule: str = "eq31") -> list[LoadRow]:
-    """Load rows from the transient peaks (p,) and the per-tuning bounds (T, p) of Eqs. 33 and 34."""
+                     bound_rule: str = "eq31", calibration: Sequence[Any] | None = None) -> list[LoadRow]:
+    """Load rows from the transient peaks (p,) and the per-tuning bounds (T, p) of Eqs. 33 and 34.
+
+    ``calibration``: one :class:`~gmss_ros.dynamics.calibration.Calibration` per channel (rows with a
+    calibrated value), or None (calibration off).
+    """
     cols = _design_columns(eq34, eq33, bound_rule)
     design = cols.max(axis=0)
     gov = governing_tuning(tunings, eq34, eq33, bound_rule)
@@ -335,9 +394,10 @@ def build_load_table(quantity: str, labels: Sequence[str], units: Sequence[str],
     for k, lab in enumerate(labels):
         tr, bd = float(transient_peak[k]), float(design[k])
         tp = None if t_peak is None or not math.isfinite(float(t_peak[k])) else float(t_peak[k])
+        cal = _calibration_fields(None if calibration is None else calibration[k], bd, "calibrated")
         rows.append(LoadRow(quantity=quantity, label=lab, unit=units[k], transient=tr, bound=bd,
                             ratio=bd / tr if tr > 0 else float("inf"), eq33=float(e33[k]), eq34=float(e34[k]),
-                            tuning=float(gov[k]), t_peak=tp))
+                            tuning=float(gov[k]), t_peak=tp, **cal))
     return rows
 
 
@@ -364,6 +424,9 @@ class Table1:
         Time of each channel's transient peak, s (NaN: no sample), when the times were fed.
     governing : (n_channels,) ndarray or None
         Governing tuning of each channel's design bound.
+    calibration : list or None
+        With a ``coverage``: one :class:`~gmss_ros.dynamics.calibration.Calibration` per channel (accelerations:
+        every output DOF of the spacecraft, as ``transient_peak``); None when calibration is off.
     """
 
     rows: list
@@ -374,6 +437,16 @@ class Table1:
     quantity: str = "acceleration"
     t_peak: np.ndarray | None = None
     governing: np.ndarray | None = None
+    calibration: list | None = None
+
+    @property
+    def coverage(self) -> float | None:
+        """The coverage of the rows' calibrated values (None: calibration off)."""
+        return next((float(r["coverage"]) for r in self.rows if r.get("coverage") not in (None, "")), None)
+
+    def calibration_notes(self) -> list[str]:
+        """Which factor was applied to the rows and why: the distinct basis lines, in row order."""
+        return list(dict.fromkeys(str(r["basis"]) for r in self.rows if r.get("basis")))
 
     @property
     def ratio_floor(self) -> float:
@@ -402,50 +475,82 @@ class Table1:
             return f"{'—':>6s}" if v is None else f"{v:6.2f}"
 
         title = title or "Comparison of the transient and generalized shock spectra (acceleration in g's)"
-        lines = [title, f"{'Node':>4s} {'DOF':>4s} {'Transient':>10s} {'Shock spectra':>14s} {'Ratio':>6s}"
-                 f" {'Eq.31':>7s} {'Eq.32':>7s}"]
+        cal = self.coverage is not None
+        head = (f"{'Node':>4s} {'DOF':>4s} {'Transient':>10s} {'Shock spectra':>14s} {'Ratio':>6s}"
+                f" {'Eq.31':>7s} {'Eq.32':>7s}")
+        if cal:
+            head += f" {'Calibrated':>10s} {'Factor':>6s}  Class"
+        lines = [title, head]
         last = None
         for r in self.rows:
             node = "" if r["node"] == last else (str(r["node"]) if r["node"] is not None else r["label"])
             last = r["node"]
-            lines.append(f"{node:>4s} {r['dof'] if r['dof'] is not None else '':>4} {r['transient_g']:10.2f} "
-                         f"{r['bound_g']:14.2f} {ratio(r)} {r['eq31_g']:7.2f} {r['eq32_g']:7.2f}")
+            line = (f"{node:>4s} {r['dof'] if r['dof'] is not None else '':>4} {r['transient_g']:10.2f} "
+                    f"{r['bound_g']:14.2f} {ratio(r)} {r['eq31_g']:7.2f} {r['eq32_g']:7.2f}")
+            if cal:
+                line += _calibrated_cells(r.get("calibrated_g"), r.get("factor"), r.get("output_class"), "10.2f")
+            lines.append(line)
         if any(shown_ratio(r, floor) is None for r in self.rows):
             lines.append(f"— : transient below {floor:.3g} g (the ratio floor: {100 * RATIO_FLOOR:g} % of the largest "
                          f"transient, at least {RATIO_FLOOR_G:g} g); the ratio of two near-zero values is not shown")
-        return "\n".join(lines)
+        return "\n".join(lines + self._calibration_footer())
+
+    def _calibration_footer(self) -> list[str]:
+        if self.coverage is None:
+            return []
+        return ([f"Calibrated = factor x shock spectra, for {self.coverage:.0%} coverage of the validation campaign "
+                 "(docs/validation.md); factors applied:"] + [f"  {b}" for b in self.calibration_notes()])
 
     def _format_loads(self, title: str | None, floor: float) -> str:
         what = {"interface_force": "interface forces on the spacecraft (Eq. 11)",
                 "member_load": "member loads (Eq. 33)"}.get(self.quantity, self.quantity)
-        lines = [title or f"Comparison of the transient and generalized shock spectra: {what}, N / N m",
-                 f"{'Label':<16s} {'Unit':>4s} {'Transient':>12s} {'Shock spectra':>14s} {'Ratio':>6s} "
-                 f"{'Eq.33':>12s} {'Eq.34':>12s} {'Tuning':>7s} {'t peak':>8s}"]
+        cal = self.coverage is not None
+        head = (f"{'Label':<16s} {'Unit':>4s} {'Transient':>12s} {'Shock spectra':>14s} {'Ratio':>6s} "
+                f"{'Eq.33':>12s} {'Eq.34':>12s} {'Tuning':>7s} {'t peak':>8s}")
+        if cal:
+            head += f" {'Calibrated':>12s} {'Factor':>6s}  Class"
+        lines = [title or f"Comparison of the transient and generalized shock spectra: {what}, N / N m", head]
         for r in self.rows:
             v = shown_ratio(r, floor)
             tp = "" if r["t_peak"] is None else f"{r['t_peak']:8.3f}"
             tun = f"{100 * r['tuning']:+.0f} %" if r["tuning"] else "0"
-            lines.append(f"{r['label']:<16s} {r['unit']:>4s} {r['transient']:12.4g} {r['bound']:14.4g} "
-                         f"{'—' if v is None else f'{v:.2f}':>6s} {r['eq33']:12.4g} {r['eq34']:12.4g} {tun:>7s} "
-                         f"{tp:>8s}")
+            line = (f"{r['label']:<16s} {r['unit']:>4s} {r['transient']:12.4g} {r['bound']:14.4g} "
+                    f"{'—' if v is None else f'{v:.2f}':>6s} {r['eq33']:12.4g} {r['eq34']:12.4g} {tun:>7s} "
+                    f"{tp:>8s}")
+            if cal:
+                line += _calibrated_cells(r.get("calibrated"), r.get("factor"), r.get("output_class"), "12.4g")
+            lines.append(line)
         if any(shown_ratio(r, floor) is None for r in self.rows):
             lines.append(f"— : transient below {floor:.3g} (the ratio floor: {100 * RATIO_FLOOR:g} % of the largest "
                          "transient of this table); the ratio of two near-zero values is not shown")
-        return "\n".join(lines)
+        return "\n".join(lines + self._calibration_footer())
+
+
+def _calibrated_cells(value: Any, factor: Any, cls: Any, fmt: str) -> str:
+    """The calibrated-value columns of a printed row: value, factor, class; ``none`` without a calibrated value."""
+    width = int(fmt.split(".")[0])
+    if value in (None, "") or factor in (None, ""):
+        return f" {'none':>{width}s} {'—':>6s}  {cls or ''} (no calibrated value)"
+    return f" {float(value):{fmt}} {float(factor):6.3f}  {cls or ''}"
 
 
 def build_table(labels: Sequence[str], dofs: np.ndarray, transient_peak: np.ndarray, bounds: GMSSBounds,
-                bound_rule: str = "eq31") -> list[Row]:
-    """Rows for the output DOF indices ``dofs`` (the shared row builder of offline and node use)."""
+                bound_rule: str = "eq31", calibration: Sequence[Any] | None = None) -> list[Row]:
+    """Rows for the output DOF indices ``dofs`` (the shared row builder of offline and node use).
+
+    ``calibration``: one :class:`~gmss_ros.dynamics.calibration.Calibration` per output DOF (every DOF of the
+    spacecraft, indexed like ``labels``): rows with a calibrated value; None (default): calibration off.
+    """
     design, e31, e32 = design_bound(bounds, bound_rule)
     rows = []
     for k in dofs:
         node, dof = parse_label(labels[k])
         tr = float(transient_peak[k]) / G0
         bd = float(design[k]) / G0
+        cal = _calibration_fields(None if calibration is None else calibration[k], bd, "calibrated_g")
         rows.append(Row(node=node, dof=dof, label=labels[k], transient_g=tr, bound_g=bd,
                         ratio=bd / tr if tr > 0 else float("inf"),
-                        eq31_g=float(e31[k]) / G0, eq32_g=float(e32[k]) / G0))
+                        eq31_g=float(e31[k]) / G0, eq32_g=float(e32[k]) / G0, **cal))
     return rows
 
 
@@ -473,7 +578,14 @@ def select_dofs(sc: Spacecraft, dofs: Any = None) -> np.ndarray:
 LEVELS: tuple = ("ok", "warn", "error")
 
 
-def output_level(transient: float, bound: float, design_limit: float = 0.0) -> tuple[str, str]:
+#: ``why`` of :func:`output_level` with a coverage: the transient exceeds the calibrated value / is within it /
+#: the output's class has no calibrated value at that coverage (never OK: no stated coverage can be claimed).
+EXCEEDS_CALIBRATED, WITHIN_CALIBRATED, NO_CALIBRATED_VALUE = "exceeds_calibrated", "within_calibrated", \
+    "no_calibrated_value"
+
+
+def output_level(transient: float, bound: float, design_limit: float = 0.0, *, calibrated: float | None = None,
+                 coverage: float | None = None) -> tuple[str, str]:
     """Level of one output of a record, and why: the one rule of the bounds node's ``/gmss/summary``,
     ``gmss table1`` / ``report`` and the campaign envelope.
 
@@ -483,13 +595,22 @@ def output_level(transient: float, bound: float, design_limit: float = 0.0) -> t
         Transient peak and GMSS design bound, in the same unit (g, N or N m).
     design_limit : float
         Design limit load in that unit; 0 = none (the nodes apply ``design_limit_g`` to accelerations only).
+    calibrated : float or None
+        With ``coverage``: the output's calibrated design value (factor x bound, same unit), None when its class
+        has no calibrated value.
+    coverage : float or None
+        The coverage the user chose (``BoundOptions.coverage``); None (default): the transient is compared with
+        ``bound``, exactly as without calibration.
 
     Returns
     -------
     (level, why) : tuple of str
-        ``("error", "non_finite")``: the transient or the bound is not finite; ``("error",
-        "design_limit")``: transient > ``design_limit`` > 0; ``("warn", "exceeds_bound")``: transient >
-        bound; ``("ok", "bounded")`` otherwise.  The node reports a stream that is not the event's as WARN
+        ``("error", "non_finite")``: the transient, the bound (or the calibrated value) is not finite;
+        ``("error", "design_limit")``: transient > ``design_limit`` > 0; without a coverage ``("warn",
+        "exceeds_bound")``: transient > bound, ``("ok", "bounded")`` otherwise; with a coverage ``("warn",
+        "exceeds_calibrated")``: transient > calibrated value, ``("ok", "within_calibrated")`` otherwise, and for a
+        class without a calibrated value ``("warn", "exceeds_bound")`` when the transient exceeds the raw bound,
+        else ``("warn", "no_calibrated_value")``.  The node reports a stream that is not the event's as WARN
         without an exceedance claim (:func:`gmss_ros.nodes.bounds_state.row_verdict`), everything else by this.
     """
     tr, bd = float(transient), float(bound)
@@ -497,9 +618,18 @@ def output_level(transient: float, bound: float, design_limit: float = 0.0) -> t
         return "error", "non_finite"
     if design_limit > 0.0 and tr > design_limit:
         return "error", "design_limit"
-    if tr > bd:
-        return "warn", "exceeds_bound"
-    return "ok", "bounded"
+    if coverage is None:
+        if tr > bd:
+            return "warn", "exceeds_bound"
+        return "ok", "bounded"
+    if calibrated is None or calibrated == "":
+        return ("warn", "exceeds_bound") if tr > bd else ("warn", NO_CALIBRATED_VALUE)
+    cv = float(calibrated)
+    if not math.isfinite(cv):
+        return "error", "non_finite"
+    if tr > cv:
+        return "warn", EXCEEDS_CALIBRATED
+    return "ok", WITHIN_CALIBRATED
 
 
 def worst_level(levels: Iterable[str]) -> str:
@@ -518,6 +648,9 @@ class OutputLevel:
     bound: float
     level: str
     why: str
+    #: the calibrated value compared (None: calibration off, or no calibrated value), and the coverage asked for
+    calibrated: float | None = None
+    coverage: float | None = None
 
 
 def summary_levels(sc: Spacecraft, tables: Mapping[str, "Table1"], design_limit_g: float = 0.0) -> list[OutputLevel]:
@@ -531,14 +664,20 @@ def summary_levels(sc: Spacecraft, tables: Mapping[str, "Table1"], design_limit_
     out = []
     acc = tables.get("acceleration")
     if acc is not None:
-        for r in build_table(sc.labels, select_dofs(sc), acc.transient_peak, acc.bounds, acc.bound_rule):
-            lvl, why = output_level(r.transient_g, r.bound_g, design_limit_g)
-            out.append(OutputLevel("acceleration", r.label, "g", r.transient_g, r.bound_g, lvl, why))
+        for r in build_table(sc.labels, select_dofs(sc), acc.transient_peak, acc.bounds, acc.bound_rule,
+                             acc.calibration):
+            lvl, why = output_level(r.transient_g, r.bound_g, design_limit_g, calibrated=r.calibrated_g,
+                                    coverage=r.coverage)
+            out.append(OutputLevel("acceleration", r.label, "g", r.transient_g, r.bound_g, lvl, why, r.calibrated_g,
+                                   r.coverage))
     for q in QUANTITIES[1:]:
         if q in tables:
             for r in tables[q].rows:
-                lvl, why = output_level(r["transient"], r["bound"])
-                out.append(OutputLevel(q, r["label"], r["unit"], float(r["transient"]), float(r["bound"]), lvl, why))
+                cal, cov = r.get("calibrated"), r.get("coverage")
+                lvl, why = output_level(r["transient"], r["bound"], calibrated=cal, coverage=cov)
+                out.append(OutputLevel(q, r["label"], r["unit"], float(r["transient"]), float(r["bound"]), lvl, why,
+                                       None if cal in (None, "") else float(cal),
+                                       None if cov in (None, "") else float(cov)))
     return out
 
 
@@ -554,7 +693,7 @@ class GMSSMonitor:
     options : BoundOptions, optional
         Every GMSS option at once (default :class:`BoundOptions()`); the keywords
         ``tunings``, ``method``, ``weights``, ``interface``, ``payload``,
-        ``bound_rule`` and ``coupling_tol`` replace its fields (see
+        ``bound_rule``, ``coupling_tol`` and ``coverage`` replace its fields (see
         :class:`~gmss_ros.dynamics.options.BoundOptions`).
     dofs : sequence of str or int, optional
         Output DOFs of the summary (default every node/DOF 1-3).
@@ -566,16 +705,24 @@ class GMSSMonitor:
     def __init__(self, sc: Spacecraft, lv: LaunchVehicle, dt: float, *, options: BoundOptions | None = None,
                  tunings: Sequence[float] | None = None, method: str | None = None, weights: str | None = None,
                  interface: str | None = None, payload: str | None = None, dofs: Any = None,
-                 bound_rule: str | None = None, coupling_tol: float | None = None, threads: int = 1) -> None:
+                 bound_rule: str | None = None, coupling_tol: float | None = None, threads: int = 1,
+                 coverage: float | None = None) -> None:
         opts = BoundOptions.from_keywords(options, tunings=tunings, method=method, weights=weights,
                                           interface=interface, payload=payload, bound_rule=bound_rule,
-                                          coupling_tol=coupling_tol)
+                                          coupling_tol=coupling_tol, coverage=coverage)
         self.sc, self.lv, self.dt = sc, lv, float(dt)
         self.bound_options = opts
         self.options = {"method": opts.method, "weights": opts.weights, "interface": opts.interface}
         self.payload = opts.payload
         self.bound_rule = opts.bound_rule
         self.dofs = select_dofs(sc, dofs)
+        #: ``{quantity: [Calibration per channel]}`` for ``opts.coverage`` (None: calibration off)
+        self.calibration = None
+        if opts.coverage is not None:
+            from .calibration import spacecraft_calibration
+
+            self.calibration = spacecraft_calibration(sc, lv, coverage=opts.coverage, payload=opts.payload,
+                                                      bound_rule=opts.bound_rule)
         self.stats = LVAloneStatistics(sc, lv, dt, opts.tunings, coupling_tol=opts.coupling_tol, threads=threads)
         self.threads = self.stats.threads
         self._lv_alone = LVAloneIntegrator(lv, dt, payload=opts.payload, spacecraft=sc)
@@ -683,22 +830,24 @@ class GMSSMonitor:
         meta = {"tunings": list(map(float, self.stats.tunings)), **self.options, "payload": self.payload,
                 "dt": self.dt, "n_steps": self.n_force_samples}
         tun = self.stats.tunings
+        cal = None if self.calibration is None else self.calibration.get(quantity)
         if quantity == "acceleration":
-            rows = build_table(self.sc.labels, self.dofs, self.transient_peak, b, self.bound_rule)
+            rows = build_table(self.sc.labels, self.dofs, self.transient_peak, b, self.bound_rule, cal)
             return Table1(rows=rows, bounds=b, transient_peak=self.transient_peak.copy(), bound_rule=self.bound_rule,
                           meta=meta, t_peak=self.t_peak.copy(),
-                          governing=governing_tuning(tun, b.A_eq31, b.A_eq32, self.bound_rule))
+                          governing=governing_tuning(tun, b.A_eq31, b.A_eq32, self.bound_rule), calibration=cal)
         if quantity not in self.load_quantities:
             raise ValueError(f"quantity: spacecraft {self.sc.name} has no {quantity.replace('_', ' ')}s "
                              "(no member_coefficients in its model)")
         e33, e34 = (b.F_I_eq33, b.F_I_eq34) if quantity == "interface_force" else (b.F_eq33, b.F_eq34)
         peak, t_peak = self.load_peak[quantity], self.load_t_peak[quantity]
         rows = build_load_table(quantity, load_labels(self.sc, quantity), load_units(self.sc, quantity), peak,
-                                t_peak, e33, e34, tun, self.bound_rule)
+                                t_peak, e33, e34, tun, self.bound_rule, cal)
         meta["n_load_samples"] = self.n_load_samples[quantity]
         return Table1(rows=rows, bounds=b, transient_peak=peak.copy(), bound_rule=self.bound_rule, meta=meta,
                       quantity=quantity, t_peak=t_peak.copy(), governing=governing_tuning(tun, e34, e33,
-                                                                                          self.bound_rule))
+                                                                                          self.bound_rule),
+                      calibration=cal)
 
     def tables(self, quantities: Sequence[str] | None = None) -> dict:
         """quantity -> :meth:`table` for every quantity of this spacecraft (or those given), one bounds computation."""
@@ -864,7 +1013,8 @@ def table1(sc: Spacecraft, lv: LaunchVehicle, modal_force: Any, dt: float, *, do
            options: BoundOptions | None = None, tunings: Sequence[float] | None = None, method: str | None = None,
            weights: str | None = None, interface: str | None = None, payload: str | None = None,
            bound_rule: str | None = None, transient_peak: np.ndarray | None = None,
-           coupling_tol: float | None = None, quantity: str = "acceleration", threads: int = 1) -> Table1:
+           coupling_tol: float | None = None, quantity: str = "acceleration", threads: int = 1,
+           coverage: float | None = None) -> Table1:
     """Coupled transient peaks vs GMSS bounds at chosen SC DOFs (the paper's Table 1).
 
     Parameters
@@ -892,6 +1042,8 @@ def table1(sc: Spacecraft, lv: LaunchVehicle, modal_force: Any, dt: float, *, do
         accelerations, :class:`LoadRow` (N / N m, every interface DOF or member) for loads.
     threads : int
         Threads of the bounds and the transient (see :func:`run_record`).
+    coverage : {None, 0.95, 0.99}
+        Calibrated design values beside the bounds (``BoundOptions.coverage``; None: as in ``options``).
 
     Notes
     -----
@@ -899,7 +1051,8 @@ def table1(sc: Spacecraft, lv: LaunchVehicle, modal_force: Any, dt: float, *, do
     :class:`GMSSMonitor` as the bounds node.  Its warnings are raised again here.
     """
     opts = BoundOptions.from_keywords(options, tunings=tunings, method=method, weights=weights, interface=interface,
-                                      payload=payload, bound_rule=bound_rule, coupling_tol=coupling_tol)
+                                      payload=payload, bound_rule=bound_rule, coupling_tol=coupling_tol,
+                                      coverage=coverage)
     run = run_record(sc, lv, modal_force, dt, opts, dofs=dofs, transient_peak=transient_peak,
                      quantities=(check_quantity(quantity),), threads=threads)
     for w in run.warnings:

@@ -3,7 +3,9 @@
 :class:`BoundOptions` gathers the seven choices that select the method (Eqs. 22-32):
 each string field is a ``Literal`` whose value picks one small function in
 :mod:`gmss_ros.dynamics.bounds` (pair bound, weights, interface part) or in
-:mod:`gmss_ros.dynamics.monitor` (design column).  An invalid value raises one
+:mod:`gmss_ros.dynamics.monitor` (design column); and ``coverage``, which adds to each
+bound its calibrated design value (factor x bound for a stated coverage, per output class:
+:mod:`gmss_ros.dynamics.calibration`; None, the default, adds nothing).  An invalid value raises one
 :class:`ValueError` naming the field, when the options are made.
 """
 from __future__ import annotations
@@ -64,6 +66,23 @@ def check_tunings(tunings: Any) -> np.ndarray:
     return tun
 
 
+#: The coverages of calibrated design values (``gmss_ros.dynamics.calibration.COVERAGES``).
+COVERAGES = (0.95, 0.99)
+
+
+def check_coverage(coverage: Any) -> float | None:
+    """None (off) or one of :data:`COVERAGES` as a float; else ValueError naming the field."""
+    if coverage is None:
+        return None
+    try:
+        c = float(coverage)
+    except (TypeError, ValueError):
+        c = math.nan
+    if isinstance(coverage, bool) or c not in COVERAGES:
+        raise ValueError(f"coverage: must be None (off), 0.95 or 0.99, got {coverage!r}")
+    return c
+
+
 def check_coupling_tol(coupling_tol: Any) -> float:
     """The uncoupled-pair tolerance as a float in [0, 1)."""
     try:
@@ -96,6 +115,10 @@ class BoundOptions:
     coupling_tol : float
         Pairs uncoupled through the interface (see
         :class:`gmss_ros.dynamics.bounds.LVAloneStatistics`), in [0, 1).
+    coverage : {None, 0.95, 0.99}
+        Calibrated design values (:mod:`gmss_ros.dynamics.calibration`): the rows carry, beside each bound,
+        factor x bound for this coverage of the validation campaign, per output class, and the verdict level
+        compares the transient with it.  None (default): off, the bounds and levels exactly as without it.
 
     Raises
     ------
@@ -110,12 +133,14 @@ class BoundOptions:
     payload: Payload = "unloaded"
     bound_rule: BoundRule = "eq31"
     coupling_tol: float = 1e-7
+    coverage: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "tunings", tuple(float(t) for t in check_tunings(self.tunings)))
         for name in _CHOICES:
             check_choice(name, getattr(self, name))
         object.__setattr__(self, "coupling_tol", check_coupling_tol(self.coupling_tol))
+        object.__setattr__(self, "coverage", check_coverage(self.coverage))
 
     @classmethod
     def from_keywords(cls, options: "BoundOptions | None" = None, **keywords: Any) -> "BoundOptions":

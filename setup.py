@@ -31,10 +31,10 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            # gmss_ros.nodes._startup: signal handlers and --help before rclpy/numpy are imported
-            "player = gmss_ros.nodes._startup:player",
-            "coupling = gmss_ros.nodes._startup:coupling",
-            "bounds = gmss_ros.nodes._startup:bounds",
+            # gmss_ros.nodes.launch: signal handlers and --help before rclpy/numpy are imported
+            "player = gmss_ros.nodes.launch:player",
+            "coupling = gmss_ros.nodes.launch:coupling",
+            "bounds = gmss_ros.nodes.launch:bounds",
             "gmss = gmss_ros.cli:main",
         ],
         # the public pytest plugin: fixtures ros_env and gmss_pipeline (gmss_ros.testing)

@@ -566,7 +566,7 @@ def run_live(args: argparse.Namespace) -> int:
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rclpy.signals import SignalHandlerOptions
 
-    from gmss_ros.nodes._startup import ShutdownRequest
+    from gmss_ros.nodes.launch import ShutdownRequest
 
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 

@@ -3,7 +3,7 @@
 What it does
 ------------
 1. Checks the inputs before anything starts: the ``--params-file`` (exists, YAML, the ROS 2
-   layout: :func:`gmss_ros.nodes._startup.check_ros_args`), every ``-p`` (``NAME:=VALUE`` with a
+   layout: :func:`gmss_ros.nodes.launch.check_ros_args`), every ``-p`` (``NAME:=VALUE`` with a
    name some node declares; routed to the nodes whose parameter table declares it, or to one
    node with ``node.NAME:=VALUE``), the models coupling and bounds will load (resolved and
    checked by :func:`gmss_ros.nodes.models.load_models`, the nodes' own loader, from the
@@ -366,7 +366,7 @@ def route_parameters(rules: Sequence[str]) -> dict[str, list[str]]:
     ``use_sim_time``, to every node); ``node.NAME:=VALUE`` to that node only.  Raises
     :class:`StandUsageError` naming the rule (and the closest valid name) otherwise.
     """
-    from gmss_ros.nodes._params import NODES, RCLPY_PARAMETERS
+    from gmss_ros.nodes.params import NODES, RCLPY_PARAMETERS
 
     out: dict[str, list[str]] = {n: [] for n in NODE_NAMES}
     everything = sorted({p for info in NODES.values() for p in info.names()} | set(RCLPY_PARAMETERS))
@@ -426,7 +426,7 @@ def node_parameters(params_file: Path, node: str, rules: Sequence[str] = ()) -> 
     """
     import yaml
 
-    from gmss_ros.nodes._startup import _flatten, _load_params_file
+    from gmss_ros.nodes.launch import _flatten, _load_params_file
 
     out: dict[str, Any] = {}
     data = _load_params_file(str(params_file))
@@ -757,7 +757,7 @@ class _Stand:
             # the bounds node publishes an end state within max(final_timeout, stall_timeout) of the end of the bag;
             # a stand that sees none long after the player finished says so instead of waiting for ever
             prm = node_parameters(a.params_file, "bounds", self.routed["bounds"])
-            from gmss_ros.nodes._params import BOUNDS
+            from gmss_ros.nodes.params import BOUNDS
 
             defaults = {p.name: p.default for p in BOUNDS.parameters}
             end_wait = END_GRACE + max(float(prm.get(k, defaults[k])) for k in ("final_timeout", "stall_timeout"))
@@ -856,7 +856,7 @@ def run_stand(args: argparse.Namespace, out: TextIO | None = None) -> int:
 
 
 def _run(args: argparse.Namespace, out: TextIO) -> int:
-    from gmss_ros.nodes._startup import check_ros_args
+    from gmss_ros.nodes.launch import check_ros_args
 
     problem = check_ros_args(["stand", "--ros-args", "--params-file", str(args.params_file)])
     if problem:

@@ -9,7 +9,7 @@ import re
 
 import pytest
 
-from gmss_ros.nodes._params import NODES
+from gmss_ros.nodes.params import NODES
 from ros_helpers import REPO
 
 DOCS = ["README.md", "docs/stand.md", "docs/outputs.md", "docs/example.md", "docs/models.md", "docs/campaign.md",
@@ -46,7 +46,7 @@ def test_a_default_stated_in_the_docs_is_the_tables(doc):
     wrong = [(n, v, defaults[n]) for n, v in _claims(path.read_text(encoding="utf-8"))
              if n in defaults and isinstance(defaults[n], (int, float)) and not isinstance(defaults[n], bool)
              and v != float(defaults[n])]
-    assert not wrong, f"{doc}: defaults that differ from gmss_ros/nodes/_params.py: {wrong}"
+    assert not wrong, f"{doc}: defaults that differ from gmss_ros/nodes/params.py: {wrong}"
 
 
 def test_the_checker_finds_the_old_srs_f_min_claim():

@@ -157,7 +157,7 @@ def test_node_process_maps_the_enlarged_shm_segment(ros_env, tmp_path):
 
 _RUN_NODE = r"""
 import os, sys
-from gmss_ros.nodes.runtime import run_node
+from gmss_ros.nodes.launch import run_node
 seen = {}
 def factory(ctx):
     seen["switch"] = sys.getswitchinterval()
@@ -186,7 +186,7 @@ def test_run_node_sets_the_process_runtime_before_the_node_exists(ros_env):
 def test_importing_the_nodes_package_changes_no_environment_and_a_node_process_has_single_threaded_blas(ros_env):
     code = ("import os; before = dict(os.environ); import gmss_ros.nodes, gmss_ros.nodes.topics; "
             "assert dict(os.environ) == before, set(os.environ) ^ set(before); "
-            "from gmss_ros.nodes._startup import launch; import gmss_ros.nodes.coupling as c; "
+            "from gmss_ros.nodes.launch import launch; import gmss_ros.nodes.coupling as c; "
             "c.run = lambda argv, shutdown: print(os.environ.get('OPENBLAS_NUM_THREADS')) or 0; "
             "raise SystemExit(launch('coupling', ['coupling']))")
     env = dict(ros_env.subprocess_env(), PYTHONPATH=str(REPO))

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from gmss_ros.nodes._params import NODES
+from gmss_ros.nodes.params import NODES
 from ros_helpers import REPO
 
 PARAMS = REPO / "config" / "galileo.yaml"
@@ -190,7 +190,7 @@ def test_docs_nodes_md_is_generated_from_the_parameter_tables():
     import sys as _sys
     from pathlib import Path as _Path
 
-    from gmss_ros.nodes._params import NODES
+    from gmss_ros.nodes.params import NODES
 
     root = _Path(__file__).resolve().parents[1]
     res = subprocess.run([_sys.executable, str(root / "tools" / "gen_node_docs.py"), "--check"],

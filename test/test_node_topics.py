@@ -7,7 +7,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, ReliabilityPolicy
 
 from gmss_ros.io import bag
 from gmss_ros.nodes import topics
-from gmss_ros.nodes._params import NODES
+from gmss_ros.nodes.params import NODES
 
 
 def test_the_bag_topics_are_the_nodes_topics():

@@ -101,7 +101,7 @@ def test_ratio_floor_dash_and_footnote_in_the_page(analysis, tmp_path):
 
 def test_srs_grid_is_the_envelope_grid_and_reaches_below_the_lowest_coupled_mode(analysis, report):
     from gmss_ros.dynamics.srs import srs_grid
-    from gmss_ros.nodes._params import BOUNDS
+    from gmss_ros.nodes.params import BOUNDS
 
     out, page, f, S, _ = report
     prm = {p.name: p.default for p in BOUNDS.parameters}

@@ -12,7 +12,7 @@ import pytest
 
 from gmss_ros.io.blocks import encode_block, encode_block_cdr
 from gmss_ros.io.force_bag_rules import TIME_TOLERANCE
-from gmss_ros.nodes._params import BOUNDS, COUPLING
+from gmss_ros.nodes.params import BOUNDS, COUPLING
 from gmss_ros.nodes.stream import VALUE_LIMIT, EventInfo, StreamChecker, missing_start
 
 

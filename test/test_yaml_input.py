@@ -56,7 +56,7 @@ def test_the_loader_reads_what_safe_load_reads_and_merge_keys_are_not_duplicates
 
 
 def test_duplicate_key_in_a_params_file_is_refused_by_table1_and_by_the_node_start_up(tmp_path):
-    from gmss_ros.nodes._startup import check_ros_args
+    from gmss_ros.nodes.launch import check_ros_args
 
     for f in ("galileo_sc.yaml", "galileo_sc.npz", "galileo_lv.yaml", "galileo_lv.npz"):
         shutil.copy(CONFIG / f, tmp_path / f)

@@ -1,6 +1,6 @@
 """The one way the package reads a YAML file: a strict safe loader and the checks every input file gets.
 
-Every YAML file the package reads -- ROS 2 parameters files (:mod:`gmss_ros.nodes._startup`,
+Every YAML file the package reads -- ROS 2 parameters files (:mod:`gmss_ros.nodes.launch`,
 :func:`gmss_ros.io.models.ros_parameters`), model files (:func:`gmss_ros.io.models.read_model_yaml`),
 OP4 DOF maps (:mod:`gmss_ros.io.op4`), campaign files (:mod:`gmss_ros.campaign.schema`) and rosbag2
 ``metadata.yaml`` (:mod:`gmss_ros.io.bag`) -- goes through :class:`UniqueKeyLoader`:

@@ -2,11 +2,11 @@
 
 Unlike ``python -m gmss_ros.nodes.<node>``, which imports rclpy and numpy before any
 handler exists, this installs the SIGINT/SIGTERM handlers first
-(:func:`gmss_ros.nodes._startup.launch`).
+(:func:`gmss_ros.nodes.launch.launch`).
 """
 import sys
 
-from gmss_ros.nodes._startup import launch
+from gmss_ros.nodes.launch import launch
 
 if __name__ == "__main__":
     _NODES = ("player", "coupling", "bounds")

@@ -1,8 +1,8 @@
 """Helpers shared by the gmss_ros nodes (player, coupling, bounds): parameters, publishing, taking messages.
 
 QoS profiles are in :mod:`gmss_ros.nodes.topics` (re-exported here: :func:`block_publisher_qos`,
-:func:`block_subscription_qos`, :func:`latched_qos`, :func:`clock_qos`); process set-up and
-:func:`run_node` in :mod:`gmss_ros.nodes.runtime` (re-exported here).
+:func:`block_subscription_qos`, :func:`latched_qos`, :func:`clock_qos`); the process environment in
+:mod:`gmss_ros.nodes.runtime`, :func:`run_node` in :mod:`gmss_ros.nodes.launch` (re-exported here).
 
 Publishing
 ----------
@@ -19,7 +19,7 @@ make non-blocking checks and sleep in between.
 
 Parameters
 ----------
-:func:`declare_parameters` declares a node's whole table (:mod:`gmss_ros.nodes._params`)
+:func:`declare_parameters` declares a node's whole table (:mod:`gmss_ros.nodes.params`)
 with full ``ParameterDescriptor`` s (description, range, read_only) and rejects an
 override the node does not declare (:func:`check_overrides`);
 :func:`declare_parameter` / :func:`declare_string_array` declare one parameter.
@@ -40,20 +40,10 @@ from rclpy.exceptions import InvalidHandle, ParameterUninitializedException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from gmss_ros.nodes import runtime
-from gmss_ros.nodes._startup import NodeConfigError, NodeInfo, ParamSpec, ShutdownRequest, override_names
-from gmss_ros.nodes.runtime import (
-    EXIT_BAD_INPUT,
-    EXIT_FAILURE,
-    EXIT_OK,
-    RCLError,
-    fastdds_profile,
-    keep_heap,
-    make_executor,
-    run_node,
-    trace,
-    use_fastdds_profile,
-)
+from gmss_ros.nodes import launch
+from gmss_ros.nodes.launch import EXIT_BAD_INPUT, EXIT_FAILURE, EXIT_OK, ShutdownRequest, override_names, run_node
+from gmss_ros.nodes.params import NODES, RCLPY_PARAMETERS, NodeConfigError, NodeInfo, ParamSpec, known_names
+from gmss_ros.nodes.runtime import fastdds_profile, keep_heap, make_executor, trace, use_fastdds_profile
 from gmss_ros.nodes.topics import block_qos, clock_qos, latched_qos
 
 __all__ = [
@@ -87,6 +77,7 @@ __all__ = [
 ]
 
 _ZERO = Duration(seconds=0)
+RCLError = launch.rcl_error()
 
 # --------------------------------------------------------------------------- QoS (gmss_ros.nodes.topics)
 
@@ -183,8 +174,8 @@ def declare_parameters(node: Node, info: NodeInfo) -> dict[str, Any]:
     Parameters
     ----------
     node : rclpy.node.Node
-    info : gmss_ros.nodes._startup.NodeInfo
-        The node's table (:mod:`gmss_ros.nodes._params`).
+    info : gmss_ros.nodes.params.NodeInfo
+        The node's table (:mod:`gmss_ros.nodes.params`).
 
     Returns
     -------
@@ -218,7 +209,7 @@ def check_overrides(node: Node, info: NodeInfo, argv: Sequence[str] | None = Non
     Overrides are what rclpy matched to this node (``-p`` rules, ``parameter_overrides``,
     file sections naming the node or a wildcard such as ``/**``).  A name from the
     node's table or rclpy's own parameters is accepted; so is a name of a sibling node's
-    table (or a :data:`gmss_ros.nodes._params.FILE_ONLY` key) when it comes from a
+    table (or a :data:`gmss_ros.nodes.params.FILE_ONLY` key) when it comes from a
     wildcard section only, since one ``/**`` section serves all three nodes.  Anything
     else is an error naming the parameter and the closest valid name.
 
@@ -231,14 +222,12 @@ def check_overrides(node: Node, info: NodeInfo, argv: Sequence[str] | None = Non
         The process command line (default: the one :func:`run_node` was given; unknown for
         in-process nodes, where a sibling's name is accepted wherever it comes from).
     """
-    from gmss_ros.nodes._params import RCLPY_PARAMETERS, known_names
-
     own = set(info.names()) | set(RCLPY_PARAMETERS) | set(getattr(node, "_parameters", {}))
     overrides = list(getattr(node, "_parameter_overrides", {}))
     unknown = [n for n in overrides if n not in own]
     if not unknown:
         return
-    argv = runtime.PROCESS_ARGV if argv is None else argv
+    argv = launch.PROCESS_ARGV if argv is None else argv
     package = known_names()
     if argv is None:
         shared, direct = set(package), set()
@@ -251,8 +240,6 @@ def check_overrides(node: Node, info: NodeInfo, argv: Sequence[str] | None = Non
     parts = []
     for n in bad:
         if n in package:
-            from gmss_ros.nodes._params import NODES
-
             owners = [k for k, v in NODES.items() if n in v.names()] or ["a shared params file section"]
             parts.append(f"{n!r} (a parameter of {', '.join(owners)}; set it in a '/**' section or for that node)")
             continue

@@ -145,8 +145,8 @@ from gmss_ros.dynamics.validation import STATUS_ESTIMATE
 from gmss_ros.io.blocks import encode_block
 from gmss_ros.nodes import topics
 from gmss_ros.nodes._common import NodeConfigError, declare_parameters, run_node, take_queued, trace, with_message_info
-from gmss_ros.nodes._params import BOUNDS
-from gmss_ros.nodes._startup import ShutdownRequest, launch
+from gmss_ros.nodes.params import BOUNDS
+from gmss_ros.nodes.launch import ShutdownRequest, launch
 from gmss_ros.nodes.bounds_state import LOAD_TOPICS, BoundsState, Input, accept_load_block, row_verdict
 from gmss_ros.nodes.diagnostics import ERROR, OK, WARN, Reporter, key_values
 from gmss_ros.nodes.messages import validation_note, validation_status, decode_envelope, encode_envelope, load_statuses, summary_rows

@@ -100,8 +100,8 @@ from gmss_ros.nodes.diagnostics import ERROR, OK, PERIODIC_TEXT, WARN, Reporter,
 from gmss_ros.nodes.models import load_models, params_file_dirs
 from gmss_ros.nodes.topics import EVENT_INFO as EVENT_INFO_TOPIC, MODAL_FORCE as MODAL_FORCE_TOPIC
 from gmss_ros.nodes.stream import EventInfo, ResponseValidity, StreamChecker, Verdict
-from gmss_ros.nodes._params import COUPLING
-from gmss_ros.nodes._startup import ShutdownRequest, launch, wants_help
+from gmss_ros.nodes.params import COUPLING
+from gmss_ros.nodes.launch import ShutdownRequest, launch, wants_help
 
 __all__ = [
     "ACCELERATION_TOPIC",

@@ -10,7 +10,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from gmss_ros.nodes._startup import NodeConfigError
+from gmss_ros.nodes.params import NodeConfigError
 
 __all__ = ["params_file_dirs", "load_models"]
 

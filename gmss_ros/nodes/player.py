@@ -130,9 +130,9 @@ from gmss_ros.nodes._common import (
 )
 from gmss_ros.nodes.topics import EVENT_INFO as EVENT_INFO_TOPIC, FORCE as FORCE_TOPIC
 from gmss_ros.nodes.topics import MODAL_FORCE as MODAL_FORCE_TOPIC
-from gmss_ros.nodes._params import PLAYER
+from gmss_ros.nodes.params import PLAYER
 from gmss_ros.nodes.playback import Playback
-from gmss_ros.nodes._startup import ShutdownRequest, launch
+from gmss_ros.nodes.launch import ShutdownRequest, launch
 from gmss_ros.nodes.discovery_hint import discovery_hint, other_nodes
 
 __all__ = ["EXAMPLE_BAG", "STATUS_TOPIC", "CLOCK_TOPIC", "EXIT_NO_SUBSCRIBER", "default_bag_path", "Player", "main", "run"]

@@ -411,7 +411,7 @@ def verdict_line(a: Analysis, quantity: str | None = "acceleration", design_limi
 def envelope_defaults() -> dict:
     """The bounds node's SRS parameters (``srs_q``, ``srs_f_min``, ``srs_f_max``, ``srs_points_per_octave``)
     from its parameter table: the report plots the same range and grid as ``/gmss/envelope``."""
-    from gmss_ros.nodes._params import BOUNDS  # standard library only (no rclpy)
+    from gmss_ros.nodes.params import BOUNDS  # standard library only (no rclpy)
 
     return {p.name: p.default for p in BOUNDS.parameters if p.name.startswith("srs_")}
 

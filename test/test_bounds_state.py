@@ -1,9 +1,10 @@
 """The bounds node's event state machine (``gmss_ros.nodes.bounds_state``) with plain pytest, no rclpy.
 
 Blocks are real serialized blocks checked by :class:`StreamChecker`; the monitor is a pair of sample
-counters, the worker thread a list of force batches that count only once ``wait_worker`` is called,
-and the clock a number the test advances.  Each test drives the state as the node does (place, feed,
-poll) and checks the state, the reason and the reports against what the node's docstring promises.
+counters, the worker thread a list of force batches that count only once the worker is waited for (when
+``poll`` returns ``SETTLE``), and the clock a number the test advances.  Each test drives the state as the
+pipeline does (place, feed, poll) and checks the state, the reason and the reports against what the bounds
+node's documentation promises.
 """
 import subprocess
 import sys
@@ -12,7 +13,7 @@ import numpy as np
 import pytest
 
 from gmss_ros.io.blocks import encode_block_cdr
-from gmss_ros.nodes.bounds_state import BoundsState, Input, row_verdict
+from gmss_ros.nodes.bounds_state import SETTLE, BoundsState, Counts, Input, row_verdict
 from gmss_ros.nodes.stream import EventInfo, StreamChecker
 
 DT = 1e-3
@@ -26,15 +27,27 @@ class Sim:
         self.now = 100.0
         self.nf = self.nr = 0
         self.inflight = []  # force samples submitted, not yet counted
-        self.reports = []
         self.waits = 0
         self.force = Input(StreamChecker("/lv/modal_force", ["m1", "m2"], DT))
         self.response = Input(StreamChecker("/sc/acceleration", ["a1"], DT))
-        self.state = BoundsState(self.force, self.response, report=lambda lv, t: self.reports.append((lv, t)),
-                                 counts=lambda: (self.nf, self.nr, bool(self.inflight)),
-                                 wait_worker=self.wait_worker, final_timeout=final_timeout,
+        self.state = BoundsState(self.force, self.response, final_timeout=final_timeout,
                                  stall_timeout=stall_timeout, clock=lambda: self.now)
+        self.reports = self.state.reports  # (never drained here: every report stays)
         self.state.dt = DT
+
+    def counts(self):
+        return Counts(self.nf, self.nr, bool(self.inflight))
+
+    def poll(self, stall=False, lagging=False):
+        """The state's poll as the pipeline calls it: on SETTLE, wait for the worker and poll again."""
+        due = self.state.poll(self.counts(), stall=stall)
+        if due == SETTLE:
+            self.wait_worker()
+            due = self.state.poll(self.counts(), settled=True, lagging=lagging)
+        return due
+
+    def published(self, state):
+        return self.state.published(state, self.counts())
 
     def wait_worker(self):
         self.waits += 1
@@ -97,15 +110,15 @@ def test_whole_event_is_final_once_every_sample_is_in_and_the_worker_is_waited_f
     s.play(0, 90)
     assert s.announce(100)
     s.waits = 0
-    assert s.state.poll() is None and s.waits == 0  # responses still to come: the worker keeps running
+    assert s.poll() is None and s.waits == 0  # responses still to come: the worker keeps running
     s.block(s.force, 90)
-    assert s.state.poll() is None and s.waits == 0
+    assert s.poll() is None and s.waits == 0
     s.block(s.response, 90, worker_done=False)
     assert s.inflight and s.nf == 90  # the last force batch is still with the worker
-    assert s.state.poll() == "final" and s.waits == 1 and s.nf == 100
-    assert s.state.published("final") == "final summary: 100 force / 100 response samples of 100 announced"
+    assert s.poll() == "final" and s.waits == 1 and s.nf == 100
+    assert s.published("final") == "final summary: 100 force / 100 response samples of 100 announced"
     assert s.state.state == "final" and s.state.reason() == "" and s.reports == []
-    assert s.state.poll() is None  # published once
+    assert s.poll() is None  # published once
 
 
 def test_partial_replay_is_partial_with_its_reason():
@@ -113,8 +126,8 @@ def test_partial_replay_is_partial_with_its_reason():
     s.state.event_info(EventInfo(event_id="e1", dt=DT, first_time=0.0, n_samples=50, partial="duration 0.05 s"))
     s.play(0, 50)
     s.announce(50)
-    assert s.state.poll() == "partial"
-    s.state.published("partial")
+    assert s.poll() == "partial"
+    s.published("partial")
     assert s.state.state == "partial" and s.state.reason() == "duration 0.05 s"
 
 
@@ -127,10 +140,10 @@ def test_a_segment_starting_mid_event_is_incomplete_at_once_and_published_once_c
     assert "first 0.03 s of the event not received on /lv/modal_force" in s.reports[0][1]
     s.announce(100)
     # tainted: due once both inputs reached the event's last sample (t = 0.099 s), not before
-    assert s.state.poll() is None
+    assert s.poll() is None
     s.play(60, 100)
-    assert s.state.poll() == "incomplete"
-    assert "does not start at the event's first sample" in s.state.published("incomplete")
+    assert s.poll() == "incomplete"
+    assert "does not start at the event's first sample" in s.published("incomplete")
 
 
 def test_a_tainted_segment_that_never_reaches_the_end_is_published_at_the_timeout():
@@ -138,9 +151,9 @@ def test_a_tainted_segment_that_never_reaches_the_end_is_published_at_the_timeou
     s.state.event_info(EventInfo(event_id="e1", dt=DT, first_time=0.0, n_samples=100))
     s.play(30, 60)
     s.announce(100)
-    assert s.state.poll() is None
+    assert s.poll() is None
     s.now += 2.5
-    assert s.state.poll() == "incomplete"
+    assert s.poll() == "incomplete"
 
 
 def test_a_first_response_block_before_the_segment_start_is_not_joined():
@@ -159,11 +172,11 @@ def test_missing_samples_time_out_as_incomplete_with_the_counts():
     s.state.event_info(EventInfo(event_id="e1", dt=DT, first_time=0.0, n_samples=100))
     s.play(0, 80)
     s.announce(100)
-    assert s.state.poll() is None
+    assert s.poll() is None
     s.now += 1.9
-    assert s.state.poll() is None
+    assert s.poll() is None
     s.now += 0.2
-    assert s.state.poll() == "incomplete"
+    assert s.poll() == "incomplete"
     assert "80 force / 80 response samples of 100 announced arrived within 2 s" in s.state.reason()
 
 
@@ -172,15 +185,15 @@ def test_end_of_bag_with_nothing_received_is_no_data_after_the_timeout_and_publi
     plugin's ``final()``) ends; it used to be only reported, and such a watcher waited forever."""
     s = Sim(final_timeout=1.0)
     s.announce(100)
-    assert s.state.poll() is None and s.state.final_state is None
+    assert s.poll() is None and s.state.final_state is None
     s.now += 1.5
-    assert s.state.poll() == "no_data"
-    s.state.published("no_data")
+    assert s.poll() == "no_data"
+    s.published("no_data")
     assert s.state.state == "no_data" and s.reports[-1][0] == "error"
     assert "no data received" in s.reports[-1][1] and "was this node started after the player?" in s.reports[-1][1]
     assert "no data received" in s.state.reason()
     s.now += 5.0
-    assert s.state.poll() is None
+    assert s.poll() is None
     assert len(s.reports) == 1  # said once
 
 
@@ -189,10 +202,10 @@ def test_silence_before_the_end_of_bag_is_stalled_and_data_again_clears_it():
     s.state.player_status({"state": "playing"})
     s.play(0, 50)
     s.now += 4.0
-    s.state.poll(stall=True)
+    s.poll(stall=True)
     assert s.state.state == "running"
     s.now += 2.0
-    s.state.poll(stall=True)
+    s.poll(stall=True)
     assert s.state.state == "stalled" and "stalled: no data for 6.0 s since t=0.049 s" in s.state.reason()
     s.state.data_again()
     assert s.state.state == "running" and s.reports[-1] == ("warn", "data received again after the stall")
@@ -201,8 +214,8 @@ def test_silence_before_the_end_of_bag_is_stalled_and_data_again_clears_it():
 def test_a_node_that_gets_nothing_says_so_once_and_is_no_data():
     s = Sim(stall_timeout=5.0)
     s.now += 6.0
-    s.state.poll(stall=True)
-    s.state.poll(stall=True)
+    s.poll(stall=True)
+    s.poll(stall=True)
     assert s.state.state == "no_data" and len(s.reports) == 1 and s.reports[0][0] == "warn"
 
 
@@ -216,21 +229,21 @@ def test_a_next_player_waiting_for_its_subscribers_is_not_a_stall():
     s.state.player_status({"state": "playing", "event": "start"})
     s.play(0, 40)
     s.announce(40)
-    assert s.state.poll(stall=True) == "final"
-    s.state.published("final")
+    assert s.poll(stall=True) == "final"
+    s.published("final")
     assert s.state.event_info(EventInfo(event_id="e2", dt=DT, first_time=0.0, n_samples=40))
     s.state.new_event()
     s.nf = s.nr = 0  # (the node resets the monitor)
     for status in ({"state": "waiting", "event": "waiting"}, {"state": "playing", "event": "waiting"}):
         s.state.player_status(status)  # (the second: what players before the "waiting" state said)
         s.now += 8.0
-        s.state.poll(stall=True)
+        s.poll(stall=True)
         assert s.state.state == "running" and not s.state.stalled, s.reports
     assert not any(level == "error" for level, _ in s.reports), s.reports
     assert not any("no data received" in text for _, text in s.reports), s.reports  # the player said why
     s.state.player_status({"state": "playing", "event": "start"})
     s.now += 6.0
-    s.state.poll(stall=True)
+    s.poll(stall=True)
     assert s.state.state == "stalled" and "0 force / 0 response samples of 40" in s.state.reason()
 
 
@@ -297,7 +310,7 @@ def test_a_network_gap_on_both_inputs_ends_incomplete_with_the_gap_whichever_inp
     assert s.block(s.force, 330) == "feed"
     s.play(340, 400)
     assert s.announce(400)
-    assert s.state.poll() == "incomplete", s.state.reason()
+    assert s.poll() == "incomplete", s.state.reason()
     assert "time gap" in s.state.reason() and "t=0.32" in s.state.reason(), s.state.reason()
     assert s.nr > 0 and s.nf > 0  # a table exists: the summary says what was lost instead of 'no data'
 
@@ -306,12 +319,12 @@ def test_no_table_is_reported_once():
     s = Sim()
     s.state.event_info(EventInfo(event_id="e1", dt=DT, first_time=0.0, n_samples=40))
     s.play(0, 40)
-    s.state.published(None)
-    s.state.published(None)
+    s.published(None)
+    s.published(None)
     assert [t for _, t in s.reports].count("end of bag: no data received on /lv/modal_force and/or /sc/acceleration") == 1
 
 
-# ------------------------------------------------------------------ rejected blocks (issue 24, item 7)
+# ------------------------------------------------------------------ rejected blocks
 
 
 def test_every_block_rejected_ends_incomplete_within_stall_timeout_with_the_count_and_the_reason():
@@ -327,16 +340,16 @@ def test_every_block_rejected_ends_incomplete_within_stall_timeout_with_the_coun
     assert s.state.reason().startswith("/lv/modal_force: 10 of 10 blocks rejected: |value| 1e+200 at t=0 s, "
                                        "channel 'm1' exceeds 1e+100"), s.state.reason()
     assert s.announce(100)
-    assert s.state.poll(stall=True) is None
+    assert s.poll(stall=True) is None
     s.now += 4.9
-    assert s.state.poll(stall=True) is None
+    assert s.poll(stall=True) is None
     s.now += 0.2  # 5.1 s after the end of the bag: within final_timeout (10 s), after stall_timeout (5 s)
-    assert s.state.poll(stall=True) == "incomplete"
-    text = s.state.published("incomplete")
+    assert s.poll(stall=True) == "incomplete"
+    text = s.published("incomplete")
     assert "10 of 10 blocks rejected" in text, text
-    assert s.state.state == "incomplete" and s.state.poll(stall=True) is None  # published once
+    assert s.state.state == "incomplete" and s.poll(stall=True) is None  # published once
     s.now += 20.0  # past final_timeout too
-    assert s.state.poll(stall=True) is None and s.state.state == "incomplete"
+    assert s.poll(stall=True) is None and s.state.state == "incomplete"
     assert not any("started after the player" in t for _, t in s.reports), s.reports
     assert not s.state.stalled
 
@@ -349,9 +362,9 @@ def test_rejected_blocks_arriving_after_the_end_of_bag_marker_restart_the_wait()
     s.now += 3.0
     s.reject(s.force, 10)  # (blocks and the player's status travel on different topics)
     s.now += 3.0
-    assert s.state.poll() is None
+    assert s.poll() is None
     s.now += 2.1
-    assert s.state.poll() == "incomplete" and "2 of 2 blocks rejected" in s.state.reason()
+    assert s.poll() == "incomplete" and "2 of 2 blocks rejected" in s.state.reason()
 
 
 def test_one_rejected_block_makes_the_summary_incomplete_with_its_count_even_when_it_is_the_last():
@@ -362,9 +375,9 @@ def test_one_rejected_block_makes_the_summary_incomplete_with_its_count_even_whe
     s.block(s.response, 90)  # (whatever the coupling node made of it)
     assert s.state.state == "incomplete"
     s.announce(100)
-    assert s.state.poll() is None
+    assert s.poll() is None
     s.now += 5.1  # the missing block never comes: stall_timeout, not final_timeout
-    assert s.state.poll() == "incomplete"
+    assert s.poll() == "incomplete"
     assert "/lv/modal_force: 1 of 10 blocks rejected" in s.state.reason(), s.state.reason()
 
 
@@ -380,7 +393,7 @@ def test_a_new_pass_from_the_event_start_forgets_the_rejected_blocks_of_the_prev
     s.play(10, 40, inputs=(s.force,))
     assert s.state.rejects == {} and s.state.state == "running", s.state.reason()
     s.announce(40)
-    assert s.state.poll() == "final"
+    assert s.poll() == "final"
 
 
 def test_a_new_event_forgets_the_rejected_blocks():

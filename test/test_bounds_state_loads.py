@@ -1,4 +1,4 @@
-"""Issue 16: the load rows of the bounds node's summary, ROS-free (bounds_state, messages.load_statuses).
+"""The load rows of the bounds node's summary, ROS-free (bounds_state, messages.load_statuses).
 
 Truth: the stated rules: a load stream that holds fewer samples than /sc/acceleration at the end is never OK
 (incomplete, with the topic and counts), the acceleration rows keep their state; the final summary waits for a
@@ -8,7 +8,7 @@ import math
 import pytest
 
 from gmss_ros.dynamics.monitor import LoadRow, Table1
-from gmss_ros.nodes.bounds_state import BoundsState, Input, accept_load_block, load_state, row_verdict
+from gmss_ros.nodes.bounds_state import SETTLE, BoundsState, Counts, Input, accept_load_block, load_state, row_verdict
 from gmss_ros.nodes.stream import StreamChecker
 
 
@@ -39,6 +39,14 @@ def test_accept_load_block():
     assert not accept_load_block(0.4, 0.5, 1e-3, 1e-3)  # a block of the segment before the last reset
 
 
+def _poll(st, lagging):
+    """Poll as the pipeline does: the counts are settled (10 samples of 10 on both inputs, no worker)."""
+    due = st.poll(Counts(10, 10, False))
+    if due == SETTLE:
+        due = st.poll(Counts(10, 10, False), settled=True, lagging=lagging)
+    return due
+
+
 class _Clock:
     def __init__(self):
         self.t = 100.0
@@ -52,25 +60,23 @@ def test_final_summary_waits_for_lagging_loads_until_the_timeout():
     lag = {"on": True}
     force = Input(StreamChecker("/lv/modal_force", ["m"], 1e-3))
     resp = Input(StreamChecker("/sc/acceleration", ["a"], 1e-3))
-    st = BoundsState(force, resp, report=lambda *a: None, counts=lambda: (10, 10, False), wait_worker=lambda: None,
-                     final_timeout=5.0, stall_timeout=5.0, clock=clock, lagging=lambda: lag["on"])
+    st = BoundsState(force, resp, final_timeout=5.0, stall_timeout=5.0, clock=clock)
     st.player_status({"state": "done", "total_samples": 10})
-    assert st.poll() is None  # complete, but a load stream is behind: wait
+    assert _poll(st, lag["on"]) is None  # complete, but a load stream is behind: wait
     clock.t += 1.0
     st.load_fed()  # loads progress: still within the timeout
     clock.t += 4.0
-    assert st.poll() is None
+    assert _poll(st, lag["on"]) is None
     lag["on"] = False
-    assert st.poll() == "final"
+    assert _poll(st, lag["on"]) == "final"
     # a load stream that never catches up: after final_timeout the summary is published (its load rows then
     # incomplete, load_state), the accelerations are final
     lag["on"] = True
-    st2 = BoundsState(force, resp, report=lambda *a: None, counts=lambda: (10, 10, False), wait_worker=lambda: None,
-                      final_timeout=5.0, stall_timeout=5.0, clock=clock, lagging=lambda: lag["on"])
+    st2 = BoundsState(force, resp, final_timeout=5.0, stall_timeout=5.0, clock=clock)
     st2.player_status({"state": "done", "total_samples": 10})
-    assert st2.poll() is None
+    assert _poll(st2, lag["on"]) is None
     clock.t += 5.5
-    assert st2.poll() == "final"
+    assert _poll(st2, lag["on"]) == "final"
 
 
 def test_load_statuses_key_values_round_trip():

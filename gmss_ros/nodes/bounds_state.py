@@ -4,28 +4,33 @@
 *segment* of contiguous data (:meth:`BoundsState.place`), why the segment cannot give the
 event's loads (:meth:`BoundsState.taint`), and, from one entry point :meth:`BoundsState.poll`,
 when the end-of-bag summary is due and in which state: ``running``, ``incomplete``,
-``partial``, ``stalled``, ``final`` or ``no_data`` (see the ``bounds`` node's docstring,
-"Stream segments" and "Completeness").  The node wires it to topics, the monitor and the worker
-thread through four plain callables: ``report(level, text)`` (``level`` ``"warn"`` or
-``"error"``), ``counts()`` (monitor force and response samples and whether force batches are
-in flight, or ``None`` without a monitor), ``wait_worker()`` (count every force batch
-submitted) and ``clock()`` (monotonic seconds).  Nothing here imports rclpy.
+``partial``, ``stalled``, ``final`` or ``no_data`` (docs/nodes.md, "bounds").  It calls nothing
+back: the monitor's sample counts come in as arguments (:class:`Counts`), what it reports goes to
+its :attr:`BoundsState.reports` list (drained by its owner, :class:`gmss_ros.nodes.bounds_pipeline.BoundsPipeline`),
+and when the end of the bag needs the force worker's results :meth:`BoundsState.poll` returns
+:data:`SETTLE` (wait for the worker, then poll again with ``settled=True``).  The clock is a
+parameter (monotonic seconds).  Nothing here imports rclpy.
 """
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 from gmss_ros.dynamics.monitor import output_level
 from gmss_ros.nodes.stream import EventInfo, StreamChecker, Verdict, missing_start
 from gmss_ros.nodes.topics import ACCELERATION, INTERFACE_FORCE, MEMBER_LOAD, MODAL_FORCE
 
-__all__ = ["Input", "BoundsState", "row_verdict", "Placement", "LOAD_TOPICS", "load_state", "accept_load_block"]
+__all__ = ["Input", "Counts", "BoundsState", "SETTLE", "row_verdict", "Placement", "LOAD_TOPICS", "load_state",
+           "accept_load_block"]
 
-#: Load quantity -> the coupling node's topic it is read from (issue 16: loads in the summary).
+#: Load quantity -> the coupling node's topic it is read from.
 LOAD_TOPICS = {"interface_force": INTERFACE_FORCE, "member_load": MEMBER_LOAD}
+
+#: What :meth:`BoundsState.poll` returns when the end of the bag may be due but needs every submitted force batch
+#: counted: the caller waits for its force worker, then polls again with ``settled=True``.
+SETTLE = "settle"
 
 Level = Literal["ok", "warn", "error"]
 Placement = Literal["feed", "discard", "new"]
@@ -41,6 +46,14 @@ class Input:
     discarded: int = 0  # samples of an old segment, dropped
     fed: int = 0  # samples fed to the monitor (all segments)
     last_fed: float | None = None
+
+
+class Counts(NamedTuple):
+    """The monitor's samples of the current segment, and whether force batches are still with the worker."""
+
+    force: int
+    response: int
+    in_flight: bool
 
 
 def row_verdict(transient: float, bound: float, ratio: float, state: str, reason: str,
@@ -97,29 +110,22 @@ class BoundsState:
     ----------
     force, response : Input
         The ``/lv/modal_force`` and ``/sc/acceleration`` streams.
-    report : callable
-        ``report(level, text)``: a stream event (``"warn"``/``"error"``), published at once.
-    counts : callable
-        ``counts() -> (force_samples, response_samples, in_flight)`` of the monitor, or ``None``.
-    wait_worker : callable
-        Make every submitted force batch count (blocks until the worker is done).
     final_timeout, stall_timeout : float
-        s (module docstring of the bounds node).
+        s (docs/nodes.md, the bounds node's parameters).
     clock : callable
         Monotonic time, s.
-    lagging : callable, optional
-        ``lagging()``: a load stream (:data:`LOAD_TOPICS`) is behind ``/sc/acceleration``; a complete
-        summary then waits for it up to ``final_timeout`` (after that its rows are ``incomplete``,
-        :func:`load_state`, the acceleration rows keep their state).
+
+    Attributes
+    ----------
+    reports : list of (level, text)
+        Stream events to publish at once (``level`` ``"warn"`` or ``"error"``), in order; the owner drains it.
     """
 
-    def __init__(self, force: Input, response: Input, *, report: Callable[[str, str], None],
-                 counts: Callable[[], tuple[int, int, bool] | None], wait_worker: Callable[[], None],
-                 final_timeout: float, stall_timeout: float, clock: Callable[[], float] = time.monotonic,
-                 lagging: Callable[[], bool] = lambda: False) -> None:
+    def __init__(self, force: Input, response: Input, *, final_timeout: float, stall_timeout: float,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         self.force, self.response = force, response
-        self.lagging = lagging
-        self.report, self.counts, self.wait_worker, self.clock = report, counts, wait_worker, clock
+        self.clock = clock
+        self.reports: list[tuple[Level, str]] = []
         self.final_timeout, self.stall_timeout = final_timeout, stall_timeout
         self.dt: float | None = None
         self.segment = 0
@@ -143,6 +149,11 @@ class BoundsState:
         # checkers' block counters when the pass began (the "M" of "N of M blocks rejected")
         self.rejects: dict[str, list] = {}
         self._blocks_base = {inp.checker.topic: inp.checker.blocks_in for inp in (force, response)}
+        self._settle_invalid = False  # the segment's validity when poll returned SETTLE
+
+    def report(self, level: Level, text: str) -> None:
+        """A stream event (``"warn"``/``"error"``) to publish at once: appended to :attr:`reports`."""
+        self.reports.append((level, text))
 
     # ------------------------------------------------------------------ state
 
@@ -363,26 +374,35 @@ class BoundsState:
     def _timed_out(self) -> bool:
         return self.clock() - max(self.done_at or 0.0, self.last_progress) > self.final_timeout
 
-    def poll(self, *, stall: bool = False) -> str | None:
-        """The one entry point of the end-of-bag logic: the state of the summary due now, or ``None``.
+    def poll(self, counts: Counts | None, *, stall: bool = False, settled: bool = False,
+             lagging: bool = False) -> str | None:
+        """The one entry point of the end-of-bag logic: the state of the summary due now, :data:`SETTLE`, or ``None``.
 
         Due once the announced samples are all in (``final``, or ``partial`` for a complete partial
         replay; ``incomplete`` for a tainted segment once its responses caught up), or
         ``final_timeout`` s after the last progress (``incomplete``); the caller publishes it and
-        calls :meth:`published`.  The worker is waited for only once every announced response
-        sample is in (waiting on every block serialises the two threads).  ``no_data`` (nothing
-        received) is reported here.  With ``stall``, silence before the end of the bag is
-        reported as ``stalled`` (:meth:`check_stall`).
+        calls :meth:`published`.  The force worker is waited for only once every announced response
+        sample is in (waiting on every block serialises the two threads): then this returns
+        :data:`SETTLE`, and the caller waits for the worker and calls again with ``settled=True``,
+        the settled ``counts`` and ``lagging`` (a load stream, :data:`LOAD_TOPICS`, that has a publisher
+        is behind ``/sc/acceleration``: a complete summary then waits for it up to ``final_timeout``;
+        after that its rows are ``incomplete``, :func:`load_state`).  ``no_data`` (nothing received)
+        is reported here.  With ``stall``, silence before the end of the bag is reported as
+        ``stalled`` (:meth:`check_stall`).
+
+        Parameters
+        ----------
+        counts : Counts or None
+            The monitor's samples of the segment (``None``: no monitor yet).
         """
-        due = self._final_due()
+        due = self._final_settled(counts, lagging) if settled else self._final_due(counts)
         if stall:
-            self.check_stall()
+            self.check_stall(counts)
         return due
 
-    def _final_due(self) -> str | None:
+    def _final_due(self, counts: Counts | None) -> str | None:
         if self.announced is None or self.final_state in ("final", "partial"):
             return None
-        counts = self.counts()
         timed_out = self._timed_out()
         if counts is None or (counts[0] == 0 and counts[1] == 0 and not counts[2]):
             if self.rejects:
@@ -406,8 +426,13 @@ class BoundsState:
         waiting = self.final_state == "incomplete" or not timed_out
         if waiting and not invalid and counts[1] < self.announced:
             return None  # responses still to come: do not wait for the force worker now (it keeps running)
-        self.wait_worker()  # every submitted force batch counted
-        nf, nr, _ = self.counts()
+        self._settle_invalid = invalid
+        return SETTLE  # every submitted force batch must count: the caller waits for the worker, then polls again
+
+    def _final_settled(self, counts: Counts | None, lagging: bool) -> str | None:
+        """:meth:`poll` after :data:`SETTLE`, with the counts once the worker is done."""
+        invalid = self._settle_invalid
+        nf, nr, _ = counts or (0, 0, False)
         complete = nf >= self.announced and nr >= self.announced
         # an invalid segment is over when both inputs reached the event's last sample (or, without an
         # announcement of the event, when every received force has its response)
@@ -420,7 +445,7 @@ class BoundsState:
                 return None
             return "incomplete"
         if complete:
-            if self.lagging() and not timed_out:
+            if lagging and not timed_out:
                 return None  # the load streams are still coming in
             return "partial" if self.event is not None and self.event.partial else "final"
         if self.final_state == "incomplete" or not timed_out:
@@ -442,9 +467,9 @@ class BoundsState:
         tol = self.force.checker.tolerance * (self.dt or 0.0)
         return all(inp.last_fed is not None and inp.last_fed >= end - tol for inp in (self.force, self.response))
 
-    def published(self, state: str | None) -> str:
+    def published(self, state: str | None, counts: Counts | None = None) -> str:
         """The summary in ``state`` was published (``None``: there was no table: ``no_data``); return the text
-        to log and report."""
+        to log and report (``counts``: the monitor's, as published)."""
         if state is None:
             text = f"end of bag: no data received on {MODAL_FORCE} and/or {ACCELERATION}"
             if self.final_state != "no_data":  # once (the poll asks again at every timer tick)
@@ -453,13 +478,13 @@ class BoundsState:
             return text
         self.final_state = state
         self.dirty = False
-        nf, nr, _ = self.counts() or (0, 0, False)
+        nf, nr, _ = counts or (0, 0, False)
         text = f"{state} summary: {nf} force / {nr} response samples of {self.announced} announced"
         return text if state == "final" else text + f" ({self.reason()})"
 
-    def check_stall(self) -> None:
+    def check_stall(self, counts: Counts | None = None) -> None:
         """``stalled`` when data stopped before the end of the bag (player killed, network down); a node that
-        has received nothing at all says so too."""
+        has received nothing at all says so too (``counts``: the monitor's, for the reason)."""
         if self.stalled or self.final_state is not None or self.announced is not None:
             return
         now = self.clock()
@@ -475,7 +500,6 @@ class BoundsState:
             return
         if self.player_state == "paused" or now - self.activity <= self.stall_timeout:
             return
-        counts = self.counts()
         got = f"{counts[0]} force / {counts[1]} response samples" if counts is not None else "no samples"
         of = f" of {self.event.n_samples}" if self.event is not None and self.event.n_samples else ""
         last = self.force.last_fed

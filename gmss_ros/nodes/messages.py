@@ -3,13 +3,8 @@
 ``/gmss/envelope`` (``std_msgs/Float64MultiArray``): ``layout.dim[0]`` ``label="frequency"``,
 ``size=F``, ``stride=F*(C+1)``; ``layout.dim[1]`` ``label="frequency_hz,<label_1>,...,<label_C>"``,
 ``size=stride=C+1``; ``data`` row-major (F, C+1): column 0 the oscillator natural frequency (Hz),
-columns 1..C the SRS (m/s^2).  ``/gmss/summary`` (``diagnostic_msgs/DiagnosticArray``): one status
-per summary DOF, read back by :func:`summary_rows`; after them one status per interface DOF and
-per member (issue 16, :func:`load_statuses`): ``name = "bounds: <quantity> <label>"``, key-values
-``quantity`` (``interface_force``, ``member_load``), ``label``, ``unit`` (N, N m), ``transient``,
-``bound``, ``ratio``, ``eq33``, ``eq34``, ``tuning``, ``t_peak`` (:class:`~gmss_ros.dynamics.monitor.LoadRow`),
-``state``, ``reason``, ``load_samples``, ``response_samples``, ``notes``; same levels and states as
-the acceleration rows (no design limit).  Re-exported by :mod:`gmss_ros.nodes.bounds`.
+columns 1..C the SRS (m/s^2).  ``/gmss/summary`` (``diagnostic_msgs/DiagnosticArray``): the statuses of
+:mod:`gmss_ros.nodes.summary` (:func:`diagnostic_status`), read back by :func:`summary_rows`.
 """
 from __future__ import annotations
 
@@ -18,11 +13,15 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from gmss_ros.nodes import summary
+from gmss_ros.nodes.diagnostics import key_values
+from gmss_ros.nodes.summary import Status, validation_note, validation_status
 
-__all__ = ["encode_envelope", "decode_envelope", "summary_rows", "load_statuses", "validation_status", "validation_note"]
+__all__ = ["encode_envelope", "decode_envelope", "summary_rows", "diagnostic_status", "load_statuses",
+           "validation_status", "validation_note"]
 
 
 def encode_envelope(freq: np.ndarray, envelope: np.ndarray, channels: Sequence[str]) -> Float64MultiArray:
@@ -96,67 +95,15 @@ def summary_rows(msg: DiagnosticArray, quantity: str | None = "acceleration") ->
     return out
 
 
+_LEVEL = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN, "error": DiagnosticStatus.ERROR}
 
 
-def validation_status(sc: Any, payload: str, bound_rule: str) -> dict:
-    """``{quantity: {label: status}}`` of a spacecraft's outputs from the shipped validation summary.
-
-    Accelerations are looked up under their design rule ``bound_rule`` (every rule was validated), loads under
-    the load tables' matching column (Eq. 34 for ``eq31``, Eq. 33 for ``eq32``, the max / min of the two forms;
-    :data:`gmss_ros.dynamics.validation.LOAD_RULE`, :func:`gmss_ros.dynamics.monitor.design_bound`).  Angular
-    output DOFs (``_d4``-``_d6``) were not validated: estimates.
-    """
-    from gmss_ros.dynamics.validation import LOAD_RULE, spacecraft_status
-
-    rotational = [str(lab).endswith(("_d4", "_d5", "_d6")) for lab in sc.labels]
-    load_rule = LOAD_RULE[bound_rule]
-    st = spacecraft_status(sc, payload=payload, rules={"acceleration": bound_rule, "interface_force": load_rule,
-                                                       "member_load": load_rule}, rotational=rotational)
-    return {"acceleration": dict(zip(sc.labels, st["acceleration"])),
-            "interface_force": dict(zip(sc.interface_labels, st.get("interface_force", []))),
-            "member_load": dict(zip(sc.member_labels, st.get("member_load", [])))}
+def diagnostic_status(status: Status) -> DiagnosticStatus:
+    """The ``DiagnosticStatus`` of a :class:`gmss_ros.nodes.summary.Status` (floats written with ``repr``)."""
+    return DiagnosticStatus(level=_LEVEL[status.level], name=status.name, message=status.message,
+                            hardware_id=status.hardware_id, values=key_values(**status.values))
 
 
-def validation_note(status: str) -> str:
-    """Suffix of a summary status message: empty for a validated bound (see :func:`validation_status`)."""
-    from gmss_ros.dynamics.validation import STATUS_BOUND
-
-    return "" if status == STATUS_BOUND else f" ({status})"
-
-
-def load_statuses(node_name: str, hardware_id: str, tables: dict, state: str, reason: str, load_samples: dict,
-                  response_samples: int, notes: str, validation: dict | None = None) -> list:
-    """The load statuses of ``/gmss/summary`` (module docstring), one per row of each load table.
-
-    Parameters
-    ----------
-    tables : dict
-        quantity -> :class:`~gmss_ros.dynamics.monitor.Table1` of that load.
-    state, reason : str
-        The event's state and reason (as the acceleration rows).
-    load_samples : dict
-        quantity -> samples of its stream in the monitor.
-    response_samples : int
-        ``/sc/acceleration`` samples in the monitor.
-    """
-    from diagnostic_msgs.msg import DiagnosticStatus
-
-    from gmss_ros.dynamics.validation import STATUS_ESTIMATE
-    from gmss_ros.nodes.bounds_state import load_state, row_verdict
-    from gmss_ros.nodes.diagnostics import ERROR, OK, WARN, key_values
-
-    levels = {"ok": OK, "warn": WARN, "error": ERROR}
-    out = []
-    for q, tbl in tables.items():
-        n = int(load_samples.get(q, 0))
-        st, why = load_state(state, reason, q, n, response_samples)
-        for r in tbl.rows:
-            level, text = row_verdict(float(r["transient"]), float(r["bound"]), float(r["ratio"]), st, why, 0.0,
-                                      r["unit"])
-            checked = (validation or {}).get(q, {}).get(r["label"], STATUS_ESTIMATE)
-            values = key_values(**dict(r), state=st, reason=why, load_samples=n,
-                                response_samples=int(response_samples), notes=notes, validation=checked)
-            out.append(DiagnosticStatus(level=levels[level], name=f"{node_name}: {q} {r['label']}",
-                                        message=f"{text} [{st}]" + validation_note(checked), hardware_id=hardware_id,
-                                        values=values))
-    return out
+def load_statuses(*args: Any, **kwargs: Any) -> list[DiagnosticStatus]:
+    """:func:`gmss_ros.nodes.summary.load_statuses` as ``DiagnosticStatus`` messages (same arguments)."""
+    return [diagnostic_status(st) for st in summary.load_statuses(*args, **kwargs)]

@@ -362,6 +362,24 @@ class AckWindow:
         self.blocks = self.bytes = 0
         return True
 
+    def publish(self, messages: Sequence[tuple[Any, Any]], *, context: Context | None = None,
+                stop: threading.Event | None = None, on_stall: Callable[[float], None] | None = None,
+                on_retry: Callable[[int], None] | None = None) -> bool:
+        """Publish one unit: wait for the window (:meth:`admit`), then each ``(publisher, message)`` in order;
+        serialized messages (``bytes``) count in the window and are retried when the writer is full
+        (:func:`publish_with_backpressure`), others are published once.  ``False`` if stopped first."""
+        if not self.admit(stop, on_stall=on_stall):
+            return False
+        for pub, msg in messages:
+            if not isinstance(msg, (bytes, bytearray)):
+                pub.publish(msg)
+                continue
+            ok = publish_with_backpressure(pub, msg, context=context, stop=stop, on_retry=on_retry)
+            self.sent(len(msg))
+            if not ok:
+                return False
+        return True
+
 
 def publish_with_backpressure(
     publisher,

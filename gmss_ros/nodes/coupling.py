@@ -1,82 +1,22 @@
 """Coupling node: LV modal forces in, coupled spacecraft responses out (Eqs. 10-12, 30, 11, 33).
 
-The node couples a spacecraft model to a launch-vehicle model (Eq. 12, all modes) and
-integrates every incoming block of LV modal forces with the exact streaming
-first-order-hold integrator of :mod:`gmss_ros.dynamics`.  It publishes one output
-sample per input sample, with the input's sample times.  All numbers come from
-:mod:`gmss_ros.dynamics`; this module only moves messages and checks the stream.
+The spacecraft coupled to the launch vehicle (Eq. 12, all modes), integrated block by block with the exact
+streaming first-order-hold integrator of :mod:`gmss_ros.dynamics`: one output sample per input sample, at the
+input's sample times.  The stream checks are :class:`~gmss_ros.nodes.stream.StreamChecker`'s, whether the responses
+are the event's :class:`~gmss_ros.nodes.stream.ResponseValidity`'s; this module moves messages.
 
-Parameters
-----------
-``spacecraft`` (string, read-only)
-    Spacecraft model YAML (:func:`gmss_ros.io.models.load_spacecraft`).
-``launch_vehicle`` (string, read-only)
-    Launch-vehicle model YAML (:func:`gmss_ros.io.models.load_launch_vehicle`).
-    Relative model paths are resolved against ``model_dir``, then the directory of
-    each ``--params-file`` given on the command line, then the source tree's
-    ``config/`` and the installed ``share/gmss_ros/config``.
-``model_dir`` (string, read-only, default ``""``)
-    Base directory for relative model paths.
-``dt`` (double, s, read-only, default 0)
-    Sample interval of ``/lv/modal_force``; 0 = take it from ``/lv/event_info``
-    (``sample_rate_hz``) or, failing that, from the first block with >= 2 samples.
-``time_tolerance`` (double, fraction of ``dt``, default 1e-3 = ``gmss_ros.io.force_bag_rules.TIME_TOLERANCE``)
-    Allowed deviation of a sample time from the expected ``t_prev + dt``.
-``check_channel_names`` (bool, read-only, default true)
-    Require the input channel names to equal the LV model's mode labels (in order),
-    not only their number.
-``diagnostics_period`` (double, s, default 1.0)
-    Period of the ``/diagnostics`` status (events are reported immediately).
+Topics (docs/nodes.md, "coupling": parameters, stream checks):
 
-Topics
-------
-Subscribed: ``/lv/modal_force`` (``std_msgs/Float64MultiArray`` block, RELIABLE +
-VOLATILE + KEEP_ALL: no block is ever dropped); ``/lv/event_info`` (``std_msgs/String``
-JSON, latched) for the sample rate.
-
-Published (blocks in the layout of :mod:`gmss_ros.io.blocks`; RELIABLE + VOLATILE +
-KEEP_ALL, backpressure instead of loss):
-
-- ``/sc/acceleration``: absolute accelerations at the spacecraft output DOFs
-  (Eq. 30), m/s^2, channels ``sc.labels`` (``n<node>_d<dof>``);
-- ``/sc/interface_force``: force from the LV on the spacecraft at the interface
-  DOFs (Eq. 11), N, channels ``sc.interface_labels``;
-- ``/sc/member_load``: member loads ``C_ba u_a`` (Eq. 33), N or N m, channels
-  ``sc.member_labels`` (only when the model has member coefficients);
-
-  an output topic with no matched subscriber at the time of a block is neither computed
-  nor published for that block (the integration itself always runs, so a subscriber that
-  joins later gets correct values from its first block on);
-- ``/diagnostics`` (``diagnostic_msgs/DiagnosticArray``, RELIABLE, KEEP_LAST(100)): one status named
-  ``coupling: /lv/modal_force`` with counters (``blocks_in``, ``samples_in``,
-  ``blocks_out``, ``samples_out``, ``blocks_skipped``, ``gaps``, ``restarts``,
-  ``resets``, ``dt_s``, ``last_time_s``, ``last_event``, ``input_publishers`` = matched
-  ``/lv/modal_force`` publishers), immediately on every stream event and every
-  ``diagnostics_period``.
-
-Stream checks
--------------
-Every block is checked before it is integrated:
-
-- *bad block* (layout that :func:`gmss_ros.io.blocks.decode_block` rejects, no
-  samples, wrong channel count or names for the model, NaN/Inf, sample spacing
-  different from ``dt``): ERROR on ``/diagnostics``, the block is skipped and
-  nothing is published for it (the three outputs stay consistent: all or none).
-  The integrator state is kept, so the next good block shows up as a time gap;
-- *time gap* (first time > last time + dt): WARN, the integrator is reset to the
-  initial conditions at the new block (the response restarts from rest at the
-  new block's first sample; the outputs' time column shows the gap);
-- *repeated or backward time* (the player looped or restarted): WARN, reset as above.
-
-The node never stops on bad input at run time; it exits (code 2, nothing published)
-only when the models cannot be loaded at start-up.
-
-Run: ``coupling --ros-args --params-file config/galileo.yaml``.
+* sub ``/lv/modal_force`` -- LV modal force blocks, N (RELIABLE + KEEP_ALL)
+* sub ``/lv/event_info`` -- the sample rate and the event (JSON, latched)
+* pub ``/sc/acceleration`` -- SC absolute accelerations (Eq. 30), m/s^2
+* pub ``/sc/interface_force`` -- interface forces (Eq. 11), N
+* pub ``/sc/member_load`` -- member loads (Eq. 33), N or N m, when the model has member coefficients
+* pub ``/diagnostics`` -- the ``coupling: /lv/modal_force`` stream status
 """
 from __future__ import annotations
 
 import threading
-
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -88,52 +28,22 @@ from std_msgs.msg import Float64MultiArray, String
 from gmss_ros.io import force_bag_rules
 from gmss_ros.io.blocks import encode_block_cdr
 from gmss_ros.nodes import topics
-from gmss_ros.nodes._common import (
-    NodeConfigError,
-    declare_parameters,
-    publish_with_backpressure,
-    run_node,
-    take_queued,
-    trace,
-)
-from gmss_ros.nodes.diagnostics import ERROR, OK, PERIODIC_TEXT, WARN, Reporter, key_values, level_byte
+from gmss_ros.nodes._common import NodeConfigError, declare_parameters, publish_with_backpressure, run_node, take_queued
+from gmss_ros.nodes.diagnostics import ERROR, WARN, Reporter
+from gmss_ros.nodes.launch import ShutdownRequest, launch
 from gmss_ros.nodes.models import load_models, params_file_dirs
-from gmss_ros.nodes.topics import EVENT_INFO as EVENT_INFO_TOPIC, MODAL_FORCE as MODAL_FORCE_TOPIC
-from gmss_ros.nodes.stream import EventInfo, ResponseValidity, StreamChecker, Verdict
 from gmss_ros.nodes.params import COUPLING
-from gmss_ros.nodes.launch import ShutdownRequest, launch, wants_help
+from gmss_ros.nodes.runtime import trace
+from gmss_ros.nodes.stream import EventInfo, ResponseValidity, StreamChecker, Verdict
+from gmss_ros.nodes.topics import EVENT_INFO as EVENT_INFO_TOPIC, MODAL_FORCE as MODAL_FORCE_TOPIC
 
-__all__ = [
-    "ACCELERATION_TOPIC",
-    "INTERFACE_FORCE_TOPIC",
-    "MEMBER_LOAD_TOPIC",
-    "DIAGNOSTICS_TOPIC",
-    "OK",
-    "WARN",
-    "ERROR",
-    "Verdict",
-    "StreamChecker",
-    "params_file_dirs",
-    "load_models",
-    "key_values",
-    "level_byte",
-    "wants_help",
-    "PERIODIC_TEXT",
-    "DIAGNOSTICS_DEPTH",
-    "event_info_dt",
-    "CouplingNode",
-    "main",
-    "run",
-]
+__all__ = ["ACCELERATION_TOPIC", "INTERFACE_FORCE_TOPIC", "MEMBER_LOAD_TOPIC", "DIAGNOSTICS_TOPIC", "StreamChecker",
+           "event_info_dt", "CouplingNode", "main", "run"]
 
 ACCELERATION_TOPIC = topics.ACCELERATION
 INTERFACE_FORCE_TOPIC = topics.INTERFACE_FORCE
 MEMBER_LOAD_TOPIC = topics.MEMBER_LOAD
 DIAGNOSTICS_TOPIC = topics.DIAGNOSTICS
-DIAGNOSTICS_DEPTH = topics.DIAGNOSTICS_DEPTH
-
-
-# --------------------------------------------------------------------------- compatibility
 
 
 def event_info_dt(msg: String) -> float | None:
@@ -141,11 +51,8 @@ def event_info_dt(msg: String) -> float | None:
     return force_bag_rules.event_info_dt(getattr(msg, "data", None))
 
 
-# --------------------------------------------------------------------------- node
-
-
 class CouplingNode(Node):
-    """The ``coupling`` node (see the module docstring).
+    """The ``coupling`` node (module docstring).
 
     Parameters
     ----------
@@ -180,24 +87,17 @@ class CouplingNode(Node):
             self.system = couple(self.launch_vehicle, self.spacecraft)
         except ValueError as exc:
             raise NodeConfigError(f"cannot couple {sc_file} to {lv_file}: {exc}") from None
-        # the integrator's set-up (eigen-decompositions; seconds for a coupled-loads-size model) does not depend on
-        # dt: start it now, in the background, so that the integrator built at /lv/event_info is ready sooner
+        # the integrator's set-up (eigen-decompositions) does not depend on dt: start it now, in the background, so
+        # that the integrator built at /lv/event_info is ready sooner
         threading.Thread(target=self._prebuild, name="modal-decomposition", daemon=True).start()
-        sc = self.spacecraft
+        sc, lv = self.spacecraft, self.launch_vehicle
         self._has_members = sc.member_coefficients is not None
-        self._channels = {
-            ACCELERATION_TOPIC: list(sc.labels),
-            INTERFACE_FORCE_TOPIC: list(sc.interface_labels),
-        }
+        self._channels = {ACCELERATION_TOPIC: list(sc.labels), INTERFACE_FORCE_TOPIC: list(sc.interface_labels)}
         if self._has_members:
             self._channels[MEMBER_LOAD_TOPIC] = list(sc.member_labels)
-        self.checker = StreamChecker(
-            MODAL_FORCE_TOPIC,
-            list(self.launch_vehicle.mode_labels or [f"mode_{k + 1}" for k in range(self.launch_vehicle.n_modes)]),
-            dt if dt > 0.0 else None,
-            tol,
-            check_names and bool(self.launch_vehicle.mode_labels),
-        )
+        modes = list(lv.mode_labels or [f"mode_{k + 1}" for k in range(lv.n_modes)])
+        self.checker = StreamChecker(MODAL_FORCE_TOPIC, modes, dt if dt > 0.0 else None, tol,
+                                     check_names and bool(lv.mode_labels))
         self._integ = None
         self.validity = ResponseValidity(MODAL_FORCE_TOPIC)  # are the published responses the event's?
         self.samples_out = 0
@@ -392,7 +292,7 @@ def main(args: list[str] | None = None) -> int:
 
 
 def run(argv: list[str], shutdown: ShutdownRequest | None = None) -> int:
-    """Run the coupling process on the command line ``argv`` (after :func:`gmss_ros.nodes._startup.launch`)."""
+    """Run the coupling process on the command line ``argv`` (after :func:`gmss_ros.nodes.launch.launch`)."""
     return run_node(lambda ctx: CouplingNode(context=ctx, args=argv), name="coupling", args=argv, shutdown=shutdown)
 
 

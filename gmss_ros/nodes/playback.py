@@ -1,5 +1,8 @@
 """The player's schedule: which block is due when, pause/resume/step, rate changes, loops (ROS-free).
 
+Also the player's other ROS-free parts: the ``wait_for_subscribers`` entries (:func:`parse_wait_for`) and the
+``/lv/event_info`` announcement of the playback window (:func:`event_announcement`).
+
 :class:`Playback` is the state machine behind :class:`gmss_ros.nodes.player.Player`, kept apart
 from the node wiring (ros2cli's ``bw.py`` style): the node owns publishers, services and the wait
 for subscribers, and asks this class which block to publish next and what its status is.
@@ -13,12 +16,16 @@ from __future__ import annotations
 
 import threading
 import time
+import uuid
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Protocol, Sequence
 
 import numpy as np
 
-__all__ = ["Block", "Due", "Playback"]
+from gmss_ros.nodes.params import NodeConfigError
+
+__all__ = ["Block", "Due", "Playback", "parse_wait_for", "event_announcement"]
 
 
 class Block(Protocol):
@@ -263,3 +270,49 @@ class Playback:
         self._next = 0
         self._pass_samples = 0
         self.loop_count += 1
+
+
+def parse_wait_for(entries: Sequence[str]) -> list[tuple[str, int]]:
+    """Parse ``wait_for_subscribers`` entries ``topic`` / ``topic:N`` into ``(topic, N)``; ``['none']``: ``[]``.
+
+    Raises
+    ------
+    NodeConfigError
+        An entry that is neither (the message names the parameter and the entry).
+    """
+    if [e.strip().lower() for e in entries] == ["none"]:
+        return []
+    out = []
+    for entry in entries:
+        topic, sep, count = entry.strip().rpartition(":") if ":" in entry else (entry.strip(), "", "1")
+        try:
+            n = int(count)
+        except ValueError:
+            n = 0
+        if not topic or n < 1:
+            raise NodeConfigError(
+                f"parameter 'wait_for_subscribers': bad entry {entry!r} (expected 'topic' or 'topic:N' with N >= 1)"
+            )
+        out.append((topic, n))
+    return out
+
+
+def event_announcement(metadata: Mapping[str, Any], blocks: Sequence[Block], record_times: np.ndarray,
+                       start_offset: float, duration: float, loop: bool) -> dict[str, Any]:
+    """The ``/lv/event_info`` fields: the bag's metadata plus what this player plays.
+
+    ``event_id`` (new at every call), ``first_sample_time_s`` and ``play_samples`` (first sample and samples per
+    pass of the playback window ``blocks``), ``partial`` (empty for the whole record ``record_times``, else what
+    ``start_offset``/``duration`` leave out) and ``loop``.
+    """
+    info = dict(metadata)
+    first, last = blocks[0], blocks[-1]
+    n = int(sum(b.n_samples for b in blocks))
+    partial = ""
+    if n != record_times.shape[0]:
+        partial = (f"partial replay: t={float(first.times[0]):.9g}..{float(last.times[-1]):.9g} s of "
+                   f"{float(record_times[0]):.9g}..{float(record_times[-1]):.9g} s "
+                   f"(start_offset={start_offset:g} s, duration={duration:g} s)")
+    info.update(event_id=uuid.uuid4().hex, first_sample_time_s=float(first.times[0]), play_samples=n,
+                partial=partial, loop=loop)
+    return info

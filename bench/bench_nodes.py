@@ -51,10 +51,11 @@ from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
 from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 
-from gmss_ros.demo import _Child, _DomainLease, resume  # noqa: E402
+from gmss_ros.demo import demo_domain, resume  # noqa: E402
 from gmss_ros.io.bag import read_force_bag  # noqa: E402
 from gmss_ros.nodes.bounds import summary_rows  # noqa: E402
 from gmss_ros.nodes.topics import block_qos, latched_qos  # noqa: E402
+from gmss_ros.process import NodeProcess  # noqa: E402
 
 PARAMS = ROOT / "config" / "galileo.yaml"
 
@@ -109,7 +110,7 @@ def machine_probe(bag: Path) -> float:
 def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0, timeout: float = 600.0,
         perf: Path | None = None) -> dict:
     """One pipeline run; returns the measured figures."""
-    lease = _DomainLease(None)
+    lease = demo_domain(None)
     env = dict(os.environ, ROS_DOMAIN_ID=str(lease.domain_id), PYTHONUNBUFFERED="1")
     ctx = Context()
     rclpy.init(context=ctx, domain_id=lease.domain_id)
@@ -162,14 +163,14 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         p = ["--params-file", str(PARAMS)]
         t_spawn = time.monotonic()
         tag = f"rate{rate:g}"
-        children.append(_Child(f"coupling_{tag}", "coupling", p, env, logs))
+        children.append(NodeProcess(f"coupling_{tag}", "coupling", p, env, log_path=logs / f"coupling_{tag}.log"))
         bounds_args = [*p, "-p", "final_timeout:=60.0"]
         bounds_env = dict(env, GMSS_TRACE=str(trace_dir)) if observe else env  # latency from its trace points
-        children.append(_Child(f"bounds_{tag}", "bounds", bounds_args, bounds_env, logs))
+        children.append(NodeProcess(f"bounds_{tag}", "bounds", bounds_args, bounds_env, log_path=logs / f"bounds_{tag}.log"))
         player_args = ["-p", f"bag:={bag}", "-p", f"rate:={rate}", "-p", f"duration:={duration}",
                        "-p", "start_paused:=true", "-p", f"block_size:={block_size}",
                        "-p", "wait_for_subscribers:=['/lv/modal_force:2']"]
-        children.append(_Child(f"player_{tag}", "player", player_args, env, logs))
+        children.append(NodeProcess(f"player_{tag}", "player", player_args, env, log_path=logs / f"player_{tag}.log"))
 
         def matched():
             c, b = diag.get("coupling: /lv/modal_force", {}), diag.get("bounds: inputs", {})

@@ -1,4 +1,8 @@
-"""Exclusive leases of ROS domain ids on one machine (``gmss demo`` and the test suite).
+"""The ROS domain id of a command (:func:`resolve_domain`, the one rule), and exclusive leases of ids on one machine.
+
+:func:`resolve_domain`: a command's ``--domain-id``, else an exported ``ROS_DOMAIN_ID``, else a free id leased from
+the command's range (``gmss demo``, the test fixtures) or ROS's default 0 (``gmss stand``, ``gmss live``: their
+``--help`` says so).  The test fixtures lease even a given id (``exclusive``): two test runs never share one.
 
 A lease is a lock file ``<lock dir>/<id>.lock`` in a per-user directory
 (``$XDG_RUNTIME_DIR/gmss_ros/domains``, else ``<tmp>/gmss_ros-<uid>/domains``; created
@@ -19,10 +23,14 @@ import fcntl
 import os
 import stat
 import tempfile
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-__all__ = ["lock_dir", "DomainLease", "validate_domain_id", "parse_domain_range", "TEST_DOMAINS", "TEST_DOMAINS_ENV",
-           "domain_range_for_tests"]
+__all__ = ["lock_dir", "DomainLease", "Domain", "resolve_domain", "validate_domain_id", "parse_domain_range",
+           "TEST_DOMAINS", "TEST_DOMAINS_ENV", "domain_range_for_tests"]
 
 _LEGACY_DIR = Path(tempfile.gettempdir()) / "gmss_ros_domains"
 
@@ -235,3 +243,80 @@ class DomainLease:
         if self._legacy_fd is not None:
             os.close(self._legacy_fd)
             self._legacy_fd = None
+
+
+@dataclass
+class Domain:
+    """A command's ROS domain id, where it came from (``source``, for its log line) and the lease holding it."""
+
+    domain_id: int
+    source: str
+    lease: DomainLease | None = None
+
+    def release(self) -> None:
+        """Give a leased id back (nothing for an id that was given)."""
+        if self.lease is not None:
+            self.lease.release()
+            self.lease = None
+
+    def __enter__(self) -> Domain:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.release()
+
+
+def resolve_domain(fixed: int | str | None = None, environ: Mapping[str, str] | None = None, *,
+                   lease: tuple[int, int] | None = None, exclusive: bool = False, wait: float = 0.0,
+                   start: int = 0) -> Domain:
+    """The ROS domain id of a command: ``fixed`` (its ``--domain-id``), else an exported ``ROS_DOMAIN_ID``, else a free
+    id leased from the inclusive range ``lease``, or ROS's default 0 without a range.
+
+    Parameters
+    ----------
+    fixed : int or str, optional
+        The command's ``--domain-id``.
+    environ : mapping, optional
+        Where ``ROS_DOMAIN_ID`` is read (default ``os.environ``).
+    lease : (int, int), optional
+        The range a free id is leased from (:class:`DomainLease`) when neither is given.
+    exclusive : bool
+        Lease a given or exported id too (the test fixtures: two runs never share an id).
+    wait : float
+        s to wait while every id wanted is leased by others.
+    start : int
+        Offset of the first id tried in the range (spreads concurrent callers).
+
+    Raises
+    ------
+    ValueError
+        ``fixed`` or ``ROS_DOMAIN_ID`` is not an id 0..232 (the message names which).
+    RuntimeError
+        No id free within ``wait`` s (``no free ROS domain id in LO..HI``).
+    OSError
+        The lock directory is unsafe (:func:`lock_dir`).
+    """
+    env = os.environ if environ is None else environ
+    given = None
+    if fixed is not None:
+        given = validate_domain_id(fixed, "--domain-id"), "--domain-id"
+    else:
+        text = str(env.get("ROS_DOMAIN_ID", "")).strip()
+        if text:
+            given = validate_domain_id(text), "exported ROS_DOMAIN_ID"
+    if given is not None and not exclusive:
+        return Domain(*given)
+    if given is None and lease is None:
+        return Domain(0, "ROS_DOMAIN_ID unset: ROS's default 0")
+    lo, hi = (given[0], given[0]) if given is not None else lease
+    deadline = time.monotonic() + wait
+    while True:
+        try:
+            held = DomainLease(lo, hi, start=start)
+            break
+        except RuntimeError:
+            if time.monotonic() >= deadline:
+                raise
+            time.sleep(0.2)
+    source = given[1] if given is not None else f"ROS_DOMAIN_ID unset: free id chosen in {lo}..{hi}"
+    return Domain(held.domain_id, source, held)

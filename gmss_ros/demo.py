@@ -41,7 +41,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import subprocess
 import sys
 import time
 from datetime import datetime, timezone
@@ -49,6 +48,7 @@ from pathlib import Path
 from typing import Any
 
 from gmss_ros.nodes import topics as _topics
+from gmss_ros.process import NodeProcess
 
 __all__ = ["RECORDED_TOPICS", "add_demo_arguments", "run_demo"]
 
@@ -102,47 +102,22 @@ class DemoUsageError(DemoError):
     """Bad input reported as one line (exit code 2)."""
 
 
-class _DomainLease:
-    """The pipeline's ROS domain id: ``--domain-id``, else an exported ``ROS_DOMAIN_ID``, else a leased free id.
+def demo_domain(fixed: int | None, environ: dict | None = None):
+    """The pipeline's ROS domain id (:func:`gmss_ros._domains.resolve_domain`): ``--domain-id``, else an exported
+    ``ROS_DOMAIN_ID``, else a free id leased from :data:`_DOMAIN_RANGE` (per-user lock files: concurrent demos never
+    share one); a :class:`gmss_ros._domains.Domain` (``domain_id``, ``source``, ``release()``)."""
+    from gmss_ros._domains import resolve_domain
 
-    A free id is leased exclusively from :data:`_DOMAIN_RANGE` (:class:`gmss_ros._domains.DomainLease`: per-user
-    lock directory, exclusively created lock files), so concurrent demos never share one.
-    """
-
-    def __init__(self, fixed: int | None, environ: dict | None = None) -> None:
-        from gmss_ros._domains import DomainLease, validate_domain_id
-
-        self._lease = None
-        env = os.environ if environ is None else environ
-        if fixed is not None:
-            try:
-                self.domain_id = validate_domain_id(fixed, "--domain-id")
-            except ValueError as exc:
-                raise DemoUsageError(str(exc)) from None
-            self.source = "--domain-id"
-            return
-        text = env.get("ROS_DOMAIN_ID", "").strip()
-        if text:
-            try:
-                self.domain_id = validate_domain_id(text)
-            except ValueError as exc:
-                raise DemoUsageError(f"{exc} (unset it to let the demo choose a free id)") from None
-            self.source = "exported ROS_DOMAIN_ID"
-            return
-        lo, hi = _DOMAIN_RANGE
-        try:
-            self._lease = DomainLease(lo, hi)
-        except RuntimeError:
-            raise DemoError(f"no free ROS domain id in {lo}..{hi}: pass --domain-id or export ROS_DOMAIN_ID") from None
-        except OSError as exc:
-            raise DemoError(f"cannot lease a ROS domain id: {exc}") from None
-        self.domain_id = self._lease.domain_id
-        self.source = f"ROS_DOMAIN_ID unset: free id chosen in {lo}..{hi}"
-
-    def release(self) -> None:
-        if self._lease is not None:
-            self._lease.release()
-            self._lease = None
+    lo, hi = _DOMAIN_RANGE
+    try:
+        return resolve_domain(fixed, environ, lease=_DOMAIN_RANGE)
+    except ValueError as exc:
+        raise DemoUsageError(str(exc) if fixed is not None else f"{exc} (unset it to let the demo choose a free id)") \
+            from None
+    except RuntimeError:
+        raise DemoError(f"no free ROS domain id in {lo}..{hi}: pass --domain-id or export ROS_DOMAIN_ID") from None
+    except OSError as exc:
+        raise DemoError(f"cannot lease a ROS domain id: {exc}") from None
 
 
 def _find_params(path: Path | None) -> Path:
@@ -197,43 +172,15 @@ def _qos(kind: str):
                avoid_ros_namespace_conventions=False)
 
 
-class _Child:
-    """A node process with its output in ``<out>/logs/<name>.log``."""
+def _child(name: str, node: str, ros_args: list[str], env: dict, logs: Path) -> NodeProcess:
+    """A node process (``python -m gmss_ros.nodes <node>``: signal handlers before rclpy is imported) with its output
+    in ``<logs>/<name>.log``, in its own session (a Ctrl-C in the terminal reaches only the demo, which then stops each
+    node once)."""
+    return NodeProcess(name, node, ros_args, env, log_path=logs / f"{name}.log", how="module")
 
-    def __init__(self, name: str, module: str, ros_args: list[str], env: dict, logs: Path) -> None:
-        self.name = name
-        self.log_path = logs / f"{name}.log"
-        self._fh = open(self.log_path, "w")  # noqa: SIM115 - closed in stop()
-        # python -m gmss_ros.nodes <node>: signal handlers before rclpy is imported (a stop during start-up is clean)
-        self.cmd = [sys.executable, "-m", "gmss_ros.nodes", module, "--ros-args", *ros_args]
-        # own session: a Ctrl-C in the terminal reaches only the demo, which then stops each node once
-        self.proc = subprocess.Popen(self.cmd, env=env, stdout=self._fh, stderr=subprocess.STDOUT,
-                                     start_new_session=True)
-        self.returncode: int | None = None
 
-    def poll(self) -> int | None:
-        self.returncode = self.proc.poll()
-        return self.returncode
-
-    def stop(self, timeout: float = 15.0) -> int:
-        import signal
-
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-        try:
-            self.returncode = self.proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.returncode = self.proc.wait()
-        self._fh.close()
-        return self.returncode
-
-    def tail(self, n: int = 5) -> str:
-        try:
-            lines = self.log_path.read_text(encoding="utf-8", errors="replace").splitlines()
-        except OSError:
-            return ""
-        return "\n".join(f"    {line}" for line in lines[-n:])
+def _tail(child: NodeProcess, n: int = 5) -> str:
+    return "\n".join(f"    {line}" for line in child.tail(n))
 
 
 class _Recorder:
@@ -406,7 +353,7 @@ def _run(args: argparse.Namespace) -> int:
     if not (args.rate >= 0.0):
         raise DemoError(f"--rate {args.rate}: must be >= 0")
 
-    lease = _DomainLease(args.domain_id)  # before anything is started: a bad exported id is a usage error
+    lease = demo_domain(args.domain_id)  # before anything is started: a bad exported id is a usage error
     env = dict(os.environ)
     env.update(ROS_DOMAIN_ID=str(lease.domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
                ROS_LOG_DIR=str(out / "log"), PYTHONUNBUFFERED="1")
@@ -430,7 +377,7 @@ def _run(args: argparse.Namespace) -> int:
     executor = SingleThreadedExecutor(context=ctx)
     executor.add_node(node)
     recorder = _Recorder(node, out / "record")
-    children: list[_Child] = []
+    children: list[NodeProcess] = []
     result: dict[str, Any] = {"state": "not started"}
     code = 1
     error: DemoError | None = None
@@ -441,7 +388,7 @@ def _run(args: argparse.Namespace) -> int:
             error, result = exc, {"state": "failed", "error": str(exc)}
         finally:
             for ch in reversed(children):
-                ch.stop()
+                ch.stop(timeout=15.0)
             executor.spin_once(timeout_sec=0.05)
             recorder.close()
             executor.shutdown(timeout_sec=1.0)
@@ -535,13 +482,13 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
                 return False
             for ch in children:
                 if ch.poll() is not None and ch.name != "player":
-                    raise DemoError(f"{ch.name} exited with code {ch.returncode}:\n{ch.tail()}")
+                    raise DemoError(f"{ch.name} exited with code {ch.returncode}:\n{_tail(ch)}")
             executor.spin_once(timeout_sec=0.05)
         return True
 
     p = ["--params-file", str(params)]
-    children.append(_Child("coupling", "coupling", p, env, logs))
-    children.append(_Child("bounds", "bounds", [*p, "-p", f"publish_rate:={args.publish_rate}"], env, logs))
+    children.append(_child("coupling", "coupling", p, env, logs))
+    children.append(_child("bounds", "bounds", [*p, "-p", f"publish_rate:={args.publish_rate}"], env, logs))
     ready = spin_until(
         lambda: node.count_subscribers(_topics.MODAL_FORCE) >= 3  # coupling, bounds and the recorder
         and recorder.subscriptions[_topics.ACCELERATION].get_publisher_count() >= 1
@@ -551,7 +498,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     if shutdown.event.is_set():
         return 130, {"state": "interrupted"}
     if not ready:
-        raise DemoError("coupling/bounds did not come up within 60 s:\n" + "\n".join(c.tail() for c in children))
+        raise DemoError("coupling/bounds did not come up within 60 s:\n" + "\n".join(_tail(c) for c in children))
     # a live view (gmss live) already running is one more subscriber: it must see coupling's and bounds' outputs
     # before the event starts, and the player waits for its input subscriptions too (issue 24)
     from gmss_ros.live import bridges_in_graph, live_matched
@@ -569,7 +516,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     # physical forces, the recorder's /lv/force reader) are matched, so no input block is missing from the recording
     has_force = _bag_has_topic(bag, _topics.FORCE)
     wait = f"['/lv/modal_force:{3 + n_live}'" + (f", '/lv/force:{1 + n_live}']" if has_force else "]")
-    children.append(_Child("player", "player", ["-p", f"bag:={bag}", "-p", f"rate:={float(args.rate)}",
+    children.append(_child("player", "player", ["-p", f"bag:={bag}", "-p", f"rate:={float(args.rate)}",
                                                 "-p", "start_paused:=true",
                                                 "-p", f"wait_for_subscribers:={wait}"], env, logs))
     inputs = (_topics.STATUS, _topics.EVENT_INFO, _topics.MODAL_FORCE) + ((_topics.FORCE,) if has_force else ())
@@ -587,7 +534,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     if not spin_until(matched, 60.0):
         if shutdown.event.is_set():
             return 130, {"state": "interrupted"}
-        raise DemoError("the player was not matched by every node within 60 s:\n" + children[-1].tail())
+        raise DemoError("the player was not matched by every node within 60 s:\n" + _tail(children[-1]))
     resume(node, executor, spin_until)
 
     def final() -> bool:
@@ -603,7 +550,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
         if final():
             return True
         if player.poll() not in (None, 0):
-            raise DemoError(f"player exited with code {player.returncode}:\n{player.tail()}")
+            raise DemoError(f"player exited with code {player.returncode}:\n{_tail(player)}")
         if time.monotonic() - last_print > 2.0:
             last_print = time.monotonic()
             n = recorder.counts[_topics.ACCELERATION]

@@ -504,13 +504,9 @@ def add_live_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _check(args: argparse.Namespace) -> int:
-    from gmss_ros._domains import validate_domain_id
+    from gmss_ros._domains import resolve_domain
 
-    if args.domain_id is not None:
-        domain = validate_domain_id(args.domain_id, "--domain-id")
-    else:
-        text = os.environ.get("ROS_DOMAIN_ID", "").strip()
-        domain = validate_domain_id(text) if text else 0
+    domain = resolve_domain(args.domain_id).domain_id  # --domain-id, else the exported one, else ROS's default 0
     if not 0 <= args.port <= 65535:
         raise ValueError(f"--port {args.port}: must be 0..65535")
     if not 1 <= args.backlog <= 2**31 - 1:

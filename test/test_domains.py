@@ -1,4 +1,4 @@
-"""Domain-id leases (gmss_ros._domains) and how ``gmss demo`` chooses its ROS_DOMAIN_ID."""
+"""Domain-id leases and the one domain rule (gmss_ros._domains), and how ``gmss demo`` and ``gmss stand`` use it."""
 import os
 import stat
 import subprocess
@@ -7,8 +7,8 @@ import sys
 import pytest
 
 from gmss_ros import _domains
-from gmss_ros._domains import DomainLease, lock_dir, validate_domain_id
-from gmss_ros.demo import DemoError, DemoUsageError, _DomainLease
+from gmss_ros._domains import DomainLease, lock_dir, resolve_domain, validate_domain_id
+from gmss_ros.demo import DemoError, DemoUsageError, demo_domain
 from ros_helpers import REPO
 
 
@@ -81,20 +81,46 @@ def test_legacy_locks_are_honoured(private, tmp_path, monkeypatch):
 
 
 def test_demo_respects_an_exported_domain_id(private):
-    lease = _DomainLease(None, {"ROS_DOMAIN_ID": "53"})
+    lease = demo_domain(None, {"ROS_DOMAIN_ID": "53"})
     assert lease.domain_id == 53 and "exported" in lease.source
     assert not any(lock_dir().iterdir())  # nothing leased
     lease.release()
-    assert _DomainLease(7, {"ROS_DOMAIN_ID": "53"}).domain_id == 7  # --domain-id wins
-    lease = _DomainLease(None, {})
+    assert demo_domain(7, {"ROS_DOMAIN_ID": "53"}).domain_id == 7  # --domain-id wins
+    lease = demo_domain(None, {})
     assert 60 <= lease.domain_id <= 99 and "unset" in lease.source
+    assert (lock_dir() / f"{lease.domain_id}.lock").exists()
     lease.release()
+    assert not (lock_dir() / f"{lease.domain_id}.lock").exists()
     for bad in ("abc", "233", "-1"):
-        with pytest.raises(DemoUsageError, match="ROS_DOMAIN_ID"):
-            _DomainLease(None, {"ROS_DOMAIN_ID": bad})
+        with pytest.raises(DemoUsageError, match="ROS_DOMAIN_ID.*unset it to let the demo choose a free id"):
+            demo_domain(None, {"ROS_DOMAIN_ID": bad})
     with pytest.raises(DemoUsageError, match="--domain-id"):
-        _DomainLease(300, {})
+        demo_domain(300, {})
     assert issubclass(DemoUsageError, DemoError) and validate_domain_id(" 0 ") == 0
+
+
+def test_one_rule_for_every_command(private):
+    """--domain-id > exported ROS_DOMAIN_ID > a lease from the command's range, else ROS's default 0 (gmss stand,
+    gmss live); the test fixtures lease a given id too (exclusive)."""
+    from gmss_ros.stand import StandUsageError, _domain_id
+
+    env = {"ROS_DOMAIN_ID": " 12 "}
+    assert (resolve_domain(5, env).domain_id, resolve_domain(5, env).source) == (5, "--domain-id")
+    assert (resolve_domain(None, env).domain_id, resolve_domain(None, env).source) == (12, "exported ROS_DOMAIN_ID")
+    assert resolve_domain(None, {}).domain_id == 0 and "default 0" in resolve_domain(None, {}).source
+    assert _domain_id(None, {}) == (0, "ROS_DOMAIN_ID unset: ROS's default 0") and _domain_id(3, env)[0] == 3
+    with pytest.raises(StandUsageError, match="ROS_DOMAIN_ID='x'"):
+        _domain_id(None, {"ROS_DOMAIN_ID": "x"})
+    with resolve_domain(None, {}, lease=(70, 71)) as a, resolve_domain(None, {}, lease=(70, 71)) as b:
+        assert {a.domain_id, b.domain_id} == {70, 71} and a.lease is not None
+        with pytest.raises(RuntimeError, match="no free ROS domain id in 70..71"):
+            resolve_domain(None, {}, lease=(70, 71), wait=0.3)
+    held = resolve_domain(None, {"ROS_DOMAIN_ID": "72"}, lease=(70, 71), exclusive=True)
+    assert held.domain_id == 72 and held.source == "exported ROS_DOMAIN_ID" and held.lease is not None
+    with pytest.raises(RuntimeError, match="72..72"):  # exclusive: the same id is not given twice
+        resolve_domain(None, {"ROS_DOMAIN_ID": "72"}, exclusive=True)
+    held.release()
+    assert resolve_domain(None, {"ROS_DOMAIN_ID": "72"}, exclusive=True).domain_id == 72
 
 
 def test_demo_bad_exported_domain_id_exits_2(tmp_path):

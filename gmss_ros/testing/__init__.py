@@ -45,7 +45,7 @@ _WHERE = {
                                            "isolate_environment", "inputs_matched")},
     **{n: "gmss_ros.testing.pipeline" for n in ("GmssPipeline", "Summary", "Level", "OK", "WARN", "ERROR", "STALE",
                                                "END_STATES", "example_params", "example_bag")},
-    "NodeProcess": "gmss_ros.stand",
+    "NodeProcess": "gmss_ros.process",
 }
 
 

@@ -66,13 +66,13 @@ _counter_lock = threading.Lock()
 
 
 class DomainLease:
-    """Exclusive lease of a ROS domain id, held until :meth:`release` (:class:`gmss_ros._domains.DomainLease`).
+    """Exclusive lease of a ROS domain id, held until :meth:`release` (:func:`gmss_ros._domains.resolve_domain`).
 
     Parameters
     ----------
     domain_range : (int, int), optional
         Inclusive id range; default :func:`gmss_ros._domains.domain_range_for_tests` read at call time
-        (``GMSS_TEST_DOMAINS``, else an exported ``ROS_DOMAIN_ID``, else ``(DOMAIN_MIN, DOMAIN_MAX)``).
+        (``GMSS_TEST_DOMAINS``, else an exported ``ROS_DOMAIN_ID``, leased too, else ``(DOMAIN_MIN, DOMAIN_MAX)``).
     wait : float, optional
         s to wait while every id of the range is leased by others (default :data:`LEASE_WAIT`).
     """
@@ -89,23 +89,16 @@ class DomainLease:
         with _counter_lock:
             start = (os.getpid() * 7 + _counter) % (hi - lo + 1)
             _counter += 1
-        deadline = time.monotonic() + (LEASE_WAIT if wait is None else wait)
-        while True:
-            try:
-                self._lease = _domains.DomainLease(lo, hi, start=start)
-                break
-            except RuntimeError:
-                if time.monotonic() > deadline:
-                    raise RuntimeError(f"no free ROS domain id in [{lo}, {hi}] ({why}) within "
-                                       f"{LEASE_WAIT if wait is None else wait:g} s") from None
-                time.sleep(0.2)
-        self.domain_id = self._lease.domain_id
+        wait = LEASE_WAIT if wait is None else wait
+        try:  # (the range already holds an exported ROS_DOMAIN_ID: it is leased like any other)
+            self._domain = _domains.resolve_domain(None, {}, lease=(lo, hi), wait=wait, start=start)
+        except RuntimeError:
+            raise RuntimeError(f"no free ROS domain id in [{lo}, {hi}] ({why}) within {wait:g} s") from None
+        self.domain_id = self._domain.domain_id
 
     def release(self) -> None:
         """Give the domain id back."""
-        if self._lease is not None:
-            self._lease.release()
-            self._lease = None
+        self._domain.release()
 
 
 @dataclass

@@ -1,7 +1,7 @@
 """The package's nodes as processes in a test: start them with a params file, play a bag, read the summary.
 
 :class:`GmssPipeline` starts ``coupling`` and ``bounds`` (and players) as child processes on the
-test's :class:`~gmss_ros.testing.RosEnv` domain (:class:`gmss_ros.stand.NodeProcess`, the same
+test's :class:`~gmss_ros.testing.RosEnv` domain (:class:`gmss_ros.process.NodeProcess`, the same
 process handling as ``gmss stand``; each node's output in ``<log_dir>/<name>.log``), collects
 ``/gmss/summary``, ``/diagnostics`` and ``/player/status`` in the test's own context, and stops
 every process cleanly (SIGINT, then SIGTERM/SIGKILL after a timeout).  Waits are on conditions
@@ -26,7 +26,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from gmss_ros.stand import END_STATES, NodeProcess
+from gmss_ros.process import NodeProcess
+from gmss_ros.stand import END_STATES
 from gmss_ros.testing._ros import Collector, RosEnv, inputs_matched
 
 __all__ = ["Level", "OK", "WARN", "ERROR", "STALE", "END_STATES", "Summary", "GmssPipeline", "example_params",

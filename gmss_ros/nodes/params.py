@@ -11,10 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from gmss_ros._paths import default_bag
 from gmss_ros.nodes import topics as T
 
-__all__ = ["NodeConfigError", "ParamSpec", "NodeInfo", "format_help", "format_markdown", "default_bag",
-           "PLAYER", "COUPLING", "BOUNDS", "NODES", "FILE_ONLY", "RCLPY_PARAMETERS", "known_names"]
+__all__ = ["NodeConfigError", "ParamSpec", "NodeInfo", "format_help", "format_markdown", "PLAYER", "COUPLING", "BOUNDS", "NODES", "FILE_ONLY", "RCLPY_PARAMETERS", "known_names"]
 
 
 class NodeConfigError(ValueError):
@@ -181,15 +181,6 @@ def format_markdown(info: NodeInfo) -> str:
 # --------------------------------------------------------------------------- the tables
 
 _MAX = 1e9  # upper bound of the open-ended ranges
-
-
-def default_bag() -> str:
-    """The player's default bag: the shipped example (installed share directory first, else the source tree's
-    ``bags/``; :mod:`gmss_ros._paths`)."""
-    from gmss_ros._paths import EXAMPLE_BAG, SOURCE_ROOT, shipped_bag
-
-    found = shipped_bag(installed_first=True)
-    return str(found if found is not None else SOURCE_ROOT / "bags" / EXAMPLE_BAG)
 
 
 PLAYER = NodeInfo(

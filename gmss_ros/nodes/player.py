@@ -28,6 +28,8 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
+from gmss_ros._paths import EXAMPLE_BAG  # noqa: F401 - re-exported (defined in _paths)
+from gmss_ros._paths import default_bag as default_bag_path
 from gmss_ros.io.bag import ForceBag, read_force_bag
 from gmss_ros.io.blocks import encode_block_cdr
 from gmss_ros.nodes import topics
@@ -37,7 +39,6 @@ from gmss_ros.nodes.discovery_hint import discovery_hint, other_nodes
 from gmss_ros.nodes.graph_wait import FINAL_ACK_TIMEOUT, GraphWait
 from gmss_ros.nodes.launch import ShutdownRequest, launch
 from gmss_ros.nodes.params import PLAYER
-from gmss_ros.nodes.params import default_bag as default_bag_path
 from gmss_ros.nodes.playback import Playback, event_announcement, parse_wait_for
 from gmss_ros.nodes.runtime import trace
 from gmss_ros.nodes.topics import EVENT_INFO as EVENT_INFO_TOPIC, FORCE as FORCE_TOPIC, MODAL_FORCE as MODAL_FORCE_TOPIC

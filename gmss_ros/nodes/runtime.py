@@ -19,6 +19,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from gmss_ros._paths import package_data
+
 __all__ = [
     "SWITCH_INTERVAL", "BLAS_THREAD_VARIABLES", "limit_blas_threads", "keep_heap", "fastdds_profile",
     "use_fastdds_profile", "prepare_process", "make_executor", "freeze_startup_objects", "trace", "dump_trace",
@@ -81,7 +83,7 @@ def fastdds_profile(environ: dict | None = None) -> Path | None:
         return None
     if env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "").strip().upper() != "LOCALHOST":
         return None
-    path = Path(__file__).resolve().parents[1] / "data" / "fastdds_localhost.xml"
+    path = package_data("fastdds_localhost.xml")
     return path if path.is_file() else None
 
 

@@ -33,10 +33,10 @@ def validation_status(sc: Any, payload: str, bound_rule: str) -> dict:
 
     Accelerations are looked up under their design rule ``bound_rule`` (every rule was validated), loads under
     the load tables' matching column (Eq. 34 for ``eq31``, Eq. 33 for ``eq32``, the max / min of the two forms;
-    :data:`gmss_ros.dynamics.validation.LOAD_RULE`, :func:`gmss_ros.dynamics.monitor.design_bound`).  Angular
+    :data:`gmss_ros.dynamics.validation_status.LOAD_RULE`, :func:`gmss_ros.dynamics.monitor.design_bound`).  Angular
     output DOFs (``_d4``-``_d6``) were not validated: estimates.
     """
-    from gmss_ros.dynamics.validation import LOAD_RULE, spacecraft_status
+    from gmss_ros.dynamics.validation_status import LOAD_RULE, spacecraft_status
 
     rotational = [str(lab).endswith(("_d4", "_d5", "_d6")) for lab in sc.labels]
     load_rule = LOAD_RULE[bound_rule]
@@ -49,7 +49,7 @@ def validation_status(sc: Any, payload: str, bound_rule: str) -> dict:
 
 def validation_note(status: str) -> str:
     """Suffix of a summary status message: empty for a validated bound (see :func:`validation_status`)."""
-    from gmss_ros.dynamics.validation import STATUS_BOUND
+    from gmss_ros.dynamics.validation_status import STATUS_BOUND
 
     return "" if status == STATUS_BOUND else f" ({status})"
 
@@ -70,7 +70,7 @@ def acceleration_statuses(node_name: str, hardware_id: str, rows: Iterable[Mappi
     validation : mapping
         label -> validation status (:func:`validation_status` ``["acceleration"]``).
     """
-    from gmss_ros.dynamics.validation import STATUS_ESTIMATE
+    from gmss_ros.dynamics.validation_status import STATUS_ESTIMATE
 
     out = []
     for r in rows:
@@ -103,7 +103,7 @@ def load_statuses(node_name: str, hardware_id: str, tables: Mapping[str, Any], s
     response_samples : int
         ``/sc/acceleration`` samples in the monitor.
     """
-    from gmss_ros.dynamics.validation import STATUS_ESTIMATE
+    from gmss_ros.dynamics.validation_status import STATUS_ESTIMATE
 
     out = []
     for q, tbl in tables.items():

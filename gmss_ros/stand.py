@@ -192,14 +192,14 @@ def node_parameters(params_file: Path, node: str, rules: Sequence[str] = ()) -> 
     """
     import yaml
 
-    from gmss_ros.nodes.launch import _flatten, _load_params_file
+    from gmss_ros.nodes.launch import load_params_file, parameter_names
 
     out: dict[str, Any] = {}
-    data = _load_params_file(str(params_file))
+    data = load_params_file(str(params_file))
     for key, body in data.items():
         if _section_applies(key, node):
             params = body["ros__parameters"]
-            for name in _flatten("", params):
+            for name in parameter_names("", params):
                 value: Any = params
                 for part in name.split("."):
                     value = value[part]

@@ -3,15 +3,17 @@
 from gmss_ros.nodes.launch import (  # noqa: F401
     NodeConfigError,
     ShutdownRequest,
-    _flatten,
-    _load_params_file,
     bounds,
     check_ros_args,
     coupling,
     launch,
+    load_params_file,
     override_names,
+    parameter_names,
     player,
     ros_arg_sections,
     wants_help,
 )
 from gmss_ros.nodes.params import NodeInfo, ParamSpec, format_help, format_markdown  # noqa: F401
+from gmss_ros.nodes.launch import load_params_file as _load_params_file  # noqa: F401 - the former names
+from gmss_ros.nodes.launch import parameter_names as _flatten  # noqa: F401

@@ -27,7 +27,8 @@ from gmss_ros.nodes.runtime import dump_trace, freeze_startup_objects, limit_bla
 
 __all__ = [
     "EXIT_OK", "EXIT_FAILURE", "EXIT_BAD_INPUT", "PROCESS_ARGV", "NodeConfigError", "ShutdownRequest", "wants_help",
-    "ros_arg_sections", "override_names", "check_ros_args", "launch", "run_node", "rcl_error",
+    "ros_arg_sections", "load_params_file", "parameter_names", "override_names", "check_ros_args", "launch",
+    "run_node", "rcl_error",
     "player", "coupling", "bounds",
 ]
 
@@ -138,17 +139,20 @@ def _param_rules(section: list[str]) -> Iterator[str]:
             yield section[i + 1]
 
 
-def _flatten(prefix: str, mapping: dict) -> Iterator[str]:
+def parameter_names(prefix: str, mapping: dict) -> Iterator[str]:
+    """The dotted parameter names of a ``ros__parameters`` mapping (nested mappings: ``a.b``), each after
+    ``prefix``."""
     for k, v in mapping.items():
         name = f"{prefix}{k}"
         if isinstance(v, dict):
-            yield from _flatten(f"{name}.", v)
+            yield from parameter_names(f"{name}.", v)
         else:
             yield name
 
 
-def _load_params_file(path: str) -> dict:
-    """Parse a ROS 2 parameters file; ``ValueError`` says what is wrong with it."""
+def load_params_file(path: str) -> dict:
+    """Parse a ROS 2 parameters file (``{node: {"ros__parameters": {...}}}``); ``ValueError`` says what is wrong
+    with it (without the file's name: the caller names it)."""
     if not os.path.exists(path):
         raise ValueError("file not found")
     if os.path.isdir(path):
@@ -198,7 +202,7 @@ def check_ros_args(argv: Sequence[str]) -> str | None:
             return f"{section[-1]}: missing argument"
         for path in _params_files(section):
             try:
-                _load_params_file(path)
+                load_params_file(path)
             except ValueError as exc:
                 return f"--params-file {path}: {exc}"
     return None
@@ -219,12 +223,12 @@ def override_names(argv: Sequence[str]) -> tuple[set[str], set[str]]:
             direct.add(rule.partition(":=")[0])
         for path in _params_files(section):
             try:
-                data = _load_params_file(path)
+                data = load_params_file(path)
             except ValueError:
                 continue
             for node, body in data.items():
                 target = shared if "*" in str(node) else direct
-                target.update(_flatten("", body["ros__parameters"]))
+                target.update(parameter_names("", body["ros__parameters"]))
     return shared, direct
 
 

@@ -19,6 +19,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from gmss_ros.nodes import summary
 from gmss_ros.nodes.diagnostics import key_values
 from gmss_ros.nodes.summary import Status, validation_note, validation_status
+from gmss_ros.nodes.topics import ENVELOPE
 
 __all__ = ["encode_envelope", "decode_envelope", "summary_rows", "diagnostic_status", "load_statuses",
            "validation_status", "validation_note"]
@@ -63,7 +64,7 @@ def decode_envelope(msg: Any) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """
     dims = list(msg.layout.dim)
     if len(dims) != 2 or dims[0].label != "frequency" or not dims[1].label.startswith("frequency_hz"):
-        raise ValueError("not a /gmss/envelope message: layout.dim must be ['frequency', 'frequency_hz,<channels>']")
+        raise ValueError(f"not a {ENVELOPE} message: layout.dim must be ['frequency', 'frequency_hz,<channels>']")
     names = dims[1].label.split(",")[1:]
     n, width = int(dims[0].size), int(dims[1].size)
     if width != len(names) + 1:

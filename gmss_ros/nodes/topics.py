@@ -1,7 +1,9 @@
-"""Every topic of the gmss_ros pipeline with its message type and QoS, in one place.
+"""Every topic of the gmss_ros pipeline with its message type, unit and QoS, in one place.
 
 The names are plain strings (importing this module needs neither rclpy nor numpy, so the
-report, the bench and the demo can use it); the QoS profiles are built on demand.
+report, the bench and the demo can use it); the QoS profiles are built on demand.  The channels
+that only ``gmss export`` / ``gmss live`` write (not ROS topics) are named here too
+(:data:`EXPORT_CHANNELS`).
 
 QoS kinds
 ---------
@@ -29,8 +31,8 @@ from typing import Any, Literal
 __all__ = [
     "MODAL_FORCE", "FORCE", "EVENT_INFO", "STATUS", "CLOCK", "RESUME",
     "ACCELERATION", "INTERFACE_FORCE", "MEMBER_LOAD",
-    "SUMMARY", "BOUNDS", "ENVELOPE", "DIAGNOSTICS", "DIAGNOSTICS_DEPTH",
-    "Topic", "TOPICS", "qos", "block_qos", "latched_qos", "clock_qos",
+    "SUMMARY", "BOUNDS", "ENVELOPE", "DIAGNOSTICS", "DIAGNOSTICS_DEPTH", "BOUNDS_FINAL", "TABLE1",
+    "Topic", "TOPICS", "EXPORT_CHANNELS", "UNITS", "qos", "block_qos", "latched_qos", "clock_qos",
 ]
 
 # player
@@ -50,6 +52,9 @@ BOUNDS = "/gmss/bounds"
 ENVELOPE = "/gmss/envelope"
 # coupling and bounds
 DIAGNOSTICS = "/diagnostics"
+# written by gmss export / gmss live only (Foxglove channels, not ROS topics)
+BOUNDS_FINAL = "/gmss/bounds_final"
+TABLE1 = "/gmss/table1"
 #: History depth of the /diagnostics publishers (RELIABLE, VOLATILE): event bursts are not overwritten.
 DIAGNOSTICS_DEPTH = 100
 
@@ -58,12 +63,14 @@ QoSKind = Literal["block", "latched", "reliable", "clock"]
 
 @dataclass(frozen=True)
 class Topic:
-    """One topic: name, ROS message type (``pkg/msg/Name``), QoS kind (module docstring), publisher."""
+    """One topic: name, ROS message type (``pkg/msg/Name``), QoS kind (module docstring), publisher, unit of its
+    values (``""``: none, e.g. JSON)."""
 
     name: str
     msgtype: str
     kind: QoSKind
     publisher: str
+    unit: str = ""
 
 
 _BLOCK = "std_msgs/msg/Float64MultiArray"
@@ -72,19 +79,25 @@ _STRING = "std_msgs/msg/String"
 
 #: Every topic of the pipeline, by name.
 TOPICS: dict[str, Topic] = {t.name: t for t in (
-    Topic(MODAL_FORCE, _BLOCK, "block", "player"),
-    Topic(FORCE, _BLOCK, "block", "player"),
+    Topic(MODAL_FORCE, _BLOCK, "block", "player", "N (modal)"),
+    Topic(FORCE, _BLOCK, "block", "player", "N"),
     Topic(EVENT_INFO, _STRING, "latched", "player"),
     Topic(STATUS, _STRING, "latched", "player"),
     Topic(CLOCK, "rosgraph_msgs/msg/Clock", "clock", "player"),
-    Topic(ACCELERATION, _BLOCK, "block", "coupling"),
-    Topic(INTERFACE_FORCE, _BLOCK, "block", "coupling"),
-    Topic(MEMBER_LOAD, _BLOCK, "block", "coupling"),
-    Topic(SUMMARY, _DIAG, "latched", "bounds"),
-    Topic(BOUNDS, _BLOCK, "latched", "bounds"),
-    Topic(ENVELOPE, _BLOCK, "latched", "bounds"),
+    Topic(ACCELERATION, _BLOCK, "block", "coupling", "m/s^2"),
+    Topic(INTERFACE_FORCE, _BLOCK, "block", "coupling", "N"),
+    Topic(MEMBER_LOAD, _BLOCK, "block", "coupling", "N or N m (per member)"),
+    Topic(SUMMARY, _DIAG, "latched", "bounds"),  # (units per row: the key "unit", g for Table 1)
+    Topic(BOUNDS, _BLOCK, "latched", "bounds", "m/s^2"),
+    Topic(ENVELOPE, _BLOCK, "latched", "bounds", "m/s^2 (frequency_hz in Hz)"),
     Topic(DIAGNOSTICS, _DIAG, "reliable", "coupling, bounds"),
 )}
+
+#: The channels only ``gmss export`` / ``gmss live`` write (the final bounds, Table 1), with their units.
+EXPORT_CHANNELS: dict[str, str] = {BOUNDS_FINAL: "m/s^2", TABLE1: "g"}
+
+#: Unit of every topic and export channel that carries numbers.
+UNITS: dict[str, str] = {**{t.name: t.unit for t in TOPICS.values() if t.unit}, **EXPORT_CHANNELS}
 
 
 def block_qos() -> Any:

@@ -13,6 +13,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from gmss_ros.nodes.topics import ENVELOPE
+
 from .analysis import PAPER_TABLE1, Analysis, SpecCurve, srs_envelopes
 from .runs import RunRecord
 
@@ -232,7 +234,7 @@ def plot_srs(a: Analysis, path: Path, Q: float = 10.0, spec: SpecCurve | None = 
     fig.legend(list(handles.values()), list(handles.keys()), loc="outside lower center",
                ncol=min(4, len(handles)), fontsize=8, frameon=False)
     fig.suptitle(f"Shock response spectra of the SC accelerations (Q = {Q:g}, maximax, 1/6 octave "
-                 f"{f[0]:g}-{f[-1]:g} Hz, the /gmss/envelope grid)", fontsize=10)
+                 f"{f[0]:g}-{f[-1]:g} Hz, the {ENVELOPE} grid)", fontsize=10)
     fig.savefig(path)
     return path, f, S
 

@@ -5,7 +5,7 @@
 * the ceiling of the grid kernel: it does :data:`OPS_PER_UPDATE` = 10 multiply-class operations (multiplies
   or FMAs) per oscillator update (per sample: the input term c0 u_prev + c1 u, 2 x 2; the state update,
   2 x 2 FMAs; the relative acceleration, 2), so one core cannot do better than 10 / peak ns per update;
-* the kernel (``SDOFPeakGrid.update``, i.e. ``_kernels._sdof_grid_numba`` with its in-kernel gather) in
+* the kernel (``SDOFPeakGrid.update``, i.e. ``_kernels.sdof_grid_numba`` with its in-kernel gather) in
   ns per oscillator update on the CLA-size grid (900 groups x 506 LV modes, first ``--seconds`` of the event
   at 5 kHz), as a fraction of the ceiling, on 1 and 2 threads; the former kernel (strict left-to-right
   order, the code before issue 23, kept here as :func:`former_sdof_grid` and used by the tests as the

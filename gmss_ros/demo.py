@@ -38,24 +38,25 @@ after Ctrl-C (children stopped, recording closed).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
 from gmss_ros.nodes import topics as _topics
 
-__all__ = ["RECORDED_TOPICS", "add_demo_arguments", "run_demo"]
+__all__ = ["RECORDED_TOPICS", "DOMAIN_RANGE", "DemoOptions", "run_demo"]
 
 _REPO = Path(__file__).resolve().parents[1]
 _EXAMPLE_BAG = "galileo_liftoff"
 _DEFAULT_PARAMS = "galileo.yaml"
-_DOMAIN_RANGE = (60, 99)
+#: The domain ids a demo leases when none is given or exported.
+DOMAIN_RANGE = (60, 99)
 
 #: topic -> (message type, QoS kind) of everything the demo records (:mod:`gmss_ros.nodes.topics`).
 RECORDED_TOPICS: dict[str, tuple[str, str]] = {
@@ -69,30 +70,38 @@ class DemoError(RuntimeError):
     """A demo failure reported as one line (exit code 1)."""
 
 
-# --------------------------------------------------------------------------- arguments
+# --------------------------------------------------------------------------- options
 
 
-def add_demo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Add the ``gmss demo`` options to ``parser`` and return it.
+@dataclass(frozen=True)
+class DemoOptions:
+    """What ``gmss demo`` runs (its command-line options; the defaults are the command's).
 
-    Parameters
+    Attributes
     ----------
-    parser : argparse.ArgumentParser
+    bag : Path, optional
+        Force bag to play (default: the shipped ``bags/galileo_liftoff``; generated if missing).
+    params : Path, optional
+        ROS 2 parameters file naming the models (default: ``config/galileo.yaml``).
+    out : Path, optional
+        Run directory (default: ``runs/<UTC timestamp>`` in the current directory).
+    domain_id : int, optional
+        ``ROS_DOMAIN_ID`` of the pipeline (default: the exported one, else a free id in :data:`DOMAIN_RANGE`).
+    rate : float
+        Playback speed (1 = real time, 0 = as fast as the nodes go).
+    publish_rate : float
+        Bounds node publication rate, Hz.
+    timeout : float
+        Give up after this many s.
     """
-    parser.add_argument("--bag", type=Path, default=None,
-                        help="force bag to play (default: the shipped bags/galileo_liftoff; generated if missing)")
-    parser.add_argument("--params", type=Path, default=None,
-                        help="ROS 2 parameters file naming the models (default: config/galileo.yaml)")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="run directory (default: runs/<UTC timestamp> in the current directory)")
-    parser.add_argument("--domain-id", type=int, default=None,
-                        help="ROS_DOMAIN_ID of the pipeline (default: the exported ROS_DOMAIN_ID, else a free "
-                             f"id in {_DOMAIN_RANGE[0]}..{_DOMAIN_RANGE[1]})")
-    parser.add_argument("--rate", type=float, default=0.0,
-                        help="playback speed (1 = real time, 0 = as fast as the nodes go)")
-    parser.add_argument("--publish-rate", type=float, default=2.0, help="bounds node publication rate, Hz")
-    parser.add_argument("--timeout", type=float, default=600.0, help="give up after this many s")
-    return parser
+
+    bag: Path | None = None
+    params: Path | None = None
+    out: Path | None = None
+    domain_id: int | None = None
+    rate: float = 0.0
+    publish_rate: float = 2.0
+    timeout: float = 600.0
 
 
 # --------------------------------------------------------------------------- helpers
@@ -105,7 +114,7 @@ class DemoUsageError(DemoError):
 class _DomainLease:
     """The pipeline's ROS domain id: ``--domain-id``, else an exported ``ROS_DOMAIN_ID``, else a leased free id.
 
-    A free id is leased exclusively from :data:`_DOMAIN_RANGE` (:class:`gmss_ros._domains.DomainLease`: per-user
+    A free id is leased exclusively from :data:`DOMAIN_RANGE` (:class:`gmss_ros._domains.DomainLease`: per-user
     lock directory, exclusively created lock files), so concurrent demos never share one.
     """
 
@@ -129,7 +138,7 @@ class _DomainLease:
                 raise DemoUsageError(f"{exc} (unset it to let the demo choose a free id)") from None
             self.source = "exported ROS_DOMAIN_ID"
             return
-        lo, hi = _DOMAIN_RANGE
+        lo, hi = DOMAIN_RANGE
         try:
             self._lease = DomainLease(lo, hi)
         except RuntimeError:
@@ -298,9 +307,9 @@ def _block_samples(raw: bytes) -> int:
     """Samples in a block's CDR bytes (0 for a malformed block: the nodes report those)."""
     from gmss_ros.io import blocks
 
-    lay = blocks._fast_layout(memoryview(raw))
-    if lay is not None:
-        return int(lay[0])
+    n = blocks.cdr_sample_count(raw)
+    if n is not None:
+        return n
     try:
         return int(blocks.decode_block_cdr(raw)[0].size)
     except ValueError:
@@ -378,22 +387,22 @@ def _format(rows: list[dict[str, Any]]) -> str:
 # --------------------------------------------------------------------------- main
 
 
-def run_demo(args: argparse.Namespace) -> int:
+def run_demo(options: DemoOptions | None = None) -> int:
     """Run the demo (see the module docstring); return the exit code.
 
     Parameters
     ----------
-    args : argparse.Namespace
-        From a parser set up by :func:`add_demo_arguments`.
+    options : DemoOptions, optional
+        What to run (default: the shipped example, as ``gmss demo``).
     """
     try:
-        return _run(args)
+        return _run(options or DemoOptions())
     except DemoError as exc:
         print(f"gmss demo: error: {exc}", file=sys.stderr)
         return 2 if isinstance(exc, DemoUsageError) else 1
 
 
-def _run(args: argparse.Namespace) -> int:
+def _run(args: DemoOptions) -> int:
     t_start = time.monotonic()
     stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
     out = (args.out or Path("runs") / stamp).resolve()

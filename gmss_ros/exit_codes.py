@@ -1,17 +1,19 @@
-"""Exit codes of the ``gmss`` commands that judge a load event, in one place.
+"""Exit codes of the ``gmss`` commands and of the node processes, in one place.
 
-A CI script tells the outcomes apart by the code alone.  ``gmss stand --once`` returns
-:func:`summary_exit_code` of the bounds node's end-of-bag summary; any other command that
-judges a summary or a Table 1 (e.g. a future ``gmss table1 --check``) must use the same
-names (``from gmss_ros.exit_codes import summary_exit_code``), and its ``--help`` can show
-:data:`HELP`.
+A CI script tells the outcomes apart by the code alone.  Every command and node imports its
+codes from here.  ``gmss stand --once`` returns :func:`summary_exit_code` of the bounds node's
+end-of-bag summary; any other command that judges a summary or a Table 1 (e.g. a future
+``gmss table1 --check``) must use the same names, and its ``--help`` can show :data:`HELP`.
 
 ====  ==================  ===========================================================================
 code  name                meaning
 ====  ==================  ===========================================================================
-0     ``OK``              summary ``final`` and every row OK: every transient within its GMSS bound
-1     ``FAILURE``         the command itself failed (a node died, nothing matched, a timeout)
-2     ``USAGE``           bad input (file, option, model, bag): one line names it, nothing was run
+0     ``OK``              done; for a verdict: summary ``final`` and every row OK (every transient
+                          within its GMSS bound)
+1     ``FAILURE``         the command itself failed (a node died, nothing matched, a timeout, a model
+                          check that FAILED, a campaign case that failed)
+2     ``USAGE``           bad input (file, field, option, model, bag): one line names it, nothing was
+      ``BAD_INPUT``       run (one code: a wrong option and a wrong file are both the caller's to fix)
 3     ``FINAL_WARN``      summary ``final``, worst row WARN: a transient above its GMSS bound (or a
                           load row without a complete stream)
 4     ``FINAL_ERROR``     summary ``final``, worst row ERROR: a transient above ``design_limit_g``, or
@@ -20,21 +22,30 @@ code  name                meaning
                           ``no_data``): the loads are not the event's, nothing is claimed
 130   ``INTERRUPTED``     stopped by Ctrl-C before an end state (the shell's 128 + SIGINT)
 ====  ==================  ===========================================================================
+
+A node process (player, coupling, bounds) exits ``OK``, ``FAILURE`` or ``BAD_INPUT``; the
+player also :data:`PLAYER_WAIT_TIMEOUT` (3: its ``wait_for_subscribers`` were not matched
+within ``wait_timeout``, nothing published).  That 3 is a node's own code, never a verdict:
+``gmss stand`` and ``gmss demo`` report a child's exit and return their own codes.
 """
 from __future__ import annotations
 
-__all__ = ["OK", "FAILURE", "USAGE", "FINAL_WARN", "FINAL_ERROR", "NOT_FINAL", "INTERRUPTED", "CODES", "HELP",
-           "summary_exit_code"]
+__all__ = ["OK", "FAILURE", "USAGE", "BAD_INPUT", "FINAL_WARN", "FINAL_ERROR", "NOT_FINAL", "INTERRUPTED",
+           "PLAYER_WAIT_TIMEOUT", "CODES", "HELP", "summary_exit_code"]
 
 OK = 0
 FAILURE = 1
 USAGE = 2
+#: The same code as :data:`USAGE`: a file or field that is missing or wrong.
+BAD_INPUT = USAGE
 FINAL_WARN = 3
 FINAL_ERROR = 4
 NOT_FINAL = 5
 INTERRUPTED = 130
+#: The player node's exit code when ``wait_for_subscribers`` was not matched within ``wait_timeout``.
+PLAYER_WAIT_TIMEOUT = 3
 
-#: code -> one-line meaning (the table of the module docstring).
+#: code -> one-line meaning of the verdict commands (``gmss stand``'s ``--help`` and its last line).
 CODES: dict[int, str] = {
     OK: "summary final, every row OK (every transient within its GMSS bound)",
     FAILURE: "the command failed (a node died, the nodes were not matched, a timeout)",

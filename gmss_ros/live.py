@@ -54,13 +54,13 @@ It binds the loopback interface by default (``--host``).
 """
 from __future__ import annotations
 
-import argparse
 import logging
 import math
 import os
 import sys
 import threading
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -68,7 +68,7 @@ import numpy as np
 from gmss_ros.io import export as ex
 from gmss_ros.nodes import topics as _topics
 
-__all__ = ["LiveBridge", "add_live_arguments", "run_live", "LIVE_NODE", "STATUS_NAME", "live_status",
+__all__ = ["LiveBridge", "LiveOptions", "run_live", "LIVE_NODE", "STATUS_NAME", "live_status",
            "live_matched", "bridges_in_graph"]
 
 _BLOCKS = tuple(ex.BLOCK_TOPICS)
@@ -377,19 +377,19 @@ class LiveBridge:
             self._bounds(raw, t, v, list(chans))
             return
         self._continuity(topic, t)
-        names = ex._fields(list(chans), topic)
-        ch = self._channel(topic, tuple(chans), f"{ex._PKG}/msg/{ex.BLOCK_TOPICS[topic]}",
-                           ex._schema(f"gmss_ros live: one sample of {topic} ({ex._UNITS[topic]})",
+        names = ex.field_names(list(chans), topic)
+        ch = self._channel(topic, tuple(chans), f"{ex.MSG_PACKAGE}/msg/{ex.BLOCK_TOPICS[topic]}",
+                           ex.message_schema(f"gmss_ros live: one sample of {topic} ({ex.UNITS[topic]})",
                                       "".join(f"float64 {f}\n" for f in names)))
         st = self._ns(t)
-        for s, m in zip(st.tolist(), ex._sample_messages(st, v)):
+        for s, m in zip(st.tolist(), ex.sample_messages(st, v)):
             self._log(ch, topic, m, s)
         if topic in _RESPONSES:
             self.newest = max(self.newest, float(t[-1]))
 
     def _bounds(self, raw: bytes, t: np.ndarray, v: np.ndarray, chans: list) -> None:
         try:
-            labels, _ = ex._bound_columns(_topics.BOUNDS, chans)
+            labels, _ = ex.bound_columns(_topics.BOUNDS, chans)
         except ValueError:
             return
         names, idx, sgn = [], [], []
@@ -399,12 +399,12 @@ class LiveBridge:
                 names.append(f"{f}_{kind}" + ("_lower" if s < 0 else ""))
                 idx.append(chans.index(f"{lab}.{kind}"))
                 sgn.append(s)
-        ch = self._channel(_topics.BOUNDS, tuple(chans), f"{ex._PKG}/msg/GmssBounds",
-                           ex._schema("gmss_ros live: running GMSS bounds (m/s^2) at the stream time they cover",
+        ch = self._channel(_topics.BOUNDS, tuple(chans), f"{ex.MSG_PACKAGE}/msg/GmssBounds",
+                           ex.message_schema("gmss_ros live: running GMSS bounds (m/s^2) at the stream time they cover",
                                       "".join(f"float64 {f}\n" for f in names)))
         vals = v[:, idx] * np.asarray(sgn)
         st = self._ns(t)
-        for s, m in zip(st.tolist(), ex._sample_messages(st, vals)):
+        for s, m in zip(st.tolist(), ex.sample_messages(st, vals)):
             self._log(ch, _topics.BOUNDS, m, s)
 
     def envelope(self, raw: bytes) -> None:
@@ -412,34 +412,34 @@ class LiveBridge:
         from gmss_ros.io.blocks import rosbags_typestore
 
         try:
-            mat, labels = ex._decode_envelope(_topics.ENVELOPE, _topics.ENVELOPE, 0, raw, rosbags_typestore())
+            mat, labels = ex.decode_envelope(_topics.ENVELOPE, _topics.ENVELOPE, 0, raw, rosbags_typestore())
         except ValueError:
             return
-        names = ex._fields(labels, _topics.ENVELOPE)
-        ch = self._channel(_topics.ENVELOPE, tuple(labels), f"{ex._PKG}/msg/GmssEnvelope",
-                           ex._schema("gmss_ros live: running SRS envelopes, m/s^2 vs Hz",
+        names = ex.field_names(labels, _topics.ENVELOPE)
+        ch = self._channel(_topics.ENVELOPE, tuple(labels), f"{ex.MSG_PACKAGE}/msg/GmssEnvelope",
+                           ex.message_schema("gmss_ros live: running SRS envelopes, m/s^2 vs Hz",
                                       "float64[] frequency_hz\n" + "".join(f"float64[] {f}\n" for f in names)))
         s = self._event_stamp()
-        self._log(ch, _topics.ENVELOPE, ex._array_message(s, list(mat.T)), s)
+        self._log(ch, _topics.ENVELOPE, ex.array_message(s, list(mat.T)), s)
 
     def diagnostics(self, topic: str, raw: bytes) -> None:
         """A ``DiagnosticArray`` (``/gmss/summary`` also as ``/gmss/table1`` numbers), restamped."""
         s = self._event_stamp()
         ch = self._channel(topic, ("diag",), "diagnostic_msgs/msg/DiagnosticArray",
-                           ex._msgdef("diagnostic_msgs/msg/DiagnosticArray"))
-        self._log(ch, topic, ex._restamp(bytes(raw), s), s)
+                           ex.message_definition("diagnostic_msgs/msg/DiagnosticArray"))
+        self._log(ch, topic, ex.restamp(bytes(raw), s), s)
         if topic != _topics.SUMMARY:
             return
-        rows = ex._summary_numbers(bytes(raw))
+        rows = ex.summary_numbers(bytes(raw))
         if not rows:
             return
         keys = [(lab, k) for lab in rows for k in ("transient_g", "bound_g", "ratio", "level")]
         names = [f"{ex.field_name(lab)}_{k}" for lab, k in keys]
-        ch = self._channel("/gmss/table1", tuple(names), f"{ex._PKG}/msg/GmssTable1",
-                           ex._schema("gmss_ros live: Table 1 of /gmss/summary per output DOF (g; level 0 OK, "
+        ch = self._channel("/gmss/table1", tuple(names), f"{ex.MSG_PACKAGE}/msg/GmssTable1",
+                           ex.message_schema("gmss_ros live: Table 1 of /gmss/summary per output DOF (g; level 0 OK, "
                                       "1 WARN, 2 ERROR)", "".join(f"float64 {f}\n" for f in names)))
         v = np.array([[rows[lab][k] for lab, k in keys]])
-        self._log(ch, "/gmss/table1", ex._sample_messages(np.array([s], dtype=np.int64), v)[0], s)
+        self._log(ch, "/gmss/table1", ex.sample_messages(np.array([s], dtype=np.int64), v)[0], s)
 
 
 # --------------------------------------------------------------------------- the bridge in the ROS graph
@@ -481,29 +481,44 @@ def bridges_in_graph(node: Any) -> int:
     return sum(1 for i in infos if i.node_name == LIVE_NODE)
 
 
-# --------------------------------------------------------------------------- command line
+# --------------------------------------------------------------------------- the command
 
 
-def add_live_arguments(p: argparse.ArgumentParser) -> None:
-    """The ``gmss live`` options."""
-    p.add_argument("--host", default="127.0.0.1", help="address to bind (loopback by default)")
-    p.add_argument("--port", type=int, default=8765, help="WebSocket port (0: any free port, printed)")
-    p.add_argument("--domain-id", type=int, default=None,
-                   help="ROS_DOMAIN_ID of the pipeline (default: the exported ROS_DOMAIN_ID, else 0)")
-    p.add_argument("--duration", type=float, default=0.0, help="stop after this many s (0: until Ctrl-C)")
-    p.add_argument("--backlog", type=int, default=DEFAULT_BACKLOG, metavar="N",
-                   help="messages queued per viewer before foxglove-sdk drops the oldest (reported); memory up to "
-                        "N x message size per slow viewer (~0.1-0.6 kB per sample of the example)")
-    p.add_argument("--queue", type=int, default=DEFAULT_QUEUE, metavar="BLOCKS",
-                   help="blocks per topic the bridge's subscriptions queue before the oldest is overwritten "
-                        "(reported as lost samples); the pipeline is never held back")
-    p.add_argument("--subscribe-wait", type=float, default=DEFAULT_SUBSCRIBE_WAIT, metavar="S",
-                   help="hold a new channel's messages up to S s until every connected viewer subscribed to it")
-    p.add_argument("--drain-timeout", type=float, default=DEFAULT_DRAIN, metavar="S",
-                   help="at the stop, keep serving up to S s until every viewer received what is queued for it")
+@dataclass(frozen=True)
+class LiveOptions:
+    """What ``gmss live`` serves (its command-line options; the defaults are the command's).
+
+    Attributes
+    ----------
+    host : str
+        Address to bind (loopback by default).
+    port : int
+        WebSocket port (0: any free port, printed).
+    domain_id : int, optional
+        ``ROS_DOMAIN_ID`` of the pipeline (default: the exported one, else 0).
+    duration : float
+        Stop after this many s (0: until Ctrl-C).
+    backlog : int
+        Messages queued per viewer before foxglove-sdk drops the oldest (reported).
+    queue : int
+        Blocks per topic the bridge's subscriptions queue before the oldest is overwritten (reported).
+    subscribe_wait : float
+        Hold a new channel's messages up to this many s until every connected viewer subscribed to it.
+    drain_timeout : float
+        At the stop, keep serving up to this many s until every viewer received what is queued for it.
+    """
+
+    host: str = "127.0.0.1"
+    port: int = 8765
+    domain_id: int | None = None
+    duration: float = 0.0
+    backlog: int = DEFAULT_BACKLOG
+    queue: int = DEFAULT_QUEUE
+    subscribe_wait: float = DEFAULT_SUBSCRIBE_WAIT
+    drain_timeout: float = DEFAULT_DRAIN
 
 
-def _check(args: argparse.Namespace) -> int:
+def _check(args: LiveOptions) -> int:
     from gmss_ros._domains import validate_domain_id
 
     if args.domain_id is not None:
@@ -550,12 +565,15 @@ def _sdk_logging(bridge: LiveBridge, say) -> None:
             os.environ["FOXGLOVE_LOG_LEVEL"] = user
 
 
-def run_live(args: argparse.Namespace) -> int:
-    """``gmss live``: serve until Ctrl-C (or ``--duration``); 0 on a clean stop, 2 for bad options."""
-    for name, default in (("backlog", DEFAULT_BACKLOG), ("queue", DEFAULT_QUEUE),
-                          ("subscribe_wait", DEFAULT_SUBSCRIBE_WAIT), ("drain_timeout", DEFAULT_DRAIN)):
-        if not hasattr(args, name):
-            setattr(args, name, default)
+def run_live(options: LiveOptions | None = None) -> int:
+    """``gmss live``: serve until Ctrl-C (or ``duration``); 0 on a clean stop.
+
+    Raises
+    ------
+    ValueError
+        An option out of range (named as the command's option), or the port cannot be bound.
+    """
+    args = options or LiveOptions()
     domain = _check(args)
     import foxglove
     import rclpy
@@ -770,4 +788,4 @@ def _msg_cls(msgtype: str):
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(run_live(argparse.Namespace(host="127.0.0.1", port=8765, domain_id=None, duration=0.0)))
+    sys.exit(run_live())

@@ -47,7 +47,7 @@ prefixed on our stdout, stopped SIGINT -> SIGTERM -> SIGKILL) is the one impleme
 """
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import difflib
 import os
 import signal
@@ -56,6 +56,7 @@ import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -71,7 +72,7 @@ __all__ = [
     "describe_exit",
     "route_parameters",
     "node_parameters",
-    "add_stand_arguments",
+    "StandOptions",
     "run_stand",
 ]
 
@@ -326,37 +327,52 @@ class NodeProcess:
                 pass
 
 
-# --------------------------------------------------------------------------- arguments
+# --------------------------------------------------------------------------- options
 
 
-def add_stand_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Add the ``gmss stand`` options to ``parser`` and return it."""
-    parser.add_argument("--params-file", type=Path, required=True, metavar="FILE",
-                        help="ROS 2 parameters file naming the models (e.g. config/galileo.yaml), given to every node")
-    parser.add_argument("--bag", type=Path, default=None,
-                        help="also start the player on this force bag, once coupling and bounds are matched")
-    parser.add_argument("--rate", type=float, default=1.0,
-                        help="player speed (1 = real time, 0 = as fast as the nodes take it); with --bag")
-    parser.add_argument("-p", "--param", dest="params", action="append", default=None, metavar="[NODE.]NAME:=VALUE",
-                        help="a parameter for every node that declares NAME (or for NODE only); repeatable")
-    parser.add_argument("--domain-id", type=int, default=None,
-                        help="ROS_DOMAIN_ID of the nodes (default: the exported ROS_DOMAIN_ID, else 0)")
-    parser.add_argument("--once", action="store_true",
-                        help="with --bag: stop everything after the end-of-bag summary; the exit status says what it "
-                             "was (0 only for final with every row OK; see below)")
-    parser.add_argument("--live", type=int, nargs="?", const=8765, default=None, metavar="PORT",
-                        help="also serve the pipeline to Foxglove (gmss live) on PORT (default 8765; 0: any free "
-                             "port), started and matched before the player, which waits for it too")
-    parser.add_argument("--live-host", default="127.0.0.1", metavar="ADDR",
-                        help="address the live view binds (with --live; loopback by default)")
-    parser.add_argument("--live-wait", type=float, default=30.0, metavar="S",
-                        help="with --live and --bag: wait up to S s for a viewer to connect before the player starts "
-                             "(0: play at once)")
-    parser.add_argument("--ready-timeout", type=float, default=60.0,
-                        help="give up when the nodes are not matched after this many s")
-    parser.add_argument("--stop-timeout", type=float, default=10.0,
-                        help="on Ctrl-C: s to wait after SIGINT before SIGTERM (then SIGKILL 5 s later)")
-    return parser
+@dataclass
+class StandOptions:
+    """What ``gmss stand`` starts (its command-line options; the defaults are the command's).
+
+    Attributes
+    ----------
+    params_file : Path
+        ROS 2 parameters file naming the models, given to every node.
+    bag : Path, optional
+        Also start the player on this force bag, once coupling and bounds are matched.
+    rate : float
+        Player speed (1 = real time, 0 = as fast as the nodes take it); with ``bag``.
+    param_rules : sequence of str
+        ``[NODE.]NAME:=VALUE`` parameters (:func:`route_parameters`).
+    domain_id : int, optional
+        ``ROS_DOMAIN_ID`` of the nodes (default: the exported one, else 0).
+    once : bool
+        With ``bag``: stop after the end-of-bag summary; the exit code is its verdict.
+    live : int, optional
+        Also serve the pipeline to Foxglove (``gmss live``) on this port (0: any free port).
+    live_host : str
+        Address the live view binds.
+    live_wait : float
+        With ``live`` and ``bag``: wait up to this many s for a viewer before the player starts (0: play at once).
+    ready_timeout : float
+        Give up when the nodes are not matched after this many s.
+    stop_timeout : float
+        On Ctrl-C: s to wait after SIGINT before SIGTERM (then SIGKILL 5 s later).
+    """
+
+    params_file: Path
+    bag: Path | None = None
+    rate: float = 1.0
+    param_rules: Sequence[str] = ()
+    domain_id: int | None = None
+    once: bool = False
+    live: int | None = None
+    live_host: str = "127.0.0.1"
+    live_wait: float = 30.0
+    ready_timeout: float = 60.0
+    stop_timeout: float = 10.0
+    #: Set by the stand: the bag holds ``/lv/force`` (a live view subscribes to it too).
+    bag_has_force: bool = field(default=False, init=False)
 
 
 def route_parameters(rules: Sequence[str]) -> dict[str, list[str]]:
@@ -507,7 +523,7 @@ class _Signals:
 
 
 class _Stand:
-    def __init__(self, args: argparse.Namespace, env: dict[str, str], routed: dict[str, list[str]],
+    def __init__(self, args: StandOptions, env: dict[str, str], routed: dict[str, list[str]],
                  signals: _Signals, out: TextIO) -> None:
         self.args = args
         self.env = env
@@ -837,35 +853,35 @@ class _ChildDied(Exception):
         self.child = child
 
 
-def run_stand(args: argparse.Namespace, out: TextIO | None = None) -> int:
-    """Run ``gmss stand`` (see the module docstring); return the exit code.
+def run_stand(options: StandOptions, out: TextIO | None = None) -> int:
+    """Run ``gmss stand`` (see the module docstring); return the exit code (:mod:`gmss_ros.exit_codes`).
 
     Parameters
     ----------
-    args : argparse.Namespace
-        From a parser set up by :func:`add_stand_arguments`.
+    options : StandOptions
+        What to start.
     out : text stream, optional
         Where the prefixed node output and the stand's lines go (default ``sys.stdout``).
     """
     out = out or sys.stdout
     try:
-        return _run(args, out)
+        return _run(dataclasses.replace(options), out)
     except StandError as exc:
         print(f"gmss stand: error: {exc}", file=sys.stderr, flush=True)
         return exc.code
 
 
-def _run(args: argparse.Namespace, out: TextIO) -> int:
+def _run(args: StandOptions, out: TextIO) -> int:
     from gmss_ros.nodes._startup import check_ros_args
 
     problem = check_ros_args(["stand", "--ros-args", "--params-file", str(args.params_file)])
     if problem:
         raise StandUsageError(problem)
-    routed = route_parameters(args.params or [])
+    routed = route_parameters(args.param_rules)
     if not (args.rate >= 0.0):
         raise StandUsageError(f"--rate {args.rate:g}: must be >= 0")
     if args.bag is None:
-        for rule in args.params or []:
+        for rule in args.param_rules:
             one = route_parameters([rule])
             if one["player"] and not (one["coupling"] or one["bounds"]):
                 raise StandUsageError(f"-p {rule}: a player parameter, but no --bag (the player starts only with --bag)")
@@ -873,11 +889,10 @@ def _run(args: argparse.Namespace, out: TextIO) -> int:
         raise StandUsageError("--once needs --bag (it stops after the bag's end-of-bag summary)")
     args.params_file = args.params_file.resolve()
     _check_models(args.params_file, routed)
-    args.bag_has_force = False
     if args.bag is not None:
         args.bag_has_force = _check_bag(args.bag)
         args.bag = args.bag.resolve()
-    if getattr(args, "live", None) is not None and not 0 <= args.live <= 65535:
+    if args.live is not None and not 0 <= args.live <= 65535:
         raise StandUsageError(f"--live {args.live}: a port 0..65535")
     domain, source = _domain_id(args.domain_id, dict(os.environ))
     env = dict(os.environ)

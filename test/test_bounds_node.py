@@ -280,12 +280,11 @@ def test_bounds_node_and_table1_agree_on_the_level_of_every_output(ros_env, tmp_
     (``summary_levels``).  With ``design_limit_g`` 2.2 g this event has one ERROR (n7_d1 above the limit) and one
     WARN (n8_d1 above its bound), both outside the paper's DOFs: table1 used to say "bound >= transient at all 9
     DOFs"."""
-    import argparse
     import io
     from contextlib import redirect_stdout
 
     from campaign_helpers import unbounded_event_bag
-    from gmss_ros import cli
+    from gmss_ros import cli, inputs
     from gmss_ros.dynamics.monitor import LEVELS, summary_levels
     from gmss_ros.report import run_analysis
 
@@ -321,7 +320,7 @@ def test_bounds_node_and_table1_agree_on_the_level_of_every_output(ros_env, tmp_
     word = out[-1].split(":")[0]
     assert word == ["OK", "WARN", "ERROR"][max(node.values())] == "ERROR", out[-1]
     # each output: the level table1's verdict gives it (the same rule on the offline analysis) is the node's
-    inp = cli.load_inputs(argparse.Namespace(params=None, sc=str(SC_FILE), lv=str(LV_FILE), bag=None), bag=bag)
+    inp = inputs.load_inputs(sc=SC_FILE, lv=LV_FILE, bag=bag)
     a = run_analysis(inp.sc, inp.lv, inp.times, inp.modal_force, quantities="all")
     offline = {(x.quantity, x.label): LEVELS.index(x.level) for x in summary_levels(a.spacecraft, a.tables, limit)}
     assert offline == node

@@ -155,7 +155,7 @@ def test_grid_kernel_against_python_loop():
     cols = np.array([7, 0, 3, 10, 4, 9, 1, 2])  # a gathered, reordered sub-grid of 8 of the 11 input columns
     W = 16  # 8 padding columns
     st = [np.zeros((G, W)) for _ in range(4)]
-    kn._sdof_grid_numba(coef, U[1:], U[0], cols, *st, np.zeros((11, W)))  # tiles of 10 samples
+    kn.sdof_grid_numba(coef, U[1:], U[0], cols, *st, np.zeros((11, W)))  # tiles of 10 samples
     for g in range(G):
         ar, ai, c0r, c0i, c1r, c1i, kr, ki = coef[g]
         for j, col in enumerate(cols):

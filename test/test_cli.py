@@ -97,7 +97,8 @@ def test_python_m_entry_point_and_version():
 
 def test_gmss_option_choices_are_those_of_bound_options():
     """--method/--bound list exactly the Literal choices of BoundOptions, and build one."""
-    from gmss_ros.cli import bound_options, build_parser
+    from gmss_ros.cli import build_parser
+    from gmss_ros.cli.common import bound_options
     from gmss_ros.dynamics.options import BOUND_RULES, METHODS, BoundOptions
 
     parser = build_parser("table1")
@@ -318,6 +319,49 @@ def test_bad_input_gives_one_line_error(case, tmp_path, sc_missing_field, foreig
         assert n in line, (n, line)
 
 
+@pytest.mark.parametrize("args, usage", [
+    (["table1", "--frobnicate"], True),                       # argparse's errors
+    (["table1", "--method", "eq99"], True),
+    (["report"], True),
+    (["table1", "--sc", CONFIG / "galileo_sc.yaml"], True),   # options that do not go together
+    (["frequencies", "--params", CONFIG / "galileo.yaml", "--sc", "x.yaml"], True),
+    (["table1", "--bag", "nope"], False),                     # a file or field that is missing or wrong
+    (["table1", "--params", "nope.yaml"], False),
+    (["check-model", CONFIG / "galileo_lv.yaml"], False),
+    (["report", "nope", "-o", "out"], False),
+])
+def test_help_hint_only_for_usage_errors(args, usage, tmp_path, capsys, monkeypatch):
+    """'(see 'gmss <cmd> --help')' ends a usage error only: a bad file is named, the options were right."""
+    monkeypatch.chdir(tmp_path)
+    proc = in_process(capsys, *args)
+    assert proc.returncode == 2, proc.stderr
+    line = one_line_error(proc, args[0])
+    assert line.endswith(f" (see 'gmss {args[0]} --help')") == usage, line
+
+
+def test_python_m_campaign_bad_file_is_bad_input(tmp_path):
+    """``python -m gmss_ros.cli campaign`` with a missing file: one line, exit 2 (was an internal error, exit 1,
+    when the campaign raised the CLIError of a second copy of the cli module)."""
+    proc = gmss("campaign", tmp_path / "nope.yaml", "--scheduler", "none", cmd=[sys.executable, "-m", "gmss_ros.cli"])
+    assert proc.returncode == 2, proc.stderr
+    line = one_line_error(proc, "campaign")
+    assert "nope.yaml: campaign file not found" in line and "internal error" not in line
+
+
+def test_help_builds_no_heavy_import():
+    """Building any verb's parser, and ``gmss --help``, imports neither numpy nor the package's libraries."""
+    code = ("import sys; from gmss_ros.cli import build_parser; build_parser(); "
+            "heavy = ('numpy', 'yaml', 'rclpy', 'gmss_ros.dynamics', 'gmss_ros.io.bag', 'gmss_ros.report'); "
+            "print(sorted(m for m in heavy if m in sys.modules))")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=_env(), timeout=60)
+    assert proc.returncode == 0 and proc.stdout.strip() == "[]", (proc.stdout, proc.stderr)
+    for verb in ("table1", "report", "check-model", "frequencies", "stand", "demo", "campaign", "export",
+                 "import-op4"):
+        proc = subprocess.run([sys.executable, "-c", code.replace("build_parser()", f"build_parser({verb!r})")],
+                              capture_output=True, text=True, env=_env(), timeout=60)
+        assert proc.returncode == 0 and proc.stdout.strip() == "[]", (verb, proc.stdout, proc.stderr)
+
+
 def test_debug_shows_the_traceback(tmp_path):
     proc = gmss("table1", "--bag", tmp_path / "nope", "--debug")
     assert proc.returncode != 0
@@ -327,9 +371,12 @@ def test_debug_shows_the_traceback(tmp_path):
 
 def test_debug_before_the_command_raises(tmp_path):
     from gmss_ros.cli import CLIError, main
+    from gmss_ros.inputs import InputError
 
-    with pytest.raises(CLIError, match="bag not found"):
+    with pytest.raises(InputError, match="bag not found"):
         main(["--debug", "table1", "--bag", str(tmp_path / "nope")])
+    with pytest.raises(CLIError, match="--sc and --lv go together"):
+        main(["--debug", "table1", "--sc", str(tmp_path / "sc.yaml")])
 
 
 def test_frequencies_table(models):

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from gmss_ros.io.bag import read_force_bag
-from gmss_ros.io.make_bag import add_make_bag_arguments, make_bag, run_make_bag
+from gmss_ros.cli import make_bag as make_bag_verb
+from gmss_ros.io.make_bag import make_bag
 
 #: run again by .ci/run with another CPU's arithmetic (see pytest.ini, marker `numerics`)
 pytestmark = pytest.mark.numerics
@@ -184,14 +185,14 @@ def test_printed_times_beyond_the_tolerance_are_refused_or_snapped_on_request(tm
     csv.write_text("time,R1,N1\n" + "".join(f"{a:.{decimals}f},{float(b)!r},{float(c)!r}\n" for a, b, c in zip(t, q[:, 0], q[:, 1])))
     jitter = np.max(np.abs(np.diff(t) - (t[-1] - t[0]) / (n - 1))) * rate
     assert jitter > 1e-3  # the case of the issue: beyond the nodes' tolerance
-    args = add_make_bag_arguments(argparse.ArgumentParser()).parse_args([str(tmp_path / "b"), "--modal", str(csv)])
-    assert run_make_bag(args) == 2
+    args = make_bag_verb.add_arguments(argparse.ArgumentParser()).parse_args([str(tmp_path / "b"), "--modal", str(csv)])
+    assert make_bag_verb.main(args) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "q.csv: line" in err and "jitter of" in err and "tolerance 1e-03" in err
     assert "--uniform-time" in err and "--sample-rate" in err and not (tmp_path / "b").exists()
-    args = add_make_bag_arguments(argparse.ArgumentParser()).parse_args(
+    args = make_bag_verb.add_arguments(argparse.ArgumentParser()).parse_args(
         [str(tmp_path / "b"), "--modal", str(csv), "--uniform-time"])
-    assert run_make_bag(args) == 0
+    assert make_bag_verb.main(args) == 0
     out = capsys.readouterr().out
     assert "note:" in out and "--uniform-time" in out and "channel values unchanged" in out
     bag = read_force_bag(tmp_path / "b")
@@ -233,13 +234,13 @@ def test_uniform_time_refuses_a_record_that_is_really_jittered(tmp_path):
 def test_cli_arguments_and_exit_codes(tmp_path, capsys):
     t, q = _forces(n=30, n_j=2)
     _write_csv(tmp_path / "q.csv", np.column_stack([t, q]), ["time", "a", "b"])
-    parser = add_make_bag_arguments(argparse.ArgumentParser(prog="gmss make-bag"))
+    parser = make_bag_verb.add_arguments(argparse.ArgumentParser(prog="gmss make-bag"))
     args = parser.parse_args([str(tmp_path / "ok"), "--modal", str(tmp_path / "q.csv"), "--block-size", "7"])
-    assert run_make_bag(args) == 0
+    assert make_bag_verb.main(args) == 0
     assert "30 samples at 200 Hz, 2 modal channel(s)" in capsys.readouterr().out
     assert read_force_bag(tmp_path / "ok").metadata["block_size"] == 7
     args = parser.parse_args([str(tmp_path / "bad"), "--forces", str(tmp_path / "q.csv")])
-    assert run_make_bag(args) == 2
+    assert make_bag_verb.main(args) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("gmss make-bag: error: --forces given without --phi-force")
     assert not (tmp_path / "bad").exists()

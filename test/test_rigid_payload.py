@@ -140,7 +140,8 @@ def test_rigid_needs_the_spacecraft():
 
 def test_cli_payload_choices_are_those_of_bound_options():
     """`gmss table1 --payload` lists exactly the Literal choices of BoundOptions.payload and builds one."""
-    from gmss_ros.cli import bound_options, build_parser
+    from gmss_ros.cli import build_parser
+    from gmss_ros.cli.common import bound_options
     from gmss_ros.dynamics.options import PAYLOADS
 
     parser = build_parser("table1")

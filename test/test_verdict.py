@@ -72,11 +72,10 @@ def bag(tmp_path_factory):
 @pytest.fixture(scope="module")
 def everything(bag):
     """Rows of every output of the event: accelerations at every n<node>_d1..3 DOF and every load."""
-    from gmss_ros import cli
+    from gmss_ros import inputs
     from gmss_ros.report import run_analysis
-    import argparse
 
-    inp = cli.load_inputs(argparse.Namespace(params=None, sc=str(SC), lv=str(LV), bag=None), bag=bag)
+    inp = inputs.load_inputs(sc=SC, lv=LV, bag=bag)
     a = run_analysis(inp.sc, inp.lv, inp.times, inp.modal_force, dofs="all", quantities="all")
     rows = {}
     for q, t in a.tables.items():
@@ -86,13 +85,12 @@ def everything(bag):
 
 
 def test_summary_levels_cover_every_output_whatever_the_table_shows(bag, everything):
-    from gmss_ros import cli
+    from gmss_ros import inputs
     from gmss_ros.report import run_analysis
-    import argparse
 
     _, rows = everything
     assert len(rows) == 18 + 9 + 7
-    inp = cli.load_inputs(argparse.Namespace(params=None, sc=str(SC), lv=str(LV), bag=None), bag=bag)
+    inp = inputs.load_inputs(sc=SC, lv=LV, bag=bag)
     paper = run_analysis(inp.sc, inp.lv, inp.times, inp.modal_force, dofs="paper", quantities="all")
     assert len(paper.table.rows) == 9
     for limit in (0.0, 2.2):

@@ -1,17 +1,18 @@
 """Load campaigns: many events and payload variants, each case the ``gmss table1`` analysis, enveloped.
 
-Modules (one concept each): :mod:`.schema` (the campaign file), :mod:`.case` (one case,
-the task), :mod:`.scheduler` (serial / local Dask cluster / existing cluster),
-:mod:`.store` (per-case result files, reruns), :mod:`.progress` (the bar),
-:mod:`.envelope` (max over cases, governing cases, conservatism), :mod:`.summary`
-(CSV/JSON tables), :mod:`.report` (HTML), :mod:`.command` (``gmss campaign``),
-:mod:`.example` (the example campaign generator).
+Modules (one concept each): :mod:`.schema` (the campaign file), :mod:`.spec` (what a case
+is, by reference), :mod:`.case` (one case, the task), :mod:`.scheduler` (serial / local Dask
+cluster / existing cluster), :mod:`.store` (per-case result files, reruns), :mod:`.progress`
+(the bar), :mod:`.envelope` (max over cases, governing cases, conservatism), :mod:`.summary`
+(CSV/JSON tables), :mod:`.report` (HTML), :mod:`.example` (the example campaign generator).
+The command ``gmss campaign`` is :mod:`gmss_ros.cli.campaign`.
 """
 from __future__ import annotations
 
-from .case import CaseSpec, run_case
+from .case import run_case
 from .envelope import EnvelopeRow, envelope, srs_envelope
 from .schema import Campaign, CampaignError, load_campaign
+from .spec import CaseSpec
 
 __all__ = ["Campaign", "CampaignError", "CaseSpec", "EnvelopeRow", "envelope", "load_campaign", "run_case",
            "srs_envelope", "run_campaign"]

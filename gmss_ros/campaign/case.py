@@ -7,7 +7,7 @@ transient peak, GMSS bound, the two bound equations, ratio) and the SRS of the
 spacecraft accelerations.
 
 The accelerations are exactly those of ``gmss table1``: the same force-record loading
-(:func:`gmss_ros.cli.load_inputs`, i.e. the force-bag rule against the LV), the same
+(:func:`gmss_ros.inputs.load_inputs`, i.e. the force-bag rule against the LV), the same
 :func:`gmss_ros.report.run_analysis` call (blocks of ``DEFAULT_BLOCK`` samples through
 :func:`gmss_ros.dynamics.monitor.run_record`), the same :class:`~gmss_ros.dynamics.Row`
 values (g).  Interface forces (Eq. 11) and member loads (Eq. 33) are the rows of the same
@@ -19,108 +19,23 @@ A case never raises: any error becomes ``status: "failed"`` with a one-line ``er
 """
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 import os
-import re
 import socket
 import time
 import warnings
-from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-__all__ = ["CaseSpec", "run_case", "UNITS"]
+from .spec import CaseSpec
+
+__all__ = ["CaseSpec", "run_case", "compute_case", "UNITS"]
 
 #: Unit of each quantity's rows.
 UNITS = {"acceleration": "g", "interface_force": "N"}
-#: bound_rule -> member-load design column (Eq. 33 is the member analogue of Eq. 31, Eq. 34 of Eq. 32).
-#: The matrices/data file a model or event YAML names (top-level key; read without parsing the YAML).
-_DATA_REF = re.compile(r"^(matrices|data):[ \t]*(\S+)[ \t]*$", re.MULTILINE)
 #: The load tables' design column for each acceleration bound rule (as `gmss table1 --quantity`:
 #: eq31 -> Eq. 34, the modal-acceleration form; eq32 -> Eq. 33, the modal-displacement form).
 _LOAD_RULE = {"eq31": "eq34", "eq32": "eq33", "max": "max", "min": "min"}
-
-
-@dataclass(frozen=True)
-class CaseSpec:
-    """Everything a case needs, by reference: what a scheduler ships per task.
-
-    Attributes
-    ----------
-    case_id : str
-        ``<event>__<payload>`` (``__<lv>`` with several LVs); names the result file.
-    event, payload, launch_vehicle : str
-        Names from the campaign file.
-    force_kind : {"bag", "event"}
-    force_path, sc_path, lv_path : str
-        Absolute paths (the workers must see the same files).
-    options : tuple of (str, value)
-        :class:`~gmss_ros.dynamics.options.BoundOptions` fields.
-    dofs : str or tuple of str
-        As ``gmss table1 --dofs``.
-    outputs : tuple of str
-    srs : tuple of (str, value)
-        q, f_min, f_max, points_per_octave.
-    """
-
-    case_id: str
-    event: str
-    payload: str
-    launch_vehicle: str
-    force_kind: str
-    force_path: str
-    sc_path: str
-    lv_path: str
-    options: tuple
-    dofs: Any
-    outputs: tuple
-    srs: tuple
-
-    def to_dict(self) -> dict:
-        """JSON-ready dict (lists for tuples)."""
-        d = asdict(self)
-        d["options"] = dict(self.options)
-        d["srs"] = dict(self.srs)
-        d["dofs"] = self.dofs if isinstance(self.dofs, str) else list(self.dofs)
-        d["outputs"] = list(self.outputs)
-        return d
-
-    def input_files(self) -> list[Path]:
-        """The files the case reads: force bag/event, model YAMLs and the matrices they name."""
-        files: list[Path] = []
-        fp = Path(self.force_path)
-        if fp.is_dir():
-            files += sorted(x for x in fp.iterdir() if x.is_file())
-        else:
-            files.append(fp)
-        for y in (self.sc_path, self.lv_path) + ((self.force_path,) if self.force_kind == "event" else ()):
-            yp = Path(y)
-            if yp not in files:
-                files.append(yp)
-            try:
-                text = yp.read_text(encoding="utf-8")
-            except OSError:
-                continue  # the case itself reports unreadable files
-            for m in _DATA_REF.finditer(text):
-                files.append(yp.parent / m.group(2).strip("'\""))
-        return files
-
-    def fingerprint(self) -> str:
-        """sha256 of the spec and of (name, size, mtime_ns) of every input file.
-
-        A stored result is reused only when its fingerprint equals the current one: a
-        changed option, model or bag reruns the case.
-        """
-        h = hashlib.sha256(json.dumps(self.to_dict(), sort_keys=True).encode())
-        for f in self.input_files():
-            try:
-                st = f.stat()
-                h.update(f"{f}|{st.st_size}|{st.st_mtime_ns}".encode())
-            except OSError:
-                h.update(f"{f}|missing".encode())
-        return h.hexdigest()
 
 
 def _finite(x: float) -> float | None:
@@ -138,27 +53,11 @@ def _row(quantity: str, label: str, unit: str, transient: float, bound: float | 
 
 def _load_forces(spec: CaseSpec) -> Any:
     """The force record as ``gmss table1`` loads it (bag) or from an event file, with the models."""
-    import argparse
+    from gmss_ros import inputs
 
-    from gmss_ros import cli
-
-    args = argparse.Namespace(params=None, sc=spec.sc_path, lv=spec.lv_path, bag=None)
     if spec.force_kind == "bag":
-        return cli.load_inputs(args, bag=spec.force_path)
-    from gmss_ros.io import models as mio
-
-    sc = mio.load_spacecraft(spec.sc_path)
-    lv = mio.load_launch_vehicle(spec.lv_path)
-    mio.check_interfaces(sc, lv, sc_source=spec.sc_path, lv_source=spec.lv_path)
-    times, force, channels = mio.load_event(spec.force_path)
-    if lv.force_labels and tuple(channels) != tuple(lv.force_labels):
-        raise ValueError(f"{spec.force_path}: field 'channels': {list(channels)} are not the forcing DOFs of "
-                         f"{spec.lv_path} {list(lv.force_labels)} (same labels, same order required)")
-    import numpy as np
-
-    modal = cli.event_modal_force(lv, times, force, channels, source=f"event {spec.force_path}")
-    return cli.Inputs(sc, lv, np.asarray(times), modal, None, force, list(channels),
-                      f"event {spec.force_path}", {"event": spec.force_path})
+        return inputs.load_inputs(sc=spec.sc_path, lv=spec.lv_path, bag=spec.force_path)
+    return inputs.load_event_inputs(spec.sc_path, spec.lv_path, spec.force_path)
 
 
 def compute_case(spec: CaseSpec) -> dict:
@@ -245,7 +144,7 @@ def run_case(spec: CaseSpec, attempts_dir: str | None = None, store_dir: str | N
     t0, c0 = time.perf_counter(), time.process_time()
     store = None
     if store_dir is not None:
-        from .store import ResultStore  # (store imports this module)
+        from .store import ResultStore
 
         store = ResultStore(store_dir)
         if not store.cases_dir.is_dir():

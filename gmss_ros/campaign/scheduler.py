@@ -35,7 +35,8 @@ import uuid
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterator, Sequence
 
-from .case import CaseSpec, run_case
+from .case import run_case
+from .spec import CaseSpec
 from .progress import CaseProgress
 from .store import ResultStore
 

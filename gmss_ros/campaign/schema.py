@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from .case import CaseSpec
+from .spec import CaseSpec
 
 __all__ = ["Campaign", "CampaignError", "OUTPUTS", "load_campaign"]
 

@@ -25,7 +25,7 @@ from typing import Iterable
 
 from gmss_ros.io.atomic import replace_atomically
 
-from .case import CaseSpec
+from .spec import CaseSpec
 
 __all__ = ["ResultStore"]
 

@@ -210,7 +210,7 @@ CONTRACT = {"contract"}
 
 
 @numba.njit(cache=True, nogil=True, fastmath=CONTRACT)
-def _sdof_grid_numba(coef, U, prev, cols, xr, xi, dmax, amax, buf):
+def sdof_grid_numba(coef, U, prev, cols, xr, xi, dmax, amax, buf):
     # coef (G, 8): a_r, a_i, c0_r, c0_i, c1_r, c1_i, k_r, k_i; U (n, C) the new input samples, prev (C,) the input
     # at the previous sample; sub-grid column j is input column cols[j] (j < nc), columns nc..W of the state are
     # padding (zero input, they stay at rest).  buf (tile + 1, W): the gathered tile, row 0 the previous sample;
@@ -339,14 +339,14 @@ def sdof_grid(coef, U, prev, cols, xr, xi, dmax, amax, buf=None) -> None:
     cols = np.ascontiguousarray(cols, dtype=np.intp)
     if buf is None:
         buf = np.zeros((GRID_TILE + 1, xr.shape[1]))
-    _sdof_grid_numba(coef, U, np.ascontiguousarray(prev, dtype=np.float64), cols, xr, xi, dmax, amax, buf)
+    sdof_grid_numba(coef, U, np.ascontiguousarray(prev, dtype=np.float64), cols, xr, xi, dmax, amax, buf)
 
 
 @numba.njit(cache=True, nogil=True, fastmath=CONTRACT)
 def _sdof_diag_numba(coef, U, prev, xr, xi, dmax, amax):
     # oscillator j driven by input column j (a "diagonal" grid): coef (8, m) rows a_r, a_i, c0_r, c0_i, c1_r,
     # c1_i, k_r, k_i; U (n, m); prev (m,) the input at the previous sample, updated to U[-1].  The arithmetic
-    # and its order are those of _sdof_grid_numba.
+    # and its order are those of sdof_grid_numba.
     n = U.shape[0]
     m = xr.shape[0]
     ar, ai, c0r, c0i, c1r, c1i, kr, ki = coef[0], coef[1], coef[2], coef[3], coef[4], coef[5], coef[6], coef[7]

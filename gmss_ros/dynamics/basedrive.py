@@ -22,7 +22,7 @@ import numpy as np
 
 from . import _checks as ck
 from . import _threads
-from ._kernels import GRID_PAD, GRID_TILE, _sdof_grid_numba, sdof_diag, sdof_track, sdof_track_coefficients
+from ._kernels import GRID_PAD, GRID_TILE, sdof_grid_numba, sdof_diag, sdof_track, sdof_track_coefficients
 from .integrate import phi_functions
 
 
@@ -231,7 +231,7 @@ class SDOFPeakGrid:
         for p, g0, g1 in self._ranges[t]:
             _, cj, coef = self._parts[p]
             xr, xi, dmax, amax = self._state[p]
-            _sdof_grid_numba(coef[g0:g1], U, prev, cj, xr[g0:g1], xi[g0:g1], dmax[g0:g1], amax[g0:g1], bufs[p])
+            sdof_grid_numba(coef[g0:g1], U, prev, cj, xr[g0:g1], xi[g0:g1], dmax[g0:g1], amax[g0:g1], bufs[p])
 
     def update(self, accel) -> None:
         """Feed base accelerations (n, L) sampled every dt."""

@@ -85,6 +85,7 @@ __all__ = [
     "ForceBag",
     "write_force_bag",
     "read_force_bag",
+    "open_reader",
     "default_channels",
 ]
 
@@ -637,7 +638,7 @@ def _verify_files(path: Path, files: list[Path]) -> str | None:
     return "; ".join(notices) if notices else None
 
 
-def _open_reader(path: Path):
+def open_reader(path: Path):
     """Open a rosbags Reader on ``path`` (directory or ``.mcap``) with errors naming the path.
 
     Returns the reader and the integrity notice (``None`` when every byte of the MCAP files was verified).
@@ -749,7 +750,7 @@ def read_force_bag(path: str | os.PathLike) -> ForceBag:
     """
     path = Path(path)
     ts = rosbags_typestore()
-    reader, notice = _open_reader(path)
+    reader, notice = open_reader(path)
     try:
         conns = {c.topic: c for c in reader.connections}
         topics = sorted(conns)

@@ -48,6 +48,9 @@ __all__ = [
     "encode_block_cdr",
     "decode_block_cdr",
     "encode_block_rosbags",
+    "cdr_label_bytes",
+    "cdr_sample_count",
+    "split_block_cdr",
     "serialize_block",
     "deserialize_block",
     "rosbags_typestore",
@@ -569,6 +572,12 @@ def cdr_label_bytes(raw: bytes | bytearray | memoryview) -> bytes | None:
     buf = memoryview(raw)
     lay = _fast_layout(buf)
     return None if lay is None else bytes(buf[32:32 + lay[2]])
+
+
+def cdr_sample_count(raw: bytes | bytearray | memoryview) -> int | None:
+    """``layout.dim[0].size`` (the samples) of a well-formed little-endian block, read from its header, or ``None``."""
+    lay = _fast_layout(memoryview(raw))
+    return None if lay is None else int(lay[0])
 
 
 def split_block_cdr(raw: bytes | bytearray | memoryview, label: bytes, width: int,

@@ -56,7 +56,6 @@ import json
 import math
 import os
 import re
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable, Sequence
@@ -65,9 +64,20 @@ import numpy as np
 
 __all__ = [
     "BLOCK_TOPICS",
+    "UNITS",
+    "MSG_PACKAGE",
     "ExportResult",
     "export_recording",
     "field_name",
+    "field_names",
+    "message_schema",
+    "message_definition",
+    "sample_messages",
+    "array_message",
+    "restamp",
+    "decode_envelope",
+    "bound_columns",
+    "summary_numbers",
     "foxglove_layout",
     "layout_path",
 ]
@@ -81,10 +91,12 @@ BLOCK_TOPICS: dict[str, str] = {
     "/sc/member_load": "ScMemberLoad",
 }
 _RESPONSE_TOPICS = ("/sc/acceleration", "/sc/interface_force", "/sc/member_load")
-_UNITS = {"/lv/modal_force": "N (modal)", "/lv/force": "N", "/sc/acceleration": "m/s^2",
+#: Unit of each exported topic's values (in the generated types' comments).
+UNITS = {"/lv/modal_force": "N (modal)", "/lv/force": "N", "/sc/acceleration": "m/s^2",
           "/sc/interface_force": "N", "/sc/member_load": "N or N m (per member)", "/gmss/bounds": "m/s^2",
           "/gmss/bounds_final": "m/s^2", "/gmss/envelope": "m/s^2 (frequency_hz in Hz)", "/gmss/table1": "g"}
-_PKG = "gmss_ros_export"
+#: Package of the generated per-sample message types (``gmss_ros_export/msg/<Type>``).
+MSG_PACKAGE = "gmss_ros_export"
 _NS = 1_000_000_000
 _FIELD = re.compile(r"^[a-z][a-z0-9]*(_[a-z0-9]+)*$")
 _TIME_DEF = "int32 sec\nuint32 nanosec\n"
@@ -112,7 +124,8 @@ def field_name(channel: str) -> str:
     return s
 
 
-def _fields(channels: Sequence[str], where: str) -> list[str]:
+def field_names(channels: Sequence[str], where: str) -> list[str]:
+    """:func:`field_name` of each channel; ``ValueError`` naming ``where`` when two become the same field."""
     out = [field_name(c) for c in channels]
     seen: dict[str, str] = {}
     for c, f in zip(channels, out):
@@ -124,14 +137,14 @@ def _fields(channels: Sequence[str], where: str) -> list[str]:
     return out
 
 
-def _schema(comment: str, body: str) -> bytes:
+def message_schema(comment: str, body: str) -> bytes:
     """A ros2msg schema text: the type's own fields, then its dependencies (rosbag2's layout)."""
     return (f"# {comment}\nstd_msgs/Header header\n{body}" + _SEP + "MSG: std_msgs/Header\n" + _HEADER_DEF
             + _SEP + "MSG: builtin_interfaces/Time\n" + _TIME_DEF).encode()
 
 
 # ============================================================== CDR encoding
-def _sample_messages(stamps_ns: np.ndarray, values: np.ndarray) -> list[bytes]:
+def sample_messages(stamps_ns: np.ndarray, values: np.ndarray) -> list[bytes]:
     """CDR of ``Header header; float64 f_1 .. f_C`` for each row (vectorised; empty frame_id).
 
     Layout after the 4-byte encapsulation: sec (int32) @0, nanosec (uint32) @4, frame_id
@@ -152,7 +165,7 @@ def _sample_messages(stamps_ns: np.ndarray, values: np.ndarray) -> list[bytes]:
     return [raw[k * size:(k + 1) * size] for k in range(n)]
 
 
-def _array_message(stamp_ns: int, arrays: Sequence[np.ndarray]) -> bytes:
+def array_message(stamp_ns: int, arrays: Sequence[np.ndarray]) -> bytes:
     """CDR of ``Header header; float64[] a_1 .. a_K``."""
     sec, nsec = divmod(int(stamp_ns), _NS)
     body = bytearray()
@@ -169,7 +182,7 @@ def _array_message(stamp_ns: int, arrays: Sequence[np.ndarray]) -> bytes:
     return _ENCAPSULATION + bytes(body)
 
 
-def _restamp(raw: bytes, stamp_ns: int) -> bytes:
+def restamp(raw: bytes, stamp_ns: int) -> bytes:
     """CDR bytes of a message whose first field is a ``std_msgs/Header``, with ``header.stamp`` replaced."""
     sec, nsec = divmod(int(stamp_ns), _NS)
     return raw[:4] + np.array([sec], "<i4").tobytes() + np.array([nsec], "<u4").tobytes() + raw[12:]
@@ -243,7 +256,7 @@ def export_recording(src: str | os.PathLike, out: str | os.PathLike, *, overwrit
         The source is not readable or fails its CRCs, holds no block topic, or a block is
         malformed (the message names the file, topic and message).
     """
-    from gmss_ros.io.bag import _open_reader
+    from gmss_ros.io.bag import open_reader
     from gmss_ros.io.blocks import deserialize_block, rosbags_typestore
     from gmss_ros.io.force_bag_rules import value_problem
 
@@ -256,7 +269,7 @@ def export_recording(src: str | os.PathLike, out: str | os.PathLike, *, overwrit
     if out.exists() and not out.is_file():
         raise ValueError(f"{out}: exists and is not a file")
     bag, _run = _source_bag(src)
-    reader, notice = _open_reader(bag)
+    reader, notice = open_reader(bag)
     ts = rosbags_typestore()
     res = ExportResult(path=out, notices=[notice] if notice else [])
     blocks: dict[str, list] = {}
@@ -285,7 +298,7 @@ def export_recording(src: str | os.PathLike, out: str | os.PathLike, *, overwrit
             counters[topic] = k + 1
             if conn.msgtype == "std_msgs/msg/Float64MultiArray":
                 if topic == "/gmss/envelope":
-                    others.setdefault(topic, []).append((int(stamp), _decode_envelope(bag, topic, k, raw, ts)))
+                    others.setdefault(topic, []).append((int(stamp), decode_envelope(bag, topic, k, raw, ts)))
                     continue
                 try:
                     t, v, ch = deserialize_block(raw, typestore=ts)
@@ -306,7 +319,9 @@ def export_recording(src: str | os.PathLike, out: str | os.PathLike, *, overwrit
     return _write(bag, out, blocks, others, res)
 
 
-def _decode_envelope(bag: Path, topic: str, k: int, raw: bytes, ts) -> tuple[np.ndarray, list[str]]:
+def decode_envelope(bag: Path, topic: str, k: int, raw: bytes, ts) -> tuple[np.ndarray, list[str]]:
+    """(frequencies x (1 + labels) matrix, labels) of a ``/gmss/envelope`` message ``k`` (CDR ``raw``, rosbags
+    typestore ``ts``); ``ValueError`` naming ``bag``/``topic`` for another layout."""
     msg = ts.deserialize_cdr(raw, "std_msgs/msg/Float64MultiArray")
     dims = msg.layout.dim
     if len(dims) != 2 or dims[0].label != "frequency" or not dims[1].label.startswith("frequency_hz"):
@@ -363,20 +378,20 @@ def _write(bag: Path, out: Path, blocks: dict, others: dict, res: ExportResult) 
         for _, _, _, ch, k in lst:
             if ch != chans:
                 raise ValueError(f"{bag}: {topic} message {k} has channels {ch}, message 0 has {chans}")
-        names = _fields(chans, f"{bag}: {topic}")
+        names = field_names(chans, f"{bag}: {topic}")
         res.fields[topic] = dict(zip(names, chans))
-        cid = channel(topic, f"{_PKG}/msg/{BLOCK_TOPICS[topic]}",
-                      _schema(f"gmss_ros export: one sample of {topic} ({_UNITS[topic]}), event time in header.stamp",
+        cid = channel(topic, f"{MSG_PACKAGE}/msg/{BLOCK_TOPICS[topic]}",
+                      message_schema(f"gmss_ros export: one sample of {topic} ({UNITS[topic]}), event time in header.stamp",
                               "".join(f"float64 {f}\n" for f in names)))
         t = np.concatenate([b[1] for b in lst])
         v = np.concatenate([b[2] for b in lst], axis=0)
         st = ns(t)
-        for s, m in zip(st.tolist(), _sample_messages(st, v)):
+        for s, m in zip(st.tolist(), sample_messages(st, v)):
             stream.append((s, cid, m))
     if "/gmss/bounds" in blocks:
         lst = blocks["/gmss/bounds"]
         chans = lst[0][3]
-        labels, kinds = _bound_columns(bag, chans)
+        labels, kinds = bound_columns(bag, chans)
         names = []
         cols = []
         for lab in labels:
@@ -387,7 +402,7 @@ def _write(bag: Path, out: Path, blocks: dict, others: dict, res: ExportResult) 
             for kind in ("eq31", "eq32"):
                 names.append(f"{f}_{kind}_lower")
                 cols.append((chans.index(f"{lab}.{kind}"), -1.0))
-        _fields(names, f"{bag}: /gmss/bounds")
+        field_names(names, f"{bag}: /gmss/bounds")
         res.fields["/gmss/bounds"] = dict(zip(names, [f"{'-' if s < 0 else ''}{chans[c]}" for c, s in cols]))
         res.fields["/gmss/bounds_final"] = res.fields["/gmss/bounds"]
         body = "".join(f"float64 {f}\n" for f in names)
@@ -395,30 +410,30 @@ def _write(bag: Path, out: Path, blocks: dict, others: dict, res: ExportResult) 
         sgn = np.array([s for _, s in cols])
         t = np.concatenate([b[1] for b in lst])
         v = np.concatenate([b[2] for b in lst], axis=0)[:, idx] * sgn
-        cid = channel("/gmss/bounds", f"{_PKG}/msg/GmssBounds",
-                      _schema("gmss_ros export: running GMSS bounds (m/s^2) at the stream time they cover", body))
+        cid = channel("/gmss/bounds", f"{MSG_PACKAGE}/msg/GmssBounds",
+                      message_schema("gmss_ros export: running GMSS bounds (m/s^2) at the stream time they cover", body))
         st = ns(t)
-        for s, m in zip(st.tolist(), _sample_messages(st, v)):
+        for s, m in zip(st.tolist(), sample_messages(st, v)):
             stream.append((s, cid, m))
-        cid = channel("/gmss/bounds_final", f"{_PKG}/msg/GmssBounds",
-                      _schema("gmss_ros export: running GMSS bounds (m/s^2) at the stream time they cover", body))
+        cid = channel("/gmss/bounds_final", f"{MSG_PACKAGE}/msg/GmssBounds",
+                      message_schema("gmss_ros export: running GMSS bounds (m/s^2) at the stream time they cover", body))
         fin = np.array([ns(t_first), ns(t_last)], dtype=np.int64)
-        for s, m in zip(fin.tolist(), _sample_messages(fin, np.vstack([v[-1], v[-1]]))):
+        for s, m in zip(fin.tolist(), sample_messages(fin, np.vstack([v[-1], v[-1]]))):
             stream.append((s, cid, m))
     if "/gmss/envelope" in others:
         lst = others["/gmss/envelope"]
         labels = lst[0][1][1]
-        names = _fields(labels, f"{bag}: /gmss/envelope")
+        names = field_names(labels, f"{bag}: /gmss/envelope")
         res.fields["/gmss/envelope"] = {"frequency_hz": "frequency_hz", **dict(zip(names, labels))}
-        cid = channel("/gmss/envelope", f"{_PKG}/msg/GmssEnvelope",
-                      _schema("gmss_ros export: running SRS envelopes (Q from the bounds node), m/s^2 vs Hz",
+        cid = channel("/gmss/envelope", f"{MSG_PACKAGE}/msg/GmssEnvelope",
+                      message_schema("gmss_ros export: running SRS envelopes (Q from the bounds node), m/s^2 vs Hz",
                               "float64[] frequency_hz\n" + "".join(f"float64[] {f}\n" for f in names)))
         for stamp, (mat, labs) in lst:
             if labs != labels:
                 continue
-            stream.append((event_ns(stamp), cid, _array_message(event_ns(stamp), list(mat.T))))
+            stream.append((event_ns(stamp), cid, array_message(event_ns(stamp), list(mat.T))))
     if "/gmss/summary" in others:
-        rows = [(stamp, _summary_numbers(raw)) for stamp, raw in others["/gmss/summary"]]
+        rows = [(stamp, summary_numbers(raw)) for stamp, raw in others["/gmss/summary"]]
         labels = next((list(r) for _, r in rows if r), [])
         if labels:
             names, keys = [], []
@@ -426,26 +441,26 @@ def _write(bag: Path, out: Path, blocks: dict, others: dict, res: ExportResult) 
                 for key in ("transient_g", "bound_g", "ratio", "level"):
                     names.append(f"{field_name(lab)}_{key}")
                     keys.append((lab, key))
-            _fields(names, f"{bag}: /gmss/table1")
+            field_names(names, f"{bag}: /gmss/table1")
             res.fields["/gmss/table1"] = {n: f"{lab}.{key}" for n, (lab, key) in zip(names, keys)}
-            cid = channel("/gmss/table1", f"{_PKG}/msg/GmssTable1",
-                          _schema("gmss_ros export: Table 1 of /gmss/summary per output DOF (g; level 0 OK, 1 WARN, "
+            cid = channel("/gmss/table1", f"{MSG_PACKAGE}/msg/GmssTable1",
+                          message_schema("gmss_ros export: Table 1 of /gmss/summary per output DOF (g; level 0 OK, 1 WARN, "
                                   "2 ERROR)", "".join(f"float64 {f}\n" for f in names)))
             for stamp, r in rows:
                 if not r:
                     continue
                 v = np.array([[r.get(lab, {}).get(key, math.nan) for lab, key in keys]])
                 s = np.array([event_ns(stamp)], dtype=np.int64)
-                stream.append((int(s[0]), cid, _sample_messages(s, v)[0]))
+                stream.append((int(s[0]), cid, sample_messages(s, v)[0]))
     diag_def = None
     for topic in ("/gmss/summary", "/diagnostics"):
         if topic in others:
             if diag_def is None:
-                diag_def = _msgdef("diagnostic_msgs/msg/DiagnosticArray")
+                diag_def = message_definition("diagnostic_msgs/msg/DiagnosticArray")
             cid = channel(topic, "diagnostic_msgs/msg/DiagnosticArray", diag_def)
             for stamp, raw in others[topic]:
                 s = event_ns(stamp)
-                stream.append((s, cid, _restamp(raw, s)))
+                stream.append((s, cid, restamp(raw, s)))
     for topic in ("/lv/event_info", "/player/status"):
         if topic in others:
             cid = channel(topic, "std_msgs/msg/String", b"string data\n")
@@ -466,7 +481,7 @@ def _write(bag: Path, out: Path, blocks: dict, others: dict, res: ExportResult) 
                 if (name, text) not in sids:
                     sids[(name, text)] = w.register_schema(name=name, encoding="ros2msg", data=text)
                 ids.append(w.register_channel(topic=topic, message_encoding="cdr", schema_id=sids[(name, text)],
-                                              metadata={"units": _UNITS.get(topic, "")}))
+                                              metadata={"units": UNITS.get(topic, "")}))
             seq = [0] * len(order)
             for stamp, cid, data in stream:
                 w.add_message(channel_id=ids[cid], log_time=stamp, data=data, publish_time=stamp,
@@ -493,7 +508,9 @@ def _write(bag: Path, out: Path, blocks: dict, others: dict, res: ExportResult) 
     return res
 
 
-def _bound_columns(bag: Path, chans: Sequence[str]) -> tuple[list[str], list[str]]:
+def bound_columns(bag: Path, chans: Sequence[str]) -> tuple[list[str], list[str]]:
+    """(labels, kinds) of ``/gmss/bounds`` channels ``<label>.transient/.eq31/.eq32``; ``ValueError`` naming ``bag``
+    when one is missing or foreign."""
     labels: list[str] = []
     for c in chans:
         lab, _, kind = c.rpartition(".")
@@ -508,7 +525,7 @@ def _bound_columns(bag: Path, chans: Sequence[str]) -> tuple[list[str], list[str
     return labels, ["transient", "eq31", "eq32"]
 
 
-def _summary_numbers(raw: bytes) -> dict[str, dict[str, float]]:
+def summary_numbers(raw: bytes) -> dict[str, dict[str, float]]:
     """label -> {transient_g, bound_g, ratio, level} of a /gmss/summary message (NaN where not a number)."""
     from gmss_ros.io.blocks import rosbags_typestore
 
@@ -530,7 +547,7 @@ def _summary_numbers(raw: bytes) -> dict[str, dict[str, float]]:
     return out
 
 
-def _msgdef(msgtype: str) -> bytes:
+def message_definition(msgtype: str) -> bytes:
     """The ros2msg schema text of a standard type (rosbags' generator, as in rosbag2 recordings)."""
     from gmss_ros.io.blocks import rosbags_typestore
 
@@ -604,50 +621,3 @@ def foxglove_layout(acc_fields: Iterable[str], *, title: str = "gmss_ros") -> di
     tree = right if left is None else {"first": left, "second": right, "direction": "row", "splitPercentage": 55}
     return {"configById": cfg, "globalVariables": {}, "userNodes": {}, "linkedGlobalVariables": [],
             "playbackConfig": {"speed": 1.0}, "layout": tree}
-
-
-# ============================================================== command line
-
-def add_export_arguments(p) -> None:
-    """The ``gmss export`` options."""
-    p.add_argument("input", metavar="RUN", help="'gmss demo' run directory, rosbag2 bag directory or .mcap file")
-    p.add_argument("-o", "--output", metavar="OUT.mcap",
-                   help="MCAP file to write (default: RUN/plot.mcap for a run directory)")
-    p.add_argument("--layout", metavar="FILE.json",
-                   help="also write a Foxglove layout for this export's output DOFs")
-    p.add_argument("--overwrite", action="store_true", help="replace an existing OUT.mcap")
-
-
-def run_export(args) -> int:
-    """``gmss export``: the recording as one message per sample in event time."""
-    import time
-
-    t0 = time.perf_counter()
-    src = Path(args.input)
-    if not src.exists():
-        raise ValueError(f"{src}: not found (expected a 'gmss demo' run directory, a bag directory or .mcap)")
-    if args.output:
-        out = Path(args.output)
-    elif src.is_dir() and (src / "run.json").is_file():
-        out = src / "plot.mcap"
-    else:
-        raise ValueError(f"{src}: not a 'gmss demo' run directory: give the output file with -o OUT.mcap")
-    res = export_recording(src, out, overwrite=args.overwrite)
-    for n in res.notices:
-        print(f"gmss export: warning: {n}", file=sys.stderr)
-    total = sum(res.counts.values())
-    print(f"wrote {out} ({total} messages in event time, {time.perf_counter() - t0:.1f} s)")
-    for topic, n in res.counts.items():
-        nf = len(res.fields.get(topic, {}))
-        print(f"  {topic:22s} {n:7d} messages" + (f", {nf} fields" if nf else ""))
-    if res.skipped:
-        print("  not exported: " + "; ".join(res.skipped))
-    if args.layout:
-        acc = list(res.fields.get("/sc/acceleration", {}))
-        pick = [f for f in acc if f.endswith("_d1")][:3] or acc[:3]
-        lp = Path(args.layout)
-        lp.write_text(json.dumps(foxglove_layout(pick), indent=2) + "\n", encoding="utf-8")
-        print(f"Foxglove layout {lp} (Layouts > Import from file)")
-    else:
-        print(f"Foxglove layout of the example: {layout_path()} (Layouts > Import from file)")
-    return 0

@@ -53,13 +53,11 @@ nothing is written unless all inputs are valid (see
 """
 from __future__ import annotations
 
-import argparse
 import csv
 import dataclasses
 import io
 import math
 import os
-import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -70,7 +68,7 @@ import numpy as np
 from gmss_ros.io import force_bag_rules as rules
 from gmss_ros.io.bag import DEFAULT_BLOCK_SIZE, default_channels, write_force_bag
 
-__all__ = ["Table", "load_table", "load_phi_force", "make_bag", "add_make_bag_arguments", "run_make_bag", "main"]
+__all__ = ["Table", "load_table", "load_phi_force", "make_bag"]
 
 
 
@@ -682,107 +680,3 @@ def make_bag(
         metadata=meta,
         overwrite=overwrite,
     )
-
-
-# --------------------------------------------------------------------------- command line
-
-
-def add_make_bag_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Add the ``make-bag`` arguments to ``parser`` (a subcommand parser of ``gmss``).
-
-    Parameters
-    ----------
-    parser : argparse.ArgumentParser
-
-    Returns
-    -------
-    argparse.ArgumentParser
-        The same parser; call :func:`run_make_bag` with the parsed namespace.
-    """
-    parser.add_argument("output", help="bag directory to create (rosbag2 layout: metadata.yaml + .mcap)")
-    src = parser.add_mutually_exclusive_group(required=True)
-    src.add_argument("--forces", metavar="FILE", help="physical forces F_J (N): CSV or .npy, columns named like the LV's "
-                     "forcing DOFs (n200_d1, ...; any order); needs --phi-force")
-    src.add_argument("--modal", metavar="FILE", help="modal forces F_l (N): CSV or .npy")
-    parser.add_argument(
-        "--phi-force", metavar="FILE", help="LV mode shapes at the force DOFs Phi_Jl (n_J, L): CSV, .npy, .npz, or a launch-vehicle model .yaml"
-    )
-    parser.add_argument(
-        "--sample-rate",
-        type=float,
-        metavar="HZ",
-        help="sample rate; if given the files have no time column (default: the column named time, t or "
-             "'time [s]' holds the time in s)",
-    )
-    parser.add_argument("--t0", type=float, default=0.0, metavar="S", help="time of the first sample with --sample-rate")
-    parser.add_argument("--block-size", type=int, default=DEFAULT_BLOCK_SIZE, metavar="N", help="samples per message")
-    parser.add_argument("--source", help="event source description stored in the bag (default: input file name)")
-    parser.add_argument("--description", help="free-text description stored in the bag")
-    parser.add_argument("--lv", metavar="LV.yaml",
-                        help="launch-vehicle model (with a bare --phi-force matrix or --modal): the columns are "
-                             "matched by name to its forcing DOFs / mode labels")
-    parser.add_argument("--uniform-time", action="store_true",
-                        help="the time column holds uniform times rounded in print (e.g. 6 decimals at 3 kHz): take "
-                             "them as their uniform grid (checked against the printed precision, logged)")
-    parser.add_argument("--columns", metavar="NAMES",
-                        help="names of the columns of a file without a header row (a .npy, a bare CSV), every "
-                             "column like a header row, e.g. time,n200_d1,n200_d2,n200_d3; or 'model-order': the "
-                             "channels are the LV model's forcing DOFs (--forces) or modes (--modal) in its order, "
-                             "after the time column if any")
-    parser.add_argument("--overwrite", action="store_true", help="replace an existing bag (only a bag directory)")
-    return parser
-
-
-def run_make_bag(args: argparse.Namespace) -> int:
-    """Run ``make-bag`` from parsed arguments.
-
-    Returns
-    -------
-    int
-        0 on success (summary on stdout); 2 on invalid input (one ``error:``
-        line on stderr, no bag written).
-    """
-    # absolute before writing: replacing a bag that contains the working directory leaves the cwd deleted
-    out_abs = os.path.abspath(args.output) if str(args.output).strip() else args.output
-    try:
-        path = make_bag(
-            args.output,
-            forces=args.forces,
-            phi_force=args.phi_force,
-            modal=args.modal,
-            sample_rate=args.sample_rate,
-            t0=args.t0,
-            block_size=args.block_size,
-            source=args.source,
-            description=args.description,
-            overwrite=args.overwrite,
-            lv=getattr(args, "lv", None),
-            uniform_time=getattr(args, "uniform_time", False),
-            log=lambda m: print(f"gmss make-bag: note: {m}"),
-            columns=getattr(args, "columns", None),
-        )
-    except (ValueError, TypeError, OSError) as exc:
-        print(f"gmss make-bag: error: {' '.join(str(exc).split())}", file=sys.stderr)
-        return 2
-    from gmss_ros.io.bag import read_force_bag
-
-    bag = read_force_bag(out_abs)
-    rate = bag.sample_rate
-    print(
-        f"wrote {path}: {bag.n_samples} samples"
-        + (f" at {rate:.6g} Hz" if rate else "")
-        + f", {len(bag.channels)} modal channel(s)"
-        + (f", {len(bag.physical_channels)} force channel(s)" if bag.physical_channels else "")
-    )
-    return 0
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m gmss_ros.io.make_bag`` entry point."""
-    parser = argparse.ArgumentParser(prog="gmss make-bag", description="Build a force bag from CSV/.npy force histories.")
-    add_make_bag_arguments(parser)
-    return run_make_bag(parser.parse_args(argv))
-
-
-if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())

@@ -149,7 +149,7 @@ STATUS_PERIOD = 0.1
 #: dead subscriber's host is dropped at the lease's end, and the player exits then.
 FINAL_ACK_TIMEOUT = 30.0
 #: Exit code when the required subscribers did not appear within ``wait_timeout``.
-EXIT_NO_SUBSCRIBER = 3
+from gmss_ros.exit_codes import PLAYER_WAIT_TIMEOUT as EXIT_NO_SUBSCRIBER  # noqa: E402
 #: With the default ``wait_for_subscribers``: after the first match, wait until no new subscription matched
 #: for this long (s).  Measured with Fast DDS on one host (LOCALHOST): a new participant matched the second
 #: of two long-running subscribers up to 2.4 s after the first (half the starts: ~0.01 s, then ~2 s).

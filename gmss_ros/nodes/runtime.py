@@ -39,9 +39,7 @@ __all__ = [
     "make_executor", "freeze_startup_objects", "run_node", "trace", "dump_trace",
 ]
 
-EXIT_OK = 0
-EXIT_FAILURE = 1
-EXIT_BAD_INPUT = 2
+from gmss_ros.exit_codes import BAD_INPUT as EXIT_BAD_INPUT, FAILURE as EXIT_FAILURE, OK as EXIT_OK  # noqa: E402
 
 #: GIL switch interval of node processes, s (CPython's default: 5 ms)
 SWITCH_INTERVAL = 0.001

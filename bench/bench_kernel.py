@@ -8,7 +8,7 @@
 * the kernel (``SDOFPeakGrid.update``, i.e. ``_kernels.sdof_grid_numba`` with its in-kernel gather) in
   ns per oscillator update on the CLA-size grid (900 groups x 506 LV modes, first ``--seconds`` of the event
   at 5 kHz), as a fraction of the ceiling, on 1 and 2 threads; the former kernel (strict left-to-right
-  order, the code before issue 23, kept here as :func:`former_sdof_grid` and used by the tests as the
+  order, the code before the FMA evaluation order, kept here as :func:`former_sdof_grid` and used by the tests as the
   reference loop) on the same grid, and the largest relative difference of their maxima.
 
 Run: ``.venv/bin/python bench/bench_kernel.py [--seconds 1] [--repeat 3]``.
@@ -155,7 +155,7 @@ def machine_line(p: dict | None = None) -> str:
 # ------------------------------------------------------------------ the former kernel (reference)
 @numba.njit(cache=True, nogil=True)
 def former_sdof_grid(coef, U, xr, xi, dmax, amax, tile):
-    """The grid kernel before issue 23 (strict left-to-right order, no FMA), verbatim: the reference loop.
+    """The grid kernel before the FMA evaluation order (strict left-to-right order, no FMA), verbatim: the reference loop.
 
     ``U`` (n + 1, L) with row 0 the previous sample; state and maxima (G, L) as in
     :func:`gmss_ros.dynamics._kernels.sdof_grid`.

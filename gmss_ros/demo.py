@@ -562,7 +562,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     if not ready:
         raise DemoError("coupling/bounds did not come up within 60 s:\n" + "\n".join(c.tail() for c in children))
     # a live view (gmss live) already running is one more subscriber: it must see coupling's and bounds' outputs
-    # before the event starts, and the player waits for its input subscriptions too (issue 24)
+    # before the event starts, and the player waits for its input subscriptions too
     from gmss_ros.live import bridges_in_graph, live_matched
 
     n_live = bridges_in_graph(node)

@@ -25,8 +25,8 @@ stamps of ``gmss export`` (:mod:`gmss_ros.io.export`), while the pipeline runs:
 ``/gmss/bounds_final`` (the final bound as a line over the whole event) exists only in
 ``gmss export``: live, plot ``/gmss/bounds.<dof>_eq31`` (the running bound) instead.
 
-What a viewer receives (issue 24)
----------------------------------
+What a viewer receives
+----------------------
 * **From the first sample.**  A channel is created when its topic's first message arrives
   (its fields come from the block's channel labels); its messages are then *held* until every
   connected viewer has subscribed to it, for at most ``--subscribe-wait`` s (a viewer that does

@@ -97,7 +97,7 @@ def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, g
         expect = 2 if want["transient_g"] > 1.0 else (1 if want["transient_g"] > want["bound_g"] else 0)
         assert r["level"] == expect, r
     assert "shorter than one period" in rows[0]["notes"]  # 0.2 s record: the library's caveat is reported
-    # loads (issue 16): own statuses after the Table-1 rows, equal to table1 on the same forces, same states
+    # loads: own statuses after the Table-1 rows, equal to table1 on the same forces, same states
     final_msg = next(m for m in reversed(summary.messages) if summary_rows(m) and summary_rows(m)[0]["state"] == "final")
     for q in ("interface_force", "member_load"):
         lrows = summary_rows(final_msg, q)
@@ -111,7 +111,7 @@ def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, g
                 assert float(r[k]) == pytest.approx(w[k], rel=1e-9, abs=1e-12 * w["bound"]), (q, k)
             assert float(r["tuning"]) == w["tuning"] and float(r["t_peak"]) == pytest.approx(w["t_peak"] + g["t"][0])
     assert len(summary_rows(final_msg, None)) == 18 + 9 + 7
-    # issue 15: outputs of a class the validation campaign did not find bounded (>= 95 %) are marked as estimates.
+    # validation status: outputs of a class the validation campaign did not find bounded (>= 95 %) are marked as estimates.
     # The shipped campaign summary (read here directly): interior accelerations bounded, interface DOFs not.
     import json
 
@@ -144,7 +144,7 @@ def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, g
     assert env_col.wait_for(1, 5)
     freq, env, names = decode_envelope(env_col.last())
     assert names == list(g["sc"].labels) and env.shape == (freq.size, g["sc"].n_out)
-    # the one SRS grid of the node and `gmss report` (issue 16): from 0.5 Hz, below the lowest coupled mode (0.73 Hz)
+    # the one SRS grid of the node and `gmss report`: from 0.5 Hz, below the lowest coupled mode (0.73 Hz)
     from gmss_ros.report import srs_frequencies
 
     np.testing.assert_array_equal(freq, srs_frequencies(sample_rate=1.0 / g["dt"]))
@@ -274,7 +274,7 @@ def test_an_incomplete_end_with_an_empty_segment_is_still_published(ros_env, gal
 
 @pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
 def test_bounds_node_and_table1_agree_on_the_level_of_every_output(ros_env, tmp_path):
-    """Issue 24 item 4: the same bag and options through player -> coupling -> bounds (in process) and through
+    """One verdict rule: the same bag and options through player -> coupling -> bounds (in process) and through
     ``gmss table1`` (its default ``--dofs paper`` table, every paper DOF bounded): the node's worst summary level
     is the level of table1's verdict line, and each output's level equals the one table1's verdict uses
     (``summary_levels``).  With ``design_limit_g`` 2.2 g this event has one ERROR (n7_d1 above the limit) and one

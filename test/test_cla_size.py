@@ -1,4 +1,4 @@
-"""Issue 14 numerics: the CLA-size paths of the integrator and the base-drive grid against independent truth.
+"""CLA-size numerics: the paths of the integrator and the base-drive grid against independent truth.
 
 * the W-orthogonality inverse of the complex modes against the LU inverse (V V⁻¹ = I);
 * stepping with the J physical forces (``step(force=F_J)``) against pyyeti ``SolveUnc`` on the same system
@@ -238,7 +238,7 @@ def test_stream_returns_to_the_rank_j_path_after_a_full_rank_block(small):
     assert np.abs(got - whole).max() <= 1e-10 * np.abs(whole).max()
 
 
-# ------------------------------------------------------------------ issue 23: threads and long blocks
+# ------------------------------------------------------------------ threads and long blocks
 def test_recovery_on_threads_equals_one_thread(small, monkeypatch):
     """Outputs recovered on 1-3 threads, with the chunks' states kept and re-integrated: the same values."""
     sc, lv, system, dt, F_J = small

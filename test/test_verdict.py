@@ -1,4 +1,4 @@
-"""The one verdict rule (issue 24 item 4): the bounds node, ``gmss table1`` / ``report`` and the campaign agree.
+"""The one verdict rule: the bounds node, ``gmss table1`` / ``report`` and the campaign agree.
 
 :func:`gmss_ros.dynamics.monitor.output_level` is the level of one output (ERROR: not finite or above the
 design limit; WARN: transient above the bound; else OK); the node's ``row_verdict`` and the CLI's verdict line
@@ -114,7 +114,7 @@ def _table1(*args) -> tuple[int, str]:
 
 
 def test_table1_verdict_covers_every_output_not_only_the_dofs_shown(bag, everything):
-    """Issue 24 item 4: on the paper's DOFs table1 said "bound >= transient at all 9 DOFs" while n8_d1 (an
+    """On the paper's DOFs table1 used to say "bound >= transient at all 9 DOFs" while n8_d1 (an
     interface DOF, not printed) was above its bound and the node reported WARN there."""
     _, rows = everything
     paper = [(q, lab) for (q, lab) in rows if q == "acceleration" and int(lab[1]) in (1, 2, 3)]

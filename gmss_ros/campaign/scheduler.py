@@ -15,7 +15,7 @@
 * ``"none"``: serially in this process (no Dask at all).
 
 Per case one task, :func:`gmss_ros.campaign.case.run_case`, whose only argument is the
-:class:`~gmss_ros.campaign.case.CaseSpec` (paths and options): the scheduler sees one
+:class:`~gmss_ros.campaign.spec.CaseSpec` (paths and options): the scheduler sees one
 small task per case with no dependencies, the workers read the models and the bag
 themselves, and each result (tens of kB: rows and the SRS) comes back to this process,
 which writes it (:class:`~gmss_ros.campaign.store.ResultStore`) as soon as it arrives.  A worker

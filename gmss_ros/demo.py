@@ -48,6 +48,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from gmss_ros import exit_codes
 from gmss_ros.nodes import topics as _topics
 
 __all__ = ["RECORDED_TOPICS", "DOMAIN_RANGE", "DemoOptions", "run_demo"]
@@ -399,7 +400,7 @@ def run_demo(options: DemoOptions | None = None) -> int:
         return _run(options or DemoOptions())
     except DemoError as exc:
         print(f"gmss demo: error: {exc}", file=sys.stderr)
-        return 2 if isinstance(exc, DemoUsageError) else 1
+        return exit_codes.USAGE if isinstance(exc, DemoUsageError) else exit_codes.FAILURE
 
 
 def _run(args: DemoOptions) -> int:
@@ -441,7 +442,7 @@ def _run(args: DemoOptions) -> int:
     recorder = _Recorder(node, out / "record")
     children: list[_Child] = []
     result: dict[str, Any] = {"state": "not started"}
-    code = 1
+    code = exit_codes.FAILURE
     error: DemoError | None = None
     with ShutdownRequest() as shutdown:
         try:
@@ -463,7 +464,7 @@ def _run(args: DemoOptions) -> int:
     elif code == 0 and any(rc != 0 for rc in exits.values()):
         bad = ", ".join(f"{n} exited {rc}" for n, rc in exits.items() if rc != 0)
         print(f"gmss demo: error: {bad} (logs in {out / 'logs'})", file=sys.stderr)
-        code = 1
+        code = exit_codes.FAILURE
     info = {
         "bag": str(bag),
         "bag_generated": generated,
@@ -558,7 +559,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
         60.0,
     )
     if shutdown.event.is_set():
-        return 130, {"state": "interrupted"}
+        return exit_codes.INTERRUPTED, {"state": "interrupted"}
     if not ready:
         raise DemoError("coupling/bounds did not come up within 60 s:\n" + "\n".join(c.tail() for c in children))
     # a live view (gmss live) already running is one more subscriber: it must see coupling's and bounds' outputs
@@ -570,7 +571,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
         print(f"[demo] counting the live view (gmss live, {n_live}) among the subscribers", flush=True)
         if not spin_until(lambda: live_matched(recorder.diagnostics), 60.0):
             if shutdown.event.is_set():
-                return 130, {"state": "interrupted"}
+                return exit_codes.INTERRUPTED, {"state": "interrupted"}
             raise DemoError("the live view (gmss live) did not report coupling's and bounds' topics matched within "
                             "60 s")
     print("[demo] coupling and bounds are up; starting the player (paused until every node is matched)", flush=True)
@@ -595,7 +596,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
 
     if not spin_until(matched, 60.0):
         if shutdown.event.is_set():
-            return 130, {"state": "interrupted"}
+            return exit_codes.INTERRUPTED, {"state": "interrupted"}
         raise DemoError("the player was not matched by every node within 60 s:\n" + children[-1].tail())
     resume(node, executor, spin_until)
 
@@ -622,7 +623,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     if not spin_until(progress, args.timeout):
         if shutdown.event.is_set():
             print("[demo] interrupted: stopping the nodes", flush=True)
-            return 130, {"state": "interrupted"}
+            return exit_codes.INTERRUPTED, {"state": "interrupted"}
         raise DemoError(f"no final summary within --timeout {args.timeout} s (logs in {logs})")
     rows = _rows(recorder.summary)
     state = rows[0]["state"] if rows else "empty"
@@ -642,7 +643,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     worst = max((r["level"] for r in rows), default=2)
     print(f"[demo] summary {state}: {rows[0]['force_samples'] if rows else 0} samples, worst level "
           f"{['OK', 'WARN', 'ERROR', 'STALE'][min(worst, 3)]}", flush=True)
-    code = 0 if state == "final" else 1
+    code = exit_codes.OK if state == "final" else exit_codes.FAILURE
     if code:
         print(f"gmss demo: error: the summary is {state} (not every sample reached the bounds node)", file=sys.stderr)
     return code, {"state": state, "worst_level": worst, "recording_complete": not missing,

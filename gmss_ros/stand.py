@@ -89,13 +89,13 @@ _LEVELS = ("OK", "WARN", "ERROR", "STALE")
 class StandError(RuntimeError):
     """A stand failure reported as one line (exit code 1)."""
 
-    code = 1
+    code = exit_codes.FAILURE
 
 
 class StandUsageError(StandError):
     """Bad input reported as one line (exit code 2)."""
 
-    code = 2
+    code = exit_codes.USAGE
 
 
 # --------------------------------------------------------------------------- one node process
@@ -714,7 +714,7 @@ class _Stand:
                      f"{a.ready_timeout:g} s (no 'bounds: inputs' status counting a /sc/acceleration publisher on "
                      f"/diagnostics, domain {self.env['ROS_DOMAIN_ID']})", err=True)
             self.stop_all(quiet=True)
-            return 1
+            return exit_codes.FAILURE
         self.ready = True
         self.say(f"[stand] ready: coupling and bounds are up and matched ({time.monotonic() - t0:.1f} s)")
         n_live = self.start_live() if a.bag is not None or a.live is not None else 0
@@ -722,7 +722,7 @@ class _Stand:
             if self.signals.count:
                 return self.stop_all()
             self.stop_all(quiet=True)
-            return 1
+            return exit_codes.FAILURE
         if a.bag is not None:
             user = self.routed["player"]
             user_names = {r.partition(":=")[0] for r in user}
@@ -749,7 +749,7 @@ class _Stand:
                 self.say(f"gmss stand: error: the player was not matched by coupling and bounds within "
                          f"--ready-timeout {a.ready_timeout:g} s", err=True)
                 self.stop_all(quiet=True)
-                return 1
+                return exit_codes.FAILURE
             if paused_by_user:
                 self.say("[stand] player matched and paused (start_paused): resume it with "
                          "'ros2 service call /player/resume std_srvs/srv/Trigger'")
@@ -763,7 +763,7 @@ class _Stand:
                         return self.stop_all()
                     self.say(f"gmss stand: error: {exc}", err=True)
                     self.stop_all(quiet=True)
-                    return 1
+                    return exit_codes.FAILURE
                 if self.signals.count:
                     return self.stop_all()
                 by = "coupling, bounds and the live view" if n_live else "coupling and bounds"
@@ -844,7 +844,7 @@ class _Stand:
                 self.say(f"[stand] {c.name} exited by itself ({describe_exit(rc)})")
             self._reported.add(c.pid)
             bad |= rc != 0
-        return 1 if bad else 0
+        return exit_codes.FAILURE if bad else exit_codes.OK
 
 
 class _ChildDied(Exception):
@@ -926,7 +926,7 @@ def _run(args: StandOptions, out: TextIO) -> int:
                 while time.monotonic() < end and any(c.poll() is None for c in others) and not signals.count:
                     time.sleep(0.05)
             stand.stop_all()
-            return 2 if rc == 2 else 1
+            return exit_codes.BAD_INPUT if rc == exit_codes.BAD_INPUT else exit_codes.FAILURE
     finally:
         for c in stand.children:  # whatever happened: nothing is left running
             if c.poll() is None:

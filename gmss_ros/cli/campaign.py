@@ -8,6 +8,7 @@ finished cases kept, the envelope and report not written).
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import re
 import sys
@@ -55,6 +56,18 @@ def _workers(text: str) -> int:
     return n
 
 
+def _os_reason(exc: OSError) -> str:
+    """``strerror`` and the file of an OSError, one line (naming a file that is in the way of a directory)."""
+    why = exc.strerror or " ".join(str(exc).split())
+    if exc.errno == errno.ENOTDIR and exc.filename is not None:
+        for parent in Path(exc.filename).parents:  # name the file that is in the way
+            if parent.exists():
+                if not parent.is_dir():
+                    return f"{parent} is a file, not a directory"
+                break
+    return f"{why} ({exc.filename})" if exc.filename is not None else why
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("campaign", metavar="CAMPAIGN.yaml", help="campaign file (kind: campaign)")
     p.add_argument("-o", "--output", metavar="DIR",
@@ -90,7 +103,7 @@ def main(args: argparse.Namespace) -> int:
     try:
         ResultStore(out).prepare()  # before any case: a directory problem is named as one (not the scheduler's)
     except OSError as exc:
-        raise common.CLIError(f"-o {out}: cannot create the output directory: {common.os_reason(exc)}") from None
+        raise common.CLIError(f"-o {out}: cannot create the output directory: {_os_reason(exc)}") from None
     for n in camp.notes:
         print(f"gmss campaign: warning: {n}", file=sys.stderr)
     print(f"Campaign: {camp.path} ({camp.name}): {len(camp.events)} events x {len(camp.payloads)} payloads = "
@@ -106,7 +119,7 @@ def main(args: argparse.Namespace) -> int:
         return exit_codes.INTERRUPTED
     except OSError as exc:
         if exc.filename is not None:  # a file could not be written (disk full, permissions): not the scheduler
-            raise common.CLIError(f"-o {out}: cannot write the results: {common.os_reason(exc)}; the cases "
+            raise common.CLIError(f"-o {out}: cannot write the results: {_os_reason(exc)}; the cases "
                                   f"finished before are kept in {out / 'cases'}") from None
         # e.g. the scheduler address does not answer
         raise common.CLIError(f"--scheduler {args.scheduler}: {' '.join(str(exc).split())}") from None

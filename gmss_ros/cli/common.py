@@ -13,7 +13,7 @@ from typing import Any
 from gmss_ros import exit_codes, inputs
 
 __all__ = ["PROG", "CLIError", "Parser", "Formatter", "add_debug", "add_models", "add_gmss", "add_quiet",
-           "Progress", "warn", "display", "bound_options", "load_models", "load_inputs", "analyse", "os_reason"]
+           "Progress", "warn", "display", "bound_options", "load_models", "load_inputs", "analyse"]
 
 PROG = "gmss"
 #: Path relative to the working directory when shorter (messages, titles).
@@ -205,18 +205,3 @@ def analyse(args: argparse.Namespace, inp: inputs.Inputs, cmd: str, keep_history
         warn(cmd, w)
     a.warnings = [*inp.notes, *a.warnings]
     return a
-
-
-def os_reason(exc: OSError) -> str:
-    """``strerror`` and the file of an OSError, one line (naming a file that is in the way of a directory)."""
-    import errno
-    from pathlib import Path
-
-    why = exc.strerror or " ".join(str(exc).split())
-    if exc.errno == errno.ENOTDIR and exc.filename is not None:
-        for parent in Path(exc.filename).parents:  # name the file that is in the way
-            if parent.exists():
-                if not parent.is_dir():
-                    return f"{parent} is a file, not a directory"
-                break
-    return f"{why} ({exc.filename})" if exc.filename is not None else why

@@ -66,7 +66,7 @@ from typing import Any
 import numpy as np
 
 from gmss_ros.io import force_bag_rules as rules
-from gmss_ros.io.bag import DEFAULT_BLOCK_SIZE, default_channels, write_force_bag
+from gmss_ros.io.bag import DEFAULT_BLOCK_SIZE, write_force_bag
 
 __all__ = ["Table", "load_table", "load_phi_force", "make_bag"]
 

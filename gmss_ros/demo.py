@@ -37,23 +37,24 @@ after Ctrl-C (children stopped, recording closed).
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
 import time
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from gmss_ros import exit_codes
+from gmss_ros._paths import EXAMPLE_PARAMS, default_bag, find_data, share_dirs
 from gmss_ros.nodes import topics as _topics
 from gmss_ros.process import NodeProcess
 
-__all__ = ["RECORDED_TOPICS", "add_demo_arguments", "run_demo"]
+__all__ = ["RECORDED_TOPICS", "DOMAIN_RANGE", "DemoOptions", "run_demo"]
 
-_REPO = Path(__file__).resolve().parents[1]
-_DEFAULT_PARAMS = "galileo.yaml"
-_DOMAIN_RANGE = (60, 99)
+#: The domain ids a demo leases when none is given or exported.
+DOMAIN_RANGE = (60, 99)
 
 #: topic -> (message type, QoS kind) of everything the demo records (:mod:`gmss_ros.nodes.topics`).
 RECORDED_TOPICS: dict[str, tuple[str, str]] = {
@@ -70,27 +71,35 @@ class DemoError(RuntimeError):
 # --------------------------------------------------------------------------- arguments
 
 
-def add_demo_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Add the ``gmss demo`` options to ``parser`` and return it.
+@dataclass(frozen=True)
+class DemoOptions:
+    """What ``gmss demo`` runs (its command-line options; the defaults are the command's).
 
-    Parameters
+    Attributes
     ----------
-    parser : argparse.ArgumentParser
+    bag : Path, optional
+        Force bag to play (default: the shipped ``bags/galileo_liftoff``; generated if missing).
+    params : Path, optional
+        ROS 2 parameters file naming the models (default: ``config/galileo.yaml``).
+    out : Path, optional
+        Run directory (default: ``runs/<UTC timestamp>`` in the current directory).
+    domain_id : int, optional
+        ``ROS_DOMAIN_ID`` of the pipeline (default: the exported one, else a free id in :data:`DOMAIN_RANGE`).
+    rate : float
+        Playback speed (1 = real time, 0 = as fast as the nodes go).
+    publish_rate : float
+        Bounds node publication rate, Hz.
+    timeout : float
+        Give up after this many s.
     """
-    parser.add_argument("--bag", type=Path, default=None,
-                        help="force bag to play (default: the shipped bags/galileo_liftoff)")
-    parser.add_argument("--params", type=Path, default=None,
-                        help="ROS 2 parameters file naming the models (default: config/galileo.yaml)")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="run directory (default: runs/<UTC timestamp> in the current directory)")
-    parser.add_argument("--domain-id", type=int, default=None,
-                        help="ROS_DOMAIN_ID of the pipeline (default: the exported ROS_DOMAIN_ID, else a free "
-                             f"id in {_DOMAIN_RANGE[0]}..{_DOMAIN_RANGE[1]})")
-    parser.add_argument("--rate", type=float, default=0.0,
-                        help="playback speed (1 = real time, 0 = as fast as the nodes go)")
-    parser.add_argument("--publish-rate", type=float, default=2.0, help="bounds node publication rate, Hz")
-    parser.add_argument("--timeout", type=float, default=600.0, help="give up after this many s")
-    return parser
+
+    bag: Path | None = None
+    params: Path | None = None
+    out: Path | None = None
+    domain_id: int | None = None
+    rate: float = 0.0
+    publish_rate: float = 2.0
+    timeout: float = 600.0
 
 
 # --------------------------------------------------------------------------- helpers
@@ -102,13 +111,13 @@ class DemoUsageError(DemoError):
 
 def demo_domain(fixed: int | None, environ: dict | None = None):
     """The pipeline's ROS domain id (:func:`gmss_ros._domains.resolve_domain`): ``--domain-id``, else an exported
-    ``ROS_DOMAIN_ID``, else a free id leased from :data:`_DOMAIN_RANGE` (per-user lock files: concurrent demos never
+    ``ROS_DOMAIN_ID``, else a free id leased from :data:`DOMAIN_RANGE` (per-user lock files: concurrent demos never
     share one); a :class:`gmss_ros._domains.Domain` (``domain_id``, ``source``, ``release()``)."""
     from gmss_ros._domains import resolve_domain
 
-    lo, hi = _DOMAIN_RANGE
+    lo, hi = DOMAIN_RANGE
     try:
-        return resolve_domain(fixed, environ, lease=_DOMAIN_RANGE)
+        return resolve_domain(fixed, environ, lease=DOMAIN_RANGE)
     except ValueError as exc:
         raise DemoUsageError(str(exc) if fixed is not None else f"{exc} (unset it to let the demo choose a free id)") \
             from None
@@ -123,19 +132,11 @@ def _find_params(path: Path | None) -> Path:
         if not path.is_file():
             raise DemoError(f"--params {path}: file not found")
         return path.resolve()
-    cands = [_REPO / "config" / _DEFAULT_PARAMS]
-    try:
-        from ament_index_python.packages import get_package_share_directory
-
-        cands.append(Path(get_package_share_directory("gmss_ros")) / "config" / _DEFAULT_PARAMS)
-    except Exception:  # noqa: BLE001 - not installed with colcon
-        pass
-    cands.append(Path(sys.prefix) / "share" / "gmss_ros" / "config" / _DEFAULT_PARAMS)
-    for c in cands:
-        if c.is_file():
-            return c.resolve()
-    raise DemoError(f"parameters file {_DEFAULT_PARAMS} not found (looked in {', '.join(map(str, cands))}); "
-                    "pass --params")
+    found = find_data("config", EXAMPLE_PARAMS, kind="file")
+    if found is None:
+        raise DemoError(f"parameters file {EXAMPLE_PARAMS} not found (looked in "
+                        f"{', '.join(str(d / 'config') for d in share_dirs())}); pass --params")
+    return found.resolve()
 
 
 def _find_bag(path: Path | None, out: Path) -> tuple[Path, bool]:
@@ -144,9 +145,7 @@ def _find_bag(path: Path | None, out: Path) -> tuple[Path, bool]:
         if not path.exists():
             raise DemoError(f"--bag {path}: not found")
         return path.resolve(), False
-    from gmss_ros.nodes.player import default_bag_path
-
-    shipped = Path(default_bag_path())
+    shipped = Path(default_bag())
     if shipped.exists():
         return shipped.resolve(), False
     raise DemoError(f"{shipped}: the shipped example bag is missing: regenerate it with "
@@ -240,9 +239,9 @@ def _block_samples(raw: bytes) -> int:
     """Samples in a block's CDR bytes (0 for a malformed block: the nodes report those)."""
     from gmss_ros.io import blocks
 
-    lay = blocks._fast_layout(memoryview(raw))
-    if lay is not None:
-        return int(lay[0])
+    n = blocks.cdr_sample_count(raw)
+    if n is not None:
+        return n
     try:
         return int(blocks.decode_block_cdr(raw)[0].size)
     except ValueError:
@@ -320,22 +319,22 @@ def _format(rows: list[dict[str, Any]]) -> str:
 # --------------------------------------------------------------------------- main
 
 
-def run_demo(args: argparse.Namespace) -> int:
+def run_demo(options: DemoOptions | None = None) -> int:
     """Run the demo (see the module docstring); return the exit code.
 
     Parameters
     ----------
-    args : argparse.Namespace
-        From a parser set up by :func:`add_demo_arguments`.
+    options : DemoOptions, optional
+        What to run (default: the shipped example, as ``gmss demo``).
     """
     try:
-        return _run(args)
+        return _run(options or DemoOptions())
     except DemoError as exc:
         print(f"gmss demo: error: {exc}", file=sys.stderr)
-        return 2 if isinstance(exc, DemoUsageError) else 1
+        return exit_codes.USAGE if isinstance(exc, DemoUsageError) else exit_codes.FAILURE
 
 
-def _run(args: argparse.Namespace) -> int:
+def _run(args: DemoOptions) -> int:
     t_start = time.monotonic()
     stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
     out = (args.out or Path("runs") / stamp).resolve()
@@ -374,7 +373,7 @@ def _run(args: argparse.Namespace) -> int:
     recorder = _Recorder(node, out / "record")
     children: list[NodeProcess] = []
     result: dict[str, Any] = {"state": "not started"}
-    code = 1
+    code = exit_codes.FAILURE
     error: DemoError | None = None
     with ShutdownRequest() as shutdown:
         try:
@@ -396,7 +395,7 @@ def _run(args: argparse.Namespace) -> int:
     elif code == 0 and any(rc != 0 for rc in exits.values()):
         bad = ", ".join(f"{n} exited {rc}" for n, rc in exits.items() if rc != 0)
         print(f"gmss demo: error: {bad} (logs in {out / 'logs'})", file=sys.stderr)
-        code = 1
+        code = exit_codes.FAILURE
     info = {
         "bag": str(bag),
         "bag_generated": generated,
@@ -491,11 +490,11 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
         60.0,
     )
     if shutdown.event.is_set():
-        return 130, {"state": "interrupted"}
+        return exit_codes.INTERRUPTED, {"state": "interrupted"}
     if not ready:
         raise DemoError("coupling/bounds did not come up within 60 s:\n" + "\n".join(_tail(c) for c in children))
     # a live view (gmss live) already running is one more subscriber: it must see coupling's and bounds' outputs
-    # before the event starts, and the player waits for its input subscriptions too (issue 24)
+    # before the event starts, and the player waits for its input subscriptions too
     from gmss_ros.live import bridges_in_graph, live_matched
 
     n_live = bridges_in_graph(node)
@@ -503,7 +502,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
         print(f"[demo] counting the live view (gmss live, {n_live}) among the subscribers", flush=True)
         if not spin_until(lambda: live_matched(recorder.diagnostics), 60.0):
             if shutdown.event.is_set():
-                return 130, {"state": "interrupted"}
+                return exit_codes.INTERRUPTED, {"state": "interrupted"}
             raise DemoError("the live view (gmss live) did not report coupling's and bounds' topics matched within "
                             "60 s")
     print("[demo] coupling and bounds are up; starting the player (paused until every node is matched)", flush=True)
@@ -528,7 +527,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
 
     if not spin_until(matched, 60.0):
         if shutdown.event.is_set():
-            return 130, {"state": "interrupted"}
+            return exit_codes.INTERRUPTED, {"state": "interrupted"}
         raise DemoError("the player was not matched by every node within 60 s:\n" + _tail(children[-1]))
     resume(node, executor, spin_until)
 
@@ -555,7 +554,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     if not spin_until(progress, args.timeout):
         if shutdown.event.is_set():
             print("[demo] interrupted: stopping the nodes", flush=True)
-            return 130, {"state": "interrupted"}
+            return exit_codes.INTERRUPTED, {"state": "interrupted"}
         raise DemoError(f"no final summary within --timeout {args.timeout} s (logs in {logs})")
     rows = _rows(recorder.summary)
     state = rows[0]["state"] if rows else "empty"
@@ -575,7 +574,7 @@ def _pipeline(args, node, executor, recorder, children, env, out, params, bag, s
     worst = max((r["level"] for r in rows), default=2)
     print(f"[demo] summary {state}: {rows[0]['force_samples'] if rows else 0} samples, worst level "
           f"{['OK', 'WARN', 'ERROR', 'STALE'][min(worst, 3)]}", flush=True)
-    code = 0 if state == "final" else 1
+    code = exit_codes.OK if state == "final" else exit_codes.FAILURE
     if code:
         print(f"gmss demo: error: the summary is {state} (not every sample reached the bounds node)", file=sys.stderr)
     return code, {"state": state, "worst_level": worst, "recording_complete": not missing,

@@ -1,4 +1,4 @@
-"""Issue 14 numerics: the CLA-size paths of the integrator and the base-drive grid against independent truth.
+"""CLA-size numerics: the paths of the integrator and the base-drive grid against independent truth.
 
 * the W-orthogonality inverse of the complex modes against the LU inverse (V V⁻¹ = I);
 * stepping with the J physical forces (``step(force=F_J)``) against pyyeti ``SolveUnc`` on the same system
@@ -155,7 +155,7 @@ def test_grid_kernel_against_python_loop():
     cols = np.array([7, 0, 3, 10, 4, 9, 1, 2])  # a gathered, reordered sub-grid of 8 of the 11 input columns
     W = 16  # 8 padding columns
     st = [np.zeros((G, W)) for _ in range(4)]
-    kn._sdof_grid_numba(coef, U[1:], U[0], cols, *st, np.zeros((11, W)))  # tiles of 10 samples
+    kn.sdof_grid_numba(coef, U[1:], U[0], cols, *st, np.zeros((11, W)))  # tiles of 10 samples
     for g in range(G):
         ar, ai, c0r, c0i, c1r, c1i, kr, ki = coef[g]
         for j, col in enumerate(cols):
@@ -238,7 +238,7 @@ def test_stream_returns_to_the_rank_j_path_after_a_full_rank_block(small):
     assert np.abs(got - whole).max() <= 1e-10 * np.abs(whole).max()
 
 
-# ------------------------------------------------------------------ issue 23: threads and long blocks
+# ------------------------------------------------------------------ threads and long blocks
 def test_recovery_on_threads_equals_one_thread(small, monkeypatch):
     """Outputs recovered on 1-3 threads, with the chunks' states kept and re-integrated: the same values."""
     sc, lv, system, dt, F_J = small

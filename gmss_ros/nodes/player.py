@@ -28,8 +28,8 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
-from gmss_ros._paths import EXAMPLE_BAG  # noqa: F401 - re-exported (defined in _paths)
-from gmss_ros._paths import default_bag as default_bag_path
+from gmss_ros import exit_codes
+from gmss_ros._paths import EXAMPLE_BAG, default_bag as default_bag_path  # noqa: F401 - EXAMPLE_BAG re-exported
 from gmss_ros.io.bag import ForceBag, read_force_bag
 from gmss_ros.io.blocks import encode_block_cdr
 from gmss_ros.nodes import topics
@@ -51,7 +51,7 @@ CLOCK_TOPIC = topics.CLOCK
 #: Minimum interval between two "progress" status messages (s).
 STATUS_PERIOD = 0.1
 #: Exit code when the required subscribers did not appear within ``wait_timeout``.
-EXIT_NO_SUBSCRIBER = 3
+EXIT_NO_SUBSCRIBER = exit_codes.PLAYER_WAIT_TIMEOUT
 
 
 class Player(Node):

@@ -1,18 +1,23 @@
 # gmss_ros developer entry points.  `make test` and `make demo` work from a fresh clone:
 # the first call creates .venv (Python 3.11) from the pinned requirement files.
+# Another interpreter gets a venv of its own from the same files: `make test PYTHON=python3.12` (Ubuntu 24.04's
+# Python, the one an apt-installed Jazzy runs) creates and uses .venv-python3.12; VENV= names another directory.
 SHELL := /bin/bash
 PYTHON ?= python3.11
-VENV := .venv
+VENV ?= $(if $(filter python3.11,$(PYTHON)),.venv,.venv-$(notdir $(PYTHON)))
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+REQUIREMENTS := requirements.txt requirements-ros.txt requirements-stand.txt requirements-test.txt
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_LOG_DIR := $(CURDIR)/log/ros
 export PYTHONDONTWRITEBYTECODE := 1
 
 .PHONY: venv test test-cpu demo bench campaign clean
 
-$(STAMP): requirements.txt requirements-test.txt setup.py
-	@command -v $(PYTHON) >/dev/null || { echo "make: $(PYTHON) not found (Python 3.11 is required)"; exit 1; }
+$(STAMP): $(REQUIREMENTS) setup.py
+	@$(PYTHON) -c '' || { echo "make: $(PYTHON) does not run: install it, or name one that does with PYTHON= (default python3.11; e.g. PYTHON=python3.12)"; exit 1; }
+	@if [ -x $(PY) ] && [ "$$($(PY) -c 'import sys; print(sys.version_info[:2])')" != "$$($(PYTHON) -c 'import sys; print(sys.version_info[:2])')" ]; then \
+	    echo "make: $(VENV) was made by another Python than $(PYTHON): remove it, or name another one with VENV="; exit 1; fi
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade "pip>=24" 
 	$(PY) -m pip install --quiet -r requirements-test.txt

@@ -283,6 +283,8 @@ def test_absmax_columns_is_the_running_column_peak():
     assert np.isnan(out[3])  # a NaN stays
 
 
+# forking a process with threads is what this test is about (Python 3.12 warns of it at every os.fork())
+@pytest.mark.filterwarnings("ignore:This process .*is multi-threaded, use of fork:DeprecationWarning")
 def test_kernel_thread_pool_survives_fork_and_nesting():
     """A forked child starts its own pool (the parent's threads do not exist there); a pool thread that runs
     tasks itself does them in order instead of waiting on the pool."""

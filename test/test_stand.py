@@ -197,7 +197,9 @@ def test_player_killed_mid_bag_is_stalled(stand):
     assert rows is not None, bounds.log()[-3000:]
     assert "no data for" in rows[0]["reason"] and "no end of bag" in rows[0]["reason"], rows[0]
     assert_no_claim(rows)
-    assert any("stalled" in e for e in stand.errors("bounds: inputs"))
+    # /diagnostics is another topic: its ERROR may arrive after the summary (seen on Python 3.12, loaded host)
+    assert stand.env.spin_until(lambda: any("stalled" in e for e in stand.errors("bounds: inputs")), 5), \
+        stand.errors()
 
 
 def test_two_players_at_once_are_reported(stand):

@@ -40,9 +40,8 @@ import pytest
 
 from ros_helpers import REPO
 
-pytestmark = pytest.mark.skipif(
-    sys.version_info[:2] != (3, 12),
-    reason="Ubuntu 24.04's Python 3.12: runs in the Python 3.12 suite (make test PYTHON=python3.12, as .ci/run does)")
+ON_312 = sys.version_info[:2] == (3, 12)
+NOT_312 = "Ubuntu 24.04's Python 3.12: runs in the Python 3.12 suite (make test PYTHON=python3.12, as .ci/run does)"
 
 SYSTEM_REQUIREMENTS = REPO / "test" / "jazzy_system_requirements.txt"
 CACHE = REPO / "build" / "jazzy-py312"
@@ -141,12 +140,15 @@ def _make_system_python(system: Path) -> None:
     (lib / "EXTERNALLY-MANAGED").write_text(
         "[externally-managed]\nError=To install Python packages system-wide, try apt install python3-xyz "
         "(stand-in for Ubuntu 24.04's marker, test/test_jazzy_install.py).\n")
-    # the part of /opt/ros/jazzy/setup.bash that the ROS libraries need: their directories on the loader path
-    # (the PyPI wheels find them from the running interpreter's prefix, which in the venv is the venv's)
+    # what /opt/ros/jazzy/setup.bash does for the ROS libraries: their directories on the loader path (the PyPI
+    # wheels find them from the running interpreter's prefix, which in the venv is the venv's) and the prefix
+    # (their share/ament_index) on AMENT_PREFIX_PATH
     libs = sorted(str(p) for p in site.glob("ros_*.libs")) + [str(system / "lib")]
+    assert (system / "share" / "ament_index" / "resource_index").is_dir()
     (system / "ros_setup.sh").write_text(
         "# stand-in for /opt/ros/jazzy/setup.bash (test/test_jazzy_install.py)\n"
         f"export LD_LIBRARY_PATH={':'.join(libs)}${{LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}}\n"
+        f"export AMENT_PREFIX_PATH={system}${{AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}}\n"
         "export ROS_DISTRO=jazzy ROS_VERSION=2 ROS_PYTHON_VERSION=3\n")
 
 
@@ -190,6 +192,8 @@ class Stand:
 
 @pytest.fixture(scope="module")
 def stand() -> Stand:
+    if not ON_312:
+        pytest.skip(NOT_312)
     CACHE.mkdir(parents=True, exist_ok=True)
     with open(CACHE / ".lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # one builder at a time; a second session waits and reuses
@@ -258,9 +262,11 @@ def test_venv_sees_the_system_ros_and_brings_its_own_numpy(stand):
     assert version == "1.26.4" and Path(path).is_relative_to(system_site), r.stdout
     assert not list(venv_site.glob("ros_*")) and not (venv_site / "rclpy").exists(), sorted(
         p.name for p in venv_site.glob("ros*"))
-    # colcon (the system's, run by the venv's python) finds the package and nothing in the venv (COLCON_IGNORE)
+    # colcon (the system's, run by the venv's python) finds the package and looks at nothing in the venv
+    # (COLCON_IGNORE; without it, it runs the setup.py files numpy and ruamel.yaml ship there: errors, tracebacks)
     r = stand.bash(["source venv/bin/activate", "python -m colcon list"])
     assert r.stdout.split("\n")[:-1] == ["gmss_ros\tsrc/gmss_ros\t(ros.ament_python)"], r.stdout
+    assert not r.stderr.strip(), r.stderr[-3000:]
 
 
 def test_installed_executables_run_on_the_venvs_python_without_activating_it(stand):

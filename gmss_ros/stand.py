@@ -3,7 +3,7 @@
 What it does
 ------------
 1. Checks the inputs before anything starts: the ``--params-file`` (exists, YAML, the ROS 2
-   layout: :func:`gmss_ros.nodes._startup.check_ros_args`), every ``-p`` (``NAME:=VALUE`` with a
+   layout: :func:`gmss_ros.nodes.launch.check_ros_args`), every ``-p`` (``NAME:=VALUE`` with a
    name some node declares; routed to the nodes whose parameter table declares it, or to one
    node with ``node.NAME:=VALUE``), the models coupling and bounds will load (resolved and
    checked by :func:`gmss_ros.nodes.models.load_models`, the nodes' own loader, from the
@@ -41,25 +41,25 @@ SIGTERM if ``gmss stand`` itself dies (Linux ``PR_SET_PDEATHSIG``).  Environment
 children inherit ours plus ``ROS_DOMAIN_ID`` (``--domain-id``, else the exported one, else 0,
 ROS's default) and ``ROS_AUTOMATIC_DISCOVERY_RANGE`` (the exported one, else ``LOCALHOST``).
 
-:class:`NodeProcess` (one node executable as a child process, its output in a file or
-prefixed on our stdout, stopped SIGINT -> SIGTERM -> SIGKILL) is the one implementation that
-``gmss stand`` and the pytest plugin (:mod:`gmss_ros.testing`) share.
+The children are :class:`gmss_ros.process.NodeProcess` (re-exported here), the one supervised child process of
+``gmss stand``, ``gmss demo`` and the pytest plugin.
 """
 from __future__ import annotations
 
-import argparse
+import dataclasses
 import difflib
 import os
 import signal
-import subprocess
 import sys
 import threading
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
 from gmss_ros import exit_codes
+from gmss_ros.process import KILL_AFTER, NODE_NAMES, NodeProcess, describe_exit, node_command
 
 __all__ = [
     "NODE_NAMES",
@@ -71,14 +71,12 @@ __all__ = [
     "describe_exit",
     "route_parameters",
     "node_parameters",
-    "add_stand_arguments",
+    "StandOptions",
     "run_stand",
 ]
 
-NODE_NAMES = ("coupling", "bounds", "player")
 #: Summary states the bounds node publishes at the end of a bag (or of a stream that stopped).
 END_STATES = ("final", "incomplete", "partial", "stalled", "no_data")
-_KILL_AFTER = 5.0  # s between SIGTERM and SIGKILL
 #: ``--once``: s beyond the bounds node's ``final_timeout``/``stall_timeout`` that the stand waits for the end-of-bag
 #: summary after the player finished before giving up (exit 1).
 END_GRACE = 30.0
@@ -88,275 +86,61 @@ _LEVELS = ("OK", "WARN", "ERROR", "STALE")
 class StandError(RuntimeError):
     """A stand failure reported as one line (exit code 1)."""
 
-    code = 1
+    code = exit_codes.FAILURE
 
 
 class StandUsageError(StandError):
     """Bad input reported as one line (exit code 2)."""
 
-    code = 2
+    code = exit_codes.USAGE
 
 
-# --------------------------------------------------------------------------- one node process
+# --------------------------------------------------------------------------- options
 
 
-def node_command(node: str, how: str = "module", python: str | None = None) -> list[str]:
-    """The command that starts node executable ``node`` (``player``, ``coupling``, ``bounds``).
+@dataclass
+class StandOptions:
+    """What ``gmss stand`` starts (its command-line options; the defaults are the command's).
 
-    Parameters
+    Attributes
     ----------
-    node : str
-    how : {"module", "script", "auto"}
-        ``module``: ``<python> -m gmss_ros.nodes <node>`` (the same installation as ``python``);
-        ``script``: the console script next to ``python`` (what ``pip install`` / ``make venv``
-        put on the venv's bin); ``auto``: the script when it exists, else the module.
-    python : str, optional
-        Interpreter (default ``sys.executable``).
-    """
-    if node not in NODE_NAMES:
-        raise ValueError(f"node {node!r}: not one of {', '.join(NODE_NAMES)}")
-    python = python or sys.executable
-    script = Path(python).parent / node
-    if how == "script" or (how == "auto" and script.exists()):
-        return [str(script)]
-    if how not in ("module", "auto"):
-        raise ValueError(f"how={how!r}: expected 'module', 'script' or 'auto'")
-    return [python, "-m", "gmss_ros.nodes", node]
-
-
-def describe_exit(rc: int | None) -> str:
-    """``exit code 2`` / ``killed by SIGKILL`` / ``still running``."""
-    if rc is None:
-        return "still running"
-    if rc < 0:
-        try:
-            return f"killed by {signal.Signals(-rc).name}"
-        except ValueError:
-            return f"killed by signal {-rc}"
-    return f"exit code {rc}"
-
-
-def _parent_death_signal() -> None:  # runs in the child between fork and exec
-    try:
-        import ctypes
-
-        ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))  # PR_SET_PDEATHSIG
-    except Exception:  # noqa: BLE001 - best effort (not Linux)
-        pass
-
-
-class NodeProcess:
-    """A node executable as a child process, stopped cleanly.
-
-    Parameters
-    ----------
-    name : str
-        Label (``coupling``, ``player_2``, ...): the log prefix and file name.
-    node : str
-        Executable: ``player``, ``coupling`` or ``bounds``.
-    ros_args : sequence of str
-        Arguments after ``--ros-args`` (``--params-file F``, ``-p NAME:=VALUE``, ...).
-    env : dict
-        Environment of the child.
-    log_path : path, optional
-        Write the child's stdout and stderr to this file (nothing fills up however much it
-        logs); :meth:`log` reads it back.
-    on_line : callable, optional
-        Instead of a file: called with every output line (without the newline) from a reader
-        thread; the lines are also kept for :meth:`log`.
-    how : str
-        See :func:`node_command`.
-    cwd : path, optional
-        Working directory of the child.
-    new_session : bool
-        Run the child in its own session (a terminal's Ctrl-C reaches only the parent).
-    command : sequence of str, optional
-        Run this command instead of node executable ``node`` (``ros_args`` unused), e.g. ``gmss live``.
+    params_file : Path
+        ROS 2 parameters file naming the models, given to every node.
+    bag : Path, optional
+        Also start the player on this force bag, once coupling and bounds are matched.
+    rate : float
+        Player speed (1 = real time, 0 = as fast as the nodes take it); with ``bag``.
+    param_rules : sequence of str
+        ``[NODE.]NAME:=VALUE`` parameters (:func:`route_parameters`).
+    domain_id : int, optional
+        ``ROS_DOMAIN_ID`` of the nodes (default: the exported one, else 0).
+    once : bool
+        With ``bag``: stop after the end-of-bag summary; the exit code is its verdict.
+    live : int, optional
+        Also serve the pipeline to Foxglove (``gmss live``) on this port (0: any free port).
+    live_host : str
+        Address the live view binds.
+    live_wait : float
+        With ``live`` and ``bag``: wait up to this many s for a viewer before the player starts (0: play at once).
+    ready_timeout : float
+        Give up when the nodes are not matched after this many s.
+    stop_timeout : float
+        On Ctrl-C: s to wait after SIGINT before SIGTERM (then SIGKILL 5 s later).
     """
 
-    def __init__(self, name: str, node: str, ros_args: Sequence[str], env: dict[str, str], *,
-                 log_path: str | os.PathLike | None = None, on_line: Callable[[str], None] | None = None,
-                 how: str = "module", cwd: str | os.PathLike | None = None, new_session: bool = True,
-                 command: Sequence[str] | None = None) -> None:
-        self.name = name
-        self.node = node
-        self.cmd = list(command) if command is not None else [*node_command(node, how), "--ros-args", *ros_args]
-        self.log_path = Path(log_path) if log_path is not None else None
-        self._lines: list[str] = []
-        self._lock = threading.Lock()
-        self._on_line = on_line
-        self._file: TextIO | None = None
-        self._reader: threading.Thread | None = None
-        self.returncode: int | None = None
-        self.stopped_by: str | None = None  # the signal that ended it in stop() (None: exited by itself)
-        self.started = time.monotonic()
-        linux = sys.platform.startswith("linux")
-        kw: dict[str, Any] = dict(env=env, cwd=None if cwd is None else str(cwd), start_new_session=new_session,
-                                  preexec_fn=_parent_death_signal if linux else None)
-        if self.log_path is not None:
-            self._file = open(self.log_path, "w+", encoding="utf-8", errors="replace")  # noqa: SIM115 - close()
-            self.proc = subprocess.Popen(self.cmd, stdout=self._file, stderr=subprocess.STDOUT, **kw)
-        else:
-            self.proc = subprocess.Popen(self.cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                         stdin=subprocess.DEVNULL, **kw)
-            self._reader = threading.Thread(target=self._read, name=f"log-{name}", daemon=True)
-            self._reader.start()
-        self.pid = self.proc.pid
-
-    # -- output
-    def _read(self) -> None:
-        assert self.proc.stdout is not None
-        for raw in iter(self.proc.stdout.readline, b""):
-            line = raw.decode("utf-8", errors="replace").rstrip("\r\n")
-            with self._lock:
-                self._lines.append(line)
-            if self._on_line is not None:
-                try:
-                    self._on_line(line)
-                except Exception:  # noqa: BLE001 - a broken stdout must not stop the draining
-                    self._on_line = None
-        self.proc.stdout.close()
-
-    def log(self) -> str:
-        """Everything the process printed so far."""
-        if self.log_path is not None:
-            if self._file is not None and not self._file.closed:
-                self._file.flush()
-            try:
-                return self.log_path.read_text(encoding="utf-8", errors="replace")
-            except OSError:
-                return ""
-        with self._lock:
-            return "\n".join(self._lines) + ("\n" if self._lines else "")
-
-    def tail(self, n: int = 10) -> list[str]:
-        """The last ``n`` output lines."""
-        if self._reader is not None and self.proc.poll() is not None:
-            self._reader.join(2.0)  # the last lines of a process that died
-        return self.log().splitlines()[-n:]
-
-    def wait_log(self, text: str, timeout: float) -> bool:
-        """Wait until ``text`` appears in the output (``False`` on timeout or when the process ended without it)."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if text in self.log():
-                return True
-            if self.proc.poll() is not None:
-                self.tail(1)
-                return text in self.log()
-            time.sleep(0.05)
-        return False
-
-    # -- state
-    def poll(self) -> int | None:
-        """Exit code, or ``None`` while running."""
-        self.returncode = self.proc.poll()
-        return self.returncode
-
-    @property
-    def running(self) -> bool:
-        return self.poll() is None
-
-    def wait(self, timeout: float | None = None) -> int | None:
-        """Wait for the process to exit; its exit code, ``None`` on timeout."""
-        try:
-            self.returncode = self.proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            return None
-        return self.returncode
-
-    def catches_signals(self) -> bool:
-        """True once the node has installed its SIGINT/SIGTERM handlers (``SigCgt`` in ``/proc``: the
-        interpreter itself never catches SIGTERM); always True where ``/proc`` is not available."""
-        try:
-            with open(f"/proc/{self.pid}/status") as fh:
-                cgt = next(int(ln.split()[1], 16) for ln in fh if ln.startswith("SigCgt:"))
-        except (OSError, StopIteration, ValueError):
-            return not os.path.exists("/proc/self/status") or self.proc.poll() is not None
-        return bool(cgt & (1 << (signal.SIGTERM - 1)))
-
-    def wait_signal_handlers(self, timeout: float = 10.0) -> bool:
-        """Wait until :meth:`catches_signals` (or the process exited).
-
-        A signal that arrives while the interpreter itself is still starting (imports of ``site``, before
-        any code of the package runs: ~50 ms, seconds on a loaded machine) ends the process with a
-        ``KeyboardInterrupt`` traceback instead of a clean stop; :meth:`stop` waits for this first.
-        """
-        deadline = time.monotonic() + timeout
-        while not self.catches_signals():
-            if self.proc.poll() is not None:
-                return True
-            if time.monotonic() > deadline:
-                return False
-            time.sleep(0.005)
-        return True
-
-    def send(self, sig: int) -> None:
-        """Send ``sig`` if the process still runs."""
-        if self.proc.poll() is None:
-            try:
-                self.proc.send_signal(sig)
-            except ProcessLookupError:
-                pass
-
-    def stop(self, sig: int = signal.SIGINT, timeout: float = 10.0) -> int:
-        """Stop the process: ``sig``, then SIGTERM after ``timeout`` s, SIGKILL 5 s later; its exit code."""
-        if self.proc.poll() is None and sig in (signal.SIGINT, signal.SIGTERM):
-            self.wait_signal_handlers(timeout)
-        if self.proc.poll() is None:
-            stages = [(sig, timeout)] + ([(signal.SIGTERM, _KILL_AFTER)] if sig != signal.SIGTERM else []) + \
-                [(signal.SIGKILL, None)]
-            for s, t in stages:
-                self.send(s)
-                if self.wait(t) is not None:
-                    self.stopped_by = signal.Signals(s).name
-                    break
-        self.returncode = self.proc.wait()
-        self.close()
-        return self.returncode
-
-    def close(self) -> None:
-        """Close the log file (the process must have exited)."""
-        if self._reader is not None:
-            self._reader.join(2.0)
-        if self._file is not None:
-            try:
-                self._file.close()
-            except OSError:
-                pass
-
-
-# --------------------------------------------------------------------------- arguments
-
-
-def add_stand_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
-    """Add the ``gmss stand`` options to ``parser`` and return it."""
-    parser.add_argument("--params-file", type=Path, required=True, metavar="FILE",
-                        help="ROS 2 parameters file naming the models (e.g. config/galileo.yaml), given to every node")
-    parser.add_argument("--bag", type=Path, default=None,
-                        help="also start the player on this force bag, once coupling and bounds are matched")
-    parser.add_argument("--rate", type=float, default=1.0,
-                        help="player speed (1 = real time, 0 = as fast as the nodes take it); with --bag")
-    parser.add_argument("-p", "--param", dest="params", action="append", default=None, metavar="[NODE.]NAME:=VALUE",
-                        help="a parameter for every node that declares NAME (or for NODE only); repeatable")
-    parser.add_argument("--domain-id", type=int, default=None,
-                        help="ROS_DOMAIN_ID of the nodes (default: the exported ROS_DOMAIN_ID, else 0)")
-    parser.add_argument("--once", action="store_true",
-                        help="with --bag: stop everything after the end-of-bag summary; the exit status says what it "
-                             "was (0 only for final with every row OK; see below)")
-    parser.add_argument("--live", type=int, nargs="?", const=8765, default=None, metavar="PORT",
-                        help="also serve the pipeline to Foxglove (gmss live) on PORT (default 8765; 0: any free "
-                             "port), started and matched before the player, which waits for it too")
-    parser.add_argument("--live-host", default="127.0.0.1", metavar="ADDR",
-                        help="address the live view binds (with --live; loopback by default)")
-    parser.add_argument("--live-wait", type=float, default=30.0, metavar="S",
-                        help="with --live and --bag: wait up to S s for a viewer to connect before the player starts "
-                             "(0: play at once)")
-    parser.add_argument("--ready-timeout", type=float, default=60.0,
-                        help="give up when the nodes are not matched after this many s")
-    parser.add_argument("--stop-timeout", type=float, default=10.0,
-                        help="on Ctrl-C: s to wait after SIGINT before SIGTERM (then SIGKILL 5 s later)")
-    return parser
+    params_file: Path
+    bag: Path | None = None
+    rate: float = 1.0
+    param_rules: Sequence[str] = ()
+    domain_id: int | None = None
+    once: bool = False
+    live: int | None = None
+    live_host: str = "127.0.0.1"
+    live_wait: float = 30.0
+    ready_timeout: float = 60.0
+    stop_timeout: float = 10.0
+    #: Set by the stand: the bag holds ``/lv/force`` (a live view subscribes to it too).
+    bag_has_force: bool = field(default=False, init=False)
 
 
 def route_parameters(rules: Sequence[str]) -> dict[str, list[str]]:
@@ -366,7 +150,7 @@ def route_parameters(rules: Sequence[str]) -> dict[str, list[str]]:
     ``use_sim_time``, to every node); ``node.NAME:=VALUE`` to that node only.  Raises
     :class:`StandUsageError` naming the rule (and the closest valid name) otherwise.
     """
-    from gmss_ros.nodes._params import NODES, RCLPY_PARAMETERS
+    from gmss_ros.nodes.params import NODES, RCLPY_PARAMETERS
 
     out: dict[str, list[str]] = {n: [] for n in NODE_NAMES}
     everything = sorted({p for info in NODES.values() for p in info.names()} | set(RCLPY_PARAMETERS))
@@ -394,17 +178,15 @@ def route_parameters(rules: Sequence[str]) -> dict[str, list[str]]:
 
 
 def _domain_id(fixed: int | None, environ: dict[str, str]) -> tuple[int, str]:
-    from gmss_ros._domains import validate_domain_id
+    """The nodes' domain id (:func:`gmss_ros._domains.resolve_domain`: ``--domain-id``, else the exported one, else
+    ROS's default 0) and where it came from."""
+    from gmss_ros._domains import resolve_domain
 
     try:
-        if fixed is not None:
-            return validate_domain_id(fixed, "--domain-id"), "--domain-id"
-        text = environ.get("ROS_DOMAIN_ID", "").strip()
-        if text:
-            return validate_domain_id(text), "exported ROS_DOMAIN_ID"
+        domain = resolve_domain(fixed, environ)
     except ValueError as exc:
         raise StandUsageError(str(exc)) from None
-    return 0, "ROS_DOMAIN_ID unset: ROS's default 0"
+    return domain.domain_id, domain.source
 
 
 def _section_applies(key: str, node: str) -> bool:
@@ -426,14 +208,14 @@ def node_parameters(params_file: Path, node: str, rules: Sequence[str] = ()) -> 
     """
     import yaml
 
-    from gmss_ros.nodes._startup import _flatten, _load_params_file
+    from gmss_ros.nodes.launch import load_params_file, parameter_names
 
     out: dict[str, Any] = {}
-    data = _load_params_file(str(params_file))
+    data = load_params_file(str(params_file))
     for key, body in data.items():
         if _section_applies(key, node):
             params = body["ros__parameters"]
-            for name in _flatten("", params):
+            for name in parameter_names("", params):
                 value: Any = params
                 for part in name.split("."):
                     value = value[part]
@@ -507,7 +289,7 @@ class _Signals:
 
 
 class _Stand:
-    def __init__(self, args: argparse.Namespace, env: dict[str, str], routed: dict[str, list[str]],
+    def __init__(self, args: StandOptions, env: dict[str, str], routed: dict[str, list[str]],
                  signals: _Signals, out: TextIO) -> None:
         self.args = args
         self.env = env
@@ -698,7 +480,7 @@ class _Stand:
                      f"{a.ready_timeout:g} s (no 'bounds: inputs' status counting a /sc/acceleration publisher on "
                      f"/diagnostics, domain {self.env['ROS_DOMAIN_ID']})", err=True)
             self.stop_all(quiet=True)
-            return 1
+            return exit_codes.FAILURE
         self.ready = True
         self.say(f"[stand] ready: coupling and bounds are up and matched ({time.monotonic() - t0:.1f} s)")
         n_live = self.start_live() if a.bag is not None or a.live is not None else 0
@@ -706,7 +488,7 @@ class _Stand:
             if self.signals.count:
                 return self.stop_all()
             self.stop_all(quiet=True)
-            return 1
+            return exit_codes.FAILURE
         if a.bag is not None:
             user = self.routed["player"]
             user_names = {r.partition(":=")[0] for r in user}
@@ -733,7 +515,7 @@ class _Stand:
                 self.say(f"gmss stand: error: the player was not matched by coupling and bounds within "
                          f"--ready-timeout {a.ready_timeout:g} s", err=True)
                 self.stop_all(quiet=True)
-                return 1
+                return exit_codes.FAILURE
             if paused_by_user:
                 self.say("[stand] player matched and paused (start_paused): resume it with "
                          "'ros2 service call /player/resume std_srvs/srv/Trigger'")
@@ -747,7 +529,7 @@ class _Stand:
                         return self.stop_all()
                     self.say(f"gmss stand: error: {exc}", err=True)
                     self.stop_all(quiet=True)
-                    return 1
+                    return exit_codes.FAILURE
                 if self.signals.count:
                     return self.stop_all()
                 by = "coupling, bounds and the live view" if n_live else "coupling and bounds"
@@ -757,7 +539,7 @@ class _Stand:
             # the bounds node publishes an end state within max(final_timeout, stall_timeout) of the end of the bag;
             # a stand that sees none long after the player finished says so instead of waiting for ever
             prm = node_parameters(a.params_file, "bounds", self.routed["bounds"])
-            from gmss_ros.nodes._params import BOUNDS
+            from gmss_ros.nodes.params import BOUNDS
 
             defaults = {p.name: p.default for p in BOUNDS.parameters}
             end_wait = END_GRACE + max(float(prm.get(k, defaults[k])) for k in ("final_timeout", "stall_timeout"))
@@ -801,7 +583,7 @@ class _Stand:
         for c in reversed(running):
             c.wait_signal_handlers(self.args.stop_timeout)  # a node still starting Python: SIGINT once it can
             c.send(signal.SIGINT)
-        for sig, wait in ((signal.SIGTERM, self.args.stop_timeout), (signal.SIGKILL, _KILL_AFTER)):
+        for sig, wait in ((signal.SIGTERM, self.args.stop_timeout), (signal.SIGKILL, KILL_AFTER)):
             end = time.monotonic() + wait
             seen = self.signals.count
             while any(c.poll() is None for c in running) and time.monotonic() < end:
@@ -828,7 +610,7 @@ class _Stand:
                 self.say(f"[stand] {c.name} exited by itself ({describe_exit(rc)})")
             self._reported.add(c.pid)
             bad |= rc != 0
-        return 1 if bad else 0
+        return exit_codes.FAILURE if bad else exit_codes.OK
 
 
 class _ChildDied(Exception):
@@ -837,35 +619,35 @@ class _ChildDied(Exception):
         self.child = child
 
 
-def run_stand(args: argparse.Namespace, out: TextIO | None = None) -> int:
-    """Run ``gmss stand`` (see the module docstring); return the exit code.
+def run_stand(options: StandOptions, out: TextIO | None = None) -> int:
+    """Run ``gmss stand`` (see the module docstring); return the exit code (:mod:`gmss_ros.exit_codes`).
 
     Parameters
     ----------
-    args : argparse.Namespace
-        From a parser set up by :func:`add_stand_arguments`.
+    options : StandOptions
+        What to start.
     out : text stream, optional
         Where the prefixed node output and the stand's lines go (default ``sys.stdout``).
     """
     out = out or sys.stdout
     try:
-        return _run(args, out)
+        return _run(dataclasses.replace(options), out)
     except StandError as exc:
         print(f"gmss stand: error: {exc}", file=sys.stderr, flush=True)
         return exc.code
 
 
-def _run(args: argparse.Namespace, out: TextIO) -> int:
-    from gmss_ros.nodes._startup import check_ros_args
+def _run(args: StandOptions, out: TextIO) -> int:
+    from gmss_ros.nodes.launch import check_ros_args
 
     problem = check_ros_args(["stand", "--ros-args", "--params-file", str(args.params_file)])
     if problem:
         raise StandUsageError(problem)
-    routed = route_parameters(args.params or [])
+    routed = route_parameters(args.param_rules)
     if not (args.rate >= 0.0):
         raise StandUsageError(f"--rate {args.rate:g}: must be >= 0")
     if args.bag is None:
-        for rule in args.params or []:
+        for rule in args.param_rules:
             one = route_parameters([rule])
             if one["player"] and not (one["coupling"] or one["bounds"]):
                 raise StandUsageError(f"-p {rule}: a player parameter, but no --bag (the player starts only with --bag)")
@@ -873,11 +655,10 @@ def _run(args: argparse.Namespace, out: TextIO) -> int:
         raise StandUsageError("--once needs --bag (it stops after the bag's end-of-bag summary)")
     args.params_file = args.params_file.resolve()
     _check_models(args.params_file, routed)
-    args.bag_has_force = False
     if args.bag is not None:
         args.bag_has_force = _check_bag(args.bag)
         args.bag = args.bag.resolve()
-    if getattr(args, "live", None) is not None and not 0 <= args.live <= 65535:
+    if args.live is not None and not 0 <= args.live <= 65535:
         raise StandUsageError(f"--live {args.live}: a port 0..65535")
     domain, source = _domain_id(args.domain_id, dict(os.environ))
     env = dict(os.environ)
@@ -911,7 +692,7 @@ def _run(args: argparse.Namespace, out: TextIO) -> int:
                 while time.monotonic() < end and any(c.poll() is None for c in others) and not signals.count:
                     time.sleep(0.05)
             stand.stop_all()
-            return 2 if rc == 2 else 1
+            return exit_codes.BAD_INPUT if rc == exit_codes.BAD_INPUT else exit_codes.FAILURE
     finally:
         for c in stand.children:  # whatever happened: nothing is left running
             if c.poll() is None:

@@ -97,7 +97,7 @@ def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, g
         expect = 2 if want["transient_g"] > 1.0 else (1 if want["transient_g"] > want["bound_g"] else 0)
         assert r["level"] == expect, r
     assert "shorter than one period" in rows[0]["notes"]  # 0.2 s record: the library's caveat is reported
-    # loads (issue 16): own statuses after the Table-1 rows, equal to table1 on the same forces, same states
+    # loads: own statuses after the Table-1 rows, equal to table1 on the same forces, same states
     final_msg = next(m for m in reversed(summary.messages) if summary_rows(m) and summary_rows(m)[0]["state"] == "final")
     for q in ("interface_force", "member_load"):
         lrows = summary_rows(final_msg, q)
@@ -111,7 +111,7 @@ def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, g
                 assert float(r[k]) == pytest.approx(w[k], rel=1e-9, abs=1e-12 * w["bound"]), (q, k)
             assert float(r["tuning"]) == w["tuning"] and float(r["t_peak"]) == pytest.approx(w["t_peak"] + g["t"][0])
     assert len(summary_rows(final_msg, None)) == 18 + 9 + 7
-    # outputs of a class the validation campaign did not find bounded (>= 95 %) are marked as estimates.
+    # validation status: outputs of a class the validation campaign did not find bounded (>= 95 %) are marked as estimates.
     # The shipped campaign summary (read here directly): interior accelerations bounded, interface DOFs not.
     import json
 
@@ -144,14 +144,14 @@ def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, g
     assert env_col.wait_for(1, 5)
     freq, env, names = decode_envelope(env_col.last())
     assert names == list(g["sc"].labels) and env.shape == (freq.size, g["sc"].n_out)
-    # the one SRS grid of the node and `gmss report` (issue 16): from 0.5 Hz, below the lowest coupled mode (0.73 Hz)
+    # the one SRS grid of the node and `gmss report`: from 0.5 Hz, below the lowest coupled mode (0.73 Hz)
     from gmss_ros.report import srs_frequencies
 
     np.testing.assert_array_equal(freq, srs_frequencies(sample_rate=1.0 / g["dt"]))
     assert freq[0] == pytest.approx(0.5) and freq[0] < np.sort(g["system"].frequencies_hz())[6]
     assert np.all(np.diff(freq) > 0) and np.all(env >= 0)
     # SRS at high frequency tends to the peak acceleration (rigid oscillator)
-    assert bounds.srs.n_samples == 1000
+    assert bounds.pipeline.srs.n_samples == 1000
 
 
 @pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
@@ -209,34 +209,10 @@ def test_bounds_faults_reset_and_final_after_loop(ros_env, galileo):
     resets = [m for m, lv_ in zip(msgs, levels) if lv_ == 1 and "monitor reset" in m]
     assert len(resets) == 2 and "gap" in resets[0] and "went back" in resets[1], resets
     assert bounds.resets == 2
-    assert bounds.force.checker.blocks_bad == 1 and bounds.response.checker.blocks_bad == 1
+    assert bounds.pipeline.force.checker.blocks_bad == 1 and bounds.pipeline.response.checker.blocks_bad == 1
     # the node is still alive and reporting after the faults
     n = len(diag)
     assert ros_env.spin_until(lambda: len(diag) > n, 2)
-
-
-def test_non_finite_rows_are_errors_and_invalid_streams_claim_no_exceedance(ros_env, galileo):
-    """Row levels: NaN/Inf is ERROR in any state (a NaN compares False: it must never read as OK); a stream
-    that is not the event's is WARN without an exceedance claim, even above the design limit."""
-    from types import SimpleNamespace
-
-    node = ros_env.add(BoundsNode(context=ros_env.context, parameter_overrides=_models(design_limit_g=2.0)))
-    node.monitor = SimpleNamespace(n_force_samples=10, n_response_samples=10)
-    base = {"node": 1, "dof": 1, "ratio": 1.0, "eq31_g": 1.0, "eq32_g": 1.0}
-    rows = [dict(base, label="a", transient_g=2.74e290, bound_g=float("nan")),
-            dict(base, label="b", transient_g=float("inf"), bound_g=3.0),
-            dict(base, label="c", transient_g=5.0, bound_g=3.0),  # above bound and design limit
-            dict(base, label="d", transient_g=1.0, bound_g=3.0)]
-    tbl = SimpleNamespace(rows=rows)
-    level = {st.values[2].value: st.level[0] for st in node._row_statuses(tbl, "final")}
-    assert level == {"a": 2, "b": 2, "c": 2, "d": 0}
-    node.events.invalid = ["first 0.34 s of the event not received on /lv/modal_force"]
-    out = node._row_statuses(tbl, "incomplete")
-    level = {st.values[2].value: st.level[0] for st in out}
-    assert level == {"a": 2, "b": 2, "c": 1, "d": 1}
-    for st in out[2:]:
-        assert "exceeds" not in st.message and "not a valid load (incomplete: first 0.34 s" in st.message
-        assert {kv.key: kv.value for kv in st.values}["reason"].startswith("first 0.34 s")
 
 
 @pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
@@ -257,7 +233,7 @@ def test_an_incomplete_end_with_an_empty_segment_is_still_published(ros_env, gal
         assert ros_env.wait_for_match(p, 1)
     pi.publish(String(data=json.dumps({"event_id": "e1", "sample_rate_hz": 1.0 / g["dt"], "first_sample_time_s": 0.0,
                                        "play_samples": 400})))
-    assert ros_env.spin_until(lambda: bounds.events.event is not None, 5)
+    assert ros_env.spin_until(lambda: bounds.pipeline.bounds_state.event is not None, 5)
     for a in range(100, 400, 100):
         pf.publish(encode_block(t[a:a + 100], F[a:a + 100], list(lv.mode_labels)))
     ps.publish(String(data=json.dumps({"state": "done", "event": "done", "total_samples": 400, "total_blocks": 4})))
@@ -274,18 +250,17 @@ def test_an_incomplete_end_with_an_empty_segment_is_still_published(ros_env, gal
 
 @pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
 def test_bounds_node_and_table1_agree_on_the_level_of_every_output(ros_env, tmp_path):
-    """Issue 24 item 4: the same bag and options through player -> coupling -> bounds (in process) and through
+    """One verdict rule: the same bag and options through player -> coupling -> bounds (in process) and through
     ``gmss table1`` (its default ``--dofs paper`` table, every paper DOF bounded): the node's worst summary level
     is the level of table1's verdict line, and each output's level equals the one table1's verdict uses
     (``summary_levels``).  With ``design_limit_g`` 2.2 g this event has one ERROR (n7_d1 above the limit) and one
     WARN (n8_d1 above its bound), both outside the paper's DOFs: table1 used to say "bound >= transient at all 9
     DOFs"."""
-    import argparse
     import io
     from contextlib import redirect_stdout
 
     from campaign_helpers import unbounded_event_bag
-    from gmss_ros import cli
+    from gmss_ros import cli, inputs
     from gmss_ros.dynamics.monitor import LEVELS, summary_levels
     from gmss_ros.report import run_analysis
 
@@ -321,7 +296,7 @@ def test_bounds_node_and_table1_agree_on_the_level_of_every_output(ros_env, tmp_
     word = out[-1].split(":")[0]
     assert word == ["OK", "WARN", "ERROR"][max(node.values())] == "ERROR", out[-1]
     # each output: the level table1's verdict gives it (the same rule on the offline analysis) is the node's
-    inp = cli.load_inputs(argparse.Namespace(params=None, sc=str(SC_FILE), lv=str(LV_FILE), bag=None), bag=bag)
+    inp = inputs.load_inputs(sc=SC_FILE, lv=LV_FILE, bag=bag)
     a = run_analysis(inp.sc, inp.lv, inp.times, inp.modal_force, quantities="all")
     offline = {(x.quantity, x.label): LEVELS.index(x.level) for x in summary_levels(a.spacecraft, a.tables, limit)}
     assert offline == node

@@ -1,4 +1,4 @@
-"""The one verdict rule (issue 24 item 4): the bounds node, ``gmss table1`` / ``report`` and the campaign agree.
+"""The one verdict rule: the bounds node, ``gmss table1`` / ``report`` and the campaign agree.
 
 :func:`gmss_ros.dynamics.monitor.output_level` is the level of one output (ERROR: not finite or above the
 design limit; WARN: transient above the bound; else OK); the node's ``row_verdict`` and the CLI's verdict line
@@ -72,11 +72,10 @@ def bag(tmp_path_factory):
 @pytest.fixture(scope="module")
 def everything(bag):
     """Rows of every output of the event: accelerations at every n<node>_d1..3 DOF and every load."""
-    from gmss_ros import cli
+    from gmss_ros import inputs
     from gmss_ros.report import run_analysis
-    import argparse
 
-    inp = cli.load_inputs(argparse.Namespace(params=None, sc=str(SC), lv=str(LV), bag=None), bag=bag)
+    inp = inputs.load_inputs(sc=SC, lv=LV, bag=bag)
     a = run_analysis(inp.sc, inp.lv, inp.times, inp.modal_force, dofs="all", quantities="all")
     rows = {}
     for q, t in a.tables.items():
@@ -86,13 +85,12 @@ def everything(bag):
 
 
 def test_summary_levels_cover_every_output_whatever_the_table_shows(bag, everything):
-    from gmss_ros import cli
+    from gmss_ros import inputs
     from gmss_ros.report import run_analysis
-    import argparse
 
     _, rows = everything
     assert len(rows) == 18 + 9 + 7
-    inp = cli.load_inputs(argparse.Namespace(params=None, sc=str(SC), lv=str(LV), bag=None), bag=bag)
+    inp = inputs.load_inputs(sc=SC, lv=LV, bag=bag)
     paper = run_analysis(inp.sc, inp.lv, inp.times, inp.modal_force, dofs="paper", quantities="all")
     assert len(paper.table.rows) == 9
     for limit in (0.0, 2.2):
@@ -116,7 +114,7 @@ def _table1(*args) -> tuple[int, str]:
 
 
 def test_table1_verdict_covers_every_output_not_only_the_dofs_shown(bag, everything):
-    """Issue 24 item 4: on the paper's DOFs table1 said "bound >= transient at all 9 DOFs" while n8_d1 (an
+    """On the paper's DOFs table1 used to say "bound >= transient at all 9 DOFs" while n8_d1 (an
     interface DOF, not printed) was above its bound and the node reported WARN there."""
     _, rows = everything
     paper = [(q, lab) for (q, lab) in rows if q == "acceleration" and int(lab[1]) in (1, 2, 3)]

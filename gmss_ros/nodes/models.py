@@ -11,7 +11,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from gmss_ros._paths import find_data
-from gmss_ros.nodes._startup import NodeConfigError
+from gmss_ros.nodes.params import NodeConfigError
 
 __all__ = ["params_file_dirs", "load_models"]
 

@@ -236,7 +236,8 @@ def main(argv=None) -> int:
     if out is not None:  # the calibrated design values of this run (bench/calibrate.py)
         from bench import calibrate
 
-        calibrate.run(out, ship=args.ship, command=f"calibrate.py {out} (from {summary['command']})")
+        shown = out.resolve().relative_to(ROOT) if out.resolve().is_relative_to(ROOT) else out.name
+        calibrate.run(out, ship=args.ship, command=f"calibrate.py {shown} (from {summary['command']})")
     return 0
 
 

@@ -381,12 +381,11 @@ def test_miniature_campaign_end_to_end(tmp_path, monkeypatch, capsys):
     capsys.readouterr()
     data = CAL.load_calibration(tmp_path / "a" / "calibration.json")
     again = json.loads((tmp_path / "b" / "calibration.json").read_text())
-    for x in (dict(data, validation=dict(data["validation"])), again):  # all but where and how long
+    first = json.loads(json.dumps(data))  # a copy: the reader's cache is not altered
+    for x in (first, again):  # all but where and how long
         x.pop("command"), x["validation"].pop("command"), x["validation"].pop("run_time_s")
         assert x["factors"]
-    assert json.dumps(dict(data, command=None, validation={k: v for k, v in data["validation"].items()
-                                                           if k not in ("command", "run_time_s")})) \
-        == json.dumps(dict(again, command=None))
+    assert json.dumps(first) == json.dumps(again)
     assert data["validation"]["seed"] == 5 and data["validation"]["families"] == ["truss", "beam_stick", "appendage"]
     d = C.load_outputs(tmp_path / "a" / "outputs.npz")
     n_cal = 0

@@ -48,6 +48,16 @@ def _row(quantity: str, label: str, unit: str, transient: float, bound: float | 
             "ratio": None if ratio is None else _finite(ratio)}
 
 
+def _calibration(r: Any, value_key: str) -> dict:
+    """The calibrated value of a monitor row (``calibrated``, ``factor``, ``output_class``, ``coverage``, ``basis``):
+    none when the campaign has no ``coverage`` (the rows are then exactly as without it)."""
+    if r.get("coverage") is None:
+        return {}
+    v = r.get(value_key)
+    return {"calibrated": None if v is None else float(v), "factor": r.get("factor"),
+            "output_class": r.get("output_class"), "coverage": float(r["coverage"]), "basis": r.get("basis")}
+
+
 def _load_forces(spec: CaseSpec) -> Any:
     """The force record as ``gmss table1`` loads it (bag) or from an event file, with the models."""
     from gmss_ros import inputs
@@ -75,7 +85,8 @@ def compute_case(spec: CaseSpec) -> dict:
     rows = []
     if "acceleration" in spec.outputs:
         for r in a.table.rows:
-            rows.append(_row("acceleration", r.label, "g", r.transient_g, r.bound_g, r.eq31_g, r.eq32_g))
+            rows.append({**_row("acceleration", r.label, "g", r.transient_g, r.bound_g, r.eq31_g, r.eq32_g),
+                         **_calibration(r, "calibrated_g")})
     srs_out = None
     if "acceleration" in spec.outputs:
         s = dict(spec.srs)
@@ -88,10 +99,11 @@ def compute_case(spec: CaseSpec) -> dict:
     for q in ("interface_force", "member_load"):
         if q in spec.outputs and q in a.tables:
             for r in a.tables[q].rows:
-                rows.append(_row(q, r["label"], r["unit"], float(r["transient"]), float(r["bound"]),
-                                 float(r["eq33"]), float(r["eq34"])))
+                rows.append({**_row(q, r["label"], r["unit"], float(r["transient"]), float(r["bound"]),
+                                    float(r["eq33"]), float(r["eq34"])), **_calibration(r, "calibrated")})
     for r in rows:  # a load that cannot be trusted fails its case (JSON has no inf/NaN; never an OK row)
-        bad = [k for k in ("transient", "bound", "bound_a", "bound_b") if r[k] is not None and not math.isfinite(r[k])]
+        bad = [k for k in ("transient", "bound", "bound_a", "bound_b", "calibrated")
+               if r.get(k) is not None and not math.isfinite(r[k])]
         if bad:
             raise ValueError(f"{spec.force_path}: {r['quantity']} {r['label']}: {bad[0]} {r[bad[0]]!r} is not finite "
                              "(the forces overflow the analysis): not a valid load")

@@ -57,6 +57,14 @@ class EnvelopeRow:
         The case that governs the warning: the worst level, then the smallest ratio (None when OK).
     governing_ratio : float or None
         Its ratio (bound / transient of that case).
+    calibrated, calibrated_case : float or None, str or None
+        With a campaign ``coverage``: max over cases of the calibrated value (factor x bound) and its case; None
+        when the output's class has no calibrated value (or without a coverage).  The level then compares each
+        case's transient with that case's calibrated value (:func:`~gmss_ros.dynamics.monitor.output_level`).
+    coverage : float or None
+        The coverage of the calibrated values (None: off).
+    factor : float or None
+        The factor applied (the same in every case of a class).
     """
 
     quantity: str
@@ -74,6 +82,10 @@ class EnvelopeRow:
     not_bounded: tuple = ()
     governing_case: str | None = None
     governing_ratio: float | None = None
+    calibrated: float | None = None
+    calibrated_case: str | None = None
+    coverage: float | None = None
+    factor: float | None = None
 
     @property
     def bounded(self) -> bool | None:
@@ -108,10 +120,12 @@ def envelope(results: Sequence[dict]) -> list[EnvelopeRow]:
             if e is None:
                 e = acc[key] = {"unit": r["unit"], "transient": -math.inf, "transient_case": None, "bound": None,
                                 "bound_case": None, "min_ratio": None, "min_ratio_case": None, "n": 0,
-                                "level": None, "not_bounded": [], "worst": None}
+                                "level": None, "not_bounded": [], "worst": None, "calibrated": None,
+                                "calibrated_case": None, "coverage": None, "factor": None}
             e["n"] += 1
             if r["bound"] is not None:
-                lvl, _ = output_level(r["transient"], r["bound"])
+                lvl, _ = output_level(r["transient"], r["bound"], calibrated=r.get("calibrated"),
+                                      coverage=r.get("coverage"))
                 if lvl != "ok":
                     e["not_bounded"].append(cid)
                 # the governing case of a warning: the worst level, then the smallest ratio, then campaign order
@@ -119,6 +133,11 @@ def envelope(results: Sequence[dict]) -> list[EnvelopeRow]:
                 if e["level"] is None or rank > e["worst"][0]:
                     e["worst"] = (rank, cid, r["ratio"])
                 e["level"] = worst_level([lvl, e["level"] or "ok"])
+            if r.get("coverage") is not None:
+                e["coverage"], e["factor"] = r["coverage"], r.get("factor")
+                c = r.get("calibrated")
+                if c is not None and (e["calibrated"] is None or c > e["calibrated"]):
+                    e["calibrated"], e["calibrated_case"] = c, cid
             if r["transient"] > e["transient"]:
                 e["transient"], e["transient_case"] = r["transient"], cid
             if r["bound"] is not None and (e["bound"] is None or r["bound"] > e["bound"]):
@@ -135,7 +154,9 @@ def envelope(results: Sequence[dict]) -> list[EnvelopeRow]:
                                conservatism=cons, min_case_ratio=e["min_ratio"], min_ratio_case=e["min_ratio_case"],
                                n_cases=e["n"], level=e["level"], not_bounded=tuple(e["not_bounded"]),
                                governing_case=e["worst"][1] if e["not_bounded"] else None,
-                               governing_ratio=e["worst"][2] if e["not_bounded"] else None))
+                               governing_ratio=e["worst"][2] if e["not_bounded"] else None,
+                               calibrated=e["calibrated"], calibrated_case=e["calibrated_case"],
+                               coverage=e["coverage"], factor=e["factor"]))
     return out
 
 

@@ -9,8 +9,8 @@ A campaign file (YAML, ``kind: campaign``) names
   ``name`` and ``launch_vehicle`` (the LV name the forces were made for; required when
   there are several LVs);
 * ``gmss``: the :class:`~gmss_ros.dynamics.options.BoundOptions` fields (``method``,
-  ``tunings``, ``weights``, ``interface``, ``payload``, ``bound_rule``, ``coupling_tol``)
-  and ``dofs`` (``paper``, ``all`` or a list of labels, as ``gmss table1 --dofs``);
+  ``tunings``, ``weights``, ``interface``, ``payload``, ``bound_rule``, ``coupling_tol``, ``coverage``: the
+  calibrated design values, 0.95 or 0.99, whose envelope the verdict compares with) and ``dofs`` (``paper``, ``all`` or a list of labels, as ``gmss table1 --dofs``);
 * ``outputs``: any of ``acceleration``, ``interface_force``, ``member_load`` (default all);
 * ``srs``: ``q``, ``f_min``, ``f_max``, ``points_per_octave`` of the SRS envelope.
 
@@ -43,7 +43,7 @@ OUTPUTS = ("acceleration", "interface_force", "member_load")
 _TOP_KEYS = ("kind", "format_version", "name", "description", "launch_vehicle", "launch_vehicles", "payloads",
              "events", "gmss", "outputs", "srs")
 _EVENT_KEYS = ("name", "bag", "glob", "event", "launch_vehicle", "description")
-_GMSS_KEYS = ("method", "tunings", "weights", "interface", "payload", "bound_rule", "coupling_tol", "dofs")
+_GMSS_KEYS = ("method", "tunings", "weights", "interface", "payload", "bound_rule", "coupling_tol", "coverage", "dofs")
 _SRS_KEYS = ("q", "f_min", "f_max", "points_per_octave")
 _NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
 

@@ -23,13 +23,28 @@ from typing import Sequence
 
 from .envelope import EnvelopeRow, mean_conservatism
 
-__all__ = ["status_of", "status_note", "verdict_line", "write_tables", "format_envelope"]
+__all__ = ["status_of", "status_note", "verdict_line", "write_tables", "format_envelope", "calibration_notes"]
 
 _CASE_COLS = ("case_id", "event", "payload", "launch_vehicle", "status", "error", "quantity", "label", "unit",
               "transient", "bound", "bound_a", "bound_b", "ratio")
 _ENV_COLS = ("quantity", "label", "unit", "transient", "transient_case", "bound", "bound_case", "conservatism",
              "min_case_ratio", "min_ratio_case", "n_cases", "cases_not_bounded", "governing_case", "governing_ratio",
              "status", "status_note")
+#: The envelope columns added when the campaign has a ``coverage`` (calibrated design values; absent without one).
+_CAL_COLS = ("calibrated", "calibrated_case", "factor", "coverage")
+
+
+def _env_cols(env: Sequence[EnvelopeRow]) -> tuple:
+    return _ENV_COLS + (_CAL_COLS if any(e.coverage is not None for e in env) else ())
+
+
+def _what_fails(row: EnvelopeRow) -> str:
+    """What a case's level compared: the bound, or the calibrated value with a coverage."""
+    if row.coverage is None:
+        return "bound < transient"
+    if row.factor is None:
+        return f"no calibrated value at {row.coverage:.0%} coverage (class not calibrated)"
+    return f"calibrated value ({row.coverage:.0%} coverage) < transient"
 
 
 def status_of(row: EnvelopeRow, complete: bool) -> str:
@@ -48,7 +63,7 @@ def status_note(row: EnvelopeRow, complete: bool) -> str:
         k = len(row.not_bounded)
         ratio = f", ratio {row.governing_ratio:.3g}" if row.governing_ratio is not None else ""
         env = "" if row.bounded else "; the enveloped bound is below the enveloped transient too"
-        return (f"bound < transient in {k} of {row.n_cases} cases: governing case {row.governing_case}{ratio}"
+        return (f"{_what_fails(row)} in {k} of {row.n_cases} cases: governing case {row.governing_case}{ratio}"
                 + env + ("" if complete else "; some cases failed"))
     if row.bound is not None and not complete:
         return "some cases failed: enveloped over the cases that ran"
@@ -72,11 +87,14 @@ def verdict_line(env: Sequence[EnvelopeRow], complete: bool, outside: Sequence[d
     if not n:
         text = "envelope INCOMPLETE: no output enveloped (no case ran)" if not complete else "envelope: no output"
     elif not bad:
-        text = f"envelope {'OK' if complete else 'INCOMPLETE'}: every case bounded all {n} outputs" + (
+        what = "bounded" if env[0].coverage is None else f"kept within the calibrated value ({env[0].coverage:.0%})"
+        text = f"envelope {'OK' if complete else 'INCOMPLETE'}: every case {what} all {n} outputs" + (
             "" if complete else " (of the cases that ran)")
     else:
         worst = "ERROR" if any(e.level == "error" for e in bad) else "WARN"
-        text = f"envelope {worst}: bound < transient in some case at {len(bad)} of {n} outputs: " + _named(
+        what = "bound < transient" if bad[0].coverage is None else (
+            f"calibrated value ({bad[0].coverage:.0%} coverage) < transient, or no calibrated value,")
+        text = f"envelope {worst}: {what} in some case at {len(bad)} of {n} outputs: " + _named(
             [{"quantity": e.quantity, "label": e.label, "governing_case": e.governing_case,
               "governing_ratio": e.governing_ratio} for e in bad])
     if outside:
@@ -98,7 +116,7 @@ def _env_values(e: EnvelopeRow, complete: bool) -> dict:
     """The envelope columns of one output (:data:`_ENV_COLS`)."""
     extra = {"cases_not_bounded": len(e.not_bounded), "status": status_of(e, complete),
              "status_note": status_note(e, complete)}
-    return {k: extra[k] if k in extra else getattr(e, k) for k in _ENV_COLS}
+    return {k: extra[k] if k in extra else getattr(e, k) for k in _env_cols([e])}
 
 
 def write_tables(out_dir: str | Path, results: Sequence[dict], env: Sequence[EnvelopeRow], srs_env: dict | None,
@@ -125,7 +143,7 @@ def write_tables(out_dir: str | Path, results: Sequence[dict], env: Sequence[Env
     p = out / "envelope.csv"
     with open(p, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
-        w.writerow(_ENV_COLS)
+        w.writerow(_env_cols(env))
         for e in env:
             w.writerow([_csv_value(v) for v in _env_values(e, complete).values()])
     paths.append(p)
@@ -158,19 +176,36 @@ def _fmt(v: float | None, unit: str) -> str:
 def format_envelope(env: Sequence[EnvelopeRow], complete: bool) -> str:
     """The envelope as a text table, one block per quantity."""
     lines = []
+    cal = any(e.coverage is not None for e in env)
     for q in dict.fromkeys(e.quantity for e in env):
         rows = [e for e in env if e.quantity == q]
         lines.append(f"{q} ({rows[0].unit}{' / ' + rows[-1].unit if rows[-1].unit != rows[0].unit else ''}):")
         lines.append(f"  {'output':<14s} {'max transient':>13s} {'governing case':<26s} {'max bound':>11s} "
-                     f"{'governing case':<26s} {'bound/tr':>8s}  status")
+                     f"{'governing case':<26s} {'bound/tr':>8s}  " + (f"{'calibrated':>11s} {'factor':>6s}  "
+                                                                     if cal else "") + "status")
         for e in rows:
             cons = "-" if e.conservatism is None or not math.isfinite(e.conservatism) else f"{e.conservatism:.2f}"
             note = status_note(e, complete) if e.bound is not None and e.level != "ok" else ""
+            cells = ""
+            if cal:
+                cells = (f"{'none' if e.calibrated is None else _fmt(e.calibrated, e.unit):>11s} "
+                         f"{'—' if e.factor is None else format(e.factor, '.3f'):>6s}  ")
             lines.append(f"  {e.label:<14s} {_fmt(e.transient, e.unit):>13s} {e.transient_case:<26s} "
-                         f"{_fmt(e.bound, e.unit):>11s} {(e.bound_case or '-'):<26s} {cons:>8s}  "
+                         f"{_fmt(e.bound, e.unit):>11s} {(e.bound_case or '-'):<26s} {cons:>8s}  {cells}"
                          f"{status_of(e, complete)}" + (f" ({note})" if note else ""))
     mc = mean_conservatism(env)
     if mc:
         lines.append("mean envelope conservatism (bound / transient): "
                      + ", ".join(f"{q} {v:.2f}" for q, v in mc.items()))
     return "\n".join(lines)
+
+
+def calibration_notes(results: Sequence[dict]) -> list[str]:
+    """With a ``coverage``: the header line and the distinct factor bases of the cases' rows (which factor was
+    applied to which class, and why); empty without one."""
+    rows = [r for res in results if res.get("status") == "ok" for r in res["rows"] if r.get("coverage") is not None]
+    if not rows:
+        return []
+    bases = list(dict.fromkeys(str(r["basis"]) for r in rows if r.get("basis")))
+    return ([f"Calibrated = factor x bound, for {rows[0]['coverage']:.0%} coverage of the validation campaign "
+             "(docs/validation.md); factors applied:"] + [f"  {b}" for b in bases])

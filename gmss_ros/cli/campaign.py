@@ -93,7 +93,7 @@ def main(args: argparse.Namespace) -> int:
     from gmss_ros.campaign.report import write_report
     from gmss_ros.campaign.scheduler import run_cases
     from gmss_ros.campaign.store import ResultStore
-    from gmss_ros.campaign.summary import format_envelope, verdict_line, write_tables
+    from gmss_ros.campaign.summary import calibration_notes, format_envelope, verdict_line, write_tables
 
     t0 = time.perf_counter()
     camp = load_campaign(args.campaign)  # a CampaignError (ValueError): one line, exit 2
@@ -135,6 +135,8 @@ def main(args: argparse.Namespace) -> int:
     rep = write_report(out / "report.html", title=f"Load campaign {camp.name}", results=results, env=env,
                        srs_env=srs_env, complete=complete, info=info)
     print(format_envelope(env, complete))
+    for line in calibration_notes(results):  # which factor was applied, and why (with a coverage)
+        print(line)
     for r in failed:
         print(f"gmss campaign: error: case {r['case_id']} failed: {r['error']}", file=sys.stderr)
     verdict = verdict_line(env, complete, outside_envelope(results))

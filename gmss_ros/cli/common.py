@@ -84,6 +84,26 @@ def _design_limit(text: str) -> float:
     return v
 
 
+#: The coverages of calibrated design values (gmss_ros.dynamics.options.COVERAGES, written out: test_cli checks).
+COVERAGES = (0.95, 0.99)
+
+
+def _coverage(text: str) -> float | None:
+    """``0.95`` / ``0.99`` (also ``95%`` / ``99%``) or ``none`` (off)."""
+    t = text.strip().lower()
+    if t in ("none", "off"):
+        return None
+    try:
+        v = float(t[:-1]) / 100.0 if t.endswith("%") else float(t)
+    except ValueError:
+        v = math.nan
+    for c in COVERAGES:
+        if abs(v - c) < 1e-12:
+            return c
+    raise argparse.ArgumentTypeError(f"{text!r}: a coverage is 0.95 or 0.99 (the calibrated coverages of the "
+                                     "validation campaign, docs/validation.md) or none")
+
+
 def _dofs(text: str) -> Any:
     """``paper``, ``all`` or comma-separated output DOF labels."""
     t = text.strip()
@@ -130,6 +150,10 @@ def add_gmss(p: argparse.ArgumentParser) -> None:
     g.add_argument("--design-limit-g", type=_design_limit, default=0.0, metavar="G",
                    help="design limit load, g (0 = none): an acceleration above it is ERROR in the verdict, as the "
                         "bounds node's design_limit_g")
+    g.add_argument("--coverage", type=_coverage, default=None, metavar="P",
+                   help="calibrated design values beside the bounds: factor x bound for coverage P (0.95 or 0.99) "
+                        "of the validation campaign, per output class; the verdict compares with them "
+                        "(default none: the bounds alone)")
 
 
 def add_quiet(p: argparse.ArgumentParser) -> None:
@@ -163,11 +187,12 @@ def warn(cmd: str, msg: str) -> None:
 
 
 def bound_options(args: argparse.Namespace) -> Any:
-    """The :class:`~gmss_ros.dynamics.options.BoundOptions` of the GMSS options (``--method``, ``--tunings``, ``--bound``)."""
+    """The :class:`~gmss_ros.dynamics.options.BoundOptions` of the GMSS options (``--method``, ``--tunings``,
+    ``--bound``, ``--payload``, ``--coverage``)."""
     from gmss_ros.dynamics.options import BoundOptions
 
     return BoundOptions(tunings=tuple(args.tunings), method=args.method, bound_rule=args.bound_rule,
-                        payload=getattr(args, "payload", "unloaded"))
+                        payload=getattr(args, "payload", "unloaded"), coverage=getattr(args, "coverage", None))
 
 
 def load_models(args: argparse.Namespace) -> inputs.Models:

@@ -47,6 +47,8 @@ CLASS_NAMES = {
     ("interface_force", "interface_force"): "interface forces",
     ("member_load", "interior"): "member loads",
     ("member_load", "interface_adjacent"): "interface-adjacent member loads",
+    ("member_load", "interface_spanning"): "interface-spanning member loads",
+    ("member_load", "unclassified"): "member loads the model cannot classify",
 }
 #: Why a class the calibration file does not hold has no calibrated value.
 _NOT_VALIDATED = {

@@ -369,14 +369,21 @@ def verdict_line(a: Analysis, quantity: str | None = "acceleration", design_limi
     n = len(levels)
     per_q = {q: sum(1 for x in levels if x.quantity == q) for q in _OUTPUT_NAMES}
     worst = worst_level(x.level for x in levels)
-    if worst == "ok":
+    cov = a.table.coverage
+    if worst == "ok" and cov is not None:
+        text = (f"OK: calibrated value ({cov:.0%} coverage) >= transient at all {n} outputs ("
+                + ", ".join(_count(k, q) for q, k in per_q.items() if k) + ")")
+    elif worst == "ok":
         text = (f"OK: bound >= transient at all {n} outputs ("
                 + ", ".join(_count(k, q) for q, k in per_q.items() if k) + ")")
     else:
         clauses = []
         for why, what in (("non_finite", "transient or bound not finite"),
                           ("design_limit", f"transient above the design limit {design_limit_g:g} g"),
-                          ("exceeds_bound", "bound < transient")):
+                          ("exceeds_bound", "bound < transient"),
+                          ("exceeds_calibrated", f"calibrated value ({cov or 0:.0%} coverage) < transient"),
+                          ("no_calibrated_value", f"no calibrated value at {cov or 0:.0%} coverage (class not "
+                                                  "calibrated; bound >= transient)")):
             bad = [x for x in levels if x.why == why]
             if not bad:
                 continue

@@ -14,7 +14,7 @@ from typing import Any
 
 from .analysis import PAPER_TABLE1
 
-__all__ = ["table1_text", "json_rows", "header_lines", "shows_paper"]
+__all__ = ["table1_text", "json_rows", "header_lines", "shows_paper", "calibrated_cells", "calibration_footer"]
 
 
 def shows_paper(a: Any) -> bool:
@@ -34,6 +34,9 @@ def table1_text(a: Any, quantity: str = "acceleration") -> str:
     paper = a.paper and any(r["label"] in PAPER_TABLE1 for r in rows)
     head = (f"{'Node':>4s} {'DOF':>4s} {'Transient':>10s} {'Shock spectra':>14s} {'Ratio':>6s} {'Eq.31':>7s} "
             f"{'Eq.32':>7s}")
+    cal = tbl.coverage is not None
+    if cal:
+        head += f" {'Calibrated':>10s} {'Factor':>6s}  {'Class':<9s}"
     if paper:
         head += f"   {'Paper tr.':>9s} {'Paper s.s.':>10s}"
     lines = ["Comparison of the transient and generalized shock spectra (acceleration in g's)", head]
@@ -45,6 +48,8 @@ def table1_text(a: Any, quantity: str = "acceleration") -> str:
         ratio = shown_ratio(r, floor)
         line = (f"{node:>4s} {dof:>4s} {r['transient_g']:10.2f} {r['bound_g']:14.2f} "
                 f"{'—' if ratio is None else f'{ratio:.2f}':>6s} {r['eq31_g']:7.2f} {r['eq32_g']:7.2f}")
+        if cal:
+            line += calibrated_cells(r["calibrated_g"], r["factor"], r["output_class"], 10)
         if paper and r["label"] in PAPER_TABLE1:
             pt, ps = PAPER_TABLE1[r["label"]]
             line += f"   {pt:9.2f} {ps:10.2f}"
@@ -52,7 +57,22 @@ def table1_text(a: Any, quantity: str = "acceleration") -> str:
     if any(shown_ratio(r, floor) is None for r in rows):
         lines.append(f"— : transient below {floor:.3g} g (the ratio floor: {100 * RATIO_FLOOR:g} % of the largest "
                      f"transient, at least {RATIO_FLOOR_G:g} g); the ratio of two near-zero values is not shown")
-    return "\n".join(lines)
+    return "\n".join(lines + calibration_footer(tbl))
+
+
+def calibrated_cells(value: Any, factor: Any, output_class: Any, width: int) -> str:
+    """The calibrated-value cells of a printed acceleration row: value (g), factor, class; ``none`` without one."""
+    if value is None or factor is None:
+        return f" {'none':>{width}s} {'—':>6s}  {output_class or '':<9s}"
+    return f" {float(value):{width}.2f} {float(factor):6.3f}  {output_class or '':<9s}"
+
+
+def calibration_footer(tbl: Any) -> list[str]:
+    """Which factor was applied to the rows of ``tbl`` and why (none without a coverage)."""
+    if tbl.coverage is None:
+        return []
+    return ([f"Calibrated = factor x shock spectra, for {tbl.coverage:.0%} coverage of the validation campaign "
+             "(docs/validation.md); factors applied:"] + [f"  {b}" for b in tbl.calibration_notes()])
 
 
 def json_rows(a: Any, quantity: str = "acceleration") -> list:
@@ -87,6 +107,8 @@ def header_lines(a: Any, source: str, models: str, quantity: str = "acceleration
         "eq31": "eq34 (modal acceleration, as eq31)", "eq32": "eq33 (modal displacement, as eq32)"}.get(
         a.table.bound_rule, f"{a.table.bound_rule} of eq33/eq34")
     limit = f", design limit {design_limit_g:g} g" if design_limit_g > 0 else ""
+    cov = a.table.coverage
+    cal = "" if cov is None else f"; calibrated values for {cov:.0%} coverage (verdict against them)"
     return [f"Forces:  {source}",
             f"Models:  {models} (spacecraft {a.spacecraft.name}, launch vehicle {a.launch_vehicle.name})",
-            f"GMSS:    method {meta['method']}, tunings {tun}, shock spectra = {col} envelope{limit}"]
+            f"GMSS:    method {meta['method']}, tunings {tun}, shock spectra = {col} envelope{limit}{cal}"]

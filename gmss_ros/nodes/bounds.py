@@ -124,7 +124,8 @@ class BoundsNode(Node):
         self.get_logger().info(
             f"GMSS bounds of {sc.name} on {self.launch_vehicle.name}: {len(self.pipeline.summary_dofs())} summary "
             f"DOFs, tunings {list(o.tunings)}, {o.method}/{o.weights}/{o.interface}/{o.payload}, design bound "
-            f"{o.bound_rule}"
+            f"{o.bound_rule}" + ("" if o.coverage is None else f", calibrated values for {o.coverage:.0%} coverage: "
+                                 + "; ".join(self.pipeline.calibration_notes()))
         )
 
     def destroy_node(self) -> None:

@@ -91,9 +91,14 @@ class BoundsConfig:
         if srs.points_per_octave and srs.f_max <= srs.f_min:
             raise NodeConfigError(f"parameter 'srs_f_max' ({srs.f_max} Hz) must exceed 'srs_f_min' "
                                   f"({srs.f_min} Hz)")
+        coverage = prm.get("coverage", 0.0)
+        if coverage not in (0.0, 0.95, 0.99):
+            raise NodeConfigError(f"parameter 'coverage' ({coverage!r}): must be 0.95 or 0.99 (the calibrated "
+                                  "coverages of the validation campaign), or 0 for off")
         try:
             options = BoundOptions(tunings=tuple(prm["tunings"]), method=prm["method"], weights=prm["weights"],
-                                   interface=prm["interface"], payload=prm["payload"], bound_rule=prm["bound_rule"])
+                                   interface=prm["interface"], payload=prm["payload"], bound_rule=prm["bound_rule"],
+                                   coverage=coverage or None)
         except (ValueError, TypeError) as exc:
             raise NodeConfigError(f"GMSS options: {exc}") from None
         return cls(options=options, dofs=tuple(prm["dofs"]) or None, dt=prm["dt"] if prm["dt"] > 0.0 else None,
@@ -206,6 +211,7 @@ class BoundsPipeline:
         self.loads = self.LOADS if spacecraft.member_coefficients is not None else self.LOADS[:1]
         self.monitor = None
         self._build_monitor(config.dt or 1e-3)  # validate the GMSS options now (bad options: exit 2)
+        self._calibration = self.monitor.calibration  # the factors of the outputs (coverage; read once, at start)
         # force-side numerics (LV-alone analysis, Eq. 25 base-drive peaks) run in a worker thread, in order,
         # overlapping the response side (transient maxima, SRS) and the message handling of the caller's thread
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="bounds_force")
@@ -474,6 +480,15 @@ class BoundsPipeline:
                 self.monitor.warm_up()
         except (ValueError, TypeError) as exc:
             raise NodeConfigError(f"GMSS options: {exc}") from None
+
+    def calibration_notes(self) -> list[str]:
+        """Which calibration factor is applied to which output class, and why (empty without a ``coverage``)."""
+        cal = getattr(self.monitor, "calibration", None) or self._calibration
+        if not cal:
+            return []
+        from gmss_ros.dynamics.calibration import calibration_note
+
+        return calibration_note([c for q in cal.values() for c in q])
 
     def _build_srs(self, dt: float) -> None:
         from gmss_ros.dynamics.srs import SRSStream, srs_grid

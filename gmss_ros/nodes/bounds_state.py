@@ -57,17 +57,21 @@ class Counts(NamedTuple):
 
 
 def row_verdict(transient: float, bound: float, ratio: float, state: str, reason: str,
-                limit: float, unit: str = "g") -> tuple[Level, str]:
+                limit: float, unit: str = "g", *, calibrated: float | None = None,
+                coverage: float | None = None) -> tuple[Level, str]:
     """Level and text of one summary row (module docstring of the bounds node, ``/gmss/summary``).
 
     A non-finite transient or bound is an error in every state; a stream that is not the event's
     (``state`` other than ``running``/``final``) is a warning without an exceedance claim; otherwise the level
     is :func:`gmss_ros.dynamics.monitor.output_level`'s (the rule ``gmss table1`` applies too).  ``unit``:
     ``"g"`` for accelerations (``limit`` in g), ``"N"``/``"N m"`` for loads (``limit`` 0: none).
+    ``calibrated``, ``coverage``: the row's calibrated design value and the coverage chosen (None: off), compared
+    with the transient instead of the bound (:func:`~gmss_ros.dynamics.monitor.output_level`).
     """
     tr, bd = transient, bound
     u = f" {unit}"
-    level, why = output_level(tr, bd, limit)  # the one rule, shared with table1, report and the campaign
+    # the one rule, shared with table1, report and the campaign
+    level, why = output_level(tr, bd, limit, calibrated=calibrated, coverage=coverage)
     if why == "non_finite":
         return "error", f"not a valid result: transient {tr:.4g}{u}, bound {bd:.4g}{u} (non-finite)"
     if state not in ("running", "final"):  # no exceedance is claimed (nor an OK given) from a stream not the event's
@@ -76,6 +80,14 @@ def row_verdict(transient: float, bound: float, ratio: float, state: str, reason
         return "error", f"transient {tr:.4g}{u} exceeds the design limit {limit:.4g}{u}"
     if why == "exceeds_bound":
         return "warn", f"transient {tr:.4g}{u} exceeds the GMSS bound {bd:.4g}{u}"
+    if coverage is not None:
+        p = f"{coverage:.0%} coverage"
+        if why == "no_calibrated_value":
+            return level, (f"transient {tr:.4g}{u} <= bound {bd:.4g}{u} (ratio {ratio:.3g}); no calibrated value "
+                           f"for {p} in this output's class")
+        word = "exceeds" if why == "exceeds_calibrated" else "<="
+        return level, (f"transient {tr:.4g}{u} {word} calibrated value {float(calibrated):.4g}{u} ({p}; bound "
+                       f"{bd:.4g}{u}, ratio {ratio:.3g})")
     return level, f"transient {tr:.4g}{u} <= bound {bd:.4g}{u} (ratio {ratio:.3g})"
 
 

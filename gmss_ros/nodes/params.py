@@ -282,6 +282,8 @@ BOUNDS = NodeInfo(
         ParamSpec("interface", "lv_alone", "Interface acceleration bound (Eq. 26/27)"),
         ParamSpec("payload", "unloaded", "LV-alone configuration: unloaded | interface_mass | rigid (the SC as the rigid body of its m_ii, Eq. 7)"),
         ParamSpec("bound_rule", "eq31", "Design bound: eq31 | eq32 | max | min"),
+        ParamSpec("coverage", 0.0, "Calibrated design values: 0.95 | 0.99 (factor x bound per output class, from the "
+                  "validation campaign; the level compares the transient with them) | 0 = off"),
         ParamSpec("dofs", [], "Summary DOF labels (default every n<node>_d1..3)", string_array=True),
         ParamSpec("design_limit_g", 0.0, "Design limit load, g (0 = none): a transient above it is ERROR",
                   read_only=False, min_value=0.0, max_value=_MAX),

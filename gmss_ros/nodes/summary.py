@@ -14,7 +14,8 @@ from typing import Any
 
 from gmss_ros.nodes.bounds_state import Level, load_state, row_verdict
 
-__all__ = ["Status", "acceleration_statuses", "load_statuses", "validation_status", "validation_note"]
+__all__ = ["Status", "acceleration_statuses", "calibration_values", "load_statuses", "validation_status",
+           "validation_note"]
 
 
 @dataclass(frozen=True)
@@ -47,6 +48,17 @@ def validation_status(sc: Any, payload: str, bound_rule: str) -> dict:
             "member_load": dict(zip(sc.member_labels, st.get("member_load", [])))}
 
 
+def calibration_values(row: Mapping[str, Any], value_key: str) -> dict:
+    """The calibrated design value of a row, as summary key-values after the former ones: ``value_key``
+    (``calibrated_g`` / ``calibrated``: factor x bound, None without a calibrated value), ``factor``,
+    ``output_class``, ``coverage``, ``basis`` (which factor and why); empty without a coverage."""
+    if row.get("coverage") is None:
+        return {}
+    v, f = row.get(value_key), row.get("factor")
+    return {value_key: None if v is None else float(v), "factor": None if f is None else float(f),
+            "output_class": row.get("output_class"), "coverage": float(row["coverage"]), "basis": row.get("basis")}
+
+
 def validation_note(status: str) -> str:
     """Suffix of a summary status message: empty for a validated bound (see :func:`validation_status`)."""
     from gmss_ros.dynamics.validation_status import STATUS_BOUND
@@ -75,13 +87,15 @@ def acceleration_statuses(node_name: str, hardware_id: str, rows: Iterable[Mappi
     out = []
     for r in rows:
         tr, bd = r["transient_g"], r["bound_g"]
-        level, text = row_verdict(tr, bd, r["ratio"], state, reason, limit_g)
+        cal = calibration_values(r, "calibrated_g")
+        level, text = row_verdict(tr, bd, r["ratio"], state, reason, limit_g, calibrated=cal.get("calibrated_g"),
+                                  coverage=cal.get("coverage"))
         checked = validation.get(r["label"], STATUS_ESTIMATE)
         values = dict(
             node=r["node"], dof=r["dof"], label=r["label"], transient_g=float(tr), bound_g=float(bd),
             ratio=float(r["ratio"]), eq31_g=float(r["eq31_g"]), eq32_g=float(r["eq32_g"]),
             design_limit_g=float(limit_g), state=state, reason=reason, force_samples=force_samples,
-            response_samples=response_samples, notes=notes, validation=checked)
+            response_samples=response_samples, notes=notes, validation=checked, **cal)
         out.append(Status(level, f"{node_name}: {r['label']}", f"{text} [{state}]" + validation_note(checked),
                           hardware_id, values))
     return out
@@ -110,11 +124,13 @@ def load_statuses(node_name: str, hardware_id: str, tables: Mapping[str, Any], s
         n = int(load_samples.get(q, 0))
         st, why = load_state(state, reason, q, n, response_samples)
         for r in tbl.rows:
+            cal = calibration_values(r, "calibrated")
             level, text = row_verdict(float(r["transient"]), float(r["bound"]), float(r["ratio"]), st, why, 0.0,
-                                      r["unit"])
+                                      r["unit"], calibrated=cal.get("calibrated"), coverage=cal.get("coverage"))
             checked = (validation or {}).get(q, {}).get(r["label"], STATUS_ESTIMATE)
-            values = dict(**dict(r), state=st, reason=why, load_samples=n, response_samples=int(response_samples),
-                          notes=notes, validation=checked)
+            raw = {k: v for k, v in dict(r).items() if k not in cal}
+            values = dict(**raw, state=st, reason=why, load_samples=n, response_samples=int(response_samples),
+                          notes=notes, validation=checked, **cal)
             out.append(Status(level, f"{node_name}: {q} {r['label']}", f"{text} [{st}]" + validation_note(checked),
                               hardware_id, values))
     return out

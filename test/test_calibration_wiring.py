@@ -54,7 +54,7 @@ def _one_error_line(proc, verb: str) -> str:
 
 def _numbers_close(got: str, want: str, tol: float = 0.011) -> None:
     """The same text, numbers within ``tol`` (printed with 2 decimals; the timing is not compared)."""
-    strip = lambda s: re.sub(r"computed in [0-9.]+ s", "computed in _ s", s)  # noqa: E731
+    strip = lambda s: re.sub(r"computed in \S+ s", "computed in _ s", s)  # noqa: E731
     g, w = strip(got).splitlines(), strip(want).splitlines()
     assert len(g) == len(w)
     num = re.compile(r"-?\d+\.\d+")
@@ -204,6 +204,18 @@ def test_table1_with_coverage_prints_calibrated_values_their_factor_and_why(caps
     assert "interface_spanning (no calibrated value)" in loads and "no calibrated value for 95% coverage" in loads
 
 
+def test_the_galileo_tables_of_the_docs_are_what_table1_prints(capsys):
+    """docs/validation.md shows the Galileo example's calibrated values: the blocks are the current output."""
+    doc = (REPO / "docs" / "validation.md").read_text()
+    part = doc[doc.index("**On the Galileo example**"):]
+    blocks = re.findall(r"```text\n(.*?)\n```", part, flags=re.S)[:2]
+    got = in_process(capsys, "table1", "-q", "--coverage", "0.99").stdout
+    _numbers_close(got.rstrip("\n"), blocks[0])
+    loads = in_process(capsys, "table1", "-q", "--coverage", "0.99", "--quantity", "member_load").stdout
+    table = loads.split("\n\n")[1]
+    _numbers_close(table, blocks[1])
+
+
 def test_table1_refuses_a_coverage_not_calibrated_and_a_bad_factors_file(capsys, tmp_path, monkeypatch):
     for bad in ("0.97", "95", "high"):
         line = _one_error_line(in_process(capsys, "table1", "-q", "--coverage", bad), "table1")
@@ -304,3 +316,17 @@ def test_a_campaign_case_with_coverage_has_the_calibrated_rows(tmp_path):
         lvl, _ = output_level(r1["transient"], r1["bound"], calibrated=r1["calibrated"], coverage=0.99)
         assert lvl in ("ok", "warn")
     assert not math.isnan(sum(r["bound"] for r in on["rows"]))
+
+
+def test_report_with_coverage_shows_the_calibrated_values_and_their_basis(capsys, tmp_path):
+    proc = in_process(capsys, "report", "-q", "-o", tmp_path / "r", "--coverage", "0.95")
+    assert proc.returncode == 0, proc.stderr
+    fac = shipped_factor("acceleration", "interior", 0.95)
+    assert f"x{fac:.3g} for 95% coverage of interior accelerations" in proc.stdout
+    page = (tmp_path / "r" / "index.html").read_text()
+    assert "Calibrated (95%) [g]" in page and f"x{fac:.3g} for 95% coverage of interior accelerations" in page
+    rows = json.loads((tmp_path / "r" / "table1.json").read_text())
+    assert all(r["calibrated_g"] == pytest.approx(fac * r["bound_g"]) for r in rows)
+    plain = in_process(capsys, "report", "-q", "-o", tmp_path / "p")
+    assert plain.returncode == 0 and "alibrat" not in plain.stdout
+    assert "Calibrated" not in (tmp_path / "p" / "index.html").read_text()

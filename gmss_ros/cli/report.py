@@ -81,6 +81,11 @@ def main(args: argparse.Namespace) -> int:
         prog.close()
     print(f"wrote {common.display(index)} ({verdict_line(a, None, args.design_limit_g)}; "
           f"{time.perf_counter() - t0:.1f} s)")
+    from gmss_ros.report.tables import calibration_footer
+
+    notes = dict.fromkeys(ln for tbl in a.tables.values() for ln in calibration_footer(tbl))
+    if notes:  # which factor was applied to which class, and why (with --coverage)
+        print("\n".join(notes))
     if spec is not None:
         _print_spec_check(Path(args.output) / "spec_check.json", spec)
     return exit_codes.OK

@@ -45,7 +45,7 @@ CLASS_NAMES = {
     ("acceleration", "rotational"): "angular accelerations",
     ("acceleration", "unclassified"): "accelerations the model cannot classify",
     ("interface_force", "interface_force"): "interface forces",
-    ("member_load", "interior"): "member loads",
+    ("member_load", "interior"): "interior member loads",
     ("member_load", "interface_adjacent"): "interface-adjacent member loads",
     ("member_load", "interface_spanning"): "interface-spanning member loads",
     ("member_load", "unclassified"): "member loads the model cannot classify",

@@ -78,6 +78,9 @@ def _table1_html(a: Analysis) -> str:
     floor = tbl.ratio_floor
     head = ('<table><tr><th>Node</th><th>DOF</th><th>Transient [g]</th><th>GMSS bound [g]</th><th>Ratio</th>'
             '<th>Eq. 31 [g]</th><th>Eq. 32 [g]</th><th>Governing tuning</th><th>Time of peak [s]</th>')
+    cal = tbl.coverage is not None
+    if cal:
+        head += f'<th>Calibrated ({tbl.coverage:.0%}) [g]</th><th>Factor</th><th>Class</th>'
     if paper:
         head += '<th>Paper transient [g]</th><th>Paper shock spectra [g]</th>'
     out = [head + '</tr>']
@@ -95,12 +98,30 @@ def _table1_html(a: Analysis) -> str:
                 f"<td>{r['transient_g']:.2f}</td><td>{r['bound_g']:.2f}</td>"
                 f"<td class='{cls}'>{'—' if v is None else f'{v:.2f}'}</td>"
                 f"<td>{r['eq31_g']:.2f}</td><td>{r['eq32_g']:.2f}</td><td>{_tuning(gov)}</td><td>{_fmt(tp)}</td>")
+        if cal:
+            line += _calibrated_cells(r, "calibrated_g", ".2f")
         if paper:
             p = PAPER_TABLE1.get(r["label"])
             line += f"<td>{'' if p is None else f'{p[0]:.2f}'}</td><td>{'' if p is None else f'{p[1]:.2f}'}</td>"
         out.append(line + "</tr>")
     out.append("</table>")
-    return "\n".join(out) + _floor_note(floor, "g", n_dash)
+    return "\n".join(out) + _floor_note(floor, "g", n_dash) + _calibration_html(tbl)
+
+
+def _calibrated_cells(r: Mapping[str, Any], key: str, fmt: str) -> str:
+    """Calibrated value, factor and class cells of a row ("none" without a calibrated value)."""
+    v, f = r.get(key), r.get("factor")
+    return (f"<td>{'none' if v is None else format(v, fmt)}</td><td>{'—' if f is None else f'{f:.3f}'}</td>"
+            f"<td>{_esc(r.get('output_class') or '')}</td>")
+
+
+def _calibration_html(tbl: Any) -> str:
+    """Which factor was applied and why (nothing without a coverage)."""
+    if tbl.coverage is None:
+        return ""
+    items = "".join(f"<li>{_esc(b)}</li>" for b in tbl.calibration_notes())
+    return (f"<p class='note'>Calibrated = factor &times; GMSS bound, for {tbl.coverage:.0%} coverage of the "
+            f"validation campaign (docs/validation.md); factors applied:</p><ul class='note'>{items}</ul>")
 
 
 def _loads_html(a: Analysis, quantity: str) -> str:
@@ -113,7 +134,9 @@ def _loads_html(a: Analysis, quantity: str) -> str:
         tbl.bound_rule]
     out = [f"<table><tr><th class='l'>{'Interface DOF' if quantity == 'interface_force' else 'Member'}</th>"
            "<th>Unit</th><th>Transient</th><th>GMSS bound</th><th>Ratio</th><th>Eq. 33</th><th>Eq. 34</th>"
-           "<th>Governing tuning</th><th>Time of peak [s]</th></tr>"]
+           "<th>Governing tuning</th><th>Time of peak [s]</th>"
+           + (f"<th>Calibrated ({tbl.coverage:.0%})</th><th>Factor</th><th>Class</th>" if tbl.coverage else "")
+           + "</tr>"]
     n_dash = 0
     units = sorted({r["unit"] for r in tbl.rows})
     for r in tbl.rows:
@@ -123,7 +146,8 @@ def _loads_html(a: Analysis, quantity: str) -> str:
         out.append(f"<tr><td class='l'>{_esc(r['label'])}</td><td>{_esc(r['unit'])}</td>"
                    f"<td>{r['transient']:.4g}</td><td>{r['bound']:.4g}</td>"
                    f"<td class='{cls}'>{'—' if v is None else f'{v:.2f}'}</td><td>{r['eq33']:.4g}</td>"
-                   f"<td>{r['eq34']:.4g}</td><td>{_tuning(r['tuning'])}</td><td>{_fmt(r['t_peak'])}</td></tr>")
+                   f"<td>{r['eq34']:.4g}</td><td>{_tuning(r['tuning'])}</td><td>{_fmt(r['t_peak'])}</td>"
+                   + (_calibrated_cells(r, "calibrated", ".4g") if tbl.coverage else "") + "</tr>")
     out.append("</table>")
     what = ("Interface force: force from the launch vehicle on the spacecraft at each interface DOF, Eq. 11 "
             "(F_I = m_ii q&#776;_i + c_ii q&#775;_i + k_ii q_i + m_is q&#776;_s), recovered from the coupled transient. "
@@ -132,7 +156,7 @@ def _loads_html(a: Analysis, quantity: str) -> str:
             "(Eq. 11 bounded as the paper bounds member loads)." if quantity == "interface_force" else
             "Member load C_ba u_a of the coupled transient (Eq. 33, mode-displacement recovery). Eq. 33 and "
             "Eq. 34 columns: the paper's modal-displacement and modal-acceleration bounds.")
-    return ("\n".join(out) + _floor_note(floor, "/".join(units), n_dash)
+    return ("\n".join(out) + _floor_note(floor, "/".join(units), n_dash) + _calibration_html(tbl)
             + f"<p class='note'>{what} GMSS bound: envelope over the tunings of {col} (design column "
             f"{_esc(tbl.bound_rule)}); governing tuning: the tuning where that envelope is reached. Values in "
             f"{' and '.join(units)}. Data: <a href=\"table1_{quantity}.json\">table1_{quantity}.json</a>.</p>")

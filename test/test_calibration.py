@@ -216,6 +216,22 @@ def test_classes_of_a_truss_decided_from_the_model():
     assert list(cb["member_load"]) == ["interior" if w == "interior" else "unclassified" for w in want]
 
 
+def test_the_estimate_marks_of_a_model_without_interface_geometry_stay_as_they_were():
+    """The marks of the bounds node (coverage off) keep the former rule without interface geometry: interface /
+    interior by the phi rows, rotations by label; only the calibration needs the geometry (unclassified)."""
+    sc_fe, bare = _truss_sc(geometry=False)
+    iface = set(sc_fe.info["interface"])
+    loose = VS.output_classes(bare, strict=False)["acceleration"]
+    assert list(loose) == ["interface" if d in iface else "interior" for d in range(sc_fe.n_dof)]
+    st = VS.spacecraft_status(bare, rules={"acceleration": "eq31"})["acceleration"]
+    table = json.loads(VS.SUMMARY_PATH.read_text())["status"]["unloaded"]["eq31"]["acceleration"]
+    assert st == [table["interface" if d in iface else "interior"]["status"] for d in range(sc_fe.n_dof)]
+    assert VS.STATUS_BOUND in st  # the interior DOFs are validated bounds, as before
+    rot = np.zeros(sc_fe.n_dof, bool)
+    rot[0] = True
+    assert VS.output_classes(bare, rot, strict=False)["acceleration"][0] == "rotational"
+
+
 def test_rotations_are_told_from_the_model_not_the_labels():
     """fe_models' determinate frame SC (6 DOFs per node): its rotations are 'rotational' whatever they are named;
     a relabelled model (rotations named like translations) gets the same classes."""

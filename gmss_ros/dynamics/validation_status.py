@@ -185,7 +185,7 @@ def output_kinds(sc: Spacecraft) -> np.ndarray | None:
     return out
 
 
-def output_classes(sc: Spacecraft, rotational: Any = None, *, lv: Any = None) -> dict:
+def output_classes(sc: Spacecraft, rotational: Any = None, *, lv: Any = None, strict: bool = True) -> dict:
     """Validation class of every output of a spacecraft, decided from the model: ``{kind: (n,) array of str}``.
 
     ``acceleration``: ``"rotational"`` for an angular output DOF (:func:`output_kinds`; angular accelerations were
@@ -202,15 +202,19 @@ def output_classes(sc: Spacecraft, rotational: Any = None, *, lv: Any = None) ->
     ``interface_force``: one ``"interface_force"`` per interface DOF.
     ``lv`` is accepted for classes that would depend on the launch vehicle (none at present: docs/validation.md,
     "Output classes", says why the appendage DOFs are not a class of their own).
+    ``strict`` False (the "estimate" marks of :func:`spacecraft_status`, as before calibrated values existed):
+    the accelerations are ``"interface"`` / ``"interior"`` by their ``phi_ai`` / ``phi_as`` rows alone and
+    ``"rotational"`` only where ``rotational`` flags them (by label), with or without interface geometry.
     """
     unit = interface_dofs_out(sc)
-    kinds = output_kinds(sc)
     acc = np.where(unit, "interface", "interior").astype(object)
-    if kinds is None:
-        acc[:] = "unclassified"
-    else:
-        acc[kinds == "other"] = "unclassified"
-        acc[kinds == "rotation"] = "rotational"
+    if strict:
+        kinds = output_kinds(sc)
+        if kinds is None:
+            acc[:] = "unclassified"
+        else:
+            acc[kinds == "other"] = "unclassified"
+            acc[kinds == "rotation"] = "rotational"
     if rotational is not None:
         acc[np.asarray(rotational, dtype=bool)] = "rotational"
     out = {"acceleration": acc,
@@ -236,4 +240,4 @@ def spacecraft_status(sc: Spacecraft, *, payload: str = "unloaded", rules: dict 
     """
     rules = {**{k: RULES[k][0] for k in KINDS}, **(rules or {})}
     return {kind: [output_status(kind, str(c), payload=payload, rule=rules[kind], path=path) for c in classes]
-            for kind, classes in output_classes(sc, rotational).items()}
+            for kind, classes in output_classes(sc, rotational, strict=False).items()}

@@ -330,3 +330,20 @@ def test_report_with_coverage_shows_the_calibrated_values_and_their_basis(capsys
     plain = in_process(capsys, "report", "-q", "-o", tmp_path / "p")
     assert plain.returncode == 0 and "alibrat" not in plain.stdout
     assert "Calibrated" not in (tmp_path / "p" / "index.html").read_text()
+
+
+@pytest.mark.parametrize("options,calibrated,why", [
+    (["--method", "exact"], False, "method 'exact' (validated: 'eq22')"),
+    (["--tunings", "0"], False, "tunings [0.0] do not include the validated [0.0, 0.05, -0.05]"),
+    (["--tunings", "0,0.05,-0.05,0.1"], True, ""),  # more tunings: a larger envelope, still inside
+])
+def test_options_the_campaign_did_not_validate_have_no_calibrated_value(capsys, options, calibrated, why):
+    assert SHIPPED["bound_options"]["method"] == "eq22" and SHIPPED["bound_options"]["tunings"] == [0.0, 0.05, -0.05]
+    proc = in_process(capsys, "table1", "-q", "--json", "--coverage", "0.99", *options)
+    assert proc.returncode == 0, proc.stderr
+    for r in json.loads(proc.stdout):
+        if calibrated:
+            assert r["factor"] == pytest.approx(shipped_factor("acceleration", GALILEO_ACC[r["label"]], 0.99))
+        else:
+            assert r["factor"] is None and r["calibrated_g"] is None
+            assert "no calibrated value" in r["basis"] and why in r["basis"]

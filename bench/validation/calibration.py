@@ -273,6 +273,16 @@ _KEEP = ("status", "factor", "rule", "column", "in_sample", "held_out", "fold_fa
          "group_factor", "median_margin", "n", "n_family", "reason", "tried")
 
 
+def validated_options() -> dict:
+    """The GMSS options of the campaign's bounds other than ``payload`` and ``bound_rule`` (every one of those is
+    calibrated apart): :func:`bench.validation.lab.run_pair` bounds with the defaults of ``BoundOptions``."""
+    from gmss_ros.dynamics.options import BoundOptions
+
+    o = BoundOptions()
+    return {"tunings": list(o.tunings), "method": o.method, "weights": o.weights, "interface": o.interface,
+            "coupling_tol": o.coupling_tol}
+
+
 def build_file(d: Mapping[str, np.ndarray], validation: Mapping, command: str) -> dict:
     """The calibration file's content (``gmss_ros/data/gmss_calibration.json``) from a campaign's outputs.
 
@@ -287,6 +297,7 @@ def build_file(d: Mapping[str, np.ndarray], validation: Mapping, command: str) -
                         entry[p] = {k: entry[p][k] for k in _KEEP}
     fams = [f for f in FAMILIES if np.any(d["family"] == f)]
     return {"format_version": FORMAT_VERSION, "kind": "gmss_calibration", "command": command,
+            "bound_options": validated_options(),
             "validation": {k: validation.get(k) for k in ("seed", "command", "cases", "pairs", "run_time_s")}
             | {"families": fams},
             "targets": list(TARGETS), "tolerance": TOLERANCE, "rule": RULE_TEXT,

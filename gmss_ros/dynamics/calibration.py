@@ -30,8 +30,8 @@ from gmss_ros._paths import package_data
 
 from .options import COVERAGES, check_coverage
 
-__all__ = ["COVERAGES", "CALIBRATION_PATH", "FORMAT_VERSION", "Calibration", "calibration_note", "check_coverage",
-           "load_calibration", "lookup", "spacecraft_calibration"]
+__all__ = ["COVERAGES", "CALIBRATION_PATH", "FORMAT_VERSION", "VALIDATED_KEYS", "Calibration", "calibration_note",
+           "check_coverage", "load_calibration", "lookup", "options_mismatch", "spacecraft_calibration"]
 
 #: Layout version of the calibration file this package reads.
 FORMAT_VERSION = 1
@@ -102,6 +102,23 @@ class Calibration:
 
 
 _CACHE: dict = {}
+#: The GMSS options (other than ``payload`` and ``bound_rule``) a calibration holds for: the campaign's.
+VALIDATED_KEYS = ("tunings", "method", "weights", "interface", "coupling_tol")
+
+
+def options_mismatch(options: Any, path: str | Path | None = None) -> str:
+    """Why ``options`` (:class:`~gmss_ros.dynamics.options.BoundOptions`) are outside the calibration ("" when
+    inside): a ``method``, ``weights``, ``interface`` or ``coupling_tol`` other than the campaign's, or
+    ``tunings`` that do not include the campaign's (more tunings only raise the envelope, so they are inside)."""
+    if options is None:
+        return ""
+    want = load_calibration(path)["bound_options"]
+    diff = [f"{k} {getattr(options, k)!r} (validated: {want[k]!r})" for k in VALIDATED_KEYS[1:]
+            if getattr(options, k) != want[k]]
+    have = {round(float(t), 12) for t in options.tunings}
+    if not {round(float(t), 12) for t in want["tunings"]} <= have:
+        diff.insert(0, f"tunings {list(options.tunings)} do not include the validated {want['tunings']}")
+    return "; ".join(diff)
 
 
 def load_calibration(path: str | Path | None = None) -> dict:
@@ -128,6 +145,10 @@ def load_calibration(path: str | Path | None = None) -> dict:
         raise ValueError(f"{p}: field 'format_version': expected {FORMAT_VERSION}, got {got!r}")
     if not isinstance(data.get("factors"), dict):
         raise ValueError(f"{p}: field 'factors': missing or not a mapping")
+    opts = data.get("bound_options")
+    if not isinstance(opts, dict) or set(opts) != set(VALIDATED_KEYS):
+        raise ValueError(f"{p}: field 'bound_options': expected a mapping of {', '.join(VALIDATED_KEYS)}, "
+                         f"got {opts!r}")
     _CACHE[key] = data
     return data
 
@@ -171,13 +192,18 @@ def lookup(kind: str, output_class: str, *, coverage: float, payload: str = "unl
 
 
 def spacecraft_calibration(sc: Any, lv: Any = None, *, coverage: float, payload: str = "unloaded",
-                           bound_rule: str = "eq31", path: str | Path | None = None) -> dict:
+                           bound_rule: str = "eq31", path: str | Path | None = None, options: Any = None) -> dict:
     """``{kind: [Calibration per output]}`` for every output of a spacecraft: accelerations in ``sc.labels``
     order, interface forces in ``sc.interface_labels`` order, member loads (with member coefficients) in
-    ``sc.member_labels`` order; classes from :func:`gmss_ros.dynamics.validation_status.output_classes`."""
+    ``sc.member_labels`` order; classes from :func:`gmss_ros.dynamics.validation_status.output_classes`.
+
+    ``options`` (the :class:`~gmss_ros.dynamics.options.BoundOptions` of the bounds): outside the calibration
+    (:func:`options_mismatch`), every output has **no calibrated value**, the basis saying which option differs.
+    """
     from .validation_status import output_classes
 
     classes = output_classes(sc, lv=lv)
+    outside = options_mismatch(options, path)
     memo: dict = {}
     out = {}
     for kind, cls in classes.items():
@@ -186,6 +212,12 @@ def spacecraft_calibration(sc: Any, lv: Any = None, *, coverage: float, payload:
             key = (kind, str(c))
             if key not in memo:
                 memo[key] = lookup(kind, str(c), coverage=coverage, payload=payload, bound_rule=bound_rule, path=path)
+                if outside:
+                    m = memo[key]
+                    memo[key] = Calibration(kind, str(c), m.coverage, None,
+                                            f"no calibrated value for {m.coverage:.0%} coverage: {_name(kind, str(c))}: "
+                                            f"the validation campaign's bounds used other options ({outside})",
+                                            payload, bound_rule)
             row.append(memo[key])
         out[kind] = row
     return out

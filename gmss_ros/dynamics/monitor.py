@@ -722,7 +722,7 @@ class GMSSMonitor:
             from .calibration import spacecraft_calibration
 
             self.calibration = spacecraft_calibration(sc, lv, coverage=opts.coverage, payload=opts.payload,
-                                                      bound_rule=opts.bound_rule)
+                                                      bound_rule=opts.bound_rule, options=opts)
         self.stats = LVAloneStatistics(sc, lv, dt, opts.tunings, coupling_tol=opts.coupling_tol, threads=threads)
         self.threads = self.stats.threads
         self._lv_alone = LVAloneIntegrator(lv, dt, payload=opts.payload, spacecraft=sc)

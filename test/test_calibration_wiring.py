@@ -288,6 +288,14 @@ def test_the_campaign_file_takes_a_coverage(tmp_path):
     path.write_text(text.replace("  dofs: paper", "  coverage: 0.95\n  dofs: paper"))
     camp = load_campaign(path)
     assert dict(camp.cases[0].options)["coverage"] == 0.95
+    # `gmss campaign --coverage P` replaces the file's: every case with it, so a finished case is not reused
+    from gmss_ros.campaign.schema import with_coverage
+
+    off = with_coverage(camp, None)
+    assert "coverage" not in dict(off.cases[0].options) and "coverage" not in off.options
+    on = with_coverage(off, 0.99)
+    assert dict(on.cases[0].options)["coverage"] == 0.99 and on.options["coverage"] == 0.99
+    assert len({c.fingerprint() for c in (camp.cases[0], off.cases[0], on.cases[0])}) == 3
     path.write_text(text.replace("  dofs: paper", "  coverage: 0.9\n  dofs: paper"))
     with pytest.raises(CampaignError, match=r"gmss\.coverage: must be None \(off\), 0\.95 or 0\.99"):
         load_campaign(path)

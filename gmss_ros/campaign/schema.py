@@ -34,7 +34,7 @@ from typing import Any, Mapping
 
 from .spec import CaseSpec
 
-__all__ = ["Campaign", "CampaignError", "OUTPUTS", "load_campaign"]
+__all__ = ["Campaign", "CampaignError", "OUTPUTS", "load_campaign", "with_coverage"]
 
 FORMAT_VERSION = 1
 #: Output quantities a case computes.
@@ -332,3 +332,16 @@ def _check_models(path: Path, payloads: dict, lvs: dict, events: list, options: 
         if "member_load" in outputs and sc.member_coefficients is None:
             notes.append(f"payload {pname!r} ({sp.name}) has no member coefficients: no member loads for it")
     return notes
+
+
+def with_coverage(camp: Campaign, coverage: float | None) -> Campaign:
+    """``camp`` with ``gmss.coverage`` replaced (None: off): every case's options (and so its fingerprint) with it."""
+    import dataclasses
+
+    from gmss_ros.dynamics.options import check_coverage
+
+    cov = check_coverage(coverage)
+    options = {k: v for k, v in camp.options.items() if k != "coverage"} | ({} if cov is None else {"coverage": cov})
+    cases = [dataclasses.replace(c, options=tuple(sorted((k, v) for k, v in options.items() if k != "dofs")))
+             for c in camp.cases]
+    return dataclasses.replace(camp, options=options, cases=cases)

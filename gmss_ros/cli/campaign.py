@@ -78,6 +78,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--workers", type=_workers, metavar="N",
                    help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--rerun", action="store_true", help="recompute cases that already finished")
+    p.add_argument("--coverage", type=common.coverage_type, default=argparse.SUPPRESS, metavar="P",
+                   help="calibrated design values for coverage P (0.95, 0.99 or none), instead of the file's "
+                        "gmss.coverage (default: the file's)")
     common.add_quiet(p)
 
 
@@ -88,7 +91,7 @@ def main(args: argparse.Namespace) -> int:
         # one BLAS thread (multi-threaded GEMM stalls on shared cores, DEVELOPERS.md), the same floats
         for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
             os.environ.setdefault(var, "1")
-    from gmss_ros.campaign import load_campaign
+    from gmss_ros.campaign.schema import load_campaign, with_coverage
     from gmss_ros.campaign.envelope import envelope, outside_envelope, srs_envelope
     from gmss_ros.campaign.report import write_report
     from gmss_ros.campaign.scheduler import run_cases
@@ -97,6 +100,7 @@ def main(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     camp = load_campaign(args.campaign)  # a CampaignError (ValueError): one line, exit 2
+    camp = with_coverage(camp, args.coverage) if hasattr(args, "coverage") else camp  # --coverage: the file's replaced
     out = Path(args.output) if args.output else camp.path.resolve().parent / "results"
     if out.exists() and not out.is_dir():
         raise common.CLIError(f"{out}: output exists and is not a directory")

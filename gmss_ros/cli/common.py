@@ -12,7 +12,7 @@ from typing import Any
 
 from gmss_ros import exit_codes, inputs
 
-__all__ = ["PROG", "CLIError", "Parser", "Formatter", "add_debug", "add_models", "add_gmss", "add_quiet",
+__all__ = ["PROG", "CLIError", "Parser", "Formatter", "add_debug", "add_models", "add_gmss", "add_quiet", "coverage_type",
            "Progress", "warn", "display", "bound_options", "load_models", "load_inputs", "analyse"]
 
 PROG = "gmss"
@@ -88,7 +88,7 @@ def _design_limit(text: str) -> float:
 COVERAGES = (0.95, 0.99)
 
 
-def _coverage(text: str) -> float | None:
+def coverage_type(text: str) -> float | None:
     """``0.95`` / ``0.99`` (also ``95%`` / ``99%``) or ``none`` (off)."""
     t = text.strip().lower()
     if t in ("none", "off"):
@@ -150,7 +150,7 @@ def add_gmss(p: argparse.ArgumentParser) -> None:
     g.add_argument("--design-limit-g", type=_design_limit, default=0.0, metavar="G",
                    help="design limit load, g (0 = none): an acceleration above it is ERROR in the verdict, as the "
                         "bounds node's design_limit_g")
-    g.add_argument("--coverage", type=_coverage, default=None, metavar="P",
+    g.add_argument("--coverage", type=coverage_type, default=None, metavar="P",
                    help="calibrated design values beside the bounds: factor x bound for coverage P (0.95 or 0.99) "
                         "of the validation campaign, per output class; the verdict compares with them "
                         "(default none: the bounds alone)")

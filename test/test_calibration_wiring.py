@@ -355,3 +355,22 @@ def test_options_the_campaign_did_not_validate_have_no_calibrated_value(capsys, 
         else:
             assert r["factor"] is None and r["calibrated_g"] is None
             assert "no calibrated value" in r["basis"] and why in r["basis"]
+
+
+@pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
+def test_the_summary_message_carries_the_calibration_keys(galileo_feed):
+    """The ``/gmss/summary`` message of the statuses (messages.py): floats by repr, None as ''."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from gmss_ros.nodes.messages import diagnostic_status, summary_rows
+
+    final = _final(galileo_feed, coverage=0.99)
+    msg = DiagnosticArray(status=[diagnostic_status(s) for s in final.statuses])
+    acc = summary_rows(msg)
+    first = final.statuses[0].values
+    assert acc[0]["calibrated_g"] == repr(first["calibrated_g"]) and acc[0]["coverage"] == "0.99"
+    assert float(acc[0]["calibrated_g"]) == first["calibrated_g"]  # exact round trip
+    mem = {r["label"]: r for r in summary_rows(msg, "member_load")}
+    assert mem["leg6_axial"]["calibrated"] == "" and mem["leg6_axial"]["factor"] == ""
+    assert mem["leg6_axial"]["output_class"] == "interface_spanning" and mem["leg6_axial"]["level"] == 1  # WARN
+    assert "no calibrated value" in mem["leg6_axial"]["basis"]

@@ -178,7 +178,16 @@ def test_the_node_parameter_and_a_bad_factors_file_are_refused_at_start(galileo_
     g = galileo_feed
     with pytest.raises(NodeConfigError, match="cal.json: not a readable calibration file"):
         BoundsPipeline(g.sc, g.lv, config(coverage=0.99))
-    BoundsPipeline(g.sc, g.lv, config()).close()  # off: the file is not read
+    off = BoundsPipeline(g.sc, g.lv, config())  # off: the file is not read
+    assert off.calibration_notes() == []
+    off.close()
+    monkeypatch.undo()
+    on = BoundsPipeline(g.sc, g.lv, config(coverage=0.99))  # what the node logs at start: every class's factor
+    notes = on.calibration_notes()
+    on.close()
+    fac = shipped_factor("acceleration", "interface", 0.99)
+    assert any(n.startswith(f"x{fac:.3g} for 99% coverage of interface-DOF accelerations") for n in notes)
+    assert any(n.startswith("no calibrated value for 99% coverage: angular accelerations") for n in notes)
 
 
 def test_table1_with_coverage_prints_calibrated_values_their_factor_and_why(capsys):

@@ -52,9 +52,9 @@ CLASS_NAMES = {
 }
 #: Why a class the calibration file does not hold has no calibrated value.
 _NOT_VALIDATED = {
-    "rotational": "angular accelerations were not validated",
-    "unclassified": "the model does not say whether the output is a translation or a rotation (no interface "
-                    "geometry: give the interface nodes)",
+    "rotational": "not validated (the campaign compares translational outputs)",
+    "unclassified": "the model does not tell its class (no interface geometry: give the interface nodes' "
+                    "coordinates; or an output that is neither a translation nor a rotation)",
 }
 
 
@@ -175,7 +175,8 @@ def lookup(kind: str, output_class: str, *, coverage: float, payload: str = "unl
     source = f"validation seed {seed}, {data.get('validation', {}).get('cases', '?')} cases"
     if entry is None:
         why = _NOT_VALIDATED.get(output_class, f"not in the calibration ({where})")
-        return Calibration(kind, output_class, cov, None, f"no calibrated value: {name}: {why}", payload, bound_rule)
+        return Calibration(kind, output_class, cov, None, f"no calibrated value for {cov:.0%} coverage: {name}: {why}",
+                           payload, bound_rule)
     held = entry.get("held_out") or {}
     low = min(held.values()) if held else None
     column = str(entry.get("column", ""))

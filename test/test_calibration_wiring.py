@@ -383,3 +383,22 @@ def test_the_summary_message_carries_the_calibration_keys(galileo_feed):
     assert mem["leg6_axial"]["calibrated"] == "" and mem["leg6_axial"]["factor"] == ""
     assert mem["leg6_axial"]["output_class"] == "interface_spanning" and mem["leg6_axial"]["level"] == 1  # WARN
     assert "no calibrated value" in mem["leg6_axial"]["basis"]
+
+
+@pytest.mark.parametrize("damage", ["factor_nan", "factor_text", "factors_not_mapping", "payload_not_mapping"])
+def test_a_damaged_factors_entry_is_one_line_naming_the_file_and_field(capsys, tmp_path, monkeypatch, damage):
+    data = json.loads(json.dumps(SHIPPED))
+    entry = data["factors"]["unloaded"]["eq31"]["acceleration"]["interior"]["0.99"]
+    if damage == "factor_nan":
+        entry["factor"] = float("nan")
+    elif damage == "factor_text":
+        entry["factor"] = "large"
+    elif damage == "factors_not_mapping":
+        data["factors"] = [1, 2]
+    else:
+        data["factors"]["unloaded"] = 5
+    path = tmp_path / "damaged.json"
+    path.write_text(json.dumps(data))
+    monkeypatch.setattr(CAL, "CALIBRATION_PATH", path)
+    line = _one_error_line(in_process(capsys, "table1", "-q", "--coverage", "0.99"), "table1")
+    assert "damaged.json" in line and ("factors" in line)

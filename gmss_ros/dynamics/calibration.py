@@ -167,6 +167,16 @@ def lookup(kind: str, output_class: str, *, coverage: float, payload: str = "unl
     if cov is None:
         raise ValueError("coverage: a calibrated value needs a coverage (0.95 or 0.99)")
     data = load_calibration(path)
+    field = f"factors.{payload}.{bound_rule}.{kind}.{output_class}.{cov:g}"
+    try:
+        return _lookup(data, kind, output_class, cov, payload, bound_rule)
+    except (AttributeError, KeyError, TypeError, ValueError) as exc:
+        p = Path(CALIBRATION_PATH if path is None else path)
+        raise ValueError(f"{p}: field '{field}' (or its parents): not a valid calibration entry "
+                         f"({type(exc).__name__}: {exc})") from None
+
+
+def _lookup(data: dict, kind: str, output_class: str, cov: float, payload: str, bound_rule: str) -> Calibration:
     where = f"{payload}, {bound_rule}"
     name = _name(kind, output_class)
     entry = (data["factors"].get(payload, {}).get(bound_rule, {}).get(kind, {}).get(output_class, {})
@@ -177,7 +187,7 @@ def lookup(kind: str, output_class: str, *, coverage: float, payload: str = "unl
         why = _NOT_VALIDATED.get(output_class, f"not in the calibration ({where})")
         return Calibration(kind, output_class, cov, None, f"no calibrated value for {cov:.0%} coverage: {name}: {why}",
                            payload, bound_rule)
-    held = entry.get("held_out") or {}
+    held = {str(f): float(v) for f, v in (entry.get("held_out") or {}).items()}
     low = min(held.values()) if held else None
     column = str(entry.get("column", ""))
     if entry.get("factor") is None:
@@ -185,10 +195,12 @@ def lookup(kind: str, output_class: str, *, coverage: float, payload: str = "unl
                  f"({source})")
         return Calibration(kind, output_class, cov, None, basis, payload, bound_rule, column, low)
     fac = float(entry["factor"])
+    if not (math.isfinite(fac) and fac > 0.0):
+        raise ValueError(f"factor {fac!r} is not a finite positive number")
     span = "" if not held else (f"; held out, each of {len(held)} model families: {min(held.values()):.1%}-"
                                 f"{max(held.values()):.1%}")
     basis = (f"x{fac:.3g} for {cov:.0%} coverage of {name} ({where}, column {column}): in sample "
-             f"{entry.get('in_sample', float('nan')):.1%}{span} (rule {entry.get('rule')}, {source})")
+             f"{float(entry.get('in_sample', math.nan)):.1%}{span} (rule {entry.get('rule')}, {source})")
     return Calibration(kind, output_class, cov, fac, basis, payload, bound_rule, column, low)
 
 

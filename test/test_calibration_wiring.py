@@ -310,6 +310,21 @@ def test_the_campaign_file_takes_a_coverage(tmp_path):
         load_campaign(path)
 
 
+def test_a_campaign_with_coverage_and_no_factors_file_stops_before_any_case(tmp_path, monkeypatch):
+    from campaign_helpers import small_campaign
+    from gmss_ros.campaign import load_campaign
+    from gmss_ros.campaign.schema import CampaignError, with_coverage
+
+    path = small_campaign(tmp_path, n_events=1)
+    camp = load_campaign(path)
+    monkeypatch.setattr(CAL, "CALIBRATION_PATH", tmp_path / "gone.json")
+    with pytest.raises(CampaignError, match=r"gmss\.coverage: .*gone\.json: calibration file not found"):
+        with_coverage(camp, 0.99)
+    path.write_text(path.read_text().replace("  dofs: paper", "  coverage: 0.99\n  dofs: paper"))
+    with pytest.raises(CampaignError, match=r"campaign\.yaml: gmss\.coverage: .*gone\.json"):
+        load_campaign(path)
+
+
 def test_a_campaign_case_with_coverage_has_the_calibrated_rows(tmp_path):
     from campaign_helpers import small_campaign
     from gmss_ros.campaign import load_campaign

@@ -158,6 +158,7 @@ def _options(path: Path, data: Any) -> dict:
         BoundOptions(**opts)
     except (TypeError, ValueError) as exc:
         raise CampaignError(f"{path}: gmss.{exc}") from None
+    _check_factors(path, opts.get("coverage"))
     dofs = data.get("dofs", "paper")
     if not (dofs in ("paper", "all") or (isinstance(dofs, list) and dofs and all(isinstance(d, str) for d in dofs))):
         raise _err(path, "gmss.dofs", f"expected 'paper', 'all' or a list of labels, got {dofs!r}")
@@ -334,6 +335,18 @@ def _check_models(path: Path, payloads: dict, lvs: dict, events: list, options: 
     return notes
 
 
+def _check_factors(path: Path, coverage: Any) -> None:
+    """With a coverage, the factors file must be readable before any case starts (else every case would fail)."""
+    if coverage is None:
+        return
+    from gmss_ros.dynamics.calibration import load_calibration
+
+    try:
+        load_calibration()
+    except ValueError as exc:
+        raise CampaignError(f"{path}: gmss.coverage: {exc}") from None
+
+
 def with_coverage(camp: Campaign, coverage: float | None) -> Campaign:
     """``camp`` with ``gmss.coverage`` replaced (None: off): every case's options (and so its fingerprint) with it."""
     import dataclasses
@@ -341,6 +354,7 @@ def with_coverage(camp: Campaign, coverage: float | None) -> Campaign:
     from gmss_ros.dynamics.options import check_coverage
 
     cov = check_coverage(coverage)
+    _check_factors(camp.path, cov)
     options = {k: v for k, v in camp.options.items() if k != "coverage"} | ({} if cov is None else {"coverage": cov})
     cases = [dataclasses.replace(c, options=tuple(sorted((k, v) for k, v in options.items() if k != "dofs")))
              for c in camp.cases]

@@ -1,4 +1,4 @@
-"""Calibrated design values (issue 27): the factor rule on hand-worked numbers, the calibration file's round trip,
+"""Calibrated design values: the factor rule on hand-worked numbers, the calibration file's round trip,
 the output classes decided from directly assembled models, ``coverage=None`` leaving every row as it was, the
 level rule with a coverage, and a seeded miniature campaign end to end (validate -> calibrate -> table1).
 """

@@ -1,4 +1,4 @@
-"""Benchmark: the CLA-size case of issue 14 (bench/synthetic.py ``cla_case``), offline, against pyyeti and real time.
+"""Benchmark: the CLA-size case (bench/synthetic.py ``cla_case``), offline, against pyyeti and real time.
 
 Case: Craig-Bampton spacecraft with 300 fixed-interface modes on a 24-DOF statically indeterminate interface,
 300 output accelerations, 48 member loads; free-free launch vehicle with 6 rigid + 500 elastic modes forced at

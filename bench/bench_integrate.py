@@ -1,4 +1,4 @@
-"""Benchmark: exact streaming integrator vs pyyeti SolveUnc / SolveExp2 (issue 2 §5).
+"""Benchmark: exact streaming integrator vs pyyeti SolveUnc / SolveExp2.
 
 75-mode coupled system (6 rigid + 57 elastic LV modes, 12 SC modes, non-classical
 damping from coupling and c_ii), 50,000 steps at 5 kHz.  Prints build and solve

@@ -5,7 +5,7 @@ Two runs on the example bag (``bags/galileo_liftoff``, 4 s at 5 kHz, 201 blocks)
 
 * ``rate 0`` (as fast as the nodes go): wall time from resuming the player to the
   bounds node's final summary, against the event duration (target >= 50x faster
-  than real time, issue 14; 20x before it), plus the time the coupling node needed for the whole stream
+  than real time; 20x before the speed work), plus the time the coupling node needed for the whole stream
   (last ``/sc/acceleration`` block); nothing lost: samples published = samples on
   ``/sc/acceleration`` = samples in the final summary.
 * ``rate 1`` (real time): delay from a block's publication by the player (DDS source
@@ -37,7 +37,7 @@ for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):  # a
 import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-#: Rate-0 target of the paper's example through the three nodes (issue 14: >= 50x real time, median of 20 runs).
+#: Rate-0 target of the paper's example through the three nodes (>= 50x real time, median of 20 runs).
 TARGET_X = 50.0
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))

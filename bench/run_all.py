@@ -1,7 +1,7 @@
 """Run every benchmark in bench/ in one process group and print their tables (``make bench``).
 
 Each benchmark prints its own table with pyyeti (or real time) as the baseline, measured in the same run.
-Set OPENBLAS_CORETYPE/OPENBLAS_L2_SIZE as the machine has them (see DEVELOPERS.md).
+Set OPENBLAS_CORETYPE/OPENBLAS_L2_SIZE as the machine has them (see docs/design.md).
 """
 from __future__ import annotations
 

@@ -79,7 +79,7 @@ def liftoff_force(n_steps: int, dt: float, rng: np.random.Generator) -> np.ndarr
     return np.column_stack([thrust, lat, 0.6 * lat]) + noise
 
 
-# ============================================================== the CLA-size case (issue 14)
+# ============================================================== the CLA-size case
 #: Interface ring of the CLA-size case: 8 nodes x 3 translations = 24 interface DOFs (statically indeterminate:
 #: 18 redundant DOFs), in the plane x = 0; the launch vehicle is below (x < 0), the spacecraft above.
 CLA_RING_RADIUS = 1.3
@@ -164,7 +164,7 @@ def sla_eigvalsh_lowest(K: np.ndarray, M: np.ndarray) -> float:
 
 def cla_spacecraft(seed: int = 14, n_modes: int = 300, n_out: int = 300, n_members: int = 48,
                    zeta: float = 0.01, c_scale: float = 2e-4) -> Spacecraft:
-    """The CLA-size Craig-Bampton spacecraft (issue 14) from :func:`cla_truss`.
+    """The CLA-size Craig-Bampton spacecraft from :func:`cla_truss`.
 
     ``n_modes`` fixed-interface modes (the rest of the interior is residual mass, Eq. 6), a 24-DOF
     indeterminate interface (8 nodes x 3), ``n_out`` output accelerations (the interior DOFs of the lowest
@@ -211,7 +211,7 @@ CLA_FORCE_COMPONENTS = np.array([0, 0, 0, 0, 1, 2])
 
 def cla_launch_vehicle(seed: int = 14, n_elastic: int = 500, f_lo: float = 1.0, f_hi: float = 200.0,
                        zeta: float = 0.01, mass: float = 5.0e5) -> LaunchVehicle:
-    """The CLA-size free-free launch vehicle (issue 14): 6 rigid + ``n_elastic`` elastic modes (f_lo-f_hi Hz).
+    """The CLA-size free-free launch vehicle: 6 rigid + ``n_elastic`` elastic modes (f_lo-f_hi Hz).
 
     Rigid modes: the rigid-body transformation of the 24 interface DOFs and the 6 forcing DOFs about the centre
     of mass 25 m below the interface (full M_RR of a 50 m x 4 m body, Eq. 9); elastic modes unit-mass with
@@ -269,7 +269,7 @@ def cla_force(n_steps: int, dt: float, seed: int = 14) -> np.ndarray:
 
 
 def cla_case(sample_rate: float = 5000.0, duration: float = 10.0, seed: int = 14) -> dict:
-    """The seeded CLA-size benchmark case of issue 14.
+    """The seeded CLA-size benchmark case.
 
     Returns
     -------

@@ -354,7 +354,7 @@ def _check_interface_parts(sc, lv, F, dt):
         stats.update(resp.Q[k:k + 377], resp.Qdd[k:k + 377])
     phi_il, phi_ai, phi_as, m_is = lv.phi_interface, sc.phi_ai, sc.phi_as, sc.m_is
     truth = {"q_i": phi_il, "eq31": phi_ai @ phi_il, "eq32": (phi_ai - phi_as @ m_is.T) @ phi_il,
-             # interface forces (Eq. 11): the interface-mode inertia, full and residual (issue 16)
+             # interface forces (Eq. 11): the interface-mode inertia, full and residual
              "iface_eq34": sc.m_ii @ phi_il, "iface_eq33": (sc.m_ii - m_is @ m_is.T) @ phi_il}
     C = sc.member_coefficients
     if C is not None:

@@ -86,7 +86,7 @@ def _check_envelope(camp, results, truth):
         for lab in names:
             e = env[(q, lab)]
             tr = [truth[c][key][lab] for c in ids]
-            # streaming (blocks) vs one batch transient: equal to round-off (<= 1e-10, DEVELOPERS.md)
+            # streaming (blocks) vs one batch transient: equal to round-off (<= 1e-10)
             assert e.transient == pytest.approx(max(tr), rel=1e-9)
             assert e.transient_case == ids[int(np.argmax(tr))] or math.isclose(
                 sorted(tr)[-1], sorted(tr)[-2], rel_tol=1e-9)
@@ -143,7 +143,7 @@ def test_srs_envelope_is_max_over_cases(camp, tmp_path):
     np.testing.assert_allclose(np.array(env["values_g"]), want, rtol=1e-9)
 
 
-# ------------------------------------------------------------------ issue 24 item 3: OK only if every case bounded it
+# ------------------------------------------------------------------ OK only if every case bounded it
 def _case(cid: str, rows: list) -> dict:
     return {"case_id": cid, "status": "ok", "rows": [
         {"quantity": "acceleration", "label": lab, "unit": "g", "transient": tr, "bound": bd, "bound_a": bd,

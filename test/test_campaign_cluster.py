@@ -203,7 +203,7 @@ def test_a_task_run_again_returns_the_result_its_dead_worker_wrote(camp, tmp_pat
 
 
 def test_ctrl_c_on_a_local_cluster_is_one_line_keeps_finished_cases_and_exits_130(camp, tmp_path):
-    """Issue 24 item 9: Ctrl-C (SIGINT to the whole process group, as a terminal sends it) while a local-cluster
+    """Ctrl-C (SIGINT to the whole process group, as a terminal sends it) while a local-cluster
     campaign runs printed ~66 lines of the Dask workers' KeyboardInterrupt tracebacks.  Now: one line saying what
     is kept, exit 130, every finished case file intact and reused by the next run."""
     out = tmp_path / "out"

@@ -195,7 +195,7 @@ def test_event_file_case_equals_the_bag_case(camp_dir, tmp_path):
 
 
 def test_output_directory_problem_names_the_output_not_the_scheduler(camp_dir, tmp_path):
-    """Issue 24 item 10: ``-o`` below a regular file was reported as ``--scheduler none: [Errno 20] ...``."""
+    """``-o`` below a regular file was reported as ``--scheduler none: [Errno 20] ...``."""
     blocker = tmp_path / "a_file"
     blocker.write_text("not a directory")
     proc = _gmss("campaign", camp_dir / "campaign.yaml", "-o", blocker / "results", "--scheduler", "none", "-q",

@@ -1,4 +1,4 @@
-"""Issue 16 §1 on the command line: ``gmss table1 --quantity``, paper columns only beside the shipped example,
+"""On the command line: ``gmss table1 --quantity``, paper columns only beside the shipped example,
 the ratio floor.  Truth: the library's table1 on the same forces (itself checked against the physical model in
 test_loads.py) and the stated display rules."""
 import json

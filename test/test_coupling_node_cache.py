@@ -1,4 +1,4 @@
-"""The coupling node's ``cache_dir`` parameter (issue 23): the start-up decomposition goes through the cache."""
+"""The coupling node's ``cache_dir`` parameter: the start-up decomposition goes through the cache."""
 import time
 
 import pytest

@@ -1,4 +1,4 @@
-"""The decomposition cache (issue 23): warm starts read the file; a bad file is detected, never used, recomputed."""
+"""The decomposition cache: warm starts read the file; a bad file is detected, never used, recomputed."""
 import os
 import sys
 import warnings

@@ -1,4 +1,4 @@
-"""The prose docs never state a parameter default other than the parameter tables' (issue 24, item 11).
+"""The prose docs never state a parameter default other than the parameter tables'.
 
 ``docs/stand.md`` said ``srs_f_min`` defaults to 2 Hz while the bounds node's table (and ``docs/nodes.md``, generated
 from it) said 0.5 Hz.  Every "`name` (value" or "`a`/`b` (x/y" in the user docs is checked against the tables.
@@ -13,7 +13,7 @@ from gmss_ros.nodes.params import NODES
 from ros_helpers import REPO
 
 DOCS = ["README.md", "docs/stand.md", "docs/outputs.md", "docs/example.md", "docs/models.md", "docs/campaign.md",
-        "docs/validation.md"]
+        "docs/validation.md", "docs/design.md", "docs/method.md", "DEVELOPERS.md"]
 _NUMBER = r"-?\d+(?:\.\d+)?(?:e-?\d+)?"
 
 

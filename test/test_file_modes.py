@@ -1,6 +1,6 @@
 """Files the package writes get the mode of any other file of the user (0666 / 0777 less the umask), never 0600.
 
-Issue 24, item 11: bags and recordings were written with mode 0600 (the CRC pass replaced each ``.mcap`` by
+bags and recordings were written with mode 0600 (the CRC pass replaced each ``.mcap`` by
 a ``mkstemp`` file), so a stand's other users could not read them.  Checked with the umasks 022 (group and
 others read) and 077 (private), against ``stat`` of every file and directory written.
 """

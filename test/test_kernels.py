@@ -132,9 +132,9 @@ def test_absmax_product_is_running_peak_of_the_product():
     np.testing.assert_allclose(out, ref, rtol=1e-13)
 
 
-# ------------------------------------------------------------------ issue 23: the contracted grid kernel
+# ------------------------------------------------------------------ the contracted grid kernel
 def _former():
-    """The grid kernel before issue 23 (strict left-to-right order), kept in bench/bench_kernel.py."""
+    """The former grid kernel (strict left-to-right order), kept in bench/bench_kernel.py."""
     import os
     import sys
 

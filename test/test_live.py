@@ -6,7 +6,7 @@ app does for the topics of its layout), reads continuously in its own thread and
 makes of the same run (its own subscriptions, :mod:`gmss_ros.demo`): every sample of every block topic, each
 ``/gmss/*`` message and each ``/diagnostics`` array the pipeline published.
 
-Issue 24 ("the live view loses data"): at rate 1 the first block of 4-5 of the 5 per-sample channels and the
+The live view once lost data: at rate 1 the first block of 4-5 of the 5 per-sample channels and the
 first ``/gmss/*`` message were lost (a channel was advertised and its first block logged in the same call,
 before any client could subscribe); at rate 0 the server's 1,024-message backlog per client dropped 80 % of the
 samples and every summary; the player did not wait for the bridge's subscriptions.

@@ -1,4 +1,4 @@
-"""Issue 16 §1: interface forces and member loads beside their GMSS bounds (Eqs. 11, 33-34).
+"""Interface forces and member loads beside their GMSS bounds (Eqs. 11, 33-34).
 
 Truth: the directly assembled physical truss model of ``fe_models`` solved in physical coordinates. The force
 from the LV on the spacecraft is the spacecraft's own physical balance at its interface DOFs,

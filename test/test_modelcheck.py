@@ -1,4 +1,4 @@
-"""``gmss check-model`` mass properties on models that are not 3-D (issue 24 item 5).
+"""``gmss check-model`` mass properties on models that are not 3-D.
 
 Truth: directly assembled physical models (a 1-D spring-mass chain, a planar truss, the Galileo spacecraft's
 lumped masses from its example constants): their total mass, centre of gravity and inertia summed from the

@@ -1,4 +1,4 @@
-"""Regression tests of issue 24 for the offline inputs: wrong loads with exit 0 become a correct result or one line.
+"""Regression tests of the offline inputs: wrong loads with exit 0 become a correct result or one line.
 
 Item 1: make-bag matches columns by name (the shipped Galileo LV: a reordered ``time,n200_d3,n200_d1,n200_d2``
 gave 0.08 g axial instead of 1.76 g; ``time,a,b,c`` passed).  Item 2: one value rule (finite, |F| <= 1e100) in

@@ -1,4 +1,4 @@
-"""Property-based tests of the offline entry points (issue 24, "make the whole class hard to regress").
+"""Property-based tests of the offline entry points.
 
 Generated inputs -- force events as CSV or ``.npy`` (column order, header rows or ``--columns``, the time
 column's position, extreme and non-finite values, jitter, lengths, physical or modal forces), OP4 DOF maps and
@@ -18,7 +18,7 @@ outcome is decided by the generator, the expected rows by the canonical run.
 
 Seeded and bounded: ``derandomize=True`` (the same examples on every run), no example database (nothing is
 written into the repository), no deadline (a shared machine's timings are noisy).  Run time on the 2-core
-development VM: see the numbers in DEVELOPERS.md ("Property-based tests").
+development VM: see the numbers in docs/design.md ("Offline inputs").
 """
 from __future__ import annotations
 

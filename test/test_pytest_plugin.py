@@ -125,7 +125,7 @@ def test_ros_env_isolation(monkeypatch):
 
 
 def test_final_returns_the_incomplete_end_state_at_once_when_every_block_is_rejected(gmss_pipeline, ros_env):
-    """Issue 24, item 7, end to end: 1e200 forces (published by the test as a player would: after every consumer
+    """End to end: 1e200 forces (published by the test as a player would: after every consumer
     matched), every block rejected by both nodes.  ``final()`` waited its full 120 s (no end state was ever
     published); now the bounds node publishes ``incomplete`` with "N of M blocks rejected: <reason>" within
     ``stall_timeout`` (2 s here; ``final_timeout`` 60 s) of the end of the bag."""
@@ -169,7 +169,7 @@ def test_final_returns_the_incomplete_end_state_at_once_when_every_block_is_reje
     assert not any("started after the player" in e for e in pipe.errors("bounds")), pipe.errors("bounds")
 
 
-# ------------------------------------------------------------------ domain ids (issue 24, item 11)
+# ------------------------------------------------------------------ domain ids
 
 
 def test_ros_env_honours_an_exported_ros_domain_id_and_waits_for_it(monkeypatch):

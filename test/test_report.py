@@ -65,7 +65,7 @@ def test_short_record_warning_is_kept(analysis):
 
 
 def test_srs_frequencies_sixth_octave():
-    """The report's SRS grid is the bounds node's /gmss/envelope grid (issue 16): 0.5-500 Hz, 1/6 octave."""
+    """The report's SRS grid is the bounds node's /gmss/envelope grid: 0.5-500 Hz, 1/6 octave."""
     f = srs_frequencies()
     assert f[0] == 0.5 and f[-1] == 500.0
     np.testing.assert_allclose(f[1:-1] / f[:-2], 2 ** (1 / 6), rtol=1e-12)
@@ -116,7 +116,7 @@ def test_report_embedded_is_one_self_contained_file(analysis, tmp_path):
                          command="gmss report slice -o r")
     page = index.read_text(encoding="utf-8")
     srcs = re.findall(r'<img[^>]*\ssrc="([^"]+)"', page)
-    # Table 1, accelerations, interface forces, member loads, SRS, forces (issue 16 added the two load figures)
+    # Table 1, accelerations, interface forces, member loads, SRS, forces
     assert len(srcs) == 6
     for s in srcs:
         assert s.startswith("data:image/png;base64,")

@@ -1,4 +1,4 @@
-"""Issue 16 §1 in the report and on the command line: loads, the paper's columns only beside the shipped example,
+"""In the report and on the command line: loads, the paper's columns only beside the shipped example,
 the ratio floor, the SRS grid of /gmss/envelope, a user's spec curve, modal-force units, the modes table, and the
 page as headless Chromium renders it.
 

@@ -186,7 +186,7 @@ def test_once_with_a_partial_replay_exits_not_final_and_routes_player_parameters
     ("error", ["-p", "design_limit_g:=1.0"], 4, "ERROR"),  # transients of 1.6 g above the design limit
 ])
 def test_once_exit_code_tells_final_ok_from_final_warn_and_final_error(run_stand, tmp_path, case, params, code, worst):
-    """Issue 24, item 8: ``--once`` exited 0 for every ``final`` summary, ERROR rows included."""
+    """``--once`` exited 0 for every ``final`` summary, ERROR rows included."""
     stand = run_stand("--params-file", str(PARAMS), "--bag", str(_short_bag(tmp_path)), "--rate", "0", "--once",
                       *params)
     assert stand.wait(180) == code, stand.report()
@@ -197,7 +197,7 @@ def test_once_exit_code_tells_final_ok_from_final_warn_and_final_error(run_stand
 
 
 def test_once_ends_incomplete_within_stall_timeout_when_every_block_is_rejected(run_stand, tmp_path):
-    """Issue 24, item 7: a bag the nodes reject block by block (its modal channels are not the LV's modes).
+    """A bag the nodes reject block by block (its modal channels are not the LV's modes).
     ``stand --once`` never ended (the bounds node only reported ``no_data`` and asked whether it was started
     after the player).  Now the summary is ``incomplete`` with the count and the reason, published within
     ``stall_timeout`` (3 s here) of the end of the bag -- not ``final_timeout`` (60 s here) -- and the exit code
@@ -272,7 +272,7 @@ def test_the_nodes_stop_when_the_stand_itself_is_killed(run_stand):
 
 
 def test_a_params_file_naming_a_missing_model_is_the_first_and_only_line(run_stand, tmp_path):
-    """Issue 24, item 10: the model was named only on the second line (the node's, under "coupling rejected its
+    """The model was named only on the second line (the node's, under "coupling rejected its
     input"); now the stand loads the models the nodes will load before starting anything."""
     params = tmp_path / "params.yaml"
     params.write_text("/**:\n  ros__parameters:\n    spacecraft: missing_sc.yaml\n"

@@ -1,4 +1,4 @@
-"""Issue 4 §3: the paper's Table 1 property on the shipped Galileo example.
+"""The paper's Table 1 property on the shipped Galileo example.
 
 The coupled 75-mode transient (6 + 57 LV modes, 12 SC modes) against the GMSS bounds with tunings 0, +/-5 %, at
 nodes 1-3, DOFs 1-3.  The transient column is checked against an independent solution (pyyeti SolveExp2 on the same

@@ -1,4 +1,4 @@
-"""Every YAML file the package reads goes through one strict loader (issue 24, item 6).
+"""Every YAML file the package reads goes through one strict loader.
 
 A duplicate key -- in a parameters file, a model file, an OP4 DOF map, a campaign file, a bag's
 metadata.yaml -- is refused with one line naming the key and both line numbers (PyYAML's safe_load keeps

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Write the CLA-size case of issue 14 (bench/synthetic.py ``cla_case``) as model files and a force bag.
+"""Write the CLA-size case (bench/synthetic.py ``cla_case``) as model files and a force bag.
 
 Usage::
 
@@ -45,7 +45,7 @@ def write_case(out: Path, *, sample_rate: float = 5000.0, duration: float = 10.0
                         m_ii_res=sc.m_ii_res, omega_s=sc.omega_s, phi_ai=sc.phi_ai, phi_as=sc.phi_as,
                         member_coefficients=sc.member_coefficients)
     dump_yaml(out / "cla_sc.yaml", HEADER.format(seed=seed, text=(
-        "CLA-size Craig-Bampton spacecraft (issue 14): octagonal lattice tower on 8 interface nodes (24 DOFs).\n"
+        "CLA-size Craig-Bampton spacecraft: octagonal lattice tower on 8 interface nodes (24 DOFs).\n"
         "cla_sc.npz: m_ii, k_ii, c_ii, m_ii_res (24x24), m_is (24x300), omega_s (300, rad/s), phi_ai (300x24),\n"
         "phi_as (300x300) at the output DOFs `dofs`, member_coefficients (48x300, C_ba of Eq. 33).")), {
         "kind": "spacecraft", "format_version": 1, "name": sc.name,
@@ -62,7 +62,7 @@ def write_case(out: Path, *, sample_rate: float = 5000.0, duration: float = 10.0
     np.savez_compressed(out / "cla_lv.npz", modal_mass=lv.modal_mass, omega=lv.omega,
                         phi_interface=lv.phi_interface, phi_force=lv.phi_force)
     dump_yaml(out / "cla_lv.yaml", HEADER.format(seed=seed, text=(
-        "CLA-size free-free launch vehicle (issue 14): 6 rigid + 500 elastic modes (1-200 Hz).\n"
+        "CLA-size free-free launch vehicle: 6 rigid + 500 elastic modes (1-200 Hz).\n"
         "cla_lv.npz: modal_mass (506x506 = blockdiag(M_RR, I)), omega (506, rad/s), phi_interface (24x506),\n"
         "phi_force (6x506, rows = `forcing`).")), {
         "kind": "launch_vehicle", "format_version": 1, "name": lv.name,

@@ -85,7 +85,7 @@ def main(args: argparse.Namespace) -> int:
     """Run the campaign (see the module docstring for the exit status)."""
     if args.scheduler == "none" and "numpy" not in sys.modules:
         # the serial run computes like a worker of the local cluster (distributed's nanny sets these to 1):
-        # one BLAS thread (multi-threaded GEMM stalls on shared cores, DEVELOPERS.md), the same floats
+        # one BLAS thread (multi-threaded GEMM stalls on shared cores, docs/design.md), the same floats
         for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
             os.environ.setdefault(var, "1")
     from gmss_ros.campaign import load_campaign

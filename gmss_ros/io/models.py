@@ -369,7 +369,7 @@ def load_spacecraft(path: str | Path):
 
 
 def _with_member_units(sc: Any, members: list | None) -> Any:
-    """The spacecraft with the YAML ``members[].units`` as ``member_units`` (issue 16: loads in N / N m)."""
+    """The spacecraft with the YAML ``members[].units`` as ``member_units`` (loads in N / N m)."""
     return sc if members is None else dataclasses.replace(sc, member_units=tuple(u for _, u in members))
 
 

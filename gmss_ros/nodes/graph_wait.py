@@ -27,7 +27,7 @@ SETTLE_TIME = 3.0
 #: ... but at most this long (s).
 SETTLE_MAX = 8.0
 #: :meth:`GraphWait.until_acked` before the player exits (s): longer than Fast DDS's 20-s participant lease, so a
-#: subscriber behind a network outage is waited for as long as DDS keeps it matched (DEVELOPERS.md, "Several hosts").
+#: subscriber behind a network outage is waited for as long as DDS keeps it matched (docs/design.md, "Several hosts").
 FINAL_ACK_TIMEOUT = 30.0
 
 

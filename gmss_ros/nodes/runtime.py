@@ -5,7 +5,7 @@ Set before numpy is imported and before ``rclpy.init`` (:func:`prepare_process`,
 sets it), glibc keeping freed block-sized arrays in the heap (:func:`keep_heap`), a 1-ms GIL switch interval, and
 in the ``LOCALHOST`` discovery range the Fast DDS profile ``gmss_ros/data/fastdds_localhost.xml``
 (:func:`fastdds_profile`).  Then rclpy's ``EventsExecutor`` (:func:`make_executor`) and the start-up objects frozen
-out of the cyclic GC (:func:`freeze_startup_objects`).  Why each choice, with the measurements: DEVELOPERS.md
+out of the cyclic GC (:func:`freeze_startup_objects`).  Why each choice, with the measurements: docs/design.md
 "Node runtime".  ``GMSS_TRACE=<dir>`` (the bench hook, :func:`trace`) records trace points and writes
 ``<dir>/<node>.<pid>.trace`` at exit (``bench/trace_timeline.py``).  Imports nothing of :mod:`gmss_ros.nodes`.
 """

@@ -55,8 +55,8 @@ def timed(fn, repeat: int, name: str | None = None):
     return statistics.median(times), min(times), out
 
 
-def force_side(sc, lv, dt, F_l, threads: int) -> dict:
-    """GMSS force side + table on ``threads`` threads: wall, CPU and the time inside the grid kernel."""
+def timed_monitor(sc, lv, dt, threads: int = 1) -> tuple[GMSSMonitor, list[float]]:
+    """A warmed-up monitor whose base-drive grid adds the wall time spent in it to the returned one-item list."""
     mon = GMSSMonitor(sc, lv, dt, threads=threads)
     mon.warm_up()
     grid = mon.stats._single
@@ -69,6 +69,12 @@ def force_side(sc, lv, dt, F_l, threads: int) -> dict:
         kernel[0] += time.perf_counter() - t0
 
     grid.update = timed_update
+    return mon, kernel
+
+
+def force_side(sc, lv, dt, F_l, threads: int) -> dict:
+    """GMSS force side + table on ``threads`` threads: wall, CPU and the time inside the grid kernel."""
+    mon, kernel = timed_monitor(sc, lv, dt, threads)
     t0, c0 = time.perf_counter(), time.process_time()
     mon.update_force(F_l)
     with warnings.catch_warnings():

@@ -39,7 +39,7 @@ for p in (ROOT, ROOT / "test"):  # test/: the network-namespace lab (test/netns.
     if str(p) not in sys.path:
         sys.path.insert(0, str(p))
 
-from netns import Lab, StandRun, available, read_probe  # noqa: E402
+from netns import Lab, StandRun, available, read_probe, wait_until  # noqa: E402
 from gmss_ros.io.bag import read_force_bag  # noqa: E402
 
 PARAMS = ROOT / "config" / "galileo.yaml"
@@ -47,13 +47,6 @@ BAG = ROOT / "bags" / "galileo_liftoff"
 PROFILE = ROOT / "gmss_ros" / "data" / "fastdds_network.xml"
 
 
-def _wait(pred, timeout, period=0.05):
-    end = time.monotonic() + timeout
-    while True:
-        v = pred()
-        if v or time.monotonic() > end:
-            return v
-        time.sleep(period)
 
 
 def _rss_kb(pid: int) -> int:
@@ -125,13 +118,13 @@ def one_run(cfg: Config, rate: float, logs: Path, outage: float = 0.0, bag_path:
                       ["-p", f"bag:={bag_path}", "-p", f"rate:={rate}", "-p", "wait_for_subscribers:=['/lv/modal_force:2']"],
                       **extra)
         status = lambda: read_probe(probe, "/player/status")  # noqa: E731
-        if not _wait(lambda: any(r["data"]["bag_time"] is not None for r in status()), 90, 0.01):
+        if not wait_until(lambda: any(r["data"]["bag_time"] is not None for r in status()), 90, 0.01):
             raise RuntimeError(f"player did not start: {run.log('player')}")
         rss0 = _rss_kb(p.pid)
         peak = rss0
         t_up = None
         if outage > 0.0:
-            _wait(lambda: any((r["data"].get("bag_time") or 0) >= 1.5 for r in status()), 30, 0.01)
+            wait_until(lambda: any((r["data"].get("bag_time") or 0) >= 1.5 for r in status()), 30, 0.01)
             lab.link_down(cfg.player_host)
             t_end = time.monotonic() + outage
             while time.monotonic() < t_end:

@@ -31,6 +31,7 @@ import warnings  # noqa: E402
 import numpy as np  # noqa: E402
 
 sys.path.insert(0, os.path.dirname(__file__))
+from bench_cla import timed_monitor  # noqa: E402
 from bench_kernel import machine_line  # noqa: E402
 from synthetic import cla_case, cla_force, cla_launch_vehicle, cla_spacecraft  # noqa: E402
 
@@ -85,22 +86,11 @@ def serial_part(duration: float) -> dict:
     """At CLA size: the force side's time inside the grid kernel and outside it, 1 thread, per event-second."""
     case = cla_case(5000.0, duration=duration)
     sc, lv, dt, F_l = case["sc"], case["lv"], case["dt"], case["modal_force"]
-    mon = GMSSMonitor(sc, lv, dt)
-    mon.warm_up()
-    grid = mon.stats._single
-    kernel = [0.0]
-    update = grid.update
-
-    def timed_update(u):
-        t0 = time.perf_counter()
-        update(u)
-        kernel[0] += time.perf_counter() - t0
-
-    grid.update = timed_update
+    mon, kernel = timed_monitor(sc, lv, dt)
     t0 = time.perf_counter()
     mon.update_force(F_l)
     total = time.perf_counter() - t0
-    n_upd = sum(gi.size * cj.size for gi, cj, _ in grid._parts) * (F_l.shape[0] - 1)
+    n_upd = sum(gi.size * cj.size for gi, cj, _ in mon.stats._single._parts) * (F_l.shape[0] - 1)
     return {"kernel": kernel[0] / duration, "outside": (total - kernel[0]) / duration,
             "ns_per_update": kernel[0] / n_upd * 1e9}
 

@@ -512,6 +512,25 @@ def fixed_interface_basis(M, K, interface):
     return phi_ai, phi_as, np.sqrt(lam)
 
 
+def coupled_to_physical(case, scs) -> np.ndarray:
+    """T (n_glob, n): the physical DOFs of the assembled model from the coupled coordinates [Q_l; q_s...].
+
+    T uses the LV's modes of ``case`` and the library spacecraft ``scs``' own ``phi_ai``/``phi_as`` (their sign
+    conventions are the library's)."""
+    phi = case.lvm["phi"]
+    L = phi.shape[1]
+    n = L + sum(s.n_modes for s in scs)
+    T = np.zeros((case.asm.M.shape[0], n))
+    T[: case.asm.n_lv, :L] = phi
+    col = L
+    for sc_lib, sc_fe, mp in zip(scs, case.scs, case.asm.sc_map):
+        interior = sc_fe.info["interior"]
+        T[mp[interior], :L] = sc_lib.phi_ai[interior] @ phi[sc_fe.info["lv_interface"]]
+        T[mp[interior], col:col + sc_lib.n_modes] = sc_lib.phi_as[interior]
+        col += sc_lib.n_modes
+    return T
+
+
 def modal_to_physical(T, X):
     """Physical matrix P with T^T P T = X for square invertible T: P = T^-T X T^-1."""
     Ti = np.linalg.inv(T)

@@ -241,6 +241,18 @@ class Lab:
         self.close()
 
 
+def wait_until(pred, timeout: float, period: float = 0.1):
+    """Poll ``pred()`` every ``period`` s until it is truthy or ``timeout`` s passed; its last value."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    while True:
+        v = pred()
+        if v or time.monotonic() > deadline:
+            return v
+        time.sleep(period)
+
+
 def probe(out: str, seconds: float = 0.0) -> int:
     """Record what a ROS tool on this host sees: every ``/gmss/summary`` (rows), ``/player/status`` and
     ``/diagnostics`` status, one JSON line each ``{"t": monotonic s, "topic": ..., "data": ...}`` in ``out``.

@@ -27,7 +27,7 @@ from gmss_ros.testing._ros import (  # noqa: E402  (after the environment is set
 from gmss_ros.testing.pipeline import GmssPipeline, Summary  # noqa: E402
 
 __all__ = ["REPO", "DOMAIN_MIN", "DOMAIN_MAX", "Collector", "DomainLease", "RosEnv", "inputs_matched",
-           "GmssPipeline", "Summary", "assert_rows_equal_to", "assert_no_claim"]
+           "GmssPipeline", "Summary", "assert_rows_equal_to", "assert_no_claim", "wait_for_log"]
 
 
 def assert_rows_equal_to(rows, ref, n) -> None:
@@ -46,3 +46,15 @@ def assert_no_claim(rows) -> None:
     for r in rows:
         assert r["level"] == 1, r  # WARN: never OK, never an exceedance ERROR
         assert "exceeds" not in r.get("message", "") and r["reason"], r
+
+
+def wait_for_log(log: Path, text: str, proc, timeout: float) -> None:
+    """Wait until the file ``log`` of the running process ``proc`` (a ``subprocess.Popen``) contains ``text``; fail
+    with the log when the process ends first or ``timeout`` s pass."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    while text not in log.read_text() and time.monotonic() < deadline:
+        assert proc.poll() is None, log.read_text()
+        time.sleep(0.1)
+    assert text in log.read_text(), log.read_text()

@@ -19,7 +19,6 @@ import yaml
 
 from gmss_ros.dynamics import table1
 from gmss_ros.io.bag import write_force_bag
-from gmss_ros.io.models import load_model_set
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "config"
@@ -49,11 +48,6 @@ def one_line_error(proc: subprocess.CompletedProcess, command: str) -> str:
     assert lines[0].startswith(f"gmss {command}: error: "), lines[0]
     assert "Traceback" not in proc.stderr
     return lines[0]
-
-
-@pytest.fixture(scope="module")
-def models():
-    return load_model_set(CONFIG / "galileo.yaml")
 
 
 @pytest.fixture(scope="module")

@@ -15,7 +15,6 @@ import yaml
 
 from gmss_ros.dynamics.monitor import table1
 from gmss_ros.io.bag import write_force_bag
-from gmss_ros.io.models import load_model_set
 
 REPO = Path(__file__).resolve().parents[1]
 CONFIG = REPO / "config"
@@ -25,11 +24,6 @@ def gmss(*args, cwd=None):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
     return subprocess.run([sys.executable, "-m", "gmss_ros.cli", *map(str, args)], capture_output=True, text=True,
                           env=env, cwd=cwd or REPO, timeout=300)
-
-
-@pytest.fixture(scope="module")
-def models():
-    return load_model_set(CONFIG / "galileo.yaml")
 
 
 @pytest.fixture(scope="module")

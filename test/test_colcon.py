@@ -12,12 +12,11 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
-from ros_helpers import REPO
+from ros_helpers import REPO, wait_for_log
 
 COLCON = Path(sys.executable).with_name("colcon")
 
@@ -96,11 +95,7 @@ def test_installed_coupling_starts_with_share_models_and_stops_on_sigint(install
                               "-p", "launch_vehicle:=galileo_lv.yaml"],
                              env=env, cwd=tmp_path, stdout=fh, stderr=subprocess.STDOUT)
         try:
-            deadline = time.monotonic() + 60
-            while "coupled galileo_sc" not in log.read_text() and time.monotonic() < deadline:
-                assert p.poll() is None, log.read_text()
-                time.sleep(0.1)
-            assert "coupled galileo_sc" in log.read_text(), log.read_text()
+            wait_for_log(log, "coupled galileo_sc", p, 60)
             p.send_signal(signal.SIGINT)
             rc = p.wait(20)
         finally:

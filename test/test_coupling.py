@@ -111,17 +111,8 @@ def test_coupled_matrices_are_physical_projections(which, truss, stick):
     case = truss if which == "truss" else stick
     scs = _scs(case)
     system = couple(_lv(case), *scs)
-    phi = case.lvm["phi"]
-    n_glob = case.asm.M.shape[0]
-    L = phi.shape[1]
-    T = np.zeros((n_glob, system.mass.shape[0]))
-    T[: case.asm.n_lv, :L] = phi
-    col = L
-    for sc_lib, sc_fe, mp in zip(scs, case.scs, case.asm.sc_map):
-        interior = sc_fe.info["interior"]
-        T[mp[interior], :L] = sc_lib.phi_ai[interior] @ phi[sc_fe.info["lv_interface"]]
-        T[mp[interior], col:col + sc_lib.n_modes] = sc_lib.phi_as[interior]
-        col += sc_lib.n_modes
+    n_glob, L = case.asm.M.shape[0], case.lvm["phi"].shape[1]
+    T = fm.coupled_to_physical(case, scs)
     for got, phys in ((system.mass, case.asm.M), (system.stiffness, case.asm.K), (system.damping, case.asm.C)):
         want = T.T @ phys @ T
         np.testing.assert_allclose(got, want, rtol=0, atol=1e-8 * np.abs(want).max())

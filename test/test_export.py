@@ -21,7 +21,6 @@ from gmss_ros.io.bag import add_bag_crcs, read_force_bag, write_force_bag
 from gmss_ros.io.blocks import rosbags_typestore, serialize_block
 from gmss_ros.io.export import export_recording, field_name, foxglove_layout, layout_path
 from gmss_ros.io.mcap_crc import verify_mcap
-from gmss_ros.io.models import load_model_set
 
 REPO = Path(__file__).resolve().parents[1]
 PARAMS = REPO / "config" / "galileo.yaml"
@@ -30,11 +29,6 @@ GMSS = [str(_SCRIPT)] if _SCRIPT.exists() else [sys.executable, "-m", "gmss_ros.
 N = 1000  # samples in the synthetic recording (0.2 s at 5 kHz)
 DT = 2e-4
 RECV0 = 1_765_000_000_000_000_000  # a wall-clock receive time (ns), far from the event time base
-
-
-@pytest.fixture(scope="module")
-def models():
-    return load_model_set(PARAMS)
 
 
 def _qos():

@@ -33,12 +33,11 @@ import signal
 import subprocess
 import sys
 import sysconfig
-import time
 from pathlib import Path
 
 import pytest
 
-from ros_helpers import REPO
+from ros_helpers import REPO, wait_for_log
 
 ON_312 = sys.version_info[:2] == (3, 12)
 NOT_312 = "Ubuntu 24.04's Python 3.12: runs in the Python 3.12 suite (make test PYTHON=python3.12, as .ci/run does)"
@@ -309,11 +308,7 @@ def test_ros2_run_coupling_loads_numpy_and_numba_from_the_venv_and_rclpy_from_ro
         p = subprocess.Popen(["bash", "-c", f"set -e\n{script}"], cwd=stand.ws, env=env, stdout=fh,
                              stderr=subprocess.STDOUT, start_new_session=True)
     try:
-        deadline = time.monotonic() + 120
-        while "coupled galileo_sc" not in log.read_text() and time.monotonic() < deadline:
-            assert p.poll() is None, log.read_text()
-            time.sleep(0.1)
-        assert "coupled galileo_sc" in log.read_text(), log.read_text()
+        wait_for_log(log, "coupled galileo_sc", p, 120)
         exe = str(stand.install / "gmss_ros" / "lib" / "gmss_ros" / "coupling")
         procs = {pid: _argv(pid) for pid in _descendants(p.pid)}  # bash -> the ros2 run stand-in -> the node
         (node,) = [pid for pid, argv in procs.items() if argv[1:2] == [exe]] or [procs]

@@ -281,14 +281,19 @@ LV_CASES = [
 ]
 
 
+def _broken(cfg, stem: str, which: str, edit):
+    """``cfg/<stem>.yaml`` after ``edit`` of its YAML (``which="yaml"``) or of its ``.npz``."""
+    if which == "yaml":
+        _edit_yaml(cfg / f"{stem}.yaml", edit)
+    else:
+        _edit_npz(cfg / f"{stem}.npz", edit)
+    return cfg / f"{stem}.yaml"
+
+
 @pytest.mark.parametrize("case, which, edit, field", LV_CASES, ids=[c[0] for c in LV_CASES])
 def test_launch_vehicle_errors_name_file_and_field(cfg, case, which, edit, field):
-    if which == "yaml":
-        _edit_yaml(cfg / "galileo_lv.yaml", edit)
-    else:
-        _edit_npz(cfg / "galileo_lv.npz", edit)
-    msg = _raises(lambda: models.load_launch_vehicle(cfg / "galileo_lv.yaml"), field)
-    assert "galileo_lv" in msg
+    path = _broken(cfg, "galileo_lv", which, edit)
+    assert "galileo_lv" in _raises(lambda: models.load_launch_vehicle(path), field)
 
 
 # ------------------------------------------------------------------ bad inputs: event
@@ -315,12 +320,8 @@ EVENT_CASES = [
 
 @pytest.mark.parametrize("case, which, edit, field", EVENT_CASES, ids=[c[0] for c in EVENT_CASES])
 def test_event_errors_name_file_and_field(cfg, case, which, edit, field):
-    if which == "yaml":
-        _edit_yaml(cfg / "galileo_event.yaml", edit)
-    else:
-        _edit_npz(cfg / "galileo_event.npz", edit)
-    msg = _raises(lambda: models.load_event(cfg / "galileo_event.yaml"), field)
-    assert "galileo_event" in msg
+    path = _broken(cfg, "galileo_event", which, edit)
+    assert "galileo_event" in _raises(lambda: models.load_event(path), field)
 
 
 # ------------------------------------------------------------------ bad inputs: model set

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from netns import Lab, StandRun, available, read_probe
+from netns import Lab, StandRun, available, read_probe, wait_until
 from ros_helpers import assert_no_claim, assert_rows_equal_to
 
 OK, WHY = available()
@@ -81,18 +81,11 @@ def _nodes(run: StandRun, coupling_host: int = 1, bounds_host: int = 1, **bounds
         return any(st["name"].endswith("inputs") and st["values"].get("response_publishers") == "1"
                    for rec in read_probe(probe, "/diagnostics") for st in rec["data"])
 
-    assert _wait(responses_matched, 60), run.log("bounds")[-2000:]
+    assert wait_until(responses_matched, 60), run.log("bounds")[-2000:]
     time.sleep(2.0)
     return probe
 
 
-def _wait(pred, timeout: float, period: float = 0.1):
-    deadline = time.monotonic() + timeout
-    while True:
-        v = pred()
-        if v or time.monotonic() > deadline:
-            return v
-        time.sleep(period)
 
 
 def _end_rows(probe: Path, timeout: float, states=END_STATES, after: float = 0.0):
@@ -103,11 +96,11 @@ def _end_rows(probe: Path, timeout: float, states=END_STATES, after: float = 0.0
                 return rec["data"]
         return None
 
-    return _wait(found, timeout)
+    return wait_until(found, timeout)
 
 
 def _under_way(probe: Path, bag_time: float, timeout: float = 60.0) -> None:
-    ok = _wait(lambda: any((r["data"].get("bag_time") or 0.0) >= bag_time for r in read_probe(probe, "/player/status")),
+    ok = wait_until(lambda: any((r["data"].get("bag_time") or 0.0) >= bag_time for r in read_probe(probe, "/player/status")),
                timeout, 0.02)
     assert ok, read_probe(probe, "/player/status")[-3:]
 
@@ -137,7 +130,7 @@ def _player(run: StandRun, probe: Path, name: str, rate: float, *extra: str, bag
     for attempt in (1, 2):
         t0, pname = time.monotonic(), name if attempt == 1 else f"{name}_again"
         p = _play(run, pname, 0, rate, "-p", "wait_timeout:=30.0", *extra, bag=bag)
-        _wait(lambda: p.poll() is not None or any(
+        wait_until(lambda: p.poll() is not None or any(
             r["t"] >= t0 and r["data"]["event"] != "waiting" for r in read_probe(probe, "/player/status")), 60, 0.02)
         if p.poll() == 3 and attempt == 1:
             warnings.warn(f"{name}: no DDS discovery between the hosts within 30 s, started again:\n{run.log(pname)}")
@@ -349,7 +342,7 @@ def test_discovery_mistakes_are_named(tmp_path):
     try:
         probes = [run.probe("tool", 1, **env) for run, env in zip(runs, tool_env)]
         for probe in probes:
-            assert _wait(lambda: read_probe(probe, "probe"), 60), "probe did not start"
+            assert wait_until(lambda: read_probe(probe, "probe"), 60), "probe did not start"
         players = [_play(run, "player", 0, 1.0, "-p", "wait_timeout:=6.0", "-p",
                          "wait_for_subscribers:=['/player/status:1']", **env) for run, env in zip(runs, player_env)]
         for run, p in zip(runs[:3], players):

@@ -18,7 +18,7 @@ import pytest
 import yaml
 
 from gmss_ros.dynamics import couple
-from gmss_ros.io.models import load_launch_vehicle, load_model_set, load_spacecraft
+from gmss_ros.io.models import load_launch_vehicle, load_spacecraft
 from gmss_ros.io.op4 import read_op4
 
 pytestmark = pytest.mark.numerics
@@ -34,11 +34,6 @@ def op4w():
     from pyyeti.nastran import op4  # pyyeti's writer (the package only reads)
 
     return op4
-
-
-@pytest.fixture(scope="module")
-def models():
-    return load_model_set(CONFIG / "galileo.yaml")
 
 
 def _sc_matrices(sc) -> dict:

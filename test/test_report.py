@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from gmss_ros.dynamics import G0, table1
-from gmss_ros.io.models import load_model_set
 from gmss_ros.report import (
     PAPER_LABELS,
     PAPER_TABLE1,
@@ -25,11 +24,6 @@ from gmss_ros.report import (
 
 REPO = Path(__file__).resolve().parents[1]
 SLICE_S = 0.5  # shorter than the lowest LV period (1.2 Hz): the analysis must say so
-
-
-@pytest.fixture(scope="module")
-def models():
-    return load_model_set(REPO / "config" / "galileo.yaml")
 
 
 @pytest.fixture(scope="module")

@@ -21,15 +21,9 @@ import pytest
 
 from gmss_ros.dynamics import G0
 from gmss_ros.dynamics.monitor import table1
-from gmss_ros.io.models import load_model_set
 from gmss_ros.report import read_spec, run_analysis, spec_exceedance, srs_envelopes, write_report
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-@pytest.fixture(scope="module")
-def models():
-    return load_model_set(REPO / "config" / "galileo.yaml")
 
 
 @pytest.fixture(scope="module")

@@ -34,22 +34,6 @@ def _library(case):
     return couple(lv, *scs), scs
 
 
-def _coupled_to_physical(case, scs):
-    """T (n_glob, n): physical DOFs of the assembled model from coupled coordinates [Q_l; q_s...]."""
-    phi = case.lvm["phi"]
-    L = phi.shape[1]
-    n = L + sum(s.n_modes for s in scs)
-    T = np.zeros((case.asm.M.shape[0], n))
-    T[: case.asm.n_lv, :L] = phi
-    col = L
-    for sc_lib, sc_fe, mp in zip(scs, case.scs, case.asm.sc_map):
-        interior = sc_fe.info["interior"]
-        T[mp[interior], :L] = sc_lib.phi_ai[interior] @ phi[sc_fe.info["lv_interface"]]
-        T[mp[interior], col:col + sc_lib.n_modes] = sc_lib.phi_as[interior]
-        col += sc_lib.n_modes
-    return T
-
-
 def _physical(case, F_J, x0=None, v0=None):
     a = case.asm
     return fm.solve_physical(a.M, a.C, a.K, F_J, DT, input_dofs=case.lv.info["force_dofs"], x0=x0, v0=v0)
@@ -226,7 +210,7 @@ def test_two_spacecraft_response_equals_physical():
 def test_initial_conditions_equal_physical():
     case = fm.truss_case()
     system, scs = _library(case)
-    T = _coupled_to_physical(case, scs)
+    T = fm.coupled_to_physical(case, scs)
     rng = np.random.default_rng(8)
     n = system.mass.shape[0]
     x0 = 1e-3 * rng.standard_normal(n)

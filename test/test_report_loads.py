@@ -1,4 +1,4 @@
-"""Issue 16 §1 in the report and on the command line: loads, the paper's columns only beside the shipped example,
+"""In the report and on the command line: loads, the paper's columns only beside the shipped example,
 the ratio floor, the SRS grid of /gmss/envelope, a user's spec curve, modal-force units, the modes table, and the
 page as headless Chromium renders it.
 
@@ -21,15 +21,9 @@ import pytest
 
 from gmss_ros.dynamics import G0
 from gmss_ros.dynamics.monitor import table1
-from gmss_ros.io.models import load_model_set
 from gmss_ros.report import read_spec, run_analysis, spec_exceedance, srs_envelopes, write_report
 
 REPO = Path(__file__).resolve().parents[1]
-
-
-@pytest.fixture(scope="module")
-def models():
-    return load_model_set(REPO / "config" / "galileo.yaml")
 
 
 @pytest.fixture(scope="module")

@@ -69,7 +69,7 @@ from gmss_ros.dynamics import validation_status as VS
 from gmss_ros.dynamics.validation_status import KINDS, LOAD_RULE, RULES, STATUS_BOUND, STATUS_ESTIMATE
 
 FAMILIES = ("truss", "beam_legs", "beam_stick", "shell", "appendage")
-#: The families of the first campaign (issue 15): their pairs are drawn as then (same seeds, same cases).
+#: The families of the first campaign: their pairs are drawn as then (same seeds, same cases).
 FAMILIES_V1 = FAMILIES[:3]
 EVENT_FAMILIES = ("step", "sine", "random")
 #: A value is "large" when its transient is >= this fraction of its group's largest transient.

@@ -168,7 +168,7 @@ def declare_string_array(
     return [str(v) for v in (value or []) if str(v)]
 
 
-def declare_parameters(node: Node, info: NodeInfo) -> dict[str, Any]:
+def declare_parameters(node: Node, info: NodeInfo, *, read_only: bool = True) -> dict[str, Any]:
     """Declare every parameter of a node's table, reject unknown overrides, return ``{name: value}``.
 
     Parameters
@@ -176,6 +176,9 @@ def declare_parameters(node: Node, info: NodeInfo) -> dict[str, Any]:
     node : rclpy.node.Node
     info : gmss_ros.nodes.params.NodeInfo
         The node's table (:mod:`gmss_ros.nodes.params`).
+    read_only : bool
+        Declare the table's read-only parameters read-only (false: a managed node, which refuses their changes
+        itself outside ``unconfigured``, :mod:`gmss_ros.nodes.managed`).
 
     Returns
     -------
@@ -193,12 +196,12 @@ def declare_parameters(node: Node, info: NodeInfo) -> dict[str, Any]:
     values: dict[str, Any] = {}
     for p in info.parameters:
         if p.string_array:
-            values[p.name] = declare_string_array(node, p.name, p.description, read_only=p.read_only,
+            values[p.name] = declare_string_array(node, p.name, p.description, read_only=p.read_only and read_only,
                                                   constraints=p.constraints, default=p.default or ())
         else:
             default = p.default() if callable(p.default) else p.default
             values[p.name] = declare_parameter(
-                node, p.name, default, p.description, read_only=p.read_only, min_value=p.min_value,
+                node, p.name, default, p.description, read_only=p.read_only and read_only, min_value=p.min_value,
                 max_value=p.max_value, step=p.step, constraints=p.constraints)
     return values
 

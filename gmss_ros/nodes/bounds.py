@@ -12,6 +12,9 @@ Topics (docs/nodes.md, "bounds": parameters, states, key-values):
 * pub ``/gmss/bounds`` -- running transient maxima and Eq. 31/32 bounds per output DOF, m/s^2 (latched)
 * pub ``/gmss/envelope`` -- running SRS envelopes, m/s^2 (latched)
 * pub ``/diagnostics`` -- the ``bounds: inputs`` status, stream events and the summary
+
+A managed node (:mod:`gmss_ros.nodes.managed`): configure builds the pipeline, activate starts a run, deactivate
+ends it with its end state (never ``final`` before the end of the bag).
 """
 from __future__ import annotations
 
@@ -21,12 +24,11 @@ from typing import Any
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 
 from gmss_ros.io.blocks import encode_block
 from gmss_ros.nodes import topics
-from gmss_ros.nodes._common import declare_parameters, run_node, take_queued, trace, with_message_info
+from gmss_ros.nodes._common import run_node, take_queued, trace, wait_all_acked, with_message_info
 from gmss_ros.nodes.bounds_pipeline import (
     BoundsConfig,
     BoundsPipeline,
@@ -40,6 +42,7 @@ from gmss_ros.nodes.bounds_pipeline import (
 from gmss_ros.nodes.bounds_state import LOAD_TOPICS
 from gmss_ros.nodes.diagnostics import ERROR, OK, WARN, Reporter
 from gmss_ros.nodes.launch import ShutdownRequest, launch
+from gmss_ros.nodes.managed import ManagedNode
 from gmss_ros.nodes.messages import decode_envelope, diagnostic_status, encode_envelope, summary_rows
 from gmss_ros.nodes.models import load_models, params_file_dirs
 from gmss_ros.nodes.params import BOUNDS
@@ -61,83 +64,91 @@ def _received(info: Any) -> int:
     return info.get("received_timestamp", 0) if isinstance(info, dict) else 0
 
 
-class BoundsNode(Node):
-    """The ``bounds`` node (module docstring).
-
-    Parameters
-    ----------
-    node_name : str
-        Default ``bounds``.
-    args : sequence of str, optional
-        Command line, used to find ``--params-file`` directories for relative model paths.
-    **kwargs
-        Passed to :class:`rclpy.node.Node`.
-
-    Raises
-    ------
-    NodeConfigError
-        Bad models or GMSS options; raised before any publisher is created.
+class BoundsNode(ManagedNode):
+    """The ``bounds`` node (module docstring), a managed node (:class:`~gmss_ros.nodes.managed.ManagedNode`):
+    ``node_name`` (default ``bounds``), ``args`` (the command line: ``--params-file`` directories for relative model
+    paths), ``**kwargs`` for :class:`rclpy.lifecycle.LifecycleNode`.  With ``autostart`` (the default) it raises
+    :class:`NodeConfigError` for bad models or GMSS options, before any publisher is created.
     """
 
     def __init__(self, node_name: str = "bounds", *, args: Sequence[str] | None = None, **kwargs: Any) -> None:
-        super().__init__(node_name, **kwargs)
-        prm = declare_parameters(self, BOUNDS)  # first: an unknown or bad parameter fails before any work
-        config = BoundsConfig.from_parameters(prm)
+        super().__init__(node_name, BOUNDS, args=args, **kwargs)
+        self.pipeline: BoundsPipeline | None = None
+        self._snapshot: dict | None = None  # the inputs' key-values of the event being published
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        dirs = ([Path(prm["model_dir"])] if prm["model_dir"] else []) + params_file_dirs(args)
+        self.autostart()
+
+    def setup(self, prm: dict) -> None:
+        """``configure``: the GMSS options checked, the models loaded, the pipeline (monitor, SRS) built; the
+        latched summary publisher created (the last run's end state stays readable while inactive)."""
+        config = BoundsConfig.from_parameters(prm)
+        dirs = ([Path(prm["model_dir"])] if prm["model_dir"] else []) + params_file_dirs(self.args)
         self.spacecraft, self.launch_vehicle = load_models(prm["spacecraft"], prm["launch_vehicle"], dirs)
         self.pipeline = BoundsPipeline(self.spacecraft, self.launch_vehicle, config, name=self.get_name(),
                                        publisher_count=self._publisher_count)
-        self._snapshot: dict | None = None  # the inputs' key-values of the event being published
+        self._period, self._fresh = 1.0 / prm["publish_rate"], True
+        self._pub_summary = self.create_publisher(DiagnosticArray, topics.SUMMARY, topics.qos(topics.SUMMARY))
+        o = config.options
+        self.get_logger().info(
+            f"GMSS bounds of {self.spacecraft.name} on {self.launch_vehicle.name}: {len(self.pipeline.summary_dofs())} "
+            f"summary DOFs, tunings {list(o.tunings)}, {o.method}/{o.weights}/{o.interface}/{o.payload}, design "
+            f"bound {o.bound_rule}")
+
+    def start(self) -> None:
+        """``activate``: a new run (the pipeline reset after a previous one) and its endpoints."""
+        if not self._fresh:
+            self.pipeline.reset()
+        self._fresh = False
         # finished worker batches are counted at the next callback or by this timer, running only while batches
         # are in flight (rclpy 7.1's EventsExecutor has no guard conditions)
-        self._harvest_timer = self.create_timer(HARVEST_PERIOD, self._harvest_tick)
+        add, q = self.run_entity, topics.qos
+        self._harvest_timer = add(self.create_timer(HARVEST_PERIOD, self._harvest_tick))
         self._harvest_timer.cancel()
-
-        sc, q = self.spacecraft, topics.qos
-        self._pub_summary = self.create_publisher(DiagnosticArray, topics.SUMMARY, q(topics.SUMMARY))
-        self.diag = Reporter(self, f"{self.get_name()}: inputs", sc.name, self._values)
-        self._pub_bounds = self.create_publisher(Float64MultiArray, topics.BOUNDS, q(topics.BOUNDS))
+        self.diag = Reporter(self, f"{self.get_name()}: inputs", self.spacecraft.name, self._values)
+        add(self.diag.publisher)
+        self._pub_bounds = add(self.create_publisher(Float64MultiArray, topics.BOUNDS, q(topics.BOUNDS)))
         self._pub_env = None
         if self.pipeline.publishes_envelope:
-            self._pub_env = self.create_publisher(Float64MultiArray, topics.ENVELOPE, q(topics.ENVELOPE))
-        block = q(topics.MODAL_FORCE)
+            self._pub_env = add(self.create_publisher(Float64MultiArray, topics.ENVELOPE, q(topics.ENVELOPE)))
+        block, sub = q(topics.MODAL_FORCE), self.create_subscription
         self._subs = {
-            "force": self.create_subscription(Float64MultiArray, topics.MODAL_FORCE,
-                                              with_message_info(lambda m, i: self._on_blocks("force", m, i)),
-                                              block, raw=True),
-            "response": self.create_subscription(Float64MultiArray, topics.ACCELERATION,
-                                                 with_message_info(lambda m, i: self._on_blocks("response", m, i)),
-                                                 block, raw=True),
-            "status": self.create_subscription(String, topics.STATUS,
-                                               lambda m: self._emit(self.pipeline.player_status(m.data)),
-                                               q(topics.STATUS)),
+            "force": sub(Float64MultiArray, topics.MODAL_FORCE,
+                         with_message_info(lambda m, i: self._on_blocks("force", m, i)), block, raw=True),
+            "response": sub(Float64MultiArray, topics.ACCELERATION,
+                            with_message_info(lambda m, i: self._on_blocks("response", m, i)), block, raw=True),
+            "status": sub(String, topics.STATUS, lambda m: self._emit(self.pipeline.player_status(m.data)),
+                          q(topics.STATUS)),
         }
-        self._load_subs = {qty: self.create_subscription(
+        self._load_subs = {qty: sub(
             Float64MultiArray, LOAD_TOPICS[qty],
             with_message_info(lambda m, i, qty=qty: self._emit(self.pipeline.load(qty, m))), block, raw=True)
             for qty in self.pipeline.loads}
-        self.create_subscription(String, topics.EVENT_INFO, lambda m: self._emit(self.pipeline.event_info(m.data)),
-                                 q(topics.EVENT_INFO))
-        self.diag.start(1.0 / prm["publish_rate"], lambda: self._emit(self.pipeline.periodic()))
-        o = config.options
-        self.get_logger().info(
-            f"GMSS bounds of {sc.name} on {self.launch_vehicle.name}: {len(self.pipeline.summary_dofs())} summary "
-            f"DOFs, tunings {list(o.tunings)}, {o.method}/{o.weights}/{o.interface}/{o.payload}, design bound "
-            f"{o.bound_rule}"
-        )
+        for entity in (*self._subs.values(), *self._load_subs.values()):
+            add(entity)
+        add(sub(String, topics.EVENT_INFO, lambda m: self._emit(self.pipeline.event_info(m.data)),
+                q(topics.EVENT_INFO)))
+        add(self.diag.start(self._period, lambda: self._emit(self.pipeline.periodic())))
 
-    def destroy_node(self) -> None:
-        """Stop the force worker (pending batches are dropped), then destroy the node."""
-        self.pipeline.close()
-        super().destroy_node()
+    def stop(self, why: str) -> None:
+        """``deactivate``: the run's end state published (:meth:`BoundsPipeline.end_run`), then its endpoints
+        destroyed once the subscribers acknowledged it."""
+        self._emit(self.pipeline.end_run(why))
+        wait_all_acked([self._pub_summary, self.diag.publisher], 2.0)
+        self.end_entities()
+
+    def release(self) -> None:
+        """``cleanup``: the force worker stopped, the models and the summary publisher dropped."""
+        if self.pipeline is not None:
+            self.pipeline.close()
+            self.destroy_publisher(self._pub_summary)
+        self.pipeline = self.spacecraft = self.launch_vehicle = None
 
     def _on_set_parameters(self, params) -> SetParametersResult:
         """Run-time changes of ``design_limit_g``, ``final_timeout`` and ``stall_timeout`` (the others are
         read-only)."""
         changes = {p.name: float(p.value) for p in params
                    if p.name in ("design_limit_g", "final_timeout", "stall_timeout")}
-        if changes and hasattr(self, "pipeline"):
+        if changes and self.pipeline is not None:
             self.pipeline.update(**changes)
         return SetParametersResult(successful=True)
 

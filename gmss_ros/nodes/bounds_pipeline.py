@@ -249,6 +249,21 @@ class BoundsPipeline:
         self._start_run(final_timeout=st.final_timeout, stall_timeout=st.stall_timeout)
         self.bounds_state.resets = st.resets + 1
 
+    def end_run(self, why: str) -> list[Output]:
+        """The run ends now (the node is deactivated or shut down): a summary due is published, else the end state
+        of a run cut short -- ``incomplete`` (``no_data`` when nothing arrived), never ``final`` -- with ``why`` in
+        its reason; nothing when an end state was published already."""
+        st = self.bounds_state
+        self._poll()
+        if st.final_state is None:
+            counts = self._counts()
+            got = counts is not None and (counts[0] > 0 or counts[1] > 0)
+            st.taint(f"the run ended before the end of the bag ({why})" if st.announced is None else
+                     f"the run ended before every announced sample arrived ({why})")
+            self._drain()
+            self._publish_final("incomplete" if got or st.rejects else "no_data")
+        return self._take()
+
     def close(self) -> None:
         """Stop the force worker (batches not yet run are dropped)."""
         self._pool.shutdown(wait=True, cancel_futures=True)

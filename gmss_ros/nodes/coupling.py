@@ -13,24 +13,25 @@ Topics (docs/nodes.md, "coupling": parameters, stream checks):
 * pub ``/sc/interface_force`` -- interface forces (Eq. 11), N
 * pub ``/sc/member_load`` -- member loads (Eq. 33), N or N m, when the model has member coefficients
 * pub ``/diagnostics`` -- the ``coupling: /lv/modal_force`` stream status
+
+A managed node (:mod:`gmss_ros.nodes.managed`): configure couples the models, activate creates the topics.
 """
 from __future__ import annotations
 
-import threading
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, String
 
 from gmss_ros.io import force_bag_rules
 from gmss_ros.io.blocks import encode_block_cdr
 from gmss_ros.nodes import topics
-from gmss_ros.nodes._common import NodeConfigError, declare_parameters, publish_with_backpressure, run_node, take_queued
+from gmss_ros.nodes._common import NodeConfigError, publish_with_backpressure, run_node, take_queued
 from gmss_ros.nodes.diagnostics import ERROR, WARN, Reporter
 from gmss_ros.nodes.launch import ShutdownRequest, launch
+from gmss_ros.nodes.managed import ManagedNode
 from gmss_ros.nodes.models import load_models, params_file_dirs
 from gmss_ros.nodes.params import COUPLING
 from gmss_ros.nodes.runtime import trace
@@ -51,78 +52,77 @@ def event_info_dt(msg: String) -> float | None:
     return force_bag_rules.event_info_dt(getattr(msg, "data", None))
 
 
-class CouplingNode(Node):
-    """The ``coupling`` node (module docstring).
-
-    Parameters
-    ----------
-    node_name : str
-        Default ``coupling``.
-    args : sequence of str, optional
-        The command line, used only to find ``--params-file`` directories for
-        relative model paths.
-    **kwargs
-        Passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``).
-
-    Raises
-    ------
-    NodeConfigError
-        Bad models or parameters; raised before any publisher is created.
+class CouplingNode(ManagedNode):
+    """The ``coupling`` node (module docstring), a managed node (:class:`~gmss_ros.nodes.managed.ManagedNode`):
+    ``node_name`` (default ``coupling``), ``args`` (the command line: ``--params-file`` directories for relative
+    model paths), ``**kwargs`` for :class:`rclpy.lifecycle.LifecycleNode`.  With ``autostart`` (the default) it
+    raises :class:`NodeConfigError` for bad models or parameters, before any publisher is created.
     """
 
     def __init__(self, node_name: str = "coupling", *, args: Sequence[str] | None = None, **kwargs: Any) -> None:
-        super().__init__(node_name, **kwargs)
-        prm = declare_parameters(self, COUPLING)  # first: an unknown or bad parameter fails before any work
-        sc_file, lv_file, model_dir, dt = prm["spacecraft"], prm["launch_vehicle"], prm["model_dir"], prm["dt"]
-        tol, check_names, period = prm["time_tolerance"], prm["check_channel_names"], prm["diagnostics_period"]
-        self._cache_dir = prm["cache_dir"]
+        super().__init__(node_name, COUPLING, args=args, **kwargs)
+        self.system = self._integ = None
+        self.autostart()
+
+    def setup(self, prm: dict) -> None:
+        """``configure``: models loaded and coupled, the modal decomposition computed (the integrator's set-up,
+        independent of dt), the integrator built when ``dt`` is given."""
         from gmss_ros.dynamics import couple
         from gmss_ros.dynamics._kernels import warm_up
 
+        self._prm = prm
+        sc_file, lv_file, model_dir = prm["spacecraft"], prm["launch_vehicle"], prm["model_dir"]
         warm_up()  # numba kernels loaded now, not on the first block
-
-        dirs = ([Path(model_dir)] if model_dir else []) + params_file_dirs(args)
+        dirs = ([Path(model_dir)] if model_dir else []) + params_file_dirs(self.args)
         self.spacecraft, self.launch_vehicle = load_models(sc_file, lv_file, dirs)
         try:
             self.system = couple(self.launch_vehicle, self.spacecraft)
         except ValueError as exc:
             raise NodeConfigError(f"cannot couple {sc_file} to {lv_file}: {exc}") from None
-        # the integrator's set-up (eigen-decompositions) does not depend on dt: start it now, in the background, so
-        # that the integrator built at /lv/event_info is ready sooner
-        threading.Thread(target=self._prebuild, name="modal-decomposition", daemon=True).start()
-        sc, lv = self.spacecraft, self.launch_vehicle
-        self._has_members = sc.member_coefficients is not None
-        self._channels = {ACCELERATION_TOPIC: list(sc.labels), INTERFACE_FORCE_TOPIC: list(sc.interface_labels)}
-        if self._has_members:
-            self._channels[MEMBER_LOAD_TOPIC] = list(sc.member_labels)
-        modes = list(lv.mode_labels or [f"mode_{k + 1}" for k in range(lv.n_modes)])
-        self.checker = StreamChecker(MODAL_FORCE_TOPIC, modes, dt if dt > 0.0 else None, tol,
-                                     check_names and bool(lv.mode_labels))
-        self._integ = None
-        self.validity = ResponseValidity(MODAL_FORCE_TOPIC)  # are the published responses the event's?
-        self.samples_out = 0
-        self.blocks_out = 0
-        self.resets = 0
-
-        # Everything validated: create the endpoints.
-        self._pubs = {t: self.create_publisher(Float64MultiArray, t, topics.qos(t)) for t in self._channels}
-        self.diag = Reporter(self, f"{self.get_name()}: {MODAL_FORCE_TOPIC}", sc.name, self._status_values)
-        self._sub = self.create_subscription(
-            Float64MultiArray, MODAL_FORCE_TOPIC, self._on_block, topics.qos(MODAL_FORCE_TOPIC), raw=True)
-        self.create_subscription(String, EVENT_INFO_TOPIC, self._on_event_info, topics.qos(EVENT_INFO_TOPIC))
-        self.diag.start(period, self._periodic)
-        self.get_logger().info(
-            f"coupled {sc.name} ({sc.n_modes} modes, {sc.n_out} outputs) to {self.launch_vehicle.name} "
-            f"({self.launch_vehicle.n_modes} modes): {self.system.n_dof} DOF; publishing "
-            + ", ".join(self._channels)
-        )
-
-    def _prebuild(self) -> None:
-        """Compute the coupled system's modal decomposition (errors are reported when the integrator is built)."""
-        try:
-            self.system.modal_decomposition(cache_dir=self._cache_dir, notice=self.get_logger().warning)
+        try:  # the heavy part (errors are reported when the integrator is built)
+            self.system.modal_decomposition(cache_dir=prm["cache_dir"], notice=self.get_logger().warning)
+            if prm["dt"] > 0.0:
+                self._integ = self.system.integrator(prm["dt"])
         except (ValueError, np.linalg.LinAlgError):
-            pass
+            self._integ = None
+        sc = self.spacecraft
+        self._channels = {ACCELERATION_TOPIC: list(sc.labels), INTERFACE_FORCE_TOPIC: list(sc.interface_labels)}
+        if sc.member_coefficients is not None:
+            self._channels[MEMBER_LOAD_TOPIC] = list(sc.member_labels)
+
+    def start(self) -> None:
+        """``activate``: a fresh stream (checks, counters, the integrator reset) and the endpoints."""
+        prm, sc, lv = self._prm, self.spacecraft, self.launch_vehicle
+        modes = list(lv.mode_labels or [f"mode_{k + 1}" for k in range(lv.n_modes)])
+        dt = prm["dt"] if prm["dt"] > 0.0 else None
+        self.checker = StreamChecker(MODAL_FORCE_TOPIC, modes, dt, prm["time_tolerance"],
+                                     prm["check_channel_names"] and bool(lv.mode_labels))
+        if self._integ is not None and (dt is None or self._integ.dt != dt):
+            self._integ = None  # (the sample interval of the previous run's event)
+        elif self._integ is not None:
+            self._integ.reset()
+        self.validity = ResponseValidity(MODAL_FORCE_TOPIC)  # are the published responses the event's?
+        self.samples_out = self.blocks_out = self.resets = 0
+        add = self.run_entity
+        self._pubs = {t: add(self.create_publisher(Float64MultiArray, t, topics.qos(t))) for t in self._channels}
+        self.diag = Reporter(self, f"{self.get_name()}: {MODAL_FORCE_TOPIC}", sc.name, self._status_values)
+        add(self.diag.publisher)
+        self._sub = add(self.create_subscription(
+            Float64MultiArray, MODAL_FORCE_TOPIC, self._on_block, topics.qos(MODAL_FORCE_TOPIC), raw=True))
+        add(self.create_subscription(String, EVENT_INFO_TOPIC, self._on_event_info, topics.qos(EVENT_INFO_TOPIC)))
+        add(self.diag.start(prm["diagnostics_period"], self._periodic))
+        self.get_logger().info(
+            f"coupled {sc.name} ({sc.n_modes} modes, {sc.n_out} outputs) to {lv.name} ({lv.n_modes} modes): "
+            f"{self.system.n_dof} DOF; publishing " + ", ".join(self._channels))
+
+    def stop(self, why: str) -> None:
+        """``deactivate``: the endpoints destroyed (what was published stays published)."""
+        self.end_entities()
+        self.get_logger().info(f"{why}: {self.blocks_out} blocks, {self.samples_out} samples published in this run")
+
+    def release(self) -> None:
+        """``cleanup``: the models and the integrator dropped."""
+        self.system = self._integ = self.spacecraft = self.launch_vehicle = None
 
     # ------------------------------------------------------------------ callbacks
 

@@ -232,12 +232,24 @@ _MODELS_AND_STREAM = (
     ParamSpec("check_channel_names", True, "Require the input channel names to equal the LV mode labels"),
 )
 
+#: The managed-node parameter of coupling and bounds (gmss_ros.nodes.managed).
+_LIFECYCLE = (
+    ParamSpec("autostart", True, "Configure and activate at start-up (a failing configure: one line, exit 2); false = "
+                                 "start unconfigured and wait for lifecycle transitions from a supervisor"),
+)
+
+#: What --help says of a managed node's transitions.
+_MANAGED = ("Managed (lifecycle) node: lifecycle_msgs services ~/change_state, ~/get_state, ... and\n"
+            "~/transition_event; configure loads the models (a failure: the reason on ~/transition_failure, the\n"
+            "node stays unconfigured), activate starts the data flow, deactivate ends the run, cleanup releases the\n"
+            "models; ro parameters can be changed while unconfigured.")
+
 COUPLING = NodeInfo(
     name="coupling",
     summary="Coupling node: LV modal forces in, coupled spacecraft responses out (Eqs. 10-12, 30, 11, 33).",
     details="Relative model paths: against model_dir, each --params-file's directory, config/ and the installed\n"
             "share/gmss_ros/config. Bad blocks and time gaps are reported on /diagnostics. Exit 0 on\n"
-            "SIGINT/SIGTERM, 2 on bad models, parameters or params file (nothing published).",
+            "SIGINT/SIGTERM, 2 on bad models, parameters or params file (nothing published).\n" + _MANAGED,
     topics=(
         ("sub", T.MODAL_FORCE, "Float64MultiArray", "LV modal force blocks, N"),
         ("sub", T.EVENT_INFO, "String (JSON)", "sample rate (latched)"),
@@ -245,6 +257,7 @@ COUPLING = NodeInfo(
         ("pub", T.INTERFACE_FORCE, "Float64MultiArray", "interface forces (Eq. 11), N"),
         ("pub", T.MEMBER_LOAD, "Float64MultiArray", "member loads (Eq. 33), when the model has them"),
         ("pub", T.DIAGNOSTICS, "DiagnosticArray", "stream health, periodically and on events"),
+        ("pub", T.TRANSITION_FAILURE, "String", "reason of the last failed transition; latched"),
     ),
     parameters=(
         *_MODELS_AND_STREAM,
@@ -252,6 +265,7 @@ COUPLING = NodeInfo(
         ParamSpec("cache_dir", "auto", "Directory of the cached modal decomposition (warm start; keyed by a hash of "
                                        "the coupled matrices, checked before use): auto = $XDG_CACHE_HOME/gmss_ros "
                                        "(~/.cache/gmss_ros), '' = no cache"),
+        *_LIFECYCLE,
     ),
     example="coupling --ros-args --params-file config/galileo.yaml",
 )
@@ -260,7 +274,8 @@ BOUNDS = NodeInfo(
     name="bounds",
     summary="Bounds node: running GMSS bounds, SRS envelopes and the Table-1 summary of a load event.",
     details="At the player's end-of-bag marker it publishes the final summary (= gmss table1 on the same bag).\n"
-            "Exit 0 on SIGINT/SIGTERM, 2 on bad models, options or params file (nothing published).",
+            "Deactivate mid-bag: the summary ends incomplete (no_data: nothing came), never final.\n"
+            "Exit 0 on SIGINT/SIGTERM, 2 on bad models, options or params file (nothing published).\n" + _MANAGED,
     topics=(
         ("sub", T.MODAL_FORCE, "Float64MultiArray", "LV modal force blocks, N"),
         ("sub", T.ACCELERATION, "Float64MultiArray", "coupled SC accelerations, m/s^2"),
@@ -273,6 +288,7 @@ BOUNDS = NodeInfo(
         ("pub", T.BOUNDS, "Float64MultiArray", "transient, Eq. 31, Eq. 32 per output DOF, m/s^2; latched"),
         ("pub", T.ENVELOPE, "Float64MultiArray", "running SRS envelopes, m/s^2; latched"),
         ("pub", T.DIAGNOSTICS, "DiagnosticArray", "the summary and stream health"),
+        ("pub", T.TRANSITION_FAILURE, "String", "reason of the last failed transition; latched"),
     ),
     parameters=(
         *_MODELS_AND_STREAM,
@@ -297,6 +313,7 @@ BOUNDS = NodeInfo(
         ParamSpec("stall_timeout", 5.0, "Report 'stalled' after this many s without data before the end of the bag "
                   "(player stopped or killed); after it, a pass with rejected blocks ends 'incomplete' this long "
                   "after its last block", read_only=False, min_value=0.1, max_value=_MAX),
+        *_LIFECYCLE,
     ),
     example="bounds --ros-args --params-file config/galileo.yaml -p design_limit_g:=3.0",
 )

@@ -31,7 +31,7 @@ from typing import Any, Literal
 __all__ = [
     "MODAL_FORCE", "FORCE", "EVENT_INFO", "STATUS", "CLOCK", "RESUME",
     "ACCELERATION", "INTERFACE_FORCE", "MEMBER_LOAD",
-    "SUMMARY", "BOUNDS", "ENVELOPE", "DIAGNOSTICS", "DIAGNOSTICS_DEPTH", "BOUNDS_FINAL", "TABLE1",
+    "SUMMARY", "BOUNDS", "ENVELOPE", "DIAGNOSTICS", "TRANSITION_FAILURE", "DIAGNOSTICS_DEPTH", "BOUNDS_FINAL", "TABLE1",
     "Topic", "TOPICS", "EXPORT_CHANNELS", "UNITS", "qos", "block_qos", "latched_qos", "clock_qos",
 ]
 
@@ -52,6 +52,7 @@ BOUNDS = "/gmss/bounds"
 ENVELOPE = "/gmss/envelope"
 # coupling and bounds
 DIAGNOSTICS = "/diagnostics"
+TRANSITION_FAILURE = "~/transition_failure"  # relative to the node: the reason of a failed lifecycle transition
 # written by gmss export / gmss live only (Foxglove channels, not ROS topics)
 BOUNDS_FINAL = "/gmss/bounds_final"
 TABLE1 = "/gmss/table1"
@@ -91,6 +92,7 @@ TOPICS: dict[str, Topic] = {t.name: t for t in (
     Topic(BOUNDS, _BLOCK, "latched", "bounds", "m/s^2"),
     Topic(ENVELOPE, _BLOCK, "latched", "bounds", "m/s^2 (frequency_hz in Hz)"),
     Topic(DIAGNOSTICS, _DIAG, "reliable", "coupling, bounds"),
+    Topic(TRANSITION_FAILURE, _STRING, "latched", "coupling, bounds"),
 )}
 
 #: The channels only ``gmss export`` / ``gmss live`` write (the final bounds, Table 1), with their units.

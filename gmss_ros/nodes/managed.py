@@ -1,0 +1,250 @@
+"""The managed (lifecycle) side of the coupling and bounds nodes: one base class, :class:`ManagedNode`.
+
+A :class:`ManagedNode` is an ``rclpy.lifecycle.LifecycleNode`` (the standard ``lifecycle_msgs`` services
+``~/change_state``, ``~/get_state``, ... and the ``~/transition_event`` topic) whose transitions call four hooks of
+the node:
+
+* ``configure``: :meth:`ManagedNode.setup` -- parameters read and validated, models loaded and checked, the heavy
+  numerics built.  Bad input (``ValueError``/``OSError``, e.g. :class:`~gmss_ros.nodes.params.NodeConfigError`)
+  makes the transition fail with the node's one-line reason: logged, published latched on
+  ``~/transition_failure`` (:data:`FAILURE_TOPIC`, ``std_msgs/String``), the node stays ``unconfigured`` and
+  :meth:`ManagedNode.release` drops what was half-built;
+* ``activate``: :meth:`ManagedNode.start` -- the publishers, subscriptions and timers of a run are created;
+* ``deactivate``: :meth:`ManagedNode.stop` -- the run ends (the node says how), its endpoints are destroyed;
+* ``cleanup``: :meth:`ManagedNode.release` -- the models are dropped; the node can be configured again, with
+  other parameters.  ``shutdown`` from any state stops and releases what is there.
+
+Parameters: every parameter of the node's table (:mod:`gmss_ros.nodes.params`) is declared at construction; those
+the table marks read-only can be changed (``ros2 param set``, ``SetParameters``) only while the node is
+``unconfigured`` and take effect at the next ``configure``.  ``autostart`` (default true) runs configure and
+activate at start-up (:meth:`ManagedNode.autostart`): a failing configure then raises its reason (the process reports it in
+one line and exits 2, as a plain node would); with ``autostart:=false`` the node waits ``unconfigured`` for a
+supervisor (``gmss stand``, ``ros2 lifecycle set``).
+
+The state names and the transition bookkeeping are :class:`Lifecycle`'s (ROS-free).
+"""
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.exceptions import ParameterUninitializedException
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from std_msgs.msg import String
+
+from gmss_ros.nodes._common import declare_parameters
+from gmss_ros.nodes.params import NodeConfigError, NodeInfo
+from gmss_ros.nodes.topics import TRANSITION_FAILURE, latched_qos
+
+__all__ = ["FAILURE_TOPIC", "STATES", "Lifecycle", "ManagedNode", "parameter_values"]
+
+#: Latched topic (relative to the node) carrying the reason of the last failed transition.
+FAILURE_TOPIC = TRANSITION_FAILURE
+#: The primary states of a managed node (lifecycle_msgs/msg/State labels).
+STATES = ("unconfigured", "inactive", "active", "finalized")
+
+_SUCCESS, _FAILURE = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
+
+
+class Lifecycle:
+    """The node's primary state as its transitions leave it, and the reason of the last failure (ROS-free).
+
+    Attributes
+    ----------
+    state : str
+        One of :data:`STATES`.
+    failure : str
+        The one-line reason of the last failed transition ('' after a success).
+    runs : int
+        Activations so far.
+    """
+
+    def __init__(self) -> None:
+        self.state = "unconfigured"
+        self.failure = ""
+        self.runs = 0
+
+    def done(self, transition: str) -> None:
+        """A transition succeeded: the state it leads to."""
+        self.failure = ""
+        self.state = {"configure": "inactive", "activate": "active", "deactivate": "inactive",
+                      "cleanup": "unconfigured", "shutdown": "finalized"}[transition]
+        if transition == "activate":
+            self.runs += 1
+
+    def failed(self, transition: str, reason: str) -> str:
+        """A transition failed (the state is unchanged; a failed configure leaves ``unconfigured``): the line."""
+        self.failure = " ".join(str(reason).split()) or f"{transition} failed"
+        return self.failure
+
+    def may_change(self, read_only: bool) -> bool:
+        """Can a parameter be changed now (a read-only one only while ``unconfigured``)?"""
+        return not read_only or self.state == "unconfigured"
+
+
+def parameter_values(node: Any, info: NodeInfo) -> dict[str, Any]:
+    """The current values of every parameter of ``info`` (``[]`` for an unset ``string[]``)."""
+    out: dict[str, Any] = {}
+    for p in info.parameters:
+        try:
+            value = node.get_parameter(p.name).value
+        except ParameterUninitializedException:
+            value = None
+        out[p.name] = [str(v) for v in (value or []) if str(v)] if p.string_array else value
+    return out
+
+
+class ManagedNode(LifecycleNode):
+    """A lifecycle node whose transitions call :meth:`setup`, :meth:`start`, :meth:`stop`, :meth:`release`.
+
+    Parameters
+    ----------
+    node_name : str
+    info : NodeInfo
+        The node's parameter table (declared here, all of it).
+    args : sequence of str, optional
+        The process command line (``--params-file`` directories for relative model paths).
+    **kwargs
+        Passed to :class:`rclpy.lifecycle.LifecycleNode` (``context``, ``parameter_overrides``).
+
+    Raises
+    ------
+    NodeConfigError, rclpy.exceptions.ParameterException
+        An override the node cannot declare (unknown name, wrong type, out of range): a supervisor could not fix it.
+    """
+
+    def __init__(self, node_name: str, info: NodeInfo, *, args: Sequence[str] | None = None, **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self.info, self.args = info, args
+        self.lifecycle = Lifecycle()
+        self.autostarting = False
+        declare_parameters(self, info, read_only=False)  # read-only ones are guarded by the lifecycle below
+        self._read_only = {p.name for p in info.parameters if p.read_only}
+        self.add_on_set_parameters_callback(self._guard_parameters)
+        self._pub_failure = self.create_publisher(String, FAILURE_TOPIC, latched_qos())
+        self._run_entities: list[Any] = []
+
+    def run_entity(self, entity: Any) -> Any:
+        """Register a publisher, subscription or timer of the run (destroyed by :meth:`end_entities`); return it."""
+        self._run_entities.append(entity)
+        return entity
+
+    def end_entities(self) -> None:
+        """Destroy the run's publishers, subscriptions and timers (:meth:`run_entity`), newest first."""
+        while self._run_entities:
+            e = self._run_entities.pop()
+            kind = type(e).__name__
+            if kind == "Timer":
+                e.cancel()
+                self.destroy_timer(e)
+            elif kind == "Subscription":
+                self.destroy_subscription(e)
+            else:
+                self.destroy_publisher(e)
+
+    # ------------------------------------------------------------------ the hooks (the node's)
+
+    def setup(self, prm: dict[str, Any]) -> None:
+        """``configure``: build everything heavy from the parameters ``prm``; raise ``ValueError`` on bad input."""
+
+    def start(self) -> None:
+        """``activate``: create the run's endpoints and timers."""
+
+    def stop(self, why: str) -> None:
+        """``deactivate`` (or ``shutdown`` while active): end the run (``why``), destroy its endpoints."""
+
+    def release(self) -> None:
+        """``cleanup`` (or ``shutdown``, or a failed ``configure``): drop the models; safe to call twice."""
+
+    # ------------------------------------------------------------------ the transitions
+
+    def _guard_parameters(self, params) -> SetParametersResult:
+        for p in params:
+            if p.name in self._read_only and not self.lifecycle.may_change(True):
+                return SetParametersResult(successful=False, reason=(
+                    f"{p.name} can be changed only while {self.get_name()} is unconfigured (it is "
+                    f"{self.lifecycle.state}: deactivate and clean it up first)"))
+        return SetParametersResult(successful=True)
+
+    def _fail(self, transition: str, reason: str) -> TransitionCallbackReturn:
+        line = self.lifecycle.failed(transition, reason)
+        if not self.autostarting:  # (at autostart the process reports it, once)
+            self.get_logger().error(f"{transition} failed: {line}")
+        self._pub_failure.publish(String(data=line))
+        return _FAILURE
+
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        try:
+            self.setup(parameter_values(self, self.info))
+        except (ValueError, OSError) as exc:
+            self.release()
+            return self._fail("configure", str(exc))
+        self.lifecycle.done("configure")
+        return _SUCCESS
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        try:
+            self.start()
+        except (ValueError, OSError) as exc:
+            self.stop(f"activate failed: {exc}")
+            return self._fail("activate", str(exc))
+        self.lifecycle.done("activate")
+        return super().on_activate(state)
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        self.stop("deactivated")
+        self.lifecycle.done("deactivate")
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        self.release()
+        self.lifecycle.done("cleanup")
+        return _SUCCESS
+
+    def on_shutdown(self, state) -> TransitionCallbackReturn:
+        if self.lifecycle.state == "active":
+            self.stop("shut down")
+        self.release()
+        self.lifecycle.done("shutdown")
+        return _SUCCESS
+
+    def on_error(self, state) -> TransitionCallbackReturn:
+        """An unexpected exception in a transition: logged in one line; back to ``unconfigured``."""
+        self.get_logger().error(f"unexpected error in a transition from {state.label}: models released")
+        if self.lifecycle.state == "active":
+            self.stop("error")
+        self.release()
+        self.lifecycle.state = "unconfigured"
+        return _SUCCESS
+
+    def destroy_node(self) -> None:
+        """The process ends (a signal): the run's endpoints and the models released, then the node destroyed
+        (no end state is published: the stream was cut, not ended; a ``shutdown`` transition publishes it)."""
+        self.end_entities()
+        if self.lifecycle.state != "finalized":
+            self.release()
+        super().destroy_node()
+
+
+    def autostart(self) -> None:
+        """With the ``autostart`` parameter: configure and activate now (the end of the node's constructor).
+
+        Raises
+        ------
+        NodeConfigError
+            ``configure`` (or ``activate``) failed: its one-line reason (not logged: the process logs it); the
+            node is destroyed.
+        """
+        if not self.get_parameter("autostart").value:
+            self.get_logger().info("autostart is false: unconfigured, waiting for a lifecycle transition")
+            return
+        self.autostarting = True
+        try:
+            for name, trigger in (("configure", self.trigger_configure), ("activate", self.trigger_activate)):
+                if trigger() != _SUCCESS:
+                    reason = self.lifecycle.failure or f"{name} failed"
+                    self.destroy_node()
+                    raise NodeConfigError(reason)
+        finally:
+            self.autostarting = False

@@ -28,7 +28,7 @@ from std_msgs.msg import Float64MultiArray, String
 
 from gmss_ros.io.blocks import encode_block
 from gmss_ros.nodes import topics
-from gmss_ros.nodes._common import run_node, take_queued, trace, wait_all_acked, with_message_info
+from gmss_ros.nodes._common import take_queued, trace, wait_all_acked, with_message_info
 from gmss_ros.nodes.bounds_pipeline import (
     BoundsConfig,
     BoundsPipeline,
@@ -42,7 +42,7 @@ from gmss_ros.nodes.bounds_pipeline import (
 from gmss_ros.nodes.bounds_state import LOAD_TOPICS
 from gmss_ros.nodes.diagnostics import ERROR, OK, WARN, Reporter
 from gmss_ros.nodes.launch import ShutdownRequest, launch
-from gmss_ros.nodes.managed import ManagedNode
+from gmss_ros.nodes.managed import ManagedNode, run_managed
 from gmss_ros.nodes.messages import decode_envelope, diagnostic_status, encode_envelope, summary_rows
 from gmss_ros.nodes.models import load_models, params_file_dirs
 from gmss_ros.nodes.params import BOUNDS
@@ -244,7 +244,7 @@ def main(args: list[str] | None = None) -> int:
 
 def run(argv: list[str], shutdown: ShutdownRequest | None = None) -> int:
     """Run the bounds process on the command line ``argv`` (after :func:`gmss_ros.nodes.launch.launch`)."""
-    return run_node(lambda ctx: BoundsNode(context=ctx, args=argv), name="bounds", args=argv, shutdown=shutdown)
+    return run_managed(BoundsNode, "bounds", argv, shutdown)
 
 
 if __name__ == "__main__":

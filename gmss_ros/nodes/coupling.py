@@ -28,10 +28,10 @@ from std_msgs.msg import Float64MultiArray, String
 from gmss_ros.io import force_bag_rules
 from gmss_ros.io.blocks import encode_block_cdr
 from gmss_ros.nodes import topics
-from gmss_ros.nodes._common import NodeConfigError, publish_with_backpressure, run_node, take_queued
+from gmss_ros.nodes._common import NodeConfigError, publish_with_backpressure, take_queued
 from gmss_ros.nodes.diagnostics import ERROR, WARN, Reporter
 from gmss_ros.nodes.launch import ShutdownRequest, launch
-from gmss_ros.nodes.managed import ManagedNode
+from gmss_ros.nodes.managed import ManagedNode, run_managed
 from gmss_ros.nodes.models import load_models, params_file_dirs
 from gmss_ros.nodes.params import COUPLING
 from gmss_ros.nodes.runtime import trace
@@ -293,7 +293,7 @@ def main(args: list[str] | None = None) -> int:
 
 def run(argv: list[str], shutdown: ShutdownRequest | None = None) -> int:
     """Run the coupling process on the command line ``argv`` (after :func:`gmss_ros.nodes.launch.launch`)."""
-    return run_node(lambda ctx: CouplingNode(context=ctx, args=argv), name="coupling", args=argv, shutdown=shutdown)
+    return run_managed(CouplingNode, "coupling", argv, shutdown)
 
 
 if __name__ == "__main__":

@@ -34,10 +34,11 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from std_msgs.msg import String
 
 from gmss_ros.nodes._common import declare_parameters
+from gmss_ros.nodes.launch import ShutdownRequest, run_node
 from gmss_ros.nodes.params import NodeConfigError, NodeInfo
 from gmss_ros.nodes.topics import TRANSITION_FAILURE, latched_qos
 
-__all__ = ["FAILURE_TOPIC", "STATES", "Lifecycle", "ManagedNode", "parameter_values"]
+__all__ = ["FAILURE_TOPIC", "STATES", "Lifecycle", "ManagedNode", "parameter_values", "run_managed"]
 
 #: Latched topic (relative to the node) carrying the reason of the last failed transition.
 FAILURE_TOPIC = TRANSITION_FAILURE
@@ -248,3 +249,10 @@ class ManagedNode(LifecycleNode):
                     raise NodeConfigError(reason)
         finally:
             self.autostarting = False
+
+
+def run_managed(node_class: type, name: str, argv: list[str], shutdown: ShutdownRequest | None = None) -> int:
+    """Run a managed node as a process (:func:`~gmss_ros.nodes.launch.run_node`) until a signal or until a
+    ``shutdown`` transition finalized it (exit 0)."""
+    return run_node(lambda ctx: node_class(context=ctx, args=argv), name=name, args=argv, shutdown=shutdown,
+                    done=lambda node: node.lifecycle.state == "finalized")

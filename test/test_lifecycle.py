@@ -155,3 +155,111 @@ def test_failing_configure_then_retry_after_fixing_the_parameter(pipe, sup, ros_
     sup.change("coupling", "configure")
     sup.change_all("activate")
     assert not sup.wait_state(["coupling", "bounds"], "active", 10.0)
+
+
+# ---------------------------------------------------------------------------------------------- runs
+
+
+def configured_and_active(pipe, sup, **extra) -> None:
+    started_unconfigured(pipe, sup, **extra)
+    sup.change_all("configure", timeout=120.0)
+    sup.change_all("activate")
+    assert pipe.env.spin_until(lambda: pipe.reported("bounds: inputs", "response_publishers") >= 1, 30.0), \
+        pipe.logs()
+
+
+def test_deactivate_mid_bag_ends_incomplete_never_final(pipe, sup, ros_env):
+    """The bounds node deactivated while the bag plays: its end state is published at once, ``incomplete`` with
+    the reason, and no ``final`` ever follows (the player goes on publishing to nobody)."""
+    configured_and_active(pipe, sup)
+    player = pipe.play(BAG, 1.0)
+    pipe.under_way(1.0)
+    t0 = time.monotonic()
+    sup.change("bounds", "deactivate")
+    s = pipe.wait_summary(("final", "partial", "incomplete", "no_data"), 10.0)
+    assert s is not None, pipe.logs()
+    assert s.state == "incomplete", (s.state, s.reason)
+    assert "run ended before the end of the bag (deactivated)" in s.reason
+    assert time.monotonic() - t0 < 5.0  # at the transition, not after a timeout
+    assert all(r["level"] >= 1 for r in s.rows)  # never OK
+    assert 0 < s.force_samples < read_force_bag(BAG).times.size
+    assert player.wait(60) == 0, player.log()
+    ros_env.spin_for(1.0)
+    assert "final" not in [x.state for x in pipe.summaries()]
+    assert sup.state("bounds") == "inactive"
+
+
+def _other_model(tmp_path: Path) -> Path:
+    """The Galileo spacecraft with 5 % modal damping instead of 1 % (another model, same interface), and a params
+    file naming it."""
+    d = tmp_path / "other"
+    d.mkdir()
+    for f in ("galileo_sc.npz", "galileo_lv.yaml", "galileo_lv.npz", "galileo_event.yaml", "galileo_event.npz"):
+        shutil.copy(REPO / "config" / f, d / f)
+    text = (REPO / "config" / "galileo_sc.yaml").read_text()
+    assert "damping: {zeta_s: 0.01}" in text
+    (d / "galileo_sc.yaml").write_text(text.replace("damping: {zeta_s: 0.01}", "damping: {zeta_s: 0.05}"))
+    (d / "params.yaml").write_text((REPO / "config" / "galileo.yaml").read_text())
+    return d
+
+
+def test_cleanup_and_configure_with_another_model_equals_a_fresh_process(pipe, sup, ros_env, tmp_path, reference):
+    """Run 1 on the shipped model (final, = table1); deactivate, cleanup, the spacecraft parameter changed,
+    configure, activate; run 2 on the other model: final and equal to table1 of that model (what a fresh process
+    gives, within round-off); run 3 after a plain deactivate/activate equals run 2."""
+    bag, ref = reference
+    n = bag.times.size
+    configured_and_active(pipe, sup)
+    pipe.play(BAG, 0.0)
+    s1 = pipe.final(60)
+    assert s1.state == "final", (s1.state, s1.reason, pipe.logs())
+    assert_rows_close(s1, ref, n)
+
+    other = _other_model(tmp_path)
+    ms2 = load_model_set(other / "params.yaml")
+    ref2 = table1(ms2.spacecraft, ms2.launch_vehicle, bag.modal_force, 1.0 / bag.sample_rate)
+    assert max(abs(a["bound_g"] / b["bound_g"] - 1.0) for a, b in zip(ref2.rows, ref.rows)) > 0.1  # another model
+    sup.change_all("deactivate")
+    sup.change_all("cleanup")
+    for node in ("coupling", "bounds"):
+        assert set_param(ros_env, node, "spacecraft", str(other / "galileo_sc.yaml")).successful
+    sup.change_all("configure", timeout=120.0)
+    sup.change_all("activate")
+    assert ros_env.spin_until(lambda: ros_env.probe.count_subscribers("/lv/modal_force") == 2, 20.0)
+    pipe.play(BAG, 0.0, name="player_2")
+    s2 = pipe.final(60)
+    assert s2.state == "final", (s2.state, s2.reason, pipe.logs())
+    assert_rows_close(s2, ref2, n)
+
+    sup.change_all("deactivate")
+    sup.change_all("activate")
+    pipe.play(BAG, 0.0, name="player_3")
+    s3 = pipe.final(60)
+    assert s3.state == "final", (s3.state, s3.reason)
+    assert_rows_close(s3, ref2, n)
+    for p in ("coupling", "bounds"):
+        assert pipe[p].running
+
+
+def test_kill_9_of_an_active_node_is_reported_and_nothing_hangs(pipe, sup, ros_env):
+    """coupling killed (SIGKILL) while active, mid-bag: get_state of it gives None within its timeout, the bounds
+    node stays active, reports the stall and ends the run ``stalled``/``incomplete`` (never final); its deactivate
+    still works."""
+    configured_and_active(pipe, sup, bounds={"stall_timeout": "1.0", "final_timeout": "2.0"})
+    player = pipe.play(BAG, 1.0)
+    pipe.under_way(1.0)
+    pipe["coupling"].send(signal.SIGKILL)
+    assert pipe["coupling"].wait(10) == -signal.SIGKILL
+    t0 = time.monotonic()
+    assert sup.state("coupling", timeout=3.0) is None
+    assert time.monotonic() - t0 < 10.0
+    with pytest.raises(TransitionFailed, match="no answer"):
+        sup.change("coupling", "deactivate", timeout=3.0)
+    assert sup.state("bounds") == "active"
+    s = pipe.wait_summary(("final", "partial", "incomplete", "no_data", "stalled"), 40.0)
+    assert player.wait(60) == 0, player.log()
+    sup.change("bounds", "deactivate")
+    s = pipe.wait_summary(("final", "partial", "incomplete", "no_data"), 10.0) or s
+    assert s is not None and s.state in ("incomplete", "stalled"), (s and (s.state, s.reason), pipe.logs())
+    assert "final" not in [x.state for x in pipe.summaries()]
+    assert all(r["level"] >= 1 for r in s.rows)

@@ -102,7 +102,7 @@ class BoundsNode(ManagedNode):
         # finished worker batches are counted at the next callback or by this timer, running only while batches
         # are in flight (rclpy 7.1's EventsExecutor has no guard conditions)
         add, q = self.run_entity, topics.qos
-        self._harvest_timer = add(self.create_timer(HARVEST_PERIOD, self._harvest_tick))
+        self._harvest_timer = add(self.create_timer(HARVEST_PERIOD, self.live(self._harvest_tick)))
         self._harvest_timer.cancel()
         self.diag = Reporter(self, f"{self.get_name()}: inputs", self.spacecraft.name, self._values)
         add(self.diag.publisher)
@@ -110,7 +110,11 @@ class BoundsNode(ManagedNode):
         self._pub_env = None
         if self.pipeline.publishes_envelope:
             self._pub_env = add(self.create_publisher(Float64MultiArray, topics.ENVELOPE, q(topics.ENVELOPE)))
-        block, sub = q(topics.MODAL_FORCE), self.create_subscription
+        block, live = q(topics.MODAL_FORCE), self.live
+
+        def sub(msg_type, topic, callback, qos, **kw):
+            return self.create_subscription(msg_type, topic, live(callback), qos, **kw)
+
         self._subs = {
             "force": sub(Float64MultiArray, topics.MODAL_FORCE,
                          with_message_info(lambda m, i: self._on_blocks("force", m, i)), block, raw=True),
@@ -127,7 +131,7 @@ class BoundsNode(ManagedNode):
             add(entity)
         add(sub(String, topics.EVENT_INFO, lambda m: self._emit(self.pipeline.event_info(m.data)),
                 q(topics.EVENT_INFO)))
-        add(self.diag.start(self._period, lambda: self._emit(self.pipeline.periodic())))
+        add(self.diag.start(self._period, live(lambda: self._emit(self.pipeline.periodic()))))
 
     def stop(self, why: str) -> None:
         """``deactivate``: the run's end state published (:meth:`BoundsPipeline.end_run`), then its endpoints

@@ -36,7 +36,7 @@ from gmss_ros.nodes.models import load_models, params_file_dirs
 from gmss_ros.nodes.params import COUPLING
 from gmss_ros.nodes.runtime import trace
 from gmss_ros.nodes.stream import EventInfo, ResponseValidity, StreamChecker, Verdict
-from gmss_ros.nodes.topics import EVENT_INFO as EVENT_INFO_TOPIC, MODAL_FORCE as MODAL_FORCE_TOPIC
+from gmss_ros.nodes.topics import EVENT_INFO as EVENT_INFO_TOPIC, MODAL_FORCE as MODAL_FORCE_TOPIC, qos
 
 __all__ = ["ACCELERATION_TOPIC", "INTERFACE_FORCE_TOPIC", "MEMBER_LOAD_TOPIC", "DIAGNOSTICS_TOPIC", "StreamChecker",
            "event_info_dt", "CouplingNode", "main", "run"]
@@ -108,9 +108,9 @@ class CouplingNode(ManagedNode):
         self.diag = Reporter(self, f"{self.get_name()}: {MODAL_FORCE_TOPIC}", sc.name, self._status_values)
         add(self.diag.publisher)
         self._sub = add(self.create_subscription(
-            Float64MultiArray, MODAL_FORCE_TOPIC, self._on_block, topics.qos(MODAL_FORCE_TOPIC), raw=True))
-        add(self.create_subscription(String, EVENT_INFO_TOPIC, self._on_event_info, topics.qos(EVENT_INFO_TOPIC)))
-        add(self.diag.start(prm["diagnostics_period"], self._periodic))
+            Float64MultiArray, MODAL_FORCE_TOPIC, self.live(self._on_block), topics.qos(MODAL_FORCE_TOPIC), raw=True))
+        add(self.create_subscription(String, EVENT_INFO_TOPIC, self.live(self._on_event_info), qos(EVENT_INFO_TOPIC)))
+        add(self.diag.start(prm["diagnostics_period"], self.live(self._periodic)))
         self.get_logger().info(
             f"coupled {sc.name} ({sc.n_modes} modes, {sc.n_out} outputs) to {lv.name} ({lv.n_modes} modes): "
             f"{self.system.n_dof} DOF; publishing " + ", ".join(self._channels))

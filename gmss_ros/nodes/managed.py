@@ -17,14 +17,15 @@ the node:
 Parameters: every parameter of the node's table (:mod:`gmss_ros.nodes.params`) is declared at construction; those
 the table marks read-only can be changed (``ros2 param set``, ``SetParameters``) only while the node is
 ``unconfigured`` and take effect at the next ``configure``.  ``autostart`` (default true) runs configure and
-activate at start-up (:meth:`ManagedNode.autostart`): a failing configure then raises its reason (the process reports it in
-one line and exits 2, as a plain node would); with ``autostart:=false`` the node waits ``unconfigured`` for a
+activate at start-up (:meth:`ManagedNode.autostart`): a failing configure then raises its reason (the process
+reports it in one line and exits 2, as a plain node would); with ``autostart:=false`` the node waits ``unconfigured`` for a
 supervisor (``gmss stand``, ``ros2 lifecycle set``).
 
 The state names and the transition bookkeeping are :class:`Lifecycle`'s (ROS-free).
 """
 from __future__ import annotations
 
+import inspect
 from collections.abc import Sequence
 from typing import Any
 
@@ -130,6 +131,17 @@ class ManagedNode(LifecycleNode):
         """Register a publisher, subscription or timer of the run (destroyed by :meth:`end_entities`); return it."""
         self._run_entities.append(entity)
         return entity
+
+    def live(self, callback: Any) -> Any:
+        """``callback`` called only while the node is active: a message or a tick the executor queued before a
+        deactivate (its endpoint destroyed since) is dropped.  The signature is kept (rclpy reads it)."""
+        def run(*args: Any) -> Any:
+            if self.lifecycle.state == "active":
+                return callback(*args)
+            return None
+
+        run.__signature__ = inspect.signature(callback)
+        return run
 
     def end_entities(self) -> None:
         """Destroy the run's publishers, subscriptions and timers (:meth:`run_entity`), newest first."""

@@ -103,3 +103,45 @@ def test_the_final_acknowledgement_waits_for_the_match_first():
     t0 = time.monotonic()
     assert not g.until_acked(["/player/status"], 0.2, lambda remaining: True)  # never matched: False at the timeout
     assert time.monotonic() - t0 >= 0.2
+
+
+# ---------------------------------------------------------------------------------------------- managed subscribers
+
+
+def _managed_graph(states, matched):
+    stop = threading.Event()
+    return GraphWait(lambda t: matched.get(t, 0), lambda t: matched.get(t, 0), stop,
+                     managed=lambda topics: dict(states)), stop
+
+
+def test_the_start_waits_for_managed_subscribers_to_report_active_and_needs_no_settle():
+    """Matched is not enough: a managed subscriber must report ``active``; then no settle (it would take 3 s)."""
+    states = {"/coupling": "inactive", "/bounds": ""}
+    g, _ = _managed_graph(states, {"/lv/modal_force": 2})
+    log = Log()
+    _later(0.2, lambda: states.update({"/coupling": "active"}))
+    _later(0.4, lambda: states.update({"/bounds": "active"}))
+    t0 = time.monotonic()
+    assert g.before_start([("/lv/modal_force", 1)], 10.0, ["/lv/modal_force"], 0.0, log, lambda: "") is True
+    assert 0.4 <= time.monotonic() - t0 < 2.5  # < SETTLE_TIME: no settle with only managed, active subscribers
+    assert log.lines == [("info", "waiting for the managed subscribers ['/bounds (state not known yet)', "
+                                  "'/coupling (inactive)'] to report active")]
+
+
+def test_a_plain_subscriber_keeps_the_settle():
+    g, _ = _managed_graph({"/coupling": "active", "/rqt": None}, {"/lv/modal_force": 2})
+    assert g.plain(["/lv/modal_force"]) and not g.not_active(["/lv/modal_force"])
+    g2, _ = _managed_graph({"/coupling": "active"}, {"/lv/modal_force": 1})
+    assert not g2.plain(["/lv/modal_force"])
+    g3, _ = _managed_graph({}, {"/lv/modal_force": 1})  # nothing seen of the nodes yet: settle
+    assert g3.plain(["/lv/modal_force"])
+
+
+def test_a_managed_subscriber_never_active_ends_the_wait_within_the_timeout():
+    g, _ = _managed_graph({"/bounds": "inactive"}, {"/lv/modal_force": 1})
+    log = Log()
+    t0 = time.monotonic()
+    assert g.before_start([("/lv/modal_force", 1)], 0.3, None, 0.0, log, lambda: "") is False
+    assert time.monotonic() - t0 < 3.0
+    assert log.lines[-1][0] == "error" and "['/bounds (inactive)']" in log.lines[-1][1] and \
+        "did not report active" in log.lines[-1][1] and "nothing was published" in log.lines[-1][1]

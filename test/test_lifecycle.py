@@ -263,3 +263,48 @@ def test_kill_9_of_an_active_node_is_reported_and_nothing_hangs(pipe, sup, ros_e
     assert s is not None and s.state in ("incomplete", "stalled"), (s and (s.state, s.reason), pipe.logs())
     assert "final" not in [x.state for x in pipe.summaries()]
     assert all(r["level"] >= 1 for r in s.rows)
+
+
+# ---------------------------------------------------------------------------------------------- the player
+
+
+def test_the_player_plays_only_once_a_managed_subscriber_reports_active(ros_env, tmp_path):
+    """A managed node of another tool subscribed to /lv/modal_force (matched, but inactive): the player waits
+    (and says so) until its get_state answers ``active``, then plays without the 3-s discovery settle; one never
+    activated makes the player give up after wait_timeout (exit 3, nothing published)."""
+    from rclpy.lifecycle import LifecycleNode
+    from std_msgs.msg import Float64MultiArray
+
+    from gmss_ros.nodes.topics import block_qos
+
+    other = ros_env.add(LifecycleNode("other_tool", context=ros_env.context))
+    got: list = []
+    other.create_subscription(Float64MultiArray, "/lv/modal_force", got.append, block_qos())
+    pipe = GmssPipeline(ros_env, tmp_path / "nodes", how="module", cwd=REPO)
+    try:
+        player = pipe.play(BAG, 0.0, handshake=False)
+        assert ros_env.spin_until(lambda: "waiting for the managed subscribers" in
+                                  player.log() or not player.running, 60.0), player.log()
+        ros_env.spin_for(1.0)
+        assert got == [] and player.running
+        assert other.trigger_configure().name == "SUCCESS"
+        ros_env.spin_for(0.5)
+        assert got == []
+        assert other.trigger_activate().name == "SUCCESS"
+        t0 = time.monotonic()
+        assert player.running  # (never played to nobody)
+        assert ros_env.spin_until(lambda: len(got) > 0, 30.0), player.log()
+        assert time.monotonic() - t0 < 3.0, "the player settled although its only subscriber is managed and active"
+        assert player.wait(60) == 0, player.log()
+
+        assert ros_env.spin_until(lambda: len(got) == 201, 30.0), len(got)  # every block of the bag, once
+        other.trigger_deactivate()
+        got.clear()
+        late = pipe.play(BAG, 0.0, name="player_2", handshake=False, wait_timeout=4.0)
+        assert ros_env.spin_until(lambda: not late.running, 60.0)  # (spinning: other_tool answers get_state)
+        assert late.wait(5) == 3, late.log()
+        assert "/other_tool (inactive)" in late.log() and "did not report active" in late.log()
+        ros_env.spin_for(0.5)
+        assert got == []
+    finally:
+        pipe.stop()

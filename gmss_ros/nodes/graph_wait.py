@@ -2,14 +2,19 @@
 
 * :meth:`GraphWait.until_subscribed` -- every required topic has its number of matched subscriptions
   (``wait_for_subscribers``), bounded by ``wait_timeout``;
-* :meth:`GraphWait.settle` -- after the first match of the default requirement: until no further subscription
-  matched for a while (discovery of long-running nodes can follow seconds later), bounded;
+* :meth:`GraphWait.until_active` -- every managed (lifecycle) node among the subscribers of those topics reports
+  ``active`` through its ``get_state`` service (``managed(topics)``), bounded by what is left of ``wait_timeout``;
+* :meth:`GraphWait.settle` -- after the first match of the default requirement, when a plain (not managed)
+  node is among the subscribers: until no further subscription matched for a while (discovery of long-running
+  nodes can follow seconds later), bounded.  Subscribers that are all managed and active need no settle;
 * :meth:`GraphWait.lagging` / :meth:`GraphWait.until_matched` -- the player's own writers are DDS-matched with every
   subscription the ROS graph lists (a subscription's view of the match can be ahead of the writer's);
   :meth:`GraphWait.until_acked` -- and then acknowledged everything (before the player exits).
 
 ``matched(topic)`` counts the DDS matches of the player's own writer of ``topic`` (the graph's count for any other
-topic), ``listed(topic)`` the subscriptions the ROS graph lists; every wait ends when ``stop`` is set.
+topic), ``listed(topic)`` the subscriptions the ROS graph lists; ``managed(topics)`` maps each node subscribed to
+``topics`` to its lifecycle state (``None``: a plain node; ``""``: not known yet); every wait ends when ``stop`` is
+set.
 :meth:`GraphWait.before_start` and :meth:`GraphWait.before_blocks` are the player's two waits with their log lines.
 """
 from __future__ import annotations
@@ -42,11 +47,43 @@ class GraphWait:
         Ends every wait.
     clock : callable
         Monotonic time, s.
+    managed : callable, optional
+        ``topics -> {node: state}`` (module docstring); without it every subscriber counts as a plain one.
     """
 
     def __init__(self, matched: Callable[[str], int], listed: Callable[[str], int], stop: threading.Event,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic,
+                 managed: Callable[[Sequence[str]], dict[str, str | None]] | None = None) -> None:
         self.matched, self.listed, self.stop, self.clock = matched, listed, stop, clock
+        self.managed = managed or (lambda topics: {})
+
+    def not_active(self, topics: Sequence[str]) -> list[str]:
+        """``"node (state)"`` of every managed subscriber of ``topics`` not reporting ``active``."""
+        return [f"{n} ({s or 'state not known yet'})" for n, s in sorted(self.managed(topics).items())
+                if s is not None and s != "active"]
+
+    def plain(self, topics: Sequence[str]) -> bool:
+        """A plain (not managed) node subscribes to ``topics``, or none is seen yet."""
+        states = self.managed(topics)
+        return not states or any(s is None for s in states.values())
+
+    def until_active(self, topics: Sequence[str], timeout: float,
+                     on_wait: Callable[[list[str]], None] = lambda left: None) -> list[str] | None:
+        """Wait until :meth:`not_active` is empty (``on_wait(left)`` once if it is not at once): ``[]``, what is still
+        not active after ``timeout`` s (0: no limit), or ``None`` when stopped."""
+        waited = False
+        t_start = self.clock()
+        while not self.stop.is_set():
+            left = self.not_active(topics)
+            if not left:
+                return []
+            if not waited:
+                on_wait(left)
+                waited = True
+            if timeout > 0.0 and self.clock() - t_start > timeout:
+                return left
+            self.stop.wait(0.02)
+        return None
 
     def missing(self, required: Sequence[tuple[str, int]]) -> list[str]:
         """``"topic:N"`` of every requirement not met now."""
@@ -125,8 +162,9 @@ class GraphWait:
     def before_start(self, required: Sequence[tuple[str, int]], timeout: float, settle: Sequence[str] | None,
                      delay: float, log: Any, hint: Callable[[], str]) -> bool | None:
         """The player's wait before its first block: ``required`` subscribers (:meth:`until_subscribed`, at most
-        ``timeout`` s), then :meth:`settle` on ``settle`` (the default requirement: how many consumers is unknown),
-        then ``delay`` s.  ``log``: a logger (``info``/``error``); ``hint()``: the likely discovery cause.
+        ``timeout`` s), their managed nodes ``active`` (:meth:`until_active`, within the same ``timeout``), then
+        :meth:`settle` on ``settle`` (the default requirement: how many consumers is unknown) when a plain
+        subscriber is among them, then ``delay`` s.  ``log``: a logger (``info``/``error``); ``hint()``: the likely discovery cause.
 
         Returns
         -------
@@ -137,6 +175,7 @@ class GraphWait:
             def waiting(missing: list[str]) -> None:
                 log.info(f"waiting for subscribers on {missing} (wait_timeout {timeout:g} s)")
 
+            t0 = self.clock()
             missing = self.until_subscribed(required, timeout, waiting)
             if missing is None:
                 return None
@@ -144,7 +183,20 @@ class GraphWait:
                 log.error(f"no subscriber on {missing} after {timeout:g} s: {hint()} (or set "
                           "wait_for_subscribers:=['none'] to play anyway); nothing was published")
                 return False
-            if settle:
+            topics = [t for t, _ in required]
+
+            def inactive(left: list[str]) -> None:
+                log.info(f"waiting for the managed subscribers {left} to report active")
+
+            left = self.until_active(topics, max(1e-3, timeout - (self.clock() - t0)) if timeout > 0 else 0.0,
+                                     inactive)
+            if left is None:
+                return None
+            if left:
+                log.error(f"the managed subscribers {left} of {topics} did not report active within "
+                          f"{timeout:g} s (activate them: ros2 lifecycle set <node> activate); nothing was published")
+                return False
+            if settle and self.plain(settle):
                 self.settle(settle)
         if delay > 0.0 and self.stop.wait(delay):
             return None

@@ -41,13 +41,13 @@ from gmss_ros.nodes.launch import ShutdownRequest, launch
 from gmss_ros.nodes.params import PLAYER
 from gmss_ros.nodes.playback import Playback, event_announcement, parse_wait_for
 from gmss_ros.nodes.runtime import trace
+from gmss_ros.nodes.subscriber_states import SubscriberStates
 from gmss_ros.nodes.topics import EVENT_INFO as EVENT_INFO_TOPIC, FORCE as FORCE_TOPIC, MODAL_FORCE as MODAL_FORCE_TOPIC
 
 __all__ = ["STATUS_TOPIC", "CLOCK_TOPIC", "EXIT_NO_SUBSCRIBER", "FINAL_ACK_TIMEOUT", "default_bag_path", "Player",
            "main", "run"]
 
-STATUS_TOPIC = topics.STATUS
-CLOCK_TOPIC = topics.CLOCK
+STATUS_TOPIC, CLOCK_TOPIC = topics.STATUS, topics.CLOCK
 #: Minimum interval between two "progress" status messages (s).
 STATUS_PERIOD = 0.1
 #: Exit code when the required subscribers did not appear within ``wait_timeout``.
@@ -97,7 +97,7 @@ class Player(Node):
         self._status_lock = threading.Lock()
         self._last_status = 0.0
         self._make_publishers(prm["publish_clock"])
-        self._graph = GraphWait(self._subscriber_count, self.count_subscribers, self._stop)
+        self._graph = GraphWait(self._subscriber_count, self.count_subscribers, self._stop, managed=SubscriberStates(self))
 
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_service(Trigger, "~/pause", self._service(self._play.pause, "pause"))

@@ -31,7 +31,7 @@ within ``wait_timeout``, nothing published).  That 3 is a node's own code, never
 from __future__ import annotations
 
 __all__ = ["OK", "FAILURE", "USAGE", "BAD_INPUT", "FINAL_WARN", "FINAL_ERROR", "NOT_FINAL", "INTERRUPTED",
-           "PLAYER_WAIT_TIMEOUT", "CODES", "HELP", "summary_exit_code"]
+           "PLAYER_WAIT_TIMEOUT", "CODES", "HELP", "SEVERITY", "summary_exit_code", "worst"]
 
 OK = 0
 FAILURE = 1
@@ -81,3 +81,14 @@ def summary_exit_code(state: str, worst_level: int) -> int:
     if worst_level <= 0:
         return OK
     return FINAL_WARN if worst_level == 1 else FINAL_ERROR
+
+
+#: The codes from the best outcome to the worst (:func:`worst`): a verdict, then a failure of the command.
+SEVERITY: tuple[int, ...] = (OK, FINAL_WARN, FINAL_ERROR, NOT_FINAL, FAILURE, USAGE, INTERRUPTED)
+
+
+def worst(codes) -> int:
+    """The worst of several exit codes (by :data:`SEVERITY`), e.g. of the runs of ``gmss stand --runs N``;
+    :data:`OK` for none."""
+    codes = list(codes)
+    return max(codes, key=SEVERITY.index) if codes else OK

@@ -126,6 +126,11 @@ class StandOptions:
         Give up when the nodes are not matched after this many s.
     stop_timeout : float
         On Ctrl-C: s to wait after SIGINT before SIGTERM (then SIGKILL 5 s later).
+    bags : sequence of Path
+        More bags played after ``bag``, in a row, without restarting the nodes (:meth:`playlist`).
+    runs : int
+        Play ``bag`` and ``bags`` this many times in a row (between two runs the nodes are deactivated and
+        activated again: models and integrator kept).
     """
 
     params_file: Path
@@ -139,8 +144,15 @@ class StandOptions:
     live_wait: float = 30.0
     ready_timeout: float = 60.0
     stop_timeout: float = 10.0
+    bags: Sequence[Path] = ()
+    runs: int = 1
     #: Set by the stand: the bag holds ``/lv/force`` (a live view subscribes to it too).
     bag_has_force: bool = field(default=False, init=False)
+
+    def playlist(self) -> list[Path]:
+        """The bags played, in order: ``bag`` then ``bags``, the whole list ``runs`` times."""
+        one = ([self.bag] if self.bag is not None else []) + list(self.bags)
+        return one * max(1, int(self.runs))
 
 
 def route_parameters(rules: Sequence[str]) -> dict[str, list[str]]:
@@ -304,6 +316,7 @@ class _Stand:
         self.reported_end: tuple | None = None
         self.end_worst = 2  # worst row level of the reported end state
         self.ready = False
+        self.run_tag = ""  # "run k/N: " with several runs
 
     # -- output
     def say(self, text: str, *, err: bool = False) -> None:
@@ -464,15 +477,42 @@ class _Stand:
         self.reported_end = key
         self.end_worst = worst
         reason = f" ({rows[0]['reason']})" if rows[0].get("reason") else ""
-        self.say(f"[stand] summary {state}: {len(rows)} rows, {rows[0].get('force_samples', '?')} samples, "
+        self.say(f"[stand] {self.run_tag}summary {state}: {len(rows)} rows, {rows[0].get('force_samples', '?')} samples, "
                  f"worst level {_LEVELS[min(worst, 3)]}{reason}")
 
-    def run(self) -> int:
+    def _bring_up(self) -> int | None:
+        """Start coupling and bounds unconfigured, configure both, activate both, wait until they are matched;
+        ``None`` when ready, else the exit code (everything stopped)."""
+        from gmss_ros.supervisor import Supervisor, TransitionFailed
+
         a = self.args
         params = ["--params-file", str(a.params_file)]
         t0 = time.monotonic()
-        self.start("coupling", "coupling", [*params, *(x for r in self.routed["coupling"] for x in ("-p", r))])
-        self.start("bounds", "bounds", [*params, *(x for r in self.routed["bounds"] for x in ("-p", r))])
+        for node in ("coupling", "bounds"):
+            self.start(node, node, [*params, *(x for r in self.routed[node] for x in ("-p", r)),
+                                    "-p", "autostart:=false"])  # (last: the stand drives the transitions)
+        self.sup = Supervisor(self.node, self.spin_until, stopped=lambda: bool(self.signals.count))
+        left = self.sup.wait_state(["coupling", "bounds"], "unconfigured", a.ready_timeout)
+        if left:
+            if self.signals.count:
+                return self.stop_all()
+            self.say(f"gmss stand: error: {', '.join(left)} did not answer get_state within --ready-timeout "
+                     f"{a.ready_timeout:g} s (domain {self.env['ROS_DOMAIN_ID']})", err=True)
+            self.stop_all(quiet=True)
+            return exit_codes.FAILURE
+        try:
+            t1 = time.monotonic()
+            self.sup.change_all("configure", timeout=a.ready_timeout)
+            t2 = time.monotonic()
+            self.sup.change_all("activate", timeout=a.ready_timeout)
+        except TransitionFailed as exc:
+            if self.signals.count:
+                return self.stop_all()
+            self.say(f"gmss stand: error: {exc}", err=True)
+            self.stop_all(quiet=True)
+            # a failed configure is bad input (a parameter or a model), like a node's exit code 2
+            return exit_codes.BAD_INPUT if exc.transition == "configure" else exit_codes.FAILURE
+        self.say(f"[stand] coupling and bounds configured ({t2 - t1:.2f} s) and active")
         if not self.spin_until(self.nodes_matched, a.ready_timeout):
             if self.signals.count:
                 return self.stop_all()
@@ -483,93 +523,153 @@ class _Stand:
             return exit_codes.FAILURE
         self.ready = True
         self.say(f"[stand] ready: coupling and bounds are up and matched ({time.monotonic() - t0:.1f} s)")
-        n_live = self.start_live() if a.bag is not None or a.live is not None else 0
+        return None
+
+    def _next_run(self, k: int, n: int) -> None:
+        """Between two runs: deactivate and activate both nodes (models and integrator kept), wait until matched;
+        raises :class:`_Stop` (everything stopped) on a failure."""
+        from gmss_ros.supervisor import TransitionFailed
+
+        t0 = time.monotonic()
+        try:
+            self.sup.change_all("deactivate", timeout=self.args.ready_timeout)
+            self.diagnostics.clear()
+            self.summary_rows, self.reported_end = [], None
+            self.sup.change_all("activate", timeout=self.args.ready_timeout)
+        except TransitionFailed as exc:
+            if self.signals.count:
+                raise _Stop(self.stop_all())
+            self.say(f"gmss stand: error: {exc}", err=True)
+            self.stop_all(quiet=True)
+            raise _Stop(exit_codes.FAILURE)
+        if not self.spin_until(self.nodes_matched, self.args.ready_timeout):
+            if self.signals.count:
+                raise _Stop(self.stop_all())
+            self.say("gmss stand: error: coupling and bounds not matched again after activate", err=True)
+            self.stop_all(quiet=True)
+            raise _Stop(exit_codes.FAILURE)
+        self.say(f"[stand] run {k + 1}/{n}: coupling and bounds deactivated and activated again "
+                 f"({time.monotonic() - t0:.2f} s)")
+        return None
+
+    def _play(self, bag: Path, n_live: int, wait_end: bool, tag: str) -> int | None:
+        """Start the player on ``bag`` (paused), resume it once matched; with ``wait_end`` wait for the end-of-bag
+        summary and return its verdict (:func:`gmss_ros.exit_codes.summary_exit_code`); else ``None`` once
+        playing.  A failure raises :class:`_Stop` (every child stopped)."""
+        a = self.args
+        user = self.routed["player"]
+        user_names = {r.partition(":=")[0] for r in user}
+        paused_by_user = any(r.partition(":=")[0] == "start_paused" and r.partition(":=")[2].strip().lower()
+                             in ("true", "1", "yes", "on") for r in user)
+        ros = ["-p", f"bag:={bag}", "-p", f"rate:={float(a.rate)}"]
+        if "start_paused" not in user_names:
+            ros += ["-p", "start_paused:=true"]
+        if "wait_for_subscribers" not in user_names:  # coupling, bounds and every live view
+            wait = f"'/lv/modal_force:{2 + n_live}'" + (f", '/lv/force:{n_live}'" if n_live and a.bag_has_force
+                                                       else "")
+            ros += ["-p", f"wait_for_subscribers:=[{wait}]"]
+        ros += [x for r in user for x in ("-p", r)]
+        player = self.start("player", "player", ros)
+        from gmss_ros.live import live_matched
+
+        def matched() -> bool:
+            return self.player_matched() and (not n_live or live_matched(
+                self.diagnostics, player=True, physical_force=a.bag_has_force))
+
+        if not self.spin_until(matched, a.ready_timeout):
+            if self.signals.count:
+                raise _Stop(self.stop_all())
+            self.say(f"gmss stand: error: the player was not matched by coupling and bounds within "
+                     f"--ready-timeout {a.ready_timeout:g} s", err=True)
+            self.stop_all(quiet=True)
+            raise _Stop(exit_codes.FAILURE)
+        if paused_by_user:
+            self.say("[stand] player matched and paused (start_paused): resume it with "
+                     "'ros2 service call /player/resume std_srvs/srv/Trigger'")
+        else:
+            from gmss_ros.demo import DemoError, resume
+
+            try:
+                resume(self.node, self.executor, self.spin_until)
+            except DemoError as exc:
+                if self.signals.count:
+                    raise _Stop(self.stop_all())
+                self.say(f"gmss stand: error: {exc}", err=True)
+                self.stop_all(quiet=True)
+                raise _Stop(exit_codes.FAILURE)
+            if self.signals.count:
+                raise _Stop(self.stop_all())
+            by = "coupling, bounds and the live view" if n_live else "coupling and bounds"
+            self.say(f"[stand] {tag}player matched by {by}: playing {bag} at rate {float(a.rate):g}")
+        if not wait_end:
+            return None
+        # the bounds node publishes an end state within max(final_timeout, stall_timeout) of the end of the bag;
+        # a stand that sees none long after the player finished says so instead of waiting for ever
+        prm = node_parameters(a.params_file, "bounds", self.routed["bounds"])
+        from gmss_ros.nodes.params import BOUNDS
+
+        defaults = {p.name: p.default for p in BOUNDS.parameters}
+        end_wait = END_GRACE + max(float(prm.get(k, defaults[k])) for k in ("final_timeout", "stall_timeout"))
+        finished: list[float] = []
+
+        def over() -> bool:
+            if player.poll() != 0:
+                return False
+            if self.reported_end is not None:
+                return True
+            finished[:] = finished or [time.monotonic()]
+            return time.monotonic() - finished[0] > end_wait
+
+        if not self.spin_until(over, None):
+            self.stop_all()
+            raise _Stop(exit_codes.INTERRUPTED)
+        if self.reported_end is None:
+            self.say(f"gmss stand: error: no end-of-bag summary on /gmss/summary within {end_wait:g} s after the "
+                     "player finished (the bounds node's final_timeout/stall_timeout plus "
+                     f"{END_GRACE:g} s)", err=True)
+            self.stop_all(final=True)
+            raise _Stop(exit_codes.FAILURE)
+        self.executor.spin_once(timeout_sec=0.05)
+        self.report_summary()  # (a later end state of the same bag, e.g. final after incomplete)
+        return exit_codes.summary_exit_code(self.reported_end[0], self.end_worst)
+
+    def run(self) -> int:
+        try:
+            return self._runs()
+        except _Stop as stop:
+            return stop.code
+
+    def _runs(self) -> int:
+        a = self.args
+        code = self._bring_up()
+        if code is not None:
+            return code
+        n_live = self.start_live() if a.playlist() or a.live is not None else 0
         if n_live < 0:
             if self.signals.count:
                 return self.stop_all()
             self.stop_all(quiet=True)
             return exit_codes.FAILURE
-        if a.bag is not None:
-            user = self.routed["player"]
-            user_names = {r.partition(":=")[0] for r in user}
-            paused_by_user = any(r.partition(":=")[0] == "start_paused" and r.partition(":=")[2].strip().lower()
-                                 in ("true", "1", "yes", "on") for r in user)
-            ros = ["-p", f"bag:={a.bag}", "-p", f"rate:={float(a.rate)}"]
-            if "start_paused" not in user_names:
-                ros += ["-p", "start_paused:=true"]
-            if "wait_for_subscribers" not in user_names:  # coupling, bounds and every live view
-                wait = f"'/lv/modal_force:{2 + n_live}'" + (f", '/lv/force:{n_live}'" if n_live and a.bag_has_force
-                                                           else "")
-                ros += ["-p", f"wait_for_subscribers:=[{wait}]"]
-            ros += [x for r in user for x in ("-p", r)]
-            self.start("player", "player", ros)
-            from gmss_ros.live import live_matched
-
-            def matched() -> bool:
-                return self.player_matched() and (not n_live or live_matched(
-                    self.diagnostics, player=True, physical_force=a.bag_has_force))
-
-            if not self.spin_until(matched, a.ready_timeout):
-                if self.signals.count:
-                    return self.stop_all()
-                self.say(f"gmss stand: error: the player was not matched by coupling and bounds within "
-                         f"--ready-timeout {a.ready_timeout:g} s", err=True)
-                self.stop_all(quiet=True)
-                return exit_codes.FAILURE
-            if paused_by_user:
-                self.say("[stand] player matched and paused (start_paused): resume it with "
-                         "'ros2 service call /player/resume std_srvs/srv/Trigger'")
-            else:
-                from gmss_ros.demo import DemoError, resume
-
-                try:
-                    resume(self.node, self.executor, self.spin_until)
-                except DemoError as exc:
-                    if self.signals.count:
-                        return self.stop_all()
-                    self.say(f"gmss stand: error: {exc}", err=True)
-                    self.stop_all(quiet=True)
-                    return exit_codes.FAILURE
-                if self.signals.count:
-                    return self.stop_all()
-                by = "coupling, bounds and the live view" if n_live else "coupling and bounds"
-                self.say(f"[stand] player matched by {by}: playing {a.bag} at rate {float(a.rate):g}")
-        if a.once and a.bag is not None:
-            player = self.children[-1]
-            # the bounds node publishes an end state within max(final_timeout, stall_timeout) of the end of the bag;
-            # a stand that sees none long after the player finished says so instead of waiting for ever
-            prm = node_parameters(a.params_file, "bounds", self.routed["bounds"])
-            from gmss_ros.nodes.params import BOUNDS
-
-            defaults = {p.name: p.default for p in BOUNDS.parameters}
-            end_wait = END_GRACE + max(float(prm.get(k, defaults[k])) for k in ("final_timeout", "stall_timeout"))
-            finished: list[float] = []
-
-            def over() -> bool:
-                if player.poll() != 0:
-                    return False
-                if self.reported_end is not None:
-                    return True
-                finished[:] = finished or [time.monotonic()]
-                return time.monotonic() - finished[0] > end_wait
-
-            done = self.spin_until(over, None)
-            if not done:
-                self.stop_all()
-                return exit_codes.INTERRUPTED
-            if self.reported_end is None:
-                self.say(f"gmss stand: error: no end-of-bag summary on /gmss/summary within {end_wait:g} s after the "
-                         "player finished (the bounds node's final_timeout/stall_timeout plus "
-                         f"{END_GRACE:g} s)", err=True)
-                self.stop_all(final=True)
-                return exit_codes.FAILURE
-            self.executor.spin_once(timeout_sec=0.05)
-            self.report_summary()  # (a later end state of the same bag, e.g. final after incomplete)
-            state = self.reported_end[0]
-            code = exit_codes.summary_exit_code(state, self.end_worst)
+        playlist = a.playlist()
+        verdicts: list[int] = []
+        for k, bag in enumerate(playlist):
+            if k > 0:
+                self._next_run(k, len(playlist))
+            last = k == len(playlist) - 1
+            self.run_tag = f"run {k + 1}/{len(playlist)}: " if len(playlist) > 1 else ""
+            t0 = time.monotonic()
+            code = self._play(bag, n_live, a.once or not last, self.run_tag)
+            if code is None:
+                break  # the last bag, without --once: keep serving until Ctrl-C
+            verdicts.append(code)
+            if len(playlist) > 1:
+                self.say(f"[stand] {self.run_tag}{bag.name}: exit code {code} ({time.monotonic() - t0:.1f} s)")
+        if a.once and verdicts:
+            code = exit_codes.worst(verdicts)
             if self.stop_all(final=True):
                 return exit_codes.FAILURE
-            self.say(f"[stand] exit code {code}: {exit_codes.CODES[code]}")
+            self.say(f"[stand] exit code {code}: {exit_codes.CODES[code]}"
+                     + (f" (the worst of {len(verdicts)} runs)" if len(verdicts) > 1 else ""))
             return code
         self.spin_until(lambda: False, None)
         return self.stop_all()
@@ -613,6 +713,14 @@ class _Stand:
         return exit_codes.FAILURE if bad else exit_codes.OK
 
 
+class _Stop(Exception):
+    """Ends the stand's run with ``code`` (every child already stopped)."""
+
+    def __init__(self, code: int) -> None:
+        super().__init__(code)
+        self.code = code
+
+
 class _ChildDied(Exception):
     def __init__(self, child: NodeProcess) -> None:
         super().__init__(child.name)
@@ -651,6 +759,12 @@ def _run(args: StandOptions, out: TextIO) -> int:
             one = route_parameters([rule])
             if one["player"] and not (one["coupling"] or one["bounds"]):
                 raise StandUsageError(f"-p {rule}: a player parameter, but no --bag (the player starts only with --bag)")
+    if args.bag is None and args.bags:
+        args.bag, args.bags = args.bags[0], tuple(args.bags[1:])
+    if not isinstance(args.runs, int) or args.runs < 1:
+        raise StandUsageError(f"--runs {args.runs}: must be an integer >= 1")
+    if args.runs > 1 and args.bag is None:
+        raise StandUsageError("--runs needs --bag (the bag played in each run)")
     if args.once and args.bag is None:
         raise StandUsageError("--once needs --bag (it stops after the bag's end-of-bag summary)")
     args.params_file = args.params_file.resolve()
@@ -658,6 +772,10 @@ def _run(args: StandOptions, out: TextIO) -> int:
     if args.bag is not None:
         args.bag_has_force = _check_bag(args.bag)
         args.bag = args.bag.resolve()
+        for more in args.bags:
+            if _check_bag(more) != args.bag_has_force:
+                raise StandUsageError(f"--bag {more}: all bags of one stand must hold /lv/force, or none")
+        args.bags = tuple(b.resolve() for b in args.bags)
     if args.live is not None and not 0 <= args.live <= 65535:
         raise StandUsageError(f"--live {args.live}: a port 0..65535")
     domain, source = _domain_id(args.domain_id, dict(os.environ))

@@ -39,17 +39,19 @@ class Supervisor:
         watch child processes and signals).
     names : sequence of str
         Fully qualified or plain node names (``coupling``, ``bounds``).
+    stopped : callable, optional
+        ``stopped() -> bool``: a stop request (Ctrl-C) ends every wait at once.
     """
 
     def __init__(self, node: Any, spin_until: Callable[[Callable[[], bool], float], bool],
-                 names: Sequence[str] = ("coupling", "bounds")) -> None:
+                 names: Sequence[str] = ("coupling", "bounds"), stopped: Callable[[], bool] = lambda: False) -> None:
         from lifecycle_msgs.msg import TransitionEvent
         from lifecycle_msgs.srv import ChangeState, GetState
         from std_msgs.msg import String
 
         from gmss_ros.nodes.topics import latched_qos
 
-        self.node, self.spin_until = node, spin_until
+        self.node, self.spin_until, self.stopped = node, spin_until, stopped
         self.names = [n.strip("/") for n in names]
         self._change, self._get = {}, {}
         self.failures: dict[str, list[str]] = {}
@@ -87,7 +89,7 @@ class Supervisor:
         """Wait until each of ``names`` reports ``state``; the names that did not within ``timeout`` s."""
         end = time.monotonic() + timeout
         left = list(names)
-        while left and time.monotonic() < end:
+        while left and time.monotonic() < end and not self.stopped():
             left = [n for n in left if self.state(n, max(0.1, min(2.0, end - time.monotonic()))) != state]
             if left:
                 self.spin_until(lambda: False, 0.1)
@@ -109,6 +111,8 @@ class Supervisor:
         req = ChangeState.Request()
         req.transition.label = transition
         res = self._call(self._change[name], req, timeout)
+        if res is None and self.stopped():
+            raise TransitionFailed(name, transition, "interrupted")
         if res is None:
             raise TransitionFailed(name, transition, f"no answer within {timeout:g} s (is {name} running?)")
         if res.success:

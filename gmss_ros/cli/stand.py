@@ -16,6 +16,7 @@ examples:
   gmss stand --params-file config/galileo.yaml                             # coupling + bounds; Ctrl-C stops
   gmss stand --params-file config/galileo.yaml --bag bags/galileo_liftoff  # and the player, once matched
   gmss stand --params-file my.yaml --bag my_event --rate 0 --once          # one run: exit status = verdict
+  gmss stand --params-file my.yaml --bag a --bag b --runs 3 --rate 0 --once  # 6 runs, nodes kept; worst verdict
   gmss stand --params-file my.yaml -p design_limit_g:=3.0 -p bounds.publish_rate:=5.0
 exit status: 0 every node stopped cleanly (Ctrl-C), 1 a node died or was not matched, 2 bad input (nothing
 started); with --once the end-of-bag summary decides (gmss_ros.exit_codes):
@@ -29,8 +30,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     d = StandOptions(Path())
     parser.add_argument("--params-file", type=Path, required=True, metavar="FILE",
                         help="ROS 2 parameters file naming the models (e.g. config/galileo.yaml), given to every node")
-    parser.add_argument("--bag", type=Path, default=d.bag,
-                        help="also start the player on this force bag, once coupling and bounds are matched")
+    parser.add_argument("--bag", type=Path, action="append", default=None,
+                        help="also start the player on this force bag, once coupling and bounds are matched; "
+                             "repeated: the bags are played in a row without restarting the nodes")
+    parser.add_argument("--runs", type=int, default=d.runs, metavar="N",
+                        help="play the bag(s) N times in a row; between runs the nodes are deactivated and "
+                             "activated again (models kept); with --once the exit status is the worst run's")
     parser.add_argument("--rate", type=float, default=d.rate,
                         help="player speed (1 = real time, 0 = as fast as the nodes take it); with --bag")
     parser.add_argument("-p", "--param", dest="params", action="append", default=None, metavar="[NODE.]NAME:=VALUE",
@@ -59,6 +64,7 @@ def main(args: argparse.Namespace) -> int:
     from gmss_ros.stand import StandOptions, run_stand
 
     return run_stand(StandOptions(
-        params_file=args.params_file, bag=args.bag, rate=args.rate, param_rules=tuple(args.params or ()),
+        params_file=args.params_file, bag=(args.bag or [None])[0], bags=tuple((args.bag or [])[1:]),
+        runs=args.runs, rate=args.rate, param_rules=tuple(args.params or ()),
         domain_id=args.domain_id, once=args.once, live=args.live, live_host=args.live_host, live_wait=args.live_wait,
         ready_timeout=args.ready_timeout, stop_timeout=args.stop_timeout))

@@ -16,6 +16,11 @@ Installed with the package as the pytest plugin ``gmss_ros`` (``pytest11`` entry
     :class:`GmssPipeline` (``final()``: the first end state the bounds node publishes, ``summaries()``,
     ``errors()``, ``play()``, node logs);
     every process is stopped cleanly at the end of the test.
+``gmss_nodes`` (module scope)
+    ``gmss_nodes(params, *, coupling=None, bounds=None)`` starts coupling and bounds once per test module as
+    managed nodes (configured once) and returns the :class:`ManagedPipeline`: ``run(bag, rate=0.0)`` plays a bag in
+    a fresh run (deactivate/activate, no restart) and returns its end-of-bag :class:`Summary`;
+    ``reconfigure(bounds={"spacecraft": ...})`` loads other models in the same processes.
 
 A user's test::
 
@@ -37,7 +42,7 @@ from typing import Any
 __all__ = [
     "RosEnv", "Collector", "DomainLease", "DOMAIN_MIN", "DOMAIN_MAX", "isolate_environment", "inputs_matched",
     "GmssPipeline", "Summary", "Level", "OK", "WARN", "ERROR", "STALE", "END_STATES", "example_params",
-    "example_bag", "NodeProcess",
+    "example_bag", "NodeProcess", "ManagedPipeline",
 ]
 
 _WHERE = {
@@ -46,6 +51,7 @@ _WHERE = {
     **{n: "gmss_ros.testing.pipeline" for n in ("GmssPipeline", "Summary", "Level", "OK", "WARN", "ERROR", "STALE",
                                                "END_STATES", "example_params", "example_bag")},
     "NodeProcess": "gmss_ros.process",
+    "ManagedPipeline": "gmss_ros.testing.managed",
 }
 
 

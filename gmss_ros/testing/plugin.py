@@ -1,4 +1,5 @@
-"""The ``gmss_ros`` pytest plugin (entry point ``pytest11``): fixtures ``ros_env`` and ``gmss_pipeline``.
+"""The ``gmss_ros`` pytest plugin (entry point ``pytest11``): fixtures ``ros_env``, ``gmss_pipeline`` and
+``gmss_nodes`` (module scope).
 
 See :mod:`gmss_ros.testing`.  This module imports neither rclpy nor numpy: the fixtures import
 them when a test uses them.
@@ -112,3 +113,44 @@ def gmss_pipeline(ros_env: Any, tmp_path: Path, request: pytest.FixtureRequest) 
     finally:
         for pipe in made:
             pipe.stop()
+
+
+@pytest.fixture(scope="module")
+def gmss_nodes(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
+    """coupling and bounds kept configured across the tests of one module: ``gmss_nodes(params, *, coupling=None,
+    bounds=None, timeout=60.0)`` returns a :class:`gmss_ros.testing.ManagedPipeline`.
+
+    The first call starts the two nodes (managed: configured and activated once) on the module's own domain id;
+    later calls with the same arguments return the same pipeline, whose ``run(bag, rate=0.0, **player)`` plays a
+    bag in a fresh run (deactivate/activate) and returns its end-of-bag summary; ``reconfigure(bounds={...})``
+    changes a parameter fixed at configure (cleanup, configure), ``env`` is its :class:`RosEnv`.  The processes are
+    stopped after the module's last test.
+    """
+    from gmss_ros.testing._ros import RosEnv
+    from gmss_ros.testing.managed import ManagedPipeline
+
+    state: dict[str, Any] = {}
+
+    def start(params: str | os.PathLike, *, coupling: Mapping[str, Any] | None = None,
+              bounds: Mapping[str, Any] | None = None, timeout: float = 60.0) -> Any:
+        key = (str(Path(params).resolve()), repr(coupling), repr(bounds))
+        if "pipe" in state:
+            if state["key"] != key:
+                raise RuntimeError("gmss_nodes: one pair of nodes per module (other parameters: "
+                                   "pipeline.reconfigure(...))")
+            return state["pipe"]
+        if not Path(params).is_file():
+            raise FileNotFoundError(f"gmss_nodes: params file {params}: not found")
+        state["env"] = RosEnv()
+        pipe = ManagedPipeline(state["env"], tmp_path_factory.mktemp("gmss_nodes"), params)
+        state["pipe"], state["key"] = pipe, key
+        pipe.start_nodes(coupling=coupling, bounds=bounds, timeout=timeout)
+        return pipe
+
+    try:
+        yield start
+    finally:
+        if "pipe" in state:
+            state["pipe"].stop()
+        if "env" in state:
+            state["env"].close()

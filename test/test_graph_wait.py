@@ -114,27 +114,27 @@ def _managed_graph(states, matched):
                      managed=lambda topics: dict(states)), stop
 
 
-def test_the_start_waits_for_managed_subscribers_to_report_active_and_needs_no_settle():
-    """Matched is not enough: a managed subscriber must report ``active``; then no settle (it would take 3 s)."""
-    states = {"/coupling": "inactive", "/bounds": ""}
-    g, _ = _managed_graph(states, {"/lv/modal_force": 2})
+def test_the_start_waits_for_managed_subscribers_to_report_active():
+    """Matched is not enough: a managed subscriber must report ``active``; a plain one (None) is not asked."""
+    states = {"/coupling": "inactive", "/bounds": "", "/rqt": None}
+    g, _ = _managed_graph(states, {"/lv/modal_force": 3})
     log = Log()
     _later(0.2, lambda: states.update({"/coupling": "active"}))
     _later(0.4, lambda: states.update({"/bounds": "active"}))
     t0 = time.monotonic()
-    assert g.before_start([("/lv/modal_force", 1)], 10.0, ["/lv/modal_force"], 0.0, log, lambda: "") is True
-    assert 0.4 <= time.monotonic() - t0 < 2.5  # < SETTLE_TIME: no settle with only managed, active subscribers
+    assert g.before_start([("/lv/modal_force", 3)], 10.0, None, 0.0, log, lambda: "") is True
+    assert 0.4 <= time.monotonic() - t0 < 2.5
     assert log.lines == [("info", "waiting for the managed subscribers ['/bounds (state not known yet)', "
                                   "'/coupling (inactive)'] to report active")]
 
 
-def test_a_plain_subscriber_keeps_the_settle():
-    g, _ = _managed_graph({"/coupling": "active", "/rqt": None}, {"/lv/modal_force": 2})
-    assert g.plain(["/lv/modal_force"]) and not g.not_active(["/lv/modal_force"])
-    g2, _ = _managed_graph({"/coupling": "active"}, {"/lv/modal_force": 1})
-    assert not g2.plain(["/lv/modal_force"])
-    g3, _ = _managed_graph({}, {"/lv/modal_force": 1})  # nothing seen of the nodes yet: settle
-    assert g3.plain(["/lv/modal_force"])
+def test_the_default_requirement_settles_even_when_its_subscribers_are_managed_and_active(monkeypatch):
+    """How many consumers are still undiscovered, no lifecycle state tells: the settle stays."""
+    g, _ = _managed_graph({"/coupling": "active"}, {"/lv/modal_force": 1})
+    settled = []
+    monkeypatch.setattr(g, "settle", lambda topics: settled.append(list(topics)))
+    assert g.before_start([("/lv/modal_force", 1)], 10.0, ["/lv/modal_force"], 0.0, Log(), lambda: "") is True
+    assert settled == [["/lv/modal_force"]]
 
 
 def test_a_managed_subscriber_never_active_ends_the_wait_within_the_timeout():

@@ -111,6 +111,13 @@ def test_every_transition_from_a_plain_client(pipe, sup, ros_env):
     with pytest.raises(TransitionFailed, match="activate"):
         sup.change("coupling", "activate")
     assert sup.state("coupling") == "active"
+    # ... also by id (rclpy itself raises for it: the process must neither crash nor change state)
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+
+    req = ChangeState.Request(transition=Transition(id=Transition.TRANSITION_CONFIGURE))
+    assert ros_env.call(ChangeState, "/coupling/change_state", req).success is False
+    assert sup.state("coupling") == "active" and pipe["coupling"].running, pipe["coupling"].log()
     # shutdown from active (coupling) and from unconfigured (bounds, after deactivate + cleanup): clean exits
     sup.change("coupling", "shutdown")
     sup.change("bounds", "deactivate")
@@ -270,8 +277,8 @@ def test_kill_9_of_an_active_node_is_reported_and_nothing_hangs(pipe, sup, ros_e
 
 def test_the_player_plays_only_once_a_managed_subscriber_reports_active(ros_env, tmp_path):
     """A managed node of another tool subscribed to /lv/modal_force (matched, but inactive): the player waits
-    (and says so) until its get_state answers ``active``, then plays without the 3-s discovery settle; one never
-    activated makes the player give up after wait_timeout (exit 3, nothing published)."""
+    (and says so) until its get_state answers ``active``, then plays (after the default requirement's settle);
+    one never activated makes the player give up after wait_timeout (exit 3, nothing published)."""
     from rclpy.lifecycle import LifecycleNode
     from std_msgs.msg import Float64MultiArray
 
@@ -291,10 +298,8 @@ def test_the_player_plays_only_once_a_managed_subscriber_reports_active(ros_env,
         ros_env.spin_for(0.5)
         assert got == []
         assert other.trigger_activate().name == "SUCCESS"
-        t0 = time.monotonic()
         assert player.running  # (never played to nobody)
         assert ros_env.spin_until(lambda: len(got) > 0, 30.0), player.log()
-        assert time.monotonic() - t0 < 3.0, "the player settled although its only subscriber is managed and active"
         assert player.wait(60) == 0, player.log()
 
         assert ros_env.spin_until(lambda: len(got) == 201, 30.0), len(got)  # every block of the bag, once

@@ -4,9 +4,11 @@
   (``wait_for_subscribers``), bounded by ``wait_timeout``;
 * :meth:`GraphWait.until_active` -- every managed (lifecycle) node among the subscribers of those topics reports
   ``active`` through its ``get_state`` service (``managed(topics)``), bounded by what is left of ``wait_timeout``;
-* :meth:`GraphWait.settle` -- after the first match of the default requirement, when a plain (not managed)
-  node is among the subscribers: until no further subscription matched for a while (discovery of long-running
-  nodes can follow seconds later), bounded.  Subscribers that are all managed and active need no settle;
+* :meth:`GraphWait.settle` -- after the first match of the default requirement: until no further subscription
+  matched for a while (discovery of long-running nodes can follow seconds later), bounded.  It stays whatever the
+  subscribers' lifecycle states: how many consumers are still to be discovered is what no state can tell (with
+  the settle skipped for managed subscribers, the bounds node missed the first 0.48 s of the README's recipe);
+  an explicit ``topic:N`` requirement starts without it;
 * :meth:`GraphWait.lagging` / :meth:`GraphWait.until_matched` -- the player's own writers are DDS-matched with every
   subscription the ROS graph lists (a subscription's view of the match can be ahead of the writer's);
   :meth:`GraphWait.until_acked` -- and then acknowledged everything (before the player exits).
@@ -61,11 +63,6 @@ class GraphWait:
         """``"node (state)"`` of every managed subscriber of ``topics`` not reporting ``active``."""
         return [f"{n} ({s or 'state not known yet'})" for n, s in sorted(self.managed(topics).items())
                 if s is not None and s != "active"]
-
-    def plain(self, topics: Sequence[str]) -> bool:
-        """A plain (not managed) node subscribes to ``topics``, or none is seen yet."""
-        states = self.managed(topics)
-        return not states or any(s is None for s in states.values())
 
     def until_active(self, topics: Sequence[str], timeout: float,
                      on_wait: Callable[[list[str]], None] = lambda left: None) -> list[str] | None:
@@ -163,8 +160,7 @@ class GraphWait:
                      delay: float, log: Any, hint: Callable[[], str]) -> bool | None:
         """The player's wait before its first block: ``required`` subscribers (:meth:`until_subscribed`, at most
         ``timeout`` s), their managed nodes ``active`` (:meth:`until_active`, within the same ``timeout``), then
-        :meth:`settle` on ``settle`` (the default requirement: how many consumers is unknown) when a plain
-        subscriber is among them, then ``delay`` s.  ``log``: a logger (``info``/``error``); ``hint()``: the likely discovery cause.
+        :meth:`settle` on ``settle`` (the default requirement: how many consumers is unknown), then ``delay`` s.  ``log``: a logger (``info``/``error``); ``hint()``: the likely discovery cause.
 
         Returns
         -------
@@ -196,7 +192,7 @@ class GraphWait:
                 log.error(f"the managed subscribers {left} of {topics} did not report active within "
                           f"{timeout:g} s (activate them: ros2 lifecycle set <node> activate); nothing was published")
                 return False
-            if settle and self.plain(settle):
+            if settle:
                 self.settle(settle)
         if delay > 0.0 and self.stop.wait(delay):
             return None

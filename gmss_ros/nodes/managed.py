@@ -35,7 +35,7 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from std_msgs.msg import String
 
 from gmss_ros.nodes._common import declare_parameters
-from gmss_ros.nodes.launch import ShutdownRequest, run_node
+from gmss_ros.nodes.launch import ShutdownRequest, rcl_error, run_node
 from gmss_ros.nodes.params import NodeConfigError, NodeInfo
 from gmss_ros.nodes.topics import TRANSITION_FAILURE, latched_qos
 
@@ -126,6 +126,24 @@ class ManagedNode(LifecycleNode):
         self.add_on_set_parameters_callback(self._guard_parameters)
         self._pub_failure = self.create_publisher(String, FAILURE_TOPIC, latched_qos())
         self._run_entities: list[Any] = []
+        self._guard_change_state()
+
+    def _guard_change_state(self) -> None:
+        """A ``ChangeState`` request by an id not valid in the current state: refused (``success`` false, one
+        warning), not an ``RCLError`` out of rclpy's service callback that would end the process."""
+        service = self._service_change_state  # (rclpy's lifecycle service; its callback raises for such an id)
+        inner, error = service.callback, rcl_error()
+
+        def change_state(request, response):
+            try:
+                return inner(request, response)
+            except error:
+                self.get_logger().warning(f"transition {request.transition.id or request.transition.label!r} "
+                                          f"refused: not valid in state {self.lifecycle.state}")
+                response.success = False
+                return response
+
+        service.callback = change_state
 
     def run_entity(self, entity: Any) -> Any:
         """Register a publisher, subscription or timer of the run (destroyed by :meth:`end_entities`); return it."""

@@ -367,3 +367,43 @@ def test_the_pipeline_imports_without_rclpy():
     code = ("import sys, gmss_ros.nodes.bounds_pipeline; bad = [m for m in sys.modules if m.startswith('rclpy')]; "
             "assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+# ---------------------------------------------------------------------------------------------- end of a run
+
+
+def test_a_run_ended_mid_event_is_incomplete_never_final_and_a_complete_one_keeps_its_summary(galileo):
+    """``end_run`` (the node's deactivate): half the event in -> ``incomplete`` at once with the reason, rows never
+    OK; nothing at all -> ``no_data``; after the final summary -> nothing more; after ``reset`` a new run."""
+    g = galileo
+    f = Feed(g, publishers={"/sc/interface_force": 1, "/sc/member_load": 1})
+    f.event_info()
+    f.play(0, 500)
+    f.out += f.pipe.end_run("deactivated")
+    (s,) = f.finals()
+    assert s.state == "incomplete" and f.pipe.bounds_state.final_state == "incomplete"
+    rows = _rows(s)
+    assert all(r["force_samples"] == r["response_samples"] == 500 for r in rows)
+    assert all(r["reason"].startswith("the run ended before the end of the bag (deactivated)") for r in rows)
+    assert all(st.level != "ok" for st in s.statuses)
+    assert not [o for o in f.pipe.end_run("again") if isinstance(o, Summary)]  # once
+
+    f2 = Feed(g)
+    f2.out += f2.pipe.end_run("deactivated")
+    assert [x.state for x in f2.finals()] == ["no_data"]
+
+    f3 = Feed(g, publishers={"/sc/interface_force": 1, "/sc/member_load": 1})
+    f3.event_info()
+    f3.play(0, 1000)
+    f3.done()
+    assert [x.state for x in f3.finals()] == ["final"]
+    assert not [o for o in f3.pipe.end_run("deactivated") if isinstance(o, Summary)]
+    assert f3.pipe.bounds_state.final_state == "final"
+    f3.pipe.reset()  # the next run (activate): the same event again ends final again
+    f3.out.clear()
+    f3.integ = None
+    f3.event_info(event_id="e2")
+    f3.play(0, 1000)
+    f3.done()
+    assert [x.state for x in f3.finals()] == ["final"]
+    _assert_rows_equal(_rows(f3.finals()[0]), table1(g.sc, g.lv, g.F, g.dt).rows)

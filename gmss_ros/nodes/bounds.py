@@ -28,7 +28,7 @@ from std_msgs.msg import Float64MultiArray, String
 
 from gmss_ros.io.blocks import encode_block
 from gmss_ros.nodes import topics
-from gmss_ros.nodes._common import take_queued, trace, wait_all_acked, with_message_info
+from gmss_ros.nodes._common import take_queued, trace, with_message_info
 from gmss_ros.nodes.bounds_pipeline import (
     BoundsConfig,
     BoundsPipeline,
@@ -80,7 +80,7 @@ class BoundsNode(ManagedNode):
 
     def setup(self, prm: dict) -> None:
         """``configure``: the GMSS options checked, the models loaded, the pipeline (monitor, SRS) built; the
-        latched summary publisher created (the last run's end state stays readable while inactive)."""
+        summary (latched) and ``/diagnostics`` publishers created: a run's end state stays readable after it."""
         config = BoundsConfig.from_parameters(prm)
         dirs = ([Path(prm["model_dir"])] if prm["model_dir"] else []) + params_file_dirs(self.args)
         self.spacecraft, self.launch_vehicle = load_models(prm["spacecraft"], prm["launch_vehicle"], dirs)
@@ -88,6 +88,7 @@ class BoundsNode(ManagedNode):
                                        publisher_count=self._publisher_count)
         self._period, self._fresh = 1.0 / prm["publish_rate"], True
         self._pub_summary = self.create_publisher(DiagnosticArray, topics.SUMMARY, topics.qos(topics.SUMMARY))
+        self.diag = Reporter(self, f"{self.get_name()}: inputs", self.spacecraft.name, self._values)
         o = config.options
         self.get_logger().info(
             f"GMSS bounds of {self.spacecraft.name} on {self.launch_vehicle.name}: {len(self.pipeline.summary_dofs())} "
@@ -104,8 +105,6 @@ class BoundsNode(ManagedNode):
         add, q = self.run_entity, topics.qos
         self._harvest_timer = add(self.create_timer(HARVEST_PERIOD, self.live(self._harvest_tick)))
         self._harvest_timer.cancel()
-        self.diag = Reporter(self, f"{self.get_name()}: inputs", self.spacecraft.name, self._values)
-        add(self.diag.publisher)
         self._pub_bounds = add(self.create_publisher(Float64MultiArray, topics.BOUNDS, q(topics.BOUNDS)))
         self._pub_env = None
         if self.pipeline.publishes_envelope:
@@ -134,10 +133,9 @@ class BoundsNode(ManagedNode):
         add(self.diag.start(self._period, live(lambda: self._emit(self.pipeline.periodic()))))
 
     def stop(self, why: str) -> None:
-        """``deactivate``: the run's end state published (:meth:`BoundsPipeline.end_run`), then its endpoints
-        destroyed once the subscribers acknowledged it."""
+        """``deactivate``: the run's end state published (:meth:`BoundsPipeline.end_run`), then the run's
+        endpoints destroyed (not the summary's and the diagnostics' publishers: nothing published is lost)."""
         self._emit(self.pipeline.end_run(why))
-        wait_all_acked([self._pub_summary, self.diag.publisher], 2.0)
         self.end_entities()
 
     def release(self) -> None:
@@ -145,6 +143,7 @@ class BoundsNode(ManagedNode):
         if self.pipeline is not None:
             self.pipeline.close()
             self.destroy_publisher(self._pub_summary)
+            self.destroy_publisher(self.diag.publisher)
         self.pipeline = self.spacecraft = self.launch_vehicle = None
 
     def _on_set_parameters(self, params) -> SetParametersResult:

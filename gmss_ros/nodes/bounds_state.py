@@ -479,7 +479,8 @@ class BoundsState:
         self.final_state = state
         self.dirty = False
         nf, nr, _ = counts or (0, 0, False)
-        text = f"{state} summary: {nf} force / {nr} response samples of {self.announced} announced"
+        text = f"{state} summary: {nf} force / {nr} response samples " + (
+            f"of {self.announced} announced" if self.announced is not None else "(no end of bag announced)")
         return text if state == "final" else text + f" ({self.reason()})"
 
     def check_stall(self, counts: Counts | None = None) -> None:

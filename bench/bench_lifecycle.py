@@ -3,7 +3,8 @@
 
 For one parameters file (default the paper's ``config/galileo.yaml``; ``--params out/cla/cla.yaml`` for the CLA-size
 case of ``tools/make_cla_case.py``), each measured until coupling and bounds are up again *and matched* (the bounds
-node's ``bounds: inputs`` status counts coupling's ``/sc/acceleration``: what a stand waits for before it plays):
+node's ``bounds: inputs`` status counts coupling's ``/sc/acceleration``: what a stand waits for before it plays;
+that status comes every 1/``publish_rate`` = 0.5 s, which bounds the transitions' figures from below):
 
 * ``fresh``: start both processes (``autostart`` true, as ``ros2 run``) -> matched; then stopped (SIGINT);
 * ``deactivate/activate``: a new run with the same models (``gmss stand --runs``, the plugin's ``gmss_nodes``);
@@ -112,20 +113,21 @@ def main(argv: list[str] | None = None) -> int:
             sup.change_all("activate")
             b.matched(since)
             t_first = time.monotonic() - t0
-            react, reconf = [], []
+            react, reconf, react_tr, reconf_tr = [], [], [], []
+            # (a status counts once the transitions returned: an earlier one may still be the previous run's)
             for _ in range(args.repeat):
-                since = len(b.diag.messages)
                 t0 = time.monotonic()
                 sup.change_all("deactivate")
                 sup.change_all("activate")
-                b.matched(since)
+                react_tr.append(time.monotonic() - t0)
+                b.matched(len(b.diag.messages))
                 react.append(time.monotonic() - t0)
             for _ in range(args.repeat):
-                since = len(b.diag.messages)
                 t0 = time.monotonic()
                 for tr in ("deactivate", "cleanup", "configure", "activate"):
                     sup.change_all(tr, timeout=300.0)
-                b.matched(since)
+                reconf_tr.append(time.monotonic() - t0)
+                b.matched(len(b.diag.messages))
                 reconf.append(time.monotonic() - t0)
             sup.close()
             for p in procs:
@@ -137,8 +139,10 @@ def main(argv: list[str] | None = None) -> int:
           f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} at the start; medians of {args.repeat}, s")
     print(f"  fresh start of both processes -> matched   {med(fresh):7.2f}  (min {min(fresh):.2f}, max {max(fresh):.2f})")
     print(f"  first configure (both nodes)               {t_conf:7.2f}  (then activate -> matched: {t_first:.2f})")
-    print(f"  deactivate/activate -> matched             {med(react):7.2f}  (min {min(react):.2f}, max {max(react):.2f})")
-    print(f"  deactivate/cleanup/configure/activate      {med(reconf):7.2f}  (min {min(reconf):.2f}, max {max(reconf):.2f})")
+    print(f"  deactivate/activate -> matched             {med(react):7.2f}  (min {min(react):.2f}, max {max(react):.2f}; "
+          f"the transitions alone {med(react_tr):.3f})")
+    print(f"  deactivate/cleanup/configure/activate      {med(reconf):7.2f}  (min {min(reconf):.2f}, max {max(reconf):.2f}; "
+          f"the transitions alone {med(reconf_tr):.3f})")
     print(f"  ratio fresh / (deactivate/activate)        {med(fresh) / med(react):7.1f}x")
     print(f"  ratio fresh / (cleanup/configure)          {med(fresh) / med(reconf):7.1f}x")
     return 0

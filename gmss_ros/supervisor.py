@@ -104,32 +104,44 @@ class Supervisor:
             The node refused it (not valid in its state), failed it (the reason it published on
             ``~/transition_failure``) or did not answer within ``timeout`` s.
         """
-        from lifecycle_msgs.srv import ChangeState
-
-        name = name.strip("/")
-        seen = len(self.failures[name])
-        req = ChangeState.Request()
-        req.transition.label = transition
-        res = self._call(self._change[name], req, timeout)
-        if res is None and self.stopped():
-            raise TransitionFailed(name, transition, "interrupted")
-        if res is None:
-            raise TransitionFailed(name, transition, f"no answer within {timeout:g} s (is {name} running?)")
-        if res.success:
-            return
-        # the node publishes its reason (latched) before it answers; give the message a moment to arrive
-        self.spin_until(lambda: len(self.failures[name]) > seen, 2.0)
-        if len(self.failures[name]) > seen:
-            reason = self.failures[name][-1]
-        else:
-            state = self.state(name, 2.0)
-            reason = f"refused in state {state}" if state else "refused (no reason published)"
-        raise TransitionFailed(name, transition, reason)
+        self.change_all(transition, [name], timeout)
 
     def change_all(self, transition: str, names: Sequence[str] | None = None, timeout: float = 60.0) -> None:
-        """:meth:`change` each of ``names`` (default all) in turn; the first failure raises."""
-        for n in names or self.names:
-            self.change(n, transition, timeout)
+        """Request ``transition`` of each of ``names`` (default all) at once -- the nodes configure in parallel --
+        and return once every one succeeded; the first failure (in ``names`` order) raises
+        :class:`TransitionFailed` after every answer came."""
+        from lifecycle_msgs.srv import ChangeState
+
+        names = [n.strip("/") for n in (names or self.names)]
+        end = time.monotonic() + timeout
+        seen = {n: len(self.failures[n]) for n in names}
+        futures: dict[str, Any] = {}
+        for n in names:
+            client = self._change[n]
+            if not self.spin_until(client.service_is_ready, max(0.0, end - time.monotonic())):
+                break
+            req = ChangeState.Request()
+            req.transition.label = transition
+            futures[n] = client.call_async(req)
+        self.spin_until(lambda: all(f.done() for f in futures.values()), max(0.0, end - time.monotonic()))
+        for n in names:
+            f = futures.get(n)
+            res = f.result() if f is not None and f.done() else None
+            if f is not None and not f.done():
+                self._change[n].remove_pending_request(f)
+            if res is not None and res.success:
+                continue
+            if res is None:
+                why = "interrupted" if self.stopped() else f"no answer within {timeout:g} s (is {n} running?)"
+                raise TransitionFailed(n, transition, why)
+            # the node publishes its reason (latched) before it answers; give the message a moment to arrive
+            self.spin_until(lambda n=n: len(self.failures[n]) > seen[n], 2.0)
+            if len(self.failures[n]) > seen[n]:
+                reason = self.failures[n][-1]
+            else:
+                state = self.state(n, 2.0)
+                reason = f"refused in state {state}" if state else "refused (no reason published)"
+            raise TransitionFailed(n, transition, reason)
 
     def close(self) -> None:
         """Destroy the clients and subscriptions."""

@@ -11,11 +11,17 @@ What it does
    CRC and the force-bag rule checked by :func:`gmss_ros.io.bag.read_force_bag`, the player's
    own reader).  Bad input: one line naming the file/argument, exit 2, no process started.
 2. Starts ``coupling`` and ``bounds`` as child processes (``python -m gmss_ros.nodes <node>
-   --ros-args --params-file <file> [-p ...]``, the interpreter running ``gmss``) and prints
-   their output line by line, prefixed ``[coupling]`` / ``[bounds]``.
+   --ros-args --params-file <file> [-p ...] -p autostart:=false``, the interpreter running ``gmss``) and
+   prints their output line by line, prefixed ``[coupling]`` / ``[bounds]``.  They are managed
+   (lifecycle) nodes: through :class:`gmss_ros.supervisor.Supervisor` the stand configures both (in
+   parallel), then activates both; a failed transition is one line with the node's reason
+   (``gmss stand: error: bounds: configure failed: ...``), exit 2 for a failed configure.
 3. Waits until the nodes report each other matched on ``/diagnostics`` (the bounds node's
    ``bounds: inputs`` status counts a publisher of ``/sc/acceleration``), then prints
-   ``[stand] ready``.  With ``--bag`` it then starts the player paused
+   ``[stand] ready``.  With several bags (``bags``) or ``runs`` > 1 the bags are played in a row:
+   after each end-of-bag summary (and the player's exit) both nodes are deactivated and activated
+   again (models and integrator kept), each run's summary and verdict is printed, and with
+   ``--once`` the exit code is the worst over the runs (:func:`gmss_ros.exit_codes.worst`).  With ``--bag`` it then starts the player paused
    (``start_paused:=true``, ``wait_for_subscribers:=['/lv/modal_force:2']``), waits until both
    nodes report the player's topics matched, and resumes it (``/player/resume``): no block and
    no end-of-bag marker is published before every consumer is listening.

@@ -313,3 +313,28 @@ def test_the_player_plays_only_once_a_managed_subscriber_reports_active(ros_env,
         assert got == []
     finally:
         pipe.stop()
+
+
+# ---------------------------------------------------------------------------------------------- in-process
+
+
+def test_an_unexpected_exception_in_configure_is_reported_with_its_type_not_swallowed(ros_env):
+    """rclpy turns an exception in a transition into a bare ERROR; a managed node says what it was (a missing
+    module at a stand), stays unconfigured, and at autostart raises it as a plain node's start-up did."""
+    from rclpy.parameter import Parameter as RclParameter
+
+    from gmss_ros.nodes.managed import ManagedNode
+    from gmss_ros.nodes.params import COUPLING
+
+    class Broken(ManagedNode):
+        def setup(self, prm):
+            raise ModuleNotFoundError("No module named 'numba'")
+
+    manual = [RclParameter("autostart", value=False)]
+    node = ros_env.add(Broken("broken", COUPLING, context=ros_env.context, parameter_overrides=manual))
+    assert node.trigger_configure().name == "FAILURE"
+    assert node.lifecycle.state == "unconfigured"
+    assert node.lifecycle.failure == "unexpected ModuleNotFoundError: No module named 'numba'"
+    auto = Broken("broken_auto", COUPLING, context=ros_env.context)  # (destroyed by autostart)
+    with pytest.raises(ModuleNotFoundError, match="numba"):
+        auto.autostart()

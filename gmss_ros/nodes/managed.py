@@ -121,6 +121,7 @@ class ManagedNode(LifecycleNode):
         self.info, self.args = info, args
         self.lifecycle = Lifecycle()
         self.autostarting = False
+        self.unexpected: Exception | None = None  # the last transition's exception that was not bad input
         declare_parameters(self, info, read_only=False)  # read-only ones are guarded by the lifecycle below
         self._read_only = {p.name for p in info.parameters if p.read_only}
         self.add_on_set_parameters_callback(self._guard_parameters)
@@ -205,12 +206,22 @@ class ManagedNode(LifecycleNode):
         self._pub_failure.publish(String(data=line))
         return _FAILURE
 
+    def _unexpected_failure(self, transition: str, exc: Exception) -> TransitionCallbackReturn:
+        """An exception that is not bad input (a missing module, a bug): kept for :meth:`autostart` to raise, and
+        reported with its type -- rclpy would swallow it and say nothing of it."""
+        self.unexpected = exc
+        return self._fail(transition, f"unexpected {type(exc).__name__}: {exc}")
+
     def on_configure(self, state) -> TransitionCallbackReturn:
+        self.unexpected = None
         try:
             self.setup(parameter_values(self, self.info))
         except (ValueError, OSError) as exc:
             self.release()
             return self._fail("configure", str(exc))
+        except Exception as exc:  # noqa: BLE001 - reported, see _unexpected_failure
+            self.release()
+            return self._unexpected_failure("configure", exc)
         self.lifecycle.done("configure")
         return _SUCCESS
 
@@ -218,8 +229,11 @@ class ManagedNode(LifecycleNode):
         try:
             self.start()
         except (ValueError, OSError) as exc:
-            self.stop(f"activate failed: {exc}")
+            self.end_entities()
             return self._fail("activate", str(exc))
+        except Exception as exc:  # noqa: BLE001
+            self.end_entities()
+            return self._unexpected_failure("activate", exc)
         self.lifecycle.done("activate")
         return super().on_activate(state)
 
@@ -264,8 +278,8 @@ class ManagedNode(LifecycleNode):
         Raises
         ------
         NodeConfigError
-            ``configure`` (or ``activate``) failed: its one-line reason (not logged: the process logs it); the
-            node is destroyed.
+            ``configure`` (or ``activate``) failed on bad input: its one-line reason (not logged: the process logs
+            it); the node is destroyed.  An unexpected exception (a missing module) is raised as it came.
         """
         if not self.get_parameter("autostart").value:
             self.get_logger().info("autostart is false: unconfigured, waiting for a lifecycle transition")
@@ -276,6 +290,8 @@ class ManagedNode(LifecycleNode):
                 if trigger() != _SUCCESS:
                     reason = self.lifecycle.failure or f"{name} failed"
                     self.destroy_node()
+                    if self.unexpected is not None:  # not bad input: what a plain node's start-up raised
+                        raise self.unexpected
                     raise NodeConfigError(reason)
         finally:
             self.autostarting = False

@@ -338,3 +338,22 @@ def test_an_unexpected_exception_in_configure_is_reported_with_its_type_not_swal
     auto = Broken("broken_auto", COUPLING, context=ros_env.context)  # (destroyed by autostart)
     with pytest.raises(ModuleNotFoundError, match="numba"):
         auto.autostart()
+
+
+def test_an_exception_in_deactivate_is_reported_and_the_node_ends_unconfigured(ros_env):
+    from rclpy.parameter import Parameter as RclParameter
+
+    from gmss_ros.nodes.managed import ManagedNode
+    from gmss_ros.nodes.params import COUPLING
+
+    class Broken(ManagedNode):
+        def stop(self, why):
+            raise RuntimeError("endpoint gone")
+
+    node = ros_env.add(Broken("broken_stop", COUPLING, context=ros_env.context,
+                              parameter_overrides=[RclParameter("autostart", value=False)]))
+    assert node.trigger_configure().name == "SUCCESS" and node.trigger_activate().name == "SUCCESS"
+    assert node.trigger_deactivate().name == "ERROR"
+    assert node.lifecycle.failure == "unexpected RuntimeError: endpoint gone"
+    assert node.lifecycle.state == "unconfigured"
+    assert node.trigger_configure().name == "SUCCESS"  # usable again

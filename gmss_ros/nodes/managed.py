@@ -237,29 +237,40 @@ class ManagedNode(LifecycleNode):
         self.lifecycle.done("activate")
         return super().on_activate(state)
 
+    def _ending(self, transition: str, *steps: Any) -> TransitionCallbackReturn:
+        """Run the ``steps`` of an ending transition; an exception is logged with its type and sends the node
+        through error processing (:meth:`on_error`: released, ``unconfigured``) instead of rclpy's silent ERROR."""
+        try:
+            for step in steps:
+                step()
+        except Exception as exc:  # noqa: BLE001
+            self.lifecycle.failed(transition, f"unexpected {type(exc).__name__}: {exc}")
+            self.get_logger().error(f"{transition} failed: {self.lifecycle.failure}")
+            self._pub_failure.publish(String(data=self.lifecycle.failure))
+            return TransitionCallbackReturn.ERROR
+        self.lifecycle.done(transition)
+        return _SUCCESS
+
     def on_deactivate(self, state) -> TransitionCallbackReturn:
-        self.stop("deactivated")
-        self.lifecycle.done("deactivate")
-        return super().on_deactivate(state)
+        ret = self._ending("deactivate", lambda: self.stop("deactivated"))
+        return super().on_deactivate(state) if ret == _SUCCESS else ret
 
     def on_cleanup(self, state) -> TransitionCallbackReturn:
-        self.release()
-        self.lifecycle.done("cleanup")
-        return _SUCCESS
+        return self._ending("cleanup", self.release)
 
     def on_shutdown(self, state) -> TransitionCallbackReturn:
-        if self.lifecycle.state == "active":
-            self.stop("shut down")
-        self.release()
-        self.lifecycle.done("shutdown")
-        return _SUCCESS
+        active = self.lifecycle.state == "active"
+        return self._ending("shutdown", lambda: self.stop("shut down") if active else None, self.release)
 
     def on_error(self, state) -> TransitionCallbackReturn:
-        """An unexpected exception in a transition: logged in one line; back to ``unconfigured``."""
-        self.get_logger().error(f"unexpected error in a transition from {state.label}: models released")
-        if self.lifecycle.state == "active":
-            self.stop("error")
-        self.release()
+        """After an unexpected exception in a transition: the run's endpoints and the models released, back to
+        ``unconfigured`` (logged in one line)."""
+        self.get_logger().error(f"error processing after a transition from {state.label}: models released")
+        try:
+            self.end_entities()
+            self.release()
+        except Exception as exc:  # noqa: BLE001 - released as far as it goes
+            self.get_logger().error(f"releasing failed: {type(exc).__name__}: {exc}")
         self.lifecycle.state = "unconfigured"
         return _SUCCESS
 

@@ -2,7 +2,8 @@
 
 A *block* is ``n`` consecutive samples of ``C`` named channels together with the
 sample times.  On the wire (and in bags) a block is a
-``std_msgs/msg/Float64MultiArray`` laid out as documented in ``DEVELOPERS.md``:
+``std_msgs/msg/Float64MultiArray`` laid out as follows (the contract between player, coupling,
+bounds and bags):
 
 - ``layout.dim[0]``: ``label="sample"``, ``size=n``, ``stride=n*(C+1)``
 - ``layout.dim[1]``: ``label="time,<ch_1>,...,<ch_C>"``, ``size=C+1``, ``stride=C+1``

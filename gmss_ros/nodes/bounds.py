@@ -15,6 +15,7 @@ Topics (docs/nodes.md, "bounds": parameters, states, key-values):
 """
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -87,7 +88,7 @@ class BoundsNode(Node):
         dirs = ([Path(prm["model_dir"])] if prm["model_dir"] else []) + params_file_dirs(args)
         self.spacecraft, self.launch_vehicle = load_models(prm["spacecraft"], prm["launch_vehicle"], dirs)
         self.pipeline = BoundsPipeline(self.spacecraft, self.launch_vehicle, config, name=self.get_name(),
-                                       publisher_count=self._publisher_count)
+                                       publisher_count=self._publisher_count, received_clock=time.time_ns)
         self._snapshot: dict | None = None  # the inputs' key-values of the event being published
         # finished worker batches are counted at the next callback or by this timer, running only while batches
         # are in flight (rclpy 7.1's EventsExecutor has no guard conditions)
@@ -133,10 +134,10 @@ class BoundsNode(Node):
         super().destroy_node()
 
     def _on_set_parameters(self, params) -> SetParametersResult:
-        """Run-time changes of ``design_limit_g``, ``final_timeout`` and ``stall_timeout`` (the others are
-        read-only)."""
+        """Run-time changes of ``design_limit_g``, ``final_timeout``, ``stall_timeout`` and ``lag_limit`` (the
+        others are read-only)."""
         changes = {p.name: float(p.value) for p in params
-                   if p.name in ("design_limit_g", "final_timeout", "stall_timeout")}
+                   if p.name in ("design_limit_g", "final_timeout", "stall_timeout", "lag_limit")}
         if changes and hasattr(self, "pipeline"):
             self.pipeline.update(**changes)
         return SetParametersResult(successful=True)

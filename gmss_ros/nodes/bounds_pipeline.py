@@ -21,6 +21,8 @@ worker.  Nothing here imports rclpy.
 from __future__ import annotations
 
 import json
+import os
+import threading
 import time
 import warnings
 from collections import deque
@@ -40,11 +42,20 @@ from gmss_ros.nodes.stream import EventInfo, StreamChecker, Verdict
 from gmss_ros.nodes.summary import Status, acceleration_statuses, load_statuses, validation_status
 from gmss_ros.nodes.topics import ACCELERATION, EVENT_INFO, MODAL_FORCE, STATUS
 
-__all__ = ["SRSConfig", "BoundsConfig", "Event", "Log", "Summary", "Running", "Diagnostics", "Output",
+__all__ = ["available_cores", "SRSConfig", "BoundsConfig", "Event", "Log", "Summary", "Running", "Diagnostics", "Output",
            "BoundsPipeline"]
 
 
 # --------------------------------------------------------------------------- configuration
+
+
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity; ``os.cpu_count()`` where there is none): the
+    ``threads`` parameter's ``0`` (auto)."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
 
 
 @dataclass(frozen=True)
@@ -64,7 +75,9 @@ class BoundsConfig:
     the parameter table's, :data:`gmss_ros.nodes.params.BOUNDS`).
 
     ``dt`` None: from ``/lv/event_info`` or the first block; ``dofs`` None: every ``n<node>_d1..3``;
-    ``design_limit_g``, ``final_timeout`` and ``stall_timeout`` can change at run time (:meth:`BoundsPipeline.update`).
+    ``threads`` the force side's kernel threads (resolved: parameter 0 gives :func:`available_cores`);
+    ``design_limit_g``, ``final_timeout``, ``stall_timeout`` and ``lag_limit`` can change at run time
+    (:meth:`BoundsPipeline.update`).
     """
 
     options: BoundOptions
@@ -76,6 +89,8 @@ class BoundsConfig:
     srs: SRSConfig
     final_timeout: float
     stall_timeout: float
+    threads: int = 1
+    lag_limit: float = 0.5
 
     @classmethod
     def from_parameters(cls, prm: Mapping[str, Any]) -> BoundsConfig:
@@ -99,7 +114,8 @@ class BoundsConfig:
         return cls(options=options, dofs=tuple(prm["dofs"]) or None, dt=prm["dt"] if prm["dt"] > 0.0 else None,
                    time_tolerance=prm["time_tolerance"], check_channel_names=prm["check_channel_names"],
                    design_limit_g=prm["design_limit_g"], srs=srs, final_timeout=prm["final_timeout"],
-                   stall_timeout=prm["stall_timeout"])
+                   stall_timeout=prm["stall_timeout"], threads=int(prm["threads"]) or available_cores(),
+                   lag_limit=prm["lag_limit"])
 
 
 # --------------------------------------------------------------------------- outputs
@@ -161,6 +177,17 @@ def _stacked(batch: list) -> np.ndarray:
     return batch[0].values if len(batch) == 1 else np.concatenate([v.values for v in batch])
 
 
+class _ForceBatch:
+    """Accepted force blocks for one worker call (in time order) and when the first of them was received (the
+    pipeline's clock).  Blocks accepted while it waits for the worker join it; once the worker has ``started``
+    it, it is closed (both under the pipeline's batch lock)."""
+
+    __slots__ = ("blocks", "arrived", "started")
+
+    def __init__(self, blocks: list, arrived: float) -> None:
+        self.blocks, self.arrived, self.started = blocks, arrived, False
+
+
 # --------------------------------------------------------------------------- the pipeline
 
 
@@ -180,6 +207,10 @@ class BoundsPipeline:
         that has a publisher).  Default: none anywhere.
     clock : callable
         Monotonic time, s.
+    received_clock : callable, optional
+        The clock of the blocks' ``received`` stamps, ns (the node: ``time.time_ns``, DDS reception stamps are
+        system time): how long a block waited before :meth:`blocks` got it counts in its lag.  Default: the
+        stamps are only an order (a block counts as received when handed in).
 
     Raises
     ------
@@ -192,7 +223,8 @@ class BoundsPipeline:
 
     def __init__(self, spacecraft: Any, launch_vehicle: Any, config: BoundsConfig, *, name: str = "bounds",
                  publisher_count: Callable[[str], int] | None = None,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+                 clock: Callable[[], float] = time.monotonic,
+                 received_clock: Callable[[], int] | None = None) -> None:
         from gmss_ros.dynamics._kernels import warm_up
         from gmss_ros.dynamics.srs import warm_up as srs_warm_up
 
@@ -201,14 +233,19 @@ class BoundsPipeline:
         self.spacecraft, self.launch_vehicle, self.config, self.name = spacecraft, launch_vehicle, config, name
         self._publisher_count = publisher_count or (lambda topic: 0)
         self._clock = clock
+        self._received_clock = received_clock
         self.design_limit_g = config.design_limit_g
+        self.lag_limit = config.lag_limit
         self._validation = validation_status(spacecraft, config.options.payload, config.options.bound_rule)
         self.loads = self.LOADS if spacecraft.member_coefficients is not None else self.LOADS[:1]
         self.monitor = None
         self._build_monitor(config.dt or 1e-3)  # validate the GMSS options now (bad options: exit 2)
         # force-side numerics (LV-alone analysis, Eq. 25 base-drive peaks) run in a worker thread, in order,
-        # overlapping the response side (transient maxima, SRS) and the message handling of the caller's thread
+        # overlapping the response side (transient maxima, SRS) and the message handling of the caller's thread;
+        # at most one batch runs and one waits (blocks accepted meanwhile join the waiting one: a worker that
+        # fell behind catches up in larger batches instead of a queue of small ones)
         self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="bounds_force")
+        self._batch_lock = threading.Lock()
         if config.dt is None:
             self.monitor = None  # built once the sample interval is known
         self._start_run(final_timeout=config.final_timeout, stall_timeout=config.stall_timeout)
@@ -230,7 +267,8 @@ class BoundsPipeline:
         self.srs = None
         self._notes: list[str] = []  # the library's warnings of this segment (summary key 'notes')
         self._pending: list[list] = [[], []]  # accepted, not yet fed (force, response) blocks of a call
-        self._inflight: deque = deque()  # (future, batch) in submission order
+        self._arrived: float | None = None  # when the oldest block of the current call was received (clock)
+        self._inflight: deque = deque()  # (future, _ForceBatch) in submission order
         self._out: list[Output] = []
 
     # ------------------------------------------------------------------ life cycle
@@ -260,10 +298,12 @@ class BoundsPipeline:
         self.close()
 
     def update(self, *, design_limit_g: float | None = None, final_timeout: float | None = None,
-               stall_timeout: float | None = None) -> None:
+               stall_timeout: float | None = None, lag_limit: float | None = None) -> None:
         """Run-time changes of the parameters that allow them (the others are read-only)."""
         if design_limit_g is not None:
             self.design_limit_g = float(design_limit_g)
+        if lag_limit is not None:
+            self.lag_limit = float(lag_limit)
         if final_timeout is not None:
             self.bounds_state.final_timeout = float(final_timeout)
         if stall_timeout is not None:
@@ -288,6 +328,7 @@ class BoundsPipeline:
         self._drain()
         if len(items) > 1:
             items = sorted(items, key=lambda it: it[2])
+        self._arrived = self._arrival(items[0][2]) if items else self._clock()
         for which, msg, _ in items:
             inp = self.force if which == "force" else self.response
             v = inp.checker.check(msg)
@@ -301,6 +342,7 @@ class BoundsPipeline:
         trace("cb checked %d F%d R%d", len(items), len(self._pending[0]), len(self._pending[1]))
         self._check_publishers()  # after the batch: a new segment started in it has no reasons yet
         self._flush()
+        self._check_lag()
         self._poll()
         trace("cb end")
         return self._take()
@@ -360,19 +402,27 @@ class BoundsPipeline:
         return self._take()
 
     def tick(self) -> list[Output]:
-        """The harvest timer (while :attr:`in_flight`): count the force batches the worker finished."""
+        """The harvest timer (while :attr:`in_flight`): count the force batches the worker finished, check the
+        lag."""
         if self._harvest():
             self._poll()
+        self._check_lag()
         return self._take()
 
     def periodic(self) -> list[Output]:
         """The ``publish_rate`` timer: a summary due now, the running results when they changed, ``/diagnostics``."""
         st = self.bounds_state
-        self._harvest(wait=True)  # consistent statistics; a final summary due now is published first
+        self._check_lag()
+        # consistent statistics (a final summary due now is published first); a worker that fell behind is not
+        # waited for (the caller's thread keeps taking blocks and reporting the lag): no running results then
+        lagging = st.lagging and self._inflight
+        self._harvest(wait=not lagging)
         self._poll(stall=True)
         values = self.inputs_values()
         statuses: list[Status] = []
-        if st.final_state is None and st.dirty:
+        if lagging:
+            pass
+        elif st.final_state is None and st.dirty:
             tbl = self._table()
             if tbl is not None:
                 rows = self._summary_statuses(tbl, st.state)
@@ -424,6 +474,10 @@ class BoundsPipeline:
             state=ev.state,
             reason=ev.reason(),
             dt_s=ev.dt,
+            threads=self.config.threads,
+            lag_s=ev.lag_s,
+            lag_max_s=ev.lag_max,
+            lagging=ev.lagging,
         )
 
     # ------------------------------------------------------------------ outputs
@@ -470,7 +524,7 @@ class BoundsPipeline:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # "0 s of force history": nothing fed yet
                 self.monitor = GMSSMonitor(self.spacecraft, self.launch_vehicle, dt, options=self.config.options,
-                                           dofs=self._dofs())
+                                           dofs=self._dofs(), threads=self.config.threads)
                 self.monitor.warm_up()
         except (ValueError, TypeError) as exc:
             raise NodeConfigError(f"GMSS options: {exc}") from None
@@ -523,6 +577,25 @@ class BoundsPipeline:
     def _counts(self) -> Counts | None:
         m = self.monitor
         return None if m is None else Counts(m.n_force_samples, m.n_response_samples, bool(self._inflight))
+
+    def _arrival(self, received: int) -> float:
+        """When a block with DDS reception stamp ``received`` arrived, on the pipeline's clock (now, without a
+        ``received_clock``)."""
+        now = self._clock()
+        if self._received_clock is None or received <= 0:
+            return now
+        return now - max(0.0, (self._received_clock() - received) * 1e-9)
+
+    def _check_lag(self) -> None:
+        """The lag (s): how long the oldest block received and not yet in the monitor has waited (the force
+        worker's oldest batch, the blocks of the current call); :meth:`BoundsState.lag` reports it."""
+        now = self._clock()
+        oldest = min([self._inflight[0][1].arrived] if self._inflight else [], default=now)
+        if self._arrived is not None:
+            oldest = min(oldest, self._arrived)
+            self._arrived = None
+        self.bounds_state.lag(max(0.0, now - oldest), self.lag_limit)
+        self._drain()
 
     def _loads_lagging(self) -> bool:
         """A load stream that has a publisher holds fewer samples than /sc/acceleration (the final summary waits
@@ -589,8 +662,11 @@ class BoundsPipeline:
 
     # ------------------------------------------------------------------ feeding the monitor
 
-    def _force_job(self, values: np.ndarray) -> None:
-        """Worker thread: feed a force batch to the monitor."""
+    def _force_job(self, batch: _ForceBatch) -> None:
+        """Worker thread: feed a force batch to the monitor (closed to new blocks from now on)."""
+        with self._batch_lock:
+            batch.started = True
+            values = _stacked(batch.blocks)
         trace("job %d", len(values))
         self.monitor.update_force(values)
         trace("job end")
@@ -600,7 +676,8 @@ class BoundsPipeline:
         many."""
         done = 0
         while self._inflight and (wait or self._inflight[0][0].done()):
-            fut, batch = self._inflight.popleft()
+            fut, fb = self._inflight.popleft()
+            batch = fb.blocks
             exc = fut.exception()
             if exc is not None:
                 if not isinstance(exc, ValueError):
@@ -619,7 +696,14 @@ class BoundsPipeline:
         force, response = self._pending
         self._pending = [[], []]
         if force:
-            self._inflight.append((self._pool.submit(self._force_job, _stacked(force)), force))
+            with self._batch_lock:
+                waiting = self._inflight[-1][1] if self._inflight else None
+                if waiting is not None and not waiting.started:
+                    waiting.blocks.extend(force)  # (the worker has not taken it yet)
+                    force = []
+            if force:
+                fb = _ForceBatch(force, self._arrived if self._arrived is not None else self._clock())
+                self._inflight.append((self._pool.submit(self._force_job, fb), fb))
         if response:
             values = _stacked(response)
             try:
@@ -655,6 +739,7 @@ class BoundsPipeline:
         st = self.bounds_state
         trace("final start")
         tbl = self._table()
+        self._check_lag()  # (every block is in: a lag is over)
         if tbl is None and state not in ("incomplete", "no_data"):
             st.published(None)  # (no table, yet complete: cannot happen) no_data
             self._drain()
@@ -697,12 +782,17 @@ class BoundsPipeline:
                             eq31_g=nan, eq32_g=nan))
         return rows
 
+    def _notes_text(self) -> str:
+        """The summary key ``notes``: the library's warnings, then the lag of this segment (when it lagged)."""
+        lag = self.bounds_state.lag_note()
+        return "; ".join(self._notes + ([lag] if lag else []))
+
     def _row_statuses(self, rows: Sequence[Any], state: str) -> list[Status]:
         m = self.monitor
         return acceleration_statuses(
             self.name, self.spacecraft.name, rows, state, self.bounds_state.reason(), self.design_limit_g,
             m.n_force_samples if m is not None else 0, m.n_response_samples if m is not None else 0,
-            "; ".join(self._notes), self._validation["acceleration"])
+            self._notes_text(), self._validation["acceleration"])
 
     def _summary_statuses(self, tbl: Any, state: str) -> list[Status]:
         """The Table-1 statuses, then those of the loads."""
@@ -710,7 +800,7 @@ class BoundsPipeline:
         m = self.monitor
         tables = {q: self._quiet(lambda q=q: m.table(q, bounds=tbl.bounds)) for q in self.loads}
         return out + load_statuses(self.name, self.spacecraft.name, tables, state, self.bounds_state.reason(),
-                                   m.n_load_samples, m.n_response_samples, "; ".join(self._notes),
+                                   m.n_load_samples, m.n_response_samples, self._notes_text(),
                                    validation=self._validation)
 
     def _running(self, tbl: Any) -> Running:

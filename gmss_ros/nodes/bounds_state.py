@@ -150,6 +150,13 @@ class BoundsState:
         self.rejects: dict[str, list] = {}
         self._blocks_base = {inp.checker.topic: inp.checker.blocks_in for inp in (force, response)}
         self._settle_invalid = False  # the segment's validity when poll returned SETTLE
+        # the lag (s) of the results behind the received blocks (:meth:`lag`): now, at most in this segment,
+        # whether above the limit now, how often it went above it in this segment
+        self.lag_s = 0.0
+        self.lag_max = 0.0
+        self.lagging = False
+        self.lag_episodes = 0
+        self.lag_limit = 0.0
 
     def report(self, level: Level, text: str) -> None:
         """A stream event (``"warn"``/``"error"``) to publish at once: appended to :attr:`reports`."""
@@ -186,9 +193,54 @@ class BoundsState:
         out = self.rejected_text() + list(self.invalid)
         if self.stalled:
             out.append(self.stall_reason)
+        if self.lagging:
+            out.append(self.lag_reason())
         if self.event is not None and self.event.partial and self.final_state == "partial":
             out.append(self.event.partial)
         return "; ".join(out)
+
+    # ------------------------------------------------------------------ lag
+
+    def lag(self, seconds: float, limit: float) -> None:
+        """The oldest block received and not yet in the monitor has waited ``seconds`` (0: none waits).
+
+        Above ``limit`` the node is *lagging*: reported at once (WARN, ``lagging: ...``), in :meth:`reason` while
+        it lasts (the running results are late, not wrong); below ``limit / 2`` it has caught up (reported, OK).
+        The segment's episodes and largest lag go to the summary's notes (:meth:`lag_note`): every block is still
+        fed, so the final summary stays complete.
+        """
+        self.lag_s = seconds
+        self.lag_limit = limit
+        if seconds > self.lag_max:
+            self.lag_max = seconds
+        if not self.lagging and seconds > limit:
+            self.lagging = True
+            self.lag_episodes += 1
+            self.dirty = True
+            self.report("warn", self.lag_reason() + " (the machine cannot keep up: fewer threads in use than "
+                                                    "cores, other load, or a slower CPU?)")
+        elif self.lagging and seconds < limit / 2:
+            self.lagging = False
+            self.dirty = True
+            self.report("ok", f"caught up: results {seconds:.3g} s behind the received blocks (lagged up to "
+                              f"{self.lag_max:.3g} s)")
+
+    def lag_reason(self) -> str:
+        """``lagging: ...`` (while :attr:`lagging`)."""
+        return (f"lagging: results {self.lag_s:.3g} s behind the received blocks (limit {self.lag_limit:g} s; "
+                f"up to {self.lag_max:.3g} s so far)")
+
+    def lag_note(self) -> str:
+        """The summary note on this segment's lag ('' when it never exceeded the limit)."""
+        if not self.lag_episodes:
+            return ""
+        now = " (lagging now)" if self.lagging else ", caught up"
+        return (f"lagging: results fell behind the received blocks {self.lag_episodes} time(s), by up to "
+                f"{self.lag_max:.3g} s (lag_limit {self.lag_limit:g} s){now}")
+
+    def _lag_reset(self) -> None:
+        self.lag_max = self.lag_s if self.lagging else 0.0
+        self.lag_episodes = int(self.lagging)
 
     def taint(self, reason: str) -> None:
         """The current segment cannot give the event's loads: say why at once (error), remember it."""
@@ -281,6 +333,7 @@ class BoundsState:
         self.final_state = None
         self.invalid = []
         self.stalled = False
+        self._lag_reset()
         return had
 
     def segment_started(self, inp: Input, v: Verdict, was: int) -> None:
@@ -340,6 +393,7 @@ class BoundsState:
         self.invalid, self.stalled = [], False
         self.activity, self.event_data = self.clock(), False
         self.resets += 1
+        self._lag_reset()
         self._new_pass()
 
     def player_status(self, status: dict) -> bool:

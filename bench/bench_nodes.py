@@ -12,11 +12,20 @@ Two runs on the example bag (``bags/galileo_liftoff``, 4 s at 5 kHz, 201 blocks)
   timestamp) to the end of the bounds node's update for that block (both monitor
   updates), from the bounds node's trace points (``GMSS_TRACE``, ``fed F|R <t0>``, monotonic
   time converted to the wall clock of the source timestamps): p50 / p99 / max; and
-  the coupling stage alone (publication -> ``/sc/acceleration`` received by the bench).
+  the coupling stage alone (publication -> ``/sc/acceleration`` received by the bench); the final delay (the
+  final summary received by the bench after the last ``/lv/modal_force`` block's publication), the bounds node's
+  CPU seconds per event second and its largest lag (``lag_max_s`` of ``bounds: inputs``, ``lagging`` reported).
+
+``--table1`` compares the final summary with :func:`gmss_ros.dynamics.table1` on the same samples (max relative
+difference over the rows' transient, bound, Eq. 31 and Eq. 32); ``--bounds-param threads:=1`` passes parameters to
+the bounds node.  Before each run the load average and the cores free now (``bench_kernel.parallel_probe``) are
+printed: the machine is shared, so each rate-1 figure is printed with them and medians over ``--repeat`` runs.
 
 Usage::
 
     .venv/bin/python bench/bench_nodes.py [--bag DIR] [--duration S] [--rates 0 1]
+    .venv/bin/python bench/bench_nodes.py --params out/cla/cla.yaml --bag out/cla/bag --rates 1 --no-probe \
+        --repeat 3 --table1          # the CLA-size case (tools/make_cla_case.py)
 
 Runs in its own ROS domain (leased like ``gmss demo``), localhost discovery only.
 """
@@ -108,7 +117,7 @@ def machine_probe(bag: Path) -> float:
 
 
 def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0, timeout: float = 600.0,
-        perf: Path | None = None) -> dict:
+        perf: Path | None = None, bounds_params: tuple[str, ...] = ()) -> dict:
     """One pipeline run; returns the measured figures."""
     lease = demo_domain(None)
     env = dict(os.environ, ROS_DOMAIN_ID=str(lease.domain_id), PYTHONUNBUFFERED="1")
@@ -119,6 +128,7 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
     ex.add_node(node)
     acc_n, acc_last = [0], [None]
     summary, diag = [None], {}
+    final_at = [None]  # wall clock (ns) when the final summary arrived
 
     src, coup_lat = {}, []
     force_src = {}  # first sample time of a /lv/modal_force block -> its DDS source timestamp (ns, wall clock)
@@ -143,7 +153,12 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
     if observe:  # at rate 0 the bench only watches the summary: no extra subscriber loads the 2 cores
         node.create_subscription(Float64MultiArray, "/lv/modal_force", on_force, block_qos())
         node.create_subscription(Float64MultiArray, "/sc/acceleration", on_acc, block_qos())
-    node.create_subscription(DiagnosticArray, "/gmss/summary", lambda m: summary.__setitem__(0, m), latched_qos())
+    def on_summary(m):
+        summary[0] = m
+        if final_at[0] is None and m.status and summary_rows(m)[0]["state"] in ("final", "incomplete", "partial"):
+            final_at[0] = time.time_ns()
+
+    node.create_subscription(DiagnosticArray, "/gmss/summary", on_summary, latched_qos())
     node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
     status = [None]
     node.create_subscription(String, "/player/status", lambda m: status.__setitem__(0, json.loads(m.data)),
@@ -164,7 +179,7 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         t_spawn = time.monotonic()
         tag = f"rate{rate:g}"
         children.append(NodeProcess(f"coupling_{tag}", "coupling", p, env, log_path=logs / f"coupling_{tag}.log"))
-        bounds_args = [*p, "-p", "final_timeout:=60.0"]
+        bounds_args = [*p, "-p", "final_timeout:=60.0", *(a for kv in bounds_params for a in ("-p", kv))]
         bounds_env = dict(env, GMSS_TRACE=str(trace_dir)) if observe else env  # latency from its trace points
         children.append(NodeProcess(f"bounds_{tag}", "bounds", bounds_args, bounds_env, log_path=logs / f"bounds_{tag}.log"))
         player_args = ["-p", f"bag:={bag}", "-p", f"rate:={rate}", "-p", f"duration:={duration}",
@@ -244,6 +259,8 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
             threads[ch.name.split("_")[0]] = {k: v - th0[ch.name].get(k, 0.0) for k, v in th1.items()
                                               if v - th0[ch.name].get(k, 0.0) > 0.0}
         rows = summary_rows(summary[0])
+        spin_until(lambda: False, 0.6)  # a periodic bounds: inputs status after the final summary (lag_max_s)
+        inputs = dict(diag.get("bounds: inputs", {}))
         if not observe:  # samples the coupling node published, from its periodic /diagnostics status
             spin_until(lambda: diag.get("coupling: /lv/modal_force", {}).get("samples_out") == rows[0]["force_samples"],
                        3.0)
@@ -258,6 +275,11 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         return {
             "rate": rate,
             "wall_s": wall,
+            "final_delay_s": ((final_at[0] - max(force_src.values())) * 1e-9 if observe and force_src and final_at[0]
+                              else float("nan")),
+            "lag_max_s": float(inputs.get("lag_max_s", "nan")),
+            "threads_used": inputs.get("threads", "?"),
+            "summary": summary[0],
             "resume_s": t_answer - t0,
             "coupling_s": (acc_last[0] - t0) if acc_last[0] else float("nan"),
             "published": (status[0] or {}).get("samples_published"),
@@ -301,6 +323,32 @@ def _trace_latency(trace_dir: Path, force_src: dict) -> list[float]:
     return out
 
 
+def _load() -> str:
+    """Load average and the cores free now (a 2-thread spin probe, <= 2): how busy the shared machine is."""
+    from bench_kernel import parallel_probe
+
+    return f"load {os.getloadavg()[0]:.2f}, cores free {parallel_probe(30_000_000):.2f}"
+
+
+def table1_difference(summary_msg, params: Path, bag: Path, duration: float) -> float:
+    """Max relative difference of the final summary's Table-1 rows from :func:`table1` on the same samples."""
+    from gmss_ros.dynamics import table1
+    from gmss_ros.io.models import load_model_set
+
+    ms = load_model_set(params)
+    fb = read_force_bag(bag)
+    i0, i1 = fb.select(0.0, duration)
+    tbl = table1(ms.spacecraft, ms.launch_vehicle, fb.modal_force[i0:i1], 1.0 / fb.sample_rate, threads=2)
+    ref = {r["label"]: r for r in tbl.rows}
+    worst = 0.0
+    for row in summary_rows(summary_msg):
+        r = ref[row["label"]]
+        for k in ("transient_g", "bound_g", "eq31_g", "eq32_g"):
+            a, b = float(row[k]), float(r[k])
+            worst = max(worst, abs(a - b) / max(abs(b), 1e-300))
+    return worst
+
+
 def main(argv: list[str] | None = None) -> int:
     global PARAMS
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -311,10 +359,14 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--rates", type=float, nargs="+", default=[0.0, 1.0])
     ap.add_argument("--block-size", type=int, default=0, help="re-block the bag (player block_size; 0 = as recorded)")
     ap.add_argument("--repeat", type=int, default=1,
-                    help="run rate 0 this many times and print the distribution of the speed (noisy shared machines)")
+                    help="run each rate this many times and print the distribution (noisy shared machines)")
     ap.add_argument("--threads", action="store_true", help="print the CPU seconds of every node thread")
     ap.add_argument("--no-probe", action="store_true",
                     help="skip the machine probe (4 s of the bag through the bounds force side; long at CLA size)")
+    ap.add_argument("--table1", action="store_true",
+                    help="compare each final summary with table1 on the same samples (max relative difference)")
+    ap.add_argument("--bounds-param", action="append", default=[], metavar="NAME:=VALUE",
+                    help="a parameter of the bounds node (repeatable), e.g. threads:=1")
     ap.add_argument("--perf", type=Path, default=None,
                     help="record `perf` samples of the three nodes over the measured window into this file")
     args = ap.parse_args(argv)
@@ -331,10 +383,16 @@ def main(argv: list[str] | None = None) -> int:
            f"{'bnd F':>6s} {'bnd A':>6s} {'state':>10s} {'lat p50':>8s} {'lat p99':>8s} {'lat max':>8s}")
     results = []
     for rate in args.rates:
-        for _ in range(max(1, args.repeat) if rate == 0.0 else 1):
+        for _ in range(max(1, args.repeat)):
             probe = float("nan") if args.no_probe else machine_probe(args.bag)
-            results.append(run(rate, args.bag, args.duration, logs, args.block_size, perf=args.perf))
+            load = _load()
+            results.append(run(rate, args.bag, args.duration, logs, args.block_size, perf=args.perf,
+                               bounds_params=tuple(args.bounds_param)))
             results[-1]["probe_ms"] = probe
+            results[-1]["load"] = load + f" -> {os.getloadavg()[0]:.2f}"
+            if args.table1:
+                results[-1]["table1_rel"] = table1_difference(results[-1]["summary"], args.params, args.bag,
+                                                              args.duration)
     print(hdr)
     ok = True
     for r in results:
@@ -373,6 +431,20 @@ def main(argv: list[str] | None = None) -> int:
     print("resume request -> answer (s): " + " ".join(f"{r['resume_s']:.3f}" for r in results))
     print("machine probe before each run (ms, bounds force side offline; lower = faster machine): "
           + " ".join(f"{r['probe_ms']:.0f}" for r in results))
+    print("per run: load before (-> after), bounds threads, final delay after the last block's publication, "
+          "bounds CPU-s per event-s, largest lag, max |final - table1| (relative)")
+    for r in results:
+        t1 = r.get("table1_rel")
+        print(f"  rate {r['rate']:g}: {r['load']}; threads {r['threads_used']}; final delay "
+              f"{r['final_delay_s'] * 1e3:.0f} ms; bounds {r['cpu']['bounds'] / event_s:.2f} CPU-s/s; lag max "
+              f"{r['lag_max_s'] * 1e3:.0f} ms" + (f"; table1 {t1:.2e}" if t1 is not None else ""))
+    one = [r for r in results if r["rate"] > 0.0 and r["latency"].size]
+    if len(one) > 1:
+        med = {k: float(np.median(v)) for k, v in (
+            ("p50", [np.percentile(r["latency"], 50) for r in one]), ("p99", [np.percentile(r["latency"], 99) for r in one]),
+            ("final", [r["final_delay_s"] for r in one]), ("cpu", [r["cpu"]["bounds"] / event_s for r in one]))}
+        print(f"rate > 0 over {len(one)} runs, medians: latency p50 {med['p50'] * 1e3:.0f} ms, p99 {med['p99'] * 1e3:.0f} "
+              f"ms, final delay {med['final'] * 1e3:.0f} ms, bounds {med['cpu']:.2f} CPU-s per event-s")
     zero = [event_s / r["wall_s"] for r in results if r["rate"] == 0.0]
     if len(zero) > 1:
         q = np.percentile(zero, [0, 25, 50, 75, 100])

@@ -357,6 +357,10 @@ def test_the_configuration_from_the_parameter_table_and_its_checks(galileo):
     assert cfg.srs == SRSConfig(q=10.0, f_min=0.5, f_max=500.0, points_per_octave=6, intersample=False)
     assert cfg.options.tunings == (0.0, 0.05, -0.05) and cfg.options.bound_rule == "eq31"
     assert BoundsConfig.from_parameters(dict(prm, dt=2e-4, dofs=["n1_d1"])).dt == 2e-4
+    import os
+
+    assert cfg.threads == len(os.sched_getaffinity(0)) and cfg.lag_limit == 0.5  # threads 0: the cores available
+    assert BoundsConfig.from_parameters(dict(prm, threads=3)).threads == 3
     with pytest.raises(NodeConfigError, match="'srs_f_max' .* must exceed 'srs_f_min'"):
         BoundsConfig.from_parameters(dict(prm, srs_f_max=0.1))
     with pytest.raises(NodeConfigError, match="GMSS options"):
@@ -367,3 +371,126 @@ def test_the_pipeline_imports_without_rclpy():
     code = ("import sys, gmss_ros.nodes.bounds_pipeline; bad = [m for m in sys.modules if m.startswith('rclpy')]; "
             "assert not bad, bad")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+class _Gate:
+    """A force worker held back: ``update_force`` waits until :meth:`open` (a machine that cannot keep up)."""
+
+    def __init__(self, monitor):
+        import threading
+
+        self.opened, self.entered = threading.Event(), threading.Event()
+        self.calls = 0
+        real = monitor.update_force
+
+        def slow(values):
+            self.calls += 1
+            self.entered.set()
+            assert self.opened.wait(30.0), "the test never released the worker"
+            return real(values)
+
+        monitor.update_force = slow
+
+    def open(self):
+        self.opened.set()
+
+
+def _lag_events(feed):
+    return [(lv, t) for lv, t in feed.events() if t.startswith(("lagging", "caught up"))]
+
+
+def test_a_worker_that_falls_behind_is_reported_lagging_within_the_limit_and_the_final_is_still_table1(galileo):
+    """A block pair every 0.1 s on the fake clock while the force worker is held back: the
+    ``lagging`` reason comes at the first call after the oldest waiting block is older than ``lag_limit``
+    (0.5 s: within 1 s of falling behind), on /diagnostics, in the running summary and the inputs' key-values;
+    the periodic status does not wait for the worker meanwhile; once released the node says it caught up, and the
+    final summary is complete, equals table1, and keeps the episode in its notes."""
+    import time as _time
+
+    g = galileo
+    f = Feed(g, dt=g.dt, lag_limit=0.5)
+    gate = _Gate(f.pipe.monitor)
+    f.event_info()
+    modes, labels = list(g.lv.mode_labels), list(g.sc.labels)
+    integ = g.system.integrator(g.dt)
+    t_stall = f.clock.now  # the first block's arrival: the worker is stuck from here on
+    reported_at = None
+    for k in range(0, 1000, N_BLOCK):
+        t, F = g.t[k:k + N_BLOCK], g.F[k:k + N_BLOCK]
+        f.out += f.pipe.blocks([("force", encode_block_cdr(t, F, modes), f._received())])
+        f.out += f.pipe.blocks([("response", encode_block_cdr(t, integ.step(F).sc_acceleration(0), labels),
+                                 f._received())])
+        if reported_at is None and _lag_events(f):
+            reported_at = f.clock.now
+            assert f.clock.now - t_stall > 0.5  # not before the limit
+            assert f.pipe.bounds_state.lagging and f.pipe.inputs_values()["lagging"] is True
+            assert f.pipe.bounds_state.reason().startswith("lagging: results")
+            t0 = _time.monotonic()
+            f.out += f.pipe.periodic()  # must not wait for the held-back worker
+            assert _time.monotonic() - t0 < 5.0
+            diag = [o for o in f.out if isinstance(o, Diagnostics)][-1]
+            assert diag.values["lagging"] is True and diag.values["lag_s"] > 0.5
+            assert "lagging: results" in diag.values["reason"]
+        f.clock.now += 0.1
+    assert gate.entered.is_set() and gate.calls == 1  # the worker is still in its first batch
+    assert reported_at is not None and reported_at - t_stall <= 0.5 + 0.1 + 1e-9  # the first call past the limit
+    assert _lag_events(f) == [("warn", _lag_events(f)[0][1])] and "lagging: results" in _lag_events(f)[0][1]
+    f.clock.now += 0.5
+    f.out += f.pipe.tick()  # no block arrives: the timer reports the lag too (no second report)
+    assert len(_lag_events(f)) == 1 and f.pipe.bounds_state.lag_s > 1.0
+    gate.open()
+    for _ in range(1000):  # the worker runs the first batch and then the rest as one (blocks joined it)
+        f.out += f.pipe.tick()
+        if not f.pipe.in_flight:
+            break
+        _time.sleep(0.01)
+    assert not f.pipe.in_flight and gate.calls == 2
+    f.out += f.pipe.tick()
+    (caught,) = [e for e in _lag_events(f) if e[1].startswith("caught up")]
+    assert caught[0] == "ok" and not f.pipe.bounds_state.lagging
+    assert "lagging" not in f.pipe.bounds_state.reason()
+    f.done()
+    (final,) = f.finals()
+    assert final.state == "final"
+    rows = _rows(final)
+    _assert_rows_equal(rows, table1(g.sc, g.lv, g.F, g.dt).rows)
+    assert all(r["reason"] == "" and "lagging: results fell behind the received blocks 1 time(s)" in r["notes"]
+               and "caught up" in r["notes"] for r in rows)
+
+
+def test_blocks_that_waited_before_reaching_the_pipeline_count_in_the_lag(galileo):
+    """The node hands in the DDS reception stamps and their clock: a block taken from the queue 0.8 s after it
+    was received is lagging at once, although the worker is fast."""
+    g = galileo
+    wall = [10**18]
+    f = Feed(g, dt=g.dt, lag_limit=0.5)
+    f.pipe.close()
+    f.pipe = BoundsPipeline(g.sc, g.lv, config(dt=g.dt, lag_limit=0.5), clock=f.clock,
+                            received_clock=lambda: wall[0])
+    modes = list(g.lv.mode_labels)
+    f.out += f.pipe.blocks([("force", encode_block_cdr(g.t[:100], g.F[:100], modes), wall[0])])
+    assert _lag_events(f) == []
+    wall[0] += 800_000_000  # 0.8 s later, the next block (received 0.8 s ago) is taken
+    f.out += f.pipe.blocks([("force", encode_block_cdr(g.t[100:200], g.F[100:200], modes), wall[0] - 800_000_000)])
+    assert [lv for lv, _ in _lag_events(f)] == ["warn"] and f.pipe.bounds_state.lag_s == pytest.approx(0.8)
+    f.pipe.close()
+
+
+def test_one_and_two_threads_give_the_same_summary(galileo):
+    """The ``threads`` parameter reaches the monitor, and the thread count does not change the results (each
+    oscillator is computed by the same kernel whatever the split): equal within round-off, and both table1."""
+    g = galileo
+    finals = []
+    for n in (1, 2):
+        f = Feed(g, threads=n)
+        f.play(0, 1000)
+        assert f.pipe.monitor.threads == n and f.pipe.inputs_values()["threads"] == n
+        f.done()
+        (final,) = f.finals()
+        assert final.state == "final"
+        finals.append(_rows(final))
+        f.pipe.close()
+    for a, b in zip(*finals):
+        for k in NUMERIC:
+            assert a[k] == pytest.approx(b[k], rel=1e-12, abs=0), (a["label"], k)
+    _assert_rows_equal(finals[1], table1(g.sc, g.lv, g.F, g.dt).rows)

@@ -584,7 +584,8 @@ class BoundsPipeline:
         now = self._clock()
         if self._received_clock is None or received <= 0:
             return now
-        return now - max(0.0, (self._received_clock() - received) * 1e-9)
+        waited = (self._received_clock() - received) * 1e-9
+        return now - waited if 0.0 < waited < 3600.0 else now  # (a stamp of another clock: not used)
 
     def _check_lag(self) -> None:
         """The lag (s): how long the oldest block received and not yet in the monitor has waited (the force

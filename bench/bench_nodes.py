@@ -62,6 +62,7 @@ from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 
 from gmss_ros.demo import demo_domain, resume  # noqa: E402
 from gmss_ros.io.bag import read_force_bag  # noqa: E402
+from gmss_ros.io.blocks import cdr_first_time, cdr_sample_count  # noqa: E402
 from gmss_ros.nodes.bounds import summary_rows  # noqa: E402
 from gmss_ros.nodes.topics import block_qos, latched_qos  # noqa: E402
 from gmss_ros.process import NodeProcess  # noqa: E402
@@ -133,15 +134,16 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
     src, coup_lat = {}, []
     force_src = {}  # first sample time of a /lv/modal_force block -> its DDS source timestamp (ns, wall clock)
 
+    # raw (serialized) blocks: the bench reads two header fields, not 400 kB per block (it shares the 2 cores)
     def on_force(msg, info):
-        key = float(np.frombuffer(msg.data, count=1)[0])
+        key = cdr_first_time(msg)
         src[key] = force_src[key] = info["source_timestamp"]
 
     def on_acc(msg):
         now = time.time_ns()
-        acc_n[0] += msg.layout.dim[0].size
+        acc_n[0] += cdr_sample_count(msg)
         acc_last[0] = time.monotonic()
-        ts = src.pop(float(np.frombuffer(msg.data, count=1)[0]), None)
+        ts = src.pop(cdr_first_time(msg), None)
         if ts:
             coup_lat.append((now - ts) * 1e-9)
 
@@ -151,8 +153,8 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
 
     observe = rate > 0.0
     if observe:  # at rate 0 the bench only watches the summary: no extra subscriber loads the 2 cores
-        node.create_subscription(Float64MultiArray, "/lv/modal_force", on_force, block_qos())
-        node.create_subscription(Float64MultiArray, "/sc/acceleration", on_acc, block_qos())
+        node.create_subscription(Float64MultiArray, "/lv/modal_force", on_force, block_qos(), raw=True)
+        node.create_subscription(Float64MultiArray, "/sc/acceleration", on_acc, block_qos(), raw=True)
     def on_summary(m):
         summary[0] = m
         if final_at[0] is None and m.status and summary_rows(m)[0]["state"] in ("final", "incomplete", "partial"):

@@ -414,3 +414,13 @@ def test_decode_block_label_cache_keeps_errors():
     plain = SimpleNamespace(layout=SimpleNamespace(dim=[msg.layout.dim[0], bad_label], data_offset=0), data=[])
     with pytest.raises(ValueError, match=r"layout\.dim\[1\]\.label must be a str"):
         decode_block(plain)
+
+
+def test_the_first_time_and_the_sample_count_from_the_header_of_a_serialized_block():
+    """What bench_nodes reads of every block it observes: rclpy's own serialization as the truth."""
+    from gmss_ros.io.blocks import cdr_first_time, cdr_sample_count, encode_block
+
+    t = 0.25 + np.arange(7) * 2e-4
+    raw = serialize_message(encode_block(t, np.ones((7, 3)), ["a", "b", "c"]))
+    assert cdr_first_time(raw) == 0.25 and cdr_sample_count(raw) == 7
+    assert cdr_first_time(raw[:20]) is None  # truncated: no claim

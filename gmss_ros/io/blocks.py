@@ -50,6 +50,7 @@ __all__ = [
     "encode_block_rosbags",
     "cdr_label_bytes",
     "cdr_sample_count",
+    "cdr_first_time",
     "split_block_cdr",
     "serialize_block",
     "deserialize_block",
@@ -578,6 +579,15 @@ def cdr_sample_count(raw: bytes | bytearray | memoryview) -> int | None:
     """``layout.dim[0].size`` (the samples) of a well-formed little-endian block, read from its header, or ``None``."""
     lay = _fast_layout(memoryview(raw))
     return None if lay is None else int(lay[0])
+
+
+def cdr_first_time(raw: bytes | bytearray | memoryview) -> float | None:
+    """The first sample time (column 0 of the first row) of a well-formed little-endian block, read without
+    decoding the rest, or ``None``."""
+    lay = _fast_layout(memoryview(raw))
+    if lay is None or not lay[6]:
+        return None
+    return float(np.frombuffer(raw, dtype="<f8", count=1, offset=lay[7])[0])
 
 
 def split_block_cdr(raw: bytes | bytearray | memoryview, label: bytes, width: int,

@@ -105,6 +105,8 @@ class Reporter:
         self.last_event = message
         if level_byte(level) == ERROR:  # one call site per severity (rclpy logger contexts are per call site)
             self.node.get_logger().error(message)
+        elif level_byte(level) == OK:  # (e.g. the bounds node caught up)
+            self.node.get_logger().info(message)
         else:
             self.node.get_logger().warning(message)
         self.publish([self.status(level, message)])

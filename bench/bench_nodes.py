@@ -58,6 +58,7 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.node import Node  # noqa: E402
+from rclpy.serialization import deserialize_message  # noqa: E402
 from std_msgs.msg import Float64MultiArray, String  # noqa: E402
 
 from gmss_ros.demo import demo_domain, resume  # noqa: E402
@@ -147,21 +148,32 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
         if ts:
             coup_lat.append((now - ts) * 1e-9)
 
-    def on_diag(msg):
-        for st in msg.status:
+    # the summary and /diagnostics arrays carry one status per output (372 at CLA size, ~30 ms to decode in Python):
+    # raw, decoded only when they can matter (the bench shares the 2 cores with the nodes it measures)
+    quiet = [False]  # within the measured window
+
+    def on_diag(raw):
+        if quiet[0] and len(raw) > 65536:  # the bounds node's periodic array with every summary row: not needed
+            return
+        for st in deserialize_message(raw, DiagnosticArray).status:
             diag[st.name] = {kv.key: kv.value for kv in st.values}
 
     observe = rate > 0.0
     if observe:  # at rate 0 the bench only watches the summary: no extra subscriber loads the 2 cores
         node.create_subscription(Float64MultiArray, "/lv/modal_force", on_force, block_qos(), raw=True)
         node.create_subscription(Float64MultiArray, "/sc/acceleration", on_acc, block_qos(), raw=True)
-    def on_summary(m):
+
+    def on_summary(raw):
+        if quiet[0] and not any(f"{s}\0".encode() in raw for s in ("final", "incomplete", "partial")):
+            return  # a running summary (the end states are CDR strings with their NUL)
+        m = deserialize_message(raw, DiagnosticArray)
         summary[0] = m
         if final_at[0] is None and m.status and summary_rows(m)[0]["state"] in ("final", "incomplete", "partial"):
             final_at[0] = time.time_ns()
+            quiet[0] = False
 
-    node.create_subscription(DiagnosticArray, "/gmss/summary", on_summary, latched_qos())
-    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100)
+    node.create_subscription(DiagnosticArray, "/gmss/summary", on_summary, latched_qos(), raw=True)
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, 100, raw=True)
     status = [None]
     node.create_subscription(String, "/player/status", lambda m: status.__setitem__(0, json.loads(m.data)),
                              latched_qos())
@@ -227,6 +239,7 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
                 rec = [subprocess.Popen(cmd)]
             time.sleep(0.5)
         called: list[float] = []
+        quiet[0] = True
         resume(node, ex, spin_until, called, client=client)
         t0 = called[0]  # the resume request, not its answer: the answer can come late (DDS discovery race)
         t_answer = time.monotonic()

@@ -21,6 +21,7 @@ from gmss_ros.io.blocks import encode_block_cdr
 from gmss_ros.io.models import load_model_set
 from gmss_ros.nodes.bounds_pipeline import (
     BoundsConfig,
+    auto_threads,
     BoundsPipeline,
     Diagnostics,
     Event,
@@ -357,10 +358,14 @@ def test_the_configuration_from_the_parameter_table_and_its_checks(galileo):
     assert cfg.srs == SRSConfig(q=10.0, f_min=0.5, f_max=500.0, points_per_octave=6, intersample=False)
     assert cfg.options.tunings == (0.0, 0.05, -0.05) and cfg.options.bound_rule == "eq31"
     assert BoundsConfig.from_parameters(dict(prm, dt=2e-4, dofs=["n1_d1"])).dt == 2e-4
+    assert cfg.threads == 0 and cfg.lag_limit == 0.5 and BoundsConfig.from_parameters(dict(prm, threads=3)).threads == 3
+    # auto: every core the process may run on for a CLA-size grid (3 x 300 x 506), one for the paper's (3 x 12 x 63)
     import os
 
-    assert cfg.threads == len(os.sched_getaffinity(0)) and cfg.lag_limit == 0.5  # threads 0: the cores available
-    assert BoundsConfig.from_parameters(dict(prm, threads=3)).threads == 3
+    assert auto_threads(3 * 300 * 506) == len(os.sched_getaffinity(0)) and auto_threads(3 * 12 * 63) == 1
+    assert auto_threads(3 * 300 * 506, cores=16) == 16
+    with BoundsPipeline(galileo.sc, galileo.lv, cfg) as pipe:
+        assert pipe.threads == 1
     with pytest.raises(NodeConfigError, match="'srs_f_max' .* must exceed 'srs_f_min'"):
         BoundsConfig.from_parameters(dict(prm, srs_f_max=0.1))
     with pytest.raises(NodeConfigError, match="GMSS options"):
@@ -484,7 +489,7 @@ def test_one_and_two_threads_give_the_same_summary(galileo):
     for n in (1, 2):
         f = Feed(g, threads=n)
         f.play(0, 1000)
-        assert f.pipe.monitor.threads == n and f.pipe.inputs_values()["threads"] == n
+        assert f.pipe.threads == f.pipe.monitor.threads == n and f.pipe.inputs_values()["threads"] == n
         f.done()
         (final,) = f.finals()
         assert final.state == "final"

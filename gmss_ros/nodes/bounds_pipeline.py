@@ -42,20 +42,31 @@ from gmss_ros.nodes.stream import EventInfo, StreamChecker, Verdict
 from gmss_ros.nodes.summary import Status, acceleration_statuses, load_statuses, validation_status
 from gmss_ros.nodes.topics import ACCELERATION, EVENT_INFO, MODAL_FORCE, STATUS
 
-__all__ = ["available_cores", "SRSConfig", "BoundsConfig", "Event", "Log", "Summary", "Running", "Diagnostics", "Output",
+__all__ = ["AUTO_THREADS_MIN", "available_cores", "auto_threads", "SRSConfig", "BoundsConfig", "Event", "Log", "Summary", "Running", "Diagnostics", "Output",
            "BoundsPipeline"]
 
 
 # --------------------------------------------------------------------------- configuration
 
 
+#: Base-drive oscillators (tunings x SC modes x LV modes) from which ``threads`` 0 (auto) uses every core: a 100-sample
+#: block of 50,000 takes ~1 ms on one core, well above the ~0.05 ms of handing half of it to a second thread (the
+#: paper's example has 2,268: one thread; the CLA-size case 455,400).
+AUTO_THREADS_MIN = 50_000
+
+
 def available_cores() -> int:
-    """The cores this process may run on (its CPU affinity; ``os.cpu_count()`` where there is none): the
-    ``threads`` parameter's ``0`` (auto)."""
+    """The cores this process may run on (its CPU affinity; ``os.cpu_count()`` where there is none)."""
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):
         return max(1, os.cpu_count() or 1)
+
+
+def auto_threads(n_oscillators: int, cores: int | None = None) -> int:
+    """The ``threads`` parameter's ``0`` (auto): every available core (:func:`available_cores`) for a grid of at
+    least :data:`AUTO_THREADS_MIN` oscillators, else 1."""
+    return (cores or available_cores()) if n_oscillators >= AUTO_THREADS_MIN else 1
 
 
 @dataclass(frozen=True)
@@ -75,7 +86,7 @@ class BoundsConfig:
     the parameter table's, :data:`gmss_ros.nodes.params.BOUNDS`).
 
     ``dt`` None: from ``/lv/event_info`` or the first block; ``dofs`` None: every ``n<node>_d1..3``;
-    ``threads`` the force side's kernel threads (resolved: parameter 0 gives :func:`available_cores`);
+    ``threads`` the force side's kernel threads (0: :func:`auto_threads` for the models);
     ``design_limit_g``, ``final_timeout``, ``stall_timeout`` and ``lag_limit`` can change at run time
     (:meth:`BoundsPipeline.update`).
     """
@@ -89,7 +100,7 @@ class BoundsConfig:
     srs: SRSConfig
     final_timeout: float
     stall_timeout: float
-    threads: int = 1
+    threads: int = 0
     lag_limit: float = 0.5
 
     @classmethod
@@ -114,7 +125,7 @@ class BoundsConfig:
         return cls(options=options, dofs=tuple(prm["dofs"]) or None, dt=prm["dt"] if prm["dt"] > 0.0 else None,
                    time_tolerance=prm["time_tolerance"], check_channel_names=prm["check_channel_names"],
                    design_limit_g=prm["design_limit_g"], srs=srs, final_timeout=prm["final_timeout"],
-                   stall_timeout=prm["stall_timeout"], threads=int(prm["threads"]) or available_cores(),
+                   stall_timeout=prm["stall_timeout"], threads=int(prm["threads"]),
                    lag_limit=prm["lag_limit"])
 
 
@@ -236,6 +247,9 @@ class BoundsPipeline:
         self._received_clock = received_clock
         self.design_limit_g = config.design_limit_g
         self.lag_limit = config.lag_limit
+        #: Kernel threads of the force side (the ``threads`` parameter; auto resolved for these models).
+        self.threads = config.threads or auto_threads(len(config.options.tunings) * len(spacecraft.omega_s)
+                                                      * launch_vehicle.n_modes)
         self._validation = validation_status(spacecraft, config.options.payload, config.options.bound_rule)
         self.loads = self.LOADS if spacecraft.member_coefficients is not None else self.LOADS[:1]
         self.monitor = None
@@ -474,7 +488,7 @@ class BoundsPipeline:
             state=ev.state,
             reason=ev.reason(),
             dt_s=ev.dt,
-            threads=self.config.threads,
+            threads=self.threads,
             lag_s=ev.lag_s,
             lag_max_s=ev.lag_max,
             lagging=ev.lagging,
@@ -524,7 +538,7 @@ class BoundsPipeline:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")  # "0 s of force history": nothing fed yet
                 self.monitor = GMSSMonitor(self.spacecraft, self.launch_vehicle, dt, options=self.config.options,
-                                           dofs=self._dofs(), threads=self.config.threads)
+                                           dofs=self._dofs(), threads=self.threads)
                 self.monitor.warm_up()
         except (ValueError, TypeError) as exc:
             raise NodeConfigError(f"GMSS options: {exc}") from None

@@ -298,7 +298,8 @@ BOUNDS = NodeInfo(
                   "(player stopped or killed); after it, a pass with rejected blocks ends 'incomplete' this long "
                   "after its last block", read_only=False, min_value=0.1, max_value=_MAX),
         ParamSpec("threads", 0, "Threads of the GMSS force side (base-drive kernels); 0 = auto: the cores this "
-                  "process may run on (os.sched_getaffinity)", min_value=0, max_value=256),
+                  "process may run on (os.sched_getaffinity) when the grid has >= 50,000 oscillators (tunings x SC "
+                  "x LV modes), else 1", min_value=0, max_value=256),
         ParamSpec("lag_limit", 0.5, "Report 'lagging' (WARN on /diagnostics, reason and notes of the summary) when "
                   "a received block waits longer than this for the monitor, s; cleared below half of it",
                   read_only=False, min_value=0.01, max_value=_MAX),

@@ -295,6 +295,7 @@ def run(rate: float, bag: Path, duration: float, logs: Path, block_size: int = 0
             "lag_max_s": float(inputs.get("lag_max_s", "nan")),
             "threads_used": inputs.get("threads", "?"),
             "summary": summary[0],
+            "lag_note": next((n for n in rows[0].get("notes", "").split("; ") if n.startswith("lagging")), ""),
             "resume_s": t_answer - t0,
             "coupling_s": (acc_last[0] - t0) if acc_last[0] else float("nan"),
             "published": (status[0] or {}).get("samples_published"),
@@ -452,7 +453,8 @@ def main(argv: list[str] | None = None) -> int:
         t1 = r.get("table1_rel")
         print(f"  rate {r['rate']:g}: {r['load']}; threads {r['threads_used']}; final delay "
               f"{r['final_delay_s'] * 1e3:.0f} ms; bounds {r['cpu']['bounds'] / event_s:.2f} CPU-s/s; lag max "
-              f"{r['lag_max_s'] * 1e3:.0f} ms" + (f"; table1 {t1:.2e}" if t1 is not None else ""))
+              f"{r['lag_max_s'] * 1e3:.0f} ms" + (f"; table1 {t1:.2e}" if t1 is not None else "")
+              + ("; notes: " + r["lag_note"] if r["lag_note"] else ""))
     one = [r for r in results if r["rate"] > 0.0 and r["latency"].size]
     if len(one) > 1:
         med = {k: float(np.median(v)) for k, v in (

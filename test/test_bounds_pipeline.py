@@ -379,12 +379,14 @@ def test_the_pipeline_imports_without_rclpy():
 
 
 class _Gate:
-    """A force worker held back: ``update_force`` waits until :meth:`open` (a machine that cannot keep up)."""
+    """A force worker that can be held back: ``update_force`` waits while the gate is closed (a machine that
+    cannot keep up)."""
 
     def __init__(self, monitor):
         import threading
 
         self.opened, self.entered = threading.Event(), threading.Event()
+        self.opened.set()
         self.calls = 0
         real = monitor.update_force
 
@@ -396,6 +398,10 @@ class _Gate:
 
         monitor.update_force = slow
 
+    def close(self):
+        self.entered.clear()
+        self.opened.clear()
+
     def open(self):
         self.opened.set()
 
@@ -404,12 +410,23 @@ def _lag_events(feed):
     return [(lv, t) for lv, t in feed.events() if t.startswith(("lagging", "caught up"))]
 
 
+def _settle(feed):
+    import time as _time
+
+    for _ in range(3000):
+        feed.out += feed.pipe.tick()
+        if not feed.pipe.in_flight:
+            return
+        _time.sleep(0.01)
+    raise AssertionError("the force worker did not finish")
+
+
 def test_a_worker_that_falls_behind_is_reported_lagging_within_the_limit_and_the_final_is_still_table1(galileo):
-    """A block pair every 0.1 s on the fake clock while the force worker is held back: the
-    ``lagging`` reason comes at the first call after the oldest waiting block is older than ``lag_limit``
-    (0.5 s: within 1 s of falling behind), on /diagnostics, in the running summary and the inputs' key-values;
-    the periodic status does not wait for the worker meanwhile; once released the node says it caught up, and the
-    final summary is complete, equals table1, and keeps the episode in its notes."""
+    """A block pair every 0.1 s on the fake clock while the force worker is held back: the ``lagging`` reason
+    comes at the first call after the oldest waiting block is older than ``lag_limit`` (0.5 s: within 1 s of
+    falling behind), on /diagnostics, in the inputs' key-values and in the summary published meanwhile (the last
+    running one again, its numbers unchanged: the periodic status does not wait for the worker); once released the
+    node says it caught up, and the final summary is complete, equals table1, and keeps the episode in its notes."""
     import time as _time
 
     g = galileo
@@ -418,38 +435,53 @@ def test_a_worker_that_falls_behind_is_reported_lagging_within_the_limit_and_the
     f.event_info()
     modes, labels = list(g.lv.mode_labels), list(g.sc.labels)
     integ = g.system.integrator(g.dt)
-    t_stall = f.clock.now  # the first block's arrival: the worker is stuck from here on
-    reported_at = None
-    for k in range(0, 1000, N_BLOCK):
+
+    def pair(k):
         t, F = g.t[k:k + N_BLOCK], g.F[k:k + N_BLOCK]
         f.out += f.pipe.blocks([("force", encode_block_cdr(t, F, modes), f._received())])
         f.out += f.pipe.blocks([("response", encode_block_cdr(t, integ.step(F).sc_acceleration(0), labels),
                                  f._received())])
+
+    pair(0)  # the worker keeps up with the first block: a running summary
+    _settle(f)
+    f.out += f.pipe.periodic()
+    (before,) = [o for o in f.out if isinstance(o, Summary)]
+    assert all(st.values["reason"] == "" for st in before.statuses)
+    gate.close()
+    f.clock.now += 0.1
+    t_stall = f.clock.now  # the next block's arrival: the worker is stuck from here on
+    reported_at = None
+    for k in range(N_BLOCK, 1000, N_BLOCK):
+        pair(k)
         if reported_at is None and _lag_events(f):
             reported_at = f.clock.now
             assert f.clock.now - t_stall > 0.5  # not before the limit
             assert f.pipe.bounds_state.lagging and f.pipe.inputs_values()["lagging"] is True
             assert f.pipe.bounds_state.reason().startswith("lagging: results")
+            n_out = len(f.out)
             t0 = _time.monotonic()
             f.out += f.pipe.periodic()  # must not wait for the held-back worker
             assert _time.monotonic() - t0 < 5.0
-            diag = [o for o in f.out if isinstance(o, Diagnostics)][-1]
+            diag = [o for o in f.out[n_out:] if isinstance(o, Diagnostics)][-1]
             assert diag.values["lagging"] is True and diag.values["lag_s"] > 0.5
             assert "lagging: results" in diag.values["reason"]
+            (again,) = [o for o in f.out[n_out:] if isinstance(o, Summary)]
+            assert not [o for o in f.out[n_out:] if isinstance(o, Running)]  # no new running results
+            assert not again.final and len(again.statuses) == len(before.statuses)
+            for a, b in zip(again.statuses, before.statuses):
+                assert a.values["reason"].startswith("lagging: results") and a.level == b.level
+                assert {k: v for k, v in a.values.items() if k != "reason"} == \
+                    {k: v for k, v in b.values.items() if k != "reason"}
         f.clock.now += 0.1
-    assert gate.entered.is_set() and gate.calls == 1  # the worker is still in its first batch
+    assert gate.entered.wait(5.0) and gate.calls == 2  # the worker is in its second batch, held
     assert reported_at is not None and reported_at - t_stall <= 0.5 + 0.1 + 1e-9  # the first call past the limit
     assert _lag_events(f) == [("warn", _lag_events(f)[0][1])] and "lagging: results" in _lag_events(f)[0][1]
     f.clock.now += 0.5
     f.out += f.pipe.tick()  # no block arrives: the timer reports the lag too (no second report)
     assert len(_lag_events(f)) == 1 and f.pipe.bounds_state.lag_s > 1.0
     gate.open()
-    for _ in range(1000):  # the worker runs the first batch and then the rest as one (blocks joined it)
-        f.out += f.pipe.tick()
-        if not f.pipe.in_flight:
-            break
-        _time.sleep(0.01)
-    assert not f.pipe.in_flight and gate.calls == 2
+    _settle(f)  # the worker runs the stuck batch and then the rest as one (the blocks joined the waiting batch)
+    assert gate.calls <= 3  # the 9 blocks after the stall in at most 2 batches (1 when the worker started late)
     f.out += f.pipe.tick()
     (caught,) = [e for e in _lag_events(f) if e[1].startswith("caught up")]
     assert caught[0] == "ok" and not f.pipe.bounds_state.lagging

@@ -28,7 +28,7 @@ import warnings
 from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Literal, Union
 
 import numpy as np
@@ -282,6 +282,7 @@ class BoundsPipeline:
         self._notes: list[str] = []  # the library's warnings of this segment (summary key 'notes')
         self._pending: list[list] = [[], []]  # accepted, not yet fed (force, response) blocks of a call
         self._arrived: float | None = None  # when the oldest block of the current call was received (clock)
+        self._last_rows: tuple | None = None  # ((segment, state), statuses) of the last running summary
         self._inflight: deque = deque()  # (future, _ForceBatch) in submission order
         self._out: list[Output] = []
 
@@ -428,18 +429,25 @@ class BoundsPipeline:
         st = self.bounds_state
         self._check_lag()
         # consistent statistics (a final summary due now is published first); a worker that fell behind is not
-        # waited for (the caller's thread keeps taking blocks and reporting the lag): no running results then
+        # waited for (the caller's thread keeps taking blocks and reporting the lag): the last running summary is
+        # published again with the lagging reason (its results and counts as they were), no new running results
         lagging = st.lagging and self._inflight
         self._harvest(wait=not lagging)
         self._poll(stall=True)
         values = self.inputs_values()
         statuses: list[Status] = []
         if lagging:
-            pass
+            last = self._last_rows
+            if last is not None and last[0] == (st.segment, st.state) and st.final_state is None:
+                why = st.reason()
+                rows = [replace(r, values={**r.values, "reason": why}) for r in last[1]]
+                self._emit(Summary(tuple(rows), st.state, final=False))
+                statuses += rows
         elif st.final_state is None and st.dirty:
             tbl = self._table()
             if tbl is not None:
                 rows = self._summary_statuses(tbl, st.state)
+                self._last_rows = ((st.segment, st.state), rows)
                 self._emit(Summary(tuple(rows), st.state, final=False))
                 self._emit(self._running(tbl))
                 statuses += rows

@@ -21,6 +21,7 @@ from gmss_ros.io.blocks import encode_block_cdr
 from gmss_ros.io.models import load_model_set
 from gmss_ros.nodes.bounds_pipeline import (
     BoundsConfig,
+    auto_threads,
     BoundsPipeline,
     Diagnostics,
     Event,
@@ -357,6 +358,14 @@ def test_the_configuration_from_the_parameter_table_and_its_checks(galileo):
     assert cfg.srs == SRSConfig(q=10.0, f_min=0.5, f_max=500.0, points_per_octave=6, intersample=False)
     assert cfg.options.tunings == (0.0, 0.05, -0.05) and cfg.options.bound_rule == "eq31"
     assert BoundsConfig.from_parameters(dict(prm, dt=2e-4, dofs=["n1_d1"])).dt == 2e-4
+    assert cfg.threads == 0 and cfg.lag_limit == 0.5 and BoundsConfig.from_parameters(dict(prm, threads=3)).threads == 3
+    # auto: every core the process may run on for a CLA-size grid (3 x 300 x 506), one for the paper's (3 x 12 x 63)
+    import os
+
+    assert auto_threads(3 * 300 * 506) == len(os.sched_getaffinity(0)) and auto_threads(3 * 12 * 63) == 1
+    assert auto_threads(3 * 300 * 506, cores=16) == 16
+    with BoundsPipeline(galileo.sc, galileo.lv, cfg) as pipe:
+        assert pipe.threads == 1
     with pytest.raises(NodeConfigError, match="'srs_f_max' .* must exceed 'srs_f_min'"):
         BoundsConfig.from_parameters(dict(prm, srs_f_max=0.1))
     with pytest.raises(NodeConfigError, match="GMSS options"):
@@ -407,3 +416,158 @@ def test_a_run_ended_mid_event_is_incomplete_never_final_and_a_complete_one_keep
     f3.done()
     assert [x.state for x in f3.finals()] == ["final"]
     _assert_rows_equal(_rows(f3.finals()[0]), table1(g.sc, g.lv, g.F, g.dt).rows)
+
+
+class _Gate:
+    """A force worker that can be held back: ``update_force`` waits while the gate is closed (a machine that
+    cannot keep up)."""
+
+    def __init__(self, monitor):
+        import threading
+
+        self.opened, self.entered = threading.Event(), threading.Event()
+        self.opened.set()
+        self.calls = 0
+        real = monitor.update_force
+
+        def slow(values):
+            self.calls += 1
+            self.entered.set()
+            assert self.opened.wait(30.0), "the test never released the worker"
+            return real(values)
+
+        monitor.update_force = slow
+
+    def close(self):
+        self.entered.clear()
+        self.opened.clear()
+
+    def open(self):
+        self.opened.set()
+
+
+def _lag_events(feed):
+    return [(lv, t) for lv, t in feed.events() if t.startswith(("lagging", "caught up"))]
+
+
+def _settle(feed):
+    import time as _time
+
+    for _ in range(3000):
+        feed.out += feed.pipe.tick()
+        if not feed.pipe.in_flight:
+            return
+        _time.sleep(0.01)
+    raise AssertionError("the force worker did not finish")
+
+
+def test_a_worker_that_falls_behind_is_reported_lagging_within_the_limit_and_the_final_is_still_table1(galileo):
+    """A block pair every 0.1 s on the fake clock while the force worker is held back: the ``lagging`` reason
+    comes at the first call after the oldest waiting block is older than ``lag_limit`` (0.5 s: within 1 s of
+    falling behind), on /diagnostics, in the inputs' key-values and in the summary published meanwhile (the last
+    running one again, its numbers unchanged: the periodic status does not wait for the worker); once released the
+    node says it caught up, and the final summary is complete, equals table1, and keeps the episode in its notes."""
+    import time as _time
+
+    g = galileo
+    f = Feed(g, dt=g.dt, lag_limit=0.5)
+    gate = _Gate(f.pipe.monitor)
+    f.event_info()
+    modes, labels = list(g.lv.mode_labels), list(g.sc.labels)
+    integ = g.system.integrator(g.dt)
+
+    def pair(k):
+        t, F = g.t[k:k + N_BLOCK], g.F[k:k + N_BLOCK]
+        f.out += f.pipe.blocks([("force", encode_block_cdr(t, F, modes), f._received())])
+        f.out += f.pipe.blocks([("response", encode_block_cdr(t, integ.step(F).sc_acceleration(0), labels),
+                                 f._received())])
+
+    pair(0)  # the worker keeps up with the first block: a running summary
+    _settle(f)
+    f.out += f.pipe.periodic()
+    (before,) = [o for o in f.out if isinstance(o, Summary)]
+    assert all(st.values["reason"] == "" for st in before.statuses)
+    gate.close()
+    f.clock.now += 0.1
+    t_stall = f.clock.now  # the next block's arrival: the worker is stuck from here on
+    reported_at = None
+    for k in range(N_BLOCK, 1000, N_BLOCK):
+        pair(k)
+        if reported_at is None and _lag_events(f):
+            reported_at = f.clock.now
+            assert f.clock.now - t_stall > 0.5  # not before the limit
+            assert f.pipe.bounds_state.lagging and f.pipe.inputs_values()["lagging"] is True
+            assert f.pipe.bounds_state.reason().startswith("lagging: results")
+            n_out = len(f.out)
+            t0 = _time.monotonic()
+            f.out += f.pipe.periodic()  # must not wait for the held-back worker
+            assert _time.monotonic() - t0 < 5.0
+            diag = [o for o in f.out[n_out:] if isinstance(o, Diagnostics)][-1]
+            assert diag.values["lagging"] is True and diag.values["lag_s"] > 0.5
+            assert "lagging: results" in diag.values["reason"]
+            (again,) = [o for o in f.out[n_out:] if isinstance(o, Summary)]
+            assert not [o for o in f.out[n_out:] if isinstance(o, Running)]  # no new running results
+            assert not again.final and len(again.statuses) == len(before.statuses)
+            for a, b in zip(again.statuses, before.statuses):
+                assert a.values["reason"].startswith("lagging: results") and a.level == b.level
+                assert {k: v for k, v in a.values.items() if k != "reason"} == \
+                    {k: v for k, v in b.values.items() if k != "reason"}
+        f.clock.now += 0.1
+    assert gate.entered.wait(5.0) and gate.calls == 2  # the worker is in its second batch, held
+    assert reported_at is not None and reported_at - t_stall <= 0.5 + 0.1 + 1e-9  # the first call past the limit
+    assert _lag_events(f) == [("warn", _lag_events(f)[0][1])] and "lagging: results" in _lag_events(f)[0][1]
+    f.clock.now += 0.5
+    f.out += f.pipe.tick()  # no block arrives: the timer reports the lag too (no second report)
+    assert len(_lag_events(f)) == 1 and f.pipe.bounds_state.lag_s > 1.0
+    gate.open()
+    _settle(f)  # the worker runs the stuck batch and then the rest as one (the blocks joined the waiting batch)
+    assert gate.calls <= 3  # the 9 blocks after the stall in at most 2 batches (1 when the worker started late)
+    f.out += f.pipe.tick()
+    (caught,) = [e for e in _lag_events(f) if e[1].startswith("caught up")]
+    assert caught[0] == "ok" and not f.pipe.bounds_state.lagging
+    assert "lagging" not in f.pipe.bounds_state.reason()
+    f.done()
+    (final,) = f.finals()
+    assert final.state == "final"
+    rows = _rows(final)
+    _assert_rows_equal(rows, table1(g.sc, g.lv, g.F, g.dt).rows)
+    assert all(r["reason"] == "" and "lagging: results fell behind the received blocks 1 time(s)" in r["notes"]
+               and "caught up" in r["notes"] for r in rows)
+
+
+def test_blocks_that_waited_before_reaching_the_pipeline_count_in_the_lag(galileo):
+    """The node hands in the DDS reception stamps and their clock: a block taken from the queue 0.8 s after it
+    was received is lagging at once, although the worker is fast."""
+    g = galileo
+    wall = [10**18]
+    f = Feed(g, dt=g.dt, lag_limit=0.5)
+    f.pipe.close()
+    f.pipe = BoundsPipeline(g.sc, g.lv, config(dt=g.dt, lag_limit=0.5), clock=f.clock,
+                            received_clock=lambda: wall[0])
+    modes = list(g.lv.mode_labels)
+    f.out += f.pipe.blocks([("force", encode_block_cdr(g.t[:100], g.F[:100], modes), wall[0])])
+    assert _lag_events(f) == []
+    wall[0] += 800_000_000  # 0.8 s later, the next block (received 0.8 s ago) is taken
+    f.out += f.pipe.blocks([("force", encode_block_cdr(g.t[100:200], g.F[100:200], modes), wall[0] - 800_000_000)])
+    assert [lv for lv, _ in _lag_events(f)] == ["warn"] and f.pipe.bounds_state.lag_s == pytest.approx(0.8)
+    f.pipe.close()
+
+
+def test_one_and_two_threads_give_the_same_summary(galileo):
+    """The ``threads`` parameter reaches the monitor, and the thread count does not change the results (each
+    oscillator is computed by the same kernel whatever the split): equal within round-off, and both table1."""
+    g = galileo
+    finals = []
+    for n in (1, 2):
+        f = Feed(g, threads=n)
+        f.play(0, 1000)
+        assert f.pipe.threads == f.pipe.monitor.threads == n and f.pipe.inputs_values()["threads"] == n
+        f.done()
+        (final,) = f.finals()
+        assert final.state == "final"
+        finals.append(_rows(final))
+        f.pipe.close()
+    for a, b in zip(*finals):
+        for k in NUMERIC:
+            assert a[k] == pytest.approx(b[k], rel=1e-12, abs=0), (a["label"], k)
+    _assert_rows_equal(finals[1], table1(g.sc, g.lv, g.F, g.dt).rows)

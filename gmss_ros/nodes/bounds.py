@@ -18,6 +18,7 @@ ends it with its end state (never ``final`` before the end of the bag).
 """
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -85,7 +86,7 @@ class BoundsNode(ManagedNode):
         dirs = ([Path(prm["model_dir"])] if prm["model_dir"] else []) + params_file_dirs(self.args)
         self.spacecraft, self.launch_vehicle = load_models(prm["spacecraft"], prm["launch_vehicle"], dirs)
         self.pipeline = BoundsPipeline(self.spacecraft, self.launch_vehicle, config, name=self.get_name(),
-                                       publisher_count=self._publisher_count)
+                                       publisher_count=self._publisher_count, received_clock=time.time_ns)
         self._period, self._fresh = 1.0 / prm["publish_rate"], True
         self._pub_summary = self.create_publisher(DiagnosticArray, topics.SUMMARY, topics.qos(topics.SUMMARY))
         self.diag = Reporter(self, f"{self.get_name()}: inputs", self.spacecraft.name, self._values)
@@ -148,10 +149,10 @@ class BoundsNode(ManagedNode):
         self.pipeline = self.spacecraft = self.launch_vehicle = None
 
     def _on_set_parameters(self, params) -> SetParametersResult:
-        """Run-time changes of ``design_limit_g``, ``final_timeout`` and ``stall_timeout`` (the others are
-        read-only)."""
+        """Run-time changes of ``design_limit_g``, ``final_timeout``, ``stall_timeout`` and ``lag_limit`` (the
+        others are read-only)."""
         changes = {p.name: float(p.value) for p in params
-                   if p.name in ("design_limit_g", "final_timeout", "stall_timeout")}
+                   if p.name in ("design_limit_g", "final_timeout", "stall_timeout", "lag_limit")}
         if changes and self.pipeline is not None:
             self.pipeline.update(**changes)
         return SetParametersResult(successful=True)

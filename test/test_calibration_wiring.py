@@ -417,3 +417,27 @@ def test_a_damaged_factors_entry_is_one_line_naming_the_file_and_field(capsys, t
     monkeypatch.setattr(CAL, "CALIBRATION_PATH", path)
     line = _one_error_line(in_process(capsys, "table1", "-q", "--coverage", "0.99"), "table1")
     assert "damaged.json" in line and ("factors" in line)
+
+
+def test_the_report_tables_verdict_lines_follow_the_calibrated_values(capsys, tmp_path):
+    """With a coverage each table of the page says how its rows stand against the value the levels use: the
+    member-load table of Galileo at 99 % holds 5 members without a calibrated value (the legs and the bus moments,
+    interface-spanning), so its line is not OK although every raw bound holds (the former page showed it green)."""
+    proc = in_process(capsys, "report", "-q", "-o", tmp_path / "r", "--coverage", "0.99")
+    assert proc.returncode == 0, proc.stderr
+    page = (tmp_path / "r" / "index.html").read_text()
+    loads = json.loads((tmp_path / "r" / "table1_member_load.json").read_text())
+    rows = loads["rows"] if isinstance(loads, dict) else loads
+    none = [r for r in rows if r["calibrated"] is None]
+    have = [r for r in rows if r["calibrated"] is not None]
+    assert len(none) == 5 and all(r["bound"] >= r["transient"] for r in rows)
+    n_ok = sum(r["calibrated"] >= r["transient"] for r in have)
+    assert (f"<p class='bad'>Calibrated value (99% coverage) &ge; coupled transient at {n_ok} of {len(have)} members "
+            f"that have one; {len(none)} without a calibrated value (never OK).</p>") in page
+    accel = json.loads((tmp_path / "r" / "table1.json").read_text())
+    accel = accel["rows"] if isinstance(accel, dict) else accel
+    assert all(r["calibrated_g"] is not None and r["calibrated_g"] >= r["transient_g"] for r in accel)
+    assert (f"<p class='ok'>Calibrated value (99% coverage) &ge; coupled transient at {len(accel)} of {len(accel)} "
+            "output DOFs that have one.</p>") in page
+    plain = in_process(capsys, "report", "-q", "-o", tmp_path / "p")
+    assert plain.returncode == 0 and "Calibrated value (" not in (tmp_path / "p" / "index.html").read_text()

@@ -408,10 +408,32 @@ def _verdict_html(tbl: Any) -> str:
     n_ok = sum(r[bk] >= r[tk] for r in rows)
     span = f" (bound/transient {min(ratios):.2f} to {max(ratios):.2f})" if ratios else ""
     bad = [r[bk] / r[tk] for r in rows if not r[bk] >= r[tk] and r[tk] > 0]
-    return (f"<p class='ok'>GMSS bound &ge; coupled transient at all {len(rows)} {what}{span}.</p>"
+    line = (f"<p class='ok'>GMSS bound &ge; coupled transient at all {len(rows)} {what}{span}.</p>"
             if n_ok == len(rows) else
             f"<p class='bad'>GMSS bound below the coupled transient at {len(rows) - n_ok} of {len(rows)} "
             f"{what} (min ratio {min(bad, default=0.0):.2f}): see the table.</p>")
+    return line if tbl.coverage is None else line + _calibrated_verdict_html(tbl, tk, what)
+
+
+def _calibrated_verdict_html(tbl: Any, tk: str, what: str) -> str:
+    """With a coverage, the line the levels follow: the transient against the calibrated value of every row
+    (:func:`gmss_ros.dynamics.monitor.output_level`; a row without a calibrated value is never OK)."""
+    from gmss_ros.dynamics.monitor import NO_CALIBRATED_VALUE, output_level
+
+    ck = "calibrated_g" if tbl.quantity == "acceleration" else "calibrated"
+    bk = "bound_g" if tbl.quantity == "acceleration" else "bound"
+    whys = [output_level(r[tk], r[bk], calibrated=r.get(ck), coverage=tbl.coverage) for r in tbl.rows]
+    n_none = sum(r.get(ck) is None for r in tbl.rows)
+    n_over = sum(level != "ok" and why != NO_CALIBRATED_VALUE and r.get(ck) is not None
+                 for (level, why), r in zip(whys, tbl.rows))
+    n_cal = len(tbl.rows) - n_none
+    text = (f"Calibrated value ({tbl.coverage:.0%} coverage) &ge; coupled transient at {n_cal - n_over} of {n_cal} "
+            f"{what} that have one")
+    if n_over:
+        text += f"; below it at {n_over}"
+    if n_none:
+        text += f"; {n_none} without a calibrated value (never OK)"
+    return f"\n<p class='{'bad' if n_over or n_none else 'ok'}'>{text}.</p>"
 
 
 def _info_html(a: Analysis, command: str | None, extra: Mapping[str, str] | None) -> str:

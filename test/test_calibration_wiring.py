@@ -441,3 +441,37 @@ def test_the_report_tables_verdict_lines_follow_the_calibrated_values(capsys, tm
             "output DOFs that have one.</p>") in page
     plain = in_process(capsys, "report", "-q", "-o", tmp_path / "p")
     assert plain.returncode == 0 and "Calibrated value (" not in (tmp_path / "p" / "index.html").read_text()
+
+
+def test_the_campaign_report_and_cases_csv_carry_the_calibrated_values(capsys, tmp_path):
+    """``gmss campaign --coverage 0.99``: cases.csv has each row's calibrated value, factor and class (the same as
+    the stored case results), the HTML envelope its max calibrated value and factor, and the factors applied."""
+    import csv
+
+    from campaign_helpers import small_campaign
+
+    path = small_campaign(tmp_path, n_events=1)
+    out = tmp_path / "out"
+    proc = in_process(capsys, "campaign", path, "--scheduler", "none", "-q", "-o", out, "--coverage", "0.99")
+    assert proc.returncode in (0, 3), proc.stderr
+    with open(out / "cases.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert rows and {"calibrated", "factor", "output_class", "coverage"} <= set(rows[0])
+    stored = {(r["case_id"], r["quantity"], r["label"]): r for r in rows}
+    n = 0
+    for f in (out / "cases").glob("*.json"):
+        res = json.loads(f.read_text())
+        for r in res["rows"]:
+            got = stored[(res["case_id"], r["quantity"], r["label"])]
+            want = "" if r["calibrated"] is None else repr(float(r["calibrated"]))
+            assert got["calibrated"] == want and got["output_class"] == (r["output_class"] or "")
+            n += 1
+    assert n == len(rows)
+    none = [r for r in rows if r["calibrated"] == ""]
+    assert none and all(r["output_class"] == "interface_spanning_member" or r["factor"] == "" for r in none)
+    page = (out / "report.html").read_text()
+    assert "<th>max calibrated</th>" in page and "for 99% coverage of interior accelerations" in page
+    plain = in_process(capsys, "campaign", path, "--scheduler", "none", "-q", "-o", tmp_path / "plain")
+    assert plain.returncode in (0, 3)
+    assert "calibrated" not in (tmp_path / "plain" / "cases.csv").read_text().splitlines()[0]
+    assert "max calibrated" not in (tmp_path / "plain" / "report.html").read_text()

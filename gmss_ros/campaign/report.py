@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Sequence
 
 from .envelope import EnvelopeRow, mean_conservatism, outside_envelope, ratio_matrix
-from .summary import status_note, status_of
+from .summary import calibration_notes, status_note, status_of
 
 __all__ = ["write_report"]
 
@@ -101,11 +101,16 @@ def write_report(path: str | Path, *, title: str, results: Sequence[dict], env: 
     if failed:
         parts.append(f"<p class='bad'>{len(failed)} of {len(results)} cases FAILED: the envelope below covers only "
                      f"the {len(ok)} cases that ran (status INCOMPLETE). See 'Failed cases'.</p>")
+    cal = any(r.coverage is not None for r in env)
+    cov = next((r.coverage for r in env if r.coverage is not None), None)
+    if cal:
+        parts.append("<p>" + "<br>".join(e(line) for line in calibration_notes(results)) + "</p>")
     bad = [r for r in env if r.bound is not None and r.level != "ok"]
     if bad:
+        what = (f"the calibrated value ({cov:.0%} coverage) is below that case's transient or the output's class has "
+                "none" if cal else "the GMSS bound is below that case's transient")
         parts.append(f"<p class='bad'>{len(bad)} outputs are not bounded in every case (status WARN): in some case "
-                     "the GMSS bound is below that case's transient, even where the enveloped bound exceeds the "
-                     "enveloped transient: " + "; ".join(
+                     f"{what}, even where the enveloped bound exceeds the enveloped transient: " + "; ".join(
                          f"{e(r.quantity)} {e(r.label)}: {e(status_note(r, complete))}" for r in bad[:20])
                      + (f"; ... ({len(bad) - 20} more, see the table)" if len(bad) > 20 else "") + ".</p>")
     outside = outside_envelope(results)
@@ -126,12 +131,17 @@ def write_report(path: str | Path, *, title: str, results: Sequence[dict], env: 
                  "and of the GMSS design bound, the case that governs each, and their ratio (conservatism); the "
                  "smallest per-case ratio beside it. OK only when every case's bound is at least that case's "
                  "transient (the bounds node's rule); otherwise WARN, naming the governing case (the smallest "
-                 "ratio) and how many cases did not bound it.</p>")
+                 "ratio) and how many cases did not bound it."
+                 + (f" With the campaign's coverage ({cov:.0%}) each case's transient is compared with that case's "
+                    "calibrated value (factor x bound; an output whose class has none is never OK)." if cal else "")
+                 + "</p>")
     for q in dict.fromkeys(r.quantity for r in env):
         rows = [r for r in env if r.quantity == q]
         parts.append(f"<h3>{e(q)}</h3><table><tr><th>output</th><th>unit</th><th>max transient</th>"
                      "<th>governing case</th><th>max bound</th><th>governing case</th><th>bound / transient</th>"
-                     "<th>min case ratio</th><th>at case</th><th>cases not bounded</th><th>status</th></tr>")
+                     "<th>min case ratio</th><th>at case</th><th>cases not bounded</th>"
+                     + ("<th>max calibrated</th><th>governing case</th><th>factor</th>" if cal else "")
+                     + "<th>status</th></tr>")
         for r in rows:
             st = status_of(r, complete)
             cls = st if st in ("OK", "WARN", "ERROR", "INCOMPLETE") else ""
@@ -141,7 +151,9 @@ def write_report(path: str | Path, *, title: str, results: Sequence[dict], env: 
                          f"<td>{e(r.bound_case or '-')}</td><td class='n'>{_num(r.conservatism, '')}</td>"
                          f"<td class='n'>{_num(r.min_case_ratio, '')}</td><td>{e(r.min_ratio_case or '-')}</td>"
                          f"<td class='n'>{len(r.not_bounded) if r.bound is not None else '-'}</td>"
-                         f"<td class='{cls}'>{e(st)}{(': ' + e(note)) if note else ''}</td></tr>")
+                         + (f"<td class='n'>{_num(r.calibrated, r.unit)}</td><td>{e(r.calibrated_case or '-')}</td>"
+                            f"<td class='n'>{'none' if r.factor is None else f'{r.factor:.3g}'}</td>" if cal else "")
+                         + f"<td class='{cls}'>{e(st)}{(': ' + e(note)) if note else ''}</td></tr>")
         parts.append("</table>")
     gov = Counter()
     for r in env:

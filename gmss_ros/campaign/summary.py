@@ -32,6 +32,8 @@ _ENV_COLS = ("quantity", "label", "unit", "transient", "transient_case", "bound"
              "status", "status_note")
 #: The envelope columns added when the campaign has a ``coverage`` (calibrated design values; absent without one).
 _CAL_COLS = ("calibrated", "calibrated_case", "factor", "coverage")
+#: The per-case columns added with a ``coverage`` (empty ``calibrated``: the class has no calibrated value).
+_CASE_CAL_COLS = ("calibrated", "factor", "output_class", "coverage")
 
 
 def _env_cols(env: Sequence[EnvelopeRow]) -> tuple:
@@ -128,17 +130,18 @@ def write_tables(out_dir: str | Path, results: Sequence[dict], env: Sequence[Env
     out = Path(out_dir)
     paths = []
     p = out / "cases.csv"
+    cols = _CASE_COLS + (_CASE_CAL_COLS if any(e.coverage is not None for e in env) else ())
     with open(p, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
-        w.writerow(_CASE_COLS)
+        w.writerow(cols)
         for res in results:
             spec = res.get("spec", {})
             base = [res["case_id"], spec.get("event"), spec.get("payload"), spec.get("launch_vehicle"),
                     res["status"], res.get("error") or ""]
             if not res["rows"]:
-                w.writerow(base + [""] * (len(_CASE_COLS) - len(base)))
+                w.writerow(base + [""] * (len(cols) - len(base)))
             for r in res["rows"]:
-                w.writerow(base + [_csv_value(r[k]) for k in _CASE_COLS[6:]])
+                w.writerow(base + [_csv_value(r.get(k)) for k in cols[6:]])
     paths.append(p)
     p = out / "envelope.csv"
     with open(p, "w", newline="", encoding="utf-8") as fh:

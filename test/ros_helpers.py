@@ -27,7 +27,7 @@ from gmss_ros.testing._ros import (  # noqa: E402  (after the environment is set
 from gmss_ros.testing.pipeline import GmssPipeline, Summary  # noqa: E402
 
 __all__ = ["REPO", "DOMAIN_MIN", "DOMAIN_MAX", "Collector", "DomainLease", "RosEnv", "inputs_matched",
-           "GmssPipeline", "Summary", "assert_rows_equal_to", "assert_no_claim", "wait_for_log"]
+           "GmssPipeline", "Summary", "assert_rows_equal_to", "assert_no_claim", "wait_for_log", "bench_module"]
 
 
 def assert_rows_equal_to(rows, ref, n) -> None:
@@ -58,3 +58,14 @@ def wait_for_log(log: Path, text: str, proc, timeout: float) -> None:
         assert proc.poll() is None, log.read_text()
         time.sleep(0.1)
     assert text in log.read_text(), log.read_text()
+
+
+def bench_module(name: str):
+    """The module ``bench/<name>.py``, loaded from its file (the bench scripts import their siblings by name)."""
+    import importlib.util
+
+    path = REPO / "bench" / f"{name}.py"
+    spec = importlib.util.spec_from_file_location(f"bench_{name}", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod

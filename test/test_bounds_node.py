@@ -12,18 +12,16 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
-from gmss_ros.dynamics import couple, table1
+from gmss_ros.dynamics import table1
 from gmss_ros.io.bag import write_force_bag
 from gmss_ros.io.blocks import decode_block, encode_block
-from gmss_ros.io.models import load_model_set
 from gmss_ros.nodes._common import block_publisher_qos, latched_qos
 from gmss_ros.nodes.bounds import BoundsNode, decode_envelope, summary_rows
 from gmss_ros.nodes.coupling import CouplingNode
 from gmss_ros.nodes.player import Player
-from ros_helpers import REPO
+from galileo_nodes import ACC, LV_FILE, SC_FILE, final_rows, galileo_slice, model_parameters, play_in_process
 
-MODAL, ACC = "/lv/modal_force", "/sc/acceleration"
-SC_FILE, LV_FILE = REPO / "config" / "galileo_sc.yaml", REPO / "config" / "galileo_lv.yaml"
+MODAL = "/lv/modal_force"
 NUMERIC = ("transient_g", "bound_g", "ratio", "eq31_g", "eq32_g")
 
 
@@ -32,18 +30,11 @@ NUMERIC = ("transient_g", "bound_g", "ratio", "eq31_g", "eq32_g")
 @pytest.fixture(scope="module")
 def galileo():
     """Galileo models and 1000 samples (0.2 s) of its liftoff modal forces."""
-    ms = load_model_set(REPO / "config" / "galileo.yaml")
-    times, force, _ = ms.event
-    lv, sc = ms.launch_vehicle, ms.spacecraft
-    i0, n = 2000, 1000
-    return {"sc": sc, "lv": lv, "t": times[i0 : i0 + n] - times[i0], "F": force[i0 : i0 + n] @ lv.phi_force,
-            "dt": float(times[1] - times[0]), "system": couple(lv, sc)}
+    return galileo_slice()
 
 
-def _models(**extra):
-    return [Parameter("spacecraft", value=str(SC_FILE)), Parameter("launch_vehicle", value=str(LV_FILE))] + [
-        Parameter(k, value=v) for k, v in extra.items()
-    ]
+_models = model_parameters
+_final = final_rows
 
 
 def _assert_rows_equal(rows, ref_rows):
@@ -55,18 +46,12 @@ def _assert_rows_equal(rows, ref_rows):
             assert got == pytest.approx(want, rel=1e-9, abs=0), (r["label"], k, got, want)
 
 
-def _final(col):
-    for m in reversed(col.messages):
-        rows = summary_rows(m)
-        if rows and rows[0]["state"] in ("final", "incomplete"):
-            return rows
-    return None
 
 
 @pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
 def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, galileo):
     g = galileo
-    bag = write_force_bag(tmp_path / "short", g["t"], g["F"], modal_channels=list(g["lv"].mode_labels), block_size=100)
+    bag = write_force_bag(tmp_path / "short", g.t, g.F, modal_channels=list(g.lv.mode_labels), block_size=100)
     coupling = ros_env.add(CouplingNode(context=ros_env.context, parameter_overrides=_models()))
     bounds = ros_env.add(
         BoundsNode(context=ros_env.context, parameter_overrides=_models(publish_rate=20.0, design_limit_g=1.0))
@@ -89,7 +74,7 @@ def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, g
     assert all(r["state"] == "final" for r in rows)
     assert all(r["force_samples"] == r["response_samples"] == "1000" for r in rows)
 
-    ref = table1(g["sc"], g["lv"], g["F"], g["dt"])
+    ref = table1(g.sc, g.lv, g.F, g.dt)
     _assert_rows_equal(rows, ref.rows)
     assert len(rows) == 18  # default: every node, DOF 1-3
     # levels: transient <= bound -> OK unless above the 1 g design limit -> ERROR
@@ -101,7 +86,7 @@ def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, g
     final_msg = next(m for m in reversed(summary.messages) if summary_rows(m) and summary_rows(m)[0]["state"] == "final")
     for q in ("interface_force", "member_load"):
         lrows = summary_rows(final_msg, q)
-        want = table1(g["sc"], g["lv"], g["F"], g["dt"], quantity=q).rows
+        want = table1(g.sc, g.lv, g.F, g.dt, quantity=q).rows
         assert [r["label"] for r in lrows] == [w["label"] for w in want] and len(lrows) > 0
         for r, w in zip(lrows, want):
             assert r["name"] == f"bounds: {q} {w['label']}" and r["state"] == "final", (r["reason"], r["load_samples"])
@@ -109,7 +94,7 @@ def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, g
             assert r["load_samples"] == "1000" and r["level"] == (1 if w["transient"] > w["bound"] else 0)
             for k in ("transient", "bound", "eq33", "eq34"):
                 assert float(r[k]) == pytest.approx(w[k], rel=1e-9, abs=1e-12 * w["bound"]), (q, k)
-            assert float(r["tuning"]) == w["tuning"] and float(r["t_peak"]) == pytest.approx(w["t_peak"] + g["t"][0])
+            assert float(r["tuning"]) == w["tuning"] and float(r["t_peak"]) == pytest.approx(w["t_peak"] + g.t[0])
     assert len(summary_rows(final_msg, None)) == 18 + 9 + 7
     # validation status: outputs of a class the validation campaign did not find bounded (>= 95 %) are marked as estimates.
     # The shipped campaign summary (read here directly): interior accelerations bounded, interface DOFs not.
@@ -119,7 +104,7 @@ def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, g
     classes = json.loads(SUMMARY_PATH.read_text())["status"]["unloaded"]["eq31"]["acceleration"]
     want_status = {"interior": classes["interior"]["status"], "interface": classes["interface"]["status"]}
     assert want_status == {"interior": "bound", "interface": "estimate, not bounded in validation"}
-    interface = set(g["sc"].interface_labels)  # n6..n8: the Galileo SC's interface DOFs
+    interface = set(g.sc.interface_labels)  # n6..n8: the Galileo SC's interface DOFs
     for r in rows:
         cls = "interface" if r["label"] in interface else "interior"
         assert r["validation"] == want_status[cls], r
@@ -135,20 +120,20 @@ def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, g
     bcol = ros_env.collector("/gmss/bounds", Float64MultiArray, latched_qos())
     assert bcol.wait_for(1, 5)
     t, v, ch = decode_block(bcol.last())
-    assert ch[:3] == ["n1_d1.transient", "n1_d1.eq31", "n1_d1.eq32"] and len(ch) == 3 * g["sc"].n_out
-    assert t[0] == pytest.approx(g["t"][-1])
+    assert ch[:3] == ["n1_d1.transient", "n1_d1.eq31", "n1_d1.eq32"] and len(ch) == 3 * g.sc.n_out
+    assert t[0] == pytest.approx(g.t[-1])
     # rtol 1e-9; entries at round-off level (~1e-12 of the largest: outputs this event does not excite) differ by
     # round-off between the streamed batches and the one-batch table1, so they get an absolute tolerance
     for got, want in ((v[0, 0::3], ref.transient_peak), (v[0, 1::3], ref.bounds.A_eq31.max(axis=0))):
         np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-12 * np.abs(want).max())
     assert env_col.wait_for(1, 5)
     freq, env, names = decode_envelope(env_col.last())
-    assert names == list(g["sc"].labels) and env.shape == (freq.size, g["sc"].n_out)
+    assert names == list(g.sc.labels) and env.shape == (freq.size, g.sc.n_out)
     # the one SRS grid of the node and `gmss report`: from 0.5 Hz, below the lowest coupled mode (0.73 Hz)
     from gmss_ros.report import srs_frequencies
 
-    np.testing.assert_array_equal(freq, srs_frequencies(sample_rate=1.0 / g["dt"]))
-    assert freq[0] == pytest.approx(0.5) and freq[0] < np.sort(g["system"].frequencies_hz())[6]
+    np.testing.assert_array_equal(freq, srs_frequencies(sample_rate=1.0 / g.dt))
+    assert freq[0] == pytest.approx(0.5) and freq[0] < np.sort(g.system.frequencies_hz())[6]
     assert np.all(np.diff(freq) > 0) and np.all(env >= 0)
     # SRS at high frequency tends to the peak acceleration (rigid oscillator)
     assert bounds.pipeline.srs.n_samples == 1000
@@ -157,9 +142,9 @@ def test_player_coupling_bounds_final_summary_equals_table1(ros_env, tmp_path, g
 @pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
 def test_bounds_faults_reset_and_final_after_loop(ros_env, galileo):
     g = galileo
-    sc, lv, t, F = g["sc"], g["lv"], g["t"], g["F"]
+    sc, lv, t, F = g.sc, g.lv, g.t, g.F
     bounds = ros_env.add(
-        BoundsNode(context=ros_env.context, parameter_overrides=_models(dt=g["dt"], publish_rate=10.0))
+        BoundsNode(context=ros_env.context, parameter_overrides=_models(dt=g.dt, publish_rate=10.0))
     )
     pf = ros_env.probe.create_publisher(Float64MultiArray, MODAL, block_publisher_qos())
     pa = ros_env.probe.create_publisher(Float64MultiArray, ACC, block_publisher_qos())
@@ -171,7 +156,7 @@ def test_bounds_faults_reset_and_final_after_loop(ros_env, galileo):
     modes, labels = list(lv.mode_labels), list(sc.labels)
 
     def acc(a, b):  # the coupled response from rest at sample a
-        return g["system"].integrator(g["dt"]).step(F[a:b]).sc_acceleration(0)
+        return g.system.integrator(g.dt).step(F[a:b]).sc_acceleration(0)
 
     # segment 1: [0, 100), then a gap: [200, 300) on both inputs -> new segment at t[200]
     pf.publish(encode_block(t[0:100], F[0:100], modes))
@@ -195,7 +180,7 @@ def test_bounds_faults_reset_and_final_after_loop(ros_env, galileo):
     assert ros_env.spin_until(lambda: _final(summary) is not None, 20), "no final summary"
     rows = _final(summary)
     assert rows[0]["state"] == "final"
-    _assert_rows_equal(rows, table1(sc, lv, F[0:400], g["dt"]).rows)
+    _assert_rows_equal(rows, table1(sc, lv, F[0:400], g.dt).rows)
 
     def inputs():
         sts = [s for m in diag.messages for s in m.status if s.name == "bounds: inputs"]
@@ -222,16 +207,16 @@ def test_an_incomplete_end_with_an_empty_segment_is_still_published(ros_env, gal
     The end is ``incomplete`` on ``/gmss/summary`` with every reason, NaN rows at ERROR: not silence, and not
     "no data received"."""
     g = galileo
-    sc, lv, t, F = g["sc"], g["lv"], g["t"], g["F"]
+    sc, lv, t, F = g.sc, g.lv, g.t, g.F
     bounds = ros_env.add(BoundsNode(context=ros_env.context,
-                                    parameter_overrides=_models(dt=g["dt"], publish_rate=10.0, final_timeout=1.0)))
+                                    parameter_overrides=_models(dt=g.dt, publish_rate=10.0, final_timeout=1.0)))
     pf = ros_env.probe.create_publisher(Float64MultiArray, MODAL, block_publisher_qos())
     pi = ros_env.probe.create_publisher(String, "/lv/event_info", latched_qos())
     ps = ros_env.probe.create_publisher(String, "/player/status", latched_qos())
     summary = ros_env.collector("/gmss/summary", DiagnosticArray, latched_qos())
     for p in (pf, pi, ps):
         assert ros_env.wait_for_match(p, 1)
-    pi.publish(String(data=json.dumps({"event_id": "e1", "sample_rate_hz": 1.0 / g["dt"], "first_sample_time_s": 0.0,
+    pi.publish(String(data=json.dumps({"event_id": "e1", "sample_rate_hz": 1.0 / g.dt, "first_sample_time_s": 0.0,
                                        "play_samples": 400})))
     assert ros_env.spin_until(lambda: bounds.pipeline.bounds_state.event is not None, 5)
     for a in range(100, 400, 100):
@@ -239,7 +224,7 @@ def test_an_incomplete_end_with_an_empty_segment_is_still_published(ros_env, gal
     ps.publish(String(data=json.dumps({"state": "done", "event": "done", "total_samples": 400, "total_blocks": 4})))
     assert ros_env.spin_until(lambda: _final(summary) is not None, 20), "no end-of-bag summary"
     rows = _final(summary)
-    assert rows[0]["state"] == "incomplete" and len(rows) == len(table1(sc, lv, F[:10], g["dt"]).rows)
+    assert rows[0]["state"] == "incomplete" and len(rows) == len(table1(sc, lv, F[:10], g.dt).rows)
     reason = rows[0]["reason"]
     assert "of the event not received on /lv/modal_force" in reason, reason
     assert "no response samples in the current segment" in reason, reason
@@ -266,22 +251,7 @@ def test_bounds_node_and_table1_agree_on_the_level_of_every_output(ros_env, tmp_
 
     limit = 2.2
     bag = unbounded_event_bag(tmp_path / "event13")
-    coupling = ros_env.add(CouplingNode(context=ros_env.context, parameter_overrides=_models()))
-    ros_env.add(BoundsNode(context=ros_env.context, parameter_overrides=_models(design_limit_g=limit)))
-    player = ros_env.add(
-        Player(context=ros_env.context, parameter_overrides=[Parameter("bag", value=str(bag)),
-                                                            Parameter("rate", value=0.0),
-                                                            Parameter("start_paused", value=True)]))
-    assert ros_env.spin_until(
-        lambda: player._pub_modal.get_subscription_count() >= 2
-        and coupling._pubs[ACC].get_subscription_count() >= 1, 10
-    )
-    summary = ros_env.collector("/gmss/summary", DiagnosticArray, latched_qos())
-    assert ros_env.call(Trigger, "/player/resume").success
-    assert ros_env.spin_until(lambda: _final(summary) is not None, 180), "no final summary"
-    final_msg = next(m for m in reversed(summary.messages) if summary_rows(m) and summary_rows(m)[0]["state"]
-                     in ("final", "incomplete"))
-    node_rows = summary_rows(final_msg, None)
+    node_rows = play_in_process(ros_env, bag, design_limit_g=limit)
     assert {r["state"] for r in node_rows} == {"final"}, {r["reason"] for r in node_rows}
     node = {(r.get("quantity", "acceleration"), r["label"]): r["level"] for r in node_rows}
     assert len(node) == 18 + 9 + 7  # every output: the node's default summary

@@ -15,10 +15,9 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from gmss_ros.dynamics import couple, table1
+from gmss_ros.dynamics import table1
 from gmss_ros.dynamics.srs import srs
 from gmss_ros.io.blocks import encode_block_cdr
-from gmss_ros.io.models import load_model_set
 from gmss_ros.nodes.bounds_pipeline import (
     BoundsConfig,
     auto_threads,
@@ -31,7 +30,7 @@ from gmss_ros.nodes.bounds_pipeline import (
     Summary,
 )
 from gmss_ros.nodes.params import BOUNDS, NodeConfigError
-from ros_helpers import REPO
+from galileo_nodes import galileo_slice
 
 pytestmark = pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")
 NUMERIC = ("transient_g", "bound_g", "ratio", "eq31_g", "eq32_g")
@@ -40,15 +39,8 @@ N_BLOCK = 100
 
 @pytest.fixture(scope="module")
 def galileo():
-    """Galileo models and 1000 samples (0.2 s) of its liftoff modal forces, with the coupled responses."""
-    ms = load_model_set(REPO / "config" / "galileo.yaml")
-    times, force, _ = ms.event
-    lv, sc = ms.launch_vehicle, ms.spacecraft
-    i0, n = 2000, 1000
-    t = times[i0:i0 + n] - times[i0]
-    F = force[i0:i0 + n] @ lv.phi_force
-    dt = float(times[1] - times[0])
-    return SimpleNamespace(sc=sc, lv=lv, t=t, F=F, dt=dt, system=couple(lv, sc))
+    """Galileo models and 1000 samples (0.2 s) of its liftoff modal forces, with the coupled system."""
+    return galileo_slice()
 
 
 def config(**overrides):

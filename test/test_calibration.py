@@ -15,6 +15,7 @@ from gmss_ros.dynamics import calibration as CAL
 from gmss_ros.dynamics import validation_status as VS
 from gmss_ros.dynamics.monitor import Row, LoadRow, output_level
 from gmss_ros.dynamics.options import BoundOptions
+from ros_helpers import bench_module
 
 pytestmark = pytest.mark.numerics
 
@@ -372,24 +373,13 @@ def test_galileo_rows_carry_calibrated_values_beside_the_raw_ones(galileo):
 
 
 # ------------------------------------------------------------------ a seeded miniature campaign, end to end
-def _bench(name):
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[1] / "bench" / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(f"bench_{name}", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_miniature_campaign_end_to_end(tmp_path, monkeypatch, capsys):
     """validate.py (3 families x 1 pair, 1 event each, seeded) -> calibration.json -> the package reads it ->
     table1 of one of the campaign's pairs gives factor x bound; a rerun gives the same file byte for byte.
 
     The file's figures are checked against the raw outputs: the in-sample coverage of each factor, and each
     held-out coverage at its fold's factor, recomputed from outputs.npz."""
-    VB = _bench("validate")
+    VB = bench_module("validate")
     args = ["--pairs", "1", "--events", "1", "--big", "0", "--duration", "0.4", "--families",
             "truss,beam_stick,appendage", "--seed", "5"]
     assert VB.main(args + ["--out", str(tmp_path / "a")]) == 0

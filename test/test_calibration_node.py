@@ -10,16 +10,9 @@ import json
 from contextlib import redirect_stdout
 
 import pytest
-from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.parameter import Parameter
-from std_srvs.srv import Trigger
 
-from gmss_ros.nodes._common import latched_qos
-from gmss_ros.nodes.bounds import BoundsNode, summary_rows
-from gmss_ros.nodes.coupling import CouplingNode
-from gmss_ros.nodes.player import Player
+from galileo_nodes import LV_FILE, SC_FILE, play_in_process
 from ros_helpers import REPO
-from test_bounds_node import ACC, LV_FILE, SC_FILE, _final, _models
 
 SHIPPED = json.loads((REPO / "gmss_ros" / "data" / "gmss_calibration.json").read_text())
 
@@ -33,22 +26,7 @@ def test_bounds_node_with_coverage_and_table1_agree_on_every_calibrated_level(ro
     from gmss_ros.report import run_analysis
 
     bag = unbounded_event_bag(tmp_path / "event13")  # n8_d1 (an interface DOF) above its raw bound: 0.976
-    coupling = ros_env.add(CouplingNode(context=ros_env.context, parameter_overrides=_models()))
-    ros_env.add(BoundsNode(context=ros_env.context, parameter_overrides=_models(coverage=0.99)))
-    player = ros_env.add(
-        Player(context=ros_env.context, parameter_overrides=[Parameter("bag", value=str(bag)),
-                                                            Parameter("rate", value=0.0),
-                                                            Parameter("start_paused", value=True)]))
-    assert ros_env.spin_until(
-        lambda: player._pub_modal.get_subscription_count() >= 2
-        and coupling._pubs[ACC].get_subscription_count() >= 1, 10
-    )
-    summary = ros_env.collector("/gmss/summary", DiagnosticArray, latched_qos())
-    assert ros_env.call(Trigger, "/player/resume").success
-    assert ros_env.spin_until(lambda: _final(summary) is not None, 180), "no final summary"
-    final_msg = next(m for m in reversed(summary.messages) if summary_rows(m) and summary_rows(m)[0]["state"]
-                     in ("final", "incomplete"))
-    rows = summary_rows(final_msg, None)
+    rows = play_in_process(ros_env, bag, coverage=0.99)
     assert {r["state"] for r in rows} == {"final"}
     node = {(r.get("quantity", "acceleration"), r["label"]): r["level"] for r in rows}
     by = {(r.get("quantity", "acceleration"), r["label"]): r for r in rows}

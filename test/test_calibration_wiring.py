@@ -90,17 +90,9 @@ def test_table1_without_coverage_is_the_former_table1(capsys, quantity):
 
 @pytest.fixture(scope="module")
 def galileo_feed():
-    from types import SimpleNamespace
+    from galileo_nodes import galileo_slice
 
-    from gmss_ros.dynamics import couple
-    from gmss_ros.io.models import load_model_set
-
-    ms = load_model_set(REPO / "config" / "galileo.yaml")
-    times, force, _ = ms.event
-    lv, sc = ms.launch_vehicle, ms.spacecraft
-    i0, n = 2000, 1000
-    return SimpleNamespace(sc=sc, lv=lv, t=times[i0:i0 + n] - times[i0], F=force[i0:i0 + n] @ lv.phi_force,
-                           dt=float(times[1] - times[0]), system=couple(lv, sc))
+    return galileo_slice()
 
 
 def _final(g, **overrides):

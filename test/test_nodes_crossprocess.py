@@ -20,18 +20,14 @@ from gmss_ros.io.models import load_model_set
 from gmss_ros.nodes._common import latched_qos
 from gmss_ros.nodes.bounds import summary_rows
 from gmss_ros.testing import GmssPipeline
+from galileo_nodes import final_rows
 from ros_helpers import REPO
 
 PARAMS = REPO / "config" / "galileo.yaml"
 N = 1000  # samples (0.2 s at 5 kHz)
 
 
-def _final(col):
-    for m in reversed(col.messages):
-        rows = summary_rows(m)
-        if rows and rows[0]["state"] in ("final", "incomplete"):
-            return rows
-    return None
+_final = final_rows
 
 
 @pytest.mark.filterwarnings("ignore:force history:RuntimeWarning")

@@ -19,6 +19,7 @@ from bench.validation import lab as V
 from gmss_ros.dynamics import Spacecraft
 from gmss_ros.dynamics import validation_status as VS
 from gmss_ros.dynamics.coupling import couple
+from ros_helpers import bench_module
 
 pytestmark = pytest.mark.numerics
 
@@ -256,14 +257,6 @@ def test_node_validation_status_follows_the_design_rule():
     assert len(seen) == 2
 
 
-def _bench_module(name):
-    import importlib.util
-    from pathlib import Path
-    path = Path(__file__).resolve().parents[1] / "bench" / f"{name}.py"
-    spec = importlib.util.spec_from_file_location(f"bench_{name}", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _frontier_pair(n):
@@ -280,8 +273,8 @@ def _frontier_pair(n):
 def test_calibration_frontier_on_known_ratios(tmp_path):
     """bench/validation_frontier.py: the calibration factor and medians worked out by hand, and its raw figures
     equal the Collector's on the same records (two implementations of the large-value and envelope rules)."""
-    VB = _bench_module("validate")
-    F = _bench_module("validation_frontier")
+    VB = bench_module("validate")
+    F = bench_module("validation_frontier")
     n = 100
     k = np.arange(1, n + 1, dtype=float)
     one = {"acceleration": np.ones(n), "interface_force": np.ones(2), "member_load": np.ones(2)}

@@ -76,8 +76,46 @@ def _kv_text(v: Any) -> str:
     return "" if v is None else str(v)
 
 
-@dataclass(frozen=True, eq=False)
-class Row(Mapping):
+class _KeyedRow(Mapping):
+    """A frozen dataclass row read as a mapping of its keys: ``BASE_KEYS``, and ``CALIBRATION_KEYS`` only when the
+    row has a ``coverage`` (so that a row without one has exactly the keys rows had before calibrated values)."""
+
+    BASE_KEYS: tuple = ()
+    CALIBRATION_KEYS: tuple = ()
+
+    def _keys(self) -> tuple:
+        return self.BASE_KEYS if self.coverage is None else self.BASE_KEYS + self.CALIBRATION_KEYS
+
+    def __getitem__(self, key: str) -> Any:
+        if key not in self._keys():
+            raise KeyError(key)
+        return getattr(self, key)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._keys())
+
+    def __len__(self) -> int:
+        return len(self._keys())
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(" + ", ".join(f"{k}={getattr(self, k)!r}" for k in self._keys()) + ")"
+
+    def to_key_values(self) -> list[tuple[str, str]]:
+        """(key, text) pairs for a ``diagnostic_msgs/KeyValue`` list: floats by ``repr`` (exact), None as ``""``."""
+        return [(k, _kv_text(getattr(self, k))) for k in self._keys()]
+
+    @classmethod
+    def _key_values(cls, items: Mapping[str, str] | Iterable[tuple[str, str]]) -> dict:
+        """The (key, text) pairs as a dict; ``ValueError`` naming the first of ``BASE_KEYS`` missing."""
+        kv = dict(items.items() if isinstance(items, Mapping) else items)
+        missing = [k for k in cls.BASE_KEYS if k not in kv]
+        if missing:
+            raise ValueError(f"key values: missing key {missing[0]!r}")
+        return kv
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class Row(_KeyedRow):
     """One Table-1 row: an output DOF's coupled transient peak beside its GMSS bound, in g.
 
     Readable as a mapping too (``row["bound_g"]``, ``dict(row)``), with the keys in
@@ -130,26 +168,6 @@ class Row(Mapping):
     #: Keys a row has in addition when it carries a calibrated value (``coverage`` set).
     CALIBRATION_KEYS = ("calibrated_g", "factor", "output_class", "coverage", "basis")
 
-    def _keys(self) -> tuple:
-        return _ROW_KEYS if self.coverage is None else _ROW_KEYS + self.CALIBRATION_KEYS
-
-    def __getitem__(self, key: str) -> Any:
-        if key not in self._keys():
-            raise KeyError(key)
-        return getattr(self, key)
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._keys())
-
-    def __len__(self) -> int:
-        return len(self._keys())
-
-    def __repr__(self) -> str:
-        return "Row(" + ", ".join(f"{k}={getattr(self, k)!r}" for k in self._keys()) + ")"
-
-    def to_key_values(self) -> list[tuple[str, str]]:
-        """(key, text) pairs for a ``diagnostic_msgs/KeyValue`` list: floats by ``repr`` (exact), None as ``""``."""
-        return [(k, _kv_text(getattr(self, k))) for k in self._keys()]
 
     @classmethod
     def from_key_values(cls, items: Mapping[str, str] | Iterable[tuple[str, str]]) -> "Row":
@@ -160,10 +178,7 @@ class Row(Mapping):
         ValueError
             A missing key or a value that is not a number.
         """
-        kv = dict(items.items() if isinstance(items, Mapping) else items)
-        missing = [k for k in _ROW_KEYS if k not in kv]
-        if missing:
-            raise ValueError(f"key values: missing key {missing[0]!r}")
+        kv = cls._key_values(items)
 
         def integer(k: str) -> int | None:
             return int(kv[k]) if kv[k] else None
@@ -187,11 +202,11 @@ def _calibration_from_kv(kv: Mapping[str, str], value_key: str) -> dict:
             "coverage": float(kv["coverage"]), "basis": kv.get("basis") or None}
 
 
-_ROW_KEYS = tuple(f.name for f in fields(Row) if f.name not in Row.CALIBRATION_KEYS)
+_ROW_KEYS = Row.BASE_KEYS = tuple(f.name for f in fields(Row) if f.name not in Row.CALIBRATION_KEYS)
 
 
-@dataclass(frozen=True, eq=False)
-class LoadRow(Mapping):
+@dataclass(frozen=True, eq=False, repr=False)
+class LoadRow(_KeyedRow):
     """One load row: an interface force or member load's coupled transient peak beside its GMSS bound.
 
     Readable as a mapping (keys in field order), like :class:`Row`.
@@ -243,26 +258,6 @@ class LoadRow(Mapping):
     FLOAT_KEYS = ("transient", "bound", "ratio", "eq33", "eq34", "tuning")
     CALIBRATION_KEYS = ("calibrated", "factor", "output_class", "coverage", "basis")
 
-    def _keys(self) -> tuple:
-        return _LOAD_KEYS if self.coverage is None else _LOAD_KEYS + self.CALIBRATION_KEYS
-
-    def __getitem__(self, key: str) -> Any:
-        if key not in self._keys():
-            raise KeyError(key)
-        return getattr(self, key)
-
-    def __iter__(self) -> Iterator[str]:
-        return iter(self._keys())
-
-    def __len__(self) -> int:
-        return len(self._keys())
-
-    def __repr__(self) -> str:
-        return "LoadRow(" + ", ".join(f"{k}={getattr(self, k)!r}" for k in self._keys()) + ")"
-
-    def to_key_values(self) -> list[tuple[str, str]]:
-        """(key, text) pairs for a ``diagnostic_msgs/KeyValue`` list: floats by ``repr`` (exact), None as ``""``."""
-        return [(k, _kv_text(getattr(self, k))) for k in self._keys()]
 
     @classmethod
     def from_key_values(cls, items: Mapping[str, str] | Iterable[tuple[str, str]]) -> "LoadRow":
@@ -273,10 +268,7 @@ class LoadRow(Mapping):
         ValueError
             A missing key or a value that is not a number.
         """
-        kv = dict(items.items() if isinstance(items, Mapping) else items)
-        missing = [k for k in _LOAD_KEYS if k not in kv]
-        if missing:
-            raise ValueError(f"key values: missing key {missing[0]!r}")
+        kv = cls._key_values(items)
         try:
             return cls(quantity=str(kv["quantity"]), label=str(kv["label"]), unit=str(kv["unit"]),
                        t_peak=float(kv["t_peak"]) if kv["t_peak"] else None,
@@ -285,7 +277,7 @@ class LoadRow(Mapping):
             raise ValueError(f"key values: {exc}") from None
 
 
-_LOAD_KEYS = tuple(f.name for f in fields(LoadRow) if f.name not in LoadRow.CALIBRATION_KEYS)
+_LOAD_KEYS = LoadRow.BASE_KEYS = tuple(f.name for f in fields(LoadRow) if f.name not in LoadRow.CALIBRATION_KEYS)
 
 
 def ratio_floor(rows: Sequence[Mapping], quantity: str = "acceleration") -> float:

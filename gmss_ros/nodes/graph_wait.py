@@ -68,19 +68,7 @@ class GraphWait:
                      on_wait: Callable[[list[str]], None] = lambda left: None) -> list[str] | None:
         """Wait until :meth:`not_active` is empty (``on_wait(left)`` once if it is not at once): ``[]``, what is still
         not active after ``timeout`` s (0: no limit), or ``None`` when stopped."""
-        waited = False
-        t_start = self.clock()
-        while not self.stop.is_set():
-            left = self.not_active(topics)
-            if not left:
-                return []
-            if not waited:
-                on_wait(left)
-                waited = True
-            if timeout > 0.0 and self.clock() - t_start > timeout:
-                return left
-            self.stop.wait(0.02)
-        return None
+        return self._until(lambda: self.not_active(topics), timeout, on_wait)
 
     def missing(self, required: Sequence[tuple[str, int]]) -> list[str]:
         """``"topic:N"`` of every requirement not met now."""
@@ -96,17 +84,23 @@ class GraphWait:
             ``[]`` when met, the requirements still missing after ``timeout`` s (0: no limit), ``None`` when
             stopped.
         """
+        return self._until(lambda: self.missing(required), timeout, on_wait)
+
+    def _until(self, left: Callable[[], list[str]], timeout: float,
+               on_wait: Callable[[list[str]], None]) -> list[str] | None:
+        """Poll ``left()`` every 20 ms until it is empty (``[]``), ``timeout`` s passed (what is left; 0: no limit)
+        or the wait is stopped (``None``); ``on_wait(left)`` once if it is not empty at once."""
         waited = False
         t_start = self.clock()
         while not self.stop.is_set():
-            missing = self.missing(required)
-            if not missing:
+            now = left()
+            if not now:
                 return []
             if not waited:
-                on_wait(missing)
+                on_wait(now)
                 waited = True
             if timeout > 0.0 and self.clock() - t_start > timeout:
-                return missing
+                return now
             self.stop.wait(0.02)
         return None
 

@@ -500,12 +500,8 @@ class _Stand:
         self.sup = Supervisor(self.node, self.spin_until, stopped=lambda: bool(self.signals.count))
         left = self.sup.wait_state(["coupling", "bounds"], "unconfigured", a.ready_timeout)
         if left:
-            if self.signals.count:
-                return self.stop_all()
-            self.say(f"gmss stand: error: {', '.join(left)} did not answer get_state within --ready-timeout "
-                     f"{a.ready_timeout:g} s (domain {self.env['ROS_DOMAIN_ID']})", err=True)
-            self.stop_all(quiet=True)
-            return exit_codes.FAILURE
+            return self._failed(f"{', '.join(left)} did not answer get_state within --ready-timeout "
+                                f"{a.ready_timeout:g} s (domain {self.env['ROS_DOMAIN_ID']})")
         try:
             t1 = time.monotonic()
             self.sup.change_all("configure", timeout=a.ready_timeout)
@@ -520,13 +516,9 @@ class _Stand:
             return exit_codes.BAD_INPUT if exc.transition == "configure" else exit_codes.FAILURE
         self.say(f"[stand] coupling and bounds configured ({t2 - t1:.2f} s) and active")
         if not self.spin_until(self.nodes_matched, a.ready_timeout):
-            if self.signals.count:
-                return self.stop_all()
-            self.say(f"gmss stand: error: coupling and bounds were not matched within --ready-timeout "
-                     f"{a.ready_timeout:g} s (no 'bounds: inputs' status counting a /sc/acceleration publisher on "
-                     f"/diagnostics, domain {self.env['ROS_DOMAIN_ID']})", err=True)
-            self.stop_all(quiet=True)
-            return exit_codes.FAILURE
+            return self._failed(f"coupling and bounds were not matched within --ready-timeout {a.ready_timeout:g} s "
+                                "(no 'bounds: inputs' status counting a /sc/acceleration publisher on /diagnostics, "
+                                f"domain {self.env['ROS_DOMAIN_ID']})")
         self.ready = True
         self.say(f"[stand] ready: coupling and bounds are up and matched ({time.monotonic() - t0:.1f} s)")
         return None
@@ -543,17 +535,9 @@ class _Stand:
             self.summary_rows, self.reported_end = [], None
             self.sup.change_all("activate", timeout=self.args.ready_timeout)
         except TransitionFailed as exc:
-            if self.signals.count:
-                raise _Stop(self.stop_all())
-            self.say(f"gmss stand: error: {exc}", err=True)
-            self.stop_all(quiet=True)
-            raise _Stop(exit_codes.FAILURE)
+            raise _Stop(self._failed(str(exc)))
         if not self.spin_until(self.nodes_matched, self.args.ready_timeout):
-            if self.signals.count:
-                raise _Stop(self.stop_all())
-            self.say("gmss stand: error: coupling and bounds not matched again after activate", err=True)
-            self.stop_all(quiet=True)
-            raise _Stop(exit_codes.FAILURE)
+            raise _Stop(self._failed("coupling and bounds not matched again after activate"))
         self.say(f"[stand] run {k + 1}/{n}: coupling and bounds deactivated and activated again "
                  f"({time.monotonic() - t0:.2f} s)")
         return None
@@ -583,12 +567,8 @@ class _Stand:
                 self.diagnostics, player=True, physical_force=a.bag_has_force))
 
         if not self.spin_until(matched, a.ready_timeout):
-            if self.signals.count:
-                raise _Stop(self.stop_all())
-            self.say(f"gmss stand: error: the player was not matched by coupling and bounds within "
-                     f"--ready-timeout {a.ready_timeout:g} s", err=True)
-            self.stop_all(quiet=True)
-            raise _Stop(exit_codes.FAILURE)
+            raise _Stop(self._failed(f"the player was not matched by coupling and bounds within --ready-timeout "
+                                     f"{a.ready_timeout:g} s"))
         if paused_by_user:
             self.say("[stand] player matched and paused (start_paused): resume it with "
                      "'ros2 service call /player/resume std_srvs/srv/Trigger'")
@@ -598,11 +578,7 @@ class _Stand:
             try:
                 resume(self.node, self.executor, self.spin_until)
             except DemoError as exc:
-                if self.signals.count:
-                    raise _Stop(self.stop_all())
-                self.say(f"gmss stand: error: {exc}", err=True)
-                self.stop_all(quiet=True)
-                raise _Stop(exit_codes.FAILURE)
+                raise _Stop(self._failed(str(exc)))
             if self.signals.count:
                 raise _Stop(self.stop_all())
             by = "coupling, bounds and the live view" if n_live else "coupling and bounds"
@@ -679,6 +655,15 @@ class _Stand:
             return code
         self.spin_until(lambda: False, None)
         return self.stop_all()
+
+    def _failed(self, message: str) -> int:
+        """A step that failed: ``message`` on stderr and the nodes stopped (exit code 1), or, when a signal asked
+        for the stop meanwhile, the stop's own exit code without the message."""
+        if self.signals.count:
+            return self.stop_all()
+        self.say(f"gmss stand: error: {message}", err=True)
+        self.stop_all(quiet=True)
+        return exit_codes.FAILURE
 
     def stop_all(self, *, quiet: bool = False, final: bool = False) -> int:
         """Stop every running child (SIGINT, SIGTERM, SIGKILL); 0 if each exited 0, else 1."""

@@ -418,15 +418,14 @@ def _verdict_html(tbl: Any) -> str:
 def _calibrated_verdict_html(tbl: Any, tk: str, what: str) -> str:
     """With a coverage, the line the levels follow: the transient against the calibrated value of every row
     (:func:`gmss_ros.dynamics.monitor.output_level`; a row without a calibrated value is never OK)."""
-    from gmss_ros.dynamics.monitor import NO_CALIBRATED_VALUE, output_level
+    from gmss_ros.dynamics.monitor import output_level
 
     ck = "calibrated_g" if tbl.quantity == "acceleration" else "calibrated"
     bk = "bound_g" if tbl.quantity == "acceleration" else "bound"
-    whys = [output_level(r[tk], r[bk], calibrated=r.get(ck), coverage=tbl.coverage) for r in tbl.rows]
-    n_none = sum(r.get(ck) is None for r in tbl.rows)
-    n_over = sum(level != "ok" and why != NO_CALIBRATED_VALUE and r.get(ck) is not None
-                 for (level, why), r in zip(whys, tbl.rows))
-    n_cal = len(tbl.rows) - n_none
+    calibrated = [r for r in tbl.rows if r.get(ck) is not None]
+    n_none = len(tbl.rows) - len(calibrated)
+    n_over = sum(output_level(r[tk], r[bk], calibrated=r[ck], coverage=tbl.coverage)[0] != "ok" for r in calibrated)
+    n_cal = len(calibrated)
     text = (f"Calibrated value ({tbl.coverage:.0%} coverage) &ge; coupled transient at {n_cal - n_over} of {n_cal} "
             f"{what} that have one")
     if n_over:
